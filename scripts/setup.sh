@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs the Debian packages Retrace needs (only those missing), then configures and builds.
+# Usage: scripts/setup.sh [--sanitize] [--build-dir DIR]
+# Idempotent and non-interactive; uses sudo when not run as root.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+build_dir=build
+cmake_extra=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --sanitize) build_dir=build-asan; cmake_extra+=(-DRETRACE_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRETRACE_BUILD_BENCH=OFF) ;;
+    --build-dir) build_dir="$2"; shift ;;
+    -h|--help) sed -n 2,4p "$0"; exit 0 ;;
+    *) echo "setup.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+packages=(build-essential cmake pkg-config git
+  libeigen3-dev libopencv-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libmujoco-dev libqhull-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  sudo_cmd=()
+  [ "$(id -u)" -ne 0 ] && sudo_cmd=(sudo)
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo_cmd[@]}" apt-get update -q
+  "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all packages present"
+fi
+
+jobs=$(nproc 2>/dev/null || echo 2)
+cmake -S . -B "$build_dir" "${cmake_extra[@]}" >/dev/null
+cmake --build "$build_dir" -j "$jobs"
+echo "setup: built into $build_dir/"

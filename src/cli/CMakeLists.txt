@@ -1,0 +1,10 @@
+find_package(CLI11 REQUIRED)
+file(GLOB RETRACE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(retrace ${RETRACE_CLI_SOURCES})
+target_link_libraries(retrace PRIVATE retrace_core CLI11::CLI11)
+if(RETRACE_BUILD_SIM)
+  target_link_libraries(retrace PRIVATE retrace_sim)
+  target_compile_definitions(retrace PRIVATE RETRACE_WITH_SIM=1)
+endif()
+# The executable sits at the top of the build tree: build/retrace.
+set_target_properties(retrace PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,0 +1,5 @@
+#include "cli/commands.hpp"
+
+namespace retrace::cli {
+void register_teach(CLI::App&) {}
+}  // namespace retrace::cli

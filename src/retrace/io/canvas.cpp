@@ -1,0 +1,77 @@
+#include "retrace/io/canvas.hpp"
+
+#include "retrace/common/config.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace retrace {
+
+TopDownCanvas::TopDownCanvas(Vec2 min, Vec2 max, double px_per_m, int margin_px)
+    : min_(min), scale_(px_per_m), margin_(margin_px) {
+  const Vec2 size = (max - min).cwiseMax(Vec2(1, 1));
+  // Keep the image a sensible size whatever the extent.
+  const double longest = std::max(size.x(), size.y()) * scale_;
+  if (longest > 2400) scale_ *= 2400 / longest;
+  const int w = static_cast<int>(size.x() * scale_) + 2 * margin_;
+  const int h = static_cast<int>(size.y() * scale_) + 2 * margin_ + 30;
+  img_ = cv::Mat(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+}
+
+std::pair<Vec2, Vec2> TopDownCanvas::bounds(const std::vector<Vec2>& pts, double pad) {
+  Vec2 lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (const auto& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  if (pts.empty()) lo = Vec2(-1, -1), hi = Vec2(1, 1);
+  return {lo - Vec2(pad, pad), hi + Vec2(pad, pad)};
+}
+
+cv::Point TopDownCanvas::px(const Vec2& p) const {
+  // y up in the world, down in the image.
+  return {margin_ + static_cast<int>((p.x() - min_.x()) * scale_),
+          img_.rows - margin_ - static_cast<int>((p.y() - min_.y()) * scale_)};
+}
+
+void TopDownCanvas::line(const Vec2& a, const Vec2& b, cv::Scalar c, int t) {
+  cv::line(img_, px(a), px(b), c, t, cv::LINE_AA);
+}
+
+void TopDownCanvas::polyline(const std::vector<Vec2>& pts, cv::Scalar c, int t) {
+  std::vector<cv::Point> p;
+  for (const auto& q : pts) p.push_back(px(q));
+  if (p.size() >= 2) cv::polylines(img_, p, false, c, t, cv::LINE_AA);
+}
+
+void TopDownCanvas::dot(const Vec2& p, cv::Scalar c, int r, bool filled) {
+  cv::circle(img_, px(p), r, c, filled ? cv::FILLED : 1, cv::LINE_AA);
+}
+
+void TopDownCanvas::rect(const Vec2& centre, double yaw, const Vec2& size, cv::Scalar c, bool filled) {
+  const Vec2 ax(std::cos(yaw), std::sin(yaw)), ay(-std::sin(yaw), std::cos(yaw));
+  std::vector<cv::Point> pts;
+  for (auto [sx, sy] : {std::pair{1, 1}, {-1, 1}, {-1, -1}, {1, -1}})
+    pts.push_back(px(centre + ax * (sx * size.x() / 2) + ay * (sy * size.y() / 2)));
+  if (filled)
+    cv::fillConvexPoly(img_, pts, c, cv::LINE_AA);
+  else
+    cv::polylines(img_, pts, true, c, 1, cv::LINE_AA);
+}
+
+void TopDownCanvas::text(const Vec2& p, const std::string& s, cv::Scalar c) {
+  cv::putText(img_, s, px(p), cv::FONT_HERSHEY_SIMPLEX, 0.4, c, 1, cv::LINE_AA);
+}
+
+void TopDownCanvas::legend(const std::string& label, cv::Scalar c) {
+  const int y = 45 + 18 * legend_rows_++;
+  cv::line(img_, {10, y - 4}, {30, y - 4}, c, 3);
+  cv::putText(img_, label, {36, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+}
+
+void TopDownCanvas::title(const std::string& s) {
+  cv::putText(img_, s, {10, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+}
+
+void TopDownCanvas::save(const std::filesystem::path& file) const {
+  if (!cv::imwrite(file.string(), img_)) throw InputError("cannot write plot " + file.string());
+}
+
+}  // namespace retrace

@@ -1,0 +1,204 @@
+#include "retrace/io/run_dir.hpp"
+
+#include "retrace/common/config.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace retrace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string image_name(int index) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%06d.png", index);
+  return buf;
+}
+
+void save_calibration(const fs::path& file, const Calibration& c) {
+  json j;
+  const auto& cam = c.stereo.left;
+  j["camera"] = {{"width", cam.width}, {"height", cam.height}, {"fx", cam.fx}, {"fy", cam.fy},
+                 {"cx", cam.cx},       {"cy", cam.cy},         {"baseline", c.stereo.baseline}};
+  std::vector<double> T(16);
+  for (int r = 0; r < 4; ++r)
+    for (int k = 0; k < 4; ++k) T[r * 4 + k] = c.T_robot_camera.matrix()(r, k);
+  j["T_robot_camera"] = T;
+  const auto& l = c.laser;
+  j["laser"] = {{"angle_min", l.angle_min},
+                {"angle_increment", l.angle_increment},
+                {"count", l.count},
+                {"range_min", l.range_min},
+                {"range_max", l.range_max},
+                {"T_robot_laser", {l.T_robot_laser.x, l.T_robot_laser.y, l.T_robot_laser.yaw}}};
+  std::ofstream out(file);
+  if (!out) throw InputError("cannot write " + file.string());
+  out << j.dump(2) << "\n";
+}
+
+Calibration load_calibration(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError("missing calibration file " + file.string());
+  Calibration c;
+  try {
+    json j = json::parse(in);
+    auto& cam = j.at("camera");
+    c.stereo.left.width = cam.at("width");
+    c.stereo.left.height = cam.at("height");
+    c.stereo.left.fx = cam.at("fx");
+    c.stereo.left.fy = cam.at("fy");
+    c.stereo.left.cx = cam.at("cx");
+    c.stereo.left.cy = cam.at("cy");
+    c.stereo.baseline = cam.value("baseline", 0.0);
+    auto T = j.at("T_robot_camera").get<std::vector<double>>();
+    if (T.size() != 16) throw InputError("T_robot_camera must have 16 entries");
+    for (int r = 0; r < 4; ++r)
+      for (int k = 0; k < 4; ++k) c.T_robot_camera.matrix()(r, k) = T[r * 4 + k];
+    if (j.contains("laser")) {
+      auto& l = j["laser"];
+      c.laser.angle_min = l.at("angle_min");
+      c.laser.angle_increment = l.at("angle_increment");
+      c.laser.count = l.at("count");
+      c.laser.range_min = l.at("range_min");
+      c.laser.range_max = l.at("range_max");
+      auto p = l.at("T_robot_laser").get<std::vector<double>>();
+      if (p.size() == 3) c.laser.T_robot_laser = {p[0], p[1], p[2]};
+    }
+  } catch (const json::exception& e) {
+    throw InputError("bad calibration file " + file.string() + ": " + e.what());
+  }
+  if (!c.stereo.left.valid() || !is_finite(c.T_robot_camera))
+    throw InputError("calibration " + file.string() + " has invalid intrinsics or extrinsics");
+  return c;
+}
+
+struct RunDirWriter::Files {
+  std::ofstream frames, laser;
+};
+
+RunDirWriter::RunDirWriter(const fs::path& dir, const Calibration& calib, bool with_right)
+    : dir_(dir), with_right_(with_right), files_(new Files) {
+  fs::create_directories(dir / "left");
+  if (with_right) fs::create_directories(dir / "right");
+  save_calibration(dir / "calibration.json", calib);
+  files_->frames.open(dir / "frames.csv");
+  files_->laser.open(dir / "laser.csv");
+  if (!files_->frames || !files_->laser) throw InputError("cannot write into " + dir.string());
+  files_->frames << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
+  files_->laser << "index,time_s,ranges...\n";
+  files_->frames.precision(9);
+  files_->laser.precision(5);
+}
+
+RunDirWriter::~RunDirWriter() {
+  close();
+  delete files_;
+}
+
+void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right,
+                       const LaserScan& scan) {
+  const std::string name = image_name(rec.index);
+  if (!cv::imwrite((dir_ / "left" / name).string(), left))
+    throw InputError("cannot write image into " + dir_.string());
+  if (with_right_ && !right.empty()) cv::imwrite((dir_ / "right" / name).string(), right);
+  auto& f = files_->frames;
+  f << rec.index << ',' << rec.time_s << ',' << rec.odom.x << ',' << rec.odom.y << ','
+    << rec.odom.yaw;
+  if (rec.ground_truth)
+    f << ',' << rec.ground_truth->x << ',' << rec.ground_truth->y << ',' << rec.ground_truth->yaw;
+  else
+    f << ",,,";
+  f << '\n';
+  auto& l = files_->laser;
+  l << rec.index << ',' << scan.time_s;
+  for (float r : scan.ranges) l << ',' << r;
+  l << '\n';
+  ++frames_;
+}
+
+void RunDirWriter::close() {
+  if (files_) {
+    files_->frames.flush();
+    files_->laser.flush();
+  }
+}
+
+namespace {
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+double to_double(const std::string& s, const std::string& where) {
+  try {
+    size_t n = 0;
+    double v = std::stod(s, &n);
+    return v;
+  } catch (...) {
+    throw InputError("bad number '" + s + "' in " + where);
+  }
+}
+}  // namespace
+
+RunDir::RunDir(const fs::path& dir) : dir_(dir) {
+  if (!fs::is_directory(dir)) throw InputError("run directory " + dir.string() + " does not exist");
+  calib_ = load_calibration(dir / "calibration.json");
+  std::ifstream in(dir / "frames.csv");
+  if (!in) throw InputError("missing " + (dir / "frames.csv").string());
+  std::string line;
+  std::getline(in, line);
+  int lineno = 1;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty()) continue;
+    auto c = split_csv(line);
+    const std::string where = "frames.csv line " + std::to_string(lineno);
+    if (c.size() < 5) throw InputError("too few columns in " + where);
+    FrameRecord r;
+    r.index = static_cast<int>(to_double(c[0], where));
+    r.time_s = to_double(c[1], where);
+    r.odom = {to_double(c[2], where), to_double(c[3], where), to_double(c[4], where)};
+    if (!r.odom.finite()) throw InputError("non-finite odometry pose in " + where);
+    if (c.size() >= 8 && !c[5].empty())
+      r.ground_truth = Pose2{to_double(c[5], where), to_double(c[6], where), to_double(c[7], where)};
+    frames_.push_back(r);
+  }
+  if (frames_.empty()) throw InputError("run directory " + dir.string() + " has no frames");
+  has_right_ = fs::exists(dir / "right" / image_name(frames_.front().index));
+  std::ifstream lin(dir / "laser.csv");
+  if (lin) {
+    std::getline(lin, line);
+    while (std::getline(lin, line)) {
+      if (line.empty()) continue;
+      auto c = split_csv(line);
+      LaserScan s;
+      if (c.size() >= 2) s.time_s = to_double(c[1], "laser.csv");
+      for (size_t k = 2; k < c.size(); ++k) s.ranges.push_back(static_cast<float>(to_double(c[k], "laser.csv")));
+      scans_.push_back(std::move(s));
+    }
+    if (!scans_.empty() && scans_.size() != frames_.size())
+      throw InputError("laser.csv has " + std::to_string(scans_.size()) + " scans for " +
+                       std::to_string(frames_.size()) + " frames");
+  }
+}
+
+static cv::Mat load_grey(const fs::path& p) {
+  cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
+  if (img.empty()) throw InputError("cannot read image " + p.string());
+  return img;
+}
+
+cv::Mat RunDir::left(int i) const { return load_grey(dir_ / "left" / image_name(frames_.at(i).index)); }
+cv::Mat RunDir::right(int i) const {
+  return load_grey(dir_ / "right" / image_name(frames_.at(i).index));
+}
+
+}  // namespace retrace

@@ -1,0 +1,90 @@
+#pragma once
+// The run directory: one recorded drive (simulated or real), the input of offline teach/repeat.
+// Layout (documented in docs/run-directory.md):
+//   calibration.json  camera intrinsics, stereo baseline, T_robot_camera, laser geometry
+//   frames.csv        index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw (gt_* empty when unknown)
+//   left/NNNNNN.png   rectified left images (8-bit grey or colour)
+//   right/NNNNNN.png  rectified right images (optional)
+//   laser.csv         index,time_s,range_0,...,range_{n-1} (metres; 0 = no return)
+//   summary.json      what the recorder measured
+#include "retrace/geometry/camera.hpp"
+#include "retrace/geometry/se3.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace retrace {
+
+struct LaserGeometry {
+  double angle_min = -M_PI / 2;       ///< radians, first beam, counter-clockwise positive
+  double angle_increment = M_PI / 360;  ///< radians between beams
+  int count = 361;
+  double range_min = 0.1, range_max = 10.0;
+  Pose2 T_robot_laser{0.22, 0, 0};  ///< laser pose in the robot base frame (planar)
+};
+
+struct Calibration {
+  StereoCamera stereo;
+  SE3 T_robot_camera = SE3::Identity();  ///< left camera in the robot base frame
+  LaserGeometry laser;
+};
+
+struct LaserScan {
+  double time_s = 0;
+  std::vector<float> ranges;  ///< metres; 0 or non-finite = no return
+};
+
+struct FrameRecord {
+  int index = 0;
+  double time_s = 0;
+  Pose2 odom;                     ///< T_o_r from wheel odometry
+  std::optional<Pose2> ground_truth;  ///< T_w_r, evaluation only
+};
+
+/// Writes a run directory frame by frame.
+class RunDirWriter {
+ public:
+  RunDirWriter(const std::filesystem::path& dir, const Calibration& calib, bool with_right);
+  ~RunDirWriter();
+  void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right, const LaserScan& scan);
+  void close();
+  int frames() const { return frames_; }
+
+ private:
+  std::filesystem::path dir_;
+  bool with_right_;
+  int frames_ = 0;
+  struct Files;
+  Files* files_;
+};
+
+/// Reads a run directory; images are loaded on demand.
+class RunDir {
+ public:
+  explicit RunDir(const std::filesystem::path& dir);  ///< throws InputError on bad layout
+  const Calibration& calibration() const { return calib_; }
+  const std::vector<FrameRecord>& frames() const { return frames_; }
+  bool has_right() const { return has_right_; }
+  bool has_laser() const { return !scans_.empty(); }
+  cv::Mat left(int i) const;   ///< 8-bit grey; throws InputError when unreadable
+  cv::Mat right(int i) const;  ///< 8-bit grey; throws InputError when unreadable
+  const LaserScan& laser(int i) const { return scans_.at(i); }
+  const std::filesystem::path& path() const { return dir_; }
+
+ private:
+  std::filesystem::path dir_;
+  Calibration calib_;
+  std::vector<FrameRecord> frames_;
+  std::vector<LaserScan> scans_;
+  bool has_right_ = false;
+};
+
+void save_calibration(const std::filesystem::path& file, const Calibration& c);
+Calibration load_calibration(const std::filesystem::path& file);
+std::string image_name(int index);
+
+}  // namespace retrace

@@ -1,0 +1,168 @@
+#include "sim/builtin_scenarios.hpp"
+
+namespace retrace::sim {
+namespace {
+
+// Office: a loop of 3 m wide corridors around an inner room; the route runs along three sides
+// (straight sections and two left turns, 29 m).
+const char* kOffice = R"(
+name: office
+description: Office floor, corridors around an inner room, 29 m route with two turns.
+seed: 11
+walls:
+  - {a: [-2, -1.5], b: [12.5, -1.5]}
+  - {a: [12.5, -1.5], b: [12.5, 9.5]}
+  - {a: [12.5, 9.5], b: [-2, 9.5]}
+  - {a: [-2, 9.5], b: [-2, -1.5]}
+  - {a: [1.5, 1.5], b: [5, 1.5]}
+  - {a: [6, 1.5], b: [9.5, 1.5]}
+  - {a: [9.5, 1.5], b: [9.5, 6.5]}
+  - {a: [9.5, 6.5], b: [1.5, 6.5]}
+  - {a: [1.5, 6.5], b: [1.5, 1.5]}
+boxes:
+  - {name: desk1, center: [3, -1.1], size: [1.4, 0.7, 0.75]}
+  - {name: cabinet1, center: [7.5, -1.25], size: [0.9, 0.45, 1.8], style: metal}
+  - {name: shelf1, center: [12.25, 2.5], size: [0.45, 1.2, 1.9]}
+  - {name: desk2, center: [12.1, 5.5], size: [0.7, 1.4, 0.75]}
+  - {name: cabinet2, center: [8, 9.25], size: [1.0, 0.45, 1.8], style: metal}
+  - {name: desk3, center: [4, 9.1], size: [1.4, 0.7, 0.75]}
+  - {name: crate1, center: [-1.5, -1.0], size: [0.5, 0.5, 1.0], style: metal}
+  - {name: crate2, center: [9.8, 5.6], size: [0.5, 0.7, 1.0]}
+pillars:
+  - {name: pillar1, center: [6.5, 1.2], radius: 0.18}
+  - {name: pillar2, center: [12.2, -1.2], radius: 0.2}
+  - {name: pillar3, center: [3.5, 6.85], radius: 0.18}
+posters:
+  - {name: poster1, center: [1, -1.5], facing_deg: 90, seed: 1}
+  - {name: poster2, center: [5, -1.5], facing_deg: 90, seed: 2}
+  - {name: poster3, center: [9.8, -1.5], facing_deg: 90, seed: 3}
+  - {name: poster4, center: [3, 1.5], facing_deg: -90, seed: 4}
+  - {name: poster5, center: [8, 1.5], facing_deg: -90, seed: 5}
+  - {name: poster6, center: [12.5, 1], facing_deg: 180, seed: 6}
+  - {name: poster7, center: [12.5, 4], facing_deg: 180, seed: 7}
+  - {name: poster8, center: [12.5, 7.5], facing_deg: 180, seed: 8}
+  - {name: poster9, center: [9.5, 2.8], facing_deg: 0, seed: 9}
+  - {name: poster10, center: [10, 9.5], facing_deg: -90, seed: 10}
+  - {name: poster11, center: [6, 9.5], facing_deg: -90, seed: 11}
+  - {name: poster12, center: [2, 9.5], facing_deg: -90, seed: 12}
+  - {name: poster13, center: [8, 6.5], facing_deg: 90, seed: 13}
+  - {name: poster14, center: [5, 6.5], facing_deg: 90, seed: 14}
+  - {name: poster15, center: [-2, 8], facing_deg: 0, seed: 15}
+  - {name: poster16, center: [-2, 0], facing_deg: 0, seed: 16}
+lights:
+  - {pos: [0, 0, 2.4]}
+  - {pos: [5, 0, 2.4]}
+  - {pos: [10, 0, 2.4]}
+  - {pos: [11, 4, 2.4]}
+  - {pos: [11, 8, 2.4]}
+  - {pos: [6, 8, 2.4]}
+  - {pos: [1, 8, 2.4]}
+teach:
+  route: [[0, 0], [11, 0], [11, 8], [1, 8]]
+  speed: 0.3
+repeat:
+  start_offset: [0.0, 0.15, 5]
+  seed: 1
+)";
+
+const char* kOfficeObstacle = R"(
+extends: office
+name: office-obstacle
+description: Office with a box on the taught route half-way, in the second corridor.
+repeat:
+  obstacles:
+    - {name: obstacle, at_route: 0.5, size: [0.6, 0.6, 0.9], style: crate}
+)";
+
+const char* kOfficeChanged = R"(
+extends: office
+name: office-changed
+description: Office days later; dimmer light, posters changed or gone, furniture moved, a person walking.
+repeat:
+  light_scale: 0.65
+  swapped: [poster2, poster6, poster10, poster13]
+  removed: [poster4, poster11, cabinet1]
+  moved:
+    - {name: desk3, center: [5.2, 9.1]}
+    - {name: crate2, center: [9.8, 4.6]}
+  movers:
+    - {name: person, size: [0.4, 0.4, 1.7], from: [3, 9.05], to: [9, 9.05], speed: 0.4}
+)";
+
+// Corridor: long, strongly curved, texture-poor; identical doors and two alternating poster
+// pictures make places look alike.
+const char* kCorridor = R"(
+name: corridor
+description: Texture-poor, strongly curved corridor, 38 m, repeated doors and posters.
+seed: 23
+corridor:
+  start: [0, 0, 0]
+  width: 2.6
+  style: plain
+  segments:
+    - {straight: 4}
+    - {arc_deg: 90, radius: 4}
+    - {straight: 4}
+    - {arc_deg: -120, radius: 4.5}
+    - {straight: 4}
+    - {arc_deg: 75, radius: 4}
+    - {straight: 5}
+  door_every: 5
+  poster_every: 7
+  poster_variants: 2
+  light_every: 4
+teach:
+  speed: 0.3
+repeat:
+  start_offset: [0.0, 0.1, 4]
+  seed: 1
+)";
+
+const char* kCorridorObstacle = R"(
+extends: corridor
+name: corridor-obstacle
+description: The corridor with a box on the taught route half-way, inside the long right turn.
+repeat:
+  obstacles:
+    - {name: obstacle, at_route: 0.5, size: [0.5, 0.5, 0.9], style: crate}
+)";
+
+// A short straight run for tests: quick to teach and repeat.
+const char* kHallway = R"(
+name: hallway
+description: Short straight hallway (8 m) with posters, for tests and quick trials.
+seed: 5
+walls:
+  - {a: [-1.5, -1.5], b: [10, -1.5]}
+  - {a: [10, -1.5], b: [10, 1.5]}
+  - {a: [10, 1.5], b: [-1.5, 1.5]}
+  - {a: [-1.5, 1.5], b: [-1.5, -1.5]}
+boxes:
+  - {name: desk1, center: [4, -1.1], size: [1.2, 0.6, 0.75]}
+posters:
+  - {name: poster1, center: [2, 1.5], facing_deg: -90, seed: 21}
+  - {name: poster2, center: [6, -1.5], facing_deg: 90, seed: 22}
+  - {name: poster3, center: [10, 0], facing_deg: 180, seed: 23}
+lights:
+  - {pos: [1, 0, 2.4]}
+  - {pos: [6, 0, 2.4]}
+teach:
+  route: [[0, 0], [8, 0]]
+repeat:
+  start_offset: [0.0, 0.1, 3]
+)";
+
+}  // namespace
+
+const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts() {
+  static const std::vector<std::pair<std::string, std::string>> texts{
+      {"office", kOffice},
+      {"office-obstacle", kOfficeObstacle},
+      {"office-changed", kOfficeChanged},
+      {"corridor", kCorridor},
+      {"corridor-obstacle", kCorridorObstacle},
+      {"hallway", kHallway}};
+  return texts;
+}
+
+}  // namespace retrace::sim

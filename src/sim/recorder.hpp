@@ -1,0 +1,34 @@
+#pragma once
+// `retrace sim record`: drives the teach route with the scripted operator and writes a run directory.
+#include "retrace/io/canvas.hpp"
+#include "sim/operator.hpp"
+#include "sim/simulator.hpp"
+
+#include <filesystem>
+#include <functional>
+
+namespace retrace::sim {
+
+struct RecordSummary {
+  int frames = 0;
+  double distance_m = 0;
+  double duration_s = 0;
+  double odometry_drift_percent = 0;
+  int collisions = 0;
+  double wall_seconds = 0;
+  double sim_seconds_per_wall_second = 0;
+  bool reached_end = false;
+};
+
+using Progress = std::function<void(double fraction, const std::string& status)>;
+
+/// Records the teach drive of `scenario` into `out` (run directory + summary.json + plot.png).
+RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
+                               const std::filesystem::path& out, bool with_right = true,
+                               const Progress& progress = {});
+
+/// Draws the scenario's walls, furniture and (repeat-phase) obstacles onto a canvas.
+void draw_world(retrace::TopDownCanvas& canvas, const Scenario& s, bool repeat_phase);
+std::vector<Vec2> world_outline_points(const Scenario& s);
+
+}  // namespace retrace::sim

@@ -1,0 +1,329 @@
+#include "sim/scenario.hpp"
+
+#include "retrace/common/config.hpp"
+#include "sim/builtin_scenarios.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace retrace::sim {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Ctx {
+  std::string where;
+  [[noreturn]] void fail(const std::string& what) const { throw InputError(where + ": " + what); }
+};
+
+Vec2 vec2(const YAML::Node& n, const Ctx& c, const char* key) {
+  if (!n || !n.IsSequence() || n.size() != 2) c.fail(std::string("'") + key + "' must be [x, y]");
+  return {n[0].as<double>(), n[1].as<double>()};
+}
+Vec3 vec3(const YAML::Node& n, const Ctx& c, const char* key) {
+  if (!n || !n.IsSequence() || n.size() != 3) c.fail(std::string("'") + key + "' must be [a, b, c]");
+  return {n[0].as<double>(), n[1].as<double>(), n[2].as<double>()};
+}
+template <class T>
+T get(const YAML::Node& n, const char* key, T def) {
+  return n[key] ? n[key].as<T>() : def;
+}
+
+Vec2 point_along(const std::vector<Vec2>& route, double fraction) {
+  double total = 0;
+  for (size_t i = 1; i < route.size(); ++i) total += (route[i] - route[i - 1]).norm();
+  double want = std::clamp(fraction, 0.0, 1.0) * total;
+  for (size_t i = 1; i < route.size(); ++i) {
+    const double seg = (route[i] - route[i - 1]).norm();
+    if (want <= seg && seg > 0) return route[i - 1] + (route[i] - route[i - 1]) * (want / seg);
+    want -= seg;
+  }
+  return route.empty() ? Vec2::Zero() : route.back();
+}
+
+Box parse_box(const YAML::Node& n, const Ctx& c, const std::string& default_name,
+              const std::vector<Vec2>* route = nullptr) {
+  Box b;
+  b.name = get<std::string>(n, "name", default_name);
+  if (n["at_route"] && route && route->size() >= 2)
+    b.center = point_along(*route, n["at_route"].as<double>());
+  else
+    b.center = vec2(n["center"], c, "center");
+  b.yaw = get<double>(n, "yaw_deg", 0) * kDeg;
+  if (n["size"]) b.size = vec3(n["size"], c, "size");
+  b.style = get<std::string>(n, "style", b.style);
+  if ((b.size.array() <= 0).any()) c.fail("box '" + b.name + "' needs a positive size");
+  return b;
+}
+
+Mover parse_mover(const YAML::Node& n, const Ctx& c, int i) {
+  Mover m;
+  m.name = get<std::string>(n, "name", "mover" + std::to_string(i));
+  if (n["size"]) m.size = vec3(n["size"], c, "size");
+  m.from = vec2(n["from"], c, "from");
+  m.to = vec2(n["to"], c, "to");
+  m.speed = get<double>(n, "speed", m.speed);
+  return m;
+}
+
+/// Walls, route, doors, posters and lights along a centreline of straight and arc segments.
+void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
+  Vec3 start = n["start"] ? vec3(n["start"], c, "start") : Vec3(0, 0, 0);
+  const double width = get<double>(n, "width", 2.4);
+  const std::string style = get<std::string>(n, "style", "plain");
+  const double door_every = get<double>(n, "door_every", 0);
+  const double poster_every = get<double>(n, "poster_every", 0);
+  const double light_every = get<double>(n, "light_every", 4);
+  const int poster_seeds = get<int>(n, "poster_variants", 2);
+  if (!n["segments"] || !n["segments"].IsSequence()) c.fail("corridor needs 'segments'");
+  // Sample the centreline every `step` metres.
+  const double step = 0.5;
+  std::vector<Pose2> line{{start.x(), start.y(), start.z() * kDeg}};
+  for (const auto& seg : n["segments"]) {
+    double len = 0, curvature = 0;
+    if (seg["straight"]) {
+      len = seg["straight"].as<double>();
+    } else if (seg["arc_deg"]) {
+      const double r = get<double>(seg, "radius", 4.0);
+      const double ang = seg["arc_deg"].as<double>() * kDeg;
+      if (r < width) c.fail("corridor arc radius must exceed the width");
+      len = std::abs(ang) * r;
+      curvature = (ang > 0 ? 1.0 : -1.0) / r;
+    } else {
+      c.fail("corridor segment needs 'straight' or 'arc_deg'");
+    }
+    const int k = std::max(1, static_cast<int>(std::ceil(len / step)));
+    for (int i = 0; i < k; ++i) {
+      Pose2 p = line.back();
+      const double ds = len / k;
+      const double mid = p.yaw + 0.5 * curvature * ds;
+      line.push_back({p.x + ds * std::cos(mid), p.y + ds * std::sin(mid), p.yaw + curvature * ds});
+    }
+  }
+  // Walls: one box per centreline step and side, slightly overlapping to stay closed.
+  const double h = width / 2;
+  auto side_point = [&](const Pose2& p, double off) {
+    return Vec2(p.x - off * std::sin(p.yaw), p.y + off * std::cos(p.yaw));
+  };
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    for (double side : {1.0, -1.0}) {
+      Wall w;
+      Vec2 a = side_point(line[i], side * (h + 0.06)), b = side_point(line[i + 1], side * (h + 0.06));
+      Vec2 d = (b - a).normalized() * 0.04;
+      w.a = a - d;
+      w.b = b + d;
+      w.style = style;
+      w.texture = 0;  // one shared texture: texture-poor and repetitive on purpose
+      s.walls.push_back(w);
+    }
+  }
+  // End caps.
+  for (size_t idx : {size_t{0}, line.size() - 1}) {
+    const Pose2& p = line[idx];
+    const double back = idx == 0 ? -1.0 : 1.0;
+    Pose2 q{p.x + back * 0.8 * std::cos(p.yaw), p.y + back * 0.8 * std::sin(p.yaw), p.yaw};
+    Wall w;
+    w.a = side_point(q, h + 0.12);
+    w.b = side_point(q, -h - 0.12);
+    w.style = style;
+    w.texture = 0;
+    s.walls.push_back(w);
+    for (double side : {1.0, -1.0}) {
+      Wall e;
+      e.a = side_point(p, side * (h + 0.06));
+      e.b = side_point(q, side * (h + 0.06));
+      e.style = style;
+      e.texture = 0;
+      s.walls.push_back(e);
+    }
+  }
+  // Route and furniture along it.
+  double dist = 0;
+  int door = 0, poster = 0, light = 0;
+  for (size_t i = 0; i < line.size(); ++i) {
+    if (i > 0) dist += std::hypot(line[i].x - line[i - 1].x, line[i].y - line[i - 1].y);
+    if (i % 2 == 0 || i + 1 == line.size()) s.teach_route.emplace_back(line[i].x, line[i].y);
+    const Pose2& p = line[i];
+    if (door_every > 0 && dist >= (door + 1) * door_every && i + 2 < line.size()) {
+      ++door;
+      const double side = door % 2 ? 1.0 : -1.0;
+      Box frame;  // identical door panels: the corridor's visual aliasing
+      frame.name = "door" + std::to_string(door);
+      frame.center = side_point(p, side * (h + 0.02));
+      frame.yaw = p.yaw;
+      frame.size = Vec3(0.9, 0.05, 2.1);
+      frame.style = "door";
+      s.boxes.push_back(frame);
+    }
+    if (poster_every > 0 && dist >= (poster + 0.5) * poster_every && i + 2 < line.size()) {
+      ++poster;
+      const double side = poster % 2 ? -1.0 : 1.0;
+      Poster ps;
+      ps.name = "poster" + std::to_string(poster);
+      ps.center = side_point(p, side * h);
+      ps.facing = p.yaw - side * M_PI / 2;
+      ps.seed = 100 + poster % std::max(1, poster_seeds);
+      s.posters.push_back(ps);
+    }
+    if (light_every > 0 && dist >= light * light_every) {
+      ++light;
+      s.lights.push_back({Vec3(p.x, p.y, 2.4), 0.35});
+    }
+  }
+}
+
+void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
+  if (!root.IsMap()) c.fail("a scenario must be a YAML map");
+  static const std::vector<std::string> known{"name",    "description", "extends", "seed",  "floor",
+                                              "walls",   "boxes",       "pillars", "posters", "lights",
+                                              "corridor", "teach",      "repeat"};
+  for (const auto& kv : root) {
+    const auto key = kv.first.as<std::string>();
+    if (std::find(known.begin(), known.end(), key) == known.end()) c.fail("unknown key '" + key + "'");
+  }
+  s.name = get<std::string>(root, "name", s.name);
+  s.description = get<std::string>(root, "description", s.description);
+  s.seed = get<uint64_t>(root, "seed", s.seed);
+  s.floor_style = get<std::string>(root, "floor", s.floor_style);
+  for (const auto& w : root["walls"]) {
+    Wall wall;
+    wall.a = vec2(w["a"], c, "a");
+    wall.b = vec2(w["b"], c, "b");
+    wall.thickness = get<double>(w, "thickness", wall.thickness);
+    wall.height = get<double>(w, "height", wall.height);
+    wall.style = get<std::string>(w, "style", wall.style);
+    wall.texture = get<int>(w, "texture", wall.texture);
+    if ((wall.a - wall.b).norm() < 1e-3) c.fail("a wall needs two distinct end points");
+    s.walls.push_back(wall);
+  }
+  for (const auto& b : root["boxes"]) s.boxes.push_back(parse_box(b, c, "box" + std::to_string(s.boxes.size())));
+  for (const auto& p : root["pillars"]) {
+    Pillar pl;
+    pl.name = get<std::string>(p, "name", "pillar" + std::to_string(s.pillars.size()));
+    pl.center = vec2(p["center"], c, "center");
+    pl.radius = get<double>(p, "radius", pl.radius);
+    pl.height = get<double>(p, "height", pl.height);
+    s.pillars.push_back(pl);
+  }
+  for (const auto& p : root["posters"]) {
+    Poster ps;
+    ps.name = get<std::string>(p, "name", "poster" + std::to_string(s.posters.size()));
+    ps.center = vec2(p["center"], c, "center");
+    ps.facing = get<double>(p, "facing_deg", 0) * kDeg;
+    ps.width = get<double>(p, "width", ps.width);
+    ps.height = get<double>(p, "height", ps.height);
+    ps.z = get<double>(p, "z", ps.z);
+    ps.seed = get<int>(p, "seed", static_cast<int>(s.posters.size()) + 1);
+    s.posters.push_back(ps);
+  }
+  for (const auto& l : root["lights"]) {
+    Light light;
+    light.pos = vec3(l["pos"], c, "pos");
+    light.intensity = get<double>(l, "intensity", light.intensity);
+    s.lights.push_back(light);
+  }
+  if (root["corridor"]) generate_corridor(root["corridor"], s, c);
+  if (const auto t = root["teach"]) {
+    if (t["route"]) {
+      s.teach_route.clear();
+      for (const auto& p : t["route"]) s.teach_route.push_back(vec2(p, c, "route"));
+    }
+    s.teach_speed = get<double>(t, "speed", s.teach_speed);
+  }
+  if (const auto r = root["repeat"]) {
+    auto& rc = s.repeat;
+    if (r["start_offset"]) {
+      Vec3 o = vec3(r["start_offset"], c, "start_offset");
+      rc.start_offset = {o.x(), o.y(), o.z() * kDeg};
+    }
+    rc.odometry_noise = get<double>(r, "odometry_noise", rc.odometry_noise);
+    rc.seed = get<uint64_t>(r, "seed", rc.seed);
+    for (const auto& b : r["obstacles"])
+      rc.obstacles.push_back(
+          parse_box(b, c, "obstacle" + std::to_string(rc.obstacles.size()), &s.teach_route));
+    for (const auto& m : r["moved"]) {
+      MovedObject mo;
+      mo.name = get<std::string>(m, "name", "");
+      mo.center = vec2(m["center"], c, "center");
+      mo.yaw = get<double>(m, "yaw_deg", 0) * kDeg;
+      rc.moved.push_back(mo);
+    }
+    for (const auto& n : r["removed"]) rc.removed.push_back(n.as<std::string>());
+    for (const auto& n : r["swapped"]) rc.swapped.push_back(n.as<std::string>());
+    rc.light_scale = get<double>(r, "light_scale", rc.light_scale);
+    for (const auto& m : r["movers"]) rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
+  }
+}
+
+void validate(const Scenario& s, const Ctx& c) {
+  if (s.teach_route.size() < 2) c.fail("the teach route needs at least two waypoints");
+  if (!(s.teach_speed > 0 && s.teach_speed < 2)) c.fail("teach speed must be in (0, 2) m/s");
+  for (const auto& m : s.repeat.moved) {
+    bool found = false;
+    for (const auto& b : s.boxes) found |= b.name == m.name;
+    if (!found) c.fail("'moved' names unknown box '" + m.name + "'");
+  }
+  if (!(s.repeat.odometry_noise >= 0)) c.fail("odometry_noise must be >= 0");
+}
+
+}  // namespace
+
+double Scenario::route_length() const {
+  double d = 0;
+  for (size_t i = 1; i < teach_route.size(); ++i) d += (teach_route[i] - teach_route[i - 1]).norm();
+  return d;
+}
+
+Pose2 Scenario::start_pose() const {
+  const Vec2 d = teach_route.at(1) - teach_route.at(0);
+  return {teach_route[0].x(), teach_route[0].y(), std::atan2(d.y(), d.x())};
+}
+
+std::vector<std::string> builtin_scenarios() {
+  std::vector<std::string> names;
+  for (const auto& [name, text] : builtin_scenario_texts()) names.push_back(name);
+  return names;
+}
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& context) {
+  Ctx c{context};
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    c.fail(std::string("not valid YAML: ") + e.what());
+  }
+  Scenario s;
+  try {
+    if (root.IsMap() && root["extends"]) s = load_scenario(root["extends"].as<std::string>());
+    parse_into(root, s, c);
+  } catch (const YAML::Exception& e) {
+    c.fail(std::string("bad value: ") + e.what());
+  }
+  if (s.name.empty()) s.name = std::filesystem::path(context).stem().string();
+  validate(s, c);
+  return s;
+}
+
+Scenario load_scenario(const std::string& name_or_path) {
+  for (const auto& [name, text] : builtin_scenario_texts())
+    if (name == name_or_path) return parse_scenario(text, "built-in scenario '" + name + "'");
+  if (!std::filesystem::exists(name_or_path)) {
+    std::string names;
+    for (const auto& n : builtin_scenarios()) names += (names.empty() ? "" : ", ") + n;
+    throw InputError("unknown scenario '" + name_or_path + "': not a built-in (" + names +
+                     ") and no such file");
+  }
+  std::ifstream in(name_or_path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_scenario(ss.str(), name_or_path);
+}
+
+}  // namespace retrace::sim

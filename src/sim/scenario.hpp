@@ -1,0 +1,103 @@
+#pragma once
+// Scenario description: the world, the teach route and the repeat-time changes.
+// Built-in scenarios are YAML texts compiled in; user scenarios are YAML files of the same format
+// (docs/scenarios.md).
+#include "retrace/geometry/se3.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace retrace::sim {
+
+struct Wall {
+  Vec2 a{0, 0}, b{1, 0};
+  double thickness = 0.12;
+  double height = 2.6;
+  std::string style = "office";  ///< texture style: office, plain, concrete
+  int texture = -1;              ///< texture variant; -1 = unique per wall (from the seed)
+};
+
+struct Box {
+  std::string name;
+  Vec2 center{0, 0};
+  double yaw = 0;             ///< radians
+  Vec3 size{0.8, 0.5, 0.75};  ///< full extents in metres
+  std::string style = "wood";
+};
+
+struct Pillar {
+  std::string name;
+  Vec2 center{0, 0};
+  double radius = 0.2;
+  double height = 2.6;
+};
+
+struct Poster {
+  std::string name;
+  Vec2 center{0, 0};  ///< on the wall surface
+  double facing = 0;  ///< radians: direction the poster faces
+  double width = 0.8, height = 0.6, z = 1.4;
+  int seed = 0;  ///< picture; same seed = same picture (visual aliasing)
+};
+
+struct Light {
+  Vec3 pos{0, 0, 2.4};
+  double intensity = 0.5;
+};
+
+struct Mover {
+  std::string name;
+  Vec3 size{0.4, 0.4, 1.7};
+  Vec2 from{0, 0}, to{1, 0};
+  double speed = 0.4;  ///< m/s, back and forth
+};
+
+struct MovedObject {
+  std::string name;
+  Vec2 center{0, 0};
+  double yaw = 0;
+};
+
+/// What is different when the robot repeats the route.
+struct RepeatChanges {
+  Pose2 start_offset;           ///< applied to the teach start pose, in its frame
+  double odometry_noise = 1.0;  ///< scale of the odometry noise model
+  uint64_t seed = 1;
+  std::vector<Box> obstacles;
+  std::vector<MovedObject> moved;
+  std::vector<std::string> removed;  ///< names of boxes, pillars or posters
+  std::vector<std::string> swapped;  ///< posters whose picture changes
+  double light_scale = 1.0;
+  std::vector<Mover> movers;
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  uint64_t seed = 1;
+  std::string floor_style = "floor";
+  std::vector<Wall> walls;
+  std::vector<Box> boxes;
+  std::vector<Pillar> pillars;
+  std::vector<Poster> posters;
+  std::vector<Light> lights;
+  std::vector<Vec2> teach_route;  ///< waypoints, the first is the start
+  double teach_speed = 0.3;
+  RepeatChanges repeat;
+
+  double route_length() const;
+  /// Start pose: first waypoint, facing the second.
+  Pose2 start_pose() const;
+};
+
+/// Names of the built-in scenarios.
+std::vector<std::string> builtin_scenarios();
+
+/// A built-in scenario by name, or a YAML scenario file. Throws InputError with context.
+Scenario load_scenario(const std::string& name_or_path);
+
+/// Parse a scenario from YAML text (`context` names it in errors).
+Scenario parse_scenario(const std::string& yaml_text, const std::string& context);
+
+}  // namespace retrace::sim

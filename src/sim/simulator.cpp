@@ -1,0 +1,206 @@
+#include "sim/simulator.hpp"
+
+#include "sim/renderer.hpp"
+
+#include <mujoco/mujoco.h>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstring>
+
+namespace retrace::sim {
+
+Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg, uint64_t seed)
+    : scenario_(scenario), phase_(phase), cfg_(cfg), rng_(seed) {
+  robot_.fovy_deg = 55;
+  start_ = scenario.start_pose();
+  if (phase == Phase::Repeat) {
+    const SE3 T = start_.to_se3() * scenario.repeat.start_offset.to_se3();
+    start_ = Pose2::from_se3(T);
+  }
+  WorldOptions wo;
+  wo.image_width = cfg.width;
+  wo.image_height = cfg.height;
+  const WorldModel world = build_world(scenario, phase, robot_, wo, start_);
+
+  mjVFS vfs;
+  mj_defaultVFS(&vfs);
+  auto add_file = [&](const std::string& name, const void* data, size_t size) {
+    if (mj_makeEmptyFileVFS(&vfs, name.c_str(), static_cast<int>(size)) != 0)
+      throw InputError("simulator: cannot add " + name + " to the virtual file system");
+    const int i = mj_findFileVFS(&vfs, name.c_str());
+    std::memcpy(vfs.filedata[i], data, size);
+  };
+  add_file("world.xml", world.xml.data(), world.xml.size());
+  for (const auto& [name, bytes] : world.files) add_file(name, bytes.data(), bytes.size());
+  char error[1024] = {0};
+  model_ = mj_loadXML("world.xml", &vfs, error, sizeof error);
+  mj_deleteVFS(&vfs);
+  if (!model_) throw InputError(std::string("simulator: cannot build the world: ") + error);
+  data_ = mj_makeData(model_);
+
+  robot_body_ = mj_name2id(model_, mjOBJ_BODY, "robot");
+  laser_site_ = mj_name2id(model_, mjOBJ_SITE, "laser");
+  cam_left_ = mj_name2id(model_, mjOBJ_CAMERA, "cam_left");
+  cam_right_ = mj_name2id(model_, mjOBJ_CAMERA, "cam_right");
+  floor_geom_ = mj_name2id(model_, mjOBJ_GEOM, "floor");
+  qvel_left_ = model_->jnt_dofadr[mj_name2id(model_, mjOBJ_JOINT, "wheel_left")];
+  qvel_right_ = model_->jnt_dofadr[mj_name2id(model_, mjOBJ_JOINT, "wheel_right")];
+  if (phase == Phase::Repeat)
+    for (const auto& m : scenario.repeat.movers)
+      mover_mocap_.push_back(model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, ("mover_" + m.name).c_str())]);
+
+  // Per-run odometry errors: a real robot's wheels are never exactly the nominal size.
+  const double k = phase == Phase::Repeat ? scenario.repeat.odometry_noise : 1.0;
+  std::normal_distribution<double> n01(0, 1);
+  const double common = 1 + k * cfg.odom_scale_sigma * n01(rng_);
+  const double diff = k * cfg.odom_diff_sigma * n01(rng_);
+  scale_left_ = common * (1 - diff / 2);
+  scale_right_ = common * (1 + diff / 2);
+  baseline_scale_ = 1 + k * cfg.odom_baseline_sigma * n01(rng_);
+  white_ = k * cfg.odom_white_sigma;
+
+  mj_forward(model_, data_);
+  last_gt_ = ground_truth();
+}
+
+Simulator::~Simulator() {
+  renderer_.reset();
+  if (data_) mj_deleteData(data_);
+  if (model_) mj_deleteModel(model_);
+}
+
+void Simulator::set_command(double v, double omega) {
+  cmd_v_ = std::isfinite(v) ? v : 0.0;
+  cmd_w_ = std::isfinite(omega) ? omega : 0.0;
+}
+
+double Simulator::time() const { return data_->time; }
+
+Pose2 Simulator::ground_truth() const {
+  const double* p = data_->xpos + 3 * robot_body_;
+  const double* R = data_->xmat + 9 * robot_body_;
+  return {p[0], p[1], std::atan2(R[3], R[0])};
+}
+
+void Simulator::step(double seconds) {
+  const int n = std::max(1, static_cast<int>(std::lround(seconds / model_->opt.timestep)));
+  for (int i = 0; i < n; ++i) physics_step();
+}
+
+void Simulator::physics_step() {
+  const double dt = model_->opt.timestep;
+  // Rate limits: the drive cannot change speed instantly (and wheels would slip if it did).
+  applied_v_ += std::clamp(cmd_v_ - applied_v_, -cfg_.max_accel * dt, cfg_.max_accel * dt);
+  applied_w_ += std::clamp(cmd_w_ - applied_w_, -cfg_.max_angular_accel * dt, cfg_.max_angular_accel * dt);
+  const double r = robot_.wheel_radius, b = robot_.wheel_separation;
+  data_->ctrl[act_left_] = (applied_v_ - applied_w_ * b / 2) / r;
+  data_->ctrl[act_right_] = (applied_v_ + applied_w_ * b / 2) / r;
+  update_movers();
+  mj_step(model_, data_);
+  integrate_odometry(dt);
+  update_contacts();
+  const Pose2 gt = ground_truth();
+  distance_ += std::hypot(gt.x - last_gt_.x, gt.y - last_gt_.y);
+  last_gt_ = gt;
+}
+
+void Simulator::integrate_odometry(double dt) {
+  std::normal_distribution<double> n01(0, 1);
+  const double wl = data_->qvel[qvel_left_] * scale_left_ * (1 + white_ * n01(rng_));
+  const double wr = data_->qvel[qvel_right_] * scale_right_ * (1 + white_ * n01(rng_));
+  const double r = robot_.wheel_radius, b = robot_.wheel_separation * baseline_scale_;
+  const double v = r * (wl + wr) / 2, w = r * (wr - wl) / b;
+  const double mid = odom_.yaw + 0.5 * w * dt;
+  odom_.x += v * dt * std::cos(mid);
+  odom_.y += v * dt * std::sin(mid);
+  odom_.yaw = wrap_angle(odom_.yaw + w * dt);
+}
+
+void Simulator::update_contacts() {
+  bool touching = false;
+  for (int i = 0; i < data_->ncon; ++i) {
+    const mjContact& c = data_->contact[i];
+    const int b1 = model_->body_rootid[model_->geom_bodyid[c.geom1]];
+    const int b2 = model_->body_rootid[model_->geom_bodyid[c.geom2]];
+    const bool r1 = b1 == robot_body_, r2 = b2 == robot_body_;
+    if (r1 == r2) continue;
+    const int other = r1 ? c.geom2 : c.geom1;
+    if (other == floor_geom_) continue;
+    touching = true;
+  }
+  if (touching && !in_contact_) ++collisions_;
+  in_contact_ = touching;
+}
+
+void Simulator::update_movers() {
+  for (size_t i = 0; i < mover_mocap_.size(); ++i) {
+    const Mover& m = scenario_.repeat.movers[i];
+    const double len = (m.to - m.from).norm();
+    if (len < 1e-6 || mover_mocap_[i] < 0) continue;
+    const double s = std::fmod(data_->time * m.speed, 2 * len);
+    const double u = (s < len ? s : 2 * len - s) / len;
+    const Vec2 p = m.from + (m.to - m.from) * u;
+    data_->mocap_pos[3 * mover_mocap_[i] + 0] = p.x();
+    data_->mocap_pos[3 * mover_mocap_[i] + 1] = p.y();
+  }
+}
+
+StereoImages Simulator::render(bool right, bool depth) {
+  if (!renderer_) renderer_ = std::make_unique<Renderer>(model_, cfg_.width, cfg_.height);
+  StereoImages out;
+  out.left_colour = renderer_->render(model_, data_, cam_left_, depth ? &out.depth : nullptr);
+  cv::cvtColor(out.left_colour, out.left, cv::COLOR_BGR2GRAY);
+  if (right) {
+    cv::Mat rc = renderer_->render(model_, data_, cam_right_);
+    cv::cvtColor(rc, out.right, cv::COLOR_BGR2GRAY);
+  }
+  return out;
+}
+
+LaserScan Simulator::laser() {
+  LaserScan scan;
+  scan.time_s = data_->time;
+  const Calibration c = calibration();
+  const double* p = data_->site_xpos + 3 * laser_site_;
+  const double yaw = ground_truth().yaw;
+  std::normal_distribution<double> noise(0, cfg_.laser_noise_m);
+  scan.ranges.resize(c.laser.count);
+  for (int i = 0; i < c.laser.count; ++i) {
+    const double a = yaw + c.laser.angle_min + i * c.laser.angle_increment;
+    const mjtNum dir[3] = {std::cos(a), std::sin(a), 0};
+    int geom = -1;
+    const mjtNum d = mj_ray(model_, data_, p, dir, nullptr, 1, robot_body_, &geom);
+    float r = 0;
+    if (d >= c.laser.range_min && d <= c.laser.range_max)
+      r = static_cast<float>(std::max(c.laser.range_min, d + noise(rng_)));
+    scan.ranges[i] = r;
+  }
+  return scan;
+}
+
+Calibration Simulator::calibration() const {
+  Calibration c;
+  auto& cam = c.stereo.left;
+  cam.width = cfg_.width;
+  cam.height = cfg_.height;
+  cam.fy = cfg_.height / 2.0 / std::tan(robot_.fovy_deg * M_PI / 360.0);
+  cam.fx = cam.fy;
+  // OpenGL's principal point is the image centre; OpenCV puts pixel centres on integers.
+  cam.cx = cfg_.width / 2.0 - 0.5;
+  cam.cy = cfg_.height / 2.0 - 0.5;
+  c.stereo.baseline = robot_.baseline;
+  // Camera axes in the robot frame: x_c = -y_r, y_c = -z_r, z_c = x_r.
+  Mat3 R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  c.T_robot_camera.linear() = R;
+  c.T_robot_camera.translation() = Vec3(robot_.camera_x, robot_.baseline / 2, robot_.camera_z);
+  c.laser.count = static_cast<int>(std::lround(cfg_.laser_fov_deg / cfg_.laser_resolution_deg)) + 1;
+  c.laser.angle_increment = cfg_.laser_resolution_deg * M_PI / 180;
+  c.laser.angle_min = -cfg_.laser_fov_deg * M_PI / 360;
+  c.laser.range_max = cfg_.laser_range_max;
+  c.laser.T_robot_laser = {robot_.laser_x, 0, 0};
+  return c;
+}
+
+}  // namespace retrace::sim

@@ -1,0 +1,16 @@
+include(GoogleTest)
+file(GLOB RETRACE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+if(NOT RETRACE_BUILD_SIM)
+  list(FILTER RETRACE_TEST_SOURCES EXCLUDE REGEX "test_sim_.*")
+endif()
+add_executable(retrace_tests ${RETRACE_TEST_SOURCES})
+target_link_libraries(retrace_tests PRIVATE retrace_core GTest::gtest_main)
+if(RETRACE_BUILD_SIM)
+  target_link_libraries(retrace_tests PRIVATE retrace_sim)
+endif()
+# Real camera data lives beside the repository when present; tests skip cleanly without it.
+get_filename_component(RETRACE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+target_compile_definitions(retrace_tests PRIVATE
+  RETRACE_SHARED_DATA="${RETRACE_SHARED_DATA}"
+  RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless")
