@@ -174,11 +174,13 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
       <geom name="caster_back" type="sphere" pos="{cbx:.3f} 0 0.04" size="0.04" mass="0.3" friction="0.01 0.001 0.0001" condim="1"/>
       <body name="wheel_left" pos="0 {hb:.3f} {r:.3f}">
         <joint name="wheel_left" type="hinge" axis="0 1 0" damping="0.01" armature="0.02"/>
-        <geom name="wheel_left" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="1" friction="1.2 0.01 0.0001" condim="3"/>
+        <geom name="wheel_left" type="sphere" size="{r:.3f}" mass="1" friction="1.2 0.01 0.0001" condim="3" rgba="0 0 0 0"/>
+        <geom name="wheel_left_tyre" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="0.01" contype="0" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="wheel_right" pos="0 {nhb:.3f} {r:.3f}">
         <joint name="wheel_right" type="hinge" axis="0 1 0" damping="0.01" armature="0.02"/>
-        <geom name="wheel_right" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="1" friction="1.2 0.01 0.0001" condim="3"/>
+        <geom name="wheel_right" type="sphere" size="{r:.3f}" mass="1" friction="1.2 0.01 0.0001" condim="3" rgba="0 0 0 0"/>
+        <geom name="wheel_right_tyre" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="0.01" contype="0" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
       </body>
       <camera name="cam_left" pos="{camx:.3f} {hbl:.3f} {camz:.3f}" xyaxes="0 -1 0 0 0 1" fovy="{fovy:.3f}"/>
       <camera name="cam_right" pos="{camx:.3f} {nhbl:.3f} {camz:.3f}" xyaxes="0 -1 0 0 0 1" fovy="{fovy:.3f}"/>
@@ -196,7 +198,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
 
   b.world_.xml = fmt::format(R"(<mujoco model="{name}">
   <compiler angle="radian"/>
-  <option timestep="0.005" integrator="implicit"/>
+  <option timestep="0.005" integrator="implicit" noslip_iterations="4"/>
+  <!-- Wheels touch the floor through a sphere: one contact point, so the effective track is the
+       nominal wheel separation, as on a real robot with narrow tyres. -->
   <visual>
     <global offwidth="{w}" offheight="{h}"/>
     <quality shadowsize="0" offsamples="0"/>

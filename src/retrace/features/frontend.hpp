@@ -1,0 +1,81 @@
+#pragma once
+// The visual frontend: FAST corners spread evenly over the image, our own BRIEF descriptors (or
+// OpenCV's ORB), and 3D points from rectified stereo or a depth image.
+#include "retrace/common/config.hpp"
+#include "retrace/features/descriptor.hpp"
+#include "retrace/geometry/camera.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+namespace retrace {
+
+struct Keypoint {
+  float x = 0, y = 0;
+  float score = 0;  ///< FAST response, higher is better
+};
+
+/// Features of one image. `points` holds camera-frame 3D points per keypoint (NaN when unknown).
+struct FrameFeatures {
+  std::vector<Keypoint> keypoints;
+  std::vector<Descriptor> descriptors;
+  std::vector<Eigen::Vector3f> points;
+  int width = 0, height = 0;
+  size_t size() const { return keypoints.size(); }
+  bool has_point(size_t i) const { return i < points.size() && std::isfinite(points[i].z()); }
+};
+
+struct FrontendConfig {
+  int max_features = 1000;
+  int fast_threshold = 20;
+  int min_fast_threshold = 6;  ///< lowered adaptively in texture-poor images
+  int grid_cols = 8, grid_rows = 6;
+  std::string descriptor = "brief";  ///< brief | orb
+  // Stereo
+  int stereo_window = 11;  ///< ZNCC window (odd)
+  double max_depth = 20.0, min_depth = 0.3;
+  double min_zncc = 0.85;
+  double uniqueness = 0.04;  ///< best ZNCC must beat any non-adjacent one by this margin
+
+  template <class V>
+  void visit(V& v) {
+    v("max_features", max_features), v("fast_threshold", fast_threshold);
+    v("min_fast_threshold", min_fast_threshold), v("grid_cols", grid_cols), v("grid_rows", grid_rows);
+    v("descriptor", descriptor), v("stereo_window", stereo_window), v("max_depth", max_depth);
+    v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
+  }
+};
+
+/// Evenly distributed subset: at most `per_cell` best-scored items per cell of `cell_px` pixels.
+/// The paper's grid filter; used on detections and on matches before PnP. Returns kept indices.
+std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int height, int cell_px,
+                                int per_cell);
+
+class Frontend {
+ public:
+  explicit Frontend(FrontendConfig cfg = {});
+  /// Detect + describe on an 8-bit grey image. Throws InputError on an empty or non-grey image.
+  FrameFeatures extract(const cv::Mat& grey) const;
+  /// Adds 3D points from a rectified right image (stereo matching along rows, sub-pixel).
+  void triangulate_stereo(FrameFeatures& f, const cv::Mat& left, const cv::Mat& right,
+                          const StereoCamera& cam) const;
+  /// Adds 3D points from a metric depth image (CV_32F metres or CV_16U millimetres).
+  void points_from_depth(FrameFeatures& f, const cv::Mat& depth, const PinholeCamera& cam) const;
+  const FrontendConfig& config() const { return cfg_; }
+  DescriptorType descriptor_type() const {
+    return cfg_.descriptor == "orb" ? DescriptorType::Orb : DescriptorType::Brief;
+  }
+
+ private:
+  std::vector<Keypoint> detect(const cv::Mat& grey) const;
+  FrontendConfig cfg_;
+};
+
+/// Sub-pixel disparity of pixel (u, v) of `left` in `right` (rectified), or nothing.
+std::optional<double> match_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,
+                                      int max_disparity, const FrontendConfig& cfg);
+
+}  // namespace retrace
