@@ -1,0 +1,83 @@
+#pragma once
+// Little helpers for the versioned binary formats (vocabulary, map): a byte buffer writer, a
+// bounds-checked reader, a checksum, and atomic file replacement (temp file + rename), so that a
+// crash never leaves a half-written file where a good one was.
+#include "retrace/common/config.hpp"
+
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+namespace retrace {
+
+/// FNV-1a, 64 bit, over 8-byte words (fast) with a byte tail.
+uint64_t checksum64(const uint8_t* data, size_t size);
+
+class BinaryWriter {
+ public:
+  template <class T>
+  void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    put_bytes(&v, sizeof(T));
+  }
+  void put_bytes(const void* p, size_t n) {
+    if (n == 0) return;
+    const size_t at = buf_.size();
+    buf_.resize(at + n);
+    std::memcpy(buf_.data() + at, p, n);
+  }
+  template <class T>
+  void put_vector(const std::vector<T>& v) {
+    put<uint64_t>(v.size());
+    if (!v.empty()) put_bytes(v.data(), v.size() * sizeof(T));
+  }
+  std::vector<uint8_t>& buffer() { return buf_; }
+  /// Appends the checksum of everything written so far.
+  void seal() { put<uint64_t>(checksum64(buf_.data(), buf_.size())); }
+
+ private:
+  std::vector<uint8_t> buf_;
+};
+
+class BinaryReader {
+ public:
+  BinaryReader(const uint8_t* data, size_t size, std::string context)
+      : p_(data), end_(data + size), context_(std::move(context)) {}
+  template <class T>
+  T get() {
+    T v;
+    get_bytes(&v, sizeof(T));
+    return v;
+  }
+  void get_bytes(void* out, size_t n) {
+    if (static_cast<size_t>(end_ - p_) < n) throw InputError(context_ + ": truncated file");
+    std::memcpy(out, p_, n);
+    p_ += n;
+  }
+  template <class T>
+  std::vector<T> get_vector(size_t max_count = size_t{1} << 32) {
+    const auto n = get<uint64_t>();
+    if (n > max_count || n * sizeof(T) > static_cast<size_t>(end_ - p_))
+      throw InputError(context_ + ": corrupt array size");
+    std::vector<T> v(n);
+    if (n) get_bytes(v.data(), n * sizeof(T));
+    return v;
+  }
+  size_t remaining() const { return static_cast<size_t>(end_ - p_); }
+
+ private:
+  const uint8_t* p_;
+  const uint8_t* end_;
+  std::string context_;
+};
+
+/// Reads a whole file and checks its trailing checksum; returns the payload without it.
+std::vector<uint8_t> read_checked_file(const std::filesystem::path& file, const std::string& what);
+
+/// Writes `bytes` to `file` through a temporary file in the same folder and a rename.
+void atomic_write(const std::filesystem::path& file, const std::vector<uint8_t>& bytes);
+
+}  // namespace retrace
