@@ -8,3 +8,4 @@ if(RETRACE_BUILD_SIM)
 endif()
 # The executable sits at the top of the build tree: build/retrace.
 set_target_properties(retrace PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_compile_definitions(retrace PRIVATE RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,80 @@
+// `retrace vocab train`: a bag-of-binary-words vocabulary from images.
 #include "cli/commands.hpp"
+#include "cli/progress.hpp"
+#include "retrace/bow/vocabulary.hpp"
+#include "retrace/common/log.hpp"
+#include "retrace/features/frontend.hpp"
+#include "retrace/io/images.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <chrono>
+#include <memory>
 
 namespace retrace::cli {
-void register_vocab(CLI::App&) {}
+namespace {
+
+struct VocabArgs {
+  std::vector<std::string> inputs;
+  std::string out;
+  int k = 10, L = 5, every = 1, features = 1000;
+  uint64_t seed = 1;
+  std::string descriptor = "brief";
+};
+
+int run_train(const VocabArgs& a) {
+  std::vector<std::filesystem::path> in(a.inputs.begin(), a.inputs.end());
+  auto files = list_images(in);
+  std::vector<std::filesystem::path> used;
+  for (size_t i = 0; i < files.size(); i += std::max(1, a.every)) used.push_back(files[i]);
+  FrontendConfig fc;
+  fc.max_features = a.features;
+  fc.descriptor = a.descriptor;
+  Frontend fe(fc);
+  std::vector<std::vector<Descriptor>> images;
+  ProgressBar bar("features");
+  for (size_t i = 0; i < used.size(); ++i) {
+    cv::Mat img = cv::imread(used[i].string(), cv::IMREAD_GRAYSCALE);
+    if (img.empty()) {
+      log().warn("skipping unreadable image {}", used[i].string());
+      continue;
+    }
+    images.push_back(fe.extract(img).descriptors);
+    bar.update(static_cast<double>(i + 1) / used.size());
+  }
+  bar.finish();
+  size_t n = 0;
+  for (const auto& d : images) n += d.size();
+  log().info("training k={} L={} on {} descriptors from {} images", a.k, a.L, n, images.size());
+  const auto t0 = std::chrono::steady_clock::now();
+  VocabularyParams p;
+  p.branching = a.k;
+  p.depth = a.L;
+  p.seed = a.seed;
+  const Vocabulary voc = Vocabulary::train(images, p, fe.descriptor_type());
+  voc.save(a.out);
+  std::printf("vocabulary %s: %zu words, %zu nodes, k=%d L=%d, trained in %.1f s on %zu images\n", a.out.c_str(),
+              voc.size(), voc.nodes(), a.k, a.L,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), images.size());
+  return 0;
+}
+
+}  // namespace
+
+void register_vocab(CLI::App& app) {
+  auto* vocab = app.add_subcommand("vocab", "Bag-of-words vocabularies");
+  vocab->require_subcommand(1);
+  auto* train = vocab->add_subcommand("train", "Train a vocabulary from images (files or folders)");
+  auto a = std::make_shared<VocabArgs>();
+  train->add_option("images", a->inputs, "Image files or folders of images")->required();
+  train->add_option("--out", a->out, "Output vocabulary file")->required();
+  train->add_option("-k,--branching", a->k, "Branching factor k")->check(CLI::Range(2, 64));
+  train->add_option("-L,--depth", a->L, "Depth L")->check(CLI::Range(1, 8));
+  train->add_option("--every", a->every, "Use every n-th image")->check(CLI::PositiveNumber);
+  train->add_option("--features", a->features, "Features per image")->check(CLI::PositiveNumber);
+  train->add_option("--seed", a->seed, "Clustering seed");
+  train->add_option("--descriptor", a->descriptor, "brief or orb")->check(CLI::IsMember({"brief", "orb"}));
+  commands().push_back({train, [a] { return run_train(*a); }});
+}
+
 }  // namespace retrace::cli

@@ -129,7 +129,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
   }
   for (const auto& p : s.posters) {
     if (repeat && contains(rc.removed, p.name)) continue;
-    const int seed = (repeat && contains(rc.swapped, p.name)) ? p.seed + 5000 : p.seed;
+    // The picture depends on the world seed too: same poster seed, same picture within a world.
+    const uint64_t seed = s.seed * 7919 + ((repeat && contains(rc.swapped, p.name)) ? p.seed + 5000 : p.seed);
     const std::string mat = b.material("poster", seed, false, {p.width * 2, p.height * 2});  // 2x detail
     const Vec2 n(std::cos(p.facing), std::sin(p.facing));
     b.body_ += box_geom("poster_" + p.name, p.center + n * 0.07, p.z, p.facing,

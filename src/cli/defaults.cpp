@@ -1,0 +1,25 @@
+#include "cli/defaults.hpp"
+
+#include "retrace/common/config.hpp"
+
+#include <unistd.h>
+
+namespace retrace::cli {
+
+std::filesystem::path default_vocabulary() {
+  if (const char* env = std::getenv("RETRACE_VOCAB")) return env;
+  namespace fs = std::filesystem;
+  // Installed next to the executable's source tree: build/retrace -> ../data/vocab.
+  std::vector<fs::path> candidates{fs::path(RETRACE_SOURCE_DIR) / "data/vocab/default.rvoc"};
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n > 0) {
+    buf[n] = 0;
+    candidates.push_back(fs::path(buf).parent_path().parent_path() / "data/vocab/default.rvoc");
+  }
+  for (const auto& c : candidates)
+    if (fs::exists(c)) return c;
+  throw InputError("no vocabulary found: pass --vocab FILE or set RETRACE_VOCAB (see docs/vocabulary.md)");
+}
+
+}  // namespace retrace::cli

@@ -1,0 +1,214 @@
+#include "retrace/map/map.hpp"
+
+#include "retrace/common/binary_io.hpp"
+
+namespace retrace {
+namespace {
+
+constexpr char kMagic[8] = {'R', 'T', 'M', 'A', 'P', '\0', '\0', '\0'};
+constexpr uint32_t kVersion = 1;
+
+void put_se3(BinaryWriter& w, const SE3& T) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) w.put<double>(T.matrix()(r, c));
+}
+SE3 get_se3(BinaryReader& r) {
+  SE3 T = SE3::Identity();
+  for (int i = 0; i < 3; ++i)
+    for (int c = 0; c < 4; ++c) T.matrix()(i, c) = r.get<double>();
+  if (!is_finite(T)) throw InputError("map: non-finite transform in file");
+  return T;
+}
+
+// Pixels are not stored: every stored point projects onto its pixel (stereo points are
+// back-projected from it; merged points define it), so they are recomputed on load.
+void put_features(BinaryWriter& w, const FeatureSet& f) {
+  w.put_vector(f.descriptors);
+  w.put_vector(f.points);
+}
+FeatureSet get_features(BinaryReader& r, const PinholeCamera& K) {
+  FeatureSet f;
+  f.descriptors = r.get_vector<Descriptor>();
+  f.points = r.get_vector<Eigen::Vector3f>();
+  if (f.points.size() != f.descriptors.size()) throw InputError("map: feature arrays differ in size");
+  f.pixels.resize(f.points.size());
+  for (size_t i = 0; i < f.points.size(); ++i) {
+    const Eigen::Vector3f& p = f.points[i];
+    if (!(p.z() > 0) || !p.allFinite()) throw InputError("map: invalid 3D point in file");
+    f.pixels[i] = Eigen::Vector2f(static_cast<float>(K.fx * p.x() / p.z() + K.cx),
+                                  static_cast<float>(K.fy * p.y() / p.z() + K.cy));
+  }
+  return f;
+}
+
+}  // namespace
+
+KeyframeId Map::add(Keyframe kf) {
+  kf.id = KeyframeId{next_id_++};
+  index_[kf.id.value] = keyframes_.size();
+  keyframes_.push_back(std::move(kf));
+  return keyframes_.back().id;
+}
+
+const Keyframe& Map::at(KeyframeId id) const {
+  auto it = index_.find(id.value);
+  if (it == index_.end()) throw std::out_of_range("map: no keyframe " + std::to_string(id.value));
+  return keyframes_[it->second];
+}
+Keyframe& Map::at(KeyframeId id) { return const_cast<Keyframe&>(static_cast<const Map&>(*this).at(id)); }
+
+size_t Map::position(KeyframeId id) const {
+  auto it = index_.find(id.value);
+  if (it == index_.end()) throw std::out_of_range("map: no keyframe " + std::to_string(id.value));
+  return it->second;
+}
+
+std::optional<KeyframeId> Map::next(KeyframeId id) const {
+  const size_t p = position(id);
+  if (p + 1 >= keyframes_.size()) return std::nullopt;
+  return keyframes_[p + 1].id;
+}
+
+SE3 Map::relative(KeyframeId a, KeyframeId b) const {
+  const size_t pa = position(a), pb = position(b);
+  SE3 T = SE3::Identity();
+  for (size_t i = std::min(pa, pb) + 1; i <= std::max(pa, pb); ++i) T = T * keyframes_[i].T_prev_this;
+  return pa <= pb ? T : T.inverse();
+}
+
+void Map::reindex() {
+  index_.clear();
+  for (size_t i = 0; i < keyframes_.size(); ++i) index_[keyframes_[i].id.value] = i;
+}
+
+MapStats Map::stats() const {
+  MapStats s;
+  s.keyframes = keyframes_.size();
+  for (size_t i = 0; i < keyframes_.size(); ++i) {
+    const auto& k = keyframes_[i];
+    s.points += k.features.size();
+    s.loops += k.loop.has_value();
+    s.expanded_frames += k.expanded.size();
+    s.merged_keyframes += k.merged.size();
+    if (i > 0) s.route_length_m += k.T_prev_this.translation().norm();
+  }
+  return s;
+}
+
+void Map::save(const std::filesystem::path& file) const {
+  BinaryWriter w;
+  w.put_bytes(kMagic, 8);
+  w.put<uint32_t>(kVersion);
+  w.put<int32_t>(camera_.width);
+  w.put<int32_t>(camera_.height);
+  for (double v : {camera_.fx, camera_.fy, camera_.cx, camera_.cy}) w.put<double>(v);
+  put_se3(w, T_robot_camera_);
+  w.put<uint64_t>(vocabulary_checksum);
+  w.put<uint8_t>(clustered ? 1 : 0);
+  w.put<uint64_t>(raw_keyframes);
+  w.put<uint32_t>(next_id_);
+  w.put<uint32_t>(next_expanded_);
+  w.put<uint64_t>(keyframes_.size());
+  for (const auto& k : keyframes_) {
+    w.put<uint32_t>(k.id.value);
+    put_se3(w, k.T_prev_this);
+    put_features(w, k.features);
+    const bool thumb = !k.thumbnail.empty() && k.thumbnail.type() == CV_8UC1 && k.thumbnail.isContinuous();
+    w.put<int32_t>(thumb ? k.thumbnail.cols : 0);
+    w.put<int32_t>(thumb ? k.thumbnail.rows : 0);
+    if (thumb) w.put_bytes(k.thumbnail.data, k.thumbnail.total());
+    w.put<uint8_t>(k.loop ? 1 : 0);
+    if (k.loop) {
+      w.put<uint32_t>(k.loop->target.value);
+      put_se3(w, k.loop->T_target_this);
+      w.put<int32_t>(k.loop->inliers);
+    }
+    std::vector<uint32_t> merged;
+    for (auto id : k.merged) merged.push_back(id.value);
+    w.put_vector(merged);
+    w.put<uint64_t>(k.expanded.size());
+    for (const auto& e : k.expanded) {
+      w.put<uint32_t>(e.id.value);
+      put_se3(w, e.T_keyframe_frame);
+      put_features(w, e.features);
+    }
+    for (double v : {k.teach_odom.x, k.teach_odom.y, k.teach_odom.yaw}) w.put<double>(v);
+    w.put<uint8_t>(k.teach_ground_truth ? 1 : 0);
+    if (k.teach_ground_truth)
+      for (double v : {k.teach_ground_truth->x, k.teach_ground_truth->y, k.teach_ground_truth->yaw}) w.put<double>(v);
+  }
+  w.seal();
+  atomic_write(file, w.buffer());
+}
+
+Map Map::load(const std::filesystem::path& file) {
+  const auto bytes = read_checked_file(file, "map");
+  BinaryReader r(bytes.data(), bytes.size(), "map " + file.string());
+  char magic[8];
+  r.get_bytes(magic, 8);
+  if (std::memcmp(magic, kMagic, 8) != 0) throw InputError(file.string() + " is not a Retrace map");
+  const auto version = r.get<uint32_t>();
+  if (version != kVersion)
+    throw InputError("map " + file.string() + " has version " + std::to_string(version) +
+                     ", this build reads version " + std::to_string(kVersion));
+  Map m;
+  m.camera_.width = r.get<int32_t>();
+  m.camera_.height = r.get<int32_t>();
+  m.camera_.fx = r.get<double>();
+  m.camera_.fy = r.get<double>();
+  m.camera_.cx = r.get<double>();
+  m.camera_.cy = r.get<double>();
+  if (!m.camera_.valid()) throw InputError("map " + file.string() + ": invalid camera");
+  m.T_robot_camera_ = get_se3(r);
+  m.vocabulary_checksum = r.get<uint64_t>();
+  m.clustered = r.get<uint8_t>() != 0;
+  m.raw_keyframes = r.get<uint64_t>();
+  m.next_id_ = r.get<uint32_t>();
+  m.next_expanded_ = r.get<uint32_t>();
+  const auto n = r.get<uint64_t>();
+  if (n > r.remaining()) throw InputError("map " + file.string() + ": corrupt keyframe count");
+  m.keyframes_.resize(n);
+  for (auto& k : m.keyframes_) {
+    k.id = KeyframeId{r.get<uint32_t>()};
+    k.T_prev_this = get_se3(r);
+    k.features = get_features(r, m.camera_);
+    const int tw = r.get<int32_t>(), th = r.get<int32_t>();
+    if (tw < 0 || th < 0 || static_cast<size_t>(tw) * th > r.remaining()) throw InputError("map: corrupt thumbnail");
+    if (tw > 0 && th > 0) {
+      k.thumbnail = cv::Mat(th, tw, CV_8UC1);
+      r.get_bytes(k.thumbnail.data, k.thumbnail.total());
+    }
+    if (r.get<uint8_t>()) {
+      LoopEdge e;
+      e.target = KeyframeId{r.get<uint32_t>()};
+      e.T_target_this = get_se3(r);
+      e.inliers = r.get<int32_t>();
+      k.loop = e;
+    }
+    for (uint32_t id : r.get_vector<uint32_t>()) k.merged.push_back(KeyframeId{id});
+    const auto ne = r.get<uint64_t>();
+    if (ne > r.remaining()) throw InputError("map: corrupt expanded-frame count");
+    for (uint64_t i = 0; i < ne; ++i) {
+      ExpandedFrame e;
+      e.id = ExpandedFrameId{r.get<uint32_t>()};
+      e.T_keyframe_frame = get_se3(r);
+      e.features = get_features(r, m.camera_);
+      k.expanded.push_back(std::move(e));
+    }
+    k.teach_odom.x = r.get<double>();
+    k.teach_odom.y = r.get<double>();
+    k.teach_odom.yaw = r.get<double>();
+    if (r.get<uint8_t>()) {
+      Pose2 g;
+      g.x = r.get<double>(), g.y = r.get<double>(), g.yaw = r.get<double>();
+      k.teach_ground_truth = g;
+    }
+  }
+  if (r.remaining() != 0) throw InputError("map " + file.string() + ": trailing bytes");
+  m.reindex();
+  for (const auto& k : m.keyframes_)
+    if (k.loop && !m.contains(k.loop->target)) throw InputError("map: loop edge to a missing keyframe");
+  return m;
+}
+
+}  // namespace retrace

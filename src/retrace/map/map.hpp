@@ -1,0 +1,61 @@
+#pragma once
+#include "retrace/geometry/camera.hpp"
+#include "retrace/map/keyframe.hpp"
+
+#include <filesystem>
+#include <map>
+#include <string>
+
+namespace retrace {
+
+struct MapStats {
+  size_t keyframes = 0, points = 0, loops = 0, expanded_frames = 0, merged_keyframes = 0;
+  double route_length_m = 0;  ///< sum of relative translations along the chain
+};
+
+/// The map owns its keyframes, kept in chain (route) order; other modules hold ids.
+class Map {
+ public:
+  Map() = default;
+  Map(PinholeCamera camera, SE3 T_robot_camera) : camera_(camera), T_robot_camera_(T_robot_camera) {}
+
+  KeyframeId add(Keyframe kf);  ///< assigns the id; appends to the chain
+  const Keyframe& at(KeyframeId id) const;
+  Keyframe& at(KeyframeId id);
+  bool contains(KeyframeId id) const { return index_.count(id.value) > 0; }
+  /// Position in the chain (0 = start) of a keyframe.
+  size_t position(KeyframeId id) const;
+  const std::vector<Keyframe>& keyframes() const { return keyframes_; }
+  std::vector<Keyframe>& mutable_keyframes() { return keyframes_; }
+  size_t size() const { return keyframes_.size(); }
+  bool empty() const { return keyframes_.empty(); }
+  /// Next keyframe along the chain, if any.
+  std::optional<KeyframeId> next(KeyframeId id) const;
+  /// T_a_b by composing relative transforms along the chain (a before or after b).
+  SE3 relative(KeyframeId a, KeyframeId b) const;
+  /// Rebuilds the id index (after the keyframe list was edited, e.g. by clustering).
+  void reindex();
+  ExpandedFrameId next_expanded_id() { return ExpandedFrameId{next_expanded_++}; }
+
+  const PinholeCamera& camera() const { return camera_; }
+  const SE3& T_robot_camera() const { return T_robot_camera_; }
+  uint64_t vocabulary_checksum = 0;  ///< vocabulary the map was taught with (0 = unknown)
+  bool clustered = false;
+  size_t raw_keyframes = 0;  ///< before clustering
+
+  MapStats stats() const;
+
+  /// Versioned binary file (magic, version, sizes, checksum), written atomically.
+  void save(const std::filesystem::path& file) const;
+  static Map load(const std::filesystem::path& file);  ///< throws InputError on bad files
+
+ private:
+  PinholeCamera camera_;
+  SE3 T_robot_camera_ = SE3::Identity();
+  std::vector<Keyframe> keyframes_;
+  std::map<uint32_t, size_t> index_;
+  uint32_t next_id_ = 0;
+  uint32_t next_expanded_ = 0;
+};
+
+}  // namespace retrace

@@ -1,0 +1,99 @@
+#pragma once
+// Teach (paper Sec. III-B): frames + odometry in, topo-metric keyframe map out.
+#include "retrace/bow/database.hpp"
+#include "retrace/features/frontend.hpp"
+#include "retrace/map/map.hpp"
+#include "retrace/matching/matcher.hpp"
+#include "retrace/pnp/pnp.hpp"
+
+#include <optional>
+
+namespace retrace {
+
+struct TeachConfig {
+  FrontendConfig frontend;
+  MatchConfig loop_match{80, 60, 0.85, 40, 3};
+  PnpConfig pnp;
+  int keyframe_every = 5;           ///< frames between keyframes (paper: 5)
+  double keyframe_distance = 0.4;   ///< metres: a keyframe at least this often...
+  double keyframe_angle_deg = 12;   ///< ...or on this much rotation
+  double min_motion = 0.03;         ///< metres/degree-equivalent: standing still adds no keyframe
+  bool detect_loops = true;
+  int loop_exclude_recent = 30;     ///< keyframes just before the current one are not loop candidates
+  double loop_min_score = 0.04;
+  int loop_candidates = 3;
+  int loop_min_inliers = 25;
+  bool cluster = true;
+  double cluster_similarity = 0.22; ///< BoW L1 score to keep merging into the representative
+  int cluster_max_span = 6;         ///< at most this many keyframes merged into one
+  double cluster_max_distance = 1.2;
+  double cluster_max_angle_deg = 25;
+  int cluster_max_points = 2500;
+  int thumbnail_width = 80;         ///< 0: no thumbnails
+
+  template <class V>
+  void visit(V& v) {
+    v.section("frontend", frontend), v.section("loop_match", loop_match), v.section("pnp", pnp);
+    v("keyframe_every", keyframe_every), v("keyframe_distance", keyframe_distance);
+    v("keyframe_angle_deg", keyframe_angle_deg), v("min_motion", min_motion);
+    v("detect_loops", detect_loops), v("loop_exclude_recent", loop_exclude_recent);
+    v("loop_min_score", loop_min_score), v("loop_candidates", loop_candidates);
+    v("loop_min_inliers", loop_min_inliers), v("cluster", cluster), v("cluster_similarity", cluster_similarity);
+    v("cluster_max_span", cluster_max_span), v("cluster_max_distance", cluster_max_distance);
+    v("cluster_max_angle_deg", cluster_max_angle_deg), v("cluster_max_points", cluster_max_points);
+    v("thumbnail_width", thumbnail_width);
+  }
+};
+
+struct TeachFrame {
+  cv::Mat left;   ///< 8-bit grey, rectified
+  cv::Mat right;  ///< rectified right image, or empty when `depth` is given
+  cv::Mat depth;  ///< optional metric depth aligned with `left`
+  Pose2 odom;     ///< T_o_r
+  double time_s = 0;
+  std::optional<Pose2> ground_truth;
+};
+
+struct TeachStats {
+  int frames = 0, keyframes_raw = 0, keyframes = 0, loops = 0, points = 0;
+  int rejected_frames = 0;  ///< frames that could not be used (bad image, NaN pose)
+};
+
+struct ClusterReport {
+  size_t keyframes_before = 0, keyframes_after = 0, points_before = 0, points_after = 0;
+};
+
+class Teacher {
+ public:
+  Teacher(const Vocabulary& vocabulary, const StereoCamera& camera, const SE3& T_robot_camera,
+          TeachConfig cfg = {});
+  /// Feeds one frame; returns true when it became a keyframe. Bad frames (empty image, NaN pose)
+  /// are counted and skipped, never fatal.
+  bool add_frame(const TeachFrame& frame);
+  /// Ends the teach: redundancy reduction (when enabled), returns the map.
+  Map finish();
+  const TeachStats& stats() const { return stats_; }
+  const ClusterReport& cluster_report() const { return cluster_report_; }
+
+ private:
+  bool wants_keyframe(const Pose2& odom) const;
+  void detect_loop(Keyframe& kf, const FrameFeatures& feats);
+
+  const Vocabulary& voc_;
+  StereoCamera camera_;
+  SE3 T_robot_camera_;
+  TeachConfig cfg_;
+  Frontend frontend_;
+  Map map_;
+  BowDatabase db_;
+  std::vector<BowVector> bows_;  ///< per raw keyframe, aligned with the map's chain
+  std::optional<Pose2> last_kf_odom_;
+  int frames_since_kf_ = 0;
+  TeachStats stats_;
+  ClusterReport cluster_report_;
+};
+
+/// Redundancy reduction (paper Sec. III-B.3) on a raw map with one BoW vector per keyframe.
+ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows, const TeachConfig& cfg);
+
+}  // namespace retrace
