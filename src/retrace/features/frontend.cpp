@@ -73,24 +73,24 @@ Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
     throw InputError("frontend: max_features and grid sizes must be positive");
 }
 
-std::vector<Keypoint> Frontend::detect(const cv::Mat& grey) const {
+std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total) const {
   std::vector<cv::KeyPoint> raw;
   // Adaptive threshold: texture-poor images (the corridor) still get enough corners.
   for (int th = cfg_.fast_threshold;; th = std::max(cfg_.min_fast_threshold, th / 2)) {
     raw.clear();
     cv::FAST(grey, raw, th, true);
-    if (static_cast<int>(raw.size()) >= cfg_.max_features || th <= cfg_.min_fast_threshold) break;
+    if (static_cast<int>(raw.size()) >= budget_total || th <= cfg_.min_fast_threshold) break;
   }
   std::vector<Keypoint> pts;
   pts.reserve(raw.size());
   for (const auto& k : raw)
     if (k.pt.x >= kBorder && k.pt.y >= kBorder && k.pt.x < grey.cols - kBorder && k.pt.y < grey.rows - kBorder)
-      pts.push_back({k.pt.x, k.pt.y, k.response});
-  if (static_cast<int>(pts.size()) <= cfg_.max_features) return pts;
+      pts.push_back({k.pt.x, k.pt.y, k.response, 0});
+  if (static_cast<int>(pts.size()) <= budget_total) return pts;
   // Even spread: a share of the budget per grid cell, the rest to the strongest leftovers.
   const int cell_w = (grey.cols + cfg_.grid_cols - 1) / cfg_.grid_cols;
   const int cell_h = (grey.rows + cfg_.grid_rows - 1) / cfg_.grid_rows;
-  const int per_cell = std::max(1, cfg_.max_features / (cfg_.grid_cols * cfg_.grid_rows));
+  const int per_cell = std::max(1, budget_total / (cfg_.grid_cols * cfg_.grid_rows));
   std::vector<std::vector<size_t>> cells(cfg_.grid_cols * cfg_.grid_rows);
   for (size_t i = 0; i < pts.size(); ++i) {
     const int cx = std::min(cfg_.grid_cols - 1, static_cast<int>(pts[i].x) / cell_w);
@@ -99,7 +99,7 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey) const {
   }
   std::vector<char> taken(pts.size(), 0);
   std::vector<size_t> rest;
-  int budget = cfg_.max_features;
+  int budget = budget_total;
   for (auto& c : cells) {
     std::sort(c.begin(), c.end(), [&](size_t a, size_t b) { return pts[a].score > pts[b].score; });
     for (size_t k = 0; k < c.size(); ++k) {
@@ -116,10 +116,32 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey) const {
   });
   for (size_t k = 0; k < rest.size() && budget > 0; ++k, --budget) taken[rest[k]] = 1;
   std::vector<Keypoint> out;
-  out.reserve(cfg_.max_features);
+  out.reserve(budget_total);
   for (size_t i = 0; i < pts.size(); ++i)
     if (taken[i]) out.push_back(pts[i]);
   return out;
+}
+
+void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps, std::vector<Descriptor>& out) const {
+  out.resize(kps.size());
+  if (cfg_.descriptor == "orb") {
+    std::vector<cv::KeyPoint> cv_kps;
+    for (const auto& k : kps) cv_kps.emplace_back(cv::Point2f(k.x, k.y), 31.f, -1.f, k.score);
+    cv::Mat desc;
+    cv::ORB::create()->compute(grey, cv_kps, desc);
+    // ORB may drop keypoints; keep the ones it described.
+    kps.clear();
+    out.resize(cv_kps.size());
+    for (size_t i = 0; i < cv_kps.size(); ++i) {
+      kps.push_back({cv_kps[i].pt.x, cv_kps[i].pt.y, cv_kps[i].response, 0});
+      std::memcpy(out[i].data(), desc.ptr(static_cast<int>(i)), 32);
+    }
+    return;
+  }
+  cv::Mat smooth;
+  cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
+  for (size_t i = 0; i < kps.size(); ++i)
+    out[i] = brief_at(smooth, static_cast<int>(std::lround(kps[i].x)), static_cast<int>(std::lround(kps[i].y)));
 }
 
 FrameFeatures Frontend::extract(const cv::Mat& grey) const {
@@ -130,28 +152,29 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
   FrameFeatures f;
   f.width = grey.cols;
   f.height = grey.rows;
-  f.keypoints = detect(grey);
-  f.descriptors.resize(f.keypoints.size());
-  if (cfg_.descriptor == "orb") {
-    std::vector<cv::KeyPoint> kps;
-    for (const auto& k : f.keypoints) kps.emplace_back(cv::Point2f(k.x, k.y), 31.f, -1.f, k.score);
-    cv::Mat desc;
-    auto orb = cv::ORB::create();
-    orb->compute(grey, kps, desc);
-    // ORB may drop keypoints; keep the ones it described.
-    std::vector<Keypoint> kept;
-    f.descriptors.resize(kps.size());
-    for (size_t i = 0; i < kps.size(); ++i) {
-      kept.push_back({kps[i].pt.x, kps[i].pt.y, kps[i].response});
-      std::memcpy(f.descriptors[i].data(), desc.ptr(static_cast<int>(i)), 32);
+  const int levels = std::max(1, cfg_.pyramid_levels);
+  // Budget per level proportional to its area, as in ORB's pyramid.
+  std::vector<double> share(levels);
+  double total = 0;
+  for (int l = 0; l < levels; ++l) total += share[l] = std::pow(cfg_.pyramid_scale, -2.0 * l);
+  cv::Mat level_img = grey;
+  for (int l = 0; l < levels; ++l) {
+    if (l > 0) {
+      const double s = std::pow(cfg_.pyramid_scale, l);
+      cv::resize(grey, level_img, cv::Size(static_cast<int>(grey.cols / s), static_cast<int>(grey.rows / s)), 0, 0,
+                 cv::INTER_AREA);
+      if (level_img.cols < 2 * kBorder + 8 || level_img.rows < 2 * kBorder + 8) break;
     }
-    f.keypoints = std::move(kept);
-  } else {
-    cv::Mat smooth;
-    cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
-    for (size_t i = 0; i < f.keypoints.size(); ++i)
-      f.descriptors[i] = brief_at(smooth, static_cast<int>(std::lround(f.keypoints[i].x)),
-                                  static_cast<int>(std::lround(f.keypoints[i].y)));
+    const int budget = levels == 1 ? cfg_.max_features : std::max(1, static_cast<int>(cfg_.max_features * share[l] / total));
+    std::vector<Keypoint> kps = detect(level_img, budget);
+    std::vector<Descriptor> desc;
+    describe(level_img, kps, desc);
+    const float s = static_cast<float>(std::pow(cfg_.pyramid_scale, l));
+    for (size_t i = 0; i < kps.size(); ++i) {
+      kps[i].x *= s, kps[i].y *= s, kps[i].level = l;
+      f.keypoints.push_back(kps[i]);
+      f.descriptors.push_back(desc[i]);
+    }
   }
   f.points.assign(f.keypoints.size(), Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
   return f;

@@ -16,6 +16,7 @@ namespace retrace {
 struct Keypoint {
   float x = 0, y = 0;
   float score = 0;  ///< FAST response, higher is better
+  int level = 0;    ///< pyramid level it was detected on
 };
 
 /// Features of one image. `points` holds camera-frame 3D points per keypoint (NaN when unknown).
@@ -34,6 +35,8 @@ struct FrontendConfig {
   int min_fast_threshold = 6;  ///< lowered adaptively in texture-poor images
   int grid_cols = 8, grid_rows = 6;
   std::string descriptor = "brief";  ///< brief | orb
+  int pyramid_levels = 4;            ///< > 1: detect and describe on a scale pyramid too
+  double pyramid_scale = 1.2;
   // Stereo
   int stereo_window = 11;  ///< ZNCC window (odd)
   double max_depth = 20.0, min_depth = 0.3;
@@ -44,7 +47,8 @@ struct FrontendConfig {
   void visit(V& v) {
     v("max_features", max_features), v("fast_threshold", fast_threshold);
     v("min_fast_threshold", min_fast_threshold), v("grid_cols", grid_cols), v("grid_rows", grid_rows);
-    v("descriptor", descriptor), v("stereo_window", stereo_window), v("max_depth", max_depth);
+    v("descriptor", descriptor), v("pyramid_levels", pyramid_levels), v("pyramid_scale", pyramid_scale);
+    v("stereo_window", stereo_window), v("max_depth", max_depth);
     v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
   }
 };
@@ -70,7 +74,8 @@ class Frontend {
   }
 
  private:
-  std::vector<Keypoint> detect(const cv::Mat& grey) const;
+  std::vector<Keypoint> detect(const cv::Mat& grey, int budget) const;
+  void describe(const cv::Mat& grey, std::vector<Keypoint>& kps, std::vector<Descriptor>& out) const;
   FrontendConfig cfg_;
 };
 

@@ -129,10 +129,10 @@ Map Teacher::finish() {
 namespace {
 
 /// Adds the points of `src` (camera frame j) into `dst` (frame i), T_i_j given; skips points that
-/// duplicate one already there (same pixel within 2 px and similar descriptor).
+/// duplicate one already there (within 5 px, allowing for odometry error, and a similar descriptor).
 void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const PinholeCamera& K, int max_points) {
   auto key = [](const Eigen::Vector2f& p) {
-    return (static_cast<int64_t>(std::floor(p.x() / 3.0f)) << 32) ^ static_cast<int64_t>(std::floor(p.y() / 3.0f) + 100000);
+    return (static_cast<int64_t>(std::floor(p.x() / 5.0f)) << 32) ^ static_cast<int64_t>(std::floor(p.y() / 5.0f) + 100000);
   };
   std::unordered_multimap<int64_t, size_t> cells;
   for (size_t k = 0; k < dst.features.size(); ++k) cells.emplace(key(dst.features.pixels[k]), k);
@@ -147,10 +147,10 @@ void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const Pi
     bool duplicate = false;
     for (int dx = -1; dx <= 1 && !duplicate; ++dx)
       for (int dy = -1; dy <= 1 && !duplicate; ++dy) {
-        auto range = cells.equal_range(key(uf + Eigen::Vector2f(dx * 3.0f, dy * 3.0f)));
+        auto range = cells.equal_range(key(uf + Eigen::Vector2f(dx * 5.0f, dy * 5.0f)));
         for (auto it = range.first; it != range.second; ++it)
-          if ((dst.features.pixels[it->second] - uf).norm() < 2.0f &&
-              hamming(dst.features.descriptors[it->second], src.features.descriptors[n]) < 40) {
+          if ((dst.features.pixels[it->second] - uf).norm() < 5.0f &&
+              hamming(dst.features.descriptors[it->second], src.features.descriptors[n]) < 50) {
             duplicate = true;
             break;
           }

@@ -28,7 +28,7 @@ struct TeachConfig {
   int cluster_max_span = 6;         ///< at most this many keyframes merged into one
   double cluster_max_distance = 1.2;
   double cluster_max_angle_deg = 25;
-  int cluster_max_points = 2500;
+  int cluster_max_points = 1500;
   int thumbnail_width = 80;         ///< 0: no thumbnails
 
   template <class V>

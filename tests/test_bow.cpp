@@ -1,0 +1,146 @@
+#include "retrace/bow/database.hpp"
+#include "retrace/bow/vocabulary.hpp"
+#include "retrace/features/frontend.hpp"
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
+#include <random>
+
+using namespace retrace;
+
+namespace {
+
+std::vector<std::vector<Descriptor>> random_images(int n, int per, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<std::vector<Descriptor>> out(n);
+  for (auto& img : out)
+    for (int i = 0; i < per; ++i) img.push_back({rng(), rng(), rng(), rng()});
+  return out;
+}
+
+std::vector<uint8_t> file_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+}  // namespace
+
+TEST(Bow, ScoreIsOneForIdenticalAndZeroForDisjoint) {
+  BowVector a{{{1, 0.5f}, {4, 0.5f}}}, b{{{2, 0.5f}, {3, 0.5f}}};
+  EXPECT_NEAR(bow_score(a, a), 1.0, 1e-6);
+  EXPECT_NEAR(bow_score(a, b), 0.0, 1e-9);
+  BowVector c{{{1, 0.25f}, {2, 0.75f}}};
+  EXPECT_NEAR(bow_score(a, c), 0.25, 1e-6);  // 1 - 0.5 * (0.25 + 0.5 + 0.75)
+}
+
+TEST(Bow, TrainingIsDeterministicAndFileRoundTrips) {
+  const auto imgs = random_images(20, 300, 5);
+  VocabularyParams p;
+  p.branching = 6, p.depth = 3, p.seed = 42;
+  const Vocabulary a = Vocabulary::train(imgs, p), b = Vocabulary::train(imgs, p);
+  const auto dir = std::filesystem::temp_directory_path() / "retrace_test_vocab";
+  std::filesystem::create_directories(dir);
+  a.save(dir / "a.rvoc");
+  b.save(dir / "b.rvoc");
+  EXPECT_EQ(file_bytes(dir / "a.rvoc"), file_bytes(dir / "b.rvoc"));
+  const Vocabulary c = Vocabulary::load(dir / "a.rvoc");
+  EXPECT_EQ(c.size(), a.size());
+  EXPECT_EQ(c.checksum(), a.checksum());
+  for (const auto& d : imgs[3]) EXPECT_EQ(a.word(d), c.word(d));
+  // Every descriptor of a training image lands in a leaf; the vector is L1-normalised.
+  const BowVector v = c.transform(imgs[0]);
+  double sum = 0;
+  for (const auto& e : v.entries) sum += e.second;
+  EXPECT_NEAR(sum, 1.0, 1e-5);
+}
+
+TEST(Bow, CorruptVocabularyFileIsRejected) {
+  const auto imgs = random_images(5, 100, 1);
+  VocabularyParams p;
+  p.branching = 4, p.depth = 2;
+  const auto file = std::filesystem::temp_directory_path() / "retrace_corrupt.rvoc";
+  Vocabulary::train(imgs, p).save(file);
+  auto bytes = file_bytes(file);
+  bytes[bytes.size() / 2] ^= 0x40;
+  std::ofstream(file, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  EXPECT_THROW(Vocabulary::load(file), InputError);
+  std::ofstream(file, std::ios::binary) << "not a vocabulary at all";
+  EXPECT_THROW(Vocabulary::load(file), InputError);
+  EXPECT_THROW(Vocabulary::load(file.string() + ".missing"), InputError);
+}
+
+TEST(Bow, DatabaseQueryHonoursWindowsAndExclusions) {
+  const auto imgs = random_images(30, 200, 8);
+  VocabularyParams p;
+  p.branching = 8, p.depth = 3;
+  const Vocabulary voc = Vocabulary::train(imgs, p);
+  BowDatabase db(&voc);
+  for (const auto& img : imgs) db.add(voc.transform(img));
+  const BowVector q = voc.transform(imgs[12]);
+  auto r = db.query(q);
+  ASSERT_FALSE(r.empty());
+  EXPECT_EQ(r[0].entry, 12u);
+  QueryOptions win;
+  win.min_id = 20, win.max_id = 25;
+  for (const auto& x : db.query(q, win)) EXPECT_TRUE(x.entry >= 20 && x.entry <= 25);
+  QueryOptions recent;
+  recent.exclude_recent = 20;  // entries 10..29 excluded
+  for (const auto& x : db.query(q, recent)) EXPECT_LT(x.entry, 10u);
+}
+
+// Place recognition on real images: vocabulary trained on KITTI driving, tested on RTAB-Map's
+// hand-held loop sequence against its ground truth.
+TEST(Bow, RtabmapLoopRetrievalWithKittiVocabulary) {
+  RETRACE_REQUIRE_DATA("rtabmap-loops");
+  const auto kitti_dir = test::shared_data() / "kitti-stereo-seq1";
+  if (!std::filesystem::exists(kitti_dir)) GTEST_SKIP() << "kitti data missing";
+  FrontendConfig fc;
+  fc.max_features = 1000;
+  fc.pyramid_levels = 8;  // a hand-held camera revisits places at other distances: ORB's pyramid
+  Frontend fe(fc);
+  const auto kitti = test::load_kitti(kitti_dir);
+  std::vector<std::vector<Descriptor>> train;
+  for (int i = 0; i < 51; ++i) train.push_back(fe.extract(kitti.left(i)).descriptors);
+  VocabularyParams p;  // k = 10, L = 5
+  const Vocabulary voc = Vocabulary::train(train, p);
+  const cv::Mat gt = cv::imread((data_dir / "samples_GT.bmp").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_EQ(gt.rows, 84);
+  BowDatabase db(&voc);
+  for (int i = 1; i <= 84; ++i) {
+    const cv::Mat img = cv::imread((data_dir / (std::to_string(i) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(img.empty());
+    db.add(voc.transform(fe.extract(img).descriptors));
+  }
+  int queries = 0, top1 = 0, top3 = 0;
+  for (int i = 41; i <= 84; ++i) {
+    QueryOptions q;
+    q.max_results = 3;
+    q.max_id = static_cast<EntryId>(i - 12);  // images 1 .. i-11 (entries 0 .. i-12)
+    bool any = false;
+    for (int j = 0; j <= i - 12; ++j) any |= gt.at<uint8_t>(i - 1, j) > 0;
+    if (!any) continue;
+    ++queries;
+    const auto r = db.query(db.vector(static_cast<EntryId>(i - 1)), q);
+    if (std::getenv("RETRACE_TEST_VERBOSE")) {
+      std::printf("query %d:", i);
+      for (const auto& x : r) std::printf(" %u(%.3f,%s)", x.entry + 1, x.score, gt.at<uint8_t>(i - 1, static_cast<int>(x.entry)) ? "T" : "f");
+      std::printf("  truth:");
+      for (int j = 0; j <= i - 12; ++j) if (gt.at<uint8_t>(i - 1, j)) std::printf(" %d", j + 1);
+      std::printf("\n");
+    }
+    for (size_t k = 0; k < r.size(); ++k)
+      if (gt.at<uint8_t>(i - 1, static_cast<int>(r[k].entry)) > 0) {
+        top1 += k == 0;
+        ++top3;
+        break;
+      }
+  }
+  ASSERT_GT(queries, 30);
+  std::printf("rtabmap-loops with a KITTI vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %% of %d queries\n",
+              voc.size(), 100.0 * top1 / queries, 100.0 * top3 / queries, queries);
+  EXPECT_GE(static_cast<double>(top1) / queries, 0.93);
+  EXPECT_GE(static_cast<double>(top3) / queries, 0.95);
+}
