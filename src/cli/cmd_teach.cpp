@@ -36,13 +36,19 @@ int run_teach(const TeachArgs& a) {
     f.odom = frames[i].odom;
     f.time_s = frames[i].time_s;
     f.ground_truth = frames[i].ground_truth;
-    try {
-      f.left = run.left(static_cast<int>(i));
-      f.right = run.right(static_cast<int>(i));
-    } catch (const InputError& e) {
-      log().warn("{}", e.what());  // the teacher counts and skips the frame
+    const bool last = i + 1 == frames.size();
+    if (last || teacher.wants_keyframe(f.odom)) {
+      try {
+        f.left = run.left(static_cast<int>(i));
+        f.right = run.right(static_cast<int>(i));
+      } catch (const InputError& e) {
+        log().warn("{}", e.what());  // the teacher counts and skips the frame
+      }
     }
-    teacher.add_frame(f);
+    if (last)
+      teacher.add_final_frame(f);
+    else
+      teacher.add_frame(f);
     if (i % 10 == 0 || i + 1 == frames.size())
       bar.update(static_cast<double>(i + 1) / frames.size(), std::to_string(teacher.stats().keyframes_raw) + " keyframes");
   }

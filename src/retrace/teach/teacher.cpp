@@ -27,19 +27,31 @@ bool Teacher::wants_keyframe(const Pose2& odom) const {
   const double a = std::abs(wrap_angle(odom.yaw - last_kf_odom_->yaw)) * 180 / M_PI;
   if (d >= cfg_.keyframe_distance || a >= cfg_.keyframe_angle_deg) return true;
   // Every N frames, but only when the robot moved: standing still must not fill the map.
-  return frames_since_kf_ >= cfg_.keyframe_every && (d >= cfg_.min_motion || a >= cfg_.min_motion * 30);
+  return frames_since_kf_ + 1 >= cfg_.keyframe_every && (d >= cfg_.min_motion || a >= cfg_.min_motion * 30);
 }
 
-bool Teacher::add_frame(const TeachFrame& frame) {
+bool Teacher::add_frame(const TeachFrame& frame) { return add(frame, false); }
+
+bool Teacher::add_final_frame(const TeachFrame& frame) { return add(frame, true); }
+
+bool Teacher::add(const TeachFrame& frame, bool force) {
   ++stats_.frames;
+  const bool wanted = frame.odom.finite() && wants_keyframe(frame.odom);
   ++frames_since_kf_;
-  if (frame.left.empty() || !frame.odom.finite()) {
+  if (!frame.odom.finite()) {
     ++stats_.rejected_frames;
-    log().warn("teach: skipping frame {} ({})", stats_.frames - 1,
-               frame.left.empty() ? "empty image" : "non-finite odometry");
+    log().warn("teach: skipping frame {} (non-finite odometry)", stats_.frames - 1);
     return false;
   }
-  if (!wants_keyframe(frame.odom)) return false;
+  const bool moved = !last_kf_odom_ || std::hypot(frame.odom.x - last_kf_odom_->x, frame.odom.y - last_kf_odom_->y) >
+                                          cfg_.min_motion;
+  // Frames that would not become keyframes need no images (callers may skip loading them).
+  if (!(force && moved) && !wanted) return false;
+  if (frame.left.empty()) {
+    ++stats_.rejected_frames;
+    log().warn("teach: skipping frame {} (empty image)", stats_.frames - 1);
+    return false;
+  }
   cv::Mat grey = frame.left;
   if (grey.channels() == 3) cv::cvtColor(grey, grey, cv::COLOR_BGR2GRAY);
   FrameFeatures f = frontend_.extract(grey);
@@ -183,7 +195,8 @@ ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows, co
     size_t j = i + 1;
     // Walk forward while the BoW similarity with K_i stays above the threshold (paper), bounded in
     // span, distance and rotation so that goals stay close enough for the planner.
-    while (j < kfs.size()) {
+    // The route's last keyframe is never merged away: it is the final goal.
+    while (j + 1 < kfs.size()) {
       const SE3 T_next = T_i_j * kfs[j].T_prev_this;
       if (static_cast<int>(j - i) > cfg.cluster_max_span || T_next.translation().norm() > cfg.cluster_max_distance ||
           rotation_angle(T_next) * 180 / M_PI > cfg.cluster_max_angle_deg ||

@@ -70,13 +70,19 @@ class Teacher {
   /// Feeds one frame; returns true when it became a keyframe. Bad frames (empty image, NaN pose)
   /// are counted and skipped, never fatal.
   bool add_frame(const TeachFrame& frame);
+  /// The drive's last frame: always becomes a keyframe (the route's end is a goal), unless the
+  /// robot has not moved since the last keyframe.
+  bool add_final_frame(const TeachFrame& frame);
+  /// Whether a frame at this odometry pose would become a keyframe (lets a caller skip rendering
+  /// or loading images that would not be used).
+  bool wants_keyframe(const Pose2& odom) const;
   /// Ends the teach: redundancy reduction (when enabled), returns the map.
   Map finish();
   const TeachStats& stats() const { return stats_; }
   const ClusterReport& cluster_report() const { return cluster_report_; }
 
  private:
-  bool wants_keyframe(const Pose2& odom) const;
+  bool add(const TeachFrame& frame, bool force);
   void detect_loop(Keyframe& kf, const FrameFeatures& feats);
 
   const Vocabulary& voc_;

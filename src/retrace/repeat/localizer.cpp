@@ -1,0 +1,119 @@
+#include "retrace/repeat/localizer.hpp"
+
+#include "retrace/common/log.hpp"
+
+#include <algorithm>
+
+namespace retrace {
+
+Localizer::Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
+    : map_(map), voc_(voc), cfg_(std::move(cfg)), db_(&voc) {
+  if (map.empty()) throw InputError("repeat: the map has no keyframes");
+  for (const auto& k : map.keyframes()) {
+    db_.add(voc.transform(k.features.descriptors));
+    entries_.push_back({k.id, -1});
+    for (size_t e = 0; e < k.expanded.size(); ++e) {
+      db_.add(voc.transform(k.expanded[e].features.descriptors));
+      entries_.push_back({k.id, static_cast<int>(e)});
+    }
+  }
+}
+
+void Localizer::add_expanded(KeyframeId k, size_t expanded_index) {
+  db_.add(voc_.transform(map_.at(k).expanded.at(expanded_index).features.descriptors));
+  entries_.push_back({k, static_cast<int>(expanded_index)});
+}
+
+std::optional<Localization> Localizer::localize(const FrameFeatures& frame,
+                                                const std::optional<std::pair<KeyframeId, SE3>>& prediction) {
+  const BowVector bow = voc_.transform(frame.descriptors);
+  // Candidate entries: a window of keyframes around the predicted one, unless lost for a while.
+  const bool global = !prediction || failures_ >= cfg_.lost_frames_global;
+  size_t lo = 0, hi = map_.size() - 1;
+  if (!global) {
+    const size_t p = map_.position(prediction->first);
+    lo = p >= static_cast<size_t>(cfg_.window_back) ? p - cfg_.window_back : 0;
+    hi = std::min(map_.size() - 1, p + cfg_.window_ahead);
+  }
+  QueryOptions q;
+  q.max_results = static_cast<size_t>(cfg_.candidates);
+  q.accept = [&](EntryId e) {
+    const size_t p = map_.position(entries_[e].keyframe);
+    return p >= lo && p <= hi;
+  };
+  std::vector<QueryResult> cands = db_.query(bow, q);
+  // The predicted keyframe and its successor are always tried: BoW alone can miss in
+  // texture-poor places where geometry still works.
+  if (!global) {
+    for (KeyframeId k : {prediction->first, map_.next(prediction->first).value_or(prediction->first)}) {
+      const auto it = std::find_if(entries_.begin(), entries_.end(),
+                                   [&](const Entry& e) { return e.keyframe == k && e.expanded < 0; });
+      const EntryId id = static_cast<EntryId>(it - entries_.begin());
+      if (std::none_of(cands.begin(), cands.end(), [&](const QueryResult& r) { return r.entry == id; }))
+        cands.push_back({id, 0.0});
+    }
+  }
+  for (const auto& c : cands) {
+    const Entry& e = entries_[c.entry];
+    std::optional<SE3> pred;
+    if (prediction) pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
+    if (pred && e.expanded >= 0) pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
+    if (auto loc = try_candidate(frame, bow, e, pred, c.score)) {
+      failures_ = 0;
+      return loc;
+    }
+  }
+  ++failures_;
+  return std::nullopt;
+}
+
+std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const BowVector&, const Entry& e,
+                                                     const std::optional<SE3>& T_ref_c_pred, double score) {
+  const Keyframe& kf = map_.at(e.keyframe);
+  const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
+  const PinholeCamera& K = map_.camera();
+  // Window centres: where the predicted pose projects each 3D point; without a prediction, the
+  // feature's own pixel with a wide window.
+  std::vector<Vec2> centres(fs.size(), Vec2::Constant(NAN));
+  MatchConfig mc = cfg_.match;
+  SE3 T_c_ref_init = SE3::Identity();
+  if (T_ref_c_pred) {
+    T_c_ref_init = T_ref_c_pred->inverse();
+    for (size_t i = 0; i < fs.size(); ++i)
+      if (auto px = K.project(T_c_ref_init * fs.points[i].cast<double>()); px && K.inside(*px, -mc.radius_px))
+        centres[i] = *px;
+  } else {
+    mc.radius_px = cfg_.unpredicted_radius_px;
+    for (size_t i = 0; i < fs.size(); ++i) centres[i] = fs.pixels[i].cast<double>();
+  }
+  auto matches = match_in_windows(centres, fs.descriptors, frame, mc);
+  matches = grid_filter_matches(matches, frame, mc);
+  if (static_cast<int>(matches.size()) < cfg_.min_matches) return std::nullopt;
+  std::vector<Vec3> P;
+  std::vector<Vec2> U;
+  for (const auto& m : matches) {
+    P.push_back(fs.points[m.ref].cast<double>());
+    U.emplace_back(frame.keypoints[m.frame].x, frame.keypoints[m.frame].y);
+  }
+  const PnpResult r = solve_pnp(P, U, K, cfg_.pnp, T_c_ref_init);
+  if (!r.ok) return std::nullopt;
+  const SE3 T_ref_c = r.T_c_p.inverse();
+  // Plausibility: a match far from where odometry puts us is more likely aliasing than truth.
+  if (T_ref_c_pred) {
+    const SE3 d = T_ref_c_pred->inverse() * T_ref_c;
+    if (d.translation().norm() > cfg_.max_prediction_error_m ||
+        rotation_angle(d) * 180 / M_PI > cfg_.max_prediction_error_deg)
+      return std::nullopt;
+  }
+  Localization loc;
+  loc.keyframe = e.keyframe;
+  loc.T_k_c = e.expanded < 0 ? T_ref_c : kf.expanded[e.expanded].T_keyframe_frame * T_ref_c;
+  if (e.expanded >= 0) loc.expanded = kf.expanded[e.expanded].id;
+  loc.inliers = r.inliers;
+  loc.matches = static_cast<int>(matches.size());
+  loc.rms_px = r.rms_px;
+  loc.bow_score = score;
+  return loc;
+}
+
+}  // namespace retrace

@@ -1,0 +1,72 @@
+#pragma once
+// Repeat-time localisation against the map (paper Sec. III-C.1): BoW candidates around where
+// odometry says we are, radius-window matching centred on predicted pixels, grid filter, robust
+// Gauss-Newton PnP, and a verdict.
+#include "retrace/bow/database.hpp"
+#include "retrace/features/frontend.hpp"
+#include "retrace/map/map.hpp"
+#include "retrace/matching/matcher.hpp"
+#include "retrace/pnp/pnp.hpp"
+
+#include <optional>
+
+namespace retrace {
+
+struct LocalizerConfig {
+  MatchConfig match{30, 64, 0.85, 32, 3};  ///< gamma = 30 px around the predicted pixel
+  double unpredicted_radius_px = 120;      ///< window when no prediction exists (lost, start)
+  PnpConfig pnp;
+  int candidates = 3;           ///< keyframes tried per frame, best BoW score first
+  int window_back = 2, window_ahead = 6;
+  int lost_frames_global = 15;  ///< after this many failures, search the whole map
+  int min_matches = 15;
+  double max_prediction_error_m = 0.6;  ///< plausibility: PnP pose vs odometry prediction
+  double max_prediction_error_deg = 20;
+
+  template <class V>
+  void visit(V& v) {
+    v.section("match", match), v("unpredicted_radius_px", unpredicted_radius_px), v.section("pnp", pnp);
+    v("candidates", candidates), v("window_back", window_back), v("window_ahead", window_ahead);
+    v("lost_frames_global", lost_frames_global), v("min_matches", min_matches);
+    v("max_prediction_error_m", max_prediction_error_m), v("max_prediction_error_deg", max_prediction_error_deg);
+  }
+};
+
+struct Localization {
+  KeyframeId keyframe;
+  std::optional<ExpandedFrameId> expanded;  ///< matched an expanded frame of `keyframe`
+  SE3 T_k_c;                                ///< current camera in the keyframe camera
+  int inliers = 0;
+  int matches = 0;
+  double rms_px = 0;
+  double bow_score = 0;
+};
+
+class Localizer {
+ public:
+  Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg = {});
+  /// `prediction`: T_k_c of the current frame relative to keyframe `k`, from the last match and
+  /// odometry; nothing when lost or at the start.
+  std::optional<Localization> localize(const FrameFeatures& frame,
+                                       const std::optional<std::pair<KeyframeId, SE3>>& prediction);
+  /// Registers an expanded frame for later queries.
+  void add_expanded(KeyframeId k, size_t expanded_index);
+  int failures_in_a_row() const { return failures_; }
+
+ private:
+  struct Entry {
+    KeyframeId keyframe;
+    int expanded = -1;  ///< index into the keyframe's expanded frames, -1 = the keyframe itself
+  };
+  std::optional<Localization> try_candidate(const FrameFeatures& frame, const BowVector& bow, const Entry& e,
+                                            const std::optional<SE3>& T_k_c_pred, double score);
+
+  const Map& map_;
+  const Vocabulary& voc_;
+  LocalizerConfig cfg_;
+  BowDatabase db_;
+  std::vector<Entry> entries_;
+  int failures_ = 0;
+};
+
+}  // namespace retrace

@@ -1,0 +1,98 @@
+#pragma once
+// Local motion planning and multi-goal tracking (paper Sec. III-C.4, Algorithm 1), structured as a
+// candidate generator plus critics in the style of Nav2 DWB: pre-cached arcs, a robot-centric
+// occupancy grid from the laser with inflation, an obstacle critic (feasibility) and the paper's
+// goal-angle critic. Every candidate's scores can be dumped for debugging.
+#include "retrace/common/config.hpp"
+#include "retrace/geometry/se3.hpp"
+#include "retrace/io/run_dir.hpp"
+
+#include <string>
+#include <vector>
+
+namespace retrace {
+
+struct PlannerConfig {
+  int candidates = 25;          ///< K arcs over [-max_angle, max_angle]
+  double max_angle_deg = 60;
+  double speed = 0.3;           ///< fixed forward speed of the arcs (paper: 0.3 m/s)
+  double horizon_s = 1.0;
+  bool second_stage = true;     ///< repeat the arc set at each end point (paper figure)
+  double grid_resolution = 0.05;
+  double grid_extent = 4.0;     ///< metres around the robot covered by the grid
+  double robot_radius = 0.33;   ///< circumscribed radius of the footprint
+  double inflation_margin = 0.05;
+  double near_goal_distance = 0.5;  ///< Algorithm 1's near-goal branch
+  double max_v = 0.35, max_w = 0.9;
+  double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
+  double arrival_tolerance = 0.04;  ///< final goal: arrived when closer than this
+
+  template <class V>
+  void visit(V& v) {
+    v("candidates", candidates), v("max_angle_deg", max_angle_deg), v("speed", speed), v("horizon_s", horizon_s);
+    v("second_stage", second_stage), v("grid_resolution", grid_resolution), v("grid_extent", grid_extent);
+    v("robot_radius", robot_radius), v("inflation_margin", inflation_margin);
+    v("near_goal_distance", near_goal_distance), v("max_v", max_v), v("max_w", max_w);
+    v("max_accel", max_accel), v("max_angular_accel", max_angular_accel);
+    v("arrival_tolerance", arrival_tolerance);
+  }
+};
+
+/// Robot-centric occupancy grid (x forward, y left), built from one scan and inflated.
+class OccupancyGrid {
+ public:
+  OccupancyGrid(double extent, double resolution);
+  void build(const LaserScan& scan, const LaserGeometry& geom, double inflation_radius);
+  /// True when the cell holding `p` (robot frame) is inside the inflated obstacles.
+  bool blocked(const Vec2& p) const;
+  bool occupied_raw(const Vec2& p) const;
+  int cells() const { return n_; }
+
+ private:
+  int index(const Vec2& p) const;
+  double extent_, res_;
+  int n_;
+  std::vector<uint8_t> raw_, inflated_;
+};
+
+struct Candidate {
+  double omega = 0;  ///< first-stage angular velocity
+  std::vector<Vec2> samples;  ///< path points in the robot frame
+  Vec2 end{0, 0};
+  bool feasible = true;
+  std::string infeasible_reason;
+  double goal_score = 0;  ///< paper's s_i
+};
+
+enum class PlanBranch { Candidates, NearGoal, Blocked };
+
+struct PlanResult {
+  double v = 0, w = 0;
+  PlanBranch branch = PlanBranch::Candidates;
+  int best = -1;
+  int feasible = 0;
+};
+
+class LocalPlanner {
+ public:
+  explicit LocalPlanner(PlannerConfig cfg = {});
+  /// Algorithm 1: goals in the robot frame (nearest first, the first three are scored).
+  PlanResult plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals);
+  /// Paper's score of one end point against goals: 1/3 sum_m (1 - sqrt(0.005 * theta_m[deg])).
+  static double goal_score(const Vec2& end, const std::vector<Vec2>& goals);
+  const std::vector<Candidate>& candidates() const { return cands_; }
+  const OccupancyGrid& grid() const { return grid_; }
+  /// One line per candidate: omega, feasibility and reason, score (for debugging).
+  std::string dump() const;
+  const PlannerConfig& config() const { return cfg_; }
+  bool path_free(const Vec2& from, const Vec2& to) const;
+
+ private:
+  void check(Candidate& c) const;
+  PlannerConfig cfg_;
+  std::vector<Candidate> cached_;  ///< pre-computed arcs (the paper's InitCandidateTrajectory)
+  std::vector<Candidate> cands_;
+  OccupancyGrid grid_;
+};
+
+}  // namespace retrace

@@ -1,0 +1,226 @@
+#include "sim/closed_loop.hpp"
+
+#include "retrace/common/log.hpp"
+#include "retrace/io/canvas.hpp"
+
+#include <algorithm>
+#include <fstream>
+
+namespace retrace::sim {
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line) {
+  double best = 1e18;
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    const Vec2 a = line[i], b = line[i + 1];
+    const double t = std::clamp((p - a).dot(b - a) / std::max(1e-12, (b - a).squaredNorm()), 0.0, 1.0);
+    best = std::min(best, (a + (b - a) * t - p).norm());
+  }
+  return line.size() == 1 ? (p - line[0]).norm() : best;
+}
+
+struct TeachOutcome {
+  Map map;
+  std::vector<Vec2> path;
+  Pose2 end;
+  int keyframes_raw = 0;
+  double drift_percent = 0;
+};
+
+TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const ClosedLoopOptions& opt) {
+  Simulator sim(s, Phase::Teach, opt.sim, opt.seed);
+  const Calibration calib = sim.calibration();
+  TeachConfig tc = opt.teach;
+  if (opt.method == "no-clustering") tc.cluster = false;
+  Teacher teacher(voc, calib.stereo, calib.T_robot_camera, tc);
+  PurePursuit op(s.teach_route, s.teach_speed);
+  const double period = 1.0 / opt.sim.camera_rate_hz;
+  const double timeout = 3.0 * s.route_length() / s.teach_speed + 30;
+  TeachOutcome t;
+  auto frame_now = [&](bool with_images) {
+    TeachFrame f;
+    f.odom = sim.odometry();
+    f.time_s = sim.time();
+    f.ground_truth = sim.ground_truth();
+    if (with_images) {
+      const StereoImages img = sim.render(true);
+      f.left = img.left;
+      f.right = img.right;
+    }
+    return f;
+  };
+  while (sim.time() < timeout) {
+    const Pose2 gt = sim.ground_truth();
+    t.path.emplace_back(gt.x, gt.y);
+    auto [v, w] = op.command(gt);
+    if (op.done()) break;
+    // Render only the frames that become keyframes: the rest would be thrown away.
+    teacher.add_frame(frame_now(teacher.wants_keyframe(sim.odometry())));
+    sim.set_command(v, w);
+    sim.step(period);
+    if (opt.progress && t.path.size() % 20 == 0)
+      opt.progress(0.3 * std::min(1.0, sim.distance() / s.route_length()), "teach");
+  }
+  if (!op.done()) throw std::runtime_error("teach: the scripted operator did not reach the route's end");
+  teacher.add_final_frame(frame_now(true));
+  t.end = sim.ground_truth();
+  const SE3 T_w_o = sim.start_pose().to_se3();
+  const Vec2 odom_end = (T_w_o * sim.odometry().to_se3()).translation().head<2>();
+  t.drift_percent = 100 * (odom_end - Vec2(t.end.x, t.end.y)).norm() / std::max(1e-6, sim.distance());
+  t.keyframes_raw = teacher.stats().keyframes_raw;
+  t.map = teacher.finish();
+  return t;
+}
+
+void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>& taught,
+          const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched, const std::vector<Vec2>& expanded,
+          const std::filesystem::path& file) {
+  auto pts = world_outline_points(s);
+  pts.insert(pts.end(), repeat.begin(), repeat.end());
+  auto [lo, hi] = TopDownCanvas::bounds(pts, 0.5);
+  TopDownCanvas c(lo, hi, 40);
+  draw_world(c, s, true);
+  c.polyline(taught, cv::Scalar(0, 170, 0), 3);
+  c.polyline(repeat, cv::Scalar(200, 80, 0), 2);
+  for (const auto& p : matched) c.dot(p, cv::Scalar(150, 0, 150), 2);
+  for (const auto& p : expanded) c.dot(p, cv::Scalar(0, 140, 255), 4, false);
+  if (!taught.empty()) c.dot(taught.back(), cv::Scalar(0, 120, 0), 6, false);
+  c.title(fmt::format("{} / {} / seed {}: {} (end error {:.3f} m)", r.scenario, r.method, r.seed,
+                      r.success ? "SUCCESS" : "FAILURE", r.endpoint_error_m));
+  c.legend("taught path", cv::Scalar(0, 170, 0));
+  c.legend("repeat path", cv::Scalar(200, 80, 0));
+  c.legend("localised against the map", cv::Scalar(150, 0, 150));
+  c.legend("expanded frames", cv::Scalar(0, 140, 255));
+  c.legend("obstacles", cv::Scalar(0, 200, 255));
+  c.save(file);
+}
+
+}  // namespace
+
+std::vector<std::string> closed_loop_methods() { return {"ours", "single-goal", "no-clustering"}; }
+
+nlohmann::json ClosedLoopReport::to_json() const {
+  return {{"scenario", scenario},
+          {"method", method},
+          {"seed", seed},
+          {"success", success},
+          {"arrived", arrived},
+          {"timeout", timeout},
+          {"status", status},
+          {"endpoint_error_m", endpoint_error_m},
+          {"collisions", collisions},
+          {"duration_s", duration_s},
+          {"path_rms_m", path_rms_m},
+          {"localizations", localizations},
+          {"frames", frames},
+          {"step_ms_median", step_ms_median},
+          {"step_breakdown_ms_median", {{"frontend", frontend_ms_median}, {"localize", localize_ms_median}, {"plan", plan_ms_median}}},
+          {"keyframes_raw", keyframes_raw},
+          {"keyframes_clustered", keyframes_clustered},
+          {"expanded_frames", expanded_frames},
+          {"teach_odometry_drift_percent", teach_odometry_drift_percent},
+          {"repeat_odometry_drift_percent", repeat_odometry_drift_percent}};
+}
+
+ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, ClosedLoopOptions opt) {
+  const auto methods = closed_loop_methods();
+  if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
+    throw InputError("unknown method '" + opt.method + "' (ours, single-goal, no-clustering)");
+  if (opt.method == "single-goal") opt.repeat.goals.single_goal = true;
+  ClosedLoopReport r;
+  r.scenario = s.name;
+  r.method = opt.method;
+  r.seed = opt.seed;
+
+  // Teach (always driven, so that the taught path and end are known), or load a given map.
+  TeachOutcome taught = teach_in_sim(s, voc, opt);
+  if (!opt.map_in.empty()) taught.map = Map::load(opt.map_in);
+  Map& map = taught.map;
+  r.keyframes_raw = taught.keyframes_raw;
+  r.keyframes_clustered = static_cast<int>(map.size());
+  r.teach_odometry_drift_percent = taught.drift_percent;
+  if (!opt.out.empty()) {
+    std::filesystem::create_directories(opt.out);
+    map.save(opt.out / "map.rmap");
+  }
+
+  // Repeat.
+  Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
+  const Calibration calib = sim.calibration();
+  Repeater rep(map, voc, calib.stereo, calib.laser, opt.repeat);
+  const double period = 1.0 / opt.sim.camera_rate_hz;
+  const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;
+  std::vector<Vec2> path, matched, pending, expanded;
+  std::vector<double> step_ms, fe_ms, loc_ms, plan_ms;
+  bool want_right = false;
+  RepeatStatus status = RepeatStatus::Following;
+  int last_expanded = 0;
+  while (sim.time() < timeout) {
+    const Pose2 gt = sim.ground_truth();
+    path.emplace_back(gt.x, gt.y);
+    const StereoImages img = sim.render(want_right);
+    const LaserScan scan = sim.laser();
+    RepeatInput in;
+    in.left = img.left;
+    in.right = img.right;
+    in.odom = sim.odometry();
+    in.scan = &scan;
+    in.time_s = sim.time();
+    const RepeatOutput out = rep.step(in);
+    status = out.status;
+    step_ms.push_back(out.timings.total_ms);
+    fe_ms.push_back(out.timings.frontend_ms);
+    loc_ms.push_back(out.timings.localize_ms);
+    plan_ms.push_back(out.timings.plan_ms);
+    if (out.localization) matched.emplace_back(gt.x, gt.y);
+    if (want_right && !out.localization) pending.emplace_back(gt.x, gt.y);
+    if (rep.stats().expanded_frames > last_expanded) {
+      expanded.insert(expanded.end(), pending.end() - std::min<size_t>(pending.size(), rep.stats().expanded_frames - last_expanded), pending.end());
+      last_expanded = rep.stats().expanded_frames;
+      pending.clear();
+    } else if (out.localization) {
+      pending.clear();
+    }
+    want_right = opt.repeat.expand_map && !out.localization;
+    if (status == RepeatStatus::Arrived || status == RepeatStatus::Failed) break;
+    sim.set_command(out.v, out.w);
+    sim.step(period);
+    if (opt.progress && path.size() % 20 == 0)
+      opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (s.route_length() / s.teach_speed * 1.3)),
+                   fmt::format("repeat, {} goals, {}", out.goals, to_string(status)));
+  }
+  const Pose2 end = sim.ground_truth();
+  r.arrived = status == RepeatStatus::Arrived;
+  r.timeout = !r.arrived && status != RepeatStatus::Failed;
+  r.status = r.timeout ? "timeout" : to_string(status);
+  r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
+  r.collisions = sim.collisions();
+  r.duration_s = sim.time();
+  r.success = r.arrived && r.endpoint_error_m <= 0.5 && r.collisions == 0;
+  double sq = 0;
+  for (const auto& p : path) sq += std::pow(distance_to_polyline(p, taught.path), 2);
+  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  r.localizations = rep.stats().localizations;
+  r.frames = rep.stats().frames;
+  r.expanded_frames = rep.stats().expanded_frames;
+  r.step_ms_median = median(step_ms);
+  r.frontend_ms_median = median(fe_ms);
+  r.localize_ms_median = median(loc_ms);
+  r.plan_ms_median = median(plan_ms);
+  const Vec2 odom_end = (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
+  r.repeat_odometry_drift_percent = 100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
+  if (!opt.out.empty()) {
+    std::ofstream(opt.out / "report.json") << r.to_json().dump(2) << "\n";
+    plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
+    if (opt.save_expanded) map.save(opt.out / "map-expanded.rmap");
+  }
+  return r;
+}
+
+}  // namespace retrace::sim

@@ -1,0 +1,44 @@
+#pragma once
+// `retrace sim SCENARIO`: teach with the scripted operator, build (and cluster) the map, apply the
+// scenario's repeat-time changes, repeat in closed loop until arrival or timeout, and report.
+#include "retrace/repeat/repeater.hpp"
+#include "retrace/teach/teacher.hpp"
+#include "sim/recorder.hpp"
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+namespace retrace::sim {
+
+struct ClosedLoopOptions {
+  std::string method = "ours";  ///< ours | single-goal | no-clustering
+  uint64_t seed = 1;
+  SimConfig sim;
+  TeachConfig teach;
+  RepeatConfig repeat;
+  std::filesystem::path out;       ///< report.json, plot.png, map.rmap; empty = write nothing
+  std::filesystem::path map_in;    ///< repeat on this map instead of teaching (e.g. an expanded one)
+  bool save_expanded = false;      ///< write the expanded map to out/map-expanded.rmap
+  double timeout_factor = 3.0;     ///< repeat timeout = factor * route / teach speed + 60 s
+  Progress progress;
+};
+
+struct ClosedLoopReport {
+  std::string scenario, method;
+  uint64_t seed = 0;
+  bool success = false, arrived = false, timeout = false;
+  std::string status;
+  double endpoint_error_m = 0, path_rms_m = 0, duration_s = 0;
+  int collisions = 0, localizations = 0, frames = 0, expanded_frames = 0;
+  int keyframes_raw = 0, keyframes_clustered = 0;
+  double step_ms_median = 0, frontend_ms_median = 0, localize_ms_median = 0, plan_ms_median = 0;
+  double teach_odometry_drift_percent = 0, repeat_odometry_drift_percent = 0;
+  nlohmann::json to_json() const;
+};
+
+/// The method names `--method` accepts.
+std::vector<std::string> closed_loop_methods();
+
+ClosedLoopReport run_closed_loop(const Scenario& scenario, const Vocabulary& voc, ClosedLoopOptions opt);
+
+}  // namespace retrace::sim
