@@ -109,7 +109,12 @@ void Simulator::integrate_odometry(double dt) {
   std::normal_distribution<double> n01(0, 1);
   const double wl = data_->qvel[qvel_left_] * scale_left_ * (1 + white_ * n01(rng_));
   const double wr = data_->qvel[qvel_right_] * scale_right_ * (1 + white_ * n01(rng_));
-  const double r = robot_.wheel_radius, b = robot_.wheel_separation * baseline_scale_;
+  // Calibrated odometry model: the soft wheel contact rolls on a slightly smaller effective radius
+  // and turns about a slightly wider effective track than the nominal geometry, as measured on
+  // this model (straight 3 m and 360 deg in place), the way a real robot's odometry is calibrated.
+  constexpr double kRadiusCalibration = 1.0 / 1.0075, kTrackCalibration = 1.0149;
+  const double r = robot_.wheel_radius * kRadiusCalibration;
+  const double b = robot_.wheel_separation * kTrackCalibration * baseline_scale_;
   const double v = r * (wl + wr) / 2, w = r * (wr - wl) / b;
   const double mid = odom_.yaw + 0.5 * w * dt;
   odom_.x += v * dt * std::cos(mid);

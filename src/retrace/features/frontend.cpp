@@ -180,6 +180,45 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
   return f;
 }
 
+namespace {
+/// Bilinear sample of an 8-bit image.
+inline double sample(const cv::Mat& img, double x, int y) {
+  const int x0 = static_cast<int>(std::floor(x));
+  const double fx = x - x0;
+  const uint8_t* row = img.ptr<uint8_t>(y);
+  return (1 - fx) * row[x0] + fx * row[x0 + 1];
+}
+}  // namespace
+
+/// Sub-pixel refinement of a disparity by 1-D Gauss-Newton on the zero-mean patch difference
+/// (Lucas-Kanade along the epipolar line); removes the parabola fit's pixel-locking bias.
+std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v, double d0, int r) {
+  double d = d0;
+  const int n = (2 * r + 1) * (2 * r + 1);
+  for (int it = 0; it < 5; ++it) {
+    if (u - d - r - 2 < 0 || u - d + r + 2 >= right.cols) return std::nullopt;
+    double ml = 0, mr = 0;
+    for (int y = -r; y <= r; ++y)
+      for (int x = -r; x <= r; ++x) ml += left.at<uint8_t>(v + y, u + x), mr += sample(right, u + x - d, v + y);
+    ml /= n, mr /= n;
+    double num = 0, den = 0;
+    for (int y = -r; y <= r; ++y)
+      for (int x = -r; x <= r; ++x) {
+        const double xr = u + x - d;
+        const double res = (left.at<uint8_t>(v + y, u + x) - ml) - (sample(right, xr, v + y) - mr);
+        const double g = 0.5 * (sample(right, xr + 1, v + y) - sample(right, xr - 1, v + y));  // dR/dx
+        num += g * res;  // d res / d d = +g
+        den += g * g;
+      }
+    if (den < 1e-6) return std::nullopt;
+    const double step = -num / den;
+    d += std::clamp(step, -0.5, 0.5);
+    if (std::abs(d - d0) > 1.0) return std::nullopt;
+    if (std::abs(step) < 1e-3) break;
+  }
+  return d;
+}
+
 std::optional<double> match_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,
                                       int max_disparity, const FrontendConfig& cfg) {
   const int r = cfg.stereo_window / 2;
@@ -217,7 +256,8 @@ std::optional<double> match_disparity(const cv::Mat& left, const cv::Mat& right,
   const double a = score[best - 1], b = score[best], c = score[best + 1];
   const double den = a - 2 * b + c;
   const double offset = den < -1e-9 ? 0.5 * (a - c) / den : 0.0;
-  return best + std::clamp(offset, -0.5, 0.5);
+  const double d0 = best + std::clamp(offset, -0.5, 0.5);
+  return refine_disparity(left, right, u, v, d0, r).value_or(d0);
 }
 
 void Frontend::triangulate_stereo(FrameFeatures& f, const cv::Mat& left, const cv::Mat& right,

@@ -79,6 +79,9 @@ class Frontend {
   FrontendConfig cfg_;
 };
 
+/// Refines disparity `d0` of pixel (u, v) to sub-pixel accuracy (window radius r).
+std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v, double d0, int r);
+
 /// Sub-pixel disparity of pixel (u, v) of `left` in `right` (rectified), or nothing.
 std::optional<double> match_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,
                                       int max_disparity, const FrontendConfig& cfg);

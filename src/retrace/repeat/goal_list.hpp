@@ -44,6 +44,7 @@ class GoalList {
   bool empty() const { return goals_.empty(); }
   bool only_final_left() const { return goals_.size() == 1 && goals_.front().final; }
   void clear() { goals_.clear(); }
+  void pop_front() { goals_.pop_front(); }
 
  private:
   GoalConfig cfg_;

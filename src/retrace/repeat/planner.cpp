@@ -10,7 +10,7 @@ namespace retrace {
 OccupancyGrid::OccupancyGrid(double extent, double resolution)
     : extent_(extent), res_(resolution), n_(static_cast<int>(std::ceil(2 * extent / resolution))) {
   raw_.assign(static_cast<size_t>(n_) * n_, 0);
-  inflated_ = raw_;
+  dist_.assign(raw_.size(), 1e3f);
 }
 
 int OccupancyGrid::index(const Vec2& p) const {
@@ -20,43 +20,72 @@ int OccupancyGrid::index(const Vec2& p) const {
   return iy * n_ + ix;
 }
 
-void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g, double inflation) {
+void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g) {
   std::fill(raw_.begin(), raw_.end(), 0);
-  std::fill(inflated_.begin(), inflated_.end(), 0);
-  const int r = static_cast<int>(std::ceil(inflation / res_));
+  points_.clear();
   const SE3 T_r_l = g.T_robot_laser.to_se3();
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
     const double range = scan.ranges[i];
     if (!std::isfinite(range) || range < g.range_min || range > g.range_max) continue;
     const double a = g.angle_min + static_cast<double>(i) * g.angle_increment;
-    const Vec3 p = T_r_l * Vec3(range * std::cos(a), range * std::sin(a), 0);
-    const int c = index(p.head<2>());
+    const Vec2 p = (T_r_l * Vec3(range * std::cos(a), range * std::sin(a), 0)).head<2>();
+    const int c = index(p);
     if (c < 0) continue;
     raw_[c] = 1;
-    // Inflate: every cell within `inflation` of an obstacle is blocked for the robot's centre.
-    const int cx = c % n_, cy = c / n_;
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) {
-        if (dx * dx + dy * dy > r * r) continue;
-        const int x = cx + dx, y = cy + dy;
-        if (x >= 0 && y >= 0 && x < n_ && y < n_) inflated_[y * n_ + x] = 1;
-      }
+    points_.push_back(p);
   }
+  // Distance transform of the free space (two-pass chamfer, in cells).
+  const float inf = 1e6f, d1 = 1.0f, d2 = 1.41421356f;
+  for (size_t i = 0; i < raw_.size(); ++i) dist_[i] = raw_[i] ? 0.0f : inf;
+  auto at = [&](int x, int y) -> float& { return dist_[static_cast<size_t>(y) * n_ + x]; };
+  for (int y = 0; y < n_; ++y)
+    for (int x = 0; x < n_; ++x) {
+      float& d = at(x, y);
+      if (x > 0) d = std::min(d, at(x - 1, y) + d1);
+      if (y > 0) d = std::min(d, at(x, y - 1) + d1);
+      if (x > 0 && y > 0) d = std::min(d, at(x - 1, y - 1) + d2);
+      if (x + 1 < n_ && y > 0) d = std::min(d, at(x + 1, y - 1) + d2);
+    }
+  for (int y = n_ - 1; y >= 0; --y)
+    for (int x = n_ - 1; x >= 0; --x) {
+      float& d = at(x, y);
+      if (x + 1 < n_) d = std::min(d, at(x + 1, y) + d1);
+      if (y + 1 < n_) d = std::min(d, at(x, y + 1) + d1);
+      if (x + 1 < n_ && y + 1 < n_) d = std::min(d, at(x + 1, y + 1) + d2);
+      if (x > 0 && y + 1 < n_) d = std::min(d, at(x - 1, y + 1) + d2);
+    }
+  for (auto& d : dist_) d = d >= inf ? 1e3f : d * static_cast<float>(res_);
 }
 
-bool OccupancyGrid::blocked(const Vec2& p) const {
+double OccupancyGrid::clearance(const Vec2& p) const {
   const int c = index(p);
-  return c >= 0 && inflated_[c];
+  return c < 0 ? 1e3 : dist_[c];
 }
+
 bool OccupancyGrid::occupied_raw(const Vec2& p) const {
   const int c = index(p);
   return c >= 0 && raw_[c];
 }
 
+bool OccupancyGrid::footprint_blocked(const Pose2& pose, double hl, double hw, double margin) const {
+  const double d = clearance({pose.x, pose.y});
+  const double outer = std::hypot(hl, hw) + margin + res_, inner = std::min(hl, hw) + margin - res_;
+  if (d >= outer) return false;
+  if (d < inner) return true;
+  const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
+  for (const Vec2& p : points_) {
+    const double dx = p.x() - pose.x, dy = p.y() - pose.y;
+    if (dx * dx + dy * dy > outer * outer) continue;
+    const double lx = c * dx + s * dy, ly = -s * dx + c * dy;
+    if (std::abs(lx) <= hl + margin && std::abs(ly) <= hw + margin) return true;
+  }
+  return false;
+}
+
 namespace {
 /// Arc from `start` (pose in the robot frame) at (v, w) for `t` seconds, sampled every ~5 cm.
-std::vector<Vec2> arc(const Pose2& start, double v, double w, double t) {
-  std::vector<Vec2> out;
+std::vector<Pose2> arc(const Pose2& start, double v, double w, double t) {
+  std::vector<Pose2> out;
   const int n = std::max(2, static_cast<int>(std::ceil(v * t / 0.05)));
   for (int k = 1; k <= n; ++k) {
     const double s = t * k / n;
@@ -66,8 +95,8 @@ std::vector<Vec2> arc(const Pose2& start, double v, double w, double t) {
     } else {
       x = v / w * std::sin(w * s), y = v / w * (1 - std::cos(w * s));
     }
-    out.emplace_back(start.x + std::cos(start.yaw) * x - std::sin(start.yaw) * y,
-                     start.y + std::sin(start.yaw) * x + std::cos(start.yaw) * y);
+    out.push_back({start.x + std::cos(start.yaw) * x - std::sin(start.yaw) * y,
+                   start.y + std::sin(start.yaw) * x + std::cos(start.yaw) * y, start.yaw + w * s});
   }
   return out;
 }
@@ -83,13 +112,16 @@ LocalPlanner::LocalPlanner(PlannerConfig cfg)
     Candidate c;
     c.omega = a / cfg_.horizon_s;
     c.samples = arc({0, 0, 0}, cfg_.speed, c.omega, cfg_.horizon_s);
-    Pose2 end{c.samples.back().x(), c.samples.back().y(), a};
-    c.end = c.samples.back();
+    const Pose2 end = c.samples.back();
+    c.end = Vec2(end.x, end.y);
     if (cfg_.second_stage) {
-      // Second stage: from the end point, the straight continuation (the full fan would be
-      // evaluated the same way; the straight one keeps K candidates while covering farther).
-      const auto more = arc(end, cfg_.speed, 0.0, cfg_.horizon_s);
-      c.samples.insert(c.samples.end(), more.begin(), more.end());
+      // Second stage (paper figure): the same fan of arcs from the end point. A candidate is
+      // feasible when its first stage and at least one continuation are free, so the planner
+      // sees obstacles two horizons ahead while it still scores the first stage.
+      for (int k = 0; k < cfg_.candidates; ++k) {
+        const double b = cfg_.candidates == 1 ? 0.0 : -amax + 2 * amax * k / (cfg_.candidates - 1);
+        c.continuations.push_back(arc(end, cfg_.speed, b / cfg_.horizon_s, cfg_.horizon_s));
+      }
     }
     cached_.push_back(std::move(c));
   }
@@ -111,30 +143,56 @@ double LocalPlanner::goal_score(const Vec2& end, const std::vector<Vec2>& goals)
 void LocalPlanner::check(Candidate& c) const {
   c.feasible = true;
   c.infeasible_reason.clear();
-  // First stage must be free; the second stage only needs to be free up to a blocked point
-  // one horizon away (it informs coverage, not the command).
-  const size_t first = cached_.front().samples.size() / (cfg_.second_stage ? 2 : 1);
-  for (size_t i = 0; i < c.samples.size() && i < first; ++i)
-    if (grid_.blocked(c.samples[i])) {
+  for (const Pose2& p : c.samples)
+    if (pose_blocked(p)) {
       c.feasible = false;
-      c.infeasible_reason = fmt::format("blocked at ({:.2f}, {:.2f})", c.samples[i].x(), c.samples[i].y());
+      c.infeasible_reason = fmt::format("blocked at ({:.2f}, {:.2f})", p.x, p.y);
       return;
     }
+  if (c.continuations.empty()) return;
+  for (const auto& cont : c.continuations)
+    if (std::none_of(cont.begin(), cont.end(), [&](const Pose2& p) { return pose_blocked(p); })) return;
+  c.feasible = false;
+  c.infeasible_reason = "every second-stage continuation is blocked";
+}
+
+bool LocalPlanner::pose_blocked(const Pose2& p) const {
+  return grid_.footprint_blocked(p, cfg_.robot_length / 2, cfg_.robot_width / 2, cfg_.inflation_margin);
+}
+
+bool LocalPlanner::can_rotate() const {
+  return grid_.clearance(Vec2::Zero()) > std::hypot(cfg_.robot_length / 2, cfg_.robot_width / 2) + 0.02;
 }
 
 bool LocalPlanner::path_free(const Vec2& from, const Vec2& to) const {
   const double d = (to - from).norm();
-  const int n = std::max(1, static_cast<int>(std::ceil(d / (cfg_.grid_resolution * 0.5))));
-  for (int k = 1; k <= n; ++k)
-    if (grid_.blocked(from + (to - from) * (static_cast<double>(k) / n))) return false;
+  const double yaw = std::atan2(to.y() - from.y(), to.x() - from.x());
+  const int n = std::max(1, static_cast<int>(std::ceil(d / 0.05)));
+  for (int k = 1; k <= n; ++k) {
+    const Vec2 p = from + (to - from) * (static_cast<double>(k) / n);
+    if (pose_blocked({p.x(), p.y(), yaw})) return false;
+  }
   return true;
 }
 
-PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals) {
-  PlanResult res;
-  grid_.build(scan, geom, cfg_.robot_radius + cfg_.inflation_margin);
+bool LocalPlanner::goal_unreachable(const Vec2& g) const {
+  return grid_.clearance(g) < cfg_.robot_width / 2 + cfg_.inflation_margin;
+}
+
+void LocalPlanner::prepare(const LaserScan& scan, const LaserGeometry& geom) {
+  grid_.build(scan, geom);
   cands_ = cached_;
   for (auto& c : cands_) check(c);
+}
+
+PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals,
+                              bool final_goal) {
+  prepare(scan, geom);
+  return select(goals, final_goal);
+}
+
+PlanResult LocalPlanner::select(const std::vector<Vec2>& goals, bool final_goal) {
+  PlanResult res;
   for (const auto& c : cands_) res.feasible += c.feasible;
   if (goals.empty()) {
     res.branch = PlanBranch::Blocked;
@@ -142,10 +200,11 @@ PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom, 
   }
   const Vec2& g0 = goals.front();
   const double d = g0.norm();
-  if (d < cfg_.near_goal_distance) {
+  const bool free = path_free(Vec2::Zero(), g0);
+  if (d < cfg_.near_goal_distance && (free || final_goal)) {
     // Near-goal branch: drive straight at the goal if the way is free, else stop.
     res.branch = PlanBranch::NearGoal;
-    if (path_free(Vec2::Zero(), g0)) {
+    if (free) {
       res.v = std::min(d, cfg_.max_v);
       res.w = std::clamp(std::atan2(g0.y(), g0.x()), -cfg_.max_w, cfg_.max_w);
       // Turn first when the goal is well off the heading, so the robot does not spiral.
@@ -153,11 +212,14 @@ PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom, 
     }
     return res;
   }
-  double best = -1;
+  double best = -1e9;
   for (size_t i = 0; i < cands_.size(); ++i) {
     auto& c = cands_[i];
-    c.goal_score = c.feasible ? goal_score(c.end, goals) : 0.0;
-    if (c.feasible && c.goal_score > best) best = c.goal_score, res.best = static_cast<int>(i);
+    if (!c.feasible) continue;
+    c.goal_score = goal_score(c.end, goals);
+    c.clearance_score = std::min(grid_.clearance(c.end), cfg_.clearance_saturation) / cfg_.clearance_saturation;
+    c.total = c.goal_score + cfg_.clearance_weight * c.clearance_score;
+    if (c.total > best) best = c.total, res.best = static_cast<int>(i);
   }
   if (res.best < 0) {
     res.branch = PlanBranch::Blocked;
@@ -172,8 +234,9 @@ PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom, 
 std::string LocalPlanner::dump() const {
   std::string s;
   for (const auto& c : cands_)
-    s += fmt::format("omega {:+.3f} end ({:.2f}, {:+.2f}) {} score {:.4f}\n", c.omega, c.end.x(), c.end.y(),
-                     c.feasible ? "feasible" : "infeasible: " + c.infeasible_reason, c.goal_score);
+    s += fmt::format("omega {:+.3f} end ({:.2f}, {:+.2f}) {} goal {:.4f} clearance {:.3f} total {:.4f}\n", c.omega,
+                     c.end.x(), c.end.y(), c.feasible ? "feasible" : "infeasible: " + c.infeasible_reason, c.goal_score,
+                     c.clearance_score, c.total);
   return s;
 }
 

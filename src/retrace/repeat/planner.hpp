@@ -20,48 +20,60 @@ struct PlannerConfig {
   bool second_stage = true;     ///< repeat the arc set at each end point (paper figure)
   double grid_resolution = 0.05;
   double grid_extent = 4.0;     ///< metres around the robot covered by the grid
-  double robot_radius = 0.33;   ///< circumscribed radius of the footprint
-  double inflation_margin = 0.05;
+  double robot_length = 0.5, robot_width = 0.43;  ///< rectangular footprint about the base
+  double inflation_margin = 0.06;  ///< clearance kept around the footprint
   double near_goal_distance = 0.5;  ///< Algorithm 1's near-goal branch
   double max_v = 0.35, max_w = 0.9;
   double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
   double arrival_tolerance = 0.04;  ///< final goal: arrived when closer than this
+  double clearance_weight = 0.15;   ///< clearance critic (ours, beside the paper's goal critic)
+  double clearance_saturation = 0.8;  ///< metres of clearance beyond which it scores no better
 
   template <class V>
   void visit(V& v) {
     v("candidates", candidates), v("max_angle_deg", max_angle_deg), v("speed", speed), v("horizon_s", horizon_s);
     v("second_stage", second_stage), v("grid_resolution", grid_resolution), v("grid_extent", grid_extent);
-    v("robot_radius", robot_radius), v("inflation_margin", inflation_margin);
+    v("robot_length", robot_length), v("robot_width", robot_width), v("inflation_margin", inflation_margin);
     v("near_goal_distance", near_goal_distance), v("max_v", max_v), v("max_w", max_w);
     v("max_accel", max_accel), v("max_angular_accel", max_angular_accel);
-    v("arrival_tolerance", arrival_tolerance);
+    v("arrival_tolerance", arrival_tolerance), v("clearance_weight", clearance_weight);
+    v("clearance_saturation", clearance_saturation);
   }
 };
 
-/// Robot-centric occupancy grid (x forward, y left), built from one scan and inflated.
+/// Robot-centric occupancy grid (x forward, y left) from one scan, with a distance transform so
+/// that a rectangular footprint can be checked quickly: surely free beyond the circumscribed
+/// radius, surely blocked inside the inscribed one, checked against the scan points in between.
 class OccupancyGrid {
  public:
   OccupancyGrid(double extent, double resolution);
-  void build(const LaserScan& scan, const LaserGeometry& geom, double inflation_radius);
-  /// True when the cell holding `p` (robot frame) is inside the inflated obstacles.
-  bool blocked(const Vec2& p) const;
+  void build(const LaserScan& scan, const LaserGeometry& geom);
+  /// Distance (m) from `p` to the nearest obstacle cell (large when none).
+  double clearance(const Vec2& p) const;
+  /// True when the footprint (half extents hl, hw, plus margin) at `pose` touches an obstacle.
+  bool footprint_blocked(const Pose2& pose, double hl, double hw, double margin) const;
   bool occupied_raw(const Vec2& p) const;
-  int cells() const { return n_; }
+  const std::vector<Vec2>& points() const { return points_; }
 
  private:
   int index(const Vec2& p) const;
   double extent_, res_;
   int n_;
-  std::vector<uint8_t> raw_, inflated_;
+  std::vector<uint8_t> raw_;
+  std::vector<float> dist_;
+  std::vector<Vec2> points_;
 };
 
 struct Candidate {
   double omega = 0;  ///< first-stage angular velocity
-  std::vector<Vec2> samples;  ///< path points in the robot frame
+  std::vector<Pose2> samples;  ///< first-stage poses in the robot frame
+  std::vector<std::vector<Pose2>> continuations;  ///< second stage: the arc fan from the end point
   Vec2 end{0, 0};
   bool feasible = true;
   std::string infeasible_reason;
   double goal_score = 0;  ///< paper's s_i
+  double clearance_score = 0;
+  double total = 0;
 };
 
 enum class PlanBranch { Candidates, NearGoal, Blocked };
@@ -77,7 +89,16 @@ class LocalPlanner {
  public:
   explicit LocalPlanner(PlannerConfig cfg = {});
   /// Algorithm 1: goals in the robot frame (nearest first, the first three are scored).
-  PlanResult plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals);
+  /// `final_goal`: the first goal is the route's end (Algorithm 1 stops before it when blocked;
+  /// an intermediate goal behind an obstacle is instead tracked through the candidates).
+  PlanResult plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals,
+                  bool final_goal = true);
+  /// Lifecycle split of plan(): build the grid and check the candidates once per cycle...
+  void prepare(const LaserScan& scan, const LaserGeometry& geom);
+  /// ...then score them against the goals.
+  PlanResult select(const std::vector<Vec2>& goals, bool final_goal);
+  /// A goal so close to an obstacle that the robot cannot stand there.
+  bool goal_unreachable(const Vec2& g) const;
   /// Paper's score of one end point against goals: 1/3 sum_m (1 - sqrt(0.005 * theta_m[deg])).
   static double goal_score(const Vec2& end, const std::vector<Vec2>& goals);
   const std::vector<Candidate>& candidates() const { return cands_; }
@@ -85,7 +106,11 @@ class LocalPlanner {
   /// One line per candidate: omega, feasibility and reason, score (for debugging).
   std::string dump() const;
   const PlannerConfig& config() const { return cfg_; }
+  /// Straight drive (turning first to face `to`) from the robot to `to` is collision-free.
   bool path_free(const Vec2& from, const Vec2& to) const;
+  bool pose_blocked(const Pose2& p) const;
+  /// Rotating in place is safe (nothing within the footprint's circumscribed radius).
+  bool can_rotate() const;
 
  private:
   void check(Candidate& c) const;

@@ -46,7 +46,7 @@ RepeatOutput Repeater::limit(RepeatOutput out, double dt) {
     out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
     out.w = last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
   }
-  if (out.v > 0 && !planner_.path_free(Vec2::Zero(), Vec2(std::max(0.1, out.v * 0.5), 0))) out.v = 0;
+  if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * 0.3), 0, out.w * 0.3})) out.v = 0;
   last_v_ = out.v;
   last_w_ = out.w;
   return out;
@@ -82,6 +82,16 @@ void Repeater::attach_pending(const SE3& T_o_c_now, const Localization& now) {
   }
   (void)T_o_c_now;
   pending_.clear();
+}
+
+RepeatOutput Repeater::finish(RepeatOutput out, std::chrono::steady_clock::time_point t0) {
+  out.timings.total_ms = ms_since(t0);
+  if (out.message != last_message_) {
+    log().debug("repeat t={:.1f}s: {} ({} goals)", last_time_, out.message.empty() ? to_string(out.status) : out.message,
+                out.goals);
+    last_message_ = out.message;
+  }
+  return out;
 }
 
 RepeatOutput Repeater::step(const RepeatInput& in) {
@@ -142,6 +152,12 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   // 2. Goals and planning.
   const auto tp = std::chrono::steady_clock::now();
   goals_.update(in.odom);
+  planner_.prepare(*in.scan, laser_);
+  // Goals inside obstacles (the route blocked by a new object) cannot be reached: track the
+  // ones beyond instead.
+  while (goals_.goals().size() > 1 && !goals_.goals().front().final &&
+         planner_.goal_unreachable(goals_.in_robot_frame(in.odom, 1).front()))
+    goals_.pop_front();
   out.goals = goals_.goals().size();
   const auto goals = goals_.in_robot_frame(in.odom, 3);
   if (goals_.only_final_left()) {
@@ -151,11 +167,10 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
       out.status = RepeatStatus::Arrived;
       out.message = "arrived at the route's end";
       last_v_ = last_w_ = 0;
-      out.timings.total_ms = ms_since(t0);
-      return out;
+      return finish(out, t0);
     }
   }
-  PlanResult plan = planner_.plan(*in.scan, laser_, goals);
+  PlanResult plan = planner_.select(goals, !goals_.empty() && goals_.goals().front().final);
   out.timings.plan_ms = ms_since(tp);
   if (goals.empty()) {
     // Never localised yet, or lost every goal: look around for a match, bounded in time.
@@ -169,8 +184,7 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
     out.status = RepeatStatus::Recovering;
     out.message = "no goals: turning to find a match";
     out.w = cfg_.recovery_turn_rate;
-    out.timings.total_ms = ms_since(t0);
-    return limit(out, dt);
+    return finish(limit(out, dt), t0);
   }
   no_goals_since_ = -1;
   const bool near_goal_blocked = plan.branch == PlanBranch::NearGoal && plan.v == 0 && plan.w == 0;
@@ -180,31 +194,46 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
       failed_ = true;
       out.status = RepeatStatus::Failed;
       out.message = "the way to the goal stayed blocked: gave up";
-      return out;
+      return finish(out, t0);
     }
     out.status = RepeatStatus::Recovering;
     out.message = "way to the near goal blocked: waiting";
   } else if (plan.branch == PlanBranch::Blocked) {
-    if (blocked_since_ < 0) blocked_since_ = in.time_s;
+    if (blocked_since_ < 0) {
+      blocked_since_ = in.time_s;
+      // Latch the turning direction (towards the goal's side) so the recovery does not dither.
+      recovery_dir_ = goals.front().y() >= 0 ? 1.0 : -1.0;
+      log().debug("repeat: blocked; clearance {:.2f} m; candidates:\n{}", planner_.grid().clearance(Vec2::Zero()),
+                  planner_.dump());
+    }
     if (in.time_s - blocked_since_ > cfg_.recovery_timeout_s) {
       failed_ = true;
       out.status = RepeatStatus::Failed;
       out.message = "no feasible candidate within the recovery time: gave up";
-      return out;
+      return finish(out, t0);
     }
-    // Recovery: stop, then rotate in place towards the goal side looking for a free direction.
+    // Recovery: stop, then rotate in place towards the goal side looking for a free direction;
+    // when even rotating would touch something, back off slowly the way we came.
     out.status = RepeatStatus::Recovering;
-    out.message = "blocked: rotating in place";
     out.v = 0;
-    out.w = std::copysign(cfg_.recovery_turn_rate, goals.front().y() == 0 ? 1.0 : goals.front().y());
+    if (planner_.can_rotate()) {
+      out.message = "blocked: rotating in place";
+      out.w = recovery_dir_ * cfg_.recovery_turn_rate;
+    } else if (in.time_s - blocked_since_ < 2.0) {
+      // No rear sensing: back off briefly only, along the way we came.
+      out.message = "blocked and too close to rotate: backing off";
+      out.v = -0.05;
+    } else {
+      out.message = "blocked: rotating in place";
+      out.w = recovery_dir_ * cfg_.recovery_turn_rate;
+    }
   } else {
     blocked_since_ = -1;
     out.v = plan.v;
     out.w = plan.w;
   }
-  out = limit(out, dt);
-  out.timings.total_ms = ms_since(t0);
-  return out;
+  if (plan.branch == PlanBranch::NearGoal && out.message.empty()) out.message = "near goal";
+  return finish(limit(out, dt), t0);
 }
 
 }  // namespace retrace

@@ -5,6 +5,7 @@
 #include "retrace/repeat/localizer.hpp"
 #include "retrace/repeat/planner.hpp"
 
+#include <chrono>
 #include <optional>
 
 namespace retrace {
@@ -92,9 +93,11 @@ class Repeater {
   SE3 T_o_c_prev_match_ = SE3::Identity();
   std::vector<Pending> pending_;
   std::optional<Vec2> last_pending_pos_;
-  double blocked_since_ = -1, no_goals_since_ = -1;
+  double blocked_since_ = -1, no_goals_since_ = -1, recovery_dir_ = 1;
   double last_time_ = -1, last_v_ = 0, last_w_ = 0;
   bool arrived_ = false, failed_ = false;
+  std::string last_message_;
+  RepeatOutput finish(RepeatOutput out, std::chrono::steady_clock::time_point t0);
 };
 
 }  // namespace retrace

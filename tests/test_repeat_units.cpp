@@ -1,0 +1,158 @@
+#include "retrace/repeat/goal_list.hpp"
+#include "retrace/repeat/planner.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace retrace;
+
+namespace {
+
+LaserGeometry laser() {
+  LaserGeometry g;
+  g.T_robot_laser = {0, 0, 0};
+  return g;
+}
+
+/// A scan with nothing in range except an optional box of points.
+LaserScan scan_with_points(const LaserGeometry& g, const std::vector<Vec2>& obstacle) {
+  LaserScan s;
+  s.ranges.assign(g.count, 0.f);
+  for (const Vec2& p : obstacle) {
+    const double a = std::atan2(p.y(), p.x());
+    const int i = static_cast<int>(std::lround((a - g.angle_min) / g.angle_increment));
+    if (i < 0 || i >= g.count) continue;
+    const float r = static_cast<float>(p.norm());
+    if (s.ranges[i] == 0 || r < s.ranges[i]) s.ranges[i] = r;
+  }
+  return s;
+}
+
+std::vector<Vec2> box_points(Vec2 c, double hx, double hy) {
+  std::vector<Vec2> pts;
+  for (double x = -hx; x <= hx + 1e-9; x += 0.02)
+    for (double y = -hy; y <= hy + 1e-9; y += 0.02) pts.push_back(c + Vec2(x, y));
+  return pts;
+}
+
+}  // namespace
+
+TEST(GoalList, ComposesGoalsFromTheMatchAndTheChain) {
+  // Camera = robot frame here (T_robot_camera = identity) to keep the arithmetic by hand.
+  PinholeCamera K;
+  Map map(K, SE3::Identity());
+  for (int i = 0; i < 4; ++i) {
+    Keyframe k;
+    if (i > 0) k.T_prev_this = Pose2{1.0, 0, i == 2 ? M_PI / 2 : 0}.to_se3();
+    map.add(k);
+  }
+  // Robot at odometry pose (5, 2, 90 deg); matched keyframe 0 with T_k_c = (0.2, -0.1, 10 deg).
+  const Pose2 robot{5, 2, M_PI / 2};
+  const SE3 T_k_c = Pose2{0.2, -0.1, 10 * M_PI / 180}.to_se3();
+  GoalList g;
+  g.rebuild(map, robot.to_se3(), KeyframeId{0}, T_k_c);
+  ASSERT_EQ(g.goals().size(), 3u);
+  // By hand: T_o_k0 = T_o_c * inv(T_k_c); goals are k1 = T_o_k0 * (1,0); k2 = T_o_k0 * (2,0);
+  // k3 = T_o_k0 * T_01 * T_12 * (1,0) = T_o_k0 * (2,1) since k2 turned by 90 deg.
+  const SE3 T_o_k0 = robot.to_se3() * T_k_c.inverse();
+  const Vec2 e1 = (T_o_k0 * Vec3(1, 0, 0)).head<2>(), e2 = (T_o_k0 * Vec3(2, 0, 0)).head<2>(),
+             e3 = (T_o_k0 * Vec3(2, 1, 0)).head<2>();
+  EXPECT_LT((g.goals()[0].position_o - e1).norm(), 1e-9);
+  EXPECT_LT((g.goals()[1].position_o - e2).norm(), 1e-9);
+  EXPECT_LT((g.goals()[2].position_o - e3).norm(), 1e-9);
+  EXPECT_TRUE(g.goals()[2].final);
+  // Robot frame view of g0: rotate the offset by -yaw.
+  const Vec2 d = e1 - Vec2(5, 2);
+  const Vec2 local = g.in_robot_frame(robot, 1).front();
+  EXPECT_NEAR(local.x(), d.y(), 1e-9);
+  EXPECT_NEAR(local.y(), -d.x(), 1e-9);
+  // Single-goal ablation keeps g0 only.
+  GoalConfig single;
+  single.single_goal = true;
+  GoalList s(single);
+  s.rebuild(map, robot.to_se3(), KeyframeId{0}, T_k_c);
+  EXPECT_EQ(s.goals().size(), 1u);
+}
+
+TEST(GoalList, ErasesReachedGoalsAndGoalsLeftBehindOutOfScope) {
+  PinholeCamera K;
+  Map map(K, SE3::Identity());
+  for (int i = 0; i < 4; ++i) {
+    Keyframe k;
+    if (i > 0) k.T_prev_this = Pose2{1.0, 0, 0}.to_se3();
+    map.add(k);
+  }
+  GoalList g;
+  g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());  // goals at x = 1, 2, 3
+  g.update({0.8, 0, 0});  // 0.2 m from g0: reached
+  ASSERT_EQ(g.goals().size(), 2u);
+  EXPECT_NEAR(g.goals()[0].position_o.x(), 2.0, 1e-9);
+  g.update({2.2, 0.6, 0});  // g0 = (2, 0) is behind, beyond +-60 deg: erased
+  ASSERT_EQ(g.goals().size(), 1u);
+  EXPECT_TRUE(g.only_final_left());
+  g.update({3.5, 0.6, 0});  // the final goal is only left by arrival
+  EXPECT_EQ(g.goals().size(), 1u);
+}
+
+TEST(Planner, GoalScoreIsThePapersFormula) {
+  // theta = 0 -> 1; theta = 90 deg -> 1 - sqrt(0.45); averaged over the given goals.
+  EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{2, 0}}), 1.0, 1e-12);
+  EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{0, 3}}), 1 - std::sqrt(0.45), 1e-9);
+  EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{2, 0}, {0, 3}, {0, -1}}), (1 + 2 * (1 - std::sqrt(0.45))) / 3, 1e-9);
+}
+
+TEST(Planner, PicksTheAnalyticallyBestArcInFreeSpace) {
+  PlannerConfig cfg;
+  cfg.clearance_weight = 0;  // the paper's critic alone
+  LocalPlanner p(cfg);
+  const auto g = laser();
+  for (const std::vector<Vec2>& goals :
+       std::vector<std::vector<Vec2>>{{{3, 1}, {4, 2}, {5, 3}}, {{2, -1.5}, {3, -2}}, {{3, 0}, {4, 0.1}}}) {
+    const PlanResult r = p.plan(scan_with_points(g, {}), g, goals, false);
+    ASSERT_EQ(r.branch, PlanBranch::Candidates);
+    // Analytic: arc k ends at (v/w sin(w T), v/w (1 - cos(w T))), w = theta_k / T.
+    double best = -1, best_w = 0;
+    for (int k = 0; k < cfg.candidates; ++k) {
+      const double th = (-60 + 120.0 * k / (cfg.candidates - 1)) * M_PI / 180, w = th / cfg.horizon_s;
+      const Vec2 end = std::abs(w) < 1e-9 ? Vec2(cfg.speed * cfg.horizon_s, 0)
+                                          : Vec2(cfg.speed / w * std::sin(th), cfg.speed / w * (1 - std::cos(th)));
+      const double s = LocalPlanner::goal_score(end, goals);
+      if (s > best) best = s, best_w = w;
+    }
+    EXPECT_NEAR(r.w, best_w, 1e-9);
+    EXPECT_DOUBLE_EQ(r.v, cfg.speed);
+  }
+}
+
+TEST(Planner, RejectsArcsThroughObstaclesAndAvoids) {
+  LocalPlanner p;
+  const auto g = laser();
+  // A box straight ahead at 0.7 m, 0.3 m wide: straight arcs collide.
+  const LaserScan s = scan_with_points(g, box_points({0.85, 0}, 0.15, 0.15));
+  const PlanResult r = p.plan(s, g, {{3, 0}, {4, 0}, {5, 0}}, false);
+  ASSERT_EQ(r.branch, PlanBranch::Candidates);
+  const auto& c = p.candidates();
+  const auto straight = std::min_element(c.begin(), c.end(), [](auto& a, auto& b) { return std::abs(a.omega) < std::abs(b.omega); });
+  EXPECT_FALSE(straight->feasible);
+  EXPECT_TRUE(c[r.best].feasible);
+  EXPECT_GT(std::abs(r.w), 0.05);
+  // Every feasible first stage keeps the footprint clear of the box.
+  for (const auto& cand : c) {
+    if (!cand.feasible) continue;
+    for (const auto& pose : cand.samples) EXPECT_FALSE(p.pose_blocked(pose));
+  }
+  EXPECT_NE(p.dump().find("infeasible"), std::string::npos);
+}
+
+TEST(Planner, NearGoalBranchDrivesStraightAtTheGoalOrStops) {
+  LocalPlanner p;
+  const auto g = laser();
+  const PlanResult r = p.plan(scan_with_points(g, {}), g, {{0.3, 0.1}}, true);
+  EXPECT_EQ(r.branch, PlanBranch::NearGoal);
+  EXPECT_NEAR(r.v, std::hypot(0.3, 0.1), 1e-9);  // v = d
+  EXPECT_NEAR(r.w, std::atan(0.1 / 0.3), 1e-9);  // w = atan(y / x)
+  // An obstacle between the robot and the final goal: stop (Algorithm 1).
+  const PlanResult b = p.plan(scan_with_points(g, box_points({0.45, 0}, 0.05, 0.2)), g, {{0.45, 0}}, true);
+  EXPECT_EQ(b.branch, PlanBranch::NearGoal);
+  EXPECT_EQ(b.v, 0.0);
+  EXPECT_EQ(b.w, 0.0);
+}

@@ -1,0 +1,89 @@
+#include "sim/closed_loop.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace retrace;
+using namespace retrace::sim;
+
+namespace {
+const Vocabulary& vocabulary() {
+  static const Vocabulary v = Vocabulary::load(std::string(RETRACE_SOURCE_DIR) + "/data/vocab/default.rvoc");
+  return v;
+}
+}  // namespace
+
+// A short closed loop in CI time: teach the hallway, repeat from an offset start, arrive.
+TEST(ClosedLoop, HallwayRepeatArrivesAtTheTaughtEnd) {
+  ClosedLoopOptions opt;
+  opt.sim.width = 320, opt.sim.height = 240;
+  opt.seed = 3;
+  const ClosedLoopReport r = run_closed_loop(load_scenario("hallway"), vocabulary(), opt);
+  EXPECT_TRUE(r.success) << r.status;
+  EXPECT_LT(r.endpoint_error_m, 0.15);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_GT(r.localizations, r.frames / 2);
+  EXPECT_LT(r.keyframes_clustered, r.keyframes_raw);
+}
+
+// Redundancy reduction on a simulated office teach: at most a third of the raw keyframes remain,
+// and each dropped keyframe's points are represented in its representative.
+TEST(ClosedLoop, OfficeClusteringKeepsAThirdAndRepresentsDroppedPoints) {
+  const Scenario s = load_scenario("office");
+  SimConfig sc;
+  sc.width = 320, sc.height = 240;
+  Simulator sim(s, Phase::Teach, sc, 1);
+  const Calibration calib = sim.calibration();
+  TeachConfig tc;
+  tc.cluster = false;  // keep the raw map, cluster below
+  Teacher teacher(vocabulary(), calib.stereo, calib.T_robot_camera, tc);
+  PurePursuit op(s.teach_route, s.teach_speed);
+  while (sim.time() < 200) {
+    auto [v, w] = op.command(sim.ground_truth());
+    if (op.done()) break;
+    TeachFrame f;
+    f.odom = sim.odometry();
+    if (teacher.wants_keyframe(f.odom)) {
+      auto img = sim.render(true);
+      f.left = img.left, f.right = img.right;
+    }
+    teacher.add_frame(f);
+    sim.set_command(v, w);
+    sim.step(0.1);
+  }
+  ASSERT_TRUE(op.done());
+  Map raw = teacher.finish();
+  std::vector<BowVector> bows;
+  for (const auto& k : raw.keyframes()) bows.push_back(vocabulary().transform(k.features.descriptors));
+  Map clustered = raw;
+  const ClusterReport rep = cluster_keyframes(clustered, bows, TeachConfig{});
+  std::printf("office clustering: %zu -> %zu keyframes, %zu -> %zu points\n", rep.keyframes_before,
+              rep.keyframes_after, rep.points_before, rep.points_after);
+  EXPECT_LE(3 * rep.keyframes_after, rep.keyframes_before);
+  // Representation: every point of a dropped keyframe that projects into its representative's view
+  // (with the margin the merge allows) has a point there within 5 px and 50 bits.
+  const PinholeCamera& K = clustered.camera();
+  size_t checked = 0, represented = 0;
+  for (const auto& r : clustered.keyframes()) {
+    for (const KeyframeId dropped : r.merged) {
+      const Keyframe& d = raw.at(dropped);
+      const SE3 T_r_d = raw.relative(r.id, dropped);
+      for (size_t n = 0; n < d.features.size(); ++n) {
+        const Vec3 p = T_r_d * d.features.points[n].cast<double>();
+        if (p.z() < 0.2) continue;
+        const Vec2 u(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
+        if (u.x() < -0.5 * K.width || u.x() > 1.5 * K.width || u.y() < -0.5 * K.height || u.y() > 1.5 * K.height)
+          continue;
+        ++checked;
+        for (size_t m = 0; m < r.features.size(); ++m)
+          if ((r.features.pixels[m].cast<double>() - u).norm() < 5.0 &&
+              hamming(r.features.descriptors[m], d.features.descriptors[n]) < 50) {
+            ++represented;
+            break;
+          }
+      }
+    }
+  }
+  ASSERT_GT(checked, 1000u);
+  // The per-keyframe point cap may drop a few; nearly all must be there.
+  EXPECT_GE(static_cast<double>(represented) / checked, 0.9) << represented << " of " << checked;
+}

@@ -1,0 +1,155 @@
+#include "retrace/features/frontend.hpp"
+#include "sim/renderer.hpp"
+#include "sim/simulator.hpp"
+#include "sim/world.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+using namespace retrace;
+using namespace retrace::sim;
+
+namespace {
+SimConfig small_config() {
+  SimConfig c;
+  c.width = 160, c.height = 120;
+  return c;
+}
+SimConfig noiseless(SimConfig c) {
+  c.odom_scale_sigma = c.odom_diff_sigma = c.odom_white_sigma = c.odom_baseline_sigma = 0;
+  c.laser_noise_m = 0;
+  return c;
+}
+}  // namespace
+
+TEST(SimScenario, BuiltinsParseAndUnknownNamesFail) {
+  for (const auto& name : builtin_scenarios()) {
+    const Scenario s = load_scenario(name);
+    EXPECT_EQ(s.name, name);
+    EXPECT_GE(s.teach_route.size(), 2u);
+  }
+  EXPECT_NEAR(load_scenario("office").route_length(), 29.0, 1e-9);
+  const double corridor = load_scenario("corridor").route_length();
+  EXPECT_GT(corridor, 30);
+  EXPECT_LT(corridor, 50);
+  EXPECT_THROW(load_scenario("no-such-world"), InputError);
+  EXPECT_THROW(parse_scenario("walls: [{a: [0, 0]}]\nteach: {route: [[0,0],[1,0]]}", "t"), InputError);
+  EXPECT_THROW(parse_scenario("bogus_key: 1", "t"), InputError);
+}
+
+TEST(SimWorld, SameSeedSameImagesBitForBit) {
+  const Scenario s = load_scenario("hallway");
+  Simulator a(s, Phase::Teach, small_config(), 3), b(s, Phase::Teach, small_config(), 3);
+  for (Simulator* sim : {&a, &b}) {
+    sim->set_command(0.3, 0.2);
+    sim->step(1.0);
+  }
+  const cv::Mat ia = a.render(true).left, ib = b.render(true).left;
+  ASSERT_FALSE(ia.empty());
+  EXPECT_EQ(cv::norm(ia, ib, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(ia, cv::NORM_L1), 0.0);  // not a black image
+  EXPECT_EQ(a.odometry().x, b.odometry().x);
+  // The world's textures come from the scenario seed: another seed, another world.
+  Scenario other = s;
+  other.seed += 1;
+  Simulator c(other, Phase::Teach, small_config(), 3);
+  c.set_command(0.3, 0.2);
+  c.step(1.0);
+  EXPECT_GT(cv::norm(ia, c.render(false).left, cv::NORM_L1), 0.0);
+}
+
+TEST(SimWorld, LaserMatchesAnalyticWallDistances) {
+  // Hallway: side walls' inner faces at y = +-1.44 m; the robot starts at the origin facing +x.
+  const Scenario s = load_scenario("hallway");
+  Simulator sim(s, Phase::Teach, noiseless(small_config()), 1);
+  const LaserScan scan = sim.laser();
+  const Calibration c = sim.calibration();
+  ASSERT_EQ(static_cast<int>(scan.ranges.size()), c.laser.count);
+  EXPECT_GE(c.laser.count, 361);
+  int checked = 0;
+  for (int i = 0; i < c.laser.count; ++i) {
+    const double a = c.laser.angle_min + i * c.laser.angle_increment;
+    const double deg = std::abs(a) * 180 / M_PI;
+    if (deg < 50 || deg > 90) continue;
+    const double expected = 1.44 / std::sin(std::abs(a));
+    EXPECT_NEAR(scan.ranges[i], expected, 2e-3) << "beam at " << a * 180 / M_PI << " deg";
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+  // With noise: same geometry, spread about the configured sigma.
+  SimConfig noisy = small_config();
+  noisy.laser_noise_m = 0.01;
+  Simulator sim2(s, Phase::Teach, noisy, 2);
+  const LaserScan s2 = sim2.laser();
+  double sq = 0;
+  int n = 0;
+  for (int i = 0; i < c.laser.count; ++i) {
+    const double a = c.laser.angle_min + i * c.laser.angle_increment;
+    const double deg = std::abs(a) * 180 / M_PI;
+    if (deg < 50 || deg > 90) continue;
+    sq += std::pow(s2.ranges[i] - 1.44 / std::sin(std::abs(a)), 2), ++n;
+  }
+  EXPECT_NEAR(std::sqrt(sq / n), 0.01, 0.004);
+}
+
+TEST(SimWorld, OdometryWithoutNoiseMatchesGroundTruth) {
+  const Scenario s = load_scenario("hallway");
+  Simulator sim(s, Phase::Teach, noiseless(small_config()), 1);
+  for (int i = 0; i < 60; ++i) {
+    sim.set_command(0.3, i < 30 ? 0.0 : 0.25);
+    sim.step(0.1);
+  }
+  const Pose2 o = sim.odometry(), g = sim.ground_truth();  // start pose is the origin
+  ASSERT_GT(sim.distance(), 1.2);
+  EXPECT_LT(std::hypot(o.x - g.x, o.y - g.y) / sim.distance(), 0.015);
+  EXPECT_LT(std::abs(wrap_angle(o.yaw - g.yaw)) * 180 / M_PI, 1.0);
+  EXPECT_EQ(sim.collisions(), 0);
+}
+
+TEST(SimWorld, StereoDepthAgreesWithRenderedDepthAtThreeMetres) {
+  // Face the hallway's end wall (inner face at x = 9.94) from 3 m: camera at x = 6.94.
+  Scenario s = load_scenario("hallway");
+  s.teach_route = {Vec2(6.94 - 0.2, 0), Vec2(8, 0)};
+  SimConfig cfg = small_config();
+  cfg.width = 640, cfg.height = 480;
+  Simulator sim(s, Phase::Teach, cfg, 1);
+  const StereoImages img = sim.render(true, true);
+  ASSERT_FALSE(img.depth.empty());
+  const Calibration c = sim.calibration();
+  Frontend fe;
+  FrameFeatures f = fe.extract(img.left);
+  fe.triangulate_stereo(f, img.left, img.right, c.stereo);
+  std::vector<double> rel, signed_err;
+  for (size_t i = 0; i < f.size(); ++i) {
+    if (!f.has_point(i)) continue;
+    const int u = static_cast<int>(std::lround(f.keypoints[i].x)), v = static_cast<int>(std::lround(f.keypoints[i].y));
+    const double z = img.depth.at<float>(v, u);
+    // Corners on the end wall (3 m, facing the camera); side walls seen at grazing angles are a
+    // different, harder case.
+    if (std::abs(z - 3.0) > 0.05 || std::abs(u - c.stereo.left.cx) > c.stereo.left.width / 4) continue;
+    rel.push_back(std::abs(f.points[i].z() - z) / z);
+    signed_err.push_back((f.points[i].z() - z) / z);
+  }
+  std::sort(signed_err.begin(), signed_err.end());
+  if (!signed_err.empty())
+    std::printf("stereo vs rendered depth at 3 m: %zu corners, signed median %+.2f %%\n", signed_err.size(),
+                100 * signed_err[signed_err.size() / 2]);
+  ASSERT_GT(rel.size(), 20u);
+  std::sort(rel.begin(), rel.end());
+  EXPECT_LT(rel[rel.size() / 2], 0.01);
+  EXPECT_LT(rel[rel.size() * 9 / 10], 0.02);
+}
+
+TEST(SimWorld, RepeatPhaseAppliesChanges) {
+  const Scenario s = load_scenario("office-obstacle");
+  ASSERT_EQ(s.repeat.obstacles.size(), 1u);
+  const WorldModel teach = build_world(s, Phase::Teach, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  const WorldModel repeat = build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  EXPECT_EQ(teach.xml.find("obstacle_"), std::string::npos);
+  EXPECT_NE(repeat.xml.find("obstacle_obstacle"), std::string::npos);
+  const Scenario changed = load_scenario("office-changed");
+  const WorldModel rc = build_world(changed, Phase::Repeat, RobotGeometry{}, WorldOptions{}, changed.start_pose());
+  EXPECT_EQ(rc.xml.find("box_cabinet1"), std::string::npos);  // removed
+  EXPECT_NE(rc.xml.find("mover_person"), std::string::npos);
+}
