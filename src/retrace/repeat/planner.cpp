@@ -20,20 +20,29 @@ int OccupancyGrid::index(const Vec2& p) const {
   return iy * n_ + ix;
 }
 
-void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g) {
-  std::fill(raw_.begin(), raw_.end(), 0);
-  points_.clear();
+std::vector<Vec2> scan_points(const LaserScan& scan, const LaserGeometry& g) {
+  std::vector<Vec2> out;
   const SE3 T_r_l = g.T_robot_laser.to_se3();
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
     const double range = scan.ranges[i];
     if (!std::isfinite(range) || range < g.range_min || range > g.range_max) continue;
     const double a = g.angle_min + static_cast<double>(i) * g.angle_increment;
-    const Vec2 p = (T_r_l * Vec3(range * std::cos(a), range * std::sin(a), 0)).head<2>();
+    out.push_back((T_r_l * Vec3(range * std::cos(a), range * std::sin(a), 0)).head<2>());
+  }
+  return out;
+}
+
+void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g, const std::vector<Vec2>& extra) {
+  std::fill(raw_.begin(), raw_.end(), 0);
+  points_.clear();
+  auto add = [&](const Vec2& p) {
     const int c = index(p);
-    if (c < 0) continue;
+    if (c < 0) return;
     raw_[c] = 1;
     points_.push_back(p);
-  }
+  };
+  for (const Vec2& p : scan_points(scan, g)) add(p);
+  for (const Vec2& p : extra) add(p);
   // Distance transform of the free space (two-pass chamfer, in cells).
   const float inf = 1e6f, d1 = 1.0f, d2 = 1.41421356f;
   for (size_t i = 0; i < raw_.size(); ++i) dist_[i] = raw_[i] ? 0.0f : inf;
@@ -179,8 +188,8 @@ bool LocalPlanner::goal_unreachable(const Vec2& g) const {
   return grid_.clearance(g) < cfg_.robot_width / 2 + cfg_.inflation_margin;
 }
 
-void LocalPlanner::prepare(const LaserScan& scan, const LaserGeometry& geom) {
-  grid_.build(scan, geom);
+void LocalPlanner::prepare(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& remembered) {
+  grid_.build(scan, geom, remembered);
   cands_ = cached_;
   for (auto& c : cands_) check(c);
 }

@@ -47,7 +47,7 @@ struct PlannerConfig {
 class OccupancyGrid {
  public:
   OccupancyGrid(double extent, double resolution);
-  void build(const LaserScan& scan, const LaserGeometry& geom);
+  void build(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& extra = {});
   /// Distance (m) from `p` to the nearest obstacle cell (large when none).
   double clearance(const Vec2& p) const;
   /// True when the footprint (half extents hl, hw, plus margin) at `pose` touches an obstacle.
@@ -85,6 +85,9 @@ struct PlanResult {
   int feasible = 0;
 };
 
+/// Laser end points of a scan in the robot frame.
+std::vector<Vec2> scan_points(const LaserScan& scan, const LaserGeometry& geom);
+
 class LocalPlanner {
  public:
   explicit LocalPlanner(PlannerConfig cfg = {});
@@ -94,7 +97,9 @@ class LocalPlanner {
   PlanResult plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals,
                   bool final_goal = true);
   /// Lifecycle split of plan(): build the grid and check the candidates once per cycle...
-  void prepare(const LaserScan& scan, const LaserGeometry& geom);
+  /// `remembered`: obstacle points from recent scans, in the current robot frame (the laser sees
+  /// only the front half; the memory covers the robot's sides while it turns past an object).
+  void prepare(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& remembered = {});
   /// ...then score them against the goals.
   PlanResult select(const std::vector<Vec2>& goals, bool final_goal);
   /// A goal so close to an obstacle that the robot cannot stand there.

@@ -84,6 +84,17 @@ void Repeater::attach_pending(const SE3& T_o_c_now, const Localization& now) {
   pending_.clear();
 }
 
+std::vector<Vec2> Repeater::remembered_points(const SE3& T_o_r_now, double now) {
+  while (!memory_.empty() && now - memory_.front().time > cfg_.obstacle_memory_s) memory_.pop_front();
+  std::vector<Vec2> out;
+  const SE3 T_now_o = T_o_r_now.inverse();
+  for (const auto& m : memory_) {
+    const SE3 T = T_now_o * m.T_o_r;
+    for (const Vec2& p : m.points) out.push_back((T * Vec3(p.x(), p.y(), 0)).head<2>());
+  }
+  return out;
+}
+
 RepeatOutput Repeater::finish(RepeatOutput out, std::chrono::steady_clock::time_point t0) {
   out.timings.total_ms = ms_since(t0);
   if (out.message != last_message_) {
@@ -152,7 +163,15 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   // 2. Goals and planning.
   const auto tp = std::chrono::steady_clock::now();
   goals_.update(in.odom);
-  planner_.prepare(*in.scan, laser_);
+  planner_.prepare(*in.scan, laser_, remembered_points(T_o_r, in.time_s));
+  {
+    // Remember a thinned copy of this scan for the next cycles.
+    auto pts = scan_points(*in.scan, laser_);
+    std::vector<Vec2> thin;
+    for (size_t i = 0; i < pts.size(); i += 3)
+      if (pts[i].norm() < 2.0) thin.push_back(pts[i]);
+    memory_.push_back({in.time_s, T_o_r, std::move(thin)});
+  }
   // Goals inside obstacles (the route blocked by a new object) cannot be reached: track the
   // ones beyond instead.
   while (goals_.goals().size() > 1 && !goals_.goals().front().final &&

@@ -6,6 +6,7 @@
 #include "retrace/repeat/planner.hpp"
 
 #include <chrono>
+#include <deque>
 #include <optional>
 
 namespace retrace {
@@ -20,13 +21,14 @@ struct RepeatConfig {
   double recovery_timeout_s = 25;     ///< rotate in place at most this long before giving up
   double recovery_turn_rate = 0.4;
   double lost_timeout_s = 60;         ///< no goals at all for this long: give up
+  double obstacle_memory_s = 4;       ///< recent scans kept (by odometry) to see beside the robot
 
   template <class V>
   void visit(V& v) {
     v.section("frontend", frontend), v.section("localizer", localizer), v.section("goals", goals);
     v.section("planner", planner), v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m);
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);
-    v("lost_timeout_s", lost_timeout_s);
+    v("lost_timeout_s", lost_timeout_s), v("obstacle_memory_s", obstacle_memory_s);
   }
 };
 
@@ -97,6 +99,13 @@ class Repeater {
   double last_time_ = -1, last_v_ = 0, last_w_ = 0;
   bool arrived_ = false, failed_ = false;
   std::string last_message_;
+  struct Remembered {
+    double time;
+    SE3 T_o_r;
+    std::vector<Vec2> points;  ///< robot frame at that time
+  };
+  std::deque<Remembered> memory_;
+  std::vector<Vec2> remembered_points(const SE3& T_o_r_now, double now);
   RepeatOutput finish(RepeatOutput out, std::chrono::steady_clock::time_point t0);
 };
 
