@@ -1,4 +1,5 @@
 // `retrace sim ...`: simulated worlds.
+#ifdef RETRACE_WITH_SIM
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "retrace/common/log.hpp"
@@ -135,3 +136,4 @@ void register_sim(CLI::App& app) {
 }
 
 }  // namespace retrace::cli
+#endif  // RETRACE_WITH_SIM

@@ -10,6 +10,7 @@ std::vector<Command>& commands() {
 void register_all(CLI::App& app) {
 #ifdef RETRACE_WITH_SIM
   register_sim(app);
+  register_bench(app);
 #endif
   register_teach(app);
   register_map(app);

@@ -22,5 +22,6 @@ void register_sim(CLI::App& app);
 void register_teach(CLI::App& app);
 void register_map(CLI::App& app);
 void register_vocab(CLI::App& app);
+void register_bench(CLI::App& app);
 
 }  // namespace retrace::cli

@@ -12,8 +12,9 @@ int main(int argc, char** argv) {
   CLI::App app{"Retrace: visual teach-and-repeat navigation on a topo-metric graph map"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "retrace 0.1.0");
-  bool verbose = false, quiet = false;
-  app.add_flag("-v,--verbose", verbose, "Log details (debug level)");
+  int verbose = 0;
+  bool quiet = false;
+  app.add_flag("-v,--verbose", verbose, "Log details (-v debug, -vv trace)");
   app.add_flag("-q,--quiet", quiet, "Only log errors");
 
   retrace::cli::register_all(app);
@@ -33,7 +34,10 @@ int main(int argc, char** argv) {
   // The one place where logging is configured.
   auto logger = spdlog::stderr_color_mt("retrace-cli");
   logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
-  logger->set_level(verbose ? spdlog::level::debug : quiet ? spdlog::level::err : spdlog::level::info);
+  logger->set_level(verbose >= 2   ? spdlog::level::trace
+                    : verbose == 1 ? spdlog::level::debug
+                    : quiet        ? spdlog::level::err
+                                   : spdlog::level::info);
   retrace::set_logger(logger);
   try {
     return retrace::cli::run_selected(app);

@@ -137,6 +137,10 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
     out.timings.localize_ms = ms_since(tl);
     if (out.localization) {
       ++stats_.localizations;
+      log().trace("repeat t={:.1f}s: matched keyframe {} ({}/{} inliers, rms {:.2f} px), T_k_c t = ({:.2f}, {:.2f}, {:.2f})",
+                  in.time_s, out.localization->keyframe.value, out.localization->inliers, out.localization->matches,
+                  out.localization->rms_px, out.localization->T_k_c.translation().x(),
+                  out.localization->T_k_c.translation().y(), out.localization->T_k_c.translation().z());
       goals_.rebuild(map_, T_o_r, out.localization->keyframe, out.localization->T_k_c);
       if (cfg_.expand_map) attach_pending(T_o_c, *out.localization);
       prev_match_ = out.localization;

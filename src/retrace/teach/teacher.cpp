@@ -71,7 +71,8 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
     kf.features.descriptors.push_back(f.descriptors[i]);
     kf.features.points.push_back(f.points[i]);
   }
-  if (kf.features.size() < 10) {
+  // The route's end is always a keyframe (it is the final goal), however few features it has.
+  if (kf.features.size() < 10 && !force) {
     ++stats_.rejected_frames;
     log().warn("teach: frame {} has only {} 3D features; not a keyframe", stats_.frames - 1, kf.features.size());
     return false;
