@@ -1,0 +1,139 @@
+#include "retrace/features/frontend.hpp"
+#include "retrace/io/run_dir.hpp"
+#include "retrace/repeat/repeater.hpp"
+#include "retrace/teach/teacher.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include <fstream>
+
+using namespace retrace;
+
+namespace {
+cv::Mat textured(int w, int h, uint64_t seed) {
+  cv::Mat img(h, w, CV_8UC1);
+  cv::RNG rng(seed);
+  rng.fill(img, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(img, img, cv::Size(5, 5), 1.5);
+  return img;
+}
+}  // namespace
+
+TEST(Frontend, GridFilterKeepsTheBestPerCell) {
+  std::vector<Keypoint> pts{{5, 5, 1}, {6, 6, 3}, {7, 7, 2}, {25, 5, 1}, {45, 45, 9}};
+  const auto kept = grid_filter(pts, 60, 60, 20, 1);
+  EXPECT_EQ(kept, (std::vector<size_t>{1, 3, 4}));
+  EXPECT_EQ(grid_filter(pts, 60, 60, 20, 2).size(), 4u);
+}
+
+TEST(Frontend, CapsAndSpreadsFeaturesAndIsDeterministic) {
+  const cv::Mat img = textured(640, 480, 3);
+  FrontendConfig cfg;
+  cfg.max_features = 500;
+  cfg.pyramid_levels = 1;
+  Frontend fe(cfg);
+  const FrameFeatures a = fe.extract(img), b = fe.extract(img);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_LE(a.size(), 500u);
+  EXPECT_GE(a.size(), 450u);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a.descriptors[i], b.descriptors[i]);
+  // Spread: every cell of the 8x6 grid holds some of the features.
+  std::vector<int> cells(48, 0);
+  for (const auto& k : a.keypoints) cells[std::min(5, static_cast<int>(k.y) / 80) * 8 + std::min(7, static_cast<int>(k.x) / 80)]++;
+  EXPECT_EQ(std::count(cells.begin(), cells.end(), 0), 0);
+}
+
+TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {
+  const cv::Mat img = textured(320, 240, 5);
+  cv::Mat shifted;
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 4, 0, 1, 2);
+  cv::warpAffine(img, shifted, M, img.size());
+  FrontendConfig cfg;
+  cfg.pyramid_levels = 1;  // an integer shift moves level-0 patches exactly
+  Frontend fe(cfg);
+  const auto a = fe.extract(img), b = fe.extract(shifted), c = fe.extract(textured(320, 240, 6));
+  int same = 0, total = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    for (size_t j = 0; j < b.size(); ++j)
+      if (std::abs(b.keypoints[j].x - a.keypoints[i].x - 4) < 0.5 && std::abs(b.keypoints[j].y - a.keypoints[i].y - 2) < 0.5) {
+        ++total;
+        same += hamming(a.descriptors[i], b.descriptors[j]) < 40;
+      }
+  }
+  ASSERT_GT(total, 50);
+  EXPECT_GT(static_cast<double>(same) / total, 0.9);
+  double random_mean = 0;
+  for (size_t i = 0; i < 100 && i < a.size() && i < c.size(); ++i) random_mean += hamming(a.descriptors[i], c.descriptors[i]);
+  EXPECT_GT(random_mean / 100, 100);  // unrelated descriptors differ in about half their bits
+}
+
+TEST(Frontend, BadInputGetsClearErrors) {
+  Frontend fe;
+  EXPECT_THROW(fe.extract(cv::Mat()), InputError);
+  EXPECT_THROW(fe.extract(cv::Mat(480, 640, CV_8UC3)), InputError);
+  EXPECT_THROW(fe.extract(cv::Mat(10, 10, CV_8UC1)), InputError);
+  FrontendConfig bad;
+  bad.descriptor = "sift";
+  EXPECT_THROW(Frontend{bad}, InputError);
+}
+
+TEST(Config, YamlRoundTripAndUnknownValues) {
+  RepeatConfig c;
+  c.planner.candidates = 31;
+  c.goals.single_goal = true;
+  c.localizer.match.radius_px = 22;
+  const YAML::Node y = to_yaml(c);
+  RepeatConfig d;
+  load_config(YAML::Load(to_yaml_string(c)), d);
+  EXPECT_EQ(d.planner.candidates, 31);
+  EXPECT_TRUE(d.goals.single_goal);
+  EXPECT_EQ(d.localizer.match.radius_px, 22);
+  EXPECT_EQ(to_yaml_string(d), to_yaml_string(c));
+  TeachConfig t;
+  EXPECT_THROW(load_config(YAML::Load("keyframe_every: [1, 2]"), t), InputError);
+}
+
+TEST(RunDir, MissingOrBrokenRunDirectoriesGiveErrors) {
+  const auto dir = std::filesystem::temp_directory_path() / "retrace_bad_run";
+  std::filesystem::remove_all(dir);
+  EXPECT_THROW(RunDir{dir}, InputError);
+  std::filesystem::create_directories(dir);
+  EXPECT_THROW(RunDir{dir}, InputError);  // no calibration
+  Calibration c;
+  save_calibration(dir / "calibration.json", c);
+  EXPECT_THROW(RunDir{dir}, InputError);  // no frames
+  std::ofstream(dir / "frames.csv") << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,nan,0,0,,,\n";
+  EXPECT_THROW(RunDir{dir}, InputError);  // NaN pose
+  std::ofstream(dir / "frames.csv") << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,0,0,0,,,\n";
+  const RunDir ok(dir);
+  EXPECT_EQ(ok.frames().size(), 1u);
+  EXPECT_THROW(ok.left(0), InputError);  // image missing
+}
+
+TEST(Repeater, MissingSensorsGiveASafeStop) {
+  PinholeCamera K;
+  Map map(K, SE3::Identity());
+  Keyframe k;
+  k.features.points.push_back({0, 0, 2});
+  k.features.pixels.push_back({320, 240});
+  k.features.descriptors.push_back({1, 2, 3, 4});
+  map.add(k);
+  map.add(k);
+  VocabularyParams p;
+  p.branching = 2, p.depth = 1;
+  const Vocabulary voc = Vocabulary::train({{{1, 2, 3, 4}, {5, 6, 7, 8}}}, p);
+  StereoCamera cam;
+  Repeater rep(map, voc, cam, LaserGeometry{});
+  RepeatInput in;  // no image, no scan
+  in.odom = {0, 0, 0};
+  RepeatOutput out = rep.step(in);
+  EXPECT_EQ(out.v, 0.0);
+  EXPECT_EQ(out.w, 0.0);
+  in.odom.x = std::numeric_limits<double>::quiet_NaN();
+  LaserScan scan;
+  in.scan = &scan;
+  out = rep.step(in);
+  EXPECT_EQ(out.v, 0.0);
+  EXPECT_NE(out.message.find("odometry"), std::string::npos);
+}
