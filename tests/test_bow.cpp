@@ -65,7 +65,8 @@ TEST(Bow, CorruptVocabularyFileIsRejected) {
   Vocabulary::train(imgs, p).save(file);
   auto bytes = file_bytes(file);
   bytes[bytes.size() / 2] ^= 0x40;
-  std::ofstream(file, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  std::ofstream(file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   EXPECT_THROW(Vocabulary::load(file), InputError);
   std::ofstream(file, std::ios::binary) << "not a vocabulary at all";
   EXPECT_THROW(Vocabulary::load(file), InputError);
@@ -110,7 +111,8 @@ TEST(Bow, RtabmapLoopRetrievalWithKittiVocabulary) {
   ASSERT_EQ(gt.rows, 84);
   BowDatabase db(&voc);
   for (int i = 1; i <= 84; ++i) {
-    const cv::Mat img = cv::imread((data_dir / (std::to_string(i) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+    const cv::Mat img =
+        cv::imread((data_dir / (std::to_string(i) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(img.empty());
     db.add(voc.transform(fe.extract(img).descriptors));
   }
@@ -126,9 +128,12 @@ TEST(Bow, RtabmapLoopRetrievalWithKittiVocabulary) {
     const auto r = db.query(db.vector(static_cast<EntryId>(i - 1)), q);
     if (std::getenv("RETRACE_TEST_VERBOSE")) {
       std::printf("query %d:", i);
-      for (const auto& x : r) std::printf(" %u(%.3f,%s)", x.entry + 1, x.score, gt.at<uint8_t>(i - 1, static_cast<int>(x.entry)) ? "T" : "f");
+      for (const auto& x : r)
+        std::printf(" %u(%.3f,%s)", x.entry + 1, x.score,
+                    gt.at<uint8_t>(i - 1, static_cast<int>(x.entry)) ? "T" : "f");
       std::printf("  truth:");
-      for (int j = 0; j <= i - 12; ++j) if (gt.at<uint8_t>(i - 1, j)) std::printf(" %d", j + 1);
+      for (int j = 0; j <= i - 12; ++j)
+        if (gt.at<uint8_t>(i - 1, j)) std::printf(" %d", j + 1);
       std::printf("\n");
     }
     for (size_t k = 0; k < r.size(); ++k)
@@ -139,8 +144,10 @@ TEST(Bow, RtabmapLoopRetrievalWithKittiVocabulary) {
       }
   }
   ASSERT_GT(queries, 30);
-  std::printf("rtabmap-loops with a KITTI vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %% of %d queries\n",
-              voc.size(), 100.0 * top1 / queries, 100.0 * top3 / queries, queries);
+  std::printf(
+      "rtabmap-loops with a KITTI vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %% of %d "
+      "queries\n",
+      voc.size(), 100.0 * top1 / queries, 100.0 * top3 / queries, queries);
   EXPECT_GE(static_cast<double>(top1) / queries, 0.93);
   EXPECT_GE(static_cast<double>(top3) / queries, 0.95);
 }

@@ -17,8 +17,8 @@ inline std::filesystem::path shared_data() {
   return RETRACE_SHARED_DATA;
 }
 
-#define RETRACE_REQUIRE_DATA(sub)                                                           \
-  const std::filesystem::path data_dir = ::retrace::test::shared_data() / (sub);            \
+#define RETRACE_REQUIRE_DATA(sub)                                                \
+  const std::filesystem::path data_dir = ::retrace::test::shared_data() / (sub); \
   if (!std::filesystem::exists(data_dir)) GTEST_SKIP() << "real data not found: " << data_dir
 
 struct Kitti {

@@ -40,7 +40,8 @@ TEST(Frontend, CapsAndSpreadsFeaturesAndIsDeterministic) {
   for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a.descriptors[i], b.descriptors[i]);
   // Spread: every cell of the 8x6 grid holds some of the features.
   std::vector<int> cells(48, 0);
-  for (const auto& k : a.keypoints) cells[std::min(5, static_cast<int>(k.y) / 80) * 8 + std::min(7, static_cast<int>(k.x) / 80)]++;
+  for (const auto& k : a.keypoints)
+    cells[std::min(5, static_cast<int>(k.y) / 80) * 8 + std::min(7, static_cast<int>(k.x) / 80)]++;
   EXPECT_EQ(std::count(cells.begin(), cells.end(), 0), 0);
 }
 
@@ -56,7 +57,8 @@ TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {
   int same = 0, total = 0;
   for (size_t i = 0; i < a.size(); ++i) {
     for (size_t j = 0; j < b.size(); ++j)
-      if (std::abs(b.keypoints[j].x - a.keypoints[i].x - 4) < 0.5 && std::abs(b.keypoints[j].y - a.keypoints[i].y - 2) < 0.5) {
+      if (std::abs(b.keypoints[j].x - a.keypoints[i].x - 4) < 0.5 &&
+          std::abs(b.keypoints[j].y - a.keypoints[i].y - 2) < 0.5) {
         ++total;
         same += hamming(a.descriptors[i], b.descriptors[j]) < 40;
       }
@@ -64,7 +66,8 @@ TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {
   ASSERT_GT(total, 50);
   EXPECT_GT(static_cast<double>(same) / total, 0.9);
   double random_mean = 0;
-  for (size_t i = 0; i < 100 && i < a.size() && i < c.size(); ++i) random_mean += hamming(a.descriptors[i], c.descriptors[i]);
+  for (size_t i = 0; i < 100 && i < a.size() && i < c.size(); ++i)
+    random_mean += hamming(a.descriptors[i], c.descriptors[i]);
   EXPECT_GT(random_mean / 100, 100);  // unrelated descriptors differ in about half their bits
 }
 
@@ -103,9 +106,11 @@ TEST(RunDir, MissingOrBrokenRunDirectoriesGiveErrors) {
   Calibration c;
   save_calibration(dir / "calibration.json", c);
   EXPECT_THROW(RunDir{dir}, InputError);  // no frames
-  std::ofstream(dir / "frames.csv") << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,nan,0,0,,,\n";
+  std::ofstream(dir / "frames.csv")
+      << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,nan,0,0,,,\n";
   EXPECT_THROW(RunDir{dir}, InputError);  // NaN pose
-  std::ofstream(dir / "frames.csv") << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,0,0,0,,,\n";
+  std::ofstream(dir / "frames.csv")
+      << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,0,0,0,,,\n";
   const RunDir ok(dir);
   EXPECT_EQ(ok.frames().size(), 1u);
   EXPECT_THROW(ok.left(0), InputError);  // image missing

@@ -65,15 +65,20 @@ TEST(Map, SaveLoadSaveGivesIdenticalBytes) {
   EXPECT_EQ(loaded.stats().expanded_frames, 1u);
   // Pixels are recomputed from the points on load and agree with the originals.
   for (size_t i = 0; i < m.keyframes()[4].features.size(); ++i)
-    EXPECT_LT((loaded.keyframes()[4].features.pixels[i] - m.keyframes()[4].features.pixels[i]).norm(), 1e-3);
+    EXPECT_LT(
+        (loaded.keyframes()[4].features.pixels[i] - m.keyframes()[4].features.pixels[i]).norm(),
+        1e-3);
 }
 
 TEST(Map, RelativeTransformsComposeAlongTheChain) {
   const Map m = synthetic_map(6, 10, 1);
   const SE3 T_1_4 = m.relative(KeyframeId{1}, KeyframeId{4});
-  SE3 expected = m.keyframes()[2].T_prev_this * m.keyframes()[3].T_prev_this * m.keyframes()[4].T_prev_this;
+  SE3 expected =
+      m.keyframes()[2].T_prev_this * m.keyframes()[3].T_prev_this * m.keyframes()[4].T_prev_this;
   EXPECT_LT((T_1_4.matrix() - expected.matrix()).norm(), 1e-12);
-  EXPECT_LT((m.relative(KeyframeId{4}, KeyframeId{1}).matrix() - expected.inverse().matrix()).norm(), 1e-12);
+  EXPECT_LT(
+      (m.relative(KeyframeId{4}, KeyframeId{1}).matrix() - expected.inverse().matrix()).norm(),
+      1e-12);
   EXPECT_EQ(m.next(KeyframeId{5}), std::nullopt);
   EXPECT_EQ(m.next(KeyframeId{2})->value, 3u);
 }
@@ -85,13 +90,15 @@ TEST(Map, CorruptOrTruncatedFilesAreRejectedAndNeverReplaceAGoodOne) {
   m.save(dir / "good.rmap");
   auto b = bytes(dir / "good.rmap");
   auto write = [&](const std::string& name, const std::vector<char>& data) {
-    std::ofstream(dir / name, std::ios::binary).write(data.data(), static_cast<std::streamsize>(data.size()));
+    std::ofstream(dir / name, std::ios::binary)
+        .write(data.data(), static_cast<std::streamsize>(data.size()));
   };
   auto flipped = b;
   flipped[flipped.size() / 3] ^= 1;
   write("flipped.rmap", flipped);
   EXPECT_THROW(Map::load(dir / "flipped.rmap"), InputError);
-  write("truncated.rmap", std::vector<char>(b.begin(), b.begin() + static_cast<long>(b.size() / 2)));
+  write("truncated.rmap",
+        std::vector<char>(b.begin(), b.begin() + static_cast<long>(b.size() / 2)));
   EXPECT_THROW(Map::load(dir / "truncated.rmap"), InputError);
   write("empty.rmap", {});
   EXPECT_THROW(Map::load(dir / "empty.rmap"), InputError);

@@ -62,7 +62,8 @@ TEST(Pnp, RecoversKnownPoseWithNoiseAndOutliers) {
     U.push_back(*px + Vec2(noise(rng), noise(rng)));
   }
   for (size_t i = 0; i < P.size(); i += 10)  // 30 % outliers: 3 of every 10
-    for (size_t k = 0; k < 3 && i + k < P.size(); ++k) U[i + k] = Vec2(u(rng) * 320 + 320, u(rng) * 240 + 240);
+    for (size_t k = 0; k < 3 && i + k < P.size(); ++k)
+      U[i + k] = Vec2(u(rng) * 320 + 320, u(rng) * 240 + 240);
   const PnpResult r = solve_pnp(P, U, K);
   ASSERT_TRUE(r.ok);
   const SE3 err = T_true.inverse() * r.T_c_p;
@@ -108,7 +109,8 @@ TEST(Pnp, KittiFrameToFrameAccuracy) {
     const FrameFeatures b = fe.extract(kitti.left(i + 1));
     std::vector<Vec2> centres;
     for (size_t k = 0; k < a.size(); ++k)
-      centres.push_back(a.has_point(k) ? Vec2(a.keypoints[k].x, a.keypoints[k].y) : Vec2::Constant(NAN));
+      centres.push_back(a.has_point(k) ? Vec2(a.keypoints[k].x, a.keypoints[k].y)
+                                       : Vec2::Constant(NAN));
     const auto matches = match_in_windows(centres, a.descriptors, b, mc);
     std::vector<Vec3> P;
     std::vector<Vec2> U;
@@ -120,7 +122,8 @@ TEST(Pnp, KittiFrameToFrameAccuracy) {
     const SE3 T_gt = kitti.T_w_c[i + 1].inverse() * kitti.T_w_c[i];  // T_{i+1}_{i}
     EXPECT_TRUE(r.ok) << "pair " << i;
     const SE3 err = T_gt.inverse() * r.T_c_p;
-    t_err.push_back(100 * (r.T_c_p.translation() - T_gt.translation()).norm() / T_gt.translation().norm());
+    t_err.push_back(100 * (r.T_c_p.translation() - T_gt.translation()).norm() /
+                    T_gt.translation().norm());
     r_err.push_back(rotation_angle(err) * 180 / M_PI);
   }
   std::vector<double> sorted = t_err;
@@ -133,8 +136,10 @@ TEST(Pnp, KittiFrameToFrameAccuracy) {
   }
   const double n = static_cast<double>(t_err.size());
   RecordProperty("median_translation_error_percent", std::to_string(median));
-  std::printf("KITTI frame-to-frame: median translation error %.2f %%, %.0f %% within 2 %%/0.2 deg, %.0f %% within 3 %%/0.3 deg\n",
-              median, 100 * within2 / n, 100 * within3 / n);
+  std::printf(
+      "KITTI frame-to-frame: median translation error %.2f %%, %.0f %% within 2 %%/0.2 deg, %.0f "
+      "%% within 3 %%/0.3 deg\n",
+      median, 100 * within2 / n, 100 * within3 / n);
   EXPECT_LE(median, 1.6);
   EXPECT_GE(within2 / n, 0.65);
   EXPECT_GE(within3 / n, 0.90);

@@ -83,7 +83,7 @@ TEST(GoalList, ErasesReachedGoalsAndGoalsLeftBehindOutOfScope) {
   }
   GoalList g;
   g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());  // goals at x = 1, 2, 3
-  g.update({0.8, 0, 0});  // 0.2 m from g0: reached
+  g.update({0.8, 0, 0});                                            // 0.2 m from g0: reached
   ASSERT_EQ(g.goals().size(), 2u);
   EXPECT_NEAR(g.goals()[0].position_o.x(), 2.0, 1e-9);
   g.update({2.2, 0.6, 0});  // g0 = (2, 0) is behind, beyond +-60 deg: erased
@@ -97,7 +97,8 @@ TEST(Planner, GoalScoreIsThePapersFormula) {
   // theta = 0 -> 1; theta = 90 deg -> 1 - sqrt(0.45); averaged over the given goals.
   EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{2, 0}}), 1.0, 1e-12);
   EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{0, 3}}), 1 - std::sqrt(0.45), 1e-9);
-  EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{2, 0}, {0, 3}, {0, -1}}), (1 + 2 * (1 - std::sqrt(0.45))) / 3, 1e-9);
+  EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{2, 0}, {0, 3}, {0, -1}}),
+              (1 + 2 * (1 - std::sqrt(0.45))) / 3, 1e-9);
 }
 
 TEST(Planner, PicksTheAnalyticallyBestArcInFreeSpace) {
@@ -105,16 +106,18 @@ TEST(Planner, PicksTheAnalyticallyBestArcInFreeSpace) {
   cfg.clearance_weight = 0;  // the paper's critic alone
   LocalPlanner p(cfg);
   const auto g = laser();
-  for (const std::vector<Vec2>& goals :
-       std::vector<std::vector<Vec2>>{{{3, 1}, {4, 2}, {5, 3}}, {{2, -1.5}, {3, -2}}, {{3, 0}, {4, 0.1}}}) {
+  for (const std::vector<Vec2>& goals : std::vector<std::vector<Vec2>>{
+           {{3, 1}, {4, 2}, {5, 3}}, {{2, -1.5}, {3, -2}}, {{3, 0}, {4, 0.1}}}) {
     const PlanResult r = p.plan(scan_with_points(g, {}), g, goals, false);
     ASSERT_EQ(r.branch, PlanBranch::Candidates);
     // Analytic: arc k ends at (v/w sin(w T), v/w (1 - cos(w T))), w = theta_k / T.
     double best = -1, best_w = 0;
     for (int k = 0; k < cfg.candidates; ++k) {
-      const double th = (-60 + 120.0 * k / (cfg.candidates - 1)) * M_PI / 180, w = th / cfg.horizon_s;
-      const Vec2 end = std::abs(w) < 1e-9 ? Vec2(cfg.speed * cfg.horizon_s, 0)
-                                          : Vec2(cfg.speed / w * std::sin(th), cfg.speed / w * (1 - std::cos(th)));
+      const double th = (-60 + 120.0 * k / (cfg.candidates - 1)) * M_PI / 180,
+                   w = th / cfg.horizon_s;
+      const Vec2 end = std::abs(w) < 1e-9
+                           ? Vec2(cfg.speed * cfg.horizon_s, 0)
+                           : Vec2(cfg.speed / w * std::sin(th), cfg.speed / w * (1 - std::cos(th)));
       const double s = LocalPlanner::goal_score(end, goals);
       if (s > best) best = s, best_w = w;
     }
@@ -131,7 +134,8 @@ TEST(Planner, RejectsArcsThroughObstaclesAndAvoids) {
   const PlanResult r = p.plan(s, g, {{3, 0}, {4, 0}, {5, 0}}, false);
   ASSERT_EQ(r.branch, PlanBranch::Candidates);
   const auto& c = p.candidates();
-  const auto straight = std::min_element(c.begin(), c.end(), [](auto& a, auto& b) { return std::abs(a.omega) < std::abs(b.omega); });
+  const auto straight = std::min_element(
+      c.begin(), c.end(), [](auto& a, auto& b) { return std::abs(a.omega) < std::abs(b.omega); });
   EXPECT_FALSE(straight->feasible);
   EXPECT_TRUE(c[r.best].feasible);
   EXPECT_GT(std::abs(r.w), 0.05);
@@ -151,7 +155,8 @@ TEST(Planner, NearGoalBranchDrivesStraightAtTheGoalOrStops) {
   EXPECT_NEAR(r.v, std::hypot(0.3, 0.1), 1e-9);  // v = d
   EXPECT_NEAR(r.w, std::atan(0.1 / 0.3), 1e-9);  // w = atan(y / x)
   // An obstacle between the robot and the final goal: stop (Algorithm 1).
-  const PlanResult b = p.plan(scan_with_points(g, box_points({0.45, 0}, 0.05, 0.2)), g, {{0.45, 0}}, true);
+  const PlanResult b =
+      p.plan(scan_with_points(g, box_points({0.45, 0}, 0.05, 0.2)), g, {{0.45, 0}}, true);
   EXPECT_EQ(b.branch, PlanBranch::NearGoal);
   EXPECT_EQ(b.v, 0.0);
   EXPECT_EQ(b.w, 0.0);

@@ -7,7 +7,8 @@ using namespace retrace::sim;
 
 namespace {
 const Vocabulary& vocabulary() {
-  static const Vocabulary v = Vocabulary::load(std::string(RETRACE_SOURCE_DIR) + "/data/vocab/default.rvoc");
+  static const Vocabulary v =
+      Vocabulary::load(std::string(RETRACE_SOURCE_DIR) + "/data/vocab/default.rvoc");
   return v;
 }
 }  // namespace
@@ -53,7 +54,8 @@ TEST(ClosedLoop, OfficeClusteringKeepsAThirdAndRepresentsDroppedPoints) {
   ASSERT_TRUE(op.done());
   Map raw = teacher.finish();
   std::vector<BowVector> bows;
-  for (const auto& k : raw.keyframes()) bows.push_back(vocabulary().transform(k.features.descriptors));
+  for (const auto& k : raw.keyframes())
+    bows.push_back(vocabulary().transform(k.features.descriptors));
   Map clustered = raw;
   const ClusterReport rep = cluster_keyframes(clustered, bows, TeachConfig{});
   std::printf("office clustering: %zu -> %zu keyframes, %zu -> %zu points\n", rep.keyframes_before,
@@ -71,7 +73,8 @@ TEST(ClosedLoop, OfficeClusteringKeepsAThirdAndRepresentsDroppedPoints) {
         const Vec3 p = T_r_d * d.features.points[n].cast<double>();
         if (p.z() < 0.2) continue;
         const Vec2 u(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
-        if (u.x() < -0.5 * K.width || u.x() > 1.5 * K.width || u.y() < -0.5 * K.height || u.y() > 1.5 * K.height)
+        if (u.x() < -0.5 * K.width || u.x() > 1.5 * K.width || u.y() < -0.5 * K.height ||
+            u.y() > 1.5 * K.height)
           continue;
         ++checked;
         for (size_t m = 0; m < r.features.size(); ++m)

@@ -34,7 +34,8 @@ TEST(SimScenario, BuiltinsParseAndUnknownNamesFail) {
   EXPECT_GT(corridor, 30);
   EXPECT_LT(corridor, 50);
   EXPECT_THROW(load_scenario("no-such-world"), InputError);
-  EXPECT_THROW(parse_scenario("walls: [{a: [0, 0]}]\nteach: {route: [[0,0],[1,0]]}", "t"), InputError);
+  EXPECT_THROW(parse_scenario("walls: [{a: [0, 0]}]\nteach: {route: [[0,0],[1,0]]}", "t"),
+               InputError);
   EXPECT_THROW(parse_scenario("bogus_key: 1", "t"), InputError);
 }
 
@@ -123,18 +124,20 @@ TEST(SimWorld, StereoDepthAgreesWithRenderedDepthAtThreeMetres) {
   std::vector<double> rel, signed_err;
   for (size_t i = 0; i < f.size(); ++i) {
     if (!f.has_point(i)) continue;
-    const int u = static_cast<int>(std::lround(f.keypoints[i].x)), v = static_cast<int>(std::lround(f.keypoints[i].y));
+    const int u = static_cast<int>(std::lround(f.keypoints[i].x)),
+              v = static_cast<int>(std::lround(f.keypoints[i].y));
     const double z = img.depth.at<float>(v, u);
     // Corners on the end wall (3 m, facing the camera); side walls seen at grazing angles are a
     // different, harder case.
-    if (std::abs(z - 3.0) > 0.05 || std::abs(u - c.stereo.left.cx) > c.stereo.left.width / 4) continue;
+    if (std::abs(z - 3.0) > 0.05 || std::abs(u - c.stereo.left.cx) > c.stereo.left.width / 4)
+      continue;
     rel.push_back(std::abs(f.points[i].z() - z) / z);
     signed_err.push_back((f.points[i].z() - z) / z);
   }
   std::sort(signed_err.begin(), signed_err.end());
   if (!signed_err.empty())
-    std::printf("stereo vs rendered depth at 3 m: %zu corners, signed median %+.2f %%\n", signed_err.size(),
-                100 * signed_err[signed_err.size() / 2]);
+    std::printf("stereo vs rendered depth at 3 m: %zu corners, signed median %+.2f %%\n",
+                signed_err.size(), 100 * signed_err[signed_err.size() / 2]);
   ASSERT_GT(rel.size(), 20u);
   std::sort(rel.begin(), rel.end());
   EXPECT_LT(rel[rel.size() / 2], 0.01);
@@ -144,12 +147,15 @@ TEST(SimWorld, StereoDepthAgreesWithRenderedDepthAtThreeMetres) {
 TEST(SimWorld, RepeatPhaseAppliesChanges) {
   const Scenario s = load_scenario("office-obstacle");
   ASSERT_EQ(s.repeat.obstacles.size(), 1u);
-  const WorldModel teach = build_world(s, Phase::Teach, RobotGeometry{}, WorldOptions{}, s.start_pose());
-  const WorldModel repeat = build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  const WorldModel teach =
+      build_world(s, Phase::Teach, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  const WorldModel repeat =
+      build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose());
   EXPECT_EQ(teach.xml.find("obstacle_"), std::string::npos);
   EXPECT_NE(repeat.xml.find("obstacle_obstacle"), std::string::npos);
   const Scenario changed = load_scenario("office-changed");
-  const WorldModel rc = build_world(changed, Phase::Repeat, RobotGeometry{}, WorldOptions{}, changed.start_pose());
+  const WorldModel rc =
+      build_world(changed, Phase::Repeat, RobotGeometry{}, WorldOptions{}, changed.start_pose());
   EXPECT_EQ(rc.xml.find("box_cabinet1"), std::string::npos);  // removed
   EXPECT_NE(rc.xml.find("mover_person"), std::string::npos);
 }

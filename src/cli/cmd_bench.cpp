@@ -29,11 +29,13 @@ double median(std::vector<double> v) {
 }
 
 int run_bench(const BenchArgs& a) {
-  const Vocabulary voc = Vocabulary::load(a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab));
+  const Vocabulary voc =
+      Vocabulary::load(a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab));
   std::filesystem::create_directories(a.out);
   nlohmann::json all = nlohmann::json::array();
   std::ostringstream table;
-  table << "| scenario | method | success | end error median (m) | worst (m) | path RMS median (m) | step median (ms) |\n"
+  table << "| scenario | method | success | end error median (m) | worst (m) | path RMS median (m) "
+           "| step median (ms) |\n"
         << "| --- | --- | --- | --- | --- | --- | --- |\n";
   for (const auto& name : a.scenarios) {
     const sim::Scenario s = sim::load_scenario(name);
@@ -46,7 +48,8 @@ int run_bench(const BenchArgs& a) {
         opt.seed = a.first_seed + static_cast<uint64_t>(k);
         if (a.width > 0) opt.sim.width = a.width;
         if (a.height > 0) opt.sim.height = a.height;
-        opt.out = std::filesystem::path(a.out) / name / method / ("seed" + std::to_string(opt.seed));
+        opt.out =
+            std::filesystem::path(a.out) / name / method / ("seed" + std::to_string(opt.seed));
         const auto r = sim::run_closed_loop(s, voc, opt);
         ok += r.success;
         err.push_back(r.endpoint_error_m);
@@ -54,13 +57,14 @@ int run_bench(const BenchArgs& a) {
         step.push_back(r.step_ms_median);
         all.push_back(r.to_json());
         std::printf("%s %s seed %llu: %s, end error %.3f m, %s\n", name.c_str(), method.c_str(),
-                    static_cast<unsigned long long>(opt.seed), r.success ? "success" : "FAILURE", r.endpoint_error_m,
-                    r.status.c_str());
+                    static_cast<unsigned long long>(opt.seed), r.success ? "success" : "FAILURE",
+                    r.endpoint_error_m, r.status.c_str());
         std::fflush(stdout);
       }
       char row[512];
-      std::snprintf(row, sizeof row, "| %s | %s | %d/%d | %.3f | %.3f | %.3f | %.1f |\n", name.c_str(), method.c_str(),
-                    ok, a.seeds, median(err), *std::max_element(err.begin(), err.end()), median(rms), median(step));
+      std::snprintf(row, sizeof row, "| %s | %s | %d/%d | %.3f | %.3f | %.3f | %.1f |\n",
+                    name.c_str(), method.c_str(), ok, a.seeds, median(err),
+                    *std::max_element(err.begin(), err.end()), median(rms), median(step));
       table << row;
     }
   }
@@ -73,7 +77,8 @@ int run_bench(const BenchArgs& a) {
 }  // namespace
 
 void register_bench(CLI::App& app) {
-  auto* b = app.add_subcommand("bench", "Run scenarios x methods x seeds in closed loop; table and JSON");
+  auto* b =
+      app.add_subcommand("bench", "Run scenarios x methods x seeds in closed loop; table and JSON");
   auto a = std::make_shared<BenchArgs>();
   b->add_option("--scenarios", a->scenarios, "Scenarios (names or files)")->delimiter(',');
   b->add_option("--methods", a->methods, "Methods: ours, single-goal, no-clustering")

@@ -1,9 +1,9 @@
 // `retrace sim ...`: simulated worlds.
 #ifdef RETRACE_WITH_SIM
 #include "cli/commands.hpp"
+#include "cli/defaults.hpp"
 #include "cli/progress.hpp"
 #include "retrace/common/log.hpp"
-#include "cli/defaults.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/recorder.hpp"
 
@@ -44,8 +44,8 @@ int run_record(const RecordArgs& a) {
       "recorded %s into %s\n  frames %d, distance %.2f m, duration %.1f s, odometry drift %.2f %%, "
       "collisions %d, %s\n  %.2f simulated s per wall s\n",
       scenario.name.c_str(), a.out.c_str(), s.frames, s.distance_m, s.duration_s,
-      s.odometry_drift_percent, s.collisions, s.reached_end ? "reached the end" : "DID NOT reach the end",
-      s.sim_seconds_per_wall_second);
+      s.odometry_drift_percent, s.collisions,
+      s.reached_end ? "reached the end" : "DID NOT reach the end", s.sim_seconds_per_wall_second);
   return s.reached_end && s.collisions == 0 ? 0 : 1;
 }
 
@@ -74,8 +74,8 @@ int run_loop(const LoopArgs& a) {
   LoopConfig cfg = load_config_file<LoopConfig>(a.config);
   if (a.width > 0) cfg.sim.width = a.width;
   if (a.height > 0) cfg.sim.height = a.height;
-  log().info("scenario {}: {} ({:.1f} m route), method {}, seed {}", scenario.name, scenario.description,
-             scenario.route_length(), a.method, a.seed);
+  log().info("scenario {}: {} ({:.1f} m route), method {}, seed {}", scenario.name,
+             scenario.description, scenario.route_length(), a.method, a.seed);
   log().debug("config:\n{}", to_yaml_string(cfg));
   sim::ClosedLoopOptions opt;
   opt.method = a.method;
@@ -91,19 +91,24 @@ int run_loop(const LoopArgs& a) {
   const sim::ClosedLoopReport r = sim::run_closed_loop(scenario, voc, opt);
   bar.finish();
   std::printf(
-      "%s: %s / %s / seed %llu\n  end-point error %.3f m, path RMS %.3f m, %s, %d collisions, %.1f s\n"
-      "  map %d keyframes (%d raw), %d localisations in %d frames, %d expanded frames, step %.1f ms median\n",
-      r.success ? "SUCCESS" : "FAILURE", r.scenario.c_str(), r.method.c_str(), static_cast<unsigned long long>(r.seed),
-      r.endpoint_error_m, r.path_rms_m, r.status.c_str(), r.collisions, r.duration_s, r.keyframes_clustered,
-      r.keyframes_raw, r.localizations, r.frames, r.expanded_frames, r.step_ms_median);
-  if (!a.out.empty()) std::printf("  report %s/report.json, plot %s/plot.png\n", a.out.c_str(), a.out.c_str());
+      "%s: %s / %s / seed %llu\n  end-point error %.3f m, path RMS %.3f m, %s, %d collisions, %.1f "
+      "s\n"
+      "  map %d keyframes (%d raw), %d localisations in %d frames, %d expanded frames, step %.1f "
+      "ms median\n",
+      r.success ? "SUCCESS" : "FAILURE", r.scenario.c_str(), r.method.c_str(),
+      static_cast<unsigned long long>(r.seed), r.endpoint_error_m, r.path_rms_m, r.status.c_str(),
+      r.collisions, r.duration_s, r.keyframes_clustered, r.keyframes_raw, r.localizations, r.frames,
+      r.expanded_frames, r.step_ms_median);
+  if (!a.out.empty())
+    std::printf("  report %s/report.json, plot %s/plot.png\n", a.out.c_str(), a.out.c_str());
   return r.success ? 0 : 1;
 }
 
 }  // namespace
 
 void register_sim(CLI::App& app) {
-  auto* sim = app.add_subcommand("sim", "Teach and repeat in a simulated world (closed loop), or record a teach drive");
+  auto* sim = app.add_subcommand(
+      "sim", "Teach and repeat in a simulated world (closed loop), or record a teach drive");
   auto loop = std::make_shared<LoopArgs>();
   sim->add_option("scenario", loop->scenario, scenario_help());
   sim->add_option("--method", loop->method, "ours, single-goal or no-clustering")
@@ -112,10 +117,12 @@ void register_sim(CLI::App& app) {
   sim->add_option("--out", loop->out, "Output folder: report.json, plot.png, map.rmap");
   sim->add_option("--vocab", loop->vocab, "Vocabulary file (default: data/vocab/default.rvoc)");
   sim->add_option("--config", loop->config, "YAML with optional sections sim, teach, repeat");
-  sim->add_option("--map", loop->map_in, "Repeat on this map (e.g. an expanded one) instead of the fresh teach");
+  sim->add_option("--map", loop->map_in,
+                  "Repeat on this map (e.g. an expanded one) instead of the fresh teach");
   sim->add_option("--width", loop->width, "Image width (default 640)");
   sim->add_option("--height", loop->height, "Image height (default 480)");
-  sim->add_flag("--save-expanded", loop->save_expanded, "Write the expanded map to OUT/map-expanded.rmap");
+  sim->add_flag("--save-expanded", loop->save_expanded,
+                "Write the expanded map to OUT/map-expanded.rmap");
   commands().push_back({sim, [loop, sim] {
                           if (loop->scenario.empty()) {
                             std::fprintf(stderr, "%s", sim->help().c_str());
@@ -123,7 +130,8 @@ void register_sim(CLI::App& app) {
                           }
                           return run_loop(*loop);
                         }});
-  auto* rec = sim->add_subcommand("record", "Drive a scenario's teach route and write a run directory");
+  auto* rec =
+      sim->add_subcommand("record", "Drive a scenario's teach route and write a run directory");
   auto args = std::make_shared<RecordArgs>();
   rec->add_option("scenario", args->scenario, scenario_help())->required();
   rec->add_option("--out", args->out, "Output run directory")->required();

@@ -20,7 +20,8 @@ struct TeachArgs {
 
 int run_teach(const TeachArgs& a) {
   const RunDir run(a.run_dir);
-  if (!run.has_right()) throw InputError("teach: run directory " + a.run_dir + " has no right images (stereo needed)");
+  if (!run.has_right())
+    throw InputError("teach: run directory " + a.run_dir + " has no right images (stereo needed)");
   const auto vocab_path = a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   TeachConfig cfg = load_config_file<TeachConfig>(a.config);
@@ -50,7 +51,8 @@ int run_teach(const TeachArgs& a) {
     else
       teacher.add_frame(f);
     if (i % 10 == 0 || i + 1 == frames.size())
-      bar.update(static_cast<double>(i + 1) / frames.size(), std::to_string(teacher.stats().keyframes_raw) + " keyframes");
+      bar.update(static_cast<double>(i + 1) / frames.size(),
+                 std::to_string(teacher.stats().keyframes_raw) + " keyframes");
   }
   bar.finish();
   const Map map = teacher.finish();
@@ -61,15 +63,16 @@ int run_teach(const TeachArgs& a) {
       "map %s: %zu keyframes (%d raw), %zu points, %zu loop edges, %.1f m route, %.1f s\n"
       "  frames %d, skipped %d; clustering kept %.0f %% of the keyframes\n",
       a.out.c_str(), s.keyframes, ts.keyframes_raw, s.points, s.loops, s.route_length_m,
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), ts.frames, ts.rejected_frames,
-      100.0 * s.keyframes / std::max(1, ts.keyframes_raw));
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), ts.frames,
+      ts.rejected_frames, 100.0 * s.keyframes / std::max(1, ts.keyframes_raw));
   return 0;
 }
 
 }  // namespace
 
 void register_teach(CLI::App& app) {
-  auto* teach = app.add_subcommand("teach", "Build a topo-metric keyframe map from a recorded run directory");
+  auto* teach =
+      app.add_subcommand("teach", "Build a topo-metric keyframe map from a recorded run directory");
   auto a = std::make_shared<TeachArgs>();
   teach->add_option("run_dir", a->run_dir, "Run directory (docs/run-directory.md)")->required();
   teach->add_option("--out", a->out, "Output map file")->required();

@@ -53,9 +53,10 @@ int run_train(const VocabArgs& a) {
   p.seed = a.seed;
   const Vocabulary voc = Vocabulary::train(images, p, fe.descriptor_type());
   voc.save(a.out);
-  std::printf("vocabulary %s: %zu words, %zu nodes, k=%d L=%d, trained in %.1f s on %zu images\n", a.out.c_str(),
-              voc.size(), voc.nodes(), a.k, a.L,
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), images.size());
+  std::printf("vocabulary %s: %zu words, %zu nodes, k=%d L=%d, trained in %.1f s on %zu images\n",
+              a.out.c_str(), voc.size(), voc.nodes(), a.k, a.L,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              images.size());
   return 0;
 }
 
@@ -73,7 +74,8 @@ void register_vocab(CLI::App& app) {
   train->add_option("--every", a->every, "Use every n-th image")->check(CLI::PositiveNumber);
   train->add_option("--features", a->features, "Features per image")->check(CLI::PositiveNumber);
   train->add_option("--seed", a->seed, "Clustering seed");
-  train->add_option("--descriptor", a->descriptor, "brief or orb")->check(CLI::IsMember({"brief", "orb"}));
+  train->add_option("--descriptor", a->descriptor, "brief or orb")
+      ->check(CLI::IsMember({"brief", "orb"}));
   commands().push_back({train, [a] { return run_train(*a); }});
 }
 

@@ -19,7 +19,8 @@ std::filesystem::path default_vocabulary() {
   }
   for (const auto& c : candidates)
     if (fs::exists(c)) return c;
-  throw InputError("no vocabulary found: pass --vocab FILE or set RETRACE_VOCAB (see docs/vocabulary.md)");
+  throw InputError(
+      "no vocabulary found: pass --vocab FILE or set RETRACE_VOCAB (see docs/vocabulary.md)");
 }
 
 }  // namespace retrace::cli

@@ -3,8 +3,8 @@
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
+#include <CLI/CLI.hpp>
 
 #include <iostream>
 

@@ -1,22 +1,24 @@
 #pragma once
 // Progress output for long commands: a bar on a terminal, a line every 10 % otherwise (logs, CI).
+#include <unistd.h>
 #include <cstdio>
 #include <string>
-#include <unistd.h>
 
 namespace retrace::cli {
 
 class ProgressBar {
  public:
-  explicit ProgressBar(std::string label) : label_(std::move(label)), tty_(isatty(fileno(stderr))) {}
+  explicit ProgressBar(std::string label)
+      : label_(std::move(label)), tty_(isatty(fileno(stderr))) {}
   ~ProgressBar() { finish(); }
   void update(double fraction, const std::string& status = {}) {
     fraction = fraction < 0 ? 0 : (fraction > 1 ? 1 : fraction);
     const int pct = static_cast<int>(fraction * 100);
     if (tty_) {
       const int filled = static_cast<int>(fraction * 30);
-      std::fprintf(stderr, "\r%s [%s%s] %3d%% %s   ", label_.c_str(), std::string(filled, '#').c_str(),
-                   std::string(30 - filled, '.').c_str(), pct, status.c_str());
+      std::fprintf(stderr, "\r%s [%s%s] %3d%% %s   ", label_.c_str(),
+                   std::string(filled, '#').c_str(), std::string(30 - filled, '.').c_str(), pct,
+                   status.c_str());
       std::fflush(stderr);
       open_ = true;
     } else if (pct / 10 > last_decile_) {

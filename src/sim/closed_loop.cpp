@@ -19,7 +19,8 @@ double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line) {
   double best = 1e18;
   for (size_t i = 0; i + 1 < line.size(); ++i) {
     const Vec2 a = line[i], b = line[i + 1];
-    const double t = std::clamp((p - a).dot(b - a) / std::max(1e-12, (b - a).squaredNorm()), 0.0, 1.0);
+    const double t =
+        std::clamp((p - a).dot(b - a) / std::max(1e-12, (b - a).squaredNorm()), 0.0, 1.0);
     best = std::min(best, (a + (b - a) * t - p).norm());
   }
   return line.size() == 1 ? (p - line[0]).norm() : best;
@@ -67,20 +68,22 @@ TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const Closed
     if (opt.progress && t.path.size() % 20 == 0)
       opt.progress(0.3 * std::min(1.0, sim.distance() / s.route_length()), "teach");
   }
-  if (!op.done()) throw std::runtime_error("teach: the scripted operator did not reach the route's end");
+  if (!op.done())
+    throw std::runtime_error("teach: the scripted operator did not reach the route's end");
   teacher.add_final_frame(frame_now(true));
   t.end = sim.ground_truth();
   const SE3 T_w_o = sim.start_pose().to_se3();
   const Vec2 odom_end = (T_w_o * sim.odometry().to_se3()).translation().head<2>();
-  t.drift_percent = 100 * (odom_end - Vec2(t.end.x, t.end.y)).norm() / std::max(1e-6, sim.distance());
+  t.drift_percent =
+      100 * (odom_end - Vec2(t.end.x, t.end.y)).norm() / std::max(1e-6, sim.distance());
   t.keyframes_raw = teacher.stats().keyframes_raw;
   t.map = teacher.finish();
   return t;
 }
 
 void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>& taught,
-          const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched, const std::vector<Vec2>& expanded,
-          const std::filesystem::path& file) {
+          const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched,
+          const std::vector<Vec2>& expanded, const std::filesystem::path& file) {
   auto pts = world_outline_points(s);
   pts.insert(pts.end(), repeat.begin(), repeat.end());
   auto [lo, hi] = TopDownCanvas::bounds(pts, 0.5);
@@ -103,7 +106,9 @@ void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>&
 
 }  // namespace
 
-std::vector<std::string> closed_loop_methods() { return {"ours", "single-goal", "no-clustering"}; }
+std::vector<std::string> closed_loop_methods() {
+  return {"ours", "single-goal", "no-clustering"};
+}
 
 nlohmann::json ClosedLoopReport::to_json() const {
   return {{"scenario", scenario},
@@ -120,7 +125,10 @@ nlohmann::json ClosedLoopReport::to_json() const {
           {"localizations", localizations},
           {"frames", frames},
           {"step_ms_median", step_ms_median},
-          {"step_breakdown_ms_median", {{"frontend", frontend_ms_median}, {"localize", localize_ms_median}, {"plan", plan_ms_median}}},
+          {"step_breakdown_ms_median",
+           {{"frontend", frontend_ms_median},
+            {"localize", localize_ms_median},
+            {"plan", plan_ms_median}}},
           {"keyframes_raw", keyframes_raw},
           {"keyframes_clustered", keyframes_clustered},
           {"expanded_frames", expanded_frames},
@@ -181,7 +189,10 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
     if (out.localization) matched.emplace_back(gt.x, gt.y);
     if (want_right && !out.localization) pending.emplace_back(gt.x, gt.y);
     if (rep.stats().expanded_frames > last_expanded) {
-      expanded.insert(expanded.end(), pending.end() - std::min<size_t>(pending.size(), rep.stats().expanded_frames - last_expanded), pending.end());
+      expanded.insert(expanded.end(),
+                      pending.end() - std::min<size_t>(pending.size(),
+                                                       rep.stats().expanded_frames - last_expanded),
+                      pending.end());
       last_expanded = rep.stats().expanded_frames;
       pending.clear();
     } else if (out.localization) {
@@ -213,8 +224,10 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.frontend_ms_median = median(fe_ms);
   r.localize_ms_median = median(loc_ms);
   r.plan_ms_median = median(plan_ms);
-  const Vec2 odom_end = (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
-  r.repeat_odometry_drift_percent = 100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
+  const Vec2 odom_end =
+      (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
+  r.repeat_odometry_drift_percent =
+      100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
   if (!opt.out.empty()) {
     std::ofstream(opt.out / "report.json") << r.to_json().dump(2) << "\n";
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");

@@ -16,10 +16,10 @@ struct ClosedLoopOptions {
   SimConfig sim;
   TeachConfig teach;
   RepeatConfig repeat;
-  std::filesystem::path out;       ///< report.json, plot.png, map.rmap; empty = write nothing
-  std::filesystem::path map_in;    ///< repeat on this map instead of teaching (e.g. an expanded one)
-  bool save_expanded = false;      ///< write the expanded map to out/map-expanded.rmap
-  double timeout_factor = 3.0;     ///< repeat timeout = factor * route / teach speed + 60 s
+  std::filesystem::path out;     ///< report.json, plot.png, map.rmap; empty = write nothing
+  std::filesystem::path map_in;  ///< repeat on this map instead of teaching (e.g. an expanded one)
+  bool save_expanded = false;    ///< write the expanded map to out/map-expanded.rmap
+  double timeout_factor = 3.0;   ///< repeat timeout = factor * route / teach speed + 60 s
   Progress progress;
 };
 
@@ -39,6 +39,7 @@ struct ClosedLoopReport {
 /// The method names `--method` accepts.
 std::vector<std::string> closed_loop_methods();
 
-ClosedLoopReport run_closed_loop(const Scenario& scenario, const Vocabulary& voc, ClosedLoopOptions opt);
+ClosedLoopReport run_closed_loop(const Scenario& scenario, const Vocabulary& voc,
+                                 ClosedLoopOptions opt);
 
 }  // namespace retrace::sim

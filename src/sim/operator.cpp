@@ -11,8 +11,9 @@ PurePursuit::PurePursuit(std::vector<Vec2> route, double speed, double lookahead
 std::pair<double, double> PurePursuit::command(const Pose2& pose) {
   const Vec2 p(pose.x, pose.y);
   const Vec2 goal = route_.back();
-  if ((goal - p).norm() < 0.05 || (segment_ + 2 >= route_.size() && (goal - p).norm() < 0.25 &&
-                                   (goal - p).dot(Vec2(std::cos(pose.yaw), std::sin(pose.yaw))) < 0)) {
+  if ((goal - p).norm() < 0.05 ||
+      (segment_ + 2 >= route_.size() && (goal - p).norm() < 0.25 &&
+       (goal - p).dot(Vec2(std::cos(pose.yaw), std::sin(pose.yaw))) < 0)) {
     done_ = true;
     return {0, 0};
   }

@@ -18,7 +18,8 @@ std::vector<Vec2> world_outline_points(const Scenario& s) {
 
 void draw_world(TopDownCanvas& c, const Scenario& s, bool repeat_phase) {
   for (const auto& w : s.walls) c.line(w.a, w.b, cv::Scalar(60, 60, 60), 3);
-  for (const auto& b : s.boxes) c.rect(b.center, b.yaw, b.size.head<2>(), cv::Scalar(150, 170, 190), true);
+  for (const auto& b : s.boxes)
+    c.rect(b.center, b.yaw, b.size.head<2>(), cv::Scalar(150, 170, 190), true);
   for (const auto& p : s.pillars) c.dot(p.center, cv::Scalar(120, 120, 120), 5);
   if (repeat_phase)
     for (const auto& b : s.repeat.obstacles)

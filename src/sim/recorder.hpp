@@ -1,5 +1,6 @@
 #pragma once
-// `retrace sim record`: drives the teach route with the scripted operator and writes a run directory.
+// `retrace sim record`: drives the teach route with the scripted operator and writes a run
+// directory.
 #include "retrace/io/canvas.hpp"
 #include "sim/operator.hpp"
 #include "sim/simulator.hpp"

@@ -23,11 +23,21 @@ Renderer::Renderer(const mjModel* model, int width, int height) : width_(width),
   EGLDisplay dpy = eglGetDisplay(EGL_DEFAULT_DISPLAY);
   EGLint major = 0, minor = 0;
   if (dpy == EGL_NO_DISPLAY || !eglInitialize(dpy, &major, &minor))
-    throw RenderError("no EGL display available (EGL error " + egl_error() +
-                      "); install libegl-mesa0 and libgl1-mesa-dri, or set EGL_PLATFORM=surfaceless");
-  const EGLint attribs[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT,
-                            EGL_RED_SIZE,     8,               EGL_GREEN_SIZE,      8,
-                            EGL_BLUE_SIZE,    8,               EGL_DEPTH_SIZE,      24,
+    throw RenderError(
+        "no EGL display available (EGL error " + egl_error() +
+        "); install libegl-mesa0 and libgl1-mesa-dri, or set EGL_PLATFORM=surfaceless");
+  const EGLint attribs[] = {EGL_SURFACE_TYPE,
+                            EGL_PBUFFER_BIT,
+                            EGL_RENDERABLE_TYPE,
+                            EGL_OPENGL_BIT,
+                            EGL_RED_SIZE,
+                            8,
+                            EGL_GREEN_SIZE,
+                            8,
+                            EGL_BLUE_SIZE,
+                            8,
+                            EGL_DEPTH_SIZE,
+                            24,
                             EGL_NONE};
   EGLConfig cfg;
   EGLint n = 0;
@@ -35,7 +45,8 @@ Renderer::Renderer(const mjModel* model, int width, int height) : width_(width),
     throw RenderError("no suitable EGL config for offscreen OpenGL rendering");
   if (!eglBindAPI(EGL_OPENGL_API)) throw RenderError("EGL cannot bind the OpenGL API");
   EGLContext ctx = eglCreateContext(dpy, cfg, EGL_NO_CONTEXT, nullptr);
-  if (ctx == EGL_NO_CONTEXT) throw RenderError("cannot create an EGL context (" + egl_error() + ")");
+  if (ctx == EGL_NO_CONTEXT)
+    throw RenderError("cannot create an EGL context (" + egl_error() + ")");
   if (!eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx))
     throw RenderError("cannot make the EGL context current (" + egl_error() + ")");
   display_ = dpy;

@@ -27,7 +27,8 @@ Vec2 vec2(const YAML::Node& n, const Ctx& c, const char* key) {
   return {n[0].as<double>(), n[1].as<double>()};
 }
 Vec3 vec3(const YAML::Node& n, const Ctx& c, const char* key) {
-  if (!n || !n.IsSequence() || n.size() != 3) c.fail(std::string("'") + key + "' must be [a, b, c]");
+  if (!n || !n.IsSequence() || n.size() != 3)
+    c.fail(std::string("'") + key + "' must be [a, b, c]");
   return {n[0].as<double>(), n[1].as<double>(), n[2].as<double>()};
 }
 template <class T>
@@ -114,7 +115,8 @@ void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
   for (size_t i = 0; i + 1 < line.size(); ++i) {
     for (double side : {1.0, -1.0}) {
       Wall w;
-      Vec2 a = side_point(line[i], side * (h + 0.06)), b = side_point(line[i + 1], side * (h + 0.06));
+      Vec2 a = side_point(line[i], side * (h + 0.06)),
+           b = side_point(line[i + 1], side * (h + 0.06));
       Vec2 d = (b - a).normalized() * 0.04;
       w.a = a - d;
       w.b = b + d;
@@ -180,12 +182,13 @@ void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
 
 void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
   if (!root.IsMap()) c.fail("a scenario must be a YAML map");
-  static const std::vector<std::string> known{"name",    "description", "extends", "seed",  "floor",
-                                              "walls",   "boxes",       "pillars", "posters", "lights",
-                                              "corridor", "teach",      "repeat"};
+  static const std::vector<std::string> known{
+      "name",    "description", "extends", "seed",     "floor", "walls", "boxes",
+      "pillars", "posters",     "lights",  "corridor", "teach", "repeat"};
   for (const auto& kv : root) {
     const auto key = kv.first.as<std::string>();
-    if (std::find(known.begin(), known.end(), key) == known.end()) c.fail("unknown key '" + key + "'");
+    if (std::find(known.begin(), known.end(), key) == known.end())
+      c.fail("unknown key '" + key + "'");
   }
   s.name = get<std::string>(root, "name", s.name);
   s.description = get<std::string>(root, "description", s.description);
@@ -202,7 +205,8 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     if ((wall.a - wall.b).norm() < 1e-3) c.fail("a wall needs two distinct end points");
     s.walls.push_back(wall);
   }
-  for (const auto& b : root["boxes"]) s.boxes.push_back(parse_box(b, c, "box" + std::to_string(s.boxes.size())));
+  for (const auto& b : root["boxes"])
+    s.boxes.push_back(parse_box(b, c, "box" + std::to_string(s.boxes.size())));
   for (const auto& p : root["pillars"]) {
     Pillar pl;
     pl.name = get<std::string>(p, "name", "pillar" + std::to_string(s.pillars.size()));
@@ -257,7 +261,8 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     for (const auto& n : r["removed"]) rc.removed.push_back(n.as<std::string>());
     for (const auto& n : r["swapped"]) rc.swapped.push_back(n.as<std::string>());
     rc.light_scale = get<double>(r, "light_scale", rc.light_scale);
-    for (const auto& m : r["movers"]) rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
+    for (const auto& m : r["movers"])
+      rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
   }
 }
 

@@ -48,7 +48,8 @@ Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg
   qvel_right_ = model_->jnt_dofadr[mj_name2id(model_, mjOBJ_JOINT, "wheel_right")];
   if (phase == Phase::Repeat)
     for (const auto& m : scenario.repeat.movers)
-      mover_mocap_.push_back(model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, ("mover_" + m.name).c_str())]);
+      mover_mocap_.push_back(
+          model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, ("mover_" + m.name).c_str())]);
 
   // Per-run odometry errors: a real robot's wheels are never exactly the nominal size.
   const double k = phase == Phase::Repeat ? scenario.repeat.odometry_noise : 1.0;
@@ -75,7 +76,9 @@ void Simulator::set_command(double v, double omega) {
   cmd_w_ = std::isfinite(omega) ? omega : 0.0;
 }
 
-double Simulator::time() const { return data_->time; }
+double Simulator::time() const {
+  return data_->time;
+}
 
 Pose2 Simulator::ground_truth() const {
   const double* p = data_->xpos + 3 * robot_body_;
@@ -92,7 +95,8 @@ void Simulator::physics_step() {
   const double dt = model_->opt.timestep;
   // Rate limits: the drive cannot change speed instantly (and wheels would slip if it did).
   applied_v_ += std::clamp(cmd_v_ - applied_v_, -cfg_.max_accel * dt, cfg_.max_accel * dt);
-  applied_w_ += std::clamp(cmd_w_ - applied_w_, -cfg_.max_angular_accel * dt, cfg_.max_angular_accel * dt);
+  applied_w_ +=
+      std::clamp(cmd_w_ - applied_w_, -cfg_.max_angular_accel * dt, cfg_.max_angular_accel * dt);
   const double r = robot_.wheel_radius, b = robot_.wheel_separation;
   data_->ctrl[act_left_] = (applied_v_ - applied_w_ * b / 2) / r;
   data_->ctrl[act_right_] = (applied_v_ + applied_w_ * b / 2) / r;

@@ -19,17 +19,17 @@ struct SimConfig {
   int width = 640;
   int height = 480;
   double camera_rate_hz = 10;
-  double laser_noise_m = 0.01;   ///< standard deviation of range noise
+  double laser_noise_m = 0.01;  ///< standard deviation of range noise
   double laser_fov_deg = 180;
   double laser_resolution_deg = 0.5;
   double laser_range_max = 10;
   // Wheel odometry noise (scaled by the scenario's odometry_noise in the repeat phase):
-  double odom_scale_sigma = 0.01;     ///< per-run wheel radius error, both wheels
-  double odom_diff_sigma = 0.0015;    ///< per-run left/right radius mismatch
-  double odom_white_sigma = 0.03;     ///< white noise on wheel speed, relative
-  double odom_baseline_sigma = 0.005; ///< per-run wheel separation error, relative
-  double max_accel = 0.6;             ///< m/s^2 applied to commands
-  double max_angular_accel = 2.0;     ///< rad/s^2
+  double odom_scale_sigma = 0.01;      ///< per-run wheel radius error, both wheels
+  double odom_diff_sigma = 0.0015;     ///< per-run left/right radius mismatch
+  double odom_white_sigma = 0.03;      ///< white noise on wheel speed, relative
+  double odom_baseline_sigma = 0.005;  ///< per-run wheel separation error, relative
+  double max_accel = 0.6;              ///< m/s^2 applied to commands
+  double max_angular_accel = 2.0;      ///< rad/s^2
 
   template <class V>
   void visit(V& v) {
@@ -62,7 +62,7 @@ class Simulator {
   LaserScan laser();
 
   Pose2 odometry() const { return odom_; }  ///< T_o_r; o is the start pose
-  Pose2 ground_truth() const;                ///< T_w_r
+  Pose2 ground_truth() const;               ///< T_w_r
   double time() const;
   int collisions() const { return collisions_; }
   double distance() const { return distance_; }  ///< ground-truth distance driven

@@ -15,7 +15,8 @@ cv::Mat fractal_noise(cv::RNG& rng, int w, int h, int base_cells, int octaves, d
   double amp = 1, total = 0;
   int cells = base_cells;
   for (int o = 0; o < octaves; ++o) {
-    const int gw = std::max(2, cells * w / std::max(w, h)), gh = std::max(2, cells * h / std::max(w, h));
+    const int gw = std::max(2, cells * w / std::max(w, h)),
+              gh = std::max(2, cells * h / std::max(w, h));
     cv::Mat grid(gh, gw, CV_32F);
     rng.fill(grid, cv::RNG::UNIFORM, -1.0, 1.0);
     cv::Mat up;
@@ -46,8 +47,9 @@ cv::Mat shade(const cv::Scalar& base, const cv::Mat& noise, double amplitude) {
 
 void random_shapes(cv::Mat& img, cv::RNG& rng, int count, bool saturated) {
   for (int i = 0; i < count; ++i) {
-    cv::Scalar col = saturated ? cv::Scalar(rng.uniform(0, 255), rng.uniform(0, 255), rng.uniform(0, 255))
-                               : cv::Scalar::all(rng.uniform(30, 230));
+    cv::Scalar col = saturated
+                         ? cv::Scalar(rng.uniform(0, 255), rng.uniform(0, 255), rng.uniform(0, 255))
+                         : cv::Scalar::all(rng.uniform(30, 230));
     const int kind = rng.uniform(0, 4);
     const cv::Point p(rng.uniform(0, img.cols), rng.uniform(0, img.rows));
     const int s = rng.uniform(img.rows / 16 + 2, img.rows / 3 + 3);
@@ -59,7 +61,8 @@ void random_shapes(cv::Mat& img, cv::RNG& rng, int count, bool saturated) {
         cv::circle(img, p, s / 2, col, cv::FILLED, cv::LINE_AA);
         break;
       case 2: {
-        std::vector<cv::Point> tri{p, p + cv::Point(s, rng.uniform(-s, s)), p + cv::Point(rng.uniform(-s, s), s)};
+        std::vector<cv::Point> tri{p, p + cv::Point(s, rng.uniform(-s, s)),
+                                   p + cv::Point(rng.uniform(-s, s), s)};
         cv::fillConvexPoly(img, tri, col, cv::LINE_AA);
         break;
       }
@@ -78,7 +81,8 @@ cv::Mat office_wall(cv::RNG& rng, int w, int h) {
   const cv::Scalar base = jitter(rng, cv::Scalar(200, 205, 210), 35);
   cv::Mat img = shade(base, fractal_noise(rng, w, h, 8, 6, 0.6), 22);
   // Skirting board and a dado rail: horizontal structure as in real offices.
-  cv::rectangle(img, cv::Point(0, h - h / 14), cv::Point(w, h), jitter(rng, cv::Scalar(90, 100, 110), 30), cv::FILLED);
+  cv::rectangle(img, cv::Point(0, h - h / 14), cv::Point(w, h),
+                jitter(rng, cv::Scalar(90, 100, 110), 30), cv::FILLED);
   cv::line(img, cv::Point(0, h * 5 / 8), cv::Point(w, h * 5 / 8), base * 0.75, std::max(2, h / 90));
   // Fittings: switches, sockets, frames, notices at random places.
   const int n = rng.uniform(18, 30);
@@ -98,7 +102,8 @@ cv::Mat office_wall(cv::RNG& rng, int w, int h) {
 cv::Mat poster(cv::RNG& rng, int w, int h) {
   cv::Mat img(h, w, CV_8UC3, jitter(rng, cv::Scalar(128, 128, 128), 120));
   random_shapes(img, rng, rng.uniform(14, 26), true);
-  cv::rectangle(img, cv::Point(0, 0), cv::Point(w - 1, h - 1), cv::Scalar(20, 20, 20), std::max(2, w / 60));
+  cv::rectangle(img, cv::Point(0, 0), cv::Point(w - 1, h - 1), cv::Scalar(20, 20, 20),
+                std::max(2, w / 60));
   return img;
 }
 
@@ -125,12 +130,15 @@ cv::Mat make_texture(const std::string& style, uint64_t seed, int width, int hei
   if (style == "plain") {
     // Texture-poor on purpose: faint large-scale shading and one rail.
     cv::Mat img = shade(cv::Scalar(196, 198, 200), fractal_noise(rng, w, h, 3, 3, 0.5), 5);
-    cv::line(img, cv::Point(0, h * 5 / 8), cv::Point(w, h * 5 / 8), cv::Scalar(170, 170, 172), std::max(2, h / 120));
+    cv::line(img, cv::Point(0, h * 5 / 8), cv::Point(w, h * 5 / 8), cv::Scalar(170, 170, 172),
+             std::max(2, h / 120));
     return img;
   }
-  if (style == "concrete") return shade(cv::Scalar(150, 152, 155), fractal_noise(rng, w, h, 16, 7, 0.7), 45);
+  if (style == "concrete")
+    return shade(cv::Scalar(150, 152, 155), fractal_noise(rng, w, h, 16, 7, 0.7), 45);
   if (style == "metal") {
-    cv::Mat img = shade(jitter(rng, cv::Scalar(120, 125, 130), 30), fractal_noise(rng, w, h, 6, 5, 0.6), 20);
+    cv::Mat img =
+        shade(jitter(rng, cv::Scalar(120, 125, 130), 30), fractal_noise(rng, w, h, 6, 5, 0.6), 20);
     for (int y = h / 5; y < h; y += h / 5) cv::line(img, {0, y}, {w, y}, cv::Scalar(50, 50, 55), 3);
     cv::circle(img, {w / 2, h / 10}, w / 30 + 2, cv::Scalar(30, 30, 30), cv::FILLED);
     return img;
@@ -140,15 +148,18 @@ cv::Mat make_texture(const std::string& style, uint64_t seed, int width, int hei
     cv::resize(grain, grain, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
     cv::Mat img = shade(jitter(rng, cv::Scalar(60, 110, 160), 25), grain, 40);
     if (style == "crate") {
-      cv::rectangle(img, {w / 12, h / 12}, {w - w / 12, h - h / 12}, cv::Scalar(30, 60, 90), w / 20);
+      cv::rectangle(img, {w / 12, h / 12}, {w - w / 12, h - h / 12}, cv::Scalar(30, 60, 90),
+                    w / 20);
       cv::line(img, {w / 12, h / 12}, {w - w / 12, h - h / 12}, cv::Scalar(30, 60, 90), w / 20);
     }
     return img;
   }
   if (style == "door") {
     cv::Mat img(h, w, CV_8UC3, cv::Scalar(70, 90, 120));
-    cv::rectangle(img, {w / 10, h / 12}, {w - w / 10, h / 2 - h / 24}, cv::Scalar(55, 70, 95), cv::FILLED);
-    cv::rectangle(img, {w / 10, h / 2 + h / 24}, {w - w / 10, h - h / 12}, cv::Scalar(55, 70, 95), cv::FILLED);
+    cv::rectangle(img, {w / 10, h / 12}, {w - w / 10, h / 2 - h / 24}, cv::Scalar(55, 70, 95),
+                  cv::FILLED);
+    cv::rectangle(img, {w / 10, h / 2 + h / 24}, {w - w / 10, h - h / 12}, cv::Scalar(55, 70, 95),
+                  cv::FILLED);
     cv::circle(img, {w - w / 6, h / 2}, w / 25 + 2, cv::Scalar(180, 180, 190), cv::FILLED);
     return img;
   }

@@ -21,8 +21,8 @@ class Builder {
   Builder(const WorldOptions& opt) : opt_(opt) {}
 
   /// Registers a texture + material and returns the material name. `tiled` textures repeat every
-  /// `extent` metres (planes); otherwise the picture covers each face of a box once, so the image is
-  /// made with the face's own aspect ratio (`extent` = the face size in metres).
+  /// `extent` metres (planes); otherwise the picture covers each face of a box once, so the image
+  /// is made with the face's own aspect ratio (`extent` = the face size in metres).
   std::string material(const std::string& style, uint64_t seed, bool tiled, cv::Size2d extent) {
     const int w = std::clamp(static_cast<int>(extent.width * opt_.texture_px_per_m), 32, 2048);
     const int h = std::clamp(static_cast<int>(extent.height * opt_.texture_px_per_m), 32, 2048);
@@ -33,7 +33,8 @@ class Builder {
     cv::flip(img, img, 0);  // image rows run top-down, texture rows bottom-up
     // A single-image cube texture must be square; drawing at the face's aspect and squeezing here
     // means the face stretches it back to undistorted proportions.
-    if (!tiled && w != h) cv::resize(img, img, cv::Size(std::max(w, h), std::max(w, h)), 0, 0, cv::INTER_CUBIC);
+    if (!tiled && w != h)
+      cv::resize(img, img, cv::Size(std::max(w, h), std::max(w, h)), 0, 0, cv::INTER_CUBIC);
     std::vector<unsigned char> png;
     cv::imencode(".png", img, png);
     world_.files[name + ".png"] = std::move(png);
@@ -45,7 +46,8 @@ class Builder {
           "specular=\"0.05\" shininess=\"0.1\"/>\n",
           name, 1.0 / extent.width, 1.0 / extent.height);
     else
-      assets_ += fmt::format("    <material name=\"{0}\" texture=\"t_{0}\" specular=\"0.05\"/>\n", name);
+      assets_ +=
+          fmt::format("    <material name=\"{0}\" texture=\"t_{0}\" specular=\"0.05\"/>\n", name);
     return name;
   }
 
@@ -62,13 +64,14 @@ std::string box_geom(const std::string& name, Vec2 c, double z, double yaw, Vec3
   return fmt::format(
       "    <geom name=\"{}\" type=\"box\" pos=\"{:.4f} {:.4f} {:.4f}\" euler=\"0 0 {:.6f}\" "
       "size=\"{:.4f} {:.4f} {:.4f}\" material=\"{}\" contype=\"{}\" conaffinity=\"{}\"/>\n",
-      name, c.x(), c.y(), z, yaw, half.x(), half.y(), half.z(), mat, collide ? 1 : 0, collide ? 1 : 0);
+      name, c.x(), c.y(), z, yaw, half.x(), half.y(), half.z(), mat, collide ? 1 : 0,
+      collide ? 1 : 0);
 }
 
 }  // namespace
 
-WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, const WorldOptions& opt,
-                       const Pose2& start) {
+WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
+                       const WorldOptions& opt, const Pose2& start) {
   Builder b(opt);
   const bool repeat = phase == Phase::Repeat;
   const RepeatChanges& rc = s.repeat;
@@ -88,7 +91,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
       (minx + maxx) / 2, (miny + maxy) / 2, (maxx - minx) / 2 + 2, (maxy - miny) / 2 + 2, floor);
   const std::string ceil = b.material("ceiling", s.seed, true, texture_extent("ceiling"));
   b.body_ += fmt::format(
-      "    <geom name=\"ceiling\" type=\"plane\" pos=\"{:.3f} {:.3f} 2.6\" euler=\"3.14159265 0 0\" "
+      "    <geom name=\"ceiling\" type=\"plane\" pos=\"{:.3f} {:.3f} 2.6\" euler=\"3.14159265 0 "
+      "0\" "
       "size=\"{:.3f} {:.3f} 0.1\" material=\"{}\" contype=\"0\" conaffinity=\"0\"/>\n",
       (minx + maxx) / 2, (miny + maxy) / 2, (maxx - minx) / 2 + 2, (maxy - miny) / 2 + 2, ceil);
 
@@ -100,9 +104,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
     // Shared textures (corridor) keep one size so that they really are one texture.
     const double len = w.texture >= 0 ? 4.0 : d.norm();
     const std::string mat = b.material(w.style, seed, false, {len, w.height});
-    b.body_ += box_geom(fmt::format("wall{}", i), (w.a + w.b) / 2, w.height / 2,
-                        std::atan2(d.y(), d.x()),
-                        Vec3(d.norm() / 2, w.thickness / 2, w.height / 2), mat);
+    b.body_ +=
+        box_geom(fmt::format("wall{}", i), (w.a + w.b) / 2, w.height / 2, std::atan2(d.y(), d.x()),
+                 Vec3(d.norm() / 2, w.thickness / 2, w.height / 2), mat);
   }
 
   // Furniture, with the repeat-time moves and removals.
@@ -114,7 +118,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
     const uint64_t seed = stable_hash(box.name) % 100000;
     const std::string mat = b.material(box.style, box.style == "door" ? 7 : seed, false,
                                        {std::max(box.size.x(), box.size.y()), box.size.z()});
-    b.body_ += box_geom(prefix + box.name, box.center, box.size.z() / 2, box.yaw, box.size / 2, mat);
+    b.body_ +=
+        box_geom(prefix + box.name, box.center, box.size.z() / 2, box.yaw, box.size / 2, mat);
   };
   for (const auto& box : s.boxes) add_box(box, "box_");
   if (repeat)
@@ -130,8 +135,10 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
   for (const auto& p : s.posters) {
     if (repeat && contains(rc.removed, p.name)) continue;
     // The picture depends on the world seed too: same poster seed, same picture within a world.
-    const uint64_t seed = s.seed * 7919 + ((repeat && contains(rc.swapped, p.name)) ? p.seed + 5000 : p.seed);
-    const std::string mat = b.material("poster", seed, false, {p.width * 2, p.height * 2});  // 2x detail
+    const uint64_t seed =
+        s.seed * 7919 + ((repeat && contains(rc.swapped, p.name)) ? p.seed + 5000 : p.seed);
+    const std::string mat =
+        b.material("poster", seed, false, {p.width * 2, p.height * 2});  // 2x detail
     const Vec2 n(std::cos(p.facing), std::sin(p.facing));
     b.body_ += box_geom("poster_" + p.name, p.center + n * 0.07, p.z, p.facing,
                         Vec3(0.004, p.width / 2, p.height / 2), mat, false);
@@ -189,15 +196,18 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
     </body>
 )",
       fmt::arg("x", start.x), fmt::arg("y", start.y), fmt::arg("cq", cq), fmt::arg("sq", sq),
-      fmt::arg("cz", cz), fmt::arg("hl", rg.chassis_length / 2), fmt::arg("hw", rg.chassis_width / 2),
-      fmt::arg("hh", rg.chassis_height / 2), fmt::arg("mat", robot_mat), fmt::arg("camx", rg.camera_x),
+      fmt::arg("cz", cz), fmt::arg("hl", rg.chassis_length / 2),
+      fmt::arg("hw", rg.chassis_width / 2), fmt::arg("hh", rg.chassis_height / 2),
+      fmt::arg("mat", robot_mat), fmt::arg("camx", rg.camera_x),
       fmt::arg("mz", (cz + rg.camera_z) / 2), fmt::arg("mh", (rg.camera_z - cz) / 2 - 0.02),
       fmt::arg("cfx", rg.chassis_length / 2 - 0.06), fmt::arg("cbx", -rg.chassis_length / 2 + 0.06),
-      fmt::arg("hb", hb), fmt::arg("nhb", -hb), fmt::arg("r", r), fmt::arg("ww", rg.wheel_width / 2),
-      fmt::arg("hbl", rg.baseline / 2), fmt::arg("nhbl", -rg.baseline / 2), fmt::arg("camz", rg.camera_z),
+      fmt::arg("hb", hb), fmt::arg("nhb", -hb), fmt::arg("r", r),
+      fmt::arg("ww", rg.wheel_width / 2), fmt::arg("hbl", rg.baseline / 2),
+      fmt::arg("nhbl", -rg.baseline / 2), fmt::arg("camz", rg.camera_z),
       fmt::arg("fovy", rg.fovy_deg), fmt::arg("lx", rg.laser_x), fmt::arg("lz", rg.laser_z));
 
-  b.world_.xml = fmt::format(R"(<mujoco model="{name}">
+  b.world_.xml =
+      fmt::format(R"(<mujoco model="{name}">
   <compiler angle="radian"/>
   <option timestep="0.005" integrator="implicit" noslip_iterations="4"/>
   <!-- Wheels touch the floor through a sphere: one contact point, so the effective track is the
@@ -218,10 +228,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg, 
   </actuator>
 </mujoco>
 )",
-                             fmt::arg("name", s.name), fmt::arg("w", opt.image_width),
-                             fmt::arg("h", opt.image_height), fmt::arg("assets", b.assets_),
-                             fmt::arg("body", b.body_), fmt::arg("movers", movers),
-                             fmt::arg("robot", robot));
+                  fmt::arg("name", s.name), fmt::arg("w", opt.image_width),
+                  fmt::arg("h", opt.image_height), fmt::arg("assets", b.assets_),
+                  fmt::arg("body", b.body_), fmt::arg("movers", movers), fmt::arg("robot", robot));
   return b.world_;
 }
 

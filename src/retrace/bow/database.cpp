@@ -43,9 +43,10 @@ std::vector<QueryResult> BowDatabase::query(const BowVector& q, const QueryOptio
     out.push_back({e, acc_[e]});
   }
   const size_t n = std::min(opt.max_results, out.size());
-  std::partial_sort(out.begin(), out.begin() + n, out.end(), [](const QueryResult& a, const QueryResult& b) {
-    return a.score != b.score ? a.score > b.score : a.entry < b.entry;
-  });
+  std::partial_sort(out.begin(), out.begin() + n, out.end(),
+                    [](const QueryResult& a, const QueryResult& b) {
+                      return a.score != b.score ? a.score > b.score : a.entry < b.entry;
+                    });
   out.resize(n);
   return out;
 }

@@ -56,9 +56,10 @@ double bow_score(const BowVector& a, const BowVector& b) {
   return s;
 }
 
-Vocabulary Vocabulary::train(const std::vector<std::vector<Descriptor>>& images, const VocabularyParams& p,
-                             DescriptorType type) {
-  if (p.branching < 2 || p.depth < 1 || p.branching > 64) throw InputError("vocabulary: need 2 <= k <= 64, L >= 1");
+Vocabulary Vocabulary::train(const std::vector<std::vector<Descriptor>>& images,
+                             const VocabularyParams& p, DescriptorType type) {
+  if (p.branching < 2 || p.depth < 1 || p.branching > 64)
+    throw InputError("vocabulary: need 2 <= k <= 64, L >= 1");
   Vocabulary v;
   v.k_ = p.branching;
   v.L_ = p.depth;
@@ -88,7 +89,8 @@ Vocabulary Vocabulary::train(const std::vector<std::vector<Descriptor>>& images,
   return v;
 }
 
-void Vocabulary::cluster(std::vector<const Descriptor*>& items, uint32_t node, int level, uint64_t& rng) {
+void Vocabulary::cluster(std::vector<const Descriptor*>& items, uint32_t node, int level,
+                         uint64_t& rng) {
   nodes_[node].level = static_cast<uint16_t>(level);
   if (level >= L_ || items.empty()) return;
   const int k = k_;
@@ -204,7 +206,8 @@ BowVector Vocabulary::transform(const std::vector<Descriptor>& descriptors, Feat
       if (nodes_[n].level <= direct_level) at_level = n;
     }
     if (fv) (*fv)[at_level].push_back(static_cast<uint32_t>(i));
-    if (nodes_[n].weight > 0) raw.emplace_back(static_cast<WordId>(nodes_[n].word), nodes_[n].weight);
+    if (nodes_[n].weight > 0)
+      raw.emplace_back(static_cast<WordId>(nodes_[n].word), nodes_[n].weight);
   }
   std::sort(raw.begin(), raw.end(), [](auto& a, auto& b) { return a.first < b.first; });
   double total = 0;
@@ -245,14 +248,16 @@ Vocabulary Vocabulary::load(const std::filesystem::path& file) {
   BinaryReader r(bytes.data(), bytes.size(), "vocabulary " + file.string());
   char magic[8];
   r.get_bytes(magic, 8);
-  if (std::memcmp(magic, kMagic, 8) != 0) throw InputError(file.string() + " is not a Retrace vocabulary");
+  if (std::memcmp(magic, kMagic, 8) != 0)
+    throw InputError(file.string() + " is not a Retrace vocabulary");
   const auto version = r.get<uint32_t>();
   if (version != kVersion)
     throw InputError("vocabulary " + file.string() + " has version " + std::to_string(version) +
                      ", this build reads version " + std::to_string(kVersion));
   Vocabulary v;
   const auto type = r.get<uint8_t>();
-  if (type > 1 || r.get<uint8_t>() != 32) throw InputError("vocabulary: unsupported descriptor type");
+  if (type > 1 || r.get<uint8_t>() != 32)
+    throw InputError("vocabulary: unsupported descriptor type");
   v.type_ = static_cast<DescriptorType>(type);
   r.get<uint16_t>();
   v.k_ = static_cast<int>(r.get<uint32_t>());
@@ -261,7 +266,8 @@ Vocabulary Vocabulary::load(const std::filesystem::path& file) {
   if (v.nodes_.empty()) throw InputError("vocabulary: no nodes");
   for (size_t i = 0; i < v.nodes_.size(); ++i) {
     const Node& n = v.nodes_[i];
-    if (n.child_count > 0 && (n.first_child <= i || n.first_child + n.child_count > v.nodes_.size()))
+    if (n.child_count > 0 &&
+        (n.first_child <= i || n.first_child + n.child_count > v.nodes_.size()))
       throw InputError("vocabulary " + file.string() + ": corrupt tree");
   }
   v.finalize_words();

@@ -28,9 +28,9 @@ using FeatureVector = std::map<NodeId, std::vector<uint32_t>>;
 double bow_score(const BowVector& a, const BowVector& b);
 
 struct VocabularyParams {
-  int branching = 10;  ///< k
-  int depth = 5;       ///< L
-  int iterations = 10; ///< k-majority iterations per node
+  int branching = 10;   ///< k
+  int depth = 5;        ///< L
+  int iterations = 10;  ///< k-majority iterations per node
   uint64_t seed = 1;
 };
 
@@ -39,8 +39,8 @@ class Vocabulary {
   Vocabulary() = default;
 
   /// Trains from per-image descriptor sets (the image count drives the IDF weights).
-  static Vocabulary train(const std::vector<std::vector<Descriptor>>& images, const VocabularyParams& p,
-                          DescriptorType type = DescriptorType::Brief);
+  static Vocabulary train(const std::vector<std::vector<Descriptor>>& images,
+                          const VocabularyParams& p, DescriptorType type = DescriptorType::Brief);
 
   /// Word and weighted vector of a set of descriptors; fills `fv` at `direct_level` when given.
   BowVector transform(const std::vector<Descriptor>& descriptors, FeatureVector* fv = nullptr,
@@ -68,7 +68,8 @@ class Vocabulary {
     float weight = 0;  ///< IDF, leaves only
     int32_t word = -1;
   };
-  void cluster(std::vector<const Descriptor*>& items, uint32_t node, int level, uint64_t& rng_state);
+  void cluster(std::vector<const Descriptor*>& items, uint32_t node, int level,
+               uint64_t& rng_state);
   void finalize_words();
   uint64_t compute_checksum() const;
 

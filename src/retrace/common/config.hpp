@@ -19,7 +19,8 @@ class InputError : public std::runtime_error {
 /// Reads fields from a YAML map; unknown keys are reported by `check_unknown`.
 class YamlReader {
  public:
-  YamlReader(const YAML::Node& node, std::string context) : node_(node), context_(std::move(context)) {}
+  YamlReader(const YAML::Node& node, std::string context)
+      : node_(node), context_(std::move(context)) {}
   template <class T>
   void operator()(const char* key, T& value) {
     if (!node_[key]) return;

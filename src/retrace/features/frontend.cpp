@@ -12,8 +12,8 @@
 namespace retrace {
 namespace {
 
-constexpr int kPatchRadius = 15;            // BRIEF pairs lie within a 31x31 patch
-constexpr int kBorder = kPatchRadius + 2;   // keypoints this far from the border are describable
+constexpr int kPatchRadius = 15;           // BRIEF pairs lie within a 31x31 patch
+constexpr int kBorder = kPatchRadius + 2;  // keypoints this far from the border are describable
 
 /// BRIEF test pairs: 256 point pairs drawn once from an isotropic Gaussian (sigma = S/5, S = 31),
 /// Calonder et al.'s "G II" sampling, with a fixed seed so descriptors are reproducible.
@@ -22,7 +22,8 @@ const std::vector<std::array<int8_t, 4>>& brief_pattern() {
     std::mt19937 rng(0x5EEDu);
     std::normal_distribution<double> g(0.0, 31.0 / 5.0);
     auto draw = [&] {
-      return static_cast<int8_t>(std::clamp(std::lround(g(rng)), long{-kPatchRadius}, long{kPatchRadius}));
+      return static_cast<int8_t>(
+          std::clamp(std::lround(g(rng)), long{-kPatchRadius}, long{kPatchRadius}));
     };
     std::vector<std::array<int8_t, 4>> p(256);
     for (auto& q : p) q = {draw(), draw(), draw(), draw()};
@@ -45,8 +46,8 @@ Descriptor brief_at(const cv::Mat& smooth, int x, int y) {
 
 }  // namespace
 
-std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int height, int cell_px,
-                                int per_cell) {
+std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int height,
+                                int cell_px, int per_cell) {
   cell_px = std::max(1, cell_px);
   const int cols = (width + cell_px - 1) / cell_px, rows = (height + cell_px - 1) / cell_px;
   std::vector<std::vector<size_t>> cells(static_cast<size_t>(std::max(1, cols * rows)));
@@ -68,7 +69,8 @@ std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int
 
 Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
   if (cfg_.descriptor != "brief" && cfg_.descriptor != "orb")
-    throw InputError("frontend: descriptor must be 'brief' or 'orb', not '" + cfg_.descriptor + "'");
+    throw InputError("frontend: descriptor must be 'brief' or 'orb', not '" + cfg_.descriptor +
+                     "'");
   if (cfg_.max_features <= 0 || cfg_.grid_cols <= 0 || cfg_.grid_rows <= 0)
     throw InputError("frontend: max_features and grid sizes must be positive");
 }
@@ -84,7 +86,8 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total) co
   std::vector<Keypoint> pts;
   pts.reserve(raw.size());
   for (const auto& k : raw)
-    if (k.pt.x >= kBorder && k.pt.y >= kBorder && k.pt.x < grey.cols - kBorder && k.pt.y < grey.rows - kBorder)
+    if (k.pt.x >= kBorder && k.pt.y >= kBorder && k.pt.x < grey.cols - kBorder &&
+        k.pt.y < grey.rows - kBorder)
       pts.push_back({k.pt.x, k.pt.y, k.response, 0});
   if (static_cast<int>(pts.size()) <= budget_total) return pts;
   // Even spread: a share of the budget per grid cell, the rest to the strongest leftovers.
@@ -122,7 +125,8 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total) co
   return out;
 }
 
-void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps, std::vector<Descriptor>& out) const {
+void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
+                        std::vector<Descriptor>& out) const {
   out.resize(kps.size());
   if (cfg_.descriptor == "orb") {
     std::vector<cv::KeyPoint> cv_kps;
@@ -141,7 +145,8 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps, std::ve
   cv::Mat smooth;
   cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
   for (size_t i = 0; i < kps.size(); ++i)
-    out[i] = brief_at(smooth, static_cast<int>(std::lround(kps[i].x)), static_cast<int>(std::lround(kps[i].y)));
+    out[i] = brief_at(smooth, static_cast<int>(std::lround(kps[i].x)),
+                      static_cast<int>(std::lround(kps[i].y)));
 }
 
 FrameFeatures Frontend::extract(const cv::Mat& grey) const {
@@ -161,11 +166,14 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
   for (int l = 0; l < levels; ++l) {
     if (l > 0) {
       const double s = std::pow(cfg_.pyramid_scale, l);
-      cv::resize(grey, level_img, cv::Size(static_cast<int>(grey.cols / s), static_cast<int>(grey.rows / s)), 0, 0,
+      cv::resize(grey, level_img,
+                 cv::Size(static_cast<int>(grey.cols / s), static_cast<int>(grey.rows / s)), 0, 0,
                  cv::INTER_AREA);
       if (level_img.cols < 2 * kBorder + 8 || level_img.rows < 2 * kBorder + 8) break;
     }
-    const int budget = levels == 1 ? cfg_.max_features : std::max(1, static_cast<int>(cfg_.max_features * share[l] / total));
+    const int budget = levels == 1
+                           ? cfg_.max_features
+                           : std::max(1, static_cast<int>(cfg_.max_features * share[l] / total));
     std::vector<Keypoint> kps = detect(level_img, budget);
     std::vector<Descriptor> desc;
     describe(level_img, kps, desc);
@@ -176,7 +184,8 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
       f.descriptors.push_back(desc[i]);
     }
   }
-  f.points.assign(f.keypoints.size(), Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  f.points.assign(f.keypoints.size(),
+                  Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
   return f;
 }
 
@@ -192,21 +201,24 @@ inline double sample(const cv::Mat& img, double x, int y) {
 
 /// Sub-pixel refinement of a disparity by 1-D Gauss-Newton on the zero-mean patch difference
 /// (Lucas-Kanade along the epipolar line); removes the parabola fit's pixel-locking bias.
-std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v, double d0, int r) {
+std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,
+                                       double d0, int r) {
   double d = d0;
   const int n = (2 * r + 1) * (2 * r + 1);
   for (int it = 0; it < 5; ++it) {
     if (u - d - r - 2 < 0 || u - d + r + 2 >= right.cols) return std::nullopt;
     double ml = 0, mr = 0;
     for (int y = -r; y <= r; ++y)
-      for (int x = -r; x <= r; ++x) ml += left.at<uint8_t>(v + y, u + x), mr += sample(right, u + x - d, v + y);
+      for (int x = -r; x <= r; ++x)
+        ml += left.at<uint8_t>(v + y, u + x), mr += sample(right, u + x - d, v + y);
     ml /= n, mr /= n;
     double num = 0, den = 0;
     for (int y = -r; y <= r; ++y)
       for (int x = -r; x <= r; ++x) {
         const double xr = u + x - d;
         const double res = (left.at<uint8_t>(v + y, u + x) - ml) - (sample(right, xr, v + y) - mr);
-        const double g = 0.5 * (sample(right, xr + 1, v + y) - sample(right, xr - 1, v + y));  // dR/dx
+        const double g =
+            0.5 * (sample(right, xr + 1, v + y) - sample(right, xr - 1, v + y));  // dR/dx
         num += g * res;  // d res / d d = +g
         den += g * g;
       }
@@ -268,8 +280,8 @@ void Frontend::triangulate_stereo(FrameFeatures& f, const cv::Mat& left, const c
   const int max_d = static_cast<int>(std::ceil(K.fx * cam.baseline / cfg_.min_depth));
   for (size_t i = 0; i < f.size(); ++i) {
     const auto& kp = f.keypoints[i];
-    auto d = match_disparity(left, right, static_cast<int>(std::lround(kp.x)), static_cast<int>(std::lround(kp.y)),
-                             max_d, cfg_);
+    auto d = match_disparity(left, right, static_cast<int>(std::lround(kp.x)),
+                             static_cast<int>(std::lround(kp.y)), max_d, cfg_);
     if (!d) continue;
     // Disparity was measured at the rounded pixel; depth belongs to that pixel's ray.
     const double z = cam.depth_from_disparity(*d);
@@ -279,12 +291,14 @@ void Frontend::triangulate_stereo(FrameFeatures& f, const cv::Mat& left, const c
   }
 }
 
-void Frontend::points_from_depth(FrameFeatures& f, const cv::Mat& depth, const PinholeCamera& cam) const {
+void Frontend::points_from_depth(FrameFeatures& f, const cv::Mat& depth,
+                                 const PinholeCamera& cam) const {
   if (depth.empty()) throw InputError("frontend: empty depth image");
   for (size_t i = 0; i < f.size(); ++i) {
-    const int u = static_cast<int>(std::lround(f.keypoints[i].x)), v = static_cast<int>(std::lround(f.keypoints[i].y));
+    const int u = static_cast<int>(std::lround(f.keypoints[i].x)),
+              v = static_cast<int>(std::lround(f.keypoints[i].y));
     if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
-    double z = depth.type() == CV_32F ? depth.at<float>(v, u)
+    double z = depth.type() == CV_32F   ? depth.at<float>(v, u)
                : depth.type() == CV_16U ? depth.at<uint16_t>(v, u) * 1e-3
                                         : std::numeric_limits<double>::quiet_NaN();
     if (!(z >= cfg_.min_depth && z <= cfg_.max_depth)) continue;

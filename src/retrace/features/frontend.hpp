@@ -46,8 +46,10 @@ struct FrontendConfig {
   template <class V>
   void visit(V& v) {
     v("max_features", max_features), v("fast_threshold", fast_threshold);
-    v("min_fast_threshold", min_fast_threshold), v("grid_cols", grid_cols), v("grid_rows", grid_rows);
-    v("descriptor", descriptor), v("pyramid_levels", pyramid_levels), v("pyramid_scale", pyramid_scale);
+    v("min_fast_threshold", min_fast_threshold), v("grid_cols", grid_cols),
+        v("grid_rows", grid_rows);
+    v("descriptor", descriptor), v("pyramid_levels", pyramid_levels),
+        v("pyramid_scale", pyramid_scale);
     v("stereo_window", stereo_window), v("max_depth", max_depth);
     v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
   }
@@ -55,8 +57,8 @@ struct FrontendConfig {
 
 /// Evenly distributed subset: at most `per_cell` best-scored items per cell of `cell_px` pixels.
 /// The paper's grid filter; used on detections and on matches before PnP. Returns kept indices.
-std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int height, int cell_px,
-                                int per_cell);
+std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int height,
+                                int cell_px, int per_cell);
 
 class Frontend {
  public:
@@ -75,12 +77,14 @@ class Frontend {
 
  private:
   std::vector<Keypoint> detect(const cv::Mat& grey, int budget) const;
-  void describe(const cv::Mat& grey, std::vector<Keypoint>& kps, std::vector<Descriptor>& out) const;
+  void describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
+                std::vector<Descriptor>& out) const;
   FrontendConfig cfg_;
 };
 
 /// Refines disparity `d0` of pixel (u, v) to sub-pixel accuracy (window radius r).
-std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v, double d0, int r);
+std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,
+                                       double d0, int r);
 
 /// Sub-pixel disparity of pixel (u, v) of `left` in `right` (rectified), or nothing.
 std::optional<double> match_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,

@@ -29,8 +29,8 @@ inline Mat3 so3_exp(const Vec3& w) {
   return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
 }
 
-/// Left-multiplicative update used by the PnP: exp([dt, dw]) applied as (R, t) <- (dR R, dR t + dt).
-/// With this parameterisation d(T p)/d(xi) = [I, -(T p)^] exactly as in the paper.
+/// Left-multiplicative update used by the PnP: exp([dt, dw]) applied as (R, t) <- (dR R, dR t +
+/// dt). With this parameterisation d(T p)/d(xi) = [I, -(T p)^] exactly as in the paper.
 inline SE3 se3_left_update(const Vec6& xi, const SE3& T) {
   SE3 out;
   const Mat3 dR = so3_exp(xi.tail<3>());
@@ -66,6 +66,8 @@ inline double rotation_angle(const SE3& T) {
   return Eigen::AngleAxisd(T.linear()).angle();
 }
 
-inline bool is_finite(const SE3& T) { return T.matrix().allFinite(); }
+inline bool is_finite(const SE3& T) {
+  return T.matrix().allFinite();
+}
 
 }  // namespace retrace

@@ -45,7 +45,8 @@ void TopDownCanvas::dot(const Vec2& p, cv::Scalar c, int r, bool filled) {
   cv::circle(img_, px(p), r, c, filled ? cv::FILLED : 1, cv::LINE_AA);
 }
 
-void TopDownCanvas::rect(const Vec2& centre, double yaw, const Vec2& size, cv::Scalar c, bool filled) {
+void TopDownCanvas::rect(const Vec2& centre, double yaw, const Vec2& size, cv::Scalar c,
+                         bool filled) {
   const Vec2 ax(std::cos(yaw), std::sin(yaw)), ay(-std::sin(yaw), std::cos(yaw));
   std::vector<cv::Point> pts;
   for (auto [sx, sy] : {std::pair{1, 1}, {-1, 1}, {-1, -1}, {1, -1}})
@@ -63,11 +64,13 @@ void TopDownCanvas::text(const Vec2& p, const std::string& s, cv::Scalar c) {
 void TopDownCanvas::legend(const std::string& label, cv::Scalar c) {
   const int y = 45 + 18 * legend_rows_++;
   cv::line(img_, {10, y - 4}, {30, y - 4}, c, 3);
-  cv::putText(img_, label, {36, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img_, label, {36, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
 }
 
 void TopDownCanvas::title(const std::string& s) {
-  cv::putText(img_, s, {10, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img_, s, {10, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
 }
 
 void TopDownCanvas::save(const std::filesystem::path& file) const {

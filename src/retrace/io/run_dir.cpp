@@ -23,8 +23,13 @@ std::string image_name(int index) {
 void save_calibration(const fs::path& file, const Calibration& c) {
   json j;
   const auto& cam = c.stereo.left;
-  j["camera"] = {{"width", cam.width}, {"height", cam.height}, {"fx", cam.fx}, {"fy", cam.fy},
-                 {"cx", cam.cx},       {"cy", cam.cy},         {"baseline", c.stereo.baseline}};
+  j["camera"] = {{"width", cam.width},
+                 {"height", cam.height},
+                 {"fx", cam.fx},
+                 {"fy", cam.fy},
+                 {"cx", cam.cx},
+                 {"cy", cam.cy},
+                 {"baseline", c.stereo.baseline}};
   std::vector<double> T(16);
   for (int r = 0; r < 4; ++r)
     for (int k = 0; k < 4; ++k) T[r * 4 + k] = c.T_robot_camera.matrix()(r, k);
@@ -168,7 +173,8 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
     r.odom = {to_double(c[2], where), to_double(c[3], where), to_double(c[4], where)};
     if (!r.odom.finite()) throw InputError("non-finite odometry pose in " + where);
     if (c.size() >= 8 && !c[5].empty())
-      r.ground_truth = Pose2{to_double(c[5], where), to_double(c[6], where), to_double(c[7], where)};
+      r.ground_truth =
+          Pose2{to_double(c[5], where), to_double(c[6], where), to_double(c[7], where)};
     frames_.push_back(r);
   }
   if (frames_.empty()) throw InputError("run directory " + dir.string() + " has no frames");
@@ -181,7 +187,8 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
       auto c = split_csv(line);
       LaserScan s;
       if (c.size() >= 2) s.time_s = to_double(c[1], "laser.csv");
-      for (size_t k = 2; k < c.size(); ++k) s.ranges.push_back(static_cast<float>(to_double(c[k], "laser.csv")));
+      for (size_t k = 2; k < c.size(); ++k)
+        s.ranges.push_back(static_cast<float>(to_double(c[k], "laser.csv")));
       scans_.push_back(std::move(s));
     }
     if (!scans_.empty() && scans_.size() != frames_.size())
@@ -196,7 +203,9 @@ static cv::Mat load_grey(const fs::path& p) {
   return img;
 }
 
-cv::Mat RunDir::left(int i) const { return load_grey(dir_ / "left" / image_name(frames_.at(i).index)); }
+cv::Mat RunDir::left(int i) const {
+  return load_grey(dir_ / "left" / image_name(frames_.at(i).index));
+}
 cv::Mat RunDir::right(int i) const {
   return load_grey(dir_ / "right" / image_name(frames_.at(i).index));
 }

@@ -2,11 +2,10 @@
 // The run directory: one recorded drive (simulated or real), the input of offline teach/repeat.
 // Layout (documented in docs/run-directory.md):
 //   calibration.json  camera intrinsics, stereo baseline, T_robot_camera, laser geometry
-//   frames.csv        index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw (gt_* empty when unknown)
-//   left/NNNNNN.png   rectified left images (8-bit grey or colour)
-//   right/NNNNNN.png  rectified right images (optional)
-//   laser.csv         index,time_s,range_0,...,range_{n-1} (metres; 0 = no return)
-//   summary.json      what the recorder measured
+//   frames.csv        index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw (gt_* empty when
+//   unknown) left/NNNNNN.png   rectified left images (8-bit grey or colour) right/NNNNNN.png
+//   rectified right images (optional) laser.csv         index,time_s,range_0,...,range_{n-1}
+//   (metres; 0 = no return) summary.json      what the recorder measured
 #include "retrace/geometry/camera.hpp"
 #include "retrace/geometry/se3.hpp"
 
@@ -20,7 +19,7 @@
 namespace retrace {
 
 struct LaserGeometry {
-  double angle_min = -M_PI / 2;       ///< radians, first beam, counter-clockwise positive
+  double angle_min = -M_PI / 2;         ///< radians, first beam, counter-clockwise positive
   double angle_increment = M_PI / 360;  ///< radians between beams
   int count = 361;
   double range_min = 0.1, range_max = 10.0;
@@ -41,7 +40,7 @@ struct LaserScan {
 struct FrameRecord {
   int index = 0;
   double time_s = 0;
-  Pose2 odom;                     ///< T_o_r from wheel odometry
+  Pose2 odom;                         ///< T_o_r from wheel odometry
   std::optional<Pose2> ground_truth;  ///< T_w_r, evaluation only
 };
 
@@ -50,7 +49,8 @@ class RunDirWriter {
  public:
   RunDirWriter(const std::filesystem::path& dir, const Calibration& calib, bool with_right);
   ~RunDirWriter();
-  void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right, const LaserScan& scan);
+  void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right,
+           const LaserScan& scan);
   void close();
   int frames() const { return frames_; }
 

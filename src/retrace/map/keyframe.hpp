@@ -1,7 +1,7 @@
 #pragma once
-// The topo-metric graph map (paper Sec. III-B): keyframes linked by trustworthy relative transforms,
-// loop edges found by place recognition, cluster links after redundancy reduction, and expanded
-// frames attached during repeat. No global poses are kept or optimised.
+// The topo-metric graph map (paper Sec. III-B): keyframes linked by trustworthy relative
+// transforms, loop edges found by place recognition, cluster links after redundancy reduction, and
+// expanded frames attached during repeat. No global poses are kept or optimised.
 #include "retrace/features/descriptor.hpp"
 #include "retrace/geometry/se3.hpp"
 
@@ -60,8 +60,8 @@ struct Keyframe {
   /// Raw keyframes merged into this one by clustering (their ids), and how many points they added.
   std::vector<KeyframeId> merged;
   std::vector<ExpandedFrame> expanded;
-  /// Teach-time odometry pose of the robot, T_o_r (for plots and diagnostics, never for navigation),
-  /// and ground truth when the teach run had it.
+  /// Teach-time odometry pose of the robot, T_o_r (for plots and diagnostics, never for
+  /// navigation), and ground truth when the teach run had it.
   Pose2 teach_odom;
   std::optional<Pose2> teach_ground_truth;
 };

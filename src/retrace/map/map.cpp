@@ -30,7 +30,8 @@ FeatureSet get_features(BinaryReader& r, const PinholeCamera& K) {
   FeatureSet f;
   f.descriptors = r.get_vector<Descriptor>();
   f.points = r.get_vector<Eigen::Vector3f>();
-  if (f.points.size() != f.descriptors.size()) throw InputError("map: feature arrays differ in size");
+  if (f.points.size() != f.descriptors.size())
+    throw InputError("map: feature arrays differ in size");
   f.pixels.resize(f.points.size());
   for (size_t i = 0; i < f.points.size(); ++i) {
     const Eigen::Vector3f& p = f.points[i];
@@ -55,7 +56,9 @@ const Keyframe& Map::at(KeyframeId id) const {
   if (it == index_.end()) throw std::out_of_range("map: no keyframe " + std::to_string(id.value));
   return keyframes_[it->second];
 }
-Keyframe& Map::at(KeyframeId id) { return const_cast<Keyframe&>(static_cast<const Map&>(*this).at(id)); }
+Keyframe& Map::at(KeyframeId id) {
+  return const_cast<Keyframe&>(static_cast<const Map&>(*this).at(id));
+}
 
 size_t Map::position(KeyframeId id) const {
   auto it = index_.find(id.value);
@@ -72,7 +75,8 @@ std::optional<KeyframeId> Map::next(KeyframeId id) const {
 SE3 Map::relative(KeyframeId a, KeyframeId b) const {
   const size_t pa = position(a), pb = position(b);
   SE3 T = SE3::Identity();
-  for (size_t i = std::min(pa, pb) + 1; i <= std::max(pa, pb); ++i) T = T * keyframes_[i].T_prev_this;
+  for (size_t i = std::min(pa, pb) + 1; i <= std::max(pa, pb); ++i)
+    T = T * keyframes_[i].T_prev_this;
   return pa <= pb ? T : T.inverse();
 }
 
@@ -113,7 +117,8 @@ void Map::save(const std::filesystem::path& file) const {
     w.put<uint32_t>(k.id.value);
     put_se3(w, k.T_prev_this);
     put_features(w, k.features);
-    const bool thumb = !k.thumbnail.empty() && k.thumbnail.type() == CV_8UC1 && k.thumbnail.isContinuous();
+    const bool thumb =
+        !k.thumbnail.empty() && k.thumbnail.type() == CV_8UC1 && k.thumbnail.isContinuous();
     w.put<int32_t>(thumb ? k.thumbnail.cols : 0);
     w.put<int32_t>(thumb ? k.thumbnail.rows : 0);
     if (thumb) w.put_bytes(k.thumbnail.data, k.thumbnail.total());
@@ -135,7 +140,8 @@ void Map::save(const std::filesystem::path& file) const {
     for (double v : {k.teach_odom.x, k.teach_odom.y, k.teach_odom.yaw}) w.put<double>(v);
     w.put<uint8_t>(k.teach_ground_truth ? 1 : 0);
     if (k.teach_ground_truth)
-      for (double v : {k.teach_ground_truth->x, k.teach_ground_truth->y, k.teach_ground_truth->yaw}) w.put<double>(v);
+      for (double v : {k.teach_ground_truth->x, k.teach_ground_truth->y, k.teach_ground_truth->yaw})
+        w.put<double>(v);
   }
   w.seal();
   atomic_write(file, w.buffer());
@@ -173,7 +179,8 @@ Map Map::load(const std::filesystem::path& file) {
     k.T_prev_this = get_se3(r);
     k.features = get_features(r, m.camera_);
     const int tw = r.get<int32_t>(), th = r.get<int32_t>();
-    if (tw < 0 || th < 0 || static_cast<size_t>(tw) * th > r.remaining()) throw InputError("map: corrupt thumbnail");
+    if (tw < 0 || th < 0 || static_cast<size_t>(tw) * th > r.remaining())
+      throw InputError("map: corrupt thumbnail");
     if (tw > 0 && th > 0) {
       k.thumbnail = cv::Mat(th, tw, CV_8UC1);
       r.get_bytes(k.thumbnail.data, k.thumbnail.total());
@@ -207,7 +214,8 @@ Map Map::load(const std::filesystem::path& file) {
   if (r.remaining() != 0) throw InputError("map " + file.string() + ": trailing bytes");
   m.reindex();
   for (const auto& k : m.keyframes_)
-    if (k.loop && !m.contains(k.loop->target)) throw InputError("map: loop edge to a missing keyframe");
+    if (k.loop && !m.contains(k.loop->target))
+      throw InputError("map: loop edge to a missing keyframe");
   return m;
 }
 

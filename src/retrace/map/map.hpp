@@ -17,7 +17,8 @@ struct MapStats {
 class Map {
  public:
   Map() = default;
-  Map(PinholeCamera camera, SE3 T_robot_camera) : camera_(camera), T_robot_camera_(T_robot_camera) {}
+  Map(PinholeCamera camera, SE3 T_robot_camera)
+      : camera_(camera), T_robot_camera_(T_robot_camera) {}
 
   KeyframeId add(Keyframe kf);  ///< assigns the id; appends to the chain
   const Keyframe& at(KeyframeId id) const;

@@ -5,7 +5,8 @@
 
 namespace retrace {
 
-KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px) : f_(f), cell_(std::max(8, cell_px)) {
+KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px)
+    : f_(f), cell_(std::max(8, cell_px)) {
   cols_ = std::max(1, (f.width + cell_ - 1) / cell_);
   rows_ = std::max(1, (f.height + cell_ - 1) / cell_);
   cells_.resize(static_cast<size_t>(cols_) * rows_);
@@ -31,7 +32,8 @@ void KeypointGrid::for_each_within(const Vec2& c, double r, F&& fn) const {
       }
 }
 
-std::vector<Match> match_in_windows(const std::vector<Vec2>& centres, const std::vector<Descriptor>& ref_desc,
+std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
+                                    const std::vector<Descriptor>& ref_desc,
                                     const FrameFeatures& frame, const MatchConfig& cfg) {
   std::vector<Match> best_for_frame(frame.size(), Match{0, 0, 1 << 20});
   if (frame.size() == 0) return {};
@@ -61,7 +63,8 @@ std::vector<Match> grid_filter_matches(const std::vector<Match>& m, const FrameF
   std::vector<Keypoint> pts;
   pts.reserve(m.size());
   for (const auto& x : m)
-    pts.push_back({frame.keypoints[x.frame].x, frame.keypoints[x.frame].y, static_cast<float>(-x.distance)});
+    pts.push_back(
+        {frame.keypoints[x.frame].x, frame.keypoints[x.frame].y, static_cast<float>(-x.distance)});
   std::vector<Match> out;
   for (size_t i : grid_filter(pts, frame.width, frame.height, cfg.grid_cell_px, cfg.grid_per_cell))
     out.push_back(m[i]);

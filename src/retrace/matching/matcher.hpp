@@ -43,7 +43,8 @@ class KeypointGrid {
 
 /// For each reference feature i with centre `centres[i]` (NaN = skip), the best frame feature in
 /// its window. One-to-one: a frame feature keeps only its best reference.
-std::vector<Match> match_in_windows(const std::vector<Vec2>& centres, const std::vector<Descriptor>& ref_desc,
+std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
+                                    const std::vector<Descriptor>& ref_desc,
                                     const FrameFeatures& frame, const MatchConfig& cfg);
 
 /// Keeps an evenly spread subset of matches (paper: grid filter before PnP).

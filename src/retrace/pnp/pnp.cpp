@@ -7,8 +7,8 @@
 
 namespace retrace {
 
-bool reprojection_jacobian(const SE3& T, const Vec3& p, const Vec2& u, const PinholeCamera& K, Vec2& e,
-                           Eigen::Matrix<double, 2, 6>& J) {
+bool reprojection_jacobian(const SE3& T, const Vec3& p, const Vec2& u, const PinholeCamera& K,
+                           Vec2& e, Eigen::Matrix<double, 2, 6>& J) {
   const Vec3 q = T * p;  // p' = R p + t
   if (q.z() < 1e-3) return false;
   const double iz = 1.0 / q.z(), iz2 = iz * iz;
@@ -33,8 +33,9 @@ struct GnOutcome {
 
 /// Iteratively reweighted Gauss-Newton over the points flagged in `use` (paper Eq. 12 with Huber
 /// weights): dxi = -(J^T W J)^{-1} J^T W e, applied as T <- exp(dxi) T.
-GnOutcome gauss_newton(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const std::vector<uint8_t>& use,
-                       const PinholeCamera& K, const PnpConfig& cfg, SE3& T) {
+GnOutcome gauss_newton(const std::vector<Vec3>& P, const std::vector<Vec2>& U,
+                       const std::vector<uint8_t>& use, const PinholeCamera& K,
+                       const PnpConfig& cfg, SE3& T) {
   GnOutcome out;
   Eigen::Matrix<double, 2, 6> J;
   Vec2 e;
@@ -64,8 +65,8 @@ GnOutcome gauss_newton(const std::vector<Vec3>& P, const std::vector<Vec2>& U, c
   return out;
 }
 
-PnpResult robust_solve(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const PinholeCamera& K,
-                       const PnpConfig& cfg, const SE3& init) {
+PnpResult robust_solve(const std::vector<Vec3>& P, const std::vector<Vec2>& U,
+                       const PinholeCamera& K, const PnpConfig& cfg, const SE3& init) {
   PnpResult res;
   res.T_c_p = init;
   std::vector<uint8_t> use(P.size(), 1);
@@ -74,7 +75,8 @@ PnpResult robust_solve(const std::vector<Vec3>& P, const std::vector<Vec2>& U, c
     g = gauss_newton(P, U, use, K, cfg, res.T_c_p);
     res.iterations += g.iterations;
     // Prune outliers with a threshold that tightens from 4x to 1x over the rounds.
-    const double th = cfg.outlier_px * (round < cfg.prune_rounds ? (cfg.prune_rounds - round) + 1.0 : 1.0);
+    const double th =
+        cfg.outlier_px * (round < cfg.prune_rounds ? (cfg.prune_rounds - round) + 1.0 : 1.0);
     Eigen::Matrix<double, 2, 6> J;
     Vec2 e;
     for (size_t i = 0; i < P.size(); ++i)
@@ -85,7 +87,8 @@ PnpResult robust_solve(const std::vector<Vec3>& P, const std::vector<Vec2>& U, c
   Eigen::Matrix<double, 2, 6> J;
   Vec2 e;
   for (size_t i = 0; i < P.size(); ++i)
-    if (use[i] && reprojection_jacobian(res.T_c_p, P[i], U[i], K, e, J)) sum += e.squaredNorm(), ++res.inliers;
+    if (use[i] && reprojection_jacobian(res.T_c_p, P[i], U[i], K, e, J))
+      sum += e.squaredNorm(), ++res.inliers;
   res.rms_px = res.inliers ? std::sqrt(sum / res.inliers) : 0;
   res.inlier_mask = std::move(use);
   res.ok = res.converged && is_finite(res.T_c_p) && res.inliers >= cfg.min_inliers &&
@@ -97,7 +100,8 @@ PnpResult robust_solve(const std::vector<Vec3>& P, const std::vector<Vec2>& U, c
 
 PnpResult solve_pnp(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const PinholeCamera& K,
                     const PnpConfig& cfg, const SE3& init) {
-  if (P.size() != U.size()) throw std::invalid_argument("solve_pnp: points and pixels differ in count");
+  if (P.size() != U.size())
+    throw std::invalid_argument("solve_pnp: points and pixels differ in count");
   PnpResult res;
   if (P.size() < 4) return res;
   res = robust_solve(P, U, K, cfg, init);
@@ -107,7 +111,8 @@ PnpResult solve_pnp(const std::vector<Vec3>& P, const std::vector<Vec2>& U, cons
   std::vector<cv::Point3f> obj;
   std::vector<cv::Point2f> img;
   for (size_t i = 0; i < P.size(); ++i) {
-    obj.emplace_back(static_cast<float>(P[i].x()), static_cast<float>(P[i].y()), static_cast<float>(P[i].z()));
+    obj.emplace_back(static_cast<float>(P[i].x()), static_cast<float>(P[i].y()),
+                     static_cast<float>(P[i].z()));
     img.emplace_back(static_cast<float>(U[i].x()), static_cast<float>(U[i].y()));
   }
   const cv::Matx33d Kcv(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);

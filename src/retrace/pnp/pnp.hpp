@@ -26,7 +26,8 @@ struct PnpConfig {
 
   template <class V>
   void visit(V& v) {
-    v("max_iterations", max_iterations), v("convergence_eps", convergence_eps), v("huber_px", huber_px);
+    v("max_iterations", max_iterations), v("convergence_eps", convergence_eps),
+        v("huber_px", huber_px);
     v("outlier_px", outlier_px), v("prune_rounds", prune_rounds), v("min_inliers", min_inliers);
     v("min_inlier_ratio", min_inlier_ratio), v("ransac_fallback", ransac_fallback);
   }
@@ -46,12 +47,13 @@ struct PnpResult {
 /// Reprojection residual e = pi(T p) - u and its Jacobian with respect to a left perturbation
 /// T <- exp(dxi) T, dxi = [dt, dtheta]:  de/dxi = de/dp' * [I, -p'^]  (paper Eqs. 9-11).
 /// Returns false when the point is behind the camera.
-bool reprojection_jacobian(const SE3& T, const Vec3& p, const Vec2& u, const PinholeCamera& K, Vec2& e,
-                           Eigen::Matrix<double, 2, 6>& J);
+bool reprojection_jacobian(const SE3& T, const Vec3& p, const Vec2& u, const PinholeCamera& K,
+                           Vec2& e, Eigen::Matrix<double, 2, 6>& J);
 
 /// Solves T_c_p from 3D points (frame p) and their pixels in the camera. `init` defaults to the
 /// identity, as in the paper.
-PnpResult solve_pnp(const std::vector<Vec3>& points, const std::vector<Vec2>& pixels, const PinholeCamera& K,
-                    const PnpConfig& cfg = {}, const SE3& init = SE3::Identity());
+PnpResult solve_pnp(const std::vector<Vec3>& points, const std::vector<Vec2>& pixels,
+                    const PinholeCamera& K, const PnpConfig& cfg = {},
+                    const SE3& init = SE3::Identity());
 
 }  // namespace retrace

@@ -36,7 +36,8 @@ void GoalList::update(const Pose2& T_o_r) {
     const double bearing = std::abs(std::atan2(local.y(), local.x())) * 180 / M_PI;
     const bool reached = d.norm() < cfg_.reach_radius;
     const bool out_of_scope = bearing > cfg_.scope_deg && d.norm() > cfg_.reach_radius &&
-                              (d.norm() < cfg_.scope_min_distance || local.x() < 0) && goals_.size() > 1;
+                              (d.norm() < cfg_.scope_min_distance || local.x() < 0) &&
+                              goals_.size() > 1;
     if (!reached && !out_of_scope) break;
     goals_.pop_front();
   }

@@ -9,11 +9,11 @@
 namespace retrace {
 
 struct GoalConfig {
-  double horizon_m = 12;         ///< goals further along the chain than this are not kept
-  double reach_radius = 0.3;     ///< an intermediate goal closer than this is reached
-  double scope_deg = 60;         ///< g0 outside +-scope (after an avoidance manoeuvre) is erased
+  double horizon_m = 12;            ///< goals further along the chain than this are not kept
+  double reach_radius = 0.3;        ///< an intermediate goal closer than this is reached
+  double scope_deg = 60;            ///< g0 outside +-scope (after an avoidance manoeuvre) is erased
   double scope_min_distance = 0.8;  ///< ...unless closer than this (a sharp turn right at a goal)
-  bool single_goal = false;      ///< ablation: keep g0 only
+  bool single_goal = false;         ///< ablation: keep g0 only
 
   template <class V>
   void visit(V& v) {
@@ -24,7 +24,7 @@ struct GoalConfig {
 
 struct Goal {
   KeyframeId keyframe;
-  Vec2 position_o;  ///< robot-base position of the goal in the odometry frame
+  Vec2 position_o;     ///< robot-base position of the goal in the odometry frame
   bool final = false;  ///< the route's last keyframe
 };
 

@@ -24,8 +24,8 @@ void Localizer::add_expanded(KeyframeId k, size_t expanded_index) {
   entries_.push_back({k, static_cast<int>(expanded_index)});
 }
 
-std::optional<Localization> Localizer::localize(const FrameFeatures& frame,
-                                                const std::optional<std::pair<KeyframeId, SE3>>& prediction) {
+std::optional<Localization> Localizer::localize(
+    const FrameFeatures& frame, const std::optional<std::pair<KeyframeId, SE3>>& prediction) {
   const BowVector bow = voc_.transform(frame.descriptors);
   // Candidate entries: a window of keyframes around the predicted one, unless lost for a while.
   const bool global = !prediction || failures_ >= cfg_.lost_frames_global;
@@ -45,11 +45,14 @@ std::optional<Localization> Localizer::localize(const FrameFeatures& frame,
   // The predicted keyframe and its successor are always tried: BoW alone can miss in
   // texture-poor places where geometry still works.
   if (!global) {
-    for (KeyframeId k : {prediction->first, map_.next(prediction->first).value_or(prediction->first)}) {
-      const auto it = std::find_if(entries_.begin(), entries_.end(),
-                                   [&](const Entry& e) { return e.keyframe == k && e.expanded < 0; });
+    for (KeyframeId k :
+         {prediction->first, map_.next(prediction->first).value_or(prediction->first)}) {
+      const auto it = std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) {
+        return e.keyframe == k && e.expanded < 0;
+      });
       const EntryId id = static_cast<EntryId>(it - entries_.begin());
-      if (std::none_of(cands.begin(), cands.end(), [&](const QueryResult& r) { return r.entry == id; }))
+      if (std::none_of(cands.begin(), cands.end(),
+                       [&](const QueryResult& r) { return r.entry == id; }))
         cands.push_back({id, 0.0});
     }
   }
@@ -57,7 +60,8 @@ std::optional<Localization> Localizer::localize(const FrameFeatures& frame,
     const Entry& e = entries_[c.entry];
     std::optional<SE3> pred;
     if (prediction) pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
-    if (pred && e.expanded >= 0) pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
+    if (pred && e.expanded >= 0)
+      pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
     if (auto loc = try_candidate(frame, bow, e, pred, c.score)) {
       failures_ = 0;
       return loc;
@@ -67,8 +71,10 @@ std::optional<Localization> Localizer::localize(const FrameFeatures& frame,
   return std::nullopt;
 }
 
-std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const BowVector&, const Entry& e,
-                                                     const std::optional<SE3>& T_ref_c_pred, double score) {
+std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const BowVector&,
+                                                     const Entry& e,
+                                                     const std::optional<SE3>& T_ref_c_pred,
+                                                     double score) {
   const Keyframe& kf = map_.at(e.keyframe);
   const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
   const PinholeCamera& K = map_.camera();
@@ -80,7 +86,8 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   if (T_ref_c_pred) {
     T_c_ref_init = T_ref_c_pred->inverse();
     for (size_t i = 0; i < fs.size(); ++i)
-      if (auto px = K.project(T_c_ref_init * fs.points[i].cast<double>()); px && K.inside(*px, -mc.radius_px))
+      if (auto px = K.project(T_c_ref_init * fs.points[i].cast<double>());
+          px && K.inside(*px, -mc.radius_px))
         centres[i] = *px;
   } else {
     mc.radius_px = cfg_.unpredicted_radius_px;

@@ -16,7 +16,7 @@ struct LocalizerConfig {
   MatchConfig match{30, 64, 0.85, 32, 3};  ///< gamma = 30 px around the predicted pixel
   double unpredicted_radius_px = 120;      ///< window when no prediction exists (lost, start)
   PnpConfig pnp;
-  int candidates = 3;           ///< keyframes tried per frame, best BoW score first
+  int candidates = 3;  ///< keyframes tried per frame, best BoW score first
   int window_back = 2, window_ahead = 6;
   int lost_frames_global = 15;  ///< after this many failures, search the whole map
   int min_matches = 15;
@@ -25,10 +25,12 @@ struct LocalizerConfig {
 
   template <class V>
   void visit(V& v) {
-    v.section("match", match), v("unpredicted_radius_px", unpredicted_radius_px), v.section("pnp", pnp);
+    v.section("match", match), v("unpredicted_radius_px", unpredicted_radius_px),
+        v.section("pnp", pnp);
     v("candidates", candidates), v("window_back", window_back), v("window_ahead", window_ahead);
     v("lost_frames_global", lost_frames_global), v("min_matches", min_matches);
-    v("max_prediction_error_m", max_prediction_error_m), v("max_prediction_error_deg", max_prediction_error_deg);
+    v("max_prediction_error_m", max_prediction_error_m),
+        v("max_prediction_error_deg", max_prediction_error_deg);
   }
 };
 
@@ -58,8 +60,9 @@ class Localizer {
     KeyframeId keyframe;
     int expanded = -1;  ///< index into the keyframe's expanded frames, -1 = the keyframe itself
   };
-  std::optional<Localization> try_candidate(const FrameFeatures& frame, const BowVector& bow, const Entry& e,
-                                            const std::optional<SE3>& T_k_c_pred, double score);
+  std::optional<Localization> try_candidate(const FrameFeatures& frame, const BowVector& bow,
+                                            const Entry& e, const std::optional<SE3>& T_k_c_pred,
+                                            double score);
 
   const Map& map_;
   const Vocabulary& voc_;

@@ -32,7 +32,8 @@ std::vector<Vec2> scan_points(const LaserScan& scan, const LaserGeometry& g) {
   return out;
 }
 
-void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g, const std::vector<Vec2>& extra) {
+void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g,
+                          const std::vector<Vec2>& extra) {
   std::fill(raw_.begin(), raw_.end(), 0);
   points_.clear();
   auto add = [&](const Vec2& p) {
@@ -76,7 +77,8 @@ bool OccupancyGrid::occupied_raw(const Vec2& p) const {
   return c >= 0 && raw_[c];
 }
 
-bool OccupancyGrid::footprint_blocked(const Pose2& pose, double hl, double hw, double margin) const {
+bool OccupancyGrid::footprint_blocked(const Pose2& pose, double hl, double hw,
+                                      double margin) const {
   const double d = clearance({pose.x, pose.y});
   const double outer = std::hypot(hl, hw) + margin + res_, inner = std::min(hl, hw) + margin - res_;
   if (d >= outer) return false;
@@ -160,17 +162,20 @@ void LocalPlanner::check(Candidate& c) const {
     }
   if (c.continuations.empty()) return;
   for (const auto& cont : c.continuations)
-    if (std::none_of(cont.begin(), cont.end(), [&](const Pose2& p) { return pose_blocked(p); })) return;
+    if (std::none_of(cont.begin(), cont.end(), [&](const Pose2& p) { return pose_blocked(p); }))
+      return;
   c.feasible = false;
   c.infeasible_reason = "every second-stage continuation is blocked";
 }
 
 bool LocalPlanner::pose_blocked(const Pose2& p) const {
-  return grid_.footprint_blocked(p, cfg_.robot_length / 2, cfg_.robot_width / 2, cfg_.inflation_margin);
+  return grid_.footprint_blocked(p, cfg_.robot_length / 2, cfg_.robot_width / 2,
+                                 cfg_.inflation_margin);
 }
 
 bool LocalPlanner::can_rotate() const {
-  return grid_.clearance(Vec2::Zero()) > std::hypot(cfg_.robot_length / 2, cfg_.robot_width / 2) + 0.02;
+  return grid_.clearance(Vec2::Zero()) >
+         std::hypot(cfg_.robot_length / 2, cfg_.robot_width / 2) + 0.02;
 }
 
 bool LocalPlanner::path_free(const Vec2& from, const Vec2& to) const {
@@ -188,14 +193,15 @@ bool LocalPlanner::goal_unreachable(const Vec2& g) const {
   return grid_.clearance(g) < cfg_.robot_width / 2 + cfg_.inflation_margin;
 }
 
-void LocalPlanner::prepare(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& remembered) {
+void LocalPlanner::prepare(const LaserScan& scan, const LaserGeometry& geom,
+                           const std::vector<Vec2>& remembered) {
   grid_.build(scan, geom, remembered);
   cands_ = cached_;
   for (auto& c : cands_) check(c);
 }
 
-PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& goals,
-                              bool final_goal) {
+PlanResult LocalPlanner::plan(const LaserScan& scan, const LaserGeometry& geom,
+                              const std::vector<Vec2>& goals, bool final_goal) {
   prepare(scan, geom);
   return select(goals, final_goal);
 }
@@ -226,7 +232,8 @@ PlanResult LocalPlanner::select(const std::vector<Vec2>& goals, bool final_goal)
     auto& c = cands_[i];
     if (!c.feasible) continue;
     c.goal_score = goal_score(c.end, goals);
-    c.clearance_score = std::min(grid_.clearance(c.end), cfg_.clearance_saturation) / cfg_.clearance_saturation;
+    c.clearance_score =
+        std::min(grid_.clearance(c.end), cfg_.clearance_saturation) / cfg_.clearance_saturation;
     c.total = c.goal_score + cfg_.clearance_weight * c.clearance_score;
     if (c.total > best) best = c.total, res.best = static_cast<int>(i);
   }
@@ -243,9 +250,11 @@ PlanResult LocalPlanner::select(const std::vector<Vec2>& goals, bool final_goal)
 std::string LocalPlanner::dump() const {
   std::string s;
   for (const auto& c : cands_)
-    s += fmt::format("omega {:+.3f} end ({:.2f}, {:+.2f}) {} goal {:.4f} clearance {:.3f} total {:.4f}\n", c.omega,
-                     c.end.x(), c.end.y(), c.feasible ? "feasible" : "infeasible: " + c.infeasible_reason, c.goal_score,
-                     c.clearance_score, c.total);
+    s += fmt::format(
+        "omega {:+.3f} end ({:.2f}, {:+.2f}) {} goal {:.4f} clearance {:.3f} total {:.4f}\n",
+        c.omega, c.end.x(), c.end.y(),
+        c.feasible ? "feasible" : "infeasible: " + c.infeasible_reason, c.goal_score,
+        c.clearance_score, c.total);
   return s;
 }
 

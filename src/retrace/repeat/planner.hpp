@@ -13,27 +13,30 @@
 namespace retrace {
 
 struct PlannerConfig {
-  int candidates = 25;          ///< K arcs over [-max_angle, max_angle]
+  int candidates = 25;  ///< K arcs over [-max_angle, max_angle]
   double max_angle_deg = 60;
-  double speed = 0.3;           ///< fixed forward speed of the arcs (paper: 0.3 m/s)
+  double speed = 0.3;  ///< fixed forward speed of the arcs (paper: 0.3 m/s)
   double horizon_s = 1.0;
-  bool second_stage = true;     ///< repeat the arc set at each end point (paper figure)
+  bool second_stage = true;  ///< repeat the arc set at each end point (paper figure)
   double grid_resolution = 0.05;
-  double grid_extent = 4.0;     ///< metres around the robot covered by the grid
+  double grid_extent = 4.0;                       ///< metres around the robot covered by the grid
   double robot_length = 0.5, robot_width = 0.43;  ///< rectangular footprint about the base
-  double inflation_margin = 0.06;  ///< clearance kept around the footprint
-  double near_goal_distance = 0.5;  ///< Algorithm 1's near-goal branch
+  double inflation_margin = 0.06;                 ///< clearance kept around the footprint
+  double near_goal_distance = 0.5;                ///< Algorithm 1's near-goal branch
   double max_v = 0.35, max_w = 0.9;
   double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
-  double arrival_tolerance = 0.04;  ///< final goal: arrived when closer than this
-  double clearance_weight = 0.15;   ///< clearance critic (ours, beside the paper's goal critic)
+  double arrival_tolerance = 0.04;                  ///< final goal: arrived when closer than this
+  double clearance_weight = 0.15;     ///< clearance critic (ours, beside the paper's goal critic)
   double clearance_saturation = 0.8;  ///< metres of clearance beyond which it scores no better
 
   template <class V>
   void visit(V& v) {
-    v("candidates", candidates), v("max_angle_deg", max_angle_deg), v("speed", speed), v("horizon_s", horizon_s);
-    v("second_stage", second_stage), v("grid_resolution", grid_resolution), v("grid_extent", grid_extent);
-    v("robot_length", robot_length), v("robot_width", robot_width), v("inflation_margin", inflation_margin);
+    v("candidates", candidates), v("max_angle_deg", max_angle_deg), v("speed", speed),
+        v("horizon_s", horizon_s);
+    v("second_stage", second_stage), v("grid_resolution", grid_resolution),
+        v("grid_extent", grid_extent);
+    v("robot_length", robot_length), v("robot_width", robot_width),
+        v("inflation_margin", inflation_margin);
     v("near_goal_distance", near_goal_distance), v("max_v", max_v), v("max_w", max_w);
     v("max_accel", max_accel), v("max_angular_accel", max_angular_accel);
     v("arrival_tolerance", arrival_tolerance), v("clearance_weight", clearance_weight);
@@ -65,8 +68,8 @@ class OccupancyGrid {
 };
 
 struct Candidate {
-  double omega = 0;  ///< first-stage angular velocity
-  std::vector<Pose2> samples;  ///< first-stage poses in the robot frame
+  double omega = 0;                               ///< first-stage angular velocity
+  std::vector<Pose2> samples;                     ///< first-stage poses in the robot frame
   std::vector<std::vector<Pose2>> continuations;  ///< second stage: the arc fan from the end point
   Vec2 end{0, 0};
   bool feasible = true;
@@ -99,7 +102,8 @@ class LocalPlanner {
   /// Lifecycle split of plan(): build the grid and check the candidates once per cycle...
   /// `remembered`: obstacle points from recent scans, in the current robot frame (the laser sees
   /// only the front half; the memory covers the robot's sides while it turns past an object).
-  void prepare(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& remembered = {});
+  void prepare(const LaserScan& scan, const LaserGeometry& geom,
+               const std::vector<Vec2>& remembered = {});
   /// ...then score them against the goals.
   PlanResult select(const std::vector<Vec2>& goals, bool final_goal);
   /// A goal so close to an obstacle that the robot cannot stand there.

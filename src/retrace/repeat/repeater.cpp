@@ -8,10 +8,14 @@ namespace retrace {
 
 const char* to_string(RepeatStatus s) {
   switch (s) {
-    case RepeatStatus::Following: return "following";
-    case RepeatStatus::Recovering: return "recovering";
-    case RepeatStatus::Arrived: return "arrived";
-    case RepeatStatus::Failed: return "failed";
+    case RepeatStatus::Following:
+      return "following";
+    case RepeatStatus::Recovering:
+      return "recovering";
+    case RepeatStatus::Arrived:
+      return "arrived";
+    case RepeatStatus::Failed:
+      return "failed";
   }
   return "?";
 }
@@ -22,8 +26,8 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
-Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera, const LaserGeometry& laser,
-                   RepeatConfig cfg)
+Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
+                   const LaserGeometry& laser, RepeatConfig cfg)
     : map_(map),
       voc_(voc),
       camera_(camera),
@@ -44,7 +48,8 @@ RepeatOutput Repeater::limit(RepeatOutput out, double dt) {
   out.w = std::clamp(out.w, -p.max_w, p.max_w);
   if (dt > 0) {
     out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
-    out.w = last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
+    out.w =
+        last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
   }
   if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * 0.3), 0, out.w * 0.3})) out.v = 0;
   last_v_ = out.v;
@@ -85,7 +90,8 @@ void Repeater::attach_pending(const SE3& T_o_c_now, const Localization& now) {
 }
 
 std::vector<Vec2> Repeater::remembered_points(const SE3& T_o_r_now, double now) {
-  while (!memory_.empty() && now - memory_.front().time > cfg_.obstacle_memory_s) memory_.pop_front();
+  while (!memory_.empty() && now - memory_.front().time > cfg_.obstacle_memory_s)
+    memory_.pop_front();
   std::vector<Vec2> out;
   const SE3 T_now_o = T_o_r_now.inverse();
   for (const auto& m : memory_) {
@@ -98,8 +104,8 @@ std::vector<Vec2> Repeater::remembered_points(const SE3& T_o_r_now, double now) 
 RepeatOutput Repeater::finish(RepeatOutput out, std::chrono::steady_clock::time_point t0) {
   out.timings.total_ms = ms_since(t0);
   if (out.message != last_message_) {
-    log().debug("repeat t={:.1f}s: {} ({} goals)", last_time_, out.message.empty() ? to_string(out.status) : out.message,
-                out.goals);
+    log().debug("repeat t={:.1f}s: {} ({} goals)", last_time_,
+                out.message.empty() ? to_string(out.status) : out.message, out.goals);
     last_message_ = out.message;
   }
   return out;
@@ -132,15 +138,20 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
     out.timings.frontend_ms = ms_since(tf);
     const auto tl = std::chrono::steady_clock::now();
     std::optional<std::pair<KeyframeId, SE3>> pred;
-    if (last_match_) pred = std::make_pair(last_match_->first, last_match_->second * T_o_c_last_match_.inverse() * T_o_c);
+    if (last_match_)
+      pred = std::make_pair(last_match_->first,
+                            last_match_->second * T_o_c_last_match_.inverse() * T_o_c);
     out.localization = localizer_.localize(f, pred);
     out.timings.localize_ms = ms_since(tl);
     if (out.localization) {
       ++stats_.localizations;
-      log().trace("repeat t={:.1f}s: matched keyframe {} ({}/{} inliers, rms {:.2f} px), T_k_c t = ({:.2f}, {:.2f}, {:.2f})",
-                  in.time_s, out.localization->keyframe.value, out.localization->inliers, out.localization->matches,
-                  out.localization->rms_px, out.localization->T_k_c.translation().x(),
-                  out.localization->T_k_c.translation().y(), out.localization->T_k_c.translation().z());
+      log().trace(
+          "repeat t={:.1f}s: matched keyframe {} ({}/{} inliers, rms {:.2f} px), T_k_c t = "
+          "({:.2f}, {:.2f}, {:.2f})",
+          in.time_s, out.localization->keyframe.value, out.localization->inliers,
+          out.localization->matches, out.localization->rms_px,
+          out.localization->T_k_c.translation().x(), out.localization->T_k_c.translation().y(),
+          out.localization->T_k_c.translation().z());
       goals_.rebuild(map_, T_o_r, out.localization->keyframe, out.localization->T_k_c);
       if (cfg_.expand_map) attach_pending(T_o_c, *out.localization);
       prev_match_ = out.localization;
@@ -226,8 +237,8 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
       blocked_since_ = in.time_s;
       // Latch the turning direction (towards the goal's side) so the recovery does not dither.
       recovery_dir_ = goals.front().y() >= 0 ? 1.0 : -1.0;
-      log().debug("repeat: blocked; clearance {:.2f} m; candidates:\n{}", planner_.grid().clearance(Vec2::Zero()),
-                  planner_.dump());
+      log().debug("repeat: blocked; clearance {:.2f} m; candidates:\n{}",
+                  planner_.grid().clearance(Vec2::Zero()), planner_.dump());
     }
     if (in.time_s - blocked_since_ > cfg_.recovery_timeout_s) {
       failed_ = true;

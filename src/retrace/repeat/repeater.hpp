@@ -20,22 +20,23 @@ struct RepeatConfig {
   double expansion_spacing_m = 0.25;  ///< at most one expanded frame per this much travel
   double recovery_timeout_s = 25;     ///< rotate in place at most this long before giving up
   double recovery_turn_rate = 0.4;
-  double lost_timeout_s = 60;         ///< no goals at all for this long: give up
-  double obstacle_memory_s = 4;       ///< recent scans kept (by odometry) to see beside the robot
+  double lost_timeout_s = 60;    ///< no goals at all for this long: give up
+  double obstacle_memory_s = 4;  ///< recent scans kept (by odometry) to see beside the robot
 
   template <class V>
   void visit(V& v) {
     v.section("frontend", frontend), v.section("localizer", localizer), v.section("goals", goals);
-    v.section("planner", planner), v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m);
+    v.section("planner", planner), v("expand_map", expand_map),
+        v("expansion_spacing_m", expansion_spacing_m);
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);
     v("lost_timeout_s", lost_timeout_s), v("obstacle_memory_s", obstacle_memory_s);
   }
 };
 
 struct RepeatInput {
-  cv::Mat left;           ///< 8-bit grey; empty = camera missing this cycle
-  cv::Mat right;          ///< optional; used to give expanded frames 3D points
-  Pose2 odom;             ///< T_o_r
+  cv::Mat left;                     ///< 8-bit grey; empty = camera missing this cycle
+  cv::Mat right;                    ///< optional; used to give expanded frames 3D points
+  Pose2 odom;                       ///< T_o_r
   const LaserScan* scan = nullptr;  ///< null = laser missing: safe stop
   double time_s = 0;
 };

@@ -8,8 +8,8 @@
 
 namespace retrace {
 
-Teacher::Teacher(const Vocabulary& vocabulary, const StereoCamera& camera, const SE3& T_robot_camera,
-                 TeachConfig cfg)
+Teacher::Teacher(const Vocabulary& vocabulary, const StereoCamera& camera,
+                 const SE3& T_robot_camera, TeachConfig cfg)
     : voc_(vocabulary),
       camera_(camera),
       T_robot_camera_(T_robot_camera),
@@ -27,12 +27,17 @@ bool Teacher::wants_keyframe(const Pose2& odom) const {
   const double a = std::abs(wrap_angle(odom.yaw - last_kf_odom_->yaw)) * 180 / M_PI;
   if (d >= cfg_.keyframe_distance || a >= cfg_.keyframe_angle_deg) return true;
   // Every N frames, but only when the robot moved: standing still must not fill the map.
-  return frames_since_kf_ + 1 >= cfg_.keyframe_every && (d >= cfg_.min_motion || a >= cfg_.min_motion * 30);
+  return frames_since_kf_ + 1 >= cfg_.keyframe_every &&
+         (d >= cfg_.min_motion || a >= cfg_.min_motion * 30);
 }
 
-bool Teacher::add_frame(const TeachFrame& frame) { return add(frame, false); }
+bool Teacher::add_frame(const TeachFrame& frame) {
+  return add(frame, false);
+}
 
-bool Teacher::add_final_frame(const TeachFrame& frame) { return add(frame, true); }
+bool Teacher::add_final_frame(const TeachFrame& frame) {
+  return add(frame, true);
+}
 
 bool Teacher::add(const TeachFrame& frame, bool force) {
   ++stats_.frames;
@@ -43,8 +48,9 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
     log().warn("teach: skipping frame {} (non-finite odometry)", stats_.frames - 1);
     return false;
   }
-  const bool moved = !last_kf_odom_ || std::hypot(frame.odom.x - last_kf_odom_->x, frame.odom.y - last_kf_odom_->y) >
-                                          cfg_.min_motion;
+  const bool moved = !last_kf_odom_ ||
+                     std::hypot(frame.odom.x - last_kf_odom_->x, frame.odom.y - last_kf_odom_->y) >
+                         cfg_.min_motion;
   // Frames that would not become keyframes need no images (callers may skip loading them).
   if (!(force && moved) && !wanted) return false;
   if (frame.left.empty()) {
@@ -74,7 +80,8 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
   // The route's end is always a keyframe (it is the final goal), however few features it has.
   if (kf.features.size() < 10 && !force) {
     ++stats_.rejected_frames;
-    log().warn("teach: frame {} has only {} 3D features; not a keyframe", stats_.frames - 1, kf.features.size());
+    log().warn("teach: frame {} has only {} 3D features; not a keyframe", stats_.frames - 1,
+               kf.features.size());
     return false;
   }
   const SE3 T_o_c = frame.odom.to_se3() * T_robot_camera_;
@@ -126,7 +133,8 @@ void Teacher::detect_loop(Keyframe& kf, const FrameFeatures& feats) {
     if (!pr.ok || pr.inliers < cfg_.loop_min_inliers) continue;
     kf.loop = LoopEdge{cand.id, pr.T_c_p.inverse(), pr.inliers};  // T_L(i)_i
     ++stats_.loops;
-    log().debug("teach: loop edge to keyframe {} ({} inliers, score {:.3f})", cand.id.value, pr.inliers, r.score);
+    log().debug("teach: loop edge to keyframe {} ({} inliers, score {:.3f})", cand.id.value,
+                pr.inliers, r.score);
     return;
   }
 }
@@ -142,10 +150,13 @@ Map Teacher::finish() {
 namespace {
 
 /// Adds the points of `src` (camera frame j) into `dst` (frame i), T_i_j given; skips points that
-/// duplicate one already there (within 5 px, allowing for odometry error, and a similar descriptor).
-void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const PinholeCamera& K, int max_points) {
+/// duplicate one already there (within 5 px, allowing for odometry error, and a similar
+/// descriptor).
+void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const PinholeCamera& K,
+                  int max_points) {
   auto key = [](const Eigen::Vector2f& p) {
-    return (static_cast<int64_t>(std::floor(p.x() / 5.0f)) << 32) ^ static_cast<int64_t>(std::floor(p.y() / 5.0f) + 100000);
+    return (static_cast<int64_t>(std::floor(p.x() / 5.0f)) << 32) ^
+           static_cast<int64_t>(std::floor(p.y() / 5.0f) + 100000);
   };
   std::unordered_multimap<int64_t, size_t> cells;
   for (size_t k = 0; k < dst.features.size(); ++k) cells.emplace(key(dst.features.pixels[k]), k);
@@ -155,7 +166,9 @@ void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const Pi
     const Vec3 p = T_i_j * src.features.points[n].cast<double>();
     if (p.z() < 0.2) continue;
     const Vec2 u(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
-    if (u.x() < -margin_x || u.y() < -margin_y || u.x() > K.width + margin_x || u.y() > K.height + margin_y) continue;
+    if (u.x() < -margin_x || u.y() < -margin_y || u.x() > K.width + margin_x ||
+        u.y() > K.height + margin_y)
+      continue;
     const Eigen::Vector2f uf = u.cast<float>();
     bool duplicate = false;
     for (int dx = -1; dx <= 1 && !duplicate; ++dx)
@@ -178,14 +191,17 @@ void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const Pi
 
 }  // namespace
 
-ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows, const TeachConfig& cfg) {
+ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows,
+                                const TeachConfig& cfg) {
   ClusterReport rep;
   auto& kfs = map.mutable_keyframes();
   rep.keyframes_before = kfs.size();
   for (const auto& k : kfs) rep.points_before += k.features.size();
-  if (bows.size() != kfs.size()) throw std::logic_error("cluster_keyframes: one BoW vector per keyframe needed");
+  if (bows.size() != kfs.size())
+    throw std::logic_error("cluster_keyframes: one BoW vector per keyframe needed");
   std::vector<Keyframe> out;
-  std::unordered_map<uint32_t, std::pair<size_t, SE3>> rep_of;  // raw id -> (output index, T_rep_raw)
+  std::unordered_map<uint32_t, std::pair<size_t, SE3>>
+      rep_of;  // raw id -> (output index, T_rep_raw)
   size_t i = 0;
   while (i < kfs.size()) {
     // K_i becomes a representative; its T_prev_this was already re-expressed relative to the
@@ -199,7 +215,8 @@ ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows, co
     // The route's last keyframe is never merged away: it is the final goal.
     while (j + 1 < kfs.size()) {
       const SE3 T_next = T_i_j * kfs[j].T_prev_this;
-      if (static_cast<int>(j - i) > cfg.cluster_max_span || T_next.translation().norm() > cfg.cluster_max_distance ||
+      if (static_cast<int>(j - i) > cfg.cluster_max_span ||
+          T_next.translation().norm() > cfg.cluster_max_distance ||
           rotation_angle(T_next) * 180 / M_PI > cfg.cluster_max_angle_deg ||
           bow_score(bows[i], bows[j]) < cfg.cluster_similarity)
         break;
@@ -207,7 +224,8 @@ ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows, co
       merge_points(r, kfs[j], T_i_j, map.camera(), cfg.cluster_max_points);
       r.merged.push_back(kfs[j].id);
       rep_of[kfs[j].id.value] = {out.size(), T_i_j};
-      if (!r.loop && kfs[j].loop) r.loop = kfs[j].loop, r.loop->T_target_this = kfs[j].loop->T_target_this * T_i_j.inverse();
+      if (!r.loop && kfs[j].loop)
+        r.loop = kfs[j].loop, r.loop->T_target_this = kfs[j].loop->T_target_this * T_i_j.inverse();
       ++j;
     }
     // The next representative S(i) is K_j; its relative transform becomes T_i_S(i).

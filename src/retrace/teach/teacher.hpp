@@ -14,22 +14,22 @@ struct TeachConfig {
   FrontendConfig frontend;
   MatchConfig loop_match{80, 60, 0.85, 40, 3};
   PnpConfig pnp;
-  int keyframe_every = 5;           ///< frames between keyframes (paper: 5)
-  double keyframe_distance = 0.4;   ///< metres: a keyframe at least this often...
-  double keyframe_angle_deg = 12;   ///< ...or on this much rotation
-  double min_motion = 0.03;         ///< metres/degree-equivalent: standing still adds no keyframe
+  int keyframe_every = 5;          ///< frames between keyframes (paper: 5)
+  double keyframe_distance = 0.4;  ///< metres: a keyframe at least this often...
+  double keyframe_angle_deg = 12;  ///< ...or on this much rotation
+  double min_motion = 0.03;        ///< metres/degree-equivalent: standing still adds no keyframe
   bool detect_loops = true;
-  int loop_exclude_recent = 30;     ///< keyframes just before the current one are not loop candidates
+  int loop_exclude_recent = 30;  ///< keyframes just before the current one are not loop candidates
   double loop_min_score = 0.04;
   int loop_candidates = 3;
   int loop_min_inliers = 25;
   bool cluster = true;
-  double cluster_similarity = 0.22; ///< BoW L1 score to keep merging into the representative
-  int cluster_max_span = 6;         ///< at most this many keyframes merged into one
+  double cluster_similarity = 0.22;  ///< BoW L1 score to keep merging into the representative
+  int cluster_max_span = 6;          ///< at most this many keyframes merged into one
   double cluster_max_distance = 1.2;
   double cluster_max_angle_deg = 25;
   int cluster_max_points = 1500;
-  int thumbnail_width = 80;         ///< 0: no thumbnails
+  int thumbnail_width = 80;  ///< 0: no thumbnails
 
   template <class V>
   void visit(V& v) {
@@ -38,7 +38,8 @@ struct TeachConfig {
     v("keyframe_angle_deg", keyframe_angle_deg), v("min_motion", min_motion);
     v("detect_loops", detect_loops), v("loop_exclude_recent", loop_exclude_recent);
     v("loop_min_score", loop_min_score), v("loop_candidates", loop_candidates);
-    v("loop_min_inliers", loop_min_inliers), v("cluster", cluster), v("cluster_similarity", cluster_similarity);
+    v("loop_min_inliers", loop_min_inliers), v("cluster", cluster),
+        v("cluster_similarity", cluster_similarity);
     v("cluster_max_span", cluster_max_span), v("cluster_max_distance", cluster_max_distance);
     v("cluster_max_angle_deg", cluster_max_angle_deg), v("cluster_max_points", cluster_max_points);
     v("thumbnail_width", thumbnail_width);
@@ -100,6 +101,7 @@ class Teacher {
 };
 
 /// Redundancy reduction (paper Sec. III-B.3) on a raw map with one BoW vector per keyframe.
-ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows, const TeachConfig& cfg);
+ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows,
+                                const TeachConfig& cfg);
 
 }  // namespace retrace
