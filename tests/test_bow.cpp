@@ -92,6 +92,45 @@ TEST(Bow, DatabaseQueryHonoursWindowsAndExclusions) {
   for (const auto& x : db.query(q, recent)) EXPECT_LT(x.entry, 10u);
 }
 
+namespace {
+struct Retrieval {
+  int queries = 0, top1 = 0, top3 = 0;
+};
+
+/// rtabmap-loops: images 41-84 queried against the images before them, excluding the 10 just
+/// before; a hit is a ground-truth revisit (samples_GT.bmp).
+Retrieval rtabmap_retrieval(const std::filesystem::path& dir, const Vocabulary& voc,
+                            const Frontend& fe) {
+  const cv::Mat gt = cv::imread((dir / "samples_GT.bmp").string(), cv::IMREAD_GRAYSCALE);
+  EXPECT_EQ(gt.rows, 84);
+  BowDatabase db(&voc);
+  for (int i = 1; i <= 84; ++i) {
+    const cv::Mat img =
+        cv::imread((dir / (std::to_string(i) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+    EXPECT_FALSE(img.empty());
+    db.add(voc.transform(fe.extract(img).descriptors));
+  }
+  Retrieval r;
+  for (int i = 41; i <= 84; ++i) {
+    QueryOptions q;
+    q.max_results = 3;
+    q.max_id = static_cast<EntryId>(i - 12);  // images 1 .. i-11 (entries 0 .. i-12)
+    bool any = false;
+    for (int j = 0; j <= i - 12; ++j) any |= gt.at<uint8_t>(i - 1, j) > 0;
+    if (!any) continue;
+    ++r.queries;
+    const auto res = db.query(db.vector(static_cast<EntryId>(i - 1)), q);
+    for (size_t k = 0; k < res.size(); ++k)
+      if (gt.at<uint8_t>(i - 1, static_cast<int>(res[k].entry)) > 0) {
+        r.top1 += k == 0;
+        ++r.top3;
+        break;
+      }
+  }
+  return r;
+}
+}  // namespace
+
 // Place recognition on real images: vocabulary trained on KITTI driving, tested on RTAB-Map's
 // hand-held loop sequence against its ground truth.
 TEST(Bow, RtabmapLoopRetrievalWithKittiVocabulary) {
@@ -107,47 +146,26 @@ TEST(Bow, RtabmapLoopRetrievalWithKittiVocabulary) {
   for (int i = 0; i < 51; ++i) train.push_back(fe.extract(kitti.left(i)).descriptors);
   VocabularyParams p;  // k = 10, L = 5
   const Vocabulary voc = Vocabulary::train(train, p);
-  const cv::Mat gt = cv::imread((data_dir / "samples_GT.bmp").string(), cv::IMREAD_GRAYSCALE);
-  ASSERT_EQ(gt.rows, 84);
-  BowDatabase db(&voc);
-  for (int i = 1; i <= 84; ++i) {
-    const cv::Mat img =
-        cv::imread((data_dir / (std::to_string(i) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(img.empty());
-    db.add(voc.transform(fe.extract(img).descriptors));
-  }
-  int queries = 0, top1 = 0, top3 = 0;
-  for (int i = 41; i <= 84; ++i) {
-    QueryOptions q;
-    q.max_results = 3;
-    q.max_id = static_cast<EntryId>(i - 12);  // images 1 .. i-11 (entries 0 .. i-12)
-    bool any = false;
-    for (int j = 0; j <= i - 12; ++j) any |= gt.at<uint8_t>(i - 1, j) > 0;
-    if (!any) continue;
-    ++queries;
-    const auto r = db.query(db.vector(static_cast<EntryId>(i - 1)), q);
-    if (std::getenv("RETRACE_TEST_VERBOSE")) {
-      std::printf("query %d:", i);
-      for (const auto& x : r)
-        std::printf(" %u(%.3f,%s)", x.entry + 1, x.score,
-                    gt.at<uint8_t>(i - 1, static_cast<int>(x.entry)) ? "T" : "f");
-      std::printf("  truth:");
-      for (int j = 0; j <= i - 12; ++j)
-        if (gt.at<uint8_t>(i - 1, j)) std::printf(" %d", j + 1);
-      std::printf("\n");
-    }
-    for (size_t k = 0; k < r.size(); ++k)
-      if (gt.at<uint8_t>(i - 1, static_cast<int>(r[k].entry)) > 0) {
-        top1 += k == 0;
-        ++top3;
-        break;
-      }
-  }
-  ASSERT_GT(queries, 30);
+  const Retrieval r = rtabmap_retrieval(data_dir, voc, fe);
+  ASSERT_GT(r.queries, 30);
   std::printf(
-      "rtabmap-loops with a KITTI vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %% of %d "
-      "queries\n",
-      voc.size(), 100.0 * top1 / queries, 100.0 * top3 / queries, queries);
-  EXPECT_GE(static_cast<double>(top1) / queries, 0.93);
-  EXPECT_GE(static_cast<double>(top3) / queries, 0.95);
+      "rtabmap-loops, KITTI vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %% of %d queries\n",
+      voc.size(), 100.0 * r.top1 / r.queries, 100.0 * r.top3 / r.queries, r.queries);
+  EXPECT_GE(static_cast<double>(r.top1) / r.queries, 0.93);
+  EXPECT_GE(static_cast<double>(r.top3) / r.queries, 0.95);
+}
+
+// The shipped vocabulary is trained on simulated images only; it must still retrieve real places.
+TEST(Bow, RtabmapLoopRetrievalWithTheShippedSimulatedVocabulary) {
+  RETRACE_REQUIRE_DATA("rtabmap-loops");
+  const Vocabulary voc =
+      Vocabulary::load(std::string(RETRACE_SOURCE_DIR) + "/data/vocab/default.rvoc");
+  FrontendConfig fc;
+  fc.pyramid_levels = 8;
+  const Retrieval r = rtabmap_retrieval(data_dir, voc, Frontend(fc));
+  ASSERT_GT(r.queries, 30);
+  std::printf(
+      "rtabmap-loops, shipped simulated vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %%\n",
+      voc.size(), 100.0 * r.top1 / r.queries, 100.0 * r.top3 / r.queries);
+  EXPECT_GE(static_cast<double>(r.top1) / r.queries, 0.85);
 }
