@@ -14,3 +14,8 @@ target_compile_definitions(retrace_tests PRIVATE
   RETRACE_SHARED_DATA="${RETRACE_SHARED_DATA}"
   RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless")
+
+if(RETRACE_BUILD_SIM)
+  add_test(NAME cli.smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_smoke.sh $<TARGET_FILE:retrace>)
+  set_tests_properties(cli.smoke PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 300)
+endif()

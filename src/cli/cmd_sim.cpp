@@ -19,6 +19,7 @@ struct RecordArgs {
   uint64_t seed = 1;
   int width = 0, height = 0;
   bool no_right = false;
+  bool depth = false;
 };
 
 std::string scenario_help() {
@@ -37,8 +38,9 @@ int run_record(const RecordArgs& a) {
              scenario.route_length());
   log().info("simulator config:\n{}", to_yaml_string(cfg));
   ProgressBar bar("record " + scenario.name);
-  const auto s = sim::record_teach_run(scenario, cfg, a.seed, a.out, !a.no_right,
-                                       [&](double f, const std::string& st) { bar.update(f, st); });
+  const auto s = sim::record_teach_run(
+      scenario, cfg, a.seed, a.out, !a.no_right,
+      [&](double f, const std::string& st) { bar.update(f, st); }, a.depth);
   bar.finish();
   std::printf(
       "recorded %s into %s\n  frames %d, distance %.2f m, duration %.1f s, odometry drift %.2f %%, "
@@ -76,7 +78,7 @@ int run_loop(const LoopArgs& a) {
   if (a.height > 0) cfg.sim.height = a.height;
   log().info("scenario {}: {} ({:.1f} m route), method {}, seed {}", scenario.name,
              scenario.description, scenario.route_length(), a.method, a.seed);
-  log().debug("config:\n{}", to_yaml_string(cfg));
+  log().info("config:\n{}", to_yaml_string(cfg));
   sim::ClosedLoopOptions opt;
   opt.method = a.method;
   opt.seed = a.seed;
@@ -140,6 +142,8 @@ void register_sim(CLI::App& app) {
   rec->add_option("--width", args->width, "Image width (default 640)");
   rec->add_option("--height", args->height, "Image height (default 480)");
   rec->add_flag("--no-right", args->no_right, "Do not render or store the right camera");
+  rec->add_flag("--depth", args->depth,
+                "Also store the left camera's depth (depth/NNNNNN.png, 16-bit mm)");
   commands().push_back({rec, [args] { return run_record(*args); }});
 }
 

@@ -20,8 +20,9 @@ struct TeachArgs {
 
 int run_teach(const TeachArgs& a) {
   const RunDir run(a.run_dir);
-  if (!run.has_right())
-    throw InputError("teach: run directory " + a.run_dir + " has no right images (stereo needed)");
+  if (!run.has_right() && !run.has_depth())
+    throw InputError("teach: run directory " + a.run_dir +
+                     " has neither right images nor depth (3D points needed)");
   const auto vocab_path = a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   TeachConfig cfg = load_config_file<TeachConfig>(a.config);
@@ -41,7 +42,10 @@ int run_teach(const TeachArgs& a) {
     if (last || teacher.wants_keyframe(f.odom)) {
       try {
         f.left = run.left(static_cast<int>(i));
-        f.right = run.right(static_cast<int>(i));
+        if (run.has_right())
+          f.right = run.right(static_cast<int>(i));
+        else
+          f.depth = run.depth(static_cast<int>(i));
       } catch (const InputError& e) {
         log().warn("{}", e.what());  // the teacher counts and skips the frame
       }
@@ -59,6 +63,10 @@ int run_teach(const TeachArgs& a) {
   map.save(a.out);
   const auto s = map.stats();
   const auto& ts = teacher.stats();
+  const auto& cr = teacher.cluster_report();
+  if (cr.keyframes_before > 0)
+    std::printf("clustering: %zu -> %zu keyframes, %zu -> %zu points\n", cr.keyframes_before,
+                cr.keyframes_after, cr.points_before, cr.points_after);
   std::printf(
       "map %s: %zu keyframes (%d raw), %zu points, %zu loop edges, %.1f m route, %.1f s\n"
       "  frames %d, skipped %d; clustering kept %.0f %% of the keyframes\n",

@@ -28,7 +28,7 @@ void draw_world(TopDownCanvas& c, const Scenario& s, bool repeat_phase) {
 
 RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
                                const std::filesystem::path& out, bool with_right,
-                               const Progress& progress) {
+                               const Progress& progress, bool with_depth) {
   const auto t0 = std::chrono::steady_clock::now();
   Simulator sim(scenario, Phase::Teach, cfg, seed);
   RunDirWriter writer(out, sim.calibration(), with_right);
@@ -43,13 +43,13 @@ RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, u
     const Pose2 gt = sim.ground_truth();
     auto [v, w] = op.command(gt);
     if (op.done()) break;
-    const StereoImages img = sim.render(with_right);
+    const StereoImages img = sim.render(with_right, with_depth);
     FrameRecord rec;
     rec.index = index++;
     rec.time_s = sim.time();
     rec.odom = sim.odometry();
     rec.ground_truth = gt;
-    writer.add(rec, img.left, img.right, sim.laser());
+    writer.add(rec, img.left, img.right, sim.laser(), img.depth);
     gt_path.emplace_back(gt.x, gt.y);
     odom_path.push_back((T_w_o * rec.odom.to_se3()).translation().head<2>());
     sim.set_command(v, w);

@@ -26,7 +26,7 @@ using Progress = std::function<void(double fraction, const std::string& status)>
 /// Records the teach drive of `scenario` into `out` (run directory + summary.json + plot.png).
 RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
                                const std::filesystem::path& out, bool with_right = true,
-                               const Progress& progress = {});
+                               const Progress& progress = {}, bool with_depth = false);
 
 /// Draws the scenario's walls, furniture and (repeat-phase) obstacles onto a canvas.
 void draw_world(retrace::TopDownCanvas& canvas, const Scenario& s, bool repeat_phase);

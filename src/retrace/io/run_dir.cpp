@@ -106,11 +106,17 @@ RunDirWriter::~RunDirWriter() {
 }
 
 void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right,
-                       const LaserScan& scan) {
+                       const LaserScan& scan, const cv::Mat& depth) {
   const std::string name = image_name(rec.index);
   if (!cv::imwrite((dir_ / "left" / name).string(), left))
     throw InputError("cannot write image into " + dir_.string());
   if (with_right_ && !right.empty()) cv::imwrite((dir_ / "right" / name).string(), right);
+  if (!depth.empty()) {
+    fs::create_directories(dir_ / "depth");
+    cv::Mat mm;
+    depth.convertTo(mm, CV_16U, 1000.0);  // saturates beyond 65 m
+    cv::imwrite((dir_ / "depth" / name).string(), mm);
+  }
   auto& f = files_->frames;
   f << rec.index << ',' << rec.time_s << ',' << rec.odom.x << ',' << rec.odom.y << ','
     << rec.odom.yaw;
@@ -179,6 +185,7 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
   }
   if (frames_.empty()) throw InputError("run directory " + dir.string() + " has no frames");
   has_right_ = fs::exists(dir / "right" / image_name(frames_.front().index));
+  has_depth_ = fs::exists(dir / "depth" / image_name(frames_.front().index));
   std::ifstream lin(dir / "laser.csv");
   if (lin) {
     std::getline(lin, line);
@@ -206,6 +213,15 @@ static cv::Mat load_grey(const fs::path& p) {
 cv::Mat RunDir::left(int i) const {
   return load_grey(dir_ / "left" / image_name(frames_.at(i).index));
 }
+cv::Mat RunDir::depth(int i) const {
+  const fs::path p = dir_ / "depth" / image_name(frames_.at(i).index);
+  cv::Mat d = cv::imread(p.string(), cv::IMREAD_ANYDEPTH);
+  if (d.empty() || d.type() != CV_16U) throw InputError("cannot read depth image " + p.string());
+  cv::Mat m;
+  d.convertTo(m, CV_32F, 1e-3);
+  return m;
+}
+
 cv::Mat RunDir::right(int i) const {
   return load_grey(dir_ / "right" / image_name(frames_.at(i).index));
 }

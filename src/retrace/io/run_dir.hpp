@@ -49,8 +49,9 @@ class RunDirWriter {
  public:
   RunDirWriter(const std::filesystem::path& dir, const Calibration& calib, bool with_right);
   ~RunDirWriter();
-  void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right,
-           const LaserScan& scan);
+  /// `depth`: metres (CV_32F) or empty.
+  void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right, const LaserScan& scan,
+           const cv::Mat& depth = {});
   void close();
   int frames() const { return frames_; }
 
@@ -70,6 +71,8 @@ class RunDir {
   const std::vector<FrameRecord>& frames() const { return frames_; }
   bool has_right() const { return has_right_; }
   bool has_laser() const { return !scans_.empty(); }
+  bool has_depth() const { return has_depth_; }
+  cv::Mat depth(int i) const;  ///< metres (CV_32F); throws InputError when unreadable
   cv::Mat left(int i) const;   ///< 8-bit grey; throws InputError when unreadable
   cv::Mat right(int i) const;  ///< 8-bit grey; throws InputError when unreadable
   const LaserScan& laser(int i) const { return scans_.at(i); }
@@ -81,6 +84,7 @@ class RunDir {
   std::vector<FrameRecord> frames_;
   std::vector<LaserScan> scans_;
   bool has_right_ = false;
+  bool has_depth_ = false;
 };
 
 void save_calibration(const std::filesystem::path& file, const Calibration& c);

@@ -25,7 +25,7 @@ struct PlannerConfig {
   double near_goal_distance = 0.5;                ///< Algorithm 1's near-goal branch
   double max_v = 0.35, max_w = 0.9;
   double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
-  double arrival_tolerance = 0.015;                  ///< final goal: arrived when closer than this
+  double arrival_tolerance = 0.015;                 ///< final goal: arrived when closer than this
   double clearance_weight = 0.15;     ///< clearance critic (ours, beside the paper's goal critic)
   double clearance_saturation = 0.8;  ///< metres of clearance beyond which it scores no better
 

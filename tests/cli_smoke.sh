@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# End-to-end check of the command line as a user runs it: help, bad arguments, record -> teach ->
+# map info/plot on a small world. Usage: cli_smoke.sh PATH_TO_RETRACE
+set -u
+bin="$1"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$bin" --help | grep -q "teach" || fail "--help does not list teach"
+"$bin" no-such-command >/dev/null 2>&1; [ $? -eq 2 ] || fail "unknown subcommand must exit 2"
+"$bin" map info --bogus-flag x >/dev/null 2>&1; [ $? -eq 2 ] || fail "unknown option must exit 2"
+"$bin" map info "$work/missing.rmap" >/dev/null 2>&1; [ $? -ne 0 ] || fail "missing map must fail"
+echo "garbage" > "$work/bad.rmap"
+out=$("$bin" map info "$work/bad.rmap" 2>&1); [ $? -eq 1 ] || fail "corrupt map must exit 1"
+echo "$out" | grep -qi "map" || fail "corrupt map error must say what is wrong: $out"
+
+"$bin" -q sim record hallway --out "$work/run" --width 320 --height 240 || fail "record"
+for f in calibration.json frames.csv laser.csv summary.json plot.png left/000000.png right/000000.png; do
+  [ -s "$work/run/$f" ] || fail "record did not write $f"
+done
+grep -q '"collisions": 0' "$work/run/summary.json" || fail "collisions in the hallway"
+"$bin" -q teach "$work/run" --out "$work/map.rmap" || fail "teach"
+"$bin" map info "$work/map.rmap" | grep -q "keyframes" || fail "map info"
+"$bin" map plot "$work/map.rmap" --out "$work/map.png" && [ -s "$work/map.png" ] || fail "map plot"
+echo "cli smoke: all checks passed"
