@@ -1,5 +1,6 @@
 #include "sim/simulator.hpp"
 
+#include "retrace/common/log.hpp"
 #include "sim/renderer.hpp"
 
 #include <mujoco/mujoco.h>
@@ -136,6 +137,11 @@ void Simulator::update_contacts() {
     if (r1 == r2) continue;
     const int other = r1 ? c.geom2 : c.geom1;
     if (other == floor_geom_) continue;
+    if (!in_contact_ && !touching) {
+      const char* a = mj_id2name(model_, mjOBJ_GEOM, r1 ? c.geom1 : c.geom2);
+      const char* b = mj_id2name(model_, mjOBJ_GEOM, other);
+      log().debug("sim t={:.2f}s: contact {} - {}", data_->time, a ? a : "?", b ? b : "?");
+    }
     touching = true;
   }
   if (touching && !in_contact_) ++collisions_;

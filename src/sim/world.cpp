@@ -87,7 +87,7 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   const std::string floor = b.material(s.floor_style, s.seed, true, texture_extent(s.floor_style));
   b.body_ += fmt::format(
       "    <geom name=\"floor\" type=\"plane\" pos=\"{:.3f} {:.3f} 0\" size=\"{:.3f} {:.3f} 0.1\" "
-      "material=\"{}\" friction=\"0.01 0.001 0.0001\"/>\n",
+      "material=\"{}\" friction=\"0.01 0.001 0.0001\" contype=\"2\" conaffinity=\"2\"/>\n",
       (minx + maxx) / 2, (miny + maxy) / 2, (maxx - minx) / 2 + 2, (maxy - miny) / 2 + 2, floor);
   const std::string ceil = b.material("ceiling", s.seed, true, texture_extent("ceiling"));
   b.body_ += fmt::format(
@@ -178,17 +178,17 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
       <freejoint name="robot_root"/>
       <geom name="chassis" type="box" pos="0 0 {cz:.3f}" size="{hl:.3f} {hw:.3f} {hh:.3f}" mass="18" material="{mat}"/>
       <geom name="mast" type="box" pos="{camx:.3f} 0 {mz:.3f}" size="0.03 0.1 {mh:.3f}" mass="1" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1"/>
-      <geom name="caster_front" type="sphere" pos="{cfx:.3f} 0 0.04" size="0.04" mass="0.3" friction="0.01 0.001 0.0001" condim="1"/>
-      <geom name="caster_back" type="sphere" pos="{cbx:.3f} 0 0.04" size="0.04" mass="0.3" friction="0.01 0.001 0.0001" condim="1"/>
+      <geom name="caster_front" type="sphere" pos="{cfx:.3f} 0 0.04" size="0.04" mass="0.3" friction="0.01 0.001 0.0001" condim="1" contype="2" conaffinity="2"/>
+      <geom name="caster_back" type="sphere" pos="{cbx:.3f} 0 0.04" size="0.04" mass="0.3" friction="0.01 0.001 0.0001" condim="1" contype="2" conaffinity="2"/>
       <body name="wheel_left" pos="0 {hb:.3f} {r:.3f}">
         <joint name="wheel_left" type="hinge" axis="0 1 0" damping="0.01" armature="0.02"/>
-        <geom name="wheel_left" type="sphere" size="{r:.3f}" mass="1" friction="1.2 0.01 0.0001" condim="3" rgba="0 0 0 0"/>
-        <geom name="wheel_left_tyre" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="0.01" contype="0" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
+        <geom name="wheel_left" type="sphere" size="{r:.3f}" mass="1" friction="1.2 0.01 0.0001" condim="3" contype="2" conaffinity="2" rgba="0 0 0 0"/>
+        <geom name="wheel_left_tyre" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="0.01" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="wheel_right" pos="0 {nhb:.3f} {r:.3f}">
         <joint name="wheel_right" type="hinge" axis="0 1 0" damping="0.01" armature="0.02"/>
-        <geom name="wheel_right" type="sphere" size="{r:.3f}" mass="1" friction="1.2 0.01 0.0001" condim="3" rgba="0 0 0 0"/>
-        <geom name="wheel_right_tyre" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="0.01" contype="0" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
+        <geom name="wheel_right" type="sphere" size="{r:.3f}" mass="1" friction="1.2 0.01 0.0001" condim="3" contype="2" conaffinity="2" rgba="0 0 0 0"/>
+        <geom name="wheel_right_tyre" type="cylinder" size="{r:.3f} {ww:.3f}" euler="1.5707963 0 0" mass="0.01" rgba="0.1 0.1 0.1 1"/>
       </body>
       <camera name="cam_left" pos="{camx:.3f} {hbl:.3f} {camz:.3f}" xyaxes="0 -1 0 0 0 1" fovy="{fovy:.3f}"/>
       <camera name="cam_right" pos="{camx:.3f} {nhbl:.3f} {camz:.3f}" xyaxes="0 -1 0 0 0 1" fovy="{fovy:.3f}"/>
@@ -211,7 +211,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   <compiler angle="radian"/>
   <option timestep="0.005" integrator="implicit" noslip_iterations="4"/>
   <!-- Wheels touch the floor through a sphere: one contact point, so the effective track is the
-       nominal wheel separation, as on a real robot with narrow tyres. -->
+       nominal wheel separation, as on a real robot with narrow tyres. Collision bit 2 is the floor
+       with wheel spheres and casters; bit 1 is the world with chassis and tyres. -->
   <visual>
     <global offwidth="{w}" offheight="{h}"/>
     <quality shadowsize="0" offsamples="0"/>

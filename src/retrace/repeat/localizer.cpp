@@ -59,7 +59,10 @@ std::optional<Localization> Localizer::localize(
   for (const auto& c : cands) {
     const Entry& e = entries_[c.entry];
     std::optional<SE3> pred;
-    if (prediction) pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
+    // Lost for a while: the prediction itself may be what is wrong (a bad match, a long detour),
+    // so search without it: wide windows, no plausibility test against it.
+    if (prediction && !global)
+      pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
     if (auto loc = try_candidate(frame, bow, e, pred, c.score)) {
@@ -104,6 +107,8 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   }
   const PnpResult r = solve_pnp(P, U, K, cfg_.pnp, T_c_ref_init);
   if (!r.ok) return std::nullopt;
+  // Without a prediction nothing vouches for the match but its own support: ask for more.
+  if (!T_ref_c_pred && r.inliers < cfg_.unpredicted_min_inliers) return std::nullopt;
   const SE3 T_ref_c = r.T_c_p.inverse();
   // Plausibility: a match far from where odometry puts us is more likely aliasing than truth.
   if (T_ref_c_pred) {

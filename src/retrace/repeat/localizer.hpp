@@ -15,6 +15,7 @@ namespace retrace {
 struct LocalizerConfig {
   MatchConfig match{30, 64, 0.85, 32, 3};  ///< gamma = 30 px around the predicted pixel
   double unpredicted_radius_px = 120;      ///< window when no prediction exists (lost, start)
+  int unpredicted_min_inliers = 25;        ///< inliers a match without prediction needs
   PnpConfig pnp;
   int candidates = 3;  ///< keyframes tried per frame, best BoW score first
   int window_back = 2, window_ahead = 6;
