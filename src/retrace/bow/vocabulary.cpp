@@ -171,8 +171,9 @@ void Vocabulary::finalize_words() {
     }
 }
 
-WordId Vocabulary::word(const Descriptor& d) const {
+uint32_t Vocabulary::descend(const Descriptor& d, int direct_level, uint32_t* at_level) const {
   uint32_t n = 0;
+  if (at_level) *at_level = 0;
   while (nodes_[n].child_count > 0) {
     const Node& node = nodes_[n];
     uint32_t best = node.first_child;
@@ -182,8 +183,13 @@ WordId Vocabulary::word(const Descriptor& d) const {
       if (h < bd) bd = h, best = c;
     }
     n = best;
+    if (at_level && nodes_[n].level <= direct_level) *at_level = n;
   }
-  return static_cast<WordId>(nodes_[n].word);
+  return n;
+}
+
+WordId Vocabulary::word(const Descriptor& d) const {
+  return static_cast<WordId>(nodes_[descend(d, 0, nullptr)].word);
 }
 
 BowVector Vocabulary::transform(const std::vector<Descriptor>& descriptors, FeatureVector* fv,
@@ -193,18 +199,8 @@ BowVector Vocabulary::transform(const std::vector<Descriptor>& descriptors, Feat
   std::vector<std::pair<WordId, float>> raw;
   raw.reserve(descriptors.size());
   for (size_t i = 0; i < descriptors.size(); ++i) {
-    uint32_t n = 0, at_level = 0;
-    while (nodes_[n].child_count > 0) {
-      const Node& node = nodes_[n];
-      uint32_t best = node.first_child;
-      int bd = 257;
-      for (uint32_t c = node.first_child; c < node.first_child + node.child_count; ++c) {
-        const int h = hamming(descriptors[i], nodes_[c].descriptor);
-        if (h < bd) bd = h, best = c;
-      }
-      n = best;
-      if (nodes_[n].level <= direct_level) at_level = n;
-    }
+    uint32_t at_level = 0;
+    const uint32_t n = descend(descriptors[i], direct_level, &at_level);
     if (fv) (*fv)[at_level].push_back(static_cast<uint32_t>(i));
     if (nodes_[n].weight > 0)
       raw.emplace_back(static_cast<WordId>(nodes_[n].word), nodes_[n].weight);

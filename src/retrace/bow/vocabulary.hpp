@@ -68,6 +68,8 @@ class Vocabulary {
     float weight = 0;  ///< IDF, leaves only
     int32_t word = -1;
   };
+  /// Leaf node of `d`; `at_level` (when given) gets its ancestor at `direct_level`.
+  uint32_t descend(const Descriptor& d, int direct_level, uint32_t* at_level) const;
   void cluster(std::vector<const Descriptor*>& items, uint32_t node, int level,
                uint64_t& rng_state);
   void finalize_words();

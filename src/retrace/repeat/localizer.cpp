@@ -65,7 +65,7 @@ std::optional<Localization> Localizer::localize(
       pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
-    if (auto loc = try_candidate(frame, bow, e, pred, c.score)) {
+    if (auto loc = try_candidate(frame, e, pred, c.score)) {
       failures_ = 0;
       return loc;
     }
@@ -74,8 +74,7 @@ std::optional<Localization> Localizer::localize(
   return std::nullopt;
 }
 
-std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const BowVector&,
-                                                     const Entry& e,
+std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const Entry& e,
                                                      const std::optional<SE3>& T_ref_c_pred,
                                                      double score) {
   const Keyframe& kf = map_.at(e.keyframe);

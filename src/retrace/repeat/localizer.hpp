@@ -61,9 +61,8 @@ class Localizer {
     KeyframeId keyframe;
     int expanded = -1;  ///< index into the keyframe's expanded frames, -1 = the keyframe itself
   };
-  std::optional<Localization> try_candidate(const FrameFeatures& frame, const BowVector& bow,
-                                            const Entry& e, const std::optional<SE3>& T_k_c_pred,
-                                            double score);
+  std::optional<Localization> try_candidate(const FrameFeatures& frame, const Entry& e,
+                                            const std::optional<SE3>& T_k_c_pred, double score);
 
   const Map& map_;
   const Vocabulary& voc_;

@@ -57,7 +57,7 @@ RepeatOutput Repeater::limit(RepeatOutput out, double dt) {
   return out;
 }
 
-void Repeater::attach_pending(const SE3& T_o_c_now, const Localization& now) {
+void Repeater::attach_pending(const Localization& now) {
   if (pending_.empty() || !prev_match_) {
     pending_.clear();
     return;
@@ -85,7 +85,6 @@ void Repeater::attach_pending(const SE3& T_o_c_now, const Localization& now) {
     localizer_.add_expanded(kf.id, kf.expanded.size() - 1);
     ++stats_.expanded_frames;
   }
-  (void)T_o_c_now;
   pending_.clear();
 }
 
@@ -117,6 +116,14 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   last_time_ = in.time_s;
   ++stats_.frames;
   RepeatOutput out;
+  // The one way the repeat ends without arriving: a stop with the reason.
+  auto give_up = [&](const char* why) {
+    failed_ = true;
+    out.status = RepeatStatus::Failed;
+    out.message = why;
+    out.v = out.w = 0;
+    return finish(out, t0);
+  };
   if (arrived_ || failed_) {
     out.status = arrived_ ? RepeatStatus::Arrived : RepeatStatus::Failed;
     return out;
@@ -153,7 +160,7 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
           out.localization->T_k_c.translation().x(), out.localization->T_k_c.translation().y(),
           out.localization->T_k_c.translation().z());
       goals_.rebuild(map_, T_o_r, out.localization->keyframe, out.localization->T_k_c);
-      if (cfg_.expand_map) attach_pending(T_o_c, *out.localization);
+      if (cfg_.expand_map) attach_pending(*out.localization);
       prev_match_ = out.localization;
       T_o_c_prev_match_ = T_o_c;
       last_match_ = std::make_pair(out.localization->keyframe, out.localization->T_k_c);
@@ -209,12 +216,8 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   if (goals.empty()) {
     // Never localised yet, or lost every goal: look around for a match, bounded in time.
     if (no_goals_since_ < 0) no_goals_since_ = in.time_s;
-    if (in.time_s - no_goals_since_ > cfg_.lost_timeout_s) {
-      failed_ = true;
-      out.status = RepeatStatus::Failed;
-      out.message = "no goal for too long: gave up";
-      return out;
-    }
+    if (in.time_s - no_goals_since_ > cfg_.lost_timeout_s)
+      return give_up("no goal for too long: gave up");
     out.status = RepeatStatus::Recovering;
     out.message = "no goals: turning to find a match";
     out.w = cfg_.recovery_turn_rate;
@@ -222,38 +225,28 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   }
   no_goals_since_ = -1;
   const bool near_goal_blocked = plan.branch == PlanBranch::NearGoal && plan.v == 0 && plan.w == 0;
+  const bool blocked = near_goal_blocked || plan.branch == PlanBranch::Blocked;
+  if (!blocked) blocked_since_ = -1;
+  const bool blocked_onset = blocked && blocked_since_ < 0;
+  if (blocked_onset) blocked_since_ = in.time_s;
+  const bool blocked_too_long = blocked && in.time_s - blocked_since_ > cfg_.recovery_timeout_s;
   if (near_goal_blocked) {
-    if (blocked_since_ < 0) blocked_since_ = in.time_s;
-    if (in.time_s - blocked_since_ > cfg_.recovery_timeout_s) {
-      failed_ = true;
-      out.status = RepeatStatus::Failed;
-      out.message = "the way to the goal stayed blocked: gave up";
-      return finish(out, t0);
-    }
+    if (blocked_too_long) return give_up("the way to the goal stayed blocked: gave up");
     out.status = RepeatStatus::Recovering;
     out.message = "way to the near goal blocked: waiting";
   } else if (plan.branch == PlanBranch::Blocked) {
-    if (blocked_since_ < 0) {
-      blocked_since_ = in.time_s;
+    if (blocked_onset) {
       // Latch the turning direction (towards the goal's side) so the recovery does not dither.
       recovery_dir_ = goals.front().y() >= 0 ? 1.0 : -1.0;
       log().debug("repeat: blocked; clearance {:.2f} m; candidates:\n{}",
                   planner_.grid().clearance(Vec2::Zero()), planner_.dump());
     }
-    if (in.time_s - blocked_since_ > cfg_.recovery_timeout_s) {
-      failed_ = true;
-      out.status = RepeatStatus::Failed;
-      out.message = "no feasible candidate within the recovery time: gave up";
-      return finish(out, t0);
-    }
+    if (blocked_too_long) return give_up("no feasible candidate within the recovery time: gave up");
     // Recovery: stop, then rotate in place towards the goal side looking for a free direction;
     // when even rotating would touch something, back off slowly the way we came.
     out.status = RepeatStatus::Recovering;
     out.v = 0;
-    if (planner_.can_rotate()) {
-      out.message = "blocked: rotating in place";
-      out.w = recovery_dir_ * cfg_.recovery_turn_rate;
-    } else if (in.time_s - blocked_since_ < 2.0) {
+    if (!planner_.can_rotate() && in.time_s - blocked_since_ < 2.0) {
       // No rear sensing: back off briefly only, along the way we came.
       out.message = "blocked and too close to rotate: backing off";
       out.v = -0.05;
@@ -262,7 +255,6 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
       out.w = recovery_dir_ * cfg_.recovery_turn_rate;
     }
   } else {
-    blocked_since_ = -1;
     out.v = plan.v;
     out.w = plan.w;
   }

@@ -76,7 +76,7 @@ class Repeater {
     SE3 T_o_c;
     FeatureSet features;
   };
-  void attach_pending(const SE3& T_o_c_now, const Localization& now);
+  void attach_pending(const Localization& now);
   RepeatOutput limit(RepeatOutput out, double dt);
 
   Map& map_;

@@ -99,7 +99,7 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
     with3d.descriptors.push_back(kf.features.descriptors[i]);
   }
   BowVector bow = voc_.transform(kf.features.descriptors);
-  if (cfg_.detect_loops) detect_loop(kf, with3d);
+  if (cfg_.detect_loops) detect_loop(kf, bow, with3d);
   db_.add(bow);
   bows_.push_back(std::move(bow));
   map_.add(std::move(kf));
@@ -109,12 +109,12 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
   return true;
 }
 
-void Teacher::detect_loop(Keyframe& kf, const FrameFeatures& feats) {
+void Teacher::detect_loop(Keyframe& kf, const BowVector& bow, const FrameFeatures& feats) {
   QueryOptions q;
   q.max_results = static_cast<size_t>(cfg_.loop_candidates);
   q.exclude_recent = static_cast<size_t>(std::max(0, cfg_.loop_exclude_recent - 1));
   if (db_.size() <= q.exclude_recent) return;
-  const auto results = db_.query(voc_.transform(kf.features.descriptors), q);
+  const auto results = db_.query(bow, q);
   for (const auto& r : results) {
     if (r.score < cfg_.loop_min_score) break;
     const Keyframe& cand = map_.keyframes()[r.entry];

@@ -84,7 +84,7 @@ class Teacher {
 
  private:
   bool add(const TeachFrame& frame, bool force);
-  void detect_loop(Keyframe& kf, const FrameFeatures& feats);
+  void detect_loop(Keyframe& kf, const BowVector& bow, const FrameFeatures& feats);
 
   const Vocabulary& voc_;
   StereoCamera camera_;
