@@ -8,6 +8,7 @@
 //   (metres; 0 = no return) summary.json      what the recorder measured
 #include "retrace/geometry/camera.hpp"
 #include "retrace/geometry/se3.hpp"
+#include "retrace/sensors/laser.hpp"
 
 #include <opencv2/core.hpp>
 
@@ -18,23 +19,10 @@
 
 namespace retrace {
 
-struct LaserGeometry {
-  double angle_min = -M_PI / 2;         ///< radians, first beam, counter-clockwise positive
-  double angle_increment = M_PI / 360;  ///< radians between beams
-  int count = 361;
-  double range_min = 0.1, range_max = 10.0;
-  Pose2 T_robot_laser{0.22, 0, 0};  ///< laser pose in the robot base frame (planar)
-};
-
 struct Calibration {
   StereoCamera stereo;
   SE3 T_robot_camera = SE3::Identity();  ///< left camera in the robot base frame
   LaserGeometry laser;
-};
-
-struct LaserScan {
-  double time_s = 0;
-  std::vector<float> ranges;  ///< metres; 0 or non-finite = no return
 };
 
 struct FrameRecord {

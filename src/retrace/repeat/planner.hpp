@@ -5,7 +5,7 @@
 // goal-angle critic. Every candidate's scores can be dumped for debugging.
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
-#include "retrace/io/run_dir.hpp"
+#include "retrace/sensors/laser.hpp"
 
 #include <string>
 #include <vector>

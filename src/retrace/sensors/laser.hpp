@@ -1,0 +1,24 @@
+#pragma once
+// The 2D laser: its geometry on the robot and one scan. Shared by the planner, the repeater, the
+// run-directory format, the simulator and middleware nodes.
+#include "retrace/geometry/se3.hpp"
+
+#include <cmath>
+#include <vector>
+
+namespace retrace {
+
+struct LaserGeometry {
+  double angle_min = -M_PI / 2;         ///< radians, first beam, counter-clockwise positive
+  double angle_increment = M_PI / 360;  ///< radians between beams
+  int count = 361;
+  double range_min = 0.1, range_max = 10.0;
+  Pose2 T_robot_laser{0.22, 0, 0};  ///< laser pose in the robot base frame (planar)
+};
+
+struct LaserScan {
+  double time_s = 0;
+  std::vector<float> ranges;  ///< metres; 0 or non-finite = no return
+};
+
+}  // namespace retrace
