@@ -83,13 +83,13 @@ TEST(GoalList, ErasesReachedGoalsAndGoalsLeftBehindOutOfScope) {
   }
   GoalList g;
   g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());  // goals at x = 1, 2, 3
-  g.update({0.8, 0, 0});                                            // 0.2 m from g0: reached
+  g.prune({0.8, 0, 0});                                            // 0.2 m from g0: reached
   ASSERT_EQ(g.goals().size(), 2u);
   EXPECT_NEAR(g.goals()[0].position_o.x(), 2.0, 1e-9);
-  g.update({2.2, 0.6, 0});  // g0 = (2, 0) is behind, beyond +-60 deg: erased
+  g.prune({2.2, 0.6, 0});  // g0 = (2, 0) is behind, beyond +-60 deg: erased
   ASSERT_EQ(g.goals().size(), 1u);
   EXPECT_TRUE(g.only_final_left());
-  g.update({3.5, 0.6, 0});  // the final goal is only left by arrival
+  g.prune({3.5, 0.6, 0});  // the final goal is only left by arrival
   EXPECT_EQ(g.goals().size(), 1u);
 }
 

@@ -152,6 +152,63 @@ repeat:
   start_offset: [0.0, 0.1, 3]
 )";
 
+// Detours: the first corridor (y in [-1.5, 1.5], route along y = 0) with new boxes on the route.
+const char* kOfficeDetour = R"(
+extends: office
+name: office-detour
+description: Office with a wide box across the first corridor, leaving about 1 m on one side.
+repeat:
+  obstacles:
+    - {name: wide_box, center: [4.9, -0.47], size: [1.0, 1.94, 0.9], style: crate}
+)";
+
+const char* kOfficeSlalom = R"(
+extends: office
+name: office-slalom
+description: Office with two wide boxes on alternate sides of the first corridor.
+repeat:
+  obstacles:
+    - {name: box_left, center: [5.0, -0.57], size: [0.8, 1.74, 0.9], style: crate}
+    - {name: box_right, center: [8.5, 0.57], size: [0.8, 1.74, 0.9], style: crate}
+)";
+
+const char* kOfficeBlocked = R"(
+extends: office
+name: office-blocked
+description: Office with the first corridor blocked wall to wall; the repeat must stop, blocked.
+repeat:
+  obstacles:
+    - {name: barrier, center: [4.2, 0], size: [0.4, 2.94, 1.0], style: crate}
+  expect: blocked
+)";
+
+// People: a narrow corridor (1.9 m) where one person keeps crossing from wall to wall, standing
+// a moment at each side, and another walks along it towards the robot and back.
+const char* kCorridorPeople = R"(
+name: corridor-people
+description: Narrow corridor (1.9 m) with a person pacing across it and one walking along it.
+seed: 29
+corridor:
+  start: [0, 0, 0]
+  width: 1.9
+  style: office
+  segments:
+    - {straight: 8}
+    - {arc_deg: 60, radius: 3}
+    - {straight: 5}
+  door_every: 4
+  poster_every: 3
+  poster_variants: 6
+  light_every: 3
+teach:
+  speed: 0.3
+repeat:
+  start_offset: [0.0, 0.1, 3]
+  movers:
+    - {name: crossing, size: [0.4, 0.4, 1.7], from: [4, -0.7], to: [4, 0.7], speed: 0.5, pause_s: 3}
+    - {name: walker, size: [0.4, 0.4, 1.7], from: [7.5, 0.45], to: [3.0, 0.45], speed: 0.35, pause_s: 4, phase_s: 6}
+)";
+
 }  // namespace
 
 const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts() {
@@ -161,7 +218,11 @@ const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts()
       {"office-changed", kOfficeChanged},
       {"corridor", kCorridor},
       {"corridor-obstacle", kCorridorObstacle},
-      {"hallway", kHallway}};
+      {"hallway", kHallway},
+      {"office-detour", kOfficeDetour},
+      {"office-slalom", kOfficeSlalom},
+      {"office-blocked", kOfficeBlocked},
+      {"corridor-people", kCorridorPeople}};
   return texts;
 }
 

@@ -106,6 +106,31 @@ void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>&
 
 }  // namespace
 
+nlohmann::json contacts_json(const std::vector<Contact>& contacts) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& c : contacts)
+    j.push_back({{"time_s", c.time_s},
+                 {"kind", c.kind},
+                 {"name", c.name},
+                 {"robot_speed", c.robot_speed},
+                 {"robot_moving_towards", c.robot_moving_towards}});
+  return j;
+}
+
+/// Distance from p to the nearest repeat-time obstacle's footprint (boxes as rectangles).
+double distance_to_obstacles(const Scenario& s, const Vec2& p) {
+  double best = 1e18;
+  for (const Box& b : s.repeat.obstacles) {
+    const double c = std::cos(b.yaw), sn = std::sin(b.yaw);
+    const Vec2 d = p - b.center;
+    const Vec2 local(c * d.x() + sn * d.y(), -sn * d.x() + c * d.y());
+    const Vec2 out(std::max(0.0, std::abs(local.x()) - b.size.x() / 2),
+                   std::max(0.0, std::abs(local.y()) - b.size.y() / 2));
+    best = std::min(best, out.norm());
+  }
+  return best;
+}
+
 std::vector<std::string> closed_loop_methods() {
   return {"ours", "single-goal", "no-clustering"};
 }
@@ -118,6 +143,15 @@ nlohmann::json ClosedLoopReport::to_json() const {
           {"arrived", arrived},
           {"timeout", timeout},
           {"status", status},
+          {"repeat_status", repeat_status},
+          {"message", message},
+          {"expected", expected},
+          {"contacts", contacts_json(contacts)},
+          {"stopped_at", {stopped_x, stopped_y}},
+          {"blocked_after_s", blocked_after_s},
+          {"route_driven_fraction", route_driven_fraction},
+          {"detours", detours},
+          {"waits", waits},
           {"endpoint_error_m", endpoint_error_m},
           {"collisions", collisions},
           {"duration_s", duration_s},
@@ -167,11 +201,15 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   std::vector<Vec2> path, matched, pending, expanded;
   std::vector<double> step_ms, fe_ms, loc_ms, plan_ms;
   bool want_right = false;
-  RepeatStatus status = RepeatStatus::Following;
+  RepeatStatus status = RepeatStatus::Localising;
+  std::string message;
   int last_expanded = 0;
+  double met_obstacle_s = -1;
   while (sim.time() < timeout) {
     const Pose2 gt = sim.ground_truth();
     path.emplace_back(gt.x, gt.y);
+    if (met_obstacle_s < 0 && distance_to_obstacles(s, {gt.x, gt.y}) < 1.5)
+      met_obstacle_s = sim.time();
     const StereoImages img = sim.render(want_right);
     const LaserScan scan = sim.laser();
     RepeatInput in;
@@ -182,6 +220,7 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
     in.time_s = sim.time();
     const RepeatOutput out = rep.step(in);
     status = out.status;
+    message = out.message;
     step_ms.push_back(out.timings.total_ms);
     fe_ms.push_back(out.timings.frontend_ms);
     loc_ms.push_back(out.timings.localize_ms);
@@ -199,7 +238,7 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
       pending.clear();
     }
     want_right = opt.repeat.expand_map && !out.localization;
-    if (status == RepeatStatus::Arrived || status == RepeatStatus::Failed) break;
+    if (is_final(status)) break;
     sim.set_command(out.v, out.w);
     sim.step(period);
     if (opt.progress && path.size() % 20 == 0)
@@ -208,12 +247,25 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   }
   const Pose2 end = sim.ground_truth();
   r.arrived = status == RepeatStatus::Arrived;
-  r.timeout = !r.arrived && status != RepeatStatus::Failed;
-  r.status = r.timeout ? "timeout" : to_string(status);
+  r.timeout = !is_final(status);
+  r.repeat_status = to_string(status);
+  r.message = message;
+  r.status = r.timeout ? "timeout" : r.repeat_status;
+  r.contacts = sim.contacts();
+  if (!r.contacts.empty()) r.status = "collided";
+  r.expected = s.repeat.expect_blocked ? "blocked" : "arrive";
   r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
+  r.stopped_x = end.x, r.stopped_y = end.y;
   r.collisions = sim.collisions();
   r.duration_s = sim.time();
-  r.success = r.arrived && r.endpoint_error_m <= 0.5 && r.collisions == 0;
+  if (status == RepeatStatus::Blocked && met_obstacle_s >= 0)
+    r.blocked_after_s = sim.time() - met_obstacle_s;
+  r.route_driven_fraction = rep.route_progress();
+  r.detours = rep.stats().detours;
+  r.waits = rep.stats().waits;
+  r.success = r.collisions == 0 &&
+              (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
+                                       : r.arrived && r.endpoint_error_m <= 0.5);
   double sq = 0;
   for (const auto& p : path) sq += std::pow(distance_to_polyline(p, taught.path), 2);
   r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());

@@ -27,7 +27,16 @@ struct ClosedLoopReport {
   std::string scenario, method;
   uint64_t seed = 0;
   bool success = false, arrived = false, timeout = false;
+  /// How the run ended: arrived, blocked, lost, timeout, or collided (any contact at all).
   std::string status;
+  std::string repeat_status;  ///< the repeater's own last mode
+  std::string message;        ///< the repeater's last reason
+  std::string expected = "arrive";  ///< the scenario's expectation: arrive or blocked
+  std::vector<Contact> contacts;
+  double stopped_x = 0, stopped_y = 0;  ///< where the robot ended (world frame)
+  double blocked_after_s = -1;  ///< blocked: seconds from first meeting an obstacle to the stop
+  double route_driven_fraction = 0;  ///< share of the taught chain passed, in order
+  int detours = 0, waits = 0;
   double endpoint_error_m = 0, path_rms_m = 0, duration_s = 0;
   int collisions = 0, localizations = 0, frames = 0, expanded_frames = 0;
   int keyframes_raw = 0, keyframes_clustered = 0;

@@ -70,6 +70,10 @@ Mover parse_mover(const YAML::Node& n, const Ctx& c, int i) {
   m.from = vec2(n["from"], c, "from");
   m.to = vec2(n["to"], c, "to");
   m.speed = get<double>(n, "speed", m.speed);
+  m.pause_s = get<double>(n, "pause_s", m.pause_s);
+  m.phase_s = get<double>(n, "phase_s", m.phase_s);
+  if (!(m.speed > 0 && m.speed < 5)) c.fail("mover '" + m.name + "' needs a speed in (0, 5) m/s");
+  if (!(m.pause_s >= 0)) c.fail("mover '" + m.name + "' needs pause_s >= 0");
   return m;
 }
 
@@ -263,6 +267,11 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     rc.light_scale = get<double>(r, "light_scale", rc.light_scale);
     for (const auto& m : r["movers"])
       rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
+    if (r["expect"]) {
+      const auto e = r["expect"].as<std::string>();
+      if (e != "arrive" && e != "blocked") c.fail("repeat.expect must be 'arrive' or 'blocked'");
+      rc.expect_blocked = e == "blocked";
+    }
   }
 }
 

@@ -51,6 +51,8 @@ struct Mover {
   Vec3 size{0.4, 0.4, 1.7};
   Vec2 from{0, 0}, to{1, 0};
   double speed = 0.4;  ///< m/s, back and forth
+  double pause_s = 0;  ///< standing time at each end
+  double phase_s = 0;  ///< time offset into the back-and-forth cycle
 };
 
 struct MovedObject {
@@ -70,6 +72,7 @@ struct RepeatChanges {
   std::vector<std::string> swapped;  ///< posters whose picture changes
   double light_scale = 1.0;
   std::vector<Mover> movers;
+  bool expect_blocked = false;  ///< the changes block the route wholly: a stop is the success
 };
 
 struct Scenario {

@@ -127,6 +127,14 @@ void Simulator::integrate_odometry(double dt) {
   odom_.yaw = wrap_angle(odom_.yaw + w * dt);
 }
 
+std::string contact_kind(const std::string& g) {
+  auto starts = [&](const char* p) { return g.rfind(p, 0) == 0; };
+  if (starts("wall")) return "wall";
+  if (starts("obstacle_")) return "obstacle";
+  if (starts("mover_")) return "person";
+  return "furniture";  // boxes, pillars, posters, doors
+}
+
 void Simulator::update_contacts() {
   bool touching = false;
   for (int i = 0; i < data_->ncon; ++i) {
@@ -138,13 +146,25 @@ void Simulator::update_contacts() {
     const int other = r1 ? c.geom2 : c.geom1;
     if (other == floor_geom_) continue;
     if (!in_contact_ && !touching) {
+      // The onset of a touch: what was hit, how fast the robot went, and whether towards it.
       const char* a = mj_id2name(model_, mjOBJ_GEOM, r1 ? c.geom1 : c.geom2);
       const char* b = mj_id2name(model_, mjOBJ_GEOM, other);
-      log().debug("sim t={:.2f}s: contact {} - {}", data_->time, a ? a : "?", b ? b : "?");
+      Contact k;
+      k.time_s = data_->time;
+      k.name = b ? b : "?";
+      k.kind = contact_kind(k.name);
+      const double* vel = data_->cvel + 6 * robot_body_;  // rotational then linear (com frame)
+      const Pose2 gt = ground_truth();
+      const Vec2 v(vel[3], vel[4]);
+      k.robot_speed = v.norm();
+      const Vec2 to(c.pos[0] - gt.x, c.pos[1] - gt.y);
+      k.robot_moving_towards = k.robot_speed > 0.02 && v.dot(to) > 0;
+      log().debug("sim t={:.2f}s: contact {} - {} ({}, {:.2f} m/s{})", data_->time, a ? a : "?",
+                  k.name, k.kind, k.robot_speed, k.robot_moving_towards ? ", towards it" : "");
+      contacts_.push_back(std::move(k));
     }
     touching = true;
   }
-  if (touching && !in_contact_) ++collisions_;
   in_contact_ = touching;
 }
 
@@ -153,8 +173,18 @@ void Simulator::update_movers() {
     const Mover& m = scenario_.repeat.movers[i];
     const double len = (m.to - m.from).norm();
     if (len < 1e-6 || mover_mocap_[i] < 0) continue;
-    const double s = std::fmod(data_->time * m.speed, 2 * len);
-    const double u = (s < len ? s : 2 * len - s) / len;
+    // Back and forth, standing `pause_s` at each end.
+    const double leg = len / m.speed, cycle = 2 * (leg + m.pause_s);
+    const double t = std::fmod(data_->time + m.phase_s, cycle);
+    double u;
+    if (t < leg)
+      u = t / leg;
+    else if (t < leg + m.pause_s)
+      u = 1;
+    else if (t < 2 * leg + m.pause_s)
+      u = 1 - (t - leg - m.pause_s) / leg;
+    else
+      u = 0;
     const Vec2 p = m.from + (m.to - m.from) * u;
     data_->mocap_pos[3 * mover_mocap_[i] + 0] = p.x();
     data_->mocap_pos[3 * mover_mocap_[i] + 1] = p.y();

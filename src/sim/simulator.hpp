@@ -15,6 +15,18 @@ namespace retrace::sim {
 
 class Renderer;
 
+/// One contact of the robot with the world (counted once per touch, at its onset).
+struct Contact {
+  double time_s = 0;
+  std::string kind;  ///< wall, furniture, obstacle, person
+  std::string name;  ///< the geom touched
+  double robot_speed = 0;   ///< m/s, ground truth, at the onset
+  bool robot_moving_towards = false;  ///< the robot's velocity pointed at the contact point
+};
+
+/// What a geom of the world is, from its name (see world.cpp).
+std::string contact_kind(const std::string& geom_name);
+
 struct SimConfig {
   int width = 640;
   int height = 480;
@@ -64,7 +76,8 @@ class Simulator {
   Pose2 odometry() const { return odom_; }  ///< T_o_r; o is the start pose
   Pose2 ground_truth() const;               ///< T_w_r
   double time() const;
-  int collisions() const { return collisions_; }
+  int collisions() const { return static_cast<int>(contacts_.size()); }
+  const std::vector<Contact>& contacts() const { return contacts_; }
   double distance() const { return distance_; }  ///< ground-truth distance driven
   Calibration calibration() const;
   const RobotGeometry& robot() const { return robot_; }
@@ -92,7 +105,7 @@ class Simulator {
   double scale_left_ = 1, scale_right_ = 1, baseline_scale_ = 1, white_ = 0;
   Pose2 odom_;
   double cmd_v_ = 0, cmd_w_ = 0, applied_v_ = 0, applied_w_ = 0;
-  int collisions_ = 0;
+  std::vector<Contact> contacts_;
   bool in_contact_ = false;
   double distance_ = 0;
   Pose2 last_gt_;

@@ -1,5 +1,7 @@
 #include "retrace/repeat/goal_list.hpp"
 
+#include "retrace/repeat/obstacle_memory.hpp"
+
 namespace retrace {
 
 void GoalList::rebuild(const Map& map, const SE3& T_o_r, KeyframeId matched, const SE3& T_k_c) {
@@ -14,42 +16,58 @@ void GoalList::rebuild(const Map& map, const SE3& T_o_r, KeyframeId matched, con
     const SE3& T_prev_this = map.at(*k).T_prev_this;
     T_c_g = T_c_g * T_prev_this;
     along += T_prev_this.translation().norm();
+    const size_t index = map.position(*k);
+    if (index < progress_) continue;  // passed already
     const SE3 T_o_goal_robot = T_o_c * T_c_g * T_r_c.inverse();
-    goals_.push_back({*k, T_o_goal_robot.translation().head<2>(), map.position(*k) == last});
+    goals_.push_back({*k, index, T_o_goal_robot.translation().head<2>(), index == last});
     if (cfg_.single_goal || along > cfg_.horizon_m) break;
   }
   // Matched the final keyframe itself: it stays the goal until arrival.
-  if (goals_.empty()) {
+  if (goals_.empty() && map.position(matched) == last) {
     const SE3 T_o_goal_robot = T_o_c * T_k_c.inverse() * T_r_c.inverse();
-    goals_.push_back({matched, T_o_goal_robot.translation().head<2>(), true});
+    goals_.push_back({matched, last, T_o_goal_robot.translation().head<2>(), true});
   }
 }
 
-void GoalList::update(const Pose2& T_o_r) {
-  const Vec2 x(T_o_r.x, T_o_r.y);
-  const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);
-  while (!goals_.empty()) {
+bool GoalList::reached(const Goal& g, const Pose2& T_o_r) const {
+  return (g.position_o - Vec2(T_o_r.x, T_o_r.y)).norm() < cfg_.reach_radius;
+}
+
+bool GoalList::out_of_scope(const Goal& g, const Pose2& T_o_r) const {
+  const Vec2 local = to_robot_frame(T_o_r, g.position_o);
+  const double bearing = std::abs(std::atan2(local.y(), local.x())) * 180 / M_PI;
+  return bearing > cfg_.scope_deg && (local.norm() < cfg_.scope_min_distance || local.x() < 0);
+}
+
+void GoalList::pass_front() {
+  progress_ = std::max(progress_, goals_.front().index + 1);
+  last_passed_ = goals_.front().position_o;
+  goals_.pop_front();
+}
+
+size_t GoalList::prune(const Pose2& T_o_r, const PruneRules& rules) {
+  size_t erased = 0;
+  while (!goals_.empty() && !goals_.front().final) {  // the final goal is left by arrival only
     const Goal& g = goals_.front();
-    if (g.final) break;  // the final goal is left by arrival only
-    const Vec2 d = g.position_o - x;
-    const Vec2 local(c * d.x() + s * d.y(), -s * d.x() + c * d.y());
-    const double bearing = std::abs(std::atan2(local.y(), local.x())) * 180 / M_PI;
-    const bool reached = d.norm() < cfg_.reach_radius;
-    const bool out_of_scope = bearing > cfg_.scope_deg && d.norm() > cfg_.reach_radius &&
-                              (d.norm() < cfg_.scope_min_distance || local.x() < 0) &&
-                              goals_.size() > 1;
-    if (!reached && !out_of_scope) break;
-    goals_.pop_front();
+    const bool gone = reached(g, T_o_r) ||
+                      (rules.scope && goals_.size() > 1 && out_of_scope(g, T_o_r)) ||
+                      (rules.unreachable && goals_.size() > 1 &&
+                       rules.unreachable(to_robot_frame(T_o_r, g.position_o)));
+    if (!gone) break;
+    pass_front();
+    ++erased;
   }
+  return erased;
+}
+
+void GoalList::skip_to(size_t i) {
+  for (size_t k = 0; k < i && goals_.size() > 1; ++k) pass_front();
 }
 
 std::vector<Vec2> GoalList::in_robot_frame(const Pose2& T_o_r, size_t n) const {
   std::vector<Vec2> out;
-  const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);
-  for (size_t i = 0; i < goals_.size() && i < n; ++i) {
-    const Vec2 d = goals_[i].position_o - Vec2(T_o_r.x, T_o_r.y);
-    out.emplace_back(c * d.x() + s * d.y(), -s * d.x() + c * d.y());
-  }
+  for (size_t i = 0; i < goals_.size() && i < n; ++i)
+    out.push_back(to_robot_frame(T_o_r, goals_[i].position_o));
   return out;
 }
 

@@ -1,18 +1,25 @@
 #pragma once
 // Long-term goal management (paper Sec. III-C.3): on every successful match with K_i, the goals
 // are the following keyframes along the chain, composed from the matched relative pose and the
-// map's relative transforms, and stored in the odometry frame so they stay valid between matches.
+// map's relative transforms, and stored in the odometry frame so they stay valid between matches
+// (behind an obstacle, while the view no longer matches the map).
+//
+// Route progress only moves forward: goals that were reached, skipped or found unreachable raise
+// the progress mark, and a later match never brings back a goal before it. A route that passes
+// the same place twice (laps) is therefore driven in the taught order.
 #include "retrace/map/map.hpp"
 
 #include <deque>
+#include <functional>
 
 namespace retrace {
 
 struct GoalConfig {
-  double horizon_m = 12;            ///< goals further along the chain than this are not kept
-  double reach_radius = 0.3;        ///< an intermediate goal closer than this is reached
-  double scope_deg = 60;            ///< g0 outside +-scope (after an avoidance manoeuvre) is erased
-  double scope_min_distance = 0.8;  ///< ...unless closer than this (a sharp turn right at a goal)
+  double horizon_m = 12;      ///< goals further along the chain than this are not kept
+  double reach_radius = 0.3;  ///< an intermediate goal closer than this is reached
+  double scope_deg = 60;      ///< g0 outside +-scope (after an avoidance manoeuvre) is erased...
+  double scope_min_distance = 0.8;  ///< ...when closer than this or behind the robot (a goal
+                                    ///< further ahead but to the side is a turn still to come)
   bool single_goal = false;         ///< ablation: keep g0 only
 
   template <class V>
@@ -24,8 +31,16 @@ struct GoalConfig {
 
 struct Goal {
   KeyframeId keyframe;
+  size_t index = 0;    ///< position of the keyframe along the chain
   Vec2 position_o;     ///< robot-base position of the goal in the odometry frame
   bool final = false;  ///< the route's last keyframe
+};
+
+/// Why goals leave the list (the predicates of GoalList::prune).
+struct PruneRules {
+  bool scope = true;  ///< apply the paper's +-scope erasure (off while detouring)
+  /// An intermediate goal the robot cannot stand on (inside a new obstacle), robot frame.
+  std::function<bool(const Vec2& goal_r)> unreachable;
 };
 
 class GoalList {
@@ -34,21 +49,32 @@ class GoalList {
 
   /// Rebuild from a match: robot pose T_o_r now, matched keyframe and T_k_c. The paper's
   /// T^k_{g0} = inv(T^i_k) T^i_{S(i)}, T^k_{g1} = T^k_{g0} T^{S(i)}_{S(S(i))}, ... in our notation
-  /// T_c_g0 = inv(T_k_c) T_k_next, T_c_g1 = T_c_g0 T_next_nextnext, ...
+  /// T_c_g0 = inv(T_k_c) T_k_next, T_c_g1 = T_c_g0 T_next_nextnext, ... Goals before the progress
+  /// mark are not brought back.
   void rebuild(const Map& map, const SE3& T_o_r, KeyframeId matched, const SE3& T_k_c);
-  /// Erase reached goals and g0 when it leaves the +-scope (paper), given the robot pose.
-  void update(const Pose2& T_o_r);
+  /// Erases leading goals that are reached, out of scope or unreachable; returns how many.
+  size_t prune(const Pose2& T_o_r, const PruneRules& rules = {});
+  /// Drops the goals before list position `i` (a detour's target); they count as passed.
+  void skip_to(size_t i);
   /// Goals in the robot frame, nearest first (at most `n`).
   std::vector<Vec2> in_robot_frame(const Pose2& T_o_r, size_t n = 3) const;
   const std::deque<Goal>& goals() const { return goals_; }
   bool empty() const { return goals_.empty(); }
   bool only_final_left() const { return goals_.size() == 1 && goals_.front().final; }
   void clear() { goals_.clear(); }
-  void pop_front() { goals_.pop_front(); }
+  /// Chain position up to which the route counts as driven (0 before the first goal is passed).
+  size_t progress() const { return progress_; }
+  /// The last goal passed, odometry frame (the route's start of the remaining goals).
+  const std::optional<Vec2>& last_passed() const { return last_passed_; }
 
  private:
+  bool reached(const Goal& g, const Pose2& T_o_r) const;
+  bool out_of_scope(const Goal& g, const Pose2& T_o_r) const;
+  void pass_front();
   GoalConfig cfg_;
   std::deque<Goal> goals_;
+  size_t progress_ = 0;
+  std::optional<Vec2> last_passed_;
 };
 
 }  // namespace retrace

@@ -25,7 +25,8 @@ void Localizer::add_expanded(KeyframeId k, size_t expanded_index) {
 }
 
 std::optional<Localization> Localizer::localize(
-    const FrameFeatures& frame, const std::optional<std::pair<KeyframeId, SE3>>& prediction) {
+    const FrameFeatures& frame, const std::optional<std::pair<KeyframeId, SE3>>& prediction,
+    const std::optional<std::pair<size_t, size_t>>& bounds) {
   const BowVector bow = voc_.transform(frame.descriptors);
   // Candidate entries: a window of keyframes around the predicted one, unless lost for a while.
   const bool global = !prediction || failures_ >= cfg_.lost_frames_global;
@@ -35,6 +36,7 @@ std::optional<Localization> Localizer::localize(
     lo = p >= static_cast<size_t>(cfg_.window_back) ? p - cfg_.window_back : 0;
     hi = std::min(map_.size() - 1, p + cfg_.window_ahead);
   }
+  if (bounds) lo = std::max(lo, bounds->first), hi = std::min(hi, bounds->second);
   QueryOptions q;
   q.max_results = static_cast<size_t>(cfg_.candidates);
   q.accept = [&](EntryId e) {
@@ -47,6 +49,7 @@ std::optional<Localization> Localizer::localize(
   if (!global) {
     for (KeyframeId k :
          {prediction->first, map_.next(prediction->first).value_or(prediction->first)}) {
+      if (const size_t p = map_.position(k); p < lo || p > hi) continue;
       const auto it = std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) {
         return e.keyframe == k && e.expanded < 0;
       });

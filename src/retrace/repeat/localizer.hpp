@@ -49,9 +49,11 @@ class Localizer {
  public:
   Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg = {});
   /// `prediction`: T_k_c of the current frame relative to keyframe `k`, from the last match and
-  /// odometry; nothing when lost or at the start.
-  std::optional<Localization> localize(const FrameFeatures& frame,
-                                       const std::optional<std::pair<KeyframeId, SE3>>& prediction);
+  /// odometry; nothing when lost or at the start. `bounds`: chain positions [lo, hi] outside of
+  /// which no keyframe is accepted, even by the global search (route progress).
+  std::optional<Localization> localize(
+      const FrameFeatures& frame, const std::optional<std::pair<KeyframeId, SE3>>& prediction,
+      const std::optional<std::pair<size_t, size_t>>& bounds = std::nullopt);
   /// Registers an expanded frame for later queries.
   void add_expanded(KeyframeId k, size_t expanded_index);
   int failures_in_a_row() const { return failures_; }

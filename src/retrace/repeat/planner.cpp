@@ -1,5 +1,7 @@
 #include "retrace/repeat/planner.hpp"
 
+#include "retrace/repeat/distance_transform.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -44,27 +46,8 @@ void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g,
   };
   for (const Vec2& p : scan_points(scan, g)) add(p);
   for (const Vec2& p : extra) add(p);
-  // Distance transform of the free space (two-pass chamfer, in cells).
-  const float inf = 1e6f, d1 = 1.0f, d2 = 1.41421356f;
-  for (size_t i = 0; i < raw_.size(); ++i) dist_[i] = raw_[i] ? 0.0f : inf;
-  auto at = [&](int x, int y) -> float& { return dist_[static_cast<size_t>(y) * n_ + x]; };
-  for (int y = 0; y < n_; ++y)
-    for (int x = 0; x < n_; ++x) {
-      float& d = at(x, y);
-      if (x > 0) d = std::min(d, at(x - 1, y) + d1);
-      if (y > 0) d = std::min(d, at(x, y - 1) + d1);
-      if (x > 0 && y > 0) d = std::min(d, at(x - 1, y - 1) + d2);
-      if (x + 1 < n_ && y > 0) d = std::min(d, at(x + 1, y - 1) + d2);
-    }
-  for (int y = n_ - 1; y >= 0; --y)
-    for (int x = n_ - 1; x >= 0; --x) {
-      float& d = at(x, y);
-      if (x + 1 < n_) d = std::min(d, at(x + 1, y) + d1);
-      if (y + 1 < n_) d = std::min(d, at(x, y + 1) + d1);
-      if (x + 1 < n_ && y + 1 < n_) d = std::min(d, at(x + 1, y + 1) + d2);
-      if (x > 0 && y + 1 < n_) d = std::min(d, at(x - 1, y + 1) + d2);
-    }
-  for (auto& d : dist_) d = d >= inf ? 1e3f : d * static_cast<float>(res_);
+  for (size_t i = 0; i < raw_.size(); ++i) dist_[i] = raw_[i] ? 0.0f : 1.0f;
+  distance_transform(dist_, n_, static_cast<float>(res_));
 }
 
 double OccupancyGrid::clearance(const Vec2& p) const {
@@ -219,6 +202,7 @@ PlanResult LocalPlanner::select(const std::vector<Vec2>& goals, bool final_goal)
   if (d < cfg_.near_goal_distance && (free || final_goal)) {
     // Near-goal branch: drive straight at the goal if the way is free, else stop.
     res.branch = PlanBranch::NearGoal;
+    res.way_free = free;
     if (free) {
       res.v = std::min(d, cfg_.max_v);
       res.w = std::clamp(std::atan2(g0.y(), g0.x()), -cfg_.max_w, cfg_.max_w);

@@ -86,6 +86,7 @@ struct PlanResult {
   PlanBranch branch = PlanBranch::Candidates;
   int best = -1;
   int feasible = 0;
+  bool way_free = true;  ///< NearGoal: the straight way to the goal is free
 };
 
 /// Laser end points of a scan in the robot frame.

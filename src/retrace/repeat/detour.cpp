@@ -1,0 +1,131 @@
+#include "retrace/repeat/detour.hpp"
+
+#include "retrace/repeat/distance_transform.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+
+namespace retrace {
+namespace {
+
+/// Square grid of n x n cells of size `res` centred on `centre`.
+struct Grid {
+  Vec2 origin;
+  double res;
+  int n;
+  int cell(const Vec2& p) const {
+    const int ix = static_cast<int>(std::floor((p.x() - origin.x()) / res));
+    const int iy = static_cast<int>(std::floor((p.y() - origin.y()) / res));
+    return ix < 0 || iy < 0 || ix >= n || iy >= n ? -1 : iy * n + ix;
+  }
+  Vec2 centre_of(int c) const { return origin + Vec2((c % n + 0.5) * res, (c / n + 0.5) * res); }
+};
+
+/// Distance of every cell to the nearest of the given points.
+std::vector<float> distances_to(const Grid& g, const std::vector<Vec2>& pts) {
+  std::vector<float> d(static_cast<size_t>(g.n) * g.n, 1.0f);
+  for (const Vec2& p : pts)
+    if (const int c = g.cell(p); c >= 0) d[c] = 0;
+  distance_transform(d, g.n, static_cast<float>(g.res));
+  return d;
+}
+
+/// The route polyline sampled densely (for its distance field).
+std::vector<Vec2> sample_polyline(const std::vector<Vec2>& line, double step) {
+  std::vector<Vec2> out;
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    const double len = (line[i + 1] - line[i]).norm();
+    const int k = std::max(1, static_cast<int>(std::ceil(len / step)));
+    for (int j = 0; j < k; ++j) out.push_back(line[i] + (line[i + 1] - line[i]) * (double(j) / k));
+  }
+  if (!line.empty()) out.push_back(line.back());
+  return out;
+}
+
+}  // namespace
+
+DetourPlanner::DetourPlanner(DetourConfig cfg, double min_clearance)
+    : cfg_(cfg), min_clearance_(min_clearance) {}
+
+std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles_o,
+                                              const Vec2& start_o, const std::vector<Vec2>& route_o,
+                                              const std::vector<Vec2>& goals_o,
+                                              size_t first) const {
+  const int n = static_cast<int>(std::ceil(2 * cfg_.extent_m / cfg_.resolution_m));
+  const Grid g{start_o - Vec2::Constant(cfg_.extent_m), cfg_.resolution_m, n};
+  const std::vector<float> clear = distances_to(g, obstacles_o);
+  const std::vector<float> off_route = distances_to(g, sample_polyline(route_o, g.res / 2));
+  const int start = g.cell(start_o);
+  if (start < 0) return std::nullopt;
+  // Near the start the robot may already be closer to something than the minimum (it stopped in
+  // front of it): there it may move through cells no worse than where it stands.
+  const double start_clear = std::min<double>(clear[start], min_clearance_) - 0.02;
+  auto traversable = [&](int c) {
+    if (off_route[c] > cfg_.max_route_distance_m) return false;
+    if (clear[c] >= min_clearance_) return true;
+    return (g.centre_of(c) - start_o).norm() < 0.4 && clear[c] >= start_clear;
+  };
+  auto step_cost = [&](int c, double len) {
+    const double lack = std::clamp((min_clearance_ + cfg_.comfort_m - clear[c]) / cfg_.comfort_m,
+                                   0.0, 1.0);
+    return len * (1 + cfg_.comfort_weight * lack);
+  };
+  // Dijkstra over the reachable band (one search serves every candidate target).
+  std::vector<double> cost(clear.size(), 1e18);
+  std::vector<int> parent(clear.size(), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  cost[start] = 0;
+  open.push({0, start});
+  const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1}, dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  while (!open.empty()) {
+    const auto [c0, c] = open.top();
+    open.pop();
+    if (c0 > cost[c]) continue;
+    const int x = c % n, y = c / n;
+    for (int k = 0; k < 8; ++k) {
+      const int nx = x + dx[k], ny = y + dy[k];
+      if (nx < 0 || ny < 0 || nx >= n || ny >= n) continue;
+      const int nc = ny * n + nx;
+      if (!traversable(nc)) continue;
+      const double nc0 = c0 + step_cost(nc, (k < 4 ? 1.0 : M_SQRT2) * g.res);
+      if (nc0 < cost[nc]) cost[nc] = nc0, parent[nc] = c, open.push({nc0, nc});
+    }
+  }
+  const size_t last = std::min(goals_o.size(), first + static_cast<size_t>(cfg_.max_targets));
+  for (size_t i = first; i < last; ++i) {
+    const int t = g.cell(goals_o[i]);
+    if (t < 0 || cost[t] >= 1e18 || clear[t] < min_clearance_) continue;
+    DetourPath p;
+    p.target = i;
+    for (int c = t; c >= 0; c = parent[c]) p.points_o.push_back(g.centre_of(c));
+    std::reverse(p.points_o.begin(), p.points_o.end());
+    p.points_o.front() = start_o;
+    p.points_o.back() = goals_o[i];
+    for (size_t k = 1; k < p.points_o.size(); ++k)
+      p.length_m += (p.points_o[k] - p.points_o[k - 1]).norm();
+    return p;
+  }
+  return std::nullopt;
+}
+
+std::vector<Vec2> DetourPlanner::carrots(const DetourPath& path, const Vec2& robot_o,
+                                         size_t n) const {
+  std::vector<Vec2> out;
+  if (path.points_o.empty()) return out;
+  size_t nearest = 0;
+  double bd = 1e18;
+  for (size_t k = 0; k < path.points_o.size(); ++k)
+    if (const double d = (path.points_o[k] - robot_o).squaredNorm(); d < bd) bd = d, nearest = k;
+  double along = 0, next = cfg_.carrot_m;
+  for (size_t k = nearest + 1; k < path.points_o.size() && out.size() < n; ++k) {
+    along += (path.points_o[k] - path.points_o[k - 1]).norm();
+    if (along >= next) out.push_back(path.points_o[k]), next += cfg_.carrot_m;
+  }
+  if (out.size() < n && (out.empty() || out.back() != path.points_o.back()))
+    out.push_back(path.points_o.back());
+  return out;
+}
+
+}  // namespace retrace

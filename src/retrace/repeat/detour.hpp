@@ -1,0 +1,62 @@
+#pragma once
+// Detours (beyond the paper's Algorithm 1, which only scores one-second arcs): when the way along
+// the taught route is blocked by something new, a path is searched on a grid in the odometry
+// frame, built from the rolling obstacle map, to the first goal of the goal list that can be
+// reached beyond the obstacle. The search never leaves a band around the taught route, so a
+// blocked route ends in a stop rather than a tour of the building. The repeater follows the path
+// with the same arc critics, through carrots along it, and rejoins the route at its end.
+#include "retrace/geometry/se3.hpp"
+
+#include <optional>
+#include <vector>
+
+namespace retrace {
+
+struct DetourConfig {
+  double resolution_m = 0.05;
+  double extent_m = 5;                ///< the search grid spans +-extent around the robot
+  double max_route_distance_m = 2.0;  ///< never plan further than this from the taught route
+  double max_duration_s = 60;         ///< a detour that takes longer ends as blocked
+  double comfort_m = 0.25;            ///< clearance beyond the minimum that paths prefer...
+  double comfort_weight = 3.0;        ///< ...this strongly (cost factor at the minimum)
+  double replan_period_s = 1.0;
+  double carrot_m = 0.7;  ///< the planner tracks points this far apart along the path
+  int max_targets = 8;    ///< goals tried as the detour's end, in route order
+
+  template <class V>
+  void visit(V& v) {
+    v("resolution_m", resolution_m), v("extent_m", extent_m),
+        v("max_route_distance_m", max_route_distance_m), v("max_duration_s", max_duration_s);
+    v("comfort_m", comfort_m), v("comfort_weight", comfort_weight),
+        v("replan_period_s", replan_period_s), v("carrot_m", carrot_m);
+    v("max_targets", max_targets);
+  }
+};
+
+struct DetourPath {
+  std::vector<Vec2> points_o;  ///< from the robot to the target goal, odometry frame
+  size_t target = 0;           ///< index into the goals given to plan()
+  double length_m = 0;
+};
+
+class DetourPlanner {
+ public:
+  /// `min_clearance`: the distance from the robot's centre to the nearest obstacle below which it
+  /// cannot be (its inscribed radius plus the safety margin).
+  DetourPlanner(DetourConfig cfg, double min_clearance);
+  /// Path from `start_o` to the first of `goals_o` (from index `first`) that can be reached with
+  /// the clearance, within the band of `max_route_distance_m` around the polyline `route_o`.
+  std::optional<DetourPath> plan(const std::vector<Vec2>& obstacles_o, const Vec2& start_o,
+                                 const std::vector<Vec2>& route_o, const std::vector<Vec2>& goals_o,
+                                 size_t first = 0) const;
+  /// Carrots for the arc planner: up to `n` points spaced `carrot_m` along `path` after the point
+  /// nearest to `robot_o`.
+  std::vector<Vec2> carrots(const DetourPath& path, const Vec2& robot_o, size_t n = 3) const;
+  const DetourConfig& config() const { return cfg_; }
+
+ private:
+  DetourConfig cfg_;
+  double min_clearance_;
+};
+
+}  // namespace retrace

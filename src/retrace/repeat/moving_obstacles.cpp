@@ -1,0 +1,148 @@
+#include "retrace/repeat/moving_obstacles.hpp"
+
+#include "retrace/repeat/obstacle_memory.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace retrace {
+namespace {
+
+struct Cluster {
+  size_t first, last;  ///< point index range, inclusive
+  Vec2 centre_o;
+  double radius;
+};
+
+/// A point whose surface the beam meets at a grazing angle (or that has no neighbour to tell):
+/// along a wall seen edge-on, successive beams slide along the surface, and the points would
+/// look like small objects on the move.
+std::vector<bool> grazing(const std::vector<Vec2>& pts, double gap) {
+  std::vector<bool> out(pts.size(), true);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const bool has_prev = i > 0 && (pts[i] - pts[i - 1]).norm() < 2 * gap;
+    const bool has_next = i + 1 < pts.size() && (pts[i + 1] - pts[i]).norm() < 2 * gap;
+    if (!has_prev && !has_next) continue;
+    const Vec2 tangent = (has_next ? pts[i + 1] : pts[i]) - (has_prev ? pts[i - 1] : pts[i]);
+    const Vec2 beam = pts[i].normalized();
+    const double s = std::abs(tangent.normalized().x() * beam.y() - tangent.normalized().y() * beam.x());
+    out[i] = s < 0.34;  // the beam within 20 deg of the surface
+  }
+  return out;
+}
+
+std::vector<Cluster> clusters_of(const std::vector<Vec2>& pts_r, const Pose2& T_o_r,
+                                 const MovingObstacleConfig& cfg) {
+  // Neighbouring points closer than the gap form one object. An object must show a face to the
+  // laser (enough points met at a good angle): the fragments of a wall seen edge-on are all
+  // grazing points and never count.
+  std::vector<Cluster> out;
+  const std::vector<bool> bad = grazing(pts_r, cfg.cluster_gap_m);
+  size_t start = 0;
+  for (size_t i = 1; i <= pts_r.size(); ++i) {
+    if (i < pts_r.size() && (pts_r[i] - pts_r[i - 1]).norm() < cfg.cluster_gap_m) continue;
+    const double extent = (pts_r[i - 1] - pts_r[start]).norm();
+    const auto facing = std::count(bad.begin() + start, bad.begin() + i, false);
+    if (facing >= cfg.min_points && extent <= cfg.max_size_m) {
+      Vec2 c = Vec2::Zero();
+      for (size_t k = start; k < i; ++k) c += pts_r[k];
+      c /= static_cast<double>(i - start);
+      out.push_back({start, i - 1, to_odom_frame(T_o_r, c), std::max(0.1, extent / 2)});
+    }
+    start = i;
+  }
+  return out;
+}
+
+}  // namespace
+
+bool MovingObstacleTracker::is_moving(const Track& t) const {
+  // Moving: displaced consistently over the window (centroid jitter of a static object seen
+  // from a moving robot stays below that), and not lying on long-known structure.
+  if (t.on_structure || t.history.size() < 2) return false;
+  const auto& [t0, p0] = t.history.front();
+  const double span = t.last_s - t0;
+  return span >= 0.8 * cfg_.window_s && (t.position_o - p0).norm() / span > cfg_.min_speed;
+}
+
+std::vector<bool> MovingObstacleTracker::update(
+    const std::vector<Vec2>& points_r, const Pose2& T_o_r, double time_s,
+    const std::function<bool(const Vec2&)>& on_structure) {
+  std::vector<bool> on_moving(points_r.size(), false);
+  tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
+                               [&](const Track& t) { return time_s - t.last_s > cfg_.forget_s; }),
+                tracks_.end());
+  const auto clusters = clusters_of(points_r, T_o_r, cfg_);
+  std::vector<bool> used(tracks_.size(), false);
+  std::vector<Track> born;
+  for (const Cluster& c : clusters) {
+    // Nearest free track by its predicted position.
+    int best = -1;
+    double bd = cfg_.associate_m;
+    for (size_t k = 0; k < tracks_.size(); ++k) {
+      if (used[k]) continue;
+      const Track& t = tracks_[k];
+      const Vec2 pred = t.position_o + t.velocity_o * (time_s - t.last_s);
+      const double d = (pred - c.centre_o).norm();
+      if (d < bd) bd = d, best = static_cast<int>(k);
+    }
+    if (best < 0) {
+      Track t{next_id_++, c.centre_o, Vec2::Zero(), c.radius, time_s};
+      t.history.push_back({time_s, c.centre_o});
+      born.push_back(std::move(t));
+      continue;
+    }
+    used[best] = true;
+    Track& t = tracks_[best];
+    const double dt = time_s - t.last_s;
+    if (dt > 1e-3) {
+      const Vec2 v = (c.centre_o - t.position_o) / dt;
+      t.velocity_o = t.updates == 0 ? v : (1 - cfg_.smoothing) * t.velocity_o + cfg_.smoothing * v;
+      ++t.updates;
+    }
+    t.position_o = c.centre_o;
+    t.radius = 0.7 * t.radius + 0.3 * c.radius;
+    t.last_s = time_s;
+    t.history.push_back({time_s, c.centre_o});
+    while (t.history.size() > 2 && time_s - t.history[1].first >= cfg_.window_s)
+      t.history.pop_front();
+    if (on_structure) {
+      size_t known = 0;
+      for (size_t i = c.first; i <= c.last; ++i)
+        known += on_structure(to_odom_frame(T_o_r, points_r[i]));
+      t.on_structure = known >= cfg_.min_static_share * static_cast<double>(c.last - c.first + 1);
+    }
+    if (is_moving(t))
+      for (size_t i = c.first; i <= c.last; ++i) on_moving[i] = true;
+  }
+  tracks_.insert(tracks_.end(), born.begin(), born.end());
+  return on_moving;
+}
+
+std::vector<MovingObstacle> MovingObstacleTracker::moving() const {
+  std::vector<MovingObstacle> out;
+  for (const Track& t : tracks_)
+    if (is_moving(t)) out.push_back({t.id, t.position_o, t.velocity_o, t.radius});
+  return out;
+}
+
+std::vector<std::pair<Vec2, double>> MovingObstacleTracker::moving_trails() const {
+  std::vector<std::pair<Vec2, double>> out;
+  for (const Track& t : tracks_)
+    if (is_moving(t))
+      for (const auto& h : t.history) out.push_back({h.second, t.radius});
+  return out;
+}
+
+double time_to_conflict(const MovingObstacle& o, double v, double w, double clearance,
+                        double horizon_s, double step_s) {
+  for (double t = 0; t <= horizon_s + 1e-9; t += step_s) {
+    Vec2 robot(v * t, 0);
+    if (std::abs(w) > 1e-6) robot = {v / w * std::sin(w * t), v / w * (1 - std::cos(w * t))};
+    const Vec2 obs = o.position_o + o.velocity_o * t;
+    if ((obs - robot).norm() < clearance + o.radius) return t;
+  }
+  return -1;
+}
+
+}  // namespace retrace

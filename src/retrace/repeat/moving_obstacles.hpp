@@ -1,0 +1,77 @@
+#pragma once
+// Moving obstacles (people) from successive laser scans: the scan is split into clusters of
+// neighbouring points, small clusters are tracked in the odometry frame by nearest-neighbour
+// association, and their velocity is estimated; a track that keeps moving is a moving obstacle.
+// The repeater stops by time to collision against them and never stores them as static obstacles.
+#include "retrace/geometry/se3.hpp"
+
+#include <deque>
+#include <functional>
+#include <vector>
+
+namespace retrace {
+
+struct MovingObstacleConfig {
+  double cluster_gap_m = 0.15;  ///< neighbouring scan points closer than this form one object
+  double max_size_m = 0.9;      ///< larger clusters are structure (walls), never tracked
+  int min_points = 4;           ///< an object shows at least this many points facing the laser
+  double associate_m = 0.45;    ///< a track continues to the nearest cluster within this
+  double min_speed = 0.2;       ///< m/s; slower tracks count as static
+  double window_s = 1.0;        ///< speed is judged from the displacement over this long...
+  double min_static_share = 0.4;  ///< ...and a cluster this much on old structure is static
+  double static_age_s = 0.7;      ///< structure: obstacle cells first seen this long ago
+  double smoothing = 0.5;       ///< weight of the newest velocity in the running estimate
+  double forget_s = 1.0;        ///< a track unseen for this long is dropped
+
+  template <class V>
+  void visit(V& v) {
+    v("cluster_gap_m", cluster_gap_m), v("max_size_m", max_size_m), v("min_points", min_points),
+        v("associate_m", associate_m), v("min_speed", min_speed);
+    v("window_s", window_s), v("min_static_share", min_static_share),
+        v("static_age_s", static_age_s);
+    v("smoothing", smoothing), v("forget_s", forget_s);
+  }
+};
+
+struct MovingObstacle {
+  int id = 0;
+  Vec2 position_o{0, 0};  ///< centre, odometry frame
+  Vec2 velocity_o{0, 0};  ///< m/s, odometry frame
+  double radius = 0.2;    ///< half the cluster's extent
+};
+
+class MovingObstacleTracker {
+ public:
+  explicit MovingObstacleTracker(MovingObstacleConfig cfg = {}) : cfg_(cfg) {}
+  /// One scan's end points in the robot frame (in beam order) at pose T_o_r. `on_structure`
+  /// tells whether a point (odometry frame) lies on long-known static structure. Returns, per
+  /// point, whether it lies on an obstacle currently judged to be moving.
+  std::vector<bool> update(const std::vector<Vec2>& points_r, const Pose2& T_o_r, double time_s,
+                           const std::function<bool(const Vec2&)>& on_structure = {});
+  /// Tracks currently judged to be moving.
+  std::vector<MovingObstacle> moving() const;
+  /// Where the moving tracks were over the last window (odometry frame), with their radius.
+  std::vector<std::pair<Vec2, double>> moving_trails() const;
+
+ private:
+  struct Track {
+    int id;
+    Vec2 position_o, velocity_o{0, 0};
+    double radius, last_s;
+    int updates = 0;
+    bool on_structure = false;
+    std::deque<std::pair<double, Vec2>> history;  ///< (time, centre) over the last window
+  };
+  bool is_moving(const Track& t) const;
+  MovingObstacleConfig cfg_;
+  std::vector<Track> tracks_;
+  int next_id_ = 0;
+};
+
+/// First time (s) within `horizon_s` at which a robot driving the arc (v, w) from the origin of
+/// its frame comes closer than `clearance` to the obstacle's predicted position (constant
+/// velocity), or a negative value when it never does. `obstacle` is in the robot frame.
+double time_to_conflict(const MovingObstacle& obstacle_r, double v, double w, double clearance,
+                        double horizon_s, double step_s = 0.1);
+
+}  // namespace retrace

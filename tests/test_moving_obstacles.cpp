@@ -1,0 +1,104 @@
+#include "retrace/repeat/moving_obstacles.hpp"
+#include "retrace/repeat/obstacle_memory.hpp"
+#include "retrace/repeat/planner.hpp"
+#include "support/scripted_world.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace retrace;
+using retrace::test::ScriptedWorld;
+
+namespace {
+
+/// Runs the tracker (with the obstacle memory's structure test, as the repeater does) over a
+/// scripted drive; returns the moving obstacles seen at each step.
+struct TrackerRun {
+  std::vector<std::vector<MovingObstacle>> seen;
+  std::vector<Pose2> poses;
+};
+
+TrackerRun run(ScriptedWorld& w, double v, double seconds, double w_turn = 0) {
+  MovingObstacleTracker tracker;
+  ObstacleMemory memory;
+  TrackerRun out;
+  const LaserGeometry g = w.laser();
+  for (double t = 0; t < seconds; t += 0.1) {
+    const Pose2 robot{v * t, 0, w_turn * t};
+    const LaserScan s = w.scan(robot, t);
+    const auto pts = scan_points(s, g);
+    const auto moving = tracker.update(pts, robot, t, [&](const Vec2& p) {
+      return memory.known_since(p, t, MovingObstacleConfig{}.static_age_s);
+    });
+    memory.add_scan(s, g, robot, t, pts, moving);
+    out.seen.push_back(tracker.moving());
+    out.poses.push_back(robot);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(MovingObstacles, PersonCrossingACorridorIsTrackedWithItsVelocity) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 1.9);
+  // A 0.4 m person crossing 3 m ahead at 0.5 m/s, from the right wall to the left.
+  w.boxes.push_back({{3, -0.7}, {0.2, 0.2}, [](double t) {
+                       return Vec2(3.0, std::min(0.7, -0.7 + 0.5 * t));
+                     }});
+  const TrackerRun r = run(w, 0.0, 2.5);
+  int first = -1;
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    if (!r.seen[k].empty() && first < 0) first = static_cast<int>(k);
+  ASSERT_GE(first, 0) << "the crossing person was never judged to be moving";
+  EXPECT_LE(first, 15) << "recognised only after " << first * 0.1 << " s";
+  const MovingObstacle& m = r.seen[first + 3].at(0);
+  EXPECT_NEAR(m.velocity_o.x(), 0.0, 0.15);
+  EXPECT_NEAR(m.velocity_o.y(), 0.5, 0.15);
+  EXPECT_NEAR(m.position_o.x(), 3.0 - 0.2, 0.15);  // its visible face
+}
+
+TEST(MovingObstacles, StaticWorldSeenFromADrivingRobotHasNoMovers) {
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 14, 3.0);
+  // Grazing walls, a box and a pillar-like post beside the way.
+  w.boxes.push_back({{5, -1.0}, {0.3, 0.3}, {}});
+  w.boxes.push_back({{8, 1.2}, {0.1, 0.1}, {}});
+  w.boxes.push_back({{10, 0}, {0.2, 0.6}, {}});
+  const TrackerRun r = run(w, 0.3, 25);
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s, at ("
+                                   << r.seen[k][0].position_o.transpose() << ")";
+}
+
+TEST(MovingObstacles, RotatingInFrontOfABarrierSeesNoMovers) {
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-3, 6, 3.0);
+  w.walls.push_back({{0.9, -1.5}, {0.9, 1.5}});  // wall to wall, 0.9 m ahead
+  w.boxes.push_back({{-1.0, 1.2}, {0.2, 0.2}, {}});
+  const TrackerRun r = run(w, 0.0, 20, 0.4);
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s";
+}
+
+TEST(MovingObstacles, TimeToConflictOfACrossingAndAnOncomingObstacle) {
+  MovingObstacle crossing;
+  crossing.position_o = {1.2, -1.0};
+  crossing.velocity_o = {0, 0.5};
+  crossing.radius = 0.2;
+  // Driving at 0.3 m/s we come near x = 1.2 about when it reaches y = 0: a conflict.
+  const double t = time_to_conflict(crossing, 0.3, 0, 0.6, 5);
+  EXPECT_GT(t, 1.0);
+  EXPECT_LT(t, 3.0);
+  // Standing still it passes 1.2 m ahead of us, further than 0.8 m: no conflict.
+  EXPECT_LT(time_to_conflict(crossing, 0, 0, 0.6, 5), 0);
+  MovingObstacle oncoming;
+  oncoming.position_o = {3.0, 0};
+  oncoming.velocity_o = {-0.5, 0};
+  // Closing at 0.5 m/s from 3 m with 0.8 m clearance: (3 - 0.8) / 0.5 = 4.4 s standing.
+  EXPECT_NEAR(time_to_conflict(oncoming, 0, 0, 0.6, 6, 0.01), 4.4, 0.02);
+  // Backing away at 0.15 m/s delays it to (3 - 0.8) / 0.35 = 6.3 s.
+  EXPECT_NEAR(time_to_conflict(oncoming, -0.15, 0, 0.6, 8, 0.01), 2.2 / 0.35, 0.02);
+  EXPECT_LT(time_to_conflict(oncoming, -0.15, 0, 0.6, 6, 0.01), 0);  // beyond the horizon
+}
