@@ -1,0 +1,429 @@
+#include "retrace/repeat/controller.hpp"
+
+#include "retrace/common/log.hpp"
+
+#include <algorithm>
+
+namespace retrace {
+
+const char* to_string(RepeatStatus s) {
+  switch (s) {
+    case RepeatStatus::Localising:
+      return "localising";
+    case RepeatStatus::Following:
+      return "following";
+    case RepeatStatus::Detouring:
+      return "detouring";
+    case RepeatStatus::Waiting:
+      return "waiting";
+    case RepeatStatus::Recovering:
+      return "recovering";
+    case RepeatStatus::Arrived:
+      return "arrived";
+    case RepeatStatus::Blocked:
+      return "blocked";
+    case RepeatStatus::Lost:
+      return "lost";
+  }
+  return "?";
+}
+
+bool is_final(RepeatStatus s) {
+  return s == RepeatStatus::Arrived || s == RepeatStatus::Blocked || s == RepeatStatus::Lost;
+}
+
+namespace {
+/// Distance from the robot's centre to an obstacle below which its footprint touches it.
+double min_clearance(const PlannerConfig& p) {
+  return std::min(p.robot_length, p.robot_width) / 2 + p.inflation_margin;
+}
+
+double circumscribed_radius(const PlannerConfig& p) {
+  return std::hypot(p.robot_length / 2, p.robot_width / 2);
+}
+}  // namespace
+
+RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, RepeatConfig cfg)
+    : map_(map),
+      laser_(laser),
+      cfg_(std::move(cfg)),
+      goals_(cfg_.goals),
+      planner_(cfg_.planner),
+      memory_(cfg_.obstacles),
+      tracker_(cfg_.movers),
+      detour_planner_(cfg_.detour, min_clearance(cfg_.planner)) {}
+
+double RepeatController::route_progress() const {
+  if (mode_ == RepeatStatus::Arrived) return 1.0;
+  return map_.size() <= 1 ? 0.0
+                          : std::min(1.0, static_cast<double>(goals_.progress()) /
+                                              static_cast<double>(map_.size() - 1));
+}
+
+std::pair<size_t, size_t> RepeatController::match_bounds() const {
+  const size_t back = static_cast<size_t>(std::max(0, cfg_.localizer.window_back));
+  const size_t lo = goals_.progress() > back ? goals_.progress() - back : 0;
+  size_t hi = std::min(map_.size() - 1, lo);
+  for (double along = 0; hi + 1 < map_.size() && along < 1.5 * cfg_.goals.horizon_m; ++hi)
+    along += map_.keyframes()[hi + 1].T_prev_this.translation().norm();
+  return {lo, hi};
+}
+
+// ---------------------------------------------------------------------------------------------
+// One cycle: perceive, assess, decide, command.
+
+ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
+                                     const std::optional<Localization>& match, double time_s) {
+  const double dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
+  last_time_ = time_s;
+  ControlOutput out;
+  out.status = mode_;
+  out.goals = goals_.goals().size();
+  out.message = reason_;
+  if (is_final(mode_)) return out;
+  // Missing sensors or a broken pose: safe stop, never a crash. The dropout does not count
+  // against the mode's timers: they resume where they were.
+  if (!T_o_r.finite() || !scan) {
+    for (double* t : {&mode_since_, &no_goals_since_, &no_path_since_, &clear_since_,
+                      &detour_since_, &last_plan_s_, &people_since_})
+      if (*t >= 0) *t += dt;
+    last_v_ = last_w_ = 0;
+    out.message = !scan ? "laser scan missing: stopped" : "non-finite odometry: stopped";
+    return out;
+  }
+  if (last_odom_) stats_.driven_m += std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y);
+  last_odom_ = T_o_r;
+  if (match) {
+    ++matches_;
+    goals_.rebuild(map_, T_o_r.to_se3(), match->keyframe, match->T_k_c);
+  }
+  perceive(*scan, T_o_r, time_s);
+  const Facts facts = assess(T_o_r);
+  decide(facts, T_o_r, time_s);
+  switch (mode_) {
+    case RepeatStatus::Localising:
+      command_localising(out);
+      break;
+    case RepeatStatus::Following:
+      command_following(facts, out);
+      break;
+    case RepeatStatus::Detouring:
+      command_detouring(T_o_r, out);
+      break;
+    case RepeatStatus::Waiting:
+      command_waiting(facts, out);
+      break;
+    case RepeatStatus::Recovering:
+      command_recovering(time_s, out);
+      break;
+    default:
+      out.v = out.w = 0;
+  }
+  out.status = mode_;
+  out.message = reason_;
+  out.goals = goals_.goals().size();
+  return limit(out, dt);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Perception: moving obstacles, the rolling obstacle map, the planner's grid.
+
+void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, double now) {
+  const std::vector<Vec2> pts = scan_points(scan, laser_);
+  const std::vector<bool> on_moving =
+      tracker_.update(pts, T_o_r, now, [&](const Vec2& p) {
+        return memory_.known_since(p, now, cfg_.movers.static_age_s);
+      });
+  movers_ = tracker_.moving();
+  memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
+  // What a person left in the map before it was recognised as moving is no obstacle.
+  for (const auto& [p, r] : tracker_.moving_trails())
+    memory_.forget_recent_near(p, r + 0.15, now, cfg_.movers.window_s + 1.0);
+  // The planner sees the scan, the remembered static obstacles and where each moving obstacle
+  // will be over the next second (so no arc cuts in front of a person).
+  std::vector<Vec2> extra = memory_.points_robot(T_o_r, cfg_.planner.grid_extent * 1.5);
+  for (const auto& m : movers_)
+    for (double t : {0.5, 1.0}) {
+      const Vec2 c = to_robot_frame(T_o_r, m.position_o + m.velocity_o * t);
+      for (int k = 0; k < 12; ++k) {
+        const double a = k * M_PI / 6;
+        extra.push_back(c + m.radius * Vec2(std::cos(a), std::sin(a)));
+      }
+    }
+  planner_.prepare(scan, laser_, extra);
+}
+
+bool RepeatController::route_ahead_blocked(const std::vector<Vec2>& goals_r) const {
+  // Static obstacles only (moving ones are waited for): the polyline robot -> g0 -> g1 -> ...
+  // sampled every 5 cm up to route_check_m, each sample with the robot's minimum clearance.
+  const double need = min_clearance(cfg_.planner);
+  const std::vector<Vec2> obstacles =
+      memory_.points_robot(last_odom_.value_or(Pose2{}), cfg_.route_check_m + need + 0.5);
+  if (obstacles.empty()) return false;
+  double along = 0;
+  Vec2 from = Vec2::Zero();
+  for (const Vec2& to : goals_r) {
+    const double len = (to - from).norm();
+    for (double s = 0; s < len && along + s < cfg_.route_check_m; s += 0.05) {
+      if (along + s < 0.2) continue;  // the robot's own place
+      const Vec2 p = from + (to - from) * (s / std::max(len, 1e-9));
+      for (const Vec2& o : obstacles)
+        if ((o - p).squaredNorm() < need * need) return true;
+    }
+    along += len;
+    from = to;
+    if (along >= cfg_.route_check_m) break;
+  }
+  return false;
+}
+
+double RepeatController::worst_ttc(double v, double w, const Pose2& T_o_r) const {
+  double worst = -1;
+  const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);
+  const double clearance = circumscribed_radius(cfg_.planner) + cfg_.people_margin_m;
+  for (const auto& m : movers_) {
+    MovingObstacle r = m;
+    r.position_o = to_robot_frame(T_o_r, m.position_o);
+    r.velocity_o = {c * m.velocity_o.x() + s * m.velocity_o.y(),
+                    -s * m.velocity_o.x() + c * m.velocity_o.y()};
+    const double t = time_to_conflict(r, v, w, clearance, cfg_.stop_ttc_s + 1.0);
+    if (t >= 0 && (worst < 0 || t < worst)) worst = t;
+  }
+  return worst;
+}
+
+RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
+  PruneRules rules;
+  rules.scope = mode_ != RepeatStatus::Detouring;  // a detour points away from goals on purpose
+  rules.unreachable = [this](const Vec2& g) { return planner_.goal_unreachable(g); };
+  goals_.prune(T_o_r, rules);
+  Facts f;
+  f.have_goals = !goals_.empty();
+  const std::vector<Vec2> goals_r = goals_.in_robot_frame(T_o_r, 3);
+  for (const auto& c : planner_.candidates()) f.arcs_free |= c.feasible;
+  if (f.have_goals) {
+    if (goals_.only_final_left()) {
+      const Vec2& g = goals_r.front();
+      f.arrived = g.norm() < cfg_.planner.arrival_tolerance ||
+                  (g.x() < 0 && g.norm() < cfg_.arrival_overshoot_m);
+    }
+    f.follow = planner_.select(goals_r, goals_.goals().front().final);
+    f.route_blocked = route_ahead_blocked(goals_.in_robot_frame(T_o_r, 64));
+  }
+  // Against moving obstacles: the motion we would make, and standing still.
+  const double v = f.follow.v > 0 ? f.follow.v : cfg_.planner.speed;
+  f.ttc_go = worst_ttc(v, f.follow.v > 0 ? f.follow.w : 0.0, T_o_r);
+  f.ttc_stand = worst_ttc(0, 0, T_o_r);
+  f.ttc_back = worst_ttc(-cfg_.backoff_speed, 0, T_o_r);
+  return f;
+}
+
+bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
+  last_plan_s_ = now;
+  const Vec2 robot(T_o_r.x, T_o_r.y);
+  const auto obstacles = memory_.points_odom(robot, cfg_.detour.extent_m * 1.5);
+  std::vector<Vec2> goals_o, route_o;
+  if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
+  route_o.push_back(robot);
+  for (const auto& g : goals_.goals()) goals_o.push_back(g.position_o);
+  route_o.insert(route_o.end(), goals_o.begin(), goals_o.end());
+  auto path = detour_planner_.plan(obstacles, robot, route_o, goals_o);
+  if (!path) {
+    detour_.reset();
+    return false;
+  }
+  log().trace("repeat t={:.1f}s: detour to goal {} at ({:.2f}, {:.2f}), {:.1f} m, {} obstacle cells",
+              now, goals_.goals()[path->target].index, path->points_o.back().x(),
+              path->points_o.back().y(), path->length_m, obstacles.size());
+  goals_.skip_to(path->target);  // the goals before the target are behind the obstacle
+  path->target = 0;
+  detour_ = std::move(path);
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Transitions: every mode change is decided here.
+
+void RepeatController::start_no_path(const Pose2& T_o_r, double now) {
+  if (no_path_since_ >= 0) return;
+  no_path_since_ = now;
+  no_path_anchor_ = {{T_o_r.x, T_o_r.y}, goals_.progress()};
+}
+
+void RepeatController::clear_no_path(const Pose2& T_o_r) {
+  // A way that opens for a moment (a gap in the scan, an obstacle not yet fully seen) does not
+  // reset the blocked timer: only real progress does, a goal passed or a metre driven.
+  if (no_path_since_ < 0) return;
+  const bool moved = (Vec2(T_o_r.x, T_o_r.y) - no_path_anchor_.first).norm() > 1.0;
+  if (moved || goals_.progress() > no_path_anchor_.second) no_path_since_ = -1;
+}
+
+void RepeatController::enter(RepeatStatus m, double now, std::string why) {
+  if (m != mode_) {
+    log().debug("repeat t={:.1f}s: {} -> {}: {}", now, to_string(mode_), to_string(m), why);
+    mode_ = m;
+    mode_since_ = now;
+  }
+  reason_ = std::move(why);
+}
+
+void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
+  using S = RepeatStatus;
+  if (f.arrived) return enter(S::Arrived, now, "arrived at the route's end");
+  if (!f.have_goals) {
+    detour_.reset();
+    if (no_goals_since_ < 0) no_goals_since_ = now;
+    if (now - no_goals_since_ > cfg_.lost_timeout_s)
+      return enter(S::Lost, now,
+                   fmt::format("no goal for {:.0f} s: lost", now - no_goals_since_));
+    return enter(S::Localising, now,
+                 matches_ == 0 ? "looking for a first match"
+                                           : "every goal lost: looking for a match");
+  }
+  no_goals_since_ = -1;
+
+  // Moving obstacles first: never drive into one; stop, wait while it crosses, go when clear.
+  if (f.ttc_go >= 0 && f.ttc_go < cfg_.stop_ttc_s) {
+    clear_since_ = -1;
+    if (!waiting_for_people_) {
+      ++stats_.waits, people_since_ = now;
+      for (const auto& m : movers_)
+        log().debug("repeat t={:.1f}s: moving obstacle {} at ({:.2f}, {:.2f}) (robot frame), "
+                    "{:.2f} m/s, radius {:.2f}",
+                    now, m.id, to_robot_frame(T_o_r, m.position_o).x(),
+                    to_robot_frame(T_o_r, m.position_o).y(), m.velocity_o.norm(), m.radius);
+    }
+    waiting_for_people_ = true;
+    if (now - people_since_ > cfg_.max_wait_s)
+      return enter(S::Blocked, now, "moving obstacles kept the way blocked: stopped");
+    return enter(S::Waiting, now, "a moving obstacle is crossing our way: waiting");
+  }
+  if (waiting_for_people_) {
+    if (clear_since_ < 0) clear_since_ = now;
+    if (now - clear_since_ < cfg_.wait_clear_s) return;  // stay until clear for a while
+    waiting_for_people_ = false;
+  }
+
+  // The way along the route: detour around what blocks it, or wait and then give up.
+  if (mode_ == S::Detouring && now - detour_since_ > cfg_.detour.max_duration_s)
+    return enter(S::Blocked, now,
+                 fmt::format("the detour took longer than {:.0f} s: stopped",
+                             cfg_.detour.max_duration_s));
+  if (f.route_blocked) {
+    const bool replan = !detour_ || now - last_plan_s_ >= cfg_.detour.replan_period_s ||
+                        !f.arcs_free || mode_ != S::Detouring;
+    if (replan) plan_detour(T_o_r, now);
+    if (!detour_) {
+      start_no_path(T_o_r, now);
+      if (now - no_path_since_ > cfg_.blocked_timeout_s)
+        return enter(S::Blocked, now,
+                     fmt::format("no path to any goal for {:.0f} s: the route is blocked",
+                                 now - no_path_since_));
+      return enter(S::Waiting, now, "no path around the obstacle: waiting");
+    }
+    clear_no_path(T_o_r);
+    if (mode_ != S::Detouring) {
+      detour_since_ = now, ++stats_.detours;
+      log().debug("repeat t={:.1f}s: detour of {:.1f} m planned", now, detour_->length_m);
+    }
+    return enter(S::Detouring, now, "route blocked: detouring");
+  }
+  detour_.reset();  // the way ahead is free again: back on the route
+
+  // Following, unless no arc is free (too close to something) or the near goal is walled off.
+  if (f.follow.branch == PlanBranch::Blocked) {
+    if (mode_ != S::Recovering) {
+      const auto g = goals_.in_robot_frame(T_o_r, 1);
+      recovery_dir_ = g.empty() || g.front().y() >= 0 ? 1.0 : -1.0;
+      log().debug("repeat: no free arc; clearance {:.2f} m; candidates:\n{}",
+                  planner_.grid().clearance(Vec2::Zero()), planner_.dump());
+    }
+    if (mode_ == S::Recovering && now - mode_since_ > cfg_.recovery_timeout_s)
+      return enter(S::Blocked, now, "no free arc within the recovery time: stopped");
+    return enter(S::Recovering, now, "no free arc: recovering");
+  }
+  if (f.follow.branch == PlanBranch::NearGoal && !f.follow.way_free) {
+    start_no_path(T_o_r, now);
+    if (now - no_path_since_ > cfg_.blocked_timeout_s)
+      return enter(S::Blocked, now, "the way to the last goal stayed blocked: stopped");
+    return enter(S::Waiting, now, "the way to the near goal is blocked: waiting");
+  }
+  clear_no_path(T_o_r);
+  enter(S::Following, now,
+        f.follow.branch == PlanBranch::NearGoal ? "near goal" : "following the goal list");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Commands, one function per mode.
+
+void RepeatController::command_localising(ControlOutput& out) {
+  // Look around for a match, in place, where turning is safe.
+  out.v = 0;
+  out.w = planner_.can_rotate() ? cfg_.recovery_turn_rate : 0.0;
+}
+
+void RepeatController::command_following(const Facts& f, ControlOutput& out) {
+  out.v = f.follow.v;
+  out.w = f.follow.w;
+}
+
+void RepeatController::command_detouring(const Pose2& T_o_r, ControlOutput& out) {
+  std::vector<Vec2> carrots = detour_planner_.carrots(*detour_, {T_o_r.x, T_o_r.y});
+  for (Vec2& c : carrots) c = to_robot_frame(T_o_r, c);
+  const PlanResult p = planner_.select(carrots, false);
+  out.v = p.v;
+  out.w = p.w;
+  if (p.branch == PlanBranch::Blocked && planner_.can_rotate())  // face the path again
+    out.w = (carrots.empty() || carrots.front().y() >= 0 ? 1.0 : -1.0) * cfg_.recovery_turn_rate;
+}
+
+void RepeatController::command_waiting(const Facts& f, ControlOutput& out) {
+  out.v = out.w = 0;
+  // Something comes at us while we stand: make room if the way back is free and backing away
+  // meets it later than standing would.
+  const bool stand_unsafe = f.ttc_stand >= 0 && f.ttc_stand < cfg_.backoff_ttc_s;
+  const bool back_better = f.ttc_back < 0 || f.ttc_back > f.ttc_stand;
+  if (stand_unsafe && back_better && rear_free()) out.v = -cfg_.backoff_speed;
+}
+
+void RepeatController::command_recovering(double now, ControlOutput& out) {
+  // Rotate in place towards the goal's side looking for a free direction; when even rotating
+  // would touch something, back off slowly the way we came, briefly.
+  out.v = out.w = 0;
+  if (!planner_.can_rotate()) {
+    if (now - mode_since_ < cfg_.recovery_backoff_s && rear_free())
+      out.v = -cfg_.recovery_backoff_speed;
+  } else {
+    out.w = recovery_dir_ * cfg_.recovery_turn_rate;
+  }
+}
+
+bool RepeatController::rear_free() const {
+  // The laser looks forward; what is behind is known from the remembered scans.
+  const auto& p = cfg_.planner;
+  const double hl = p.robot_length / 2 + p.inflation_margin, hw = p.robot_width / 2 + p.inflation_margin;
+  for (const Vec2& q : memory_.points_robot(last_odom_.value_or(Pose2{}), hl + 0.6))
+    if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
+  return true;
+}
+
+ControlOutput RepeatController::limit(ControlOutput out, double dt) {
+  // Command limits: speed, rate, and never into an inflated obstacle, forwards or backwards.
+  const auto& p = cfg_.planner;
+  if (!std::isfinite(out.v) || !std::isfinite(out.w)) out.v = out.w = 0;
+  out.v = std::clamp(out.v, -p.max_v, p.max_v);
+  out.w = std::clamp(out.w, -p.max_w, p.max_w);
+  if (dt > 0) {
+    out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
+    out.w =
+        last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
+  }
+  const double la = cfg_.safety_lookahead_s;
+  if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * la), 0, out.w * la})) out.v = 0;
+  if (out.v < 0 && !rear_free()) out.v = 0;
+  last_v_ = out.v;
+  last_w_ = out.w;
+  return out;
+}
+
+}  // namespace retrace

@@ -1,0 +1,178 @@
+#pragma once
+// The repeat's decisions (paper Sec. III-C.3-4 and beyond): the goal list, the local planner, the
+// rolling obstacle map, moving obstacles and detours, as a state machine. Every transition is
+// decided in one place (RepeatController::decide) and each mode's command comes from one small
+// function:
+//
+//   Localising  no goal yet (start) or every goal lost: turn slowly to find a match
+//   Following   the paper's Algorithm 1: arcs scored against the first goals of the goal list
+//   Detouring   the route ahead is blocked by something new: follow a path around it (detour.hpp)
+//   Waiting     stopped: a moving obstacle is about to cross our way (backing away when it comes
+//               at us), or no path to any goal exists yet (watching whether one opens)
+//   Recovering  no arc is free (too close to something): rotate in place or back off briefly
+//   Arrived     at the route's end                                                (final)
+//   Blocked     no path to any goal within the detour bounds for blocked_timeout_s (final)
+//   Lost        no goal for lost_timeout_s                                         (final)
+//
+// It knows nothing of images: it is fed the odometry, the scan and, when there was one, the
+// match of the frame against the map (see Repeater), so it can be tested with scripted inputs.
+#include "retrace/features/frontend.hpp"
+#include "retrace/repeat/detour.hpp"
+#include "retrace/repeat/goal_list.hpp"
+#include "retrace/repeat/localizer.hpp"
+#include "retrace/repeat/moving_obstacles.hpp"
+#include "retrace/repeat/obstacle_memory.hpp"
+#include "retrace/repeat/planner.hpp"
+
+#include <optional>
+#include <string>
+
+namespace retrace {
+
+struct RepeatConfig {
+  FrontendConfig frontend;
+  LocalizerConfig localizer;
+  GoalConfig goals;
+  PlannerConfig planner;
+  ObstacleMemoryConfig obstacles;
+  MovingObstacleConfig movers;
+  DetourConfig detour;
+  bool expand_map = true;
+  double expansion_spacing_m = 0.25;  ///< at most one expanded frame per this much travel
+  int expansion_min_features = 20;    ///< an unmatched frame with fewer 3D features is not kept
+  double recovery_timeout_s = 25;     ///< Recovering at most this long, then Blocked
+  double recovery_turn_rate = 0.4;
+  double recovery_backoff_s = 2.0;      ///< too close to rotate: back off at most this long...
+  double recovery_backoff_speed = 0.05;  ///< ...this slowly
+  double lost_timeout_s = 60;            ///< no goals at all for this long: Lost
+  double blocked_timeout_s = 20;         ///< no path to any goal for this long: Blocked
+  double route_check_m = 3.0;      ///< how far along the goals the way ahead is checked
+  double stop_ttc_s = 2.0;         ///< stop when a moving obstacle would meet us sooner
+  double backoff_ttc_s = 1.5;      ///< standing, and one comes at us sooner: back away
+  double backoff_speed = 0.15;     ///< m/s, backing away from a moving obstacle
+  double wait_clear_s = 1.0;       ///< the way must stay clear this long before going on
+  double max_wait_s = 90;          ///< waiting for moving obstacles longer than this: Blocked
+  double people_margin_m = 0.25;   ///< clearance kept from moving obstacles
+  double arrival_overshoot_m = 0.15;  ///< final goal behind the robot and this close: arrived
+  double safety_lookahead_s = 0.3;    ///< forward commands must keep this much time free
+  double first_step_dt_s = 0.1;       ///< time step assumed before the second input
+
+  template <class V>
+  void visit(V& v) {
+    v.section("frontend", frontend), v.section("localizer", localizer), v.section("goals", goals);
+    v.section("planner", planner), v.section("obstacles", obstacles), v.section("movers", movers);
+    v.section("detour", detour);
+    v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m),
+        v("expansion_min_features", expansion_min_features);
+    v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);
+    v("recovery_backoff_s", recovery_backoff_s),
+        v("recovery_backoff_speed", recovery_backoff_speed);
+    v("lost_timeout_s", lost_timeout_s), v("blocked_timeout_s", blocked_timeout_s);
+    v("route_check_m", route_check_m), v("stop_ttc_s", stop_ttc_s),
+        v("backoff_ttc_s", backoff_ttc_s), v("backoff_speed", backoff_speed);
+    v("wait_clear_s", wait_clear_s), v("max_wait_s", max_wait_s),
+        v("people_margin_m", people_margin_m);
+    v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
+        v("first_step_dt_s", first_step_dt_s);
+  }
+};
+
+enum class RepeatStatus {
+  Localising,
+  Following,
+  Detouring,
+  Waiting,
+  Recovering,
+  Arrived,
+  Blocked,
+  Lost
+};
+const char* to_string(RepeatStatus s);
+/// Arrived, Blocked and Lost end the repeat.
+bool is_final(RepeatStatus s);
+
+struct ControlOutput {
+  double v = 0, w = 0;
+  RepeatStatus status = RepeatStatus::Localising;
+  std::string message;  ///< why the robot does what it does (stable wording per situation)
+  size_t goals = 0;
+};
+
+struct ControlStats {
+  int detours = 0, waits = 0;
+  double driven_m = 0;  ///< odometry distance while repeating
+};
+
+class RepeatController {
+ public:
+  RepeatController(const Map& map, const LaserGeometry& laser, RepeatConfig cfg);
+  /// One cycle. `scan` null or a non-finite odometry: safe stop, the timers paused.
+  ControlOutput step(const Pose2& T_o_r, const LaserScan* scan,
+                     const std::optional<Localization>& match, double time_s);
+  /// Chain positions a match may come from: around the route progress, never a later pass of
+  /// the same place.
+  std::pair<size_t, size_t> match_bounds() const;
+  RepeatStatus status() const { return mode_; }
+  const ControlStats& stats() const { return stats_; }
+  const GoalList& goal_list() const { return goals_; }
+  const LocalPlanner& planner() const { return planner_; }
+  const std::optional<DetourPath>& detour() const { return detour_; }
+  const std::vector<MovingObstacle>& moving_obstacles() const { return movers_; }
+  /// Fraction of the taught chain passed so far (0..1).
+  double route_progress() const;
+
+ private:
+  /// What one cycle found out, the input of decide().
+  struct Facts {
+    bool have_goals = false, arrived = false, route_blocked = false, arcs_free = false;
+    // Time to collision with moving obstacles (-1 = none within the horizon) if we...
+    double ttc_go = -1;     ///< ...drive the motion we would drive
+    double ttc_stand = -1;  ///< ...stand still
+    double ttc_back = -1;   ///< ...back away
+    PlanResult follow;         ///< Algorithm 1 against the goal list
+  };
+  void perceive(const LaserScan& scan, const Pose2& T_o_r, double now);
+  Facts assess(const Pose2& T_o_r);
+  bool route_ahead_blocked(const std::vector<Vec2>& goals_r) const;
+  double worst_ttc(double v, double w, const Pose2& T_o_r) const;
+  bool plan_detour(const Pose2& T_o_r, double now);
+  void decide(const Facts& f, const Pose2& T_o_r, double now);
+  void enter(RepeatStatus m, double now, std::string why);
+  void start_no_path(const Pose2& T_o_r, double now);
+  void clear_no_path(const Pose2& T_o_r);
+
+  void command_localising(ControlOutput& out);
+  void command_following(const Facts& f, ControlOutput& out);
+  void command_detouring(const Pose2& T_o_r, ControlOutput& out);
+  void command_waiting(const Facts& f, ControlOutput& out);
+  void command_recovering(double now, ControlOutput& out);
+  bool rear_free() const;
+  ControlOutput limit(ControlOutput out, double dt);
+
+  const Map& map_;
+  LaserGeometry laser_;
+  RepeatConfig cfg_;
+  GoalList goals_;
+  LocalPlanner planner_;
+  ObstacleMemory memory_;
+  MovingObstacleTracker tracker_;
+  DetourPlanner detour_planner_;
+  ControlStats stats_;
+
+  // Mode and its timers (seconds of repeat time; a sensor dropout shifts them, see step()).
+  RepeatStatus mode_ = RepeatStatus::Localising;
+  std::string reason_ = "looking for a first match";
+  double mode_since_ = 0;
+  double no_goals_since_ = -1, no_path_since_ = -1, clear_since_ = -1;
+  double detour_since_ = -1, last_plan_s_ = -1e9, people_since_ = -1;
+  bool waiting_for_people_ = false;
+  std::pair<Vec2, size_t> no_path_anchor_{Vec2::Zero(), 0};  ///< where, at which progress
+  double recovery_dir_ = 1;
+  std::optional<DetourPath> detour_;
+  std::vector<MovingObstacle> movers_;  ///< this cycle's moving obstacles, odometry frame
+  int matches_ = 0;
+  std::optional<Pose2> last_odom_;
+  double last_time_ = -1, last_v_ = 0, last_w_ = 0;
+};
+
+}  // namespace retrace
