@@ -105,6 +105,7 @@ std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles
     p.points_o.back() = goals_o[i];
     for (size_t k = 1; k < p.points_o.size(); ++k)
       p.length_m += (p.points_o[k] - p.points_o[k - 1]).norm();
+    if (p.length_m > cfg_.max_length_factor * (goals_o[i] - start_o).norm() + 2.0) continue;
     return p;
   }
   return std::nullopt;

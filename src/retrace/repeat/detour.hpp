@@ -22,6 +22,9 @@ struct DetourConfig {
   double replan_period_s = 1.0;
   double carrot_m = 0.7;  ///< the planner tracks points this far apart along the path
   int max_targets = 8;    ///< goals tried as the detour's end, in route order
+  /// A path longer than factor x straight distance + 2 m is no detour but a tour (through space
+  /// never seen, behind forgotten walls): refused.
+  double max_length_factor = 2.5;
 
   template <class V>
   void visit(V& v) {
@@ -29,7 +32,7 @@ struct DetourConfig {
         v("max_route_distance_m", max_route_distance_m), v("max_duration_s", max_duration_s);
     v("comfort_m", comfort_m), v("comfort_weight", comfort_weight),
         v("replan_period_s", replan_period_s), v("carrot_m", carrot_m);
-    v("max_targets", max_targets);
+    v("max_targets", max_targets), v("max_length_factor", max_length_factor);
   }
 };
 

@@ -1,0 +1,216 @@
+// The repeat state machine driven by scripted worlds: a synthetic map along a straight route, a
+// laser ray cast against walls and boxes, a kinematic robot, and one match at the start that
+// gives the goal list. No rendering, no images.
+#include "retrace/repeat/controller.hpp"
+#include "support/scripted_world.hpp"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+using namespace retrace;
+using retrace::test::ScriptedBox;
+using retrace::test::ScriptedWorld;
+
+namespace {
+
+/// A map of keyframes every 0.5 m along x from 0 to `length` (camera = robot frame).
+Map straight_map(double length) {
+  Map map(PinholeCamera{}, SE3::Identity());
+  const int n = static_cast<int>(std::lround(length / 0.5));
+  for (int i = 0; i <= n; ++i) {
+    Keyframe k;
+    if (i > 0) k.T_prev_this = Pose2{0.5, 0, 0}.to_se3();
+    map.add(k);
+  }
+  return map;
+}
+
+struct Drive {
+  std::vector<RepeatStatus> modes;  ///< per step
+  std::vector<std::string> messages;
+  std::vector<Pose2> poses;
+  RepeatStatus final_status = RepeatStatus::Localising;
+  double end_time = 0;
+  double min_clearance = 1e9;  ///< robot centre to the nearest box or wall point, over the run
+  bool saw(RepeatStatus s) const { return std::find(modes.begin(), modes.end(), s) != modes.end(); }
+};
+
+/// Distance from p to the nearest segment of the world at time t.
+double clearance(const ScriptedWorld& w, const Vec2& p, double t) {
+  double best = 1e9;
+  for (const auto& s : w.segments(t)) {
+    const Vec2 e = s.b - s.a;
+    const double u = std::clamp((p - s.a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (s.a + e * u - p).norm());
+  }
+  return best;
+}
+
+/// Drives the controller in the world for at most `seconds` (kinematic robot, exact odometry).
+/// `drop_scan`: steps (by time) on which the laser is missing.
+Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg = {},
+            Pose2 start = {0, 0, 0},
+            const std::function<bool(double)>& drop_scan = {}) {
+  RepeatController c(map, w.laser(), cfg);
+  Drive d;
+  Pose2 p = start;
+  const double dt = 0.1;
+  for (double t = 0; t < seconds; t += dt) {
+    const LaserScan scan = w.scan(p, t);
+    std::optional<Localization> match;
+    if (t == 0) {
+      Localization l;
+      l.keyframe = map.keyframes().front().id;
+      l.T_k_c = p.to_se3();  // the robot at `start` in the first keyframe's frame
+      match = l;
+    }
+    const bool dropped = drop_scan && drop_scan(t);
+    const ControlOutput out = c.step(p, dropped ? nullptr : &scan, match, t);
+    EXPECT_TRUE(std::isfinite(out.v) && std::isfinite(out.w));
+    if (dropped) {
+      EXPECT_EQ(out.v, 0);
+      EXPECT_EQ(out.w, 0);
+    }
+    d.modes.push_back(out.status);
+    d.messages.push_back(out.message);
+    d.poses.push_back(p);
+    d.final_status = out.status;
+    d.end_time = t;
+    d.min_clearance = std::min(d.min_clearance, clearance(w, {p.x, p.y}, t));
+    if (is_final(out.status)) break;
+    const double mid = p.yaw + out.w * dt / 2;
+    p.x += out.v * dt * std::cos(mid);
+    p.y += out.v * dt * std::sin(mid);
+    p.yaw = wrap_angle(p.yaw + out.w * dt);
+  }
+  return d;
+}
+
+/// The robot's footprint (0.5 x 0.45 m) touches nothing when its centre keeps this clearance.
+constexpr double kInscribed = 0.225;
+
+}  // namespace
+
+TEST(RepeatModes, FollowsAnOpenRouteAndArrives) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  const Map map = straight_map(8);
+  const Drive d = drive(w, map, 60);
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_NEAR(d.poses.back().x, 8.0, 0.05);
+  EXPECT_NEAR(d.poses.back().y, 0.0, 0.05);
+  EXPECT_FALSE(d.saw(RepeatStatus::Detouring));
+  EXPECT_FALSE(d.saw(RepeatStatus::Waiting));
+  EXPECT_LT(d.end_time, 8.0 / 0.3 + 8);  // no dawdling: the paper's 0.3 m/s
+}
+
+TEST(RepeatModes, DetoursAroundAWideBoxAndRejoinsTheRoute) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  // Leaves 1.0 m between its left side and the left wall: a sidestep of about 0.8 m.
+  w.boxes.push_back({{4.5, -0.5}, {0.5, 1.0}, {}});
+  const Map map = straight_map(9);
+  const Drive d = drive(w, map, 90);
+  EXPECT_TRUE(d.saw(RepeatStatus::Detouring));
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_NEAR(d.poses.back().x, 9.0, 0.05);
+  EXPECT_NEAR(d.poses.back().y, 0.0, 0.05);
+  EXPECT_GT(d.min_clearance, kInscribed);
+  // Never further from the route than the detour bound.
+  for (const auto& p : d.poses) EXPECT_LT(std::abs(p.y), RepeatConfig{}.detour.max_route_distance_m);
+}
+
+TEST(RepeatModes, WaitsForAPersonCrossingThenGoesOn) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 2.0);
+  // One crossing at 0.5 m/s, starting when the robot is about 1.5 m away, ending at the far wall.
+  w.boxes.push_back({{3.2, -0.75}, {0.2, 0.2}, [](double t) {
+                       const double y = -0.75 + 0.5 * std::max(0.0, t - 5.5);
+                       return Vec2(3.2, std::min(0.75, y));
+                     }});
+  const Map map = straight_map(8);
+  const Drive d = drive(w, map, 80);
+  EXPECT_TRUE(d.saw(RepeatStatus::Waiting));
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_GT(d.min_clearance, kInscribed);
+}
+
+TEST(RepeatModes, BlockedWallToWallEndsBlockedWithoutWandering) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  w.walls.push_back({{4, -1.5}, {4, 1.5}});
+  const Map map = straight_map(8);
+  RepeatConfig cfg;
+  const Drive d = drive(w, map, 120, cfg);
+  ASSERT_EQ(d.final_status, RepeatStatus::Blocked) << d.messages.back();
+  // It stops in front of the wall, within the timeout of first facing it, and never goes round.
+  EXPECT_LT(d.end_time, 4.0 / 0.3 + cfg.blocked_timeout_s + 15);
+  EXPECT_GT(d.end_time, cfg.blocked_timeout_s);
+  EXPECT_GT(d.min_clearance, kInscribed);
+  for (const auto& p : d.poses) EXPECT_LT(p.x, 4.0);
+}
+
+TEST(RepeatModes, ALaserDropoutStopsAndPausesTheTimers) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  w.walls.push_back({{4, -1.5}, {4, 1.5}});
+  const Map map = straight_map(8);
+  const Drive plain = drive(w, map, 150);
+  // The same, with the laser missing for 15 s once the robot stands before the wall.
+  const Drive dropped = drive(w, map, 150, {}, {0, 0, 0}, [](double t) { return t > 20 && t < 35; });
+  ASSERT_EQ(plain.final_status, RepeatStatus::Blocked);
+  ASSERT_EQ(dropped.final_status, RepeatStatus::Blocked);
+  EXPECT_EQ(plain.messages.back(), dropped.messages.back());
+  EXPECT_NEAR(dropped.end_time - plain.end_time, 15.0, 1.0);
+  EXPECT_NE(std::find(dropped.messages.begin(), dropped.messages.end(),
+                      "laser scan missing: stopped"),
+            dropped.messages.end());
+}
+
+TEST(RepeatModes, NoMatchEverEndsLost) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  const Map map = straight_map(8);
+  RepeatController c(map, w.laser(), {});
+  RepeatStatus s = RepeatStatus::Localising;
+  double t = 0;
+  for (; t < 100 && !is_final(s); t += 0.1) {
+    const LaserScan scan = w.scan({0, 0, 0}, t);
+    const ControlOutput out = c.step({0, 0, 0}, &scan, std::nullopt, t);
+    s = out.status;
+    if (!is_final(s)) EXPECT_EQ(s, RepeatStatus::Localising);
+  }
+  EXPECT_EQ(s, RepeatStatus::Lost);
+  EXPECT_NEAR(t, RepeatConfig{}.lost_timeout_s, 0.5);
+}
+
+TEST(RepeatModes, TooCloseToAWallRecoversByTurning) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  // Facing the left wall, its front 0.2 m from it; the route straight on along x.
+  w.walls.push_back({{-2, 0.45}, {12, 0.45}});
+  const Map map = straight_map(6);
+  const Drive d = drive(w, map, 60, {}, {0, 0.0, M_PI / 2});
+  EXPECT_TRUE(d.saw(RepeatStatus::Recovering));
+  EXPECT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_GT(d.min_clearance, kInscribed);
+}
+
+TEST(RepeatModes, MatchesAreBoundedByRouteProgress) {
+  // A route that comes back to its start: two laps of a 4 m square, keyframes every 0.5 m.
+  Map map(PinholeCamera{}, SE3::Identity());
+  for (int i = 0; i < 64; ++i) {
+    Keyframe k;
+    if (i > 0) k.T_prev_this = Pose2{0.5, 0, i % 8 == 0 ? M_PI / 2 : 0.0}.to_se3();
+    map.add(k);
+  }
+  ScriptedWorld w;
+  RepeatController c(map, w.laser(), {});
+  const auto [lo, hi] = c.match_bounds();
+  EXPECT_EQ(lo, 0u);
+  // The horizon reaches 18 m of chain: well into the first lap (16 m), never the second lap's
+  // second half.
+  EXPECT_GE(hi, 30u);
+  EXPECT_LE(hi, 40u);
+}
