@@ -6,6 +6,9 @@
 
 namespace retrace::sim {
 
+/// Progress along the route is kept as arc length and only moves forward, within a window
+/// ahead of where it is: a route that passes the same place twice (laps, figure-eights) is driven
+/// in order, never short-cut to a later pass.
 class PurePursuit {
  public:
   PurePursuit(std::vector<Vec2> route, double speed, double lookahead = 0.6);
@@ -14,9 +17,11 @@ class PurePursuit {
   bool done() const { return done_; }
 
  private:
+  Vec2 at(double s) const;  ///< point at arc length s
   std::vector<Vec2> route_;
+  std::vector<double> cum_;  ///< arc length at each waypoint
   double speed_, lookahead_;
-  size_t segment_ = 0;
+  double s_ = 0;  ///< progress (arc length)
   bool done_ = false;
 };
 
