@@ -5,6 +5,7 @@
 #include "cli/progress.hpp"
 #include "retrace/common/log.hpp"
 #include "sim/closed_loop.hpp"
+#include "sim/generator.hpp"
 #include "sim/recorder.hpp"
 
 #include <memory>
@@ -26,11 +27,14 @@ std::string scenario_help() {
   std::string s = "Built-in scenario (";
   const auto names = sim::builtin_scenarios();
   for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
-  return s + ") or a scenario YAML file (docs/scenarios.md)";
+  return s + "), `random` (the generated world of --seed), random:SEED, or a scenario YAML file "
+             "(docs/scenarios.md)";
 }
 
 int run_record(const RecordArgs& a) {
-  const sim::Scenario scenario = sim::load_scenario(a.scenario);
+  // `random` is the generated world of the run's seed (see sim/generator.hpp).
+  const sim::Scenario scenario =
+      a.scenario == "random" ? sim::generate_scenario(a.seed) : sim::load_scenario(a.scenario);
   sim::SimConfig cfg = load_config_file<sim::SimConfig>(a.config);
   if (a.width > 0) cfg.width = a.width;
   if (a.height > 0) cfg.height = a.height;
@@ -70,7 +74,9 @@ struct LoopConfig {
 };
 
 int run_loop(const LoopArgs& a) {
-  const sim::Scenario scenario = sim::load_scenario(a.scenario);
+  // `random` is the generated world of the run's seed (see sim/generator.hpp).
+  const sim::Scenario scenario =
+      a.scenario == "random" ? sim::generate_scenario(a.seed) : sim::load_scenario(a.scenario);
   const auto vocab_path = a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   LoopConfig cfg = load_config_file<LoopConfig>(a.config);

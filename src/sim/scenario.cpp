@@ -1,5 +1,7 @@
 #include "sim/scenario.hpp"
 
+#include "sim/generator.hpp"
+
 #include "retrace/common/config.hpp"
 #include "sim/builtin_scenarios.hpp"
 
@@ -326,6 +328,12 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& context
 }
 
 Scenario load_scenario(const std::string& name_or_path) {
+  if (name_or_path.rfind("random:", 0) == 0) {
+    const std::string n = name_or_path.substr(7);
+    if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos || n.size() > 19)
+      throw InputError("scenario '" + name_or_path + "': expected random:SEED with a number");
+    return generate_scenario(std::stoull(n));
+  }
   for (const auto& [name, text] : builtin_scenario_texts())
     if (name == name_or_path) return parse_scenario(text, "built-in scenario '" + name + "'");
   if (!std::filesystem::exists(name_or_path)) {
