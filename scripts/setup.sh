@@ -20,7 +20,11 @@ done
 packages=(build-essential cmake pkg-config git
   libeigen3-dev libopencv-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libmujoco-dev libqhull-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev)
+  libmujoco-dev libqhull-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev
+  # ROS 1 (the robot node in ros/; the build skips it when these are absent)
+  libroscpp-dev librosbag-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
+  libstd-srvs-dev libvisualization-msgs-dev libdiagnostic-msgs-dev libros-rosgraph-msgs-dev
+  libmessage-filters-dev libtf2-ros-dev libtf2-geometry-msgs-dev python3-rosmaster python3-roslaunch)
 
 missing=()
 for p in "${packages[@]}"; do

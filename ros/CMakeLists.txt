@@ -1,0 +1,92 @@
+# The ROS 1 node (retrace_node) and the simulator as a ROS robot (retrace_sim_robot).
+# Debian 12 ships ROS 1 without catkin; its catkin-generated CMake configs need catkin (and
+# rosbag's pulls in ament through pluginlib), so the libraries are found with pkg-config and the
+# header-only message packages by their headers.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(RETRACE_ROS QUIET IMPORTED_TARGET roscpp tf2_ros message_filters)
+endif()
+set(_retrace_ros_headers
+  sensor_msgs/Image.h sensor_msgs/CameraInfo.h sensor_msgs/LaserScan.h nav_msgs/Odometry.h
+  nav_msgs/Path.h geometry_msgs/Twist.h std_srvs/Trigger.h visualization_msgs/MarkerArray.h
+  diagnostic_msgs/DiagnosticArray.h rosgraph_msgs/Clock.h tf2_geometry_msgs/tf2_geometry_msgs.h)
+set(_retrace_ros_missing "")
+if(NOT RETRACE_ROS_FOUND)
+  set(_retrace_ros_missing "roscpp, tf2_ros or message_filters (pkg-config)")
+else()
+  foreach(h ${_retrace_ros_headers})
+    string(MAKE_C_IDENTIFIER "RETRACE_ROS_HAS_${h}" _var)
+    find_path(${_var} ${h})
+    if(NOT ${_var})
+      list(APPEND _retrace_ros_missing ${h})
+    endif()
+  endforeach()
+endif()
+if(_retrace_ros_missing)
+  message(STATUS "ROS 1 not found (missing ${_retrace_ros_missing}): skipping ros/ "
+                 "(scripts/setup.sh installs the packages)")
+  return()
+endif()
+message(STATUS "ROS 1 found (roscpp ${RETRACE_ROS_roscpp_VERSION}): building ros/")
+
+# Bags (retrace bag import, sim record --bag) need rosbag_storage; optional.
+find_library(RETRACE_ROSBAG_STORAGE rosbag_storage)
+find_path(RETRACE_ROSBAG_INCLUDE rosbag/bag.h)
+
+# The build directory is the ROS package `retrace` for roslaunch (ROS_PACKAGE_PATH=build).
+configure_file(package.xml ${PROJECT_BINARY_DIR}/package.xml COPYONLY)
+
+# ROS 1's generated message headers do not compile as C++20 (they use
+# std::allocator<void>::rebind), the library needs C++20. So the units that include ROS headers
+# are C++17 and reach the library only through headers valid in both (engine.hpp, the simulator's
+# headers); the C++20 units are static libraries that link the library privately, so that its
+# C++20 requirement does not reach the ROS units.
+add_library(retrace_ros_flags INTERFACE)
+target_compile_features(retrace_ros_flags INTERFACE cxx_std_17)
+target_compile_options(retrace_ros_flags INTERFACE -Wall -Wextra)
+target_include_directories(retrace_ros_flags INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src
+                           ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(retrace_ros_flags INTERFACE Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp spdlog::spdlog
+                      fmt::fmt)
+if(RETRACE_SANITIZE)
+  target_compile_options(retrace_ros_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(retrace_ros_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_library(retrace_ros_engine STATIC src/engine.cpp src/params.cpp)
+target_link_libraries(retrace_ros_engine PUBLIC retrace_ros_flags PRIVATE retrace_core retrace_options)
+target_compile_definitions(retrace_ros_engine PRIVATE RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_library(retrace_ros STATIC src/convert.cpp src/node.cpp)
+target_link_libraries(retrace_ros PUBLIC retrace_ros_engine PkgConfig::RETRACE_ROS)
+
+add_executable(retrace_node src/node_main.cpp)
+target_link_libraries(retrace_node PRIVATE retrace_ros)
+set_target_properties(retrace_node PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+if(RETRACE_BUILD_SIM)
+  find_package(CLI11 REQUIRED)
+  add_library(retrace_ros_sim STATIC src/sim_report.cpp)
+  target_link_libraries(retrace_ros_sim PUBLIC retrace_ros_flags nlohmann_json::nlohmann_json
+                        PRIVATE retrace_sim retrace_options)
+  add_executable(retrace_sim_robot src/sim_robot.cpp)
+  target_link_libraries(retrace_sim_robot PRIVATE retrace_ros retrace_ros_sim CLI11::CLI11)
+  set_target_properties(retrace_sim_robot PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+  if(RETRACE_BUILD_TESTS)
+    find_program(RETRACE_ROSMASTER rosmaster)
+    if(RETRACE_ROSMASTER)
+      add_test(NAME ros_hallway_closed_loop
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_closed_loop.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/closed-loop)
+      add_test(NAME ros_scan_dropout_stops
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_scan_dropout.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/scan-dropout)
+      set_tests_properties(ros_hallway_closed_loop ros_scan_dropout_stops PROPERTIES
+                           LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400
+                           RUN_SERIAL TRUE)
+    else()
+      message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")
+    endif()
+  endif()
+endif()

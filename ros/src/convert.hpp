@@ -1,0 +1,61 @@
+#pragma once
+// Conversions between ROS 1 messages and Retrace's types. Nothing here decides anything: bad
+// messages become empty results with a reason, the caller stops safely.
+#include "retrace/geometry/camera.hpp"
+#include "engine.hpp"
+#include "retrace/sensors/laser.hpp"
+
+#include <geometry_msgs/Pose.h>
+#include <geometry_msgs/Transform.h>
+#include <nav_msgs/Path.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/LaserScan.h>
+#include <visualization_msgs/MarkerArray.h>
+#include <xmlrpcpp/XmlRpcValue.h>
+#include <yaml-cpp/yaml.h>
+
+#include <opencv2/core.hpp>
+
+#include <optional>
+#include <string>
+
+namespace retrace::ros1 {
+
+/// 8-bit grey image from mono8/bgr8/rgb8/bgra8/rgba8 (copied; the message may go away).
+/// Empty on a bad message, with the reason in `why`.
+cv::Mat to_grey(const sensor_msgs::Image& msg, std::string* why = nullptr);
+/// Metric depth (CV_32F, metres) from 32FC1 (metres) or 16UC1 (millimetres); empty when bad.
+cv::Mat to_depth(const sensor_msgs::Image& msg, std::string* why = nullptr);
+/// mono8 or bgr8 message of an 8-bit image.
+sensor_msgs::Image from_image(const cv::Mat& image, const std_msgs::Header& header);
+
+/// Rectified pinhole intrinsics from the projection matrix P; nothing when P is unusable.
+std::optional<PinholeCamera> to_pinhole(const sensor_msgs::CameraInfo& info);
+/// Stereo baseline (metres) from the right camera's P (Tx = -fx * baseline).
+std::optional<double> stereo_baseline(const sensor_msgs::CameraInfo& right);
+sensor_msgs::CameraInfo from_pinhole(const PinholeCamera& cam, double baseline_tx_m,
+                                     const std_msgs::Header& header);
+
+/// Beam geometry of a scan (the laser's pose comes from TF); nothing when inconsistent.
+std::optional<LaserGeometry> to_laser_geometry(const sensor_msgs::LaserScan& msg);
+/// Ranges with the Retrace convention (0 = no return).
+LaserScan to_scan(const sensor_msgs::LaserScan& msg);
+sensor_msgs::LaserScan from_scan(const LaserScan& scan, const LaserGeometry& g,
+                                 const std_msgs::Header& header);
+
+SE3 to_se3(const geometry_msgs::Transform& t);
+SE3 to_se3(const geometry_msgs::Pose& p);
+geometry_msgs::Transform to_transform(const SE3& T);
+geometry_msgs::Pose to_pose(const SE3& T);
+geometry_msgs::Pose to_pose(const Pose2& p);
+Pose2 to_pose2(const geometry_msgs::Pose& p);
+
+/// The parameter tree as YAML (structs become maps, arrays sequences).
+YAML::Node to_yaml(XmlRpc::XmlRpcValue& value);
+
+/// The map as markers in `frame` (the first keyframe's robot base): keyframes, chain, loop edges.
+visualization_msgs::MarkerArray map_markers(const MapGeometry& map, const std::string& frame,
+                                            const ros::Time& stamp);
+
+}  // namespace retrace::ros1

@@ -1,0 +1,171 @@
+#include "engine.hpp"
+
+#include "params.hpp"
+#include "retrace/repeat/repeater.hpp"
+#include "retrace/teach/teacher.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+namespace retrace::ros1 {
+namespace {
+
+/// The whole parameter tree: the node's settings at the top, the library's configs in sections.
+struct FullConfig {
+  NodeSettings node;
+  TeachConfig teach;
+  RepeatConfig repeat;
+  template <class V>
+  void visit(V& v) {
+    node.visit(v);
+    v.section("teach", teach), v.section("repeat", repeat);
+  }
+};
+
+std::filesystem::path vocabulary_path(const std::string& configured) {
+  if (!configured.empty()) return configured;
+  if (const char* env = std::getenv("RETRACE_VOCAB")) return env;
+  return std::filesystem::path(RETRACE_SOURCE_DIR) / "data/vocab/default.rvoc";
+}
+
+MapGeometry geometry_of(const Map& map, const std::vector<SE3>& chain) {
+  // Keyframe robot bases in the first one's: T_r0_ri = T_r_c T_c0_ci T_c_r.
+  const SE3 T_r_c = map.T_robot_camera(), T_c_r = T_r_c.inverse();
+  MapGeometry g;
+  for (const SE3& P : chain) g.keyframes.push_back((T_r_c * P * T_c_r).translation());
+  for (size_t i = 0; i < map.size(); ++i) {
+    const auto& loop = map.keyframes()[i].loop;
+    if (loop && map.contains(loop->target)) g.loops.emplace_back(i, map.position(loop->target));
+  }
+  return g;
+}
+
+}  // namespace
+
+struct Engine::Impl {
+  FullConfig cfg;
+  std::filesystem::path vocabulary_file;
+  std::unique_ptr<Vocabulary> voc;
+  std::unique_ptr<Teacher> teacher;
+  std::unique_ptr<Map> map;
+  std::unique_ptr<Repeater> repeater;
+  std::vector<SE3> chain;  ///< keyframe cameras in the first keyframe's camera, along the chain
+};
+
+Engine::Engine(const YAML::Node& params, const std::string& ns) : impl_(std::make_unique<Impl>()) {
+  load_params(params, impl_->cfg, ns);
+  impl_->vocabulary_file = vocabulary_path(impl_->cfg.node.vocabulary);
+  impl_->voc = std::make_unique<Vocabulary>(Vocabulary::load(impl_->vocabulary_file));
+}
+
+Engine::~Engine() = default;
+
+const NodeSettings& Engine::settings() const { return impl_->cfg.node; }
+
+std::string Engine::config_yaml() const { return to_yaml_string(impl_->cfg); }
+
+std::string Engine::vocabulary_info() const {
+  return fmt::format("vocabulary {} ({} words)", impl_->vocabulary_file.string(),
+                     impl_->voc->size());
+}
+
+void Engine::teach_start(const StereoCamera& camera, const SE3& T_robot_camera) {
+  impl_->teacher = std::make_unique<Teacher>(*impl_->voc, camera, T_robot_camera, impl_->cfg.teach);
+}
+
+bool Engine::teach_add(const EngineFrame& f, bool final) {
+  TeachFrame t;
+  t.left = f.left;
+  t.right = f.right;
+  t.depth = f.depth;
+  t.odom = f.odom;
+  t.time_s = f.time_s;
+  return final ? impl_->teacher->add_final_frame(t) : impl_->teacher->add_frame(t);
+}
+
+int Engine::teach_frames() const { return impl_->teacher ? impl_->teacher->stats().frames : 0; }
+
+int Engine::teach_keyframes() const {
+  return impl_->teacher ? impl_->teacher->stats().keyframes_raw : 0;
+}
+
+bool Engine::teaching() const { return impl_->teacher != nullptr; }
+
+std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry) {
+  const int raw = impl_->teacher->stats().keyframes_raw;
+  const Map map = impl_->teacher->finish();
+  impl_->teacher.reset();
+  if (map.empty()) throw InputError("teach produced no keyframe: nothing saved");
+  map.save(path);  // to a temporary file, then renamed
+  std::vector<SE3> chain;
+  SE3 T = SE3::Identity();
+  for (size_t i = 0; i < map.size(); ++i) chain.push_back(T = i ? T * map.keyframes()[i].T_prev_this : T);
+  geometry = geometry_of(map, chain);
+  return fmt::format("map {}: {} keyframes ({} raw), {} loop edges", path, map.size(), raw,
+                     geometry.loops.size());
+}
+
+std::string Engine::repeat_start(const std::string& map_path, const StereoCamera& camera,
+                                 const LaserGeometry& laser, MapGeometry& geometry) {
+  auto map = std::make_unique<Map>(Map::load(map_path));
+  if (map->empty()) throw InputError("map " + map_path + " has no keyframes");
+  const auto& mc = map->camera();
+  if (mc.width != camera.left.width || mc.height != camera.left.height)
+    throw InputError(fmt::format("map {} was taught with {}x{} images, the camera gives {}x{}",
+                                 map_path, mc.width, mc.height, camera.left.width,
+                                 camera.left.height));
+  impl_->repeater.reset();
+  impl_->map = std::move(map);
+  impl_->repeater =
+      std::make_unique<Repeater>(*impl_->map, *impl_->voc, camera, laser, impl_->cfg.repeat);
+  impl_->chain.clear();
+  SE3 T = SE3::Identity();
+  for (size_t i = 0; i < impl_->map->size(); ++i)
+    impl_->chain.push_back(T = i ? T * impl_->map->keyframes()[i].T_prev_this : T);
+  geometry = geometry_of(*impl_->map, impl_->chain);
+  return fmt::format("repeating on {} ({} keyframes)", map_path, impl_->map->size());
+}
+
+EngineOutput Engine::repeat_step(const EngineFrame& f) {
+  RepeatInput in;
+  in.left = f.left;
+  in.right = f.right;
+  in.odom = f.odom;
+  in.scan = f.scan;
+  in.time_s = f.time_s;
+  const RepeatOutput r = impl_->repeater->step(in);
+  EngineOutput out;
+  out.v = r.v, out.w = r.w;
+  out.status = to_string(r.status);
+  out.arrived = r.status == RepeatStatus::Arrived;
+  out.failed = r.status == RepeatStatus::Failed;
+  out.finished = out.arrived || out.failed;
+  out.message = r.message;
+  out.goals = r.goals;
+  out.step_ms = r.timings.total_ms;
+  for (const Goal& g : impl_->repeater->goal_list().goals())
+    out.goal_positions_o.push_back(g.position_o);
+  const Map& map = *impl_->map;
+  if (r.localization && f.odom.finite() && map.contains(r.localization->keyframe)) {
+    out.matched_keyframe = r.localization->keyframe.value;
+    out.inliers = r.localization->inliers;
+    const SE3 T_r_c = map.T_robot_camera(), T_c_r = T_r_c.inverse();
+    const SE3 T_o_k = f.odom.to_se3() * T_r_c * r.localization->T_k_c.inverse();
+    const SE3 T_o_c0 = T_o_k * impl_->chain[map.position(r.localization->keyframe)].inverse();
+    for (const SE3& P : impl_->chain) out.route_o.push_back(T_o_c0 * P * T_c_r);
+    out.matched_o = T_o_k * T_c_r;
+    out.T_o_map = T_o_c0 * T_c_r;
+  }
+  return out;
+}
+
+void Engine::repeat_stop() {
+  impl_->repeater.reset();
+  impl_->map.reset();
+}
+
+bool Engine::repeating() const { return impl_->repeater != nullptr; }
+
+}  // namespace retrace::ros1

@@ -1,0 +1,113 @@
+#pragma once
+// retrace_node: the ROS 1 front of the library. It converts messages to library types, runs the
+// Teacher or the Repeater on the processing thread, and keeps a laser/odometry watchdog on the
+// main thread so that image processing never delays a safety stop.
+#include "engine.hpp"
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <message_filters/subscriber.h>
+#include <message_filters/sync_policies/approximate_time.h>
+#include <message_filters/synchronizer.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/LaserScan.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+
+namespace retrace::ros1 {
+
+enum class Mode { Idle, Teaching, Repeating, Paused, Finished };
+const char* to_string(Mode m);
+
+class RetraceNode {
+ public:
+  /// `processing` is the callback queue for images and services (its own spinner thread);
+  /// sensors for the watchdog and the watchdog timer use the global queue.
+  RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::CallbackQueue& processing,
+              Engine& engine);
+  /// Zero velocity (shutdown, before the publishers go away).
+  void stop_robot(const std::string& why);
+
+ private:
+  using Image = sensor_msgs::Image;
+  using Info = sensor_msgs::CameraInfo;
+  using SyncPolicy = message_filters::sync_policies::ApproximateTime<Image, Image, Info>;
+
+  // Main queue: odometry, scans, watchdog.
+  void on_odom(const nav_msgs::Odometry::ConstPtr& msg);
+  void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
+  void on_right_info(const Info::ConstPtr& msg);
+  void on_watchdog(const ros::TimerEvent&);
+  std::string stale_sensor(const ros::Time& now) const;  ///< empty when all are fresh
+
+  // Processing queue: frames and services.
+  void on_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
+                const Info::ConstPtr& info);
+  void teach_frame(EngineFrame frame);
+  void repeat_frame(const cv::Mat& left, const cv::Mat& right, const Pose2& odom,
+                    const ros::Time& stamp);
+  bool teach_start(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool teach_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool repeat_pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool repeat_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  /// Camera intrinsics, baseline and T_robot_camera, when all are known; else the reason.
+  std::string calibration(StereoCamera& stereo, SE3& T_robot_camera);
+  std::string laser_geometry(LaserGeometry& g);
+  std::optional<SE3> lookup(const std::string& target, const std::string& source);
+  /// Odometry at `stamp`, waiting up to sensor_wait_s for it (and for a scan when `need_scan`).
+  std::optional<Pose2> odom_at(const ros::Time& stamp, bool need_scan);
+
+  // Outputs.
+  void publish_command(double v, double w, const std::string& why_zero);
+  void publish_status(const ros::Time& stamp, const EngineOutput* out, const std::string& why,
+                      bool frame);
+  void publish_match(const EngineOutput& out, const ros::Time& stamp);
+  void publish_goals(const EngineOutput& out, const ros::Time& stamp);
+
+  Engine& engine_;
+  const NodeSettings& cfg_;
+  ros::NodeHandle nh_, pnh_, proc_nh_, proc_pnh_;
+  tf2_ros::Buffer tf_buffer_;
+  tf2_ros::TransformListener tf_listener_;
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+  ros::Subscriber odom_sub_, scan_sub_, right_info_sub_;
+  message_filters::Subscriber<Image> left_sub_, second_sub_;
+  message_filters::Subscriber<Info> info_sub_;
+  std::unique_ptr<message_filters::Synchronizer<SyncPolicy>> sync_;
+  ros::Publisher cmd_pub_, diag_pub_, goals_pub_, route_pub_, map_pub_, matched_pub_;
+  std::vector<ros::ServiceServer> services_;
+  ros::Timer watchdog_;
+
+  // Shared between the two threads (guarded by mutex_).
+  mutable std::mutex mutex_;
+  std::condition_variable sensors_cv_;
+  std::deque<std::pair<ros::Time, Pose2>> odom_;  ///< by stamp
+  ros::Time odom_received_, scan_received_, image_received_;
+  std::shared_ptr<const LaserScan> scan_;
+  std::optional<LaserGeometry> scan_geometry_;
+  std::string laser_frame_from_msg_;
+  std::optional<double> baseline_;
+  Mode mode_ = Mode::Idle;
+  std::string watchdog_reason_;  ///< set while the watchdog holds the robot
+
+  // Processing thread only.
+  std::optional<PinholeCamera> camera_;
+  std::string camera_frame_from_msg_;
+  std::optional<EngineFrame> pending_teach_frame_;  ///< the newest frame; the last one is final
+  std::vector<Pose2> teach_path_;
+  EngineOutput last_out_;
+  std::string last_why_;
+};
+
+}  // namespace retrace::ros1

@@ -1,0 +1,81 @@
+#include "sim_report.hpp"
+
+#include "retrace/io/canvas.hpp"
+#include "sim/recorder.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+namespace retrace::ros1 {
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * v.size()));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line) {
+  if (line.size() == 1) return (p - line[0]).norm();
+  double best = 1e18;
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    const Vec2 a = line[i], b = line[i + 1];
+    const double t =
+        std::clamp((p - a).dot(b - a) / std::max(1e-12, (b - a).squaredNorm()), 0.0, 1.0);
+    best = std::min(best, (a + (b - a) * t - p).norm());
+  }
+  return best;
+}
+
+nlohmann::json SimRobotReport::to_json() const {
+  nlohmann::json j = {{"scenario", scenario},
+                      {"method", "ours"},
+                      {"transport", "ros1"},
+                      {"seed", seed},
+                      {"success", success},
+                      {"arrived", arrived},
+                      {"timeout", timeout},
+                      {"status", status},
+                      {"endpoint_error_m", endpoint_error_m},
+                      {"collisions", collisions},
+                      {"duration_s", duration_s},
+                      {"path_rms_m", path_rms_m},
+                      {"localizations", localizations},
+                      {"frames", frames},
+                      {"teach", teach_message},
+                      {"step_ms_median", percentile(step_ms, 50)},
+                      {"step_ms_p99", percentile(step_ms, 99)},
+                      {"cmd_vel_messages", commands},
+                      {"cmd_vel_rate_hz_sim", duration_s > 0 ? commands / duration_s : 0},
+                      {"cmd_vel_rate_hz_wall", wall_s > 0 ? commands / wall_s : 0},
+                      {"repeat_wall_s", wall_s}};
+  if (scan_dropped_at_s >= 0)
+    j["scan_dropout"] = {{"dropped_at_s", scan_dropped_at_s},
+                         {"zero_velocity_after_s", zero_after_drop_s},
+                         {"why", why_after_drop}};
+  return j;
+}
+
+void plot_run(const SimRobotReport& r, const sim::Scenario& s, const std::vector<Vec2>& taught,
+              const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched,
+              const std::filesystem::path& file) {
+  auto pts = sim::world_outline_points(s);
+  pts.insert(pts.end(), repeat.begin(), repeat.end());
+  auto [lo, hi] = TopDownCanvas::bounds(pts, 0.5);
+  TopDownCanvas c(lo, hi, 40);
+  sim::draw_world(c, s, true);
+  c.polyline(taught, cv::Scalar(0, 170, 0), 3);
+  c.polyline(repeat, cv::Scalar(200, 80, 0), 2);
+  for (const auto& p : matched) c.dot(p, cv::Scalar(150, 0, 150), 2);
+  if (!taught.empty()) c.dot(taught.back(), cv::Scalar(0, 120, 0), 6, false);
+  c.title(fmt::format("{} over ROS / seed {}: {} (end error {:.3f} m)", r.scenario, r.seed,
+                      r.success ? "SUCCESS" : "FAILURE", r.endpoint_error_m));
+  c.legend("taught path", cv::Scalar(0, 170, 0));
+  c.legend("repeat path", cv::Scalar(200, 80, 0));
+  c.legend("localised against the map", cv::Scalar(150, 0, 150));
+  c.legend("obstacles", cv::Scalar(0, 200, 255));
+  c.save(file);
+}
+
+}  // namespace retrace::ros1

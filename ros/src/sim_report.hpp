@@ -1,0 +1,36 @@
+#pragma once
+// What retrace_sim_robot measures over ROS, written as report.json and plot.png like `retrace sim`.
+#include "sim/scenario.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace retrace::ros1 {
+
+struct SimRobotReport {
+  std::string scenario;
+  uint64_t seed = 0;
+  bool success = false, arrived = false, timeout = false;
+  std::string status, teach_message;
+  double endpoint_error_m = 0, path_rms_m = 0, duration_s = 0;
+  int collisions = 0, frames = 0, localizations = 0;
+  std::vector<double> step_ms;  ///< the node's step time per frame (from its diagnostics)
+  int commands = 0;             ///< cmd_vel messages received during the repeat
+  double wall_s = 0;            ///< wall time of the repeat
+  // Scan dropout check (when asked): when the scans stopped, when zero velocity followed.
+  double scan_dropped_at_s = -1, zero_after_drop_s = -1;
+  std::string why_after_drop;
+  nlohmann::json to_json() const;
+};
+
+double percentile(std::vector<double> v, double p);
+double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line);
+
+void plot_run(const SimRobotReport& r, const sim::Scenario& s, const std::vector<Vec2>& taught,
+              const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched,
+              const std::filesystem::path& file);
+
+}  // namespace retrace::ros1

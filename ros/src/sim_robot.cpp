@@ -1,0 +1,446 @@
+// retrace_sim_robot: the MuJoCo simulator as a ROS 1 robot. It publishes /clock (simulated time),
+// stereo images with camera info, odometry with TF, laser scans and ground truth, obeys cmd_vel,
+// and plays the operator: drives the teach route, calls retrace_node's teach services, then
+// repeat/start, and writes report.json and plot.png like `retrace sim`.
+//
+// Frame by frame ("lock step"): after publishing a frame it waits until the node has answered it
+// (its diagnostics name the frame's stamp), so results do not depend on the machine's speed and
+// match the in-process `retrace sim` run with the same seed.
+#include "convert.hpp"
+#include "sim/operator.hpp"
+#include "sim/simulator.hpp"
+#include "sim_report.hpp"
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <geometry_msgs/Twist.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_ros/transform_broadcaster.h>
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <fstream>
+#include <mutex>
+
+namespace retrace::ros1 {
+namespace {
+
+struct Args {
+  std::string scenario, out, config, node = "/retrace_node";
+  uint64_t seed = 1;
+  int width = 0, height = 0;
+  double drop_scan_at = -1;  ///< repeat-phase seconds: stop publishing scans from then on
+  double ack_timeout = 30;   ///< wall seconds to wait for the node's answer to a frame
+  bool teach_scans = false;
+};
+
+struct FrameMsgs {
+  sensor_msgs::Image left, right;
+  sensor_msgs::CameraInfo left_info, right_info;
+  nav_msgs::Odometry odom, ground_truth;
+  std::optional<sensor_msgs::LaserScan> scan;
+};
+
+/// What the node said about one frame (its diagnostics).
+struct NodeAnswer {
+  double frame_time = -1;
+  std::string mode, status, matched, why;
+  double step_ms = -1;
+};
+
+class SimRobot {
+ public:
+  SimRobot(ros::NodeHandle& nh, const Args& a) : args_(a) {
+    clock_pub_ = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
+    left_pub_ = nh.advertise<sensor_msgs::Image>("camera/left/image_raw", 2);
+    right_pub_ = nh.advertise<sensor_msgs::Image>("camera/right/image_raw", 2);
+    left_info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("camera/left/camera_info", 2);
+    right_info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("camera/right/camera_info", 2);
+    odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
+    gt_pub_ = nh.advertise<nav_msgs::Odometry>("ground_truth", 10);
+    scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("scan", 5);
+    cmd_sub_ = nh.subscribe("cmd_vel", 20, &SimRobot::on_cmd, this,
+                            ros::TransportHints().tcpNoDelay());
+    diag_sub_ = nh.subscribe("diagnostics", 50, &SimRobot::on_diag, this,
+                             ros::TransportHints().tcpNoDelay());
+  }
+
+  void publish_clock(double t) {
+    rosgraph_msgs::Clock c;
+    c.clock = ros::Time(t);
+    clock_ = t;
+    clock_pub_.publish(c);
+  }
+
+  void publish_static_tf(const Calibration& calib) {
+    auto tf = [&](const std::string& child, const SE3& T) {
+      geometry_msgs::TransformStamped t;
+      t.header.stamp = ros::Time(clock_);
+      t.header.frame_id = "base_link";
+      t.child_frame_id = child;
+      t.transform = to_transform(T);
+      return t;
+    };
+    SE3 T_c_right = SE3::Identity();
+    T_c_right.translation() = Vec3(calib.stereo.baseline, 0, 0);
+    static_tf_.sendTransform({tf("camera_left_optical", calib.T_robot_camera),
+                              tf("camera_right_optical", calib.T_robot_camera * T_c_right),
+                              tf("laser", calib.laser.T_robot_laser.to_se3())});
+  }
+
+  FrameMsgs make_frame(sim::Simulator& sim, double t, bool with_scan) {
+    const Calibration calib = sim.calibration();
+    const sim::StereoImages img = sim.render(true);
+    FrameMsgs f;
+    std_msgs::Header h;
+    h.stamp = ros::Time(t);
+    h.frame_id = "camera_left_optical";
+    f.left = from_image(img.left, h);
+    f.left_info = from_pinhole(calib.stereo.left, 0, h);
+    h.frame_id = "camera_right_optical";
+    f.right = from_image(img.right, h);
+    f.right_info = from_pinhole(calib.stereo.left, calib.stereo.baseline, h);
+    if (with_scan) {
+      h.frame_id = "laser";
+      f.scan = from_scan(sim.laser(), calib.laser, h);
+    }
+    h.frame_id = "odom";
+    f.odom.header = h;
+    f.odom.child_frame_id = "base_link";
+    f.odom.pose.pose = to_pose(sim.odometry());
+    h.frame_id = "world";
+    f.ground_truth.header = h;
+    f.ground_truth.child_frame_id = "base_link";
+    f.ground_truth.pose.pose = to_pose(sim.ground_truth());
+    return f;
+  }
+
+  /// Odometry and scan first, then the images (the node waits briefly for the former anyway).
+  void publish(const FrameMsgs& f, bool with_tf) {
+    odom_pub_.publish(f.odom);
+    gt_pub_.publish(f.ground_truth);
+    if (with_tf) {
+      geometry_msgs::TransformStamped t;
+      t.header = f.odom.header;
+      t.child_frame_id = "base_link";
+      const auto& p = f.odom.pose.pose;
+      t.transform.translation.x = p.position.x, t.transform.translation.y = p.position.y;
+      t.transform.rotation = p.orientation;
+      tf_.sendTransform(t);
+    }
+    if (f.scan) scan_pub_.publish(*f.scan);
+    left_info_pub_.publish(f.left_info);
+    right_info_pub_.publish(f.right_info);
+    right_pub_.publish(f.right);
+    left_pub_.publish(f.left);
+  }
+
+  /// Waits for the node's answer to the frame at `t` in one of `modes` (and, when `with_cmd`, for
+  /// a cmd_vel published after `commands_before`).
+  std::optional<NodeAnswer> wait_answer(double t, const std::vector<std::string>& modes,
+                                        bool with_cmd, int commands_before) {
+    std::unique_lock lock(mutex_);
+    const bool ok =
+        cv_.wait_for(lock, std::chrono::duration<double>(args_.ack_timeout), [&] {
+          const bool answered = answer_.frame_time >= t - 1e-6 &&
+                                std::find(modes.begin(), modes.end(), answer_.mode) != modes.end();
+          return answered && (!with_cmd || commands_ > commands_before);
+        });
+    if (!ok) return std::nullopt;
+    return answer_;
+  }
+
+  /// Calls a Trigger service of the node, retrying while it refuses (e.g. no TF yet); `retry`
+  /// runs between attempts (republishes the first frame).
+  std::pair<bool, std::string> call(const std::string& name, const std::function<void()>& retry,
+                                    double patience_s = 60) {
+    const std::string service = args_.node + "/" + name;
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string last = "service " + service + " not available";
+    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() <
+           patience_s) {
+      std_srvs::Trigger srv;
+      if (ros::service::waitForService(service, ros::Duration(1.0)) &&
+          ros::service::call(service, srv)) {
+        if (srv.response.success) return {true, srv.response.message};
+        last = srv.response.message;
+      }
+      retry();
+      ros::WallDuration(0.3).sleep();
+    }
+    return {false, last};
+  }
+
+  int commands() const {
+    std::lock_guard lock(mutex_);
+    return commands_;
+  }
+  std::pair<double, double> command() const {
+    std::lock_guard lock(mutex_);
+    return cmd_;
+  }
+  double clock() const { return clock_; }
+  /// cmd_vel messages with the simulated time they arrived at.
+  std::vector<std::tuple<double, double, double>> command_log() const {
+    std::lock_guard lock(mutex_);
+    return cmd_log_;
+  }
+  /// Newest reason to stop the node gave at or after simulated time `since`.
+  std::string why_since(double since) const {
+    std::lock_guard lock(mutex_);
+    return why_time_ >= since ? why_ : "";
+  }
+
+ private:
+  void on_cmd(const geometry_msgs::Twist::ConstPtr& msg) {
+    {
+      std::lock_guard lock(mutex_);
+      cmd_ = {msg->linear.x, msg->angular.z};
+      ++commands_;
+      cmd_log_.emplace_back(clock_.load(), msg->linear.x, msg->angular.z);
+    }
+    cv_.notify_all();
+  }
+
+  void on_diag(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+    for (const auto& s : msg->status) {
+      if (s.name.rfind(args_.node + ":", 0) != 0) continue;
+      NodeAnswer a;
+      for (const auto& kv : s.values) {
+        if (kv.key == "frame_time") a.frame_time = std::stod(kv.value);
+        if (kv.key == "mode") a.mode = kv.value;
+        if (kv.key == "status") a.status = kv.value;
+        if (kv.key == "matched_keyframe") a.matched = kv.value;
+        if (kv.key == "why_stopped") a.why = kv.value;
+        if (kv.key == "step_ms") a.step_ms = std::stod(kv.value);
+      }
+      std::lock_guard lock(mutex_);
+      if (!a.why.empty()) why_ = a.why, why_time_ = clock_;
+      if (a.frame_time >= 0) answer_ = a;
+    }
+    cv_.notify_all();
+  }
+
+  Args args_;
+  ros::Publisher clock_pub_, left_pub_, right_pub_, left_info_pub_, right_info_pub_, odom_pub_,
+      gt_pub_, scan_pub_;
+  ros::Subscriber cmd_sub_, diag_sub_;
+  tf2_ros::TransformBroadcaster tf_;
+  tf2_ros::StaticTransformBroadcaster static_tf_;
+  std::atomic<double> clock_{0};
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  NodeAnswer answer_;
+  std::pair<double, double> cmd_{0, 0};
+  int commands_ = 0;
+  std::vector<std::tuple<double, double, double>> cmd_log_;
+  std::string why_;
+  double why_time_ = -1;
+};
+
+constexpr int kSubsteps = 5;  ///< /clock ticks per camera period (lets timers in the node run)
+
+/// Advances the simulation by one camera period, obeying the newest cmd_vel at each tick.
+void advance(sim::Simulator& sim, SimRobot& robot, double base, double period) {
+  for (int k = 0; k < kSubsteps; ++k) {
+    const auto [v, w] = robot.command();
+    sim.set_command(v, w);
+    sim.step(period / kSubsteps);
+    robot.publish_clock(base + sim.time());
+  }
+}
+
+struct TeachResult {
+  std::vector<Vec2> path;
+  Pose2 end;
+  double end_clock = 0;
+  std::string message;
+};
+
+TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args& a,
+                  SimRobot& robot) {
+  sim::Simulator sim(s, sim::Phase::Teach, cfg, a.seed);
+  const double base = 1.0, period = 1.0 / cfg.camera_rate_hz;
+  robot.publish_clock(base);
+  robot.publish_static_tf(sim.calibration());
+  // As `retrace sim`, the teach drive reads no laser (it would draw from the noise generator the
+  // odometry uses too) unless asked.
+  const FrameMsgs first = robot.make_frame(sim, base, a.teach_scans);
+  robot.publish(first, true);
+  auto [ok, msg] = robot.call("teach/start", [&] { robot.publish(first, false); });
+  if (!ok) throw std::runtime_error("teach/start: " + msg);
+  ROS_INFO("%s", msg.c_str());
+  sim::PurePursuit op(s.teach_route, s.teach_speed);
+  const double timeout = 3.0 * s.route_length() / s.teach_speed + 30;
+  TeachResult r;
+  bool is_first = true;
+  while (sim.time() < timeout) {
+    const Pose2 gt = sim.ground_truth();
+    r.path.emplace_back(gt.x, gt.y);
+    auto [v, w] = op.command(gt);
+    const double t = base + sim.time();
+    const FrameMsgs f = is_first ? first : robot.make_frame(sim, t, a.teach_scans);
+    robot.publish_clock(t);
+    robot.publish(f, !is_first);
+    is_first = false;
+    if (!robot.wait_answer(t, {"teaching"}, false, 0))
+      throw std::runtime_error("the node did not answer a teach frame in time");
+    if (op.done()) break;  // this frame was the drive's last: teach/stop makes it final
+    sim.set_command(v, w);
+    sim.step(period);
+    robot.publish_clock(base + sim.time());
+  }
+  if (!op.done()) throw std::runtime_error("teach: the operator did not reach the route's end");
+  r.end = sim.ground_truth();
+  r.end_clock = base + sim.time();
+  std::tie(ok, r.message) = robot.call("teach/stop", [] {}, 5);
+  if (!ok) throw std::runtime_error("teach/stop: " + r.message);
+  ROS_INFO("%s", r.message.c_str());
+  return r;
+}
+
+SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const Args& a,
+                      SimRobot& robot, const TeachResult& taught) {
+  sim::Simulator sim(s, sim::Phase::Repeat, cfg, a.seed * 7919 + 17);
+  const double base = std::ceil(taught.end_clock) + 10, period = 1.0 / cfg.camera_rate_hz;
+  robot.publish_clock(base);
+  const FrameMsgs first = robot.make_frame(sim, base, true);
+  robot.publish(first, true);
+  auto [ok, msg] = robot.call("repeat/start", [&] {
+    robot.publish_clock(robot.clock());
+    robot.publish(first, false);
+  });
+  if (!ok) throw std::runtime_error("repeat/start: " + msg);
+  ROS_INFO("%s", msg.c_str());
+
+  SimRobotReport r;
+  r.scenario = s.name;
+  r.seed = a.seed;
+  r.teach_message = taught.message;
+  const double timeout = 3.0 * s.route_length() / s.teach_speed + 60;
+  std::vector<Vec2> path, matched;
+  NodeAnswer last;
+  bool is_first = true;
+  const auto wall0 = std::chrono::steady_clock::now();
+  const int commands0 = robot.commands();
+  while (sim.time() < timeout) {
+    const Pose2 gt = sim.ground_truth();
+    path.emplace_back(gt.x, gt.y);
+    const double t = base + sim.time();
+    const bool scan_on = a.drop_scan_at < 0 || sim.time() < a.drop_scan_at - 1e-9;
+    if (!scan_on && r.scan_dropped_at_s < 0) r.scan_dropped_at_s = t;
+    const FrameMsgs f = is_first ? first : robot.make_frame(sim, t, scan_on);
+    const int before = robot.commands();
+    robot.publish_clock(t);
+    robot.publish(f, !is_first);
+    is_first = false;
+    const auto answer = robot.wait_answer(t, {"repeating", "finished"}, true, before);
+    if (!answer) throw std::runtime_error("the node did not answer a repeat frame in time");
+    last = *answer;
+    ++r.frames;
+    if (answer->step_ms >= 0) r.step_ms.push_back(answer->step_ms);
+    if (!answer->matched.empty() && answer->matched != "none") {
+      ++r.localizations;
+      matched.emplace_back(gt.x, gt.y);
+    }
+    if (answer->mode == "finished") break;
+    if (r.scan_dropped_at_s >= 0 && t > r.scan_dropped_at_s + 1.0) break;
+    advance(sim, robot, base, period);
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  r.commands = robot.commands() - commands0;
+  const Pose2 end = sim.ground_truth();
+  r.arrived = last.status == "arrived";
+  r.timeout = last.mode != "finished" && r.scan_dropped_at_s < 0;
+  r.status = r.timeout ? "timeout" : last.status;
+  r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
+  r.collisions = sim.collisions();
+  r.duration_s = sim.time();
+  r.success = r.arrived && r.endpoint_error_m <= 0.5 && r.collisions == 0;
+  double sq = 0;
+  for (const auto& p : path) sq += std::pow(distance_to_polyline(p, taught.path), 2);
+  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  if (r.scan_dropped_at_s >= 0) {
+    // The robot is held when a zero command arrived after the drop and nothing else followed.
+    const auto log = robot.command_log();
+    for (auto it = log.rbegin(); it != log.rend(); ++it) {
+      const auto [time, v, w] = *it;
+      if (time < r.scan_dropped_at_s || v != 0 || w != 0) break;
+      r.zero_after_drop_s = time - r.scan_dropped_at_s;
+    }
+    r.why_after_drop = robot.why_since(r.scan_dropped_at_s);
+  }
+  if (!a.out.empty()) {
+    std::filesystem::create_directories(a.out);
+    std::ofstream(std::filesystem::path(a.out) / "report.json") << r.to_json().dump(2) << "\n";
+    plot_run(r, s, taught.path, path, matched, std::filesystem::path(a.out) / "plot.png");
+  }
+  return r;
+}
+
+int run(const Args& a) {
+  const sim::Scenario s = sim::load_scenario(a.scenario);
+  sim::SimConfig cfg = load_config_file<sim::SimConfig>(a.config);
+  if (a.width > 0) cfg.width = a.width;
+  if (a.height > 0) cfg.height = a.height;
+  ROS_INFO("scenario %s (%.1f m route), seed %llu, %dx%d", s.name.c_str(), s.route_length(),
+           static_cast<unsigned long long>(a.seed), cfg.width, cfg.height);
+  ros::NodeHandle nh;
+  // The node must run on our clock: set before it starts (after our own start, so that this
+  // process keeps wall time). Tools wait for the message below before starting the node.
+  ros::param::set("/use_sim_time", true);
+  SimRobot robot(nh, a);
+  ROS_INFO("publishing /clock (/use_sim_time set)");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const TeachResult taught = teach(s, cfg, a, robot);
+  const SimRobotReport r = repeat(s, cfg, a, robot, taught);
+  std::printf(
+      "%s: %s over ROS / seed %llu\n  end-point error %.3f m, path RMS %.3f m, %s, %d contacts, "
+      "%.1f s\n  %d localisations in %d frames, node step %.1f ms median, %.1f ms p99, cmd_vel "
+      "%.1f Hz (sim time)\n",
+      r.success ? "SUCCESS" : "FAILURE", r.scenario.c_str(),
+      static_cast<unsigned long long>(r.seed), r.endpoint_error_m, r.path_rms_m, r.status.c_str(),
+      r.collisions, r.duration_s, r.localizations, r.frames, percentile(r.step_ms, 50),
+      percentile(r.step_ms, 99), r.duration_s > 0 ? r.commands / r.duration_s : 0);
+  if (r.scan_dropped_at_s >= 0)
+    std::printf("  scans stopped at %.2f s: zero velocity after %.3f s (%s)\n", r.scan_dropped_at_s,
+                r.zero_after_drop_s, r.why_after_drop.c_str());
+  spinner.stop();
+  return r.scan_dropped_at_s >= 0 || r.success ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace retrace::ros1
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "retrace_sim_robot");
+  CLI::App app{"The simulator as a ROS 1 robot: teaches and repeats a scenario through retrace_node"};
+  retrace::ros1::Args a;
+  app.add_option("scenario", a.scenario, "Built-in scenario or scenario YAML")->required();
+  app.add_option("--out", a.out, "Output folder: report.json, plot.png");
+  app.add_option("--seed", a.seed, "Random seed (as retrace sim)");
+  app.add_option("--config", a.config, "Simulator config YAML (fields of SimConfig)");
+  app.add_option("--width", a.width, "Image width (default 640)");
+  app.add_option("--height", a.height, "Image height (default 480)");
+  app.add_option("--node", a.node, "retrace_node's name (its services live there)");
+  app.add_option("--drop-scan-at", a.drop_scan_at,
+                 "Stop publishing scans this many seconds into the repeat (safety check)");
+  app.add_option("--ack-timeout", a.ack_timeout, "Wall seconds to wait for the node per frame");
+  app.add_flag("--teach-scans", a.teach_scans, "Publish scans during the teach drive too");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return retrace::ros1::run(a);
+  } catch (const retrace::InputError& e) {
+    ROS_ERROR("%s", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    ROS_ERROR("failed: %s", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Mid-repeat the laser topic stops: within 0.2 s (simulated time) retrace_node commands zero
+# velocity, keeps it, and its diagnostics say the scan went stale.
+# Usage: ros_scan_dropout.sh BUILD_DIR OUT_DIR
+set -euo pipefail
+source "$(dirname "$0")/ros_env.sh" "$1" "$2"
+
+start_master
+"$build/retrace_sim_robot" hallway --seed 5 --width 320 --height 240 --drop-scan-at 6 \
+  --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
+sim=$!
+pids+=($sim)
+wait_for_line "$out/sim_robot.log" "publishing /clock" 60
+"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
+pids+=($!)
+status=0
+wait $sim || status=$?
+grep -v "^\[ INFO\]" "$out/sim_robot.log" || true
+[ $status -eq 0 ] || { echo "FAIL: sim robot exited with $status"; tail -30 "$out/node.log"; exit 1; }
+r="$out/ros/report.json"
+echo "zero velocity $(json "$r" 'r["scan_dropout"]["zero_velocity_after_s"]') s after the scans stopped: $(json "$r" 'r["scan_dropout"]["why"]')"
+[ "$(json "$r" '0 <= r["scan_dropout"]["zero_velocity_after_s"] <= 0.2')" = True ] || { echo "FAIL: no zero velocity within 0.2 s"; exit 1; }
+[ "$(json "$r" '"laser scan stale" in r["scan_dropout"]["why"]')" = True ] || { echo "FAIL: diagnostics do not say why"; exit 1; }
+echo "PASS"
