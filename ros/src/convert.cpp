@@ -165,10 +165,10 @@ SE3 to_se3(const geometry_msgs::Transform& t) {
 
 SE3 to_se3(const geometry_msgs::Pose& p) {
   SE3 T = SE3::Identity();
-  T.linear() = Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y,
-                                  p.orientation.z)
-                   .normalized()
-                   .toRotationMatrix();
+  T.linear() =
+      Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z)
+          .normalized()
+          .toRotationMatrix();
   T.translation() = Vec3(p.position.x, p.position.y, p.position.z);
   return T;
 }

@@ -1,8 +1,8 @@
 #pragma once
 // Conversions between ROS 1 messages and Retrace's types. Nothing here decides anything: bad
 // messages become empty results with a reason, the caller stops safely.
-#include "retrace/geometry/camera.hpp"
 #include "engine.hpp"
+#include "retrace/geometry/camera.hpp"
 #include "retrace/sensors/laser.hpp"
 
 #include <geometry_msgs/Pose.h>

@@ -62,9 +62,13 @@ Engine::Engine(const YAML::Node& params, const std::string& ns) : impl_(std::mak
 
 Engine::~Engine() = default;
 
-const NodeSettings& Engine::settings() const { return impl_->cfg.node; }
+const NodeSettings& Engine::settings() const {
+  return impl_->cfg.node;
+}
 
-std::string Engine::config_yaml() const { return to_yaml_string(impl_->cfg); }
+std::string Engine::config_yaml() const {
+  return to_yaml_string(impl_->cfg);
+}
 
 std::string Engine::vocabulary_info() const {
   return fmt::format("vocabulary {} ({} words)", impl_->vocabulary_file.string(),
@@ -85,13 +89,17 @@ bool Engine::teach_add(const EngineFrame& f, bool final) {
   return final ? impl_->teacher->add_final_frame(t) : impl_->teacher->add_frame(t);
 }
 
-int Engine::teach_frames() const { return impl_->teacher ? impl_->teacher->stats().frames : 0; }
+int Engine::teach_frames() const {
+  return impl_->teacher ? impl_->teacher->stats().frames : 0;
+}
 
 int Engine::teach_keyframes() const {
   return impl_->teacher ? impl_->teacher->stats().keyframes_raw : 0;
 }
 
-bool Engine::teaching() const { return impl_->teacher != nullptr; }
+bool Engine::teaching() const {
+  return impl_->teacher != nullptr;
+}
 
 std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry) {
   const int raw = impl_->teacher->stats().keyframes_raw;
@@ -101,7 +109,8 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry)
   map.save(path);  // to a temporary file, then renamed
   std::vector<SE3> chain;
   SE3 T = SE3::Identity();
-  for (size_t i = 0; i < map.size(); ++i) chain.push_back(T = i ? T * map.keyframes()[i].T_prev_this : T);
+  for (size_t i = 0; i < map.size(); ++i)
+    chain.push_back(T = i ? T * map.keyframes()[i].T_prev_this : T);
   geometry = geometry_of(map, chain);
   return fmt::format("map {}: {} keyframes ({} raw), {} loop edges", path, map.size(), raw,
                      geometry.loops.size());
@@ -166,6 +175,8 @@ void Engine::repeat_stop() {
   impl_->map.reset();
 }
 
-bool Engine::repeating() const { return impl_->repeater != nullptr; }
+bool Engine::repeating() const {
+  return impl_->repeater != nullptr;
+}
 
 }  // namespace retrace::ros1

@@ -5,8 +5,8 @@
 #include "retrace/geometry/camera.hpp"
 #include "retrace/sensors/laser.hpp"
 
-#include <opencv2/core.hpp>
 #include <yaml-cpp/yaml.h>
+#include <opencv2/core.hpp>
 
 #include <memory>
 #include <optional>
@@ -20,11 +20,11 @@ struct NodeSettings {
   std::string base_frame = "base_link";
   std::string odom_frame = "odom";
   std::string map_frame = "retrace_map";  ///< published: the map's first keyframe (robot base)
-  std::string camera_frame;  ///< left optical frame; empty = the CameraInfo's frame_id
-  std::string laser_frame;   ///< empty = the scan's frame_id
-  std::string vocabulary;    ///< empty = $RETRACE_VOCAB, else the shipped data/vocab/default.rvoc
+  std::string camera_frame;               ///< left optical frame; empty = the CameraInfo's frame_id
+  std::string laser_frame;                ///< empty = the scan's frame_id
+  std::string vocabulary;  ///< empty = $RETRACE_VOCAB, else the shipped data/vocab/default.rvoc
   std::string map_path = "route.rmap";  ///< written by teach/stop, read by repeat/start
-  bool use_depth = false;  ///< subscribe depth (aligned with left) instead of the right image
+  bool use_depth = false;        ///< subscribe depth (aligned with left) instead of the right image
   double scan_timeout_s = 0.15;  ///< watchdog: stop when the newest scan is older than this
   double odom_timeout_s = 0.15;
   double image_timeout_s = 0.5;

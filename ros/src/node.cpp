@@ -61,17 +61,20 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
   proc_nh_.setCallbackQueue(&processing);
   proc_pnh_.setCallbackQueue(&processing);
   // Safety path (global queue): odometry, scans, watchdog.
-  odom_sub_ = nh_.subscribe("odom", 50, &RetraceNode::on_odom, this, ros::TransportHints().tcpNoDelay());
-  scan_sub_ = nh_.subscribe("scan", 5, &RetraceNode::on_scan, this, ros::TransportHints().tcpNoDelay());
+  odom_sub_ =
+      nh_.subscribe("odom", 50, &RetraceNode::on_odom, this, ros::TransportHints().tcpNoDelay());
+  scan_sub_ =
+      nh_.subscribe("scan", 5, &RetraceNode::on_scan, this, ros::TransportHints().tcpNoDelay());
   right_info_sub_ = nh_.subscribe("camera/right/camera_info", 2, &RetraceNode::on_right_info, this);
   watchdog_ = nh_.createTimer(ros::Duration(1.0 / std::max(1.0, cfg_.watchdog_rate_hz)),
                               &RetraceNode::on_watchdog, this);
   // Processing path: images and services.
   left_sub_.subscribe(proc_nh_, "camera/left/image_raw", 2);
-  second_sub_.subscribe(proc_nh_, cfg_.use_depth ? "camera/depth/image_raw" : "camera/right/image_raw", 2);
+  second_sub_.subscribe(proc_nh_,
+                        cfg_.use_depth ? "camera/depth/image_raw" : "camera/right/image_raw", 2);
   info_sub_.subscribe(proc_nh_, "camera/left/camera_info", 2);
   sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(6), left_sub_,
-                                                                     second_sub_, info_sub_);
+                                                                      second_sub_, info_sub_);
   sync_->setMaxIntervalDuration(ros::Duration(cfg_.sync_slop_s));
   sync_->registerCallback(&RetraceNode::on_frame, this);
 
@@ -94,7 +97,8 @@ void RetraceNode::on_odom(const nav_msgs::Odometry::ConstPtr& msg) {
   const Pose2 p = to_pose2(msg->pose.pose);
   {
     std::lock_guard lock(mutex_);
-    if (!odom_.empty() && msg->header.stamp < odom_.back().first) odom_.clear();  // time jumped back
+    if (!odom_.empty() && msg->header.stamp < odom_.back().first)
+      odom_.clear();  // time jumped back
     odom_.emplace_back(msg->header.stamp, p);
     while (odom_.size() > 400) odom_.pop_front();
     // A non-finite pose is kept (the repeater stops on it) but does not count as fresh.
@@ -222,8 +226,8 @@ std::optional<Pose2> RetraceNode::odom_at(const ros::Time& stamp, bool need_scan
     return odom_.back().second;
   }
   if (stamp <= odom_.front().first) return odom_.front().second;
-  const auto after = std::find_if(odom_.begin(), odom_.end(),
-                                  [&](const auto& o) { return o.first >= stamp; });
+  const auto after =
+      std::find_if(odom_.begin(), odom_.end(), [&](const auto& o) { return o.first >= stamp; });
   const auto before = std::prev(after);
   const double span = (after->first - before->first).toSec();
   const double f = span > 0 ? (stamp - before->first).toSec() / span : 1.0;
@@ -239,8 +243,8 @@ void RetraceNode::on_frame(const Image::ConstPtr& left, const Image::ConstPtr& s
   }
   if (const auto cam = to_pinhole(*info)) {
     camera_ = cam;
-    camera_frame_from_msg_ = info->header.frame_id.empty() ? left->header.frame_id
-                                                           : info->header.frame_id;
+    camera_frame_from_msg_ =
+        info->header.frame_id.empty() ? left->header.frame_id : info->header.frame_id;
   }
   Mode mode;
   {
@@ -481,8 +485,7 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
   if (out) {
     kv("status", out->status);
     kv("goals", std::to_string(out->goals));
-    kv("matched_keyframe",
-       out->matched_keyframe ? std::to_string(*out->matched_keyframe) : "none");
+    kv("matched_keyframe", out->matched_keyframe ? std::to_string(*out->matched_keyframe) : "none");
     kv("inliers", std::to_string(out->inliers));
     kv("step_ms", fmt::format("{:.2f}", out->step_ms));
     kv("v", fmt::format("{:.4f}", out->v));

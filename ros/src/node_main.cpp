@@ -1,6 +1,6 @@
 // retrace_node: teach and repeat on a ROS 1 robot (README "On a robot").
-#include "node.hpp"
 #include "convert.hpp"
+#include "node.hpp"
 #include "retrace/common/log.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -12,7 +12,9 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+void on_signal(int) {
+  g_stop = true;
+}
 
 }  // namespace
 
@@ -49,8 +51,8 @@ int main(int argc, char** argv) {
   ros::AsyncSpinner safety_spinner(2);
   image_spinner.start();
   safety_spinner.start();
-  ROS_INFO("ready: services %s/{teach,repeat}/{start,stop}, %s/repeat/pause", pnh.getNamespace().c_str(),
-           pnh.getNamespace().c_str());
+  ROS_INFO("ready: services %s/{teach,repeat}/{start,stop}, %s/repeat/pause",
+           pnh.getNamespace().c_str(), pnh.getNamespace().c_str());
   while (ros::ok() && !g_stop) ros::WallDuration(0.05).sleep();
   node.stop_robot("shutting down");
   ros::WallDuration(0.2).sleep();  // let the zero command go out

@@ -64,8 +64,8 @@ class SimRobot {
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
     gt_pub_ = nh.advertise<nav_msgs::Odometry>("ground_truth", 10);
     scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("scan", 5);
-    cmd_sub_ = nh.subscribe("cmd_vel", 20, &SimRobot::on_cmd, this,
-                            ros::TransportHints().tcpNoDelay());
+    cmd_sub_ =
+        nh.subscribe("cmd_vel", 20, &SimRobot::on_cmd, this, ros::TransportHints().tcpNoDelay());
     diag_sub_ = nh.subscribe("diagnostics", 50, &SimRobot::on_diag, this,
                              ros::TransportHints().tcpNoDelay());
   }
@@ -145,12 +145,11 @@ class SimRobot {
   std::optional<NodeAnswer> wait_answer(double t, const std::vector<std::string>& modes,
                                         bool with_cmd, int commands_before) {
     std::unique_lock lock(mutex_);
-    const bool ok =
-        cv_.wait_for(lock, std::chrono::duration<double>(args_.ack_timeout), [&] {
-          const bool answered = answer_.frame_time >= t - 1e-6 &&
-                                std::find(modes.begin(), modes.end(), answer_.mode) != modes.end();
-          return answered && (!with_cmd || commands_ > commands_before);
-        });
+    const bool ok = cv_.wait_for(lock, std::chrono::duration<double>(args_.ack_timeout), [&] {
+      const bool answered = answer_.frame_time >= t - 1e-6 &&
+                            std::find(modes.begin(), modes.end(), answer_.mode) != modes.end();
+      return answered && (!with_cmd || commands_ > commands_before);
+    });
     if (!ok) return std::nullopt;
     return answer_;
   }
@@ -298,7 +297,8 @@ TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args&
   if (!op.done()) throw std::runtime_error("teach: the operator did not reach the route's end");
   r.end = sim.ground_truth();
   r.end_clock = base + sim.time();
-  std::tie(ok, r.message) = robot.call("teach/stop", [] {}, 5);
+  std::tie(ok, r.message) = robot.call(
+      "teach/stop", [] {}, 5);
   if (!ok) throw std::runtime_error("teach/stop: " + r.message);
   ROS_INFO("%s", r.message.c_str());
   return r;
@@ -420,7 +420,8 @@ int run(const Args& a) {
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "retrace_sim_robot");
-  CLI::App app{"The simulator as a ROS 1 robot: teaches and repeats a scenario through retrace_node"};
+  CLI::App app{
+      "The simulator as a ROS 1 robot: teaches and repeats a scenario through retrace_node"};
   retrace::ros1::Args a;
   app.add_option("scenario", a.scenario, "Built-in scenario or scenario YAML")->required();
   app.add_option("--out", a.out, "Output folder: report.json, plot.png");
