@@ -82,8 +82,11 @@ if(RETRACE_BUILD_SIM)
       add_test(NAME ros_scan_dropout_stops
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_scan_dropout.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/scan-dropout)
-      set_tests_properties(ros_hallway_closed_loop ros_scan_dropout_stops PROPERTIES
-                           LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400
+      add_test(NAME ros_node_parameters
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_node_parameters.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/parameters)
+      set_tests_properties(ros_hallway_closed_loop ros_scan_dropout_stops ros_node_parameters
+                           PROPERTIES LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400
                            RUN_SERIAL TRUE)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")

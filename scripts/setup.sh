@@ -24,7 +24,8 @@ packages=(build-essential cmake pkg-config git
   # ROS 1 (the robot node in ros/; the build skips it when these are absent)
   libroscpp-dev librosbag-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   libstd-srvs-dev libvisualization-msgs-dev libdiagnostic-msgs-dev libros-rosgraph-msgs-dev
-  libmessage-filters-dev libtf2-ros-dev libtf2-geometry-msgs-dev python3-rosmaster python3-roslaunch)
+  libmessage-filters-dev libtf2-ros-dev libtf2-geometry-msgs-dev
+  ros-core)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -42,6 +42,12 @@ bool reply(std_srvs::Trigger::Response& res, bool ok, std::string message) {
   return true;
 }
 
+/// Sensor ages are measured from the messages' stamps: receipt times would depend on when this
+/// process last saw the clock (in simulation /clock arrives on its own connection).
+ros::Time stamp_or_now(const ros::Time& stamp) {
+  return stamp.isZero() ? ros::Time::now() : stamp;
+}
+
 Pose2 interpolate(const Pose2& a, const Pose2& b, double f) {
   const double dyaw = std::remainder(b.yaw - a.yaw, 2 * M_PI);
   return {a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw};
@@ -102,7 +108,7 @@ void RetraceNode::on_odom(const nav_msgs::Odometry::ConstPtr& msg) {
     odom_.emplace_back(msg->header.stamp, p);
     while (odom_.size() > 400) odom_.pop_front();
     // A non-finite pose is kept (the repeater stops on it) but does not count as fresh.
-    if (p.finite()) odom_received_ = ros::Time::now();
+    if (p.finite()) odom_stamp_ = stamp_or_now(msg->header.stamp);
   }
   sensors_cv_.notify_all();
 }
@@ -124,7 +130,7 @@ void RetraceNode::on_scan(const sensor_msgs::LaserScan::ConstPtr& msg) {
     scan_geometry_ = geometry;
     laser_frame_from_msg_ = msg->header.frame_id;
     scan_ = std::move(scan);
-    scan_received_ = ros::Time::now();
+    scan_stamp_ = stamp_or_now(msg->header.stamp);
   }
   sensors_cv_.notify_all();
 }
@@ -137,14 +143,14 @@ void RetraceNode::on_right_info(const Info::ConstPtr& msg) {
 
 std::string RetraceNode::stale_sensor(const ros::Time& now) const {
   auto age = [&](const ros::Time& t) { return t.isZero() ? 1e9 : (now - t).toSec(); };
-  if (age(scan_received_) > cfg_.scan_timeout_s)
-    return fmt::format("laser scan stale ({:.2f} s > {:.2f} s): stopped", age(scan_received_),
+  if (age(scan_stamp_) > cfg_.scan_timeout_s)
+    return fmt::format("laser scan stale ({:.2f} s > {:.2f} s): stopped", age(scan_stamp_),
                        cfg_.scan_timeout_s);
-  if (age(odom_received_) > cfg_.odom_timeout_s)
-    return fmt::format("odometry stale ({:.2f} s > {:.2f} s): stopped", age(odom_received_),
+  if (age(odom_stamp_) > cfg_.odom_timeout_s)
+    return fmt::format("odometry stale ({:.2f} s > {:.2f} s): stopped", age(odom_stamp_),
                        cfg_.odom_timeout_s);
-  if (age(image_received_) > cfg_.image_timeout_s)
-    return fmt::format("camera images stale ({:.2f} s > {:.2f} s): stopped", age(image_received_),
+  if (age(image_stamp_) > cfg_.image_timeout_s)
+    return fmt::format("camera images stale ({:.2f} s > {:.2f} s): stopped", age(image_stamp_),
                        cfg_.image_timeout_s);
   return {};
 }
@@ -239,7 +245,7 @@ void RetraceNode::on_frame(const Image::ConstPtr& left, const Image::ConstPtr& s
   const ros::Time stamp = left->header.stamp;
   {
     std::lock_guard lock(mutex_);
-    image_received_ = ros::Time::now();
+    image_stamp_ = stamp_or_now(stamp);
   }
   if (const auto cam = to_pinhole(*info)) {
     camera_ = cam;

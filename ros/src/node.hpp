@@ -92,8 +92,8 @@ class RetraceNode {
   // Shared between the two threads (guarded by mutex_).
   mutable std::mutex mutex_;
   std::condition_variable sensors_cv_;
-  std::deque<std::pair<ros::Time, Pose2>> odom_;  ///< by stamp
-  ros::Time odom_received_, scan_received_, image_received_;
+  std::deque<std::pair<ros::Time, Pose2>> odom_;     ///< by stamp
+  ros::Time odom_stamp_, scan_stamp_, image_stamp_;  ///< newest of each sensor
   std::shared_ptr<const LaserScan> scan_;
   std::optional<LaserGeometry> scan_geometry_;
   std::string laser_frame_from_msg_;

@@ -19,7 +19,7 @@ wait_for_line "$out/sim_robot.log" "publishing /clock" 60
 pids+=($!)
 status=0
 wait $sim || status=$?
-cat "$out/sim_robot.log" | grep -v "^\[ INFO\]" || true
+grep -E "SUCCESS|FAILURE|end-point|localisations|scans stopped" "$out/sim_robot.log" || true
 [ $status -eq 0 ] || { echo "FAIL: sim robot exited with $status"; tail -30 "$out/node.log"; exit 1; }
 
 a=$(json "$out/in-process/report.json" 'r["endpoint_error_m"]')

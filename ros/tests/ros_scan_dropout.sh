@@ -15,7 +15,7 @@ wait_for_line "$out/sim_robot.log" "publishing /clock" 60
 pids+=($!)
 status=0
 wait $sim || status=$?
-grep -v "^\[ INFO\]" "$out/sim_robot.log" || true
+grep -E "SUCCESS|FAILURE|end-point|localisations|scans stopped" "$out/sim_robot.log" || true
 [ $status -eq 0 ] || { echo "FAIL: sim robot exited with $status"; tail -30 "$out/node.log"; exit 1; }
 r="$out/ros/report.json"
 echo "zero velocity $(json "$r" 'r["scan_dropout"]["zero_velocity_after_s"]') s after the scans stopped: $(json "$r" 'r["scan_dropout"]["why"]')"
