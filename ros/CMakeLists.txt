@@ -32,6 +32,14 @@ message(STATUS "ROS 1 found (roscpp ${RETRACE_ROS_roscpp_VERSION}): building ros
 # Bags (retrace bag import, sim record --bag) need rosbag_storage; optional.
 find_library(RETRACE_ROSBAG_STORAGE rosbag_storage)
 find_path(RETRACE_ROSBAG_INCLUDE rosbag/bag.h)
+# rosbag's header includes pluginlib, which Debian installs in the ROS 2 layout
+# (/usr/include/PKG/PKG/...), with its dependencies.
+set(RETRACE_ROSBAG_EXTRA_INCLUDES "")
+foreach(pkg pluginlib class_loader rcpputils rcutils ament_index_cpp)
+  if(EXISTS /usr/include/${pkg}/${pkg})
+    list(APPEND RETRACE_ROSBAG_EXTRA_INCLUDES /usr/include/${pkg})
+  endif()
+endforeach()
 
 # The build directory is the ROS package `retrace` for roslaunch (ROS_PACKAGE_PATH=build).
 configure_file(package.xml ${PROJECT_BINARY_DIR}/package.xml COPYONLY)
@@ -64,6 +72,20 @@ add_executable(retrace_node src/node_main.cpp)
 target_link_libraries(retrace_node PRIVATE retrace_ros)
 set_target_properties(retrace_node PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
+# Bags in the CLI: `retrace bag import`, `retrace sim record --bag`.
+if(RETRACE_ROSBAG_STORAGE AND RETRACE_ROSBAG_INCLUDE)
+  add_library(retrace_ros_bag STATIC src/bag.cpp)
+  target_include_directories(retrace_ros_bag SYSTEM PRIVATE ${RETRACE_ROSBAG_EXTRA_INCLUDES})
+  target_link_libraries(retrace_ros_bag PUBLIC retrace_ros_flags
+                        PRIVATE retrace_ros ${RETRACE_ROSBAG_STORAGE})
+  # Run directories come from the library: linked by the consumer, not compiled with its C++20.
+  target_link_libraries(retrace_ros_bag INTERFACE retrace_core)
+  target_link_libraries(retrace PRIVATE retrace_ros_bag)
+  target_compile_definitions(retrace PRIVATE RETRACE_WITH_ROSBAG=1)
+else()
+  message(STATUS "rosbag_storage not found: no bag commands")
+endif()
+
 if(RETRACE_BUILD_SIM)
   find_package(CLI11 REQUIRED)
   add_library(retrace_ros_sim STATIC src/sim_report.cpp)
@@ -90,6 +112,13 @@ if(RETRACE_BUILD_SIM)
                            RUN_SERIAL TRUE)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")
+    endif()
+    if(TARGET retrace_ros_bag)
+      add_test(NAME ros_bag_round_trip
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_bag_round_trip.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/bag)
+      set_tests_properties(ros_bag_round_trip PROPERTIES LABELS ros TIMEOUT 300
+                           ENVIRONMENT "EGL_PLATFORM=surfaceless")
     endif()
   endif()
 endif()

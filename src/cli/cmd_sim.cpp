@@ -6,6 +6,9 @@
 #include "retrace/common/log.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/recorder.hpp"
+#ifdef RETRACE_WITH_ROSBAG
+#include "bag.hpp"
+#endif
 
 #include <memory>
 
@@ -20,6 +23,7 @@ struct RecordArgs {
   int width = 0, height = 0;
   bool no_right = false;
   bool depth = false;
+  std::string bag;
 };
 
 std::string scenario_help() {
@@ -42,6 +46,10 @@ int run_record(const RecordArgs& a) {
       scenario, cfg, a.seed, a.out, !a.no_right,
       [&](double f, const std::string& st) { bar.update(f, st); }, a.depth);
   bar.finish();
+#ifdef RETRACE_WITH_ROSBAG
+  if (!a.bag.empty())
+    std::printf("wrote %d frames as bag %s\n", ros1::export_bag(a.out, a.bag), a.bag.c_str());
+#endif
   std::printf(
       "recorded %s into %s\n  frames %d, distance %.2f m, duration %.1f s, odometry drift %.2f %%, "
       "collisions %d, %s\n  %.2f simulated s per wall s\n",
@@ -144,6 +152,9 @@ void register_sim(CLI::App& app) {
   rec->add_flag("--no-right", args->no_right, "Do not render or store the right camera");
   rec->add_flag("--depth", args->depth,
                 "Also store the left camera's depth (depth/NNNNNN.png, 16-bit mm)");
+#ifdef RETRACE_WITH_ROSBAG
+  rec->add_option("--bag", args->bag, "Also write the drive as a ROS 1 bag (ros/src/bag.hpp)");
+#endif
   commands().push_back({rec, [args] { return run_record(*args); }});
 }
 

@@ -15,6 +15,9 @@ void register_all(CLI::App& app) {
   register_teach(app);
   register_map(app);
   register_vocab(app);
+#ifdef RETRACE_WITH_ROSBAG
+  register_bag(app);
+#endif
 }
 
 int run_selected(CLI::App&) {

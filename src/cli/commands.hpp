@@ -23,5 +23,6 @@ void register_teach(CLI::App& app);
 void register_map(CLI::App& app);
 void register_vocab(CLI::App& app);
 void register_bench(CLI::App& app);
+void register_bag(CLI::App& app);  // when built with rosbag (ros/)
 
 }  // namespace retrace::cli

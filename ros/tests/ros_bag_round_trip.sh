@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# A simulated drive recorded as a run directory and as a ROS 1 bag; the bag imported back into a
+# run directory teaches the same map (keyframe counts, raw and clustered) as the original.
+# Usage: ros_bag_round_trip.sh BUILD_DIR OUT_DIR
+set -euo pipefail
+build=$1
+out=$2
+rm -rf "$out"
+mkdir -p "$out"
+export EGL_PLATFORM=surfaceless
+"$build/retrace" -q sim record hallway --seed 4 --width 320 --height 240 --out "$out/run" \
+  --bag "$out/run.bag" | grep -E "wrote|recorded"
+"$build/retrace" -q bag import "$out/run.bag" --out "$out/imported"
+"$build/retrace" -q teach "$out/run" --out "$out/run.rmap" | grep "^map" | tee "$out/run.txt"
+"$build/retrace" -q teach "$out/imported" --out "$out/imported.rmap" | grep "^map" | tee "$out/imported.txt"
+counts() { sed -E 's/.*: ([0-9]+ keyframes \([0-9]+ raw\), [0-9]+ points).*/\1/' "$1"; }
+a=$(counts "$out/run.txt")
+b=$(counts "$out/imported.txt")
+[ "$(wc -l <"$out/run/frames.csv")" = "$(wc -l <"$out/imported/frames.csv")" ] || { echo "FAIL: frame counts differ"; exit 1; }
+[ "$a" = "$b" ] || { echo "FAIL: run dir gives '$a', imported bag '$b'"; exit 1; }
+echo "PASS: $a from both"
