@@ -245,6 +245,7 @@ visualization_msgs::MarkerArray map_markers(const MapGeometry& map, const std::s
     m.id = id;
     m.type = type;
     m.action = visualization_msgs::Marker::ADD;
+    m.frame_locked = true;  // follow the map frame as new matches move it
     m.pose.orientation.w = 1;
     m.color.r = r, m.color.g = g, m.color.b = b, m.color.a = 1;
     return m;

@@ -388,7 +388,8 @@ bool RetraceNode::teach_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
   } catch (const std::exception& e) {
     return reply(res, false, std::string("teach failed: ") + e.what());
   }
-  map_pub_.publish(map_markers(geometry, cfg_.map_frame, ros::Time::now()));
+  // Stamp zero: viewers place the latched map with the newest odom -> map transform.
+  map_pub_.publish(map_markers(geometry, cfg_.map_frame, ros::Time(0)));
   return reply(res, true, message);
 }
 
@@ -416,7 +417,7 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   } catch (const std::exception& e) {
     return reply(res, false, std::string("cannot repeat: ") + e.what());
   }
-  map_pub_.publish(map_markers(geometry, cfg_.map_frame, ros::Time::now()));
+  map_pub_.publish(map_markers(geometry, cfg_.map_frame, ros::Time(0)));
   last_why_.clear();
   last_out_ = {};
   {

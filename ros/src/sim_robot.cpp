@@ -26,6 +26,7 @@
 #include <condition_variable>
 #include <fstream>
 #include <mutex>
+#include <thread>
 
 namespace retrace::ros1 {
 namespace {
@@ -37,6 +38,22 @@ struct Args {
   double drop_scan_at = -1;  ///< repeat-phase seconds: stop publishing scans from then on
   double ack_timeout = 30;   ///< wall seconds to wait for the node's answer to a frame
   bool teach_scans = false;
+  double rate = 0;  ///< simulated seconds per wall second at most (0: as fast as the node answers)
+};
+
+/// Holds the simulation back to `rate` times real time (to watch it, e.g. in RViz).
+class Pacer {
+ public:
+  explicit Pacer(double rate) : rate_(rate), start_(std::chrono::steady_clock::now()) {}
+  void wait(double sim_elapsed) const {
+    if (rate_ <= 0) return;
+    std::this_thread::sleep_until(start_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                               std::chrono::duration<double>(sim_elapsed / rate_)));
+  }
+
+ private:
+  double rate_;
+  std::chrono::steady_clock::time_point start_;
 };
 
 struct FrameMsgs {
@@ -278,7 +295,9 @@ TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args&
   const double timeout = 3.0 * s.route_length() / s.teach_speed + 30;
   TeachResult r;
   bool is_first = true;
+  const Pacer pacer(a.rate);
   while (sim.time() < timeout) {
+    pacer.wait(sim.time());
     const Pose2 gt = sim.ground_truth();
     r.path.emplace_back(gt.x, gt.y);
     auto [v, w] = op.command(gt);
@@ -328,7 +347,9 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   bool is_first = true;
   const auto wall0 = std::chrono::steady_clock::now();
   const int commands0 = robot.commands();
+  const Pacer pacer(a.rate);
   while (sim.time() < timeout) {
+    pacer.wait(sim.time());
     const Pose2 gt = sim.ground_truth();
     path.emplace_back(gt.x, gt.y);
     const double t = base + sim.time();
@@ -433,6 +454,9 @@ int main(int argc, char** argv) {
   app.add_option("--drop-scan-at", a.drop_scan_at,
                  "Stop publishing scans this many seconds into the repeat (safety check)");
   app.add_option("--ack-timeout", a.ack_timeout, "Wall seconds to wait for the node per frame");
+  app.add_option("--rate", a.rate,
+                 "At most this many simulated seconds per wall second (default: as fast as the "
+                 "node answers)");
   app.add_flag("--teach-scans", a.teach_scans, "Publish scans during the teach drive too");
   CLI11_PARSE(app, argc, argv);
   try {
