@@ -107,8 +107,11 @@ if(RETRACE_BUILD_SIM)
       add_test(NAME ros_node_parameters
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_node_parameters.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/parameters)
+      add_test(NAME ros_hallway_free_run
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_free_run.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/free-run)
       set_tests_properties(ros_hallway_closed_loop ros_scan_dropout_stops ros_node_parameters
-                           PROPERTIES LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400
+                           ros_hallway_free_run PROPERTIES LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400
                            RUN_SERIAL TRUE)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")

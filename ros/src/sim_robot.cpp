@@ -39,6 +39,7 @@ struct Args {
   double ack_timeout = 30;   ///< wall seconds to wait for the node's answer to a frame
   bool teach_scans = false;
   double rate = 0;  ///< simulated seconds per wall second at most (0: as fast as the node answers)
+  bool free_run = false;  ///< never wait for the node (as a real robot); needs a rate
 };
 
 /// Holds the simulation back to `rate` times real time (to watch it, e.g. in RViz).
@@ -162,6 +163,7 @@ class SimRobot {
   std::optional<NodeAnswer> wait_answer(double t, const std::vector<std::string>& modes,
                                         bool with_cmd, int commands_before) {
     std::unique_lock lock(mutex_);
+    if (args_.free_run) return answer_;  // whatever the node last said
     const bool ok = cv_.wait_for(lock, std::chrono::duration<double>(args_.ack_timeout), [&] {
       const bool answered = answer_.frame_time >= t - 1e-6 &&
                             std::find(modes.begin(), modes.end(), answer_.mode) != modes.end();
@@ -262,8 +264,9 @@ class SimRobot {
 constexpr int kSubsteps = 5;  ///< /clock ticks per camera period (lets timers in the node run)
 
 /// Advances the simulation by one camera period, obeying the newest cmd_vel at each tick.
-void advance(sim::Simulator& sim, SimRobot& robot, double base, double period) {
+void advance(sim::Simulator& sim, SimRobot& robot, double base, double period, const Pacer& pacer) {
   for (int k = 0; k < kSubsteps; ++k) {
+    pacer.wait(sim.time());  // a paced clock advances in ticks, not in one jump per frame
     const auto [v, w] = robot.command();
     sim.set_command(v, w);
     sim.step(period / kSubsteps);
@@ -314,6 +317,7 @@ TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args&
     robot.publish_clock(base + sim.time());
   }
   if (!op.done()) throw std::runtime_error("teach: the operator did not reach the route's end");
+  if (a.free_run) ros::WallDuration(0.5).sleep();  // let the node take the last frame first
   r.end = sim.ground_truth();
   r.end_clock = base + sim.time();
   std::tie(ok, r.message) = robot.call(
@@ -362,16 +366,19 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
     is_first = false;
     const auto answer = robot.wait_answer(t, {"repeating", "finished"}, true, before);
     if (!answer) throw std::runtime_error("the node did not answer a repeat frame in time");
+    const bool fresh = answer->frame_time > last.frame_time;  // free run: answers may repeat
     last = *answer;
-    ++r.frames;
-    if (answer->step_ms >= 0) r.step_ms.push_back(answer->step_ms);
-    if (!answer->matched.empty() && answer->matched != "none") {
-      ++r.localizations;
-      matched.emplace_back(gt.x, gt.y);
+    if (fresh) {
+      ++r.frames;
+      if (answer->step_ms >= 0) r.step_ms.push_back(answer->step_ms);
+      if (!answer->matched.empty() && answer->matched != "none") {
+        ++r.localizations;
+        matched.emplace_back(gt.x, gt.y);
+      }
     }
     if (answer->mode == "finished") break;
     if (r.scan_dropped_at_s >= 0 && t > r.scan_dropped_at_s + 1.0) break;
-    advance(sim, robot, base, period);
+    advance(sim, robot, base, period, pacer);
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   r.commands = robot.commands() - commands0;
@@ -457,8 +464,12 @@ int main(int argc, char** argv) {
   app.add_option("--rate", a.rate,
                  "At most this many simulated seconds per wall second (default: as fast as the "
                  "node answers)");
+  app.add_flag("--free-run", a.free_run,
+               "Do not wait for the node's answer to each frame (as a real robot; with --rate, "
+               "default 1)");
   app.add_flag("--teach-scans", a.teach_scans, "Publish scans during the teach drive too");
   CLI11_PARSE(app, argc, argv);
+  if (a.free_run && a.rate <= 0) a.rate = 1;
   try {
     return retrace::ros1::run(a);
   } catch (const retrace::InputError& e) {
