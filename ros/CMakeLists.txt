@@ -86,6 +86,13 @@ else()
   message(STATUS "rosbag_storage not found: no bag commands")
 endif()
 
+if(RETRACE_BUILD_TESTS)
+  include(GoogleTest)
+  add_executable(retrace_ros_tests tests/test_ros_convert.cpp)
+  target_link_libraries(retrace_ros_tests PRIVATE retrace_ros GTest::gtest_main)
+  gtest_discover_tests(retrace_ros_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ros)
+endif()
+
 if(RETRACE_BUILD_SIM)
   find_package(CLI11 REQUIRED)
   add_library(retrace_ros_sim STATIC src/sim_report.cpp)
