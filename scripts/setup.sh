@@ -25,7 +25,7 @@ packages=(build-essential cmake pkg-config git
   libroscpp-dev librosbag-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   libstd-srvs-dev libvisualization-msgs-dev libdiagnostic-msgs-dev libros-rosgraph-msgs-dev
   libmessage-filters-dev libtf2-ros-dev libtf2-geometry-msgs-dev
-  ros-core)
+  ros-core python3-std-srvs)
 
 missing=()
 for p in "${packages[@]}"; do

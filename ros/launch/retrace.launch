@@ -2,7 +2,7 @@
 <!-- retrace_node on a robot. With the Debian packages (no catkin workspace) the build directory is
      the package: ROS_PACKAGE_PATH=$PWD/build roslaunch ros/launch/retrace.launch map_path:=route.rmap
      Parameters not set here keep the defaults the node prints at start; any key of its config
-     (e.g. repeat/planner/max_v) may be added below as a <param> or in a rosparam YAML. -->
+     (e.g. repeat/planner/speed) may be added below as a <param> or in a rosparam YAML. -->
 <launch>
   <arg name="map_path" default="route.rmap"/>
   <arg name="base_frame" default="base_link"/>
