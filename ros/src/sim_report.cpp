@@ -50,6 +50,11 @@ nlohmann::json SimRobotReport::to_json() const {
                       {"cmd_vel_rate_hz_sim", duration_s > 0 ? commands / duration_s : 0},
                       {"cmd_vel_rate_hz_wall", wall_s > 0 ? commands / wall_s : 0},
                       {"repeat_wall_s", wall_s}};
+  if (paused_at_s >= 0)
+    j["pause"] = {{"paused_at_s", paused_at_s},
+                  {"max_command", pause_max_command},
+                  {"moved_after_first_second_m", pause_moved_m},
+                  {"moved_after_resume_m", resume_moved_m}};
   if (scan_dropped_at_s >= 0)
     j["scan_dropout"] = {{"dropped_at_s", scan_dropped_at_s},
                          {"zero_velocity_after_s", zero_after_drop_s},

@@ -23,6 +23,8 @@ struct SimRobotReport {
   // Scan dropout check (when asked): when the scans stopped, when zero velocity followed.
   double scan_dropped_at_s = -1, zero_after_drop_s = -1;
   std::string why_after_drop;
+  // Pause check (when asked): commands while paused, motion after the first second of it.
+  double paused_at_s = -1, pause_max_command = 0, pause_moved_m = -1, resume_moved_m = 0;
   nlohmann::json to_json() const;
 };
 

@@ -36,6 +36,8 @@ struct Args {
   uint64_t seed = 1;
   int width = 0, height = 0;
   double drop_scan_at = -1;  ///< repeat-phase seconds: stop publishing scans from then on
+  double pause_at = -1;      ///< repeat-phase seconds: call repeat/pause, then resume...
+  double pause_for = 2;      ///< ...this much later with repeat/start
   double ack_timeout = 30;   ///< wall seconds to wait for the node's answer to a frame
   bool teach_scans = false;
   double rate = 0;  ///< simulated seconds per wall second at most (0: as fast as the node answers)
@@ -352,19 +354,48 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   const auto wall0 = std::chrono::steady_clock::now();
   const int commands0 = robot.commands();
   const Pacer pacer(a.rate);
+  bool paused = false;
+  std::optional<Pose2> pose_in_pause;  ///< one second into the pause
+  Pose2 pose_at_resume;
+  bool after_resume = false;  ///< between the resume and the scan dropout
   while (sim.time() < timeout) {
     pacer.wait(sim.time());
     const Pose2 gt = sim.ground_truth();
     path.emplace_back(gt.x, gt.y);
     const double t = base + sim.time();
+    if (a.pause_at >= 0 && r.paused_at_s < 0 && sim.time() >= a.pause_at - 1e-9) {
+      if (auto [ok, m] = robot.call(
+              "repeat/pause", [] {}, 5);
+          !ok)
+        throw std::runtime_error("repeat/pause: " + m);
+      paused = true;
+      r.paused_at_s = t;
+    }
+    if (paused && !pose_in_pause && t >= r.paused_at_s + 1.0 - 1e-9) pose_in_pause = gt;
+    if (paused && t >= r.paused_at_s + a.pause_for - 1e-9) {
+      if (auto [ok, m] = robot.call(
+              "repeat/start", [] {}, 5);
+          !ok)
+        throw std::runtime_error("repeat/start (resume): " + m);
+      paused = false;
+      pose_at_resume = gt;
+      after_resume = true;
+      if (pose_in_pause)
+        r.pause_moved_m = std::hypot(gt.x - pose_in_pause->x, gt.y - pose_in_pause->y);
+    }
     const bool scan_on = a.drop_scan_at < 0 || sim.time() < a.drop_scan_at - 1e-9;
-    if (!scan_on && r.scan_dropped_at_s < 0) r.scan_dropped_at_s = t;
+    if (after_resume)  // the repeat goes on after the pause
+      r.resume_moved_m = std::hypot(gt.x - pose_at_resume.x, gt.y - pose_at_resume.y);
+    if (!scan_on && r.scan_dropped_at_s < 0) {
+      r.scan_dropped_at_s = t;
+      after_resume = false;
+    }
     const FrameMsgs f = is_first ? first : robot.make_frame(sim, t, scan_on);
     const int before = robot.commands();
     robot.publish_clock(t);
     robot.publish(f, !is_first);
     is_first = false;
-    const auto answer = robot.wait_answer(t, {"repeating", "finished"}, true, before);
+    const auto answer = robot.wait_answer(t, {"repeating", "finished", "paused"}, true, before);
     if (!answer) throw std::runtime_error("the node did not answer a repeat frame in time");
     const bool fresh = answer->frame_time > last.frame_time;  // free run: answers may repeat
     last = *answer;
@@ -375,6 +406,10 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
         ++r.localizations;
         matched.emplace_back(gt.x, gt.y);
       }
+    }
+    if (paused) {
+      const auto [v, w] = robot.command();
+      r.pause_max_command = std::max({r.pause_max_command, std::abs(v), std::abs(w)});
     }
     if (answer->mode == "finished") break;
     if (r.scan_dropped_at_s >= 0 && t > r.scan_dropped_at_s + 1.0) break;
@@ -436,6 +471,11 @@ int run(const Args& a) {
       static_cast<unsigned long long>(r.seed), r.endpoint_error_m, r.path_rms_m, r.status.c_str(),
       r.collisions, r.duration_s, r.localizations, r.frames, percentile(r.step_ms, 50),
       percentile(r.step_ms, 99), r.duration_s > 0 ? r.commands / r.duration_s : 0);
+  if (r.paused_at_s >= 0)
+    std::printf(
+        "  paused at %.2f s: largest command %.3f, moved %.4f m in its last %.1f s, %.2f m after "
+        "resuming\n",
+        r.paused_at_s, r.pause_max_command, r.pause_moved_m, a.pause_for - 1, r.resume_moved_m);
   if (r.scan_dropped_at_s >= 0)
     std::printf("  scans stopped at %.2f s: zero velocity after %.3f s (%s)\n", r.scan_dropped_at_s,
                 r.zero_after_drop_s, r.why_after_drop.c_str());
@@ -460,6 +500,9 @@ int main(int argc, char** argv) {
   app.add_option("--node", a.node, "retrace_node's name (its services live there)");
   app.add_option("--drop-scan-at", a.drop_scan_at,
                  "Stop publishing scans this many seconds into the repeat (safety check)");
+  app.add_option("--pause-at", a.pause_at,
+                 "Pause the repeat (repeat/pause) this many seconds into it...");
+  app.add_option("--pause-for", a.pause_for, "...and resume it (repeat/start) this much later");
   app.add_option("--ack-timeout", a.ack_timeout, "Wall seconds to wait for the node per frame");
   app.add_option("--rate", a.rate,
                  "At most this many simulated seconds per wall second (default: as fast as the "
