@@ -108,8 +108,8 @@ if(RETRACE_BUILD_SIM)
       add_test(NAME ros_hallway_closed_loop
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_closed_loop.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/closed-loop)
-      add_test(NAME ros_scan_dropout_stops
-               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_scan_dropout.sh
+      add_test(NAME ros_pause_and_scan_dropout
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_pause_and_scan_dropout.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/scan-dropout)
       add_test(NAME ros_node_parameters
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_node_parameters.sh
@@ -117,9 +117,10 @@ if(RETRACE_BUILD_SIM)
       add_test(NAME ros_hallway_free_run
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_free_run.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/free-run)
-      set_tests_properties(ros_hallway_closed_loop ros_scan_dropout_stops ros_node_parameters
-                           ros_hallway_free_run PROPERTIES LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400
-                           RUN_SERIAL TRUE)
+      # One ROS graph at a time: serial, with the ros label (ctest -L ros).
+      set_tests_properties(ros_hallway_closed_loop ros_pause_and_scan_dropout ros_node_parameters
+                           ros_hallway_free_run PROPERTIES
+                           LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400 RUN_SERIAL TRUE)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")
     endif()

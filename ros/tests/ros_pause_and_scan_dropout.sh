@@ -2,7 +2,7 @@
 # Mid-repeat safety: repeat/pause gives zero commands and the robot stands (repeat/start resumes);
 # later the laser topic stops: within 0.2 s (simulated time) retrace_node commands zero velocity,
 # keeps it, and its diagnostics say the scan went stale.
-# Usage: ros_scan_dropout.sh BUILD_DIR OUT_DIR
+# Usage: ros_pause_and_scan_dropout.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
 
