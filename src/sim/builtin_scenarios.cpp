@@ -205,7 +205,7 @@ teach:
 repeat:
   start_offset: [0.0, 0.1, 3]
   movers:
-    - {name: crossing, size: [0.4, 0.4, 1.7], from: [4, -0.7], to: [4, 0.7], speed: 0.5, pause_s: 3}
+    - {name: crossing, size: [0.4, 0.4, 1.7], from: [4, -0.7], to: [4, 0.7], speed: 0.6, pause_s: 6}
     - {name: walker, size: [0.4, 0.4, 1.7], from: [7.5, 0.45], to: [3.0, 0.45], speed: 0.35, pause_s: 4, phase_s: 6}
 )";
 
