@@ -209,6 +209,50 @@ repeat:
     - {name: walker, size: [0.4, 0.4, 1.7], from: [7.5, 0.45], to: [3.0, 0.45], speed: 0.35, pause_s: 4, phase_s: 6}
 )";
 
+// Laps: a small office loop driven twice, the second lap 0.3 m beside the first; the repeat must
+// drive both laps in order (route progress never jumps to the later pass).
+const char* kOfficeLaps = R"(
+name: office-laps
+description: Small office loop (10 x 7 m) driven twice; the second lap 0.3 m beside the first.
+seed: 31
+walls:
+  - {a: [-1.5, -1.4], b: [8.5, -1.4]}
+  - {a: [8.5, -1.4], b: [8.5, 5.6]}
+  - {a: [8.5, 5.6], b: [-1.5, 5.6]}
+  - {a: [-1.5, 5.6], b: [-1.5, -1.4]}
+  - {a: [1.1, 1.2], b: [5.9, 1.2]}
+  - {a: [5.9, 1.2], b: [5.9, 3.0]}
+  - {a: [5.9, 3.0], b: [1.1, 3.0]}
+  - {a: [1.1, 3.0], b: [1.1, 1.2]}
+boxes:
+  - {name: desk1, center: [3.5, -1.05], size: [1.2, 0.6, 0.75]}
+  - {name: cabinet1, center: [8.15, 2.0], size: [0.6, 1.0, 1.8], style: metal}
+  - {name: shelf1, center: [3.0, 5.3], size: [1.4, 0.5, 1.9]}
+posters:
+  - {name: poster1, center: [1.5, -1.4], facing_deg: 90, seed: 41}
+  - {name: poster2, center: [6.0, -1.4], facing_deg: 90, seed: 42}
+  - {name: poster3, center: [8.5, 0.5], facing_deg: 180, seed: 43}
+  - {name: poster4, center: [8.5, 4.0], facing_deg: 180, seed: 44}
+  - {name: poster5, center: [6.0, 5.6], facing_deg: -90, seed: 45}
+  - {name: poster6, center: [0.5, 5.6], facing_deg: -90, seed: 46}
+  - {name: poster7, center: [-1.5, 3.5], facing_deg: 0, seed: 47}
+  - {name: poster8, center: [-1.5, 0.5], facing_deg: 0, seed: 48}
+  - {name: poster9, center: [3.5, 1.2], facing_deg: -90, seed: 49}
+  - {name: poster10, center: [3.5, 3.0], facing_deg: 90, seed: 50}
+lights:
+  - {pos: [0, 0, 2.4]}
+  - {pos: [4, 0, 2.4]}
+  - {pos: [7.2, 2, 2.4]}
+  - {pos: [4, 4.3, 2.4]}
+  - {pos: [-0.2, 2, 2.4]}
+teach:
+  route: [[0, -0.1], [7.2, -0.1], [7.2, 4.3], [-0.2, 4.3], [-0.2, 0.2], [7.0, 0.2], [7.0, 4.0],
+          [0.1, 4.0], [0.1, 1.5]]
+  speed: 0.3
+repeat:
+  start_offset: [0.0, 0.1, 3]
+)";
+
 }  // namespace
 
 const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts() {
@@ -222,7 +266,8 @@ const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts()
       {"office-detour", kOfficeDetour},
       {"office-slalom", kOfficeSlalom},
       {"office-blocked", kOfficeBlocked},
-      {"corridor-people", kCorridorPeople}};
+      {"corridor-people", kCorridorPeople},
+      {"office-laps", kOfficeLaps}};
   return texts;
 }
 
