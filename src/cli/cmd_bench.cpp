@@ -2,11 +2,11 @@
 #ifdef RETRACE_WITH_SIM
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "sim/closed_loop.hpp"
 
 #include <algorithm>
-#include <fstream>
 #include <memory>
 #include <sstream>
 
@@ -31,14 +31,22 @@ double median(std::vector<double> v) {
 int run_bench(const BenchArgs& a) {
   const Vocabulary voc =
       Vocabulary::load(a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab));
-  std::filesystem::create_directories(a.out);
+  check_writable_dir(a.out, "output folder");
+  // Every scenario is loaded and checked before the first (long) run.
+  std::vector<sim::Scenario> scenarios;
+  for (const auto& name : a.scenarios) scenarios.push_back(sim::load_scenario(name));
+  sim::SimConfig sim_cfg;
+  if (a.width > 0) sim_cfg.width = a.width;
+  if (a.height > 0) sim_cfg.height = a.height;
+  for (const auto& s : scenarios) sim::Simulator::check_drive_bounds(s, sim_cfg);
   nlohmann::json all = nlohmann::json::array();
   std::ostringstream table;
   table << "| scenario | method | success | end error median (m) | worst (m) | path RMS median (m) "
            "| step median (ms) |\n"
         << "| --- | --- | --- | --- | --- | --- | --- |\n";
-  for (const auto& name : a.scenarios) {
-    const sim::Scenario s = sim::load_scenario(name);
+  for (size_t si = 0; si < scenarios.size(); ++si) {
+    const sim::Scenario& s = scenarios[si];
+    const std::string& name = a.scenarios[si];
     for (const auto& method : a.methods) {
       std::vector<double> err, rms, step;
       int ok = 0;
@@ -68,8 +76,8 @@ int run_bench(const BenchArgs& a) {
       table << row;
     }
   }
-  std::ofstream(std::filesystem::path(a.out) / "results.json") << all.dump(2) << "\n";
-  std::ofstream(std::filesystem::path(a.out) / "results.md") << table.str();
+  write_text_file(std::filesystem::path(a.out) / "results.json", all.dump(2) + "\n");
+  write_text_file(std::filesystem::path(a.out) / "results.md", table.str());
   std::printf("\n%s", table.str().c_str());
   return 0;
 }
@@ -85,11 +93,13 @@ void register_bench(CLI::App& app) {
       ->delimiter(',')
       ->check(CLI::IsMember(sim::closed_loop_methods()));
   b->add_option("--seeds", a->seeds, "Seeds per scenario and method")->check(CLI::PositiveNumber);
-  b->add_option("--first-seed", a->first_seed, "First seed");
+  b->add_option("--first-seed", a->first_seed, "First seed")->check(seed_validator());
   b->add_option("--out", a->out, "Output folder (default out/bench)");
   b->add_option("--vocab", a->vocab, "Vocabulary file");
-  b->add_option("--width", a->width, "Image width (default 640)");
-  b->add_option("--height", a->height, "Image height (default 480)");
+  b->add_option("--width", a->width, "Image width (default 640)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
+  b->add_option("--height", a->height, "Image height (default 480)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
   commands().push_back({b, [a] { return run_bench(*a); }});
 }
 

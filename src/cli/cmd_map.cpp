@@ -1,5 +1,6 @@
 // `retrace map info|plot`: inspect a saved map.
 #include "cli/commands.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/io/canvas.hpp"
 #include "retrace/map/map.hpp"
 
@@ -46,6 +47,7 @@ int run_info(const std::string& file) {
 }
 
 int run_plot(const std::string& file, const std::string& out) {
+  check_writable(out, "output plot");
   const Map map = Map::load(file);
   const auto pos = chain_positions(map);
   auto [lo, hi] = TopDownCanvas::bounds(pos, 1.0);

@@ -3,6 +3,7 @@
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
 #include "cli/progress.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/recorder.hpp"
@@ -34,6 +35,10 @@ int run_record(const RecordArgs& a) {
   sim::SimConfig cfg = load_config_file<sim::SimConfig>(a.config);
   if (a.width > 0) cfg.width = a.width;
   if (a.height > 0) cfg.height = a.height;
+  // Everything that can be checked is checked before the drive.
+  validate_config(cfg, "simulator config");
+  sim::Simulator::check_drive_bounds(scenario, cfg);
+  check_writable_dir(a.out, "output run directory");
   log().info("scenario {}: {} ({:.1f} m route)", scenario.name, scenario.description,
              scenario.route_length());
   log().info("simulator config:\n{}", to_yaml_string(cfg));
@@ -76,6 +81,11 @@ int run_loop(const LoopArgs& a) {
   LoopConfig cfg = load_config_file<LoopConfig>(a.config);
   if (a.width > 0) cfg.sim.width = a.width;
   if (a.height > 0) cfg.sim.height = a.height;
+  // Everything that can be checked is checked before the teach drive.
+  validate_config(cfg.sim, "simulator config");
+  sim::Simulator::check_drive_bounds(scenario, cfg.sim);
+  if (!a.map_in.empty()) Map::load(a.map_in);  // a bad --map fails now, not after the teach
+  if (!a.out.empty()) check_writable_dir(a.out, "output folder");
   log().info("scenario {}: {} ({:.1f} m route), method {}, seed {}", scenario.name,
              scenario.description, scenario.route_length(), a.method, a.seed);
   log().info("config:\n{}", to_yaml_string(cfg));
@@ -115,14 +125,17 @@ void register_sim(CLI::App& app) {
   sim->add_option("scenario", loop->scenario, scenario_help());
   sim->add_option("--method", loop->method, "ours, single-goal or no-clustering")
       ->check(CLI::IsMember(sim::closed_loop_methods()));
-  sim->add_option("--seed", loop->seed, "Random seed (sensor noise, odometry errors)");
+  sim->add_option("--seed", loop->seed, "Random seed (sensor noise, odometry errors)")
+      ->check(seed_validator());
   sim->add_option("--out", loop->out, "Output folder: report.json, plot.png, map.rmap");
   sim->add_option("--vocab", loop->vocab, "Vocabulary file (default: data/vocab/default.rvoc)");
   sim->add_option("--config", loop->config, "YAML with optional sections sim, teach, repeat");
   sim->add_option("--map", loop->map_in,
                   "Repeat on this map (e.g. an expanded one) instead of the fresh teach");
-  sim->add_option("--width", loop->width, "Image width (default 640)");
-  sim->add_option("--height", loop->height, "Image height (default 480)");
+  sim->add_option("--width", loop->width, "Image width (default 640)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
+  sim->add_option("--height", loop->height, "Image height (default 480)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
   sim->add_flag("--save-expanded", loop->save_expanded,
                 "Write the expanded map to OUT/map-expanded.rmap");
   commands().push_back({sim, [loop, sim] {
@@ -137,10 +150,13 @@ void register_sim(CLI::App& app) {
   auto args = std::make_shared<RecordArgs>();
   rec->add_option("scenario", args->scenario, scenario_help())->required();
   rec->add_option("--out", args->out, "Output run directory")->required();
-  rec->add_option("--seed", args->seed, "Random seed (noise, odometry errors)");
+  rec->add_option("--seed", args->seed, "Random seed (noise, odometry errors)")
+      ->check(seed_validator());
   rec->add_option("--config", args->config, "Simulator config YAML (fields of SimConfig)");
-  rec->add_option("--width", args->width, "Image width (default 640)");
-  rec->add_option("--height", args->height, "Image height (default 480)");
+  rec->add_option("--width", args->width, "Image width (default 640)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
+  rec->add_option("--height", args->height, "Image height (default 480)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
   rec->add_flag("--no-right", args->no_right, "Do not render or store the right camera");
   rec->add_flag("--depth", args->depth,
                 "Also store the left camera's depth (depth/NNNNNN.png, 16-bit mm)");

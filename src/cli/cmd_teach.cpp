@@ -2,6 +2,7 @@
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
 #include "cli/progress.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/teach/teacher.hpp"
@@ -19,6 +20,7 @@ struct TeachArgs {
 };
 
 int run_teach(const TeachArgs& a) {
+  check_writable(a.out, "output map");  // before the teach, not after it
   const RunDir run(a.run_dir);
   if (!run.has_right() && !run.has_depth())
     throw InputError("teach: run directory " + a.run_dir +

@@ -1,7 +1,9 @@
 // `retrace vocab train`: a bag-of-binary-words vocabulary from images.
 #include "cli/commands.hpp"
+#include "cli/defaults.hpp"
 #include "cli/progress.hpp"
 #include "retrace/bow/vocabulary.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/images.hpp"
@@ -23,6 +25,7 @@ struct VocabArgs {
 };
 
 int run_train(const VocabArgs& a) {
+  check_writable(a.out, "output vocabulary");  // before the training, not after it
   std::vector<std::filesystem::path> in(a.inputs.begin(), a.inputs.end());
   auto files = list_images(in);
   std::vector<std::filesystem::path> used;
@@ -73,7 +76,7 @@ void register_vocab(CLI::App& app) {
   train->add_option("-L,--depth", a->L, "Depth L")->check(CLI::Range(1, 8));
   train->add_option("--every", a->every, "Use every n-th image")->check(CLI::PositiveNumber);
   train->add_option("--features", a->features, "Features per image")->check(CLI::PositiveNumber);
-  train->add_option("--seed", a->seed, "Clustering seed");
+  train->add_option("--seed", a->seed, "Clustering seed")->check(seed_validator());
   train->add_option("--descriptor", a->descriptor, "brief or orb")
       ->check(CLI::IsMember({"brief", "orb"}));
   commands().push_back({train, [a] { return run_train(*a); }});

@@ -4,6 +4,9 @@
 
 #include <unistd.h>
 
+#include <charconv>
+#include <cstdint>
+
 namespace retrace::cli {
 
 std::filesystem::path default_vocabulary() {
@@ -21,6 +24,19 @@ std::filesystem::path default_vocabulary() {
     if (fs::exists(c)) return c;
   throw InputError(
       "no vocabulary found: pass --vocab FILE or set RETRACE_VOCAB (see docs/vocabulary.md)");
+}
+
+CLI::Validator seed_validator() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        uint64_t v = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+        if (s.empty() || s[0] == '-' || s[0] == '+' || ec != std::errc() ||
+            end != s.data() + s.size())
+          return "seed must be an integer in [0, 18446744073709551615], not '" + s + "'";
+        return {};
+      },
+      "UINT64");
 }
 
 }  // namespace retrace::cli

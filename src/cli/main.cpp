@@ -1,11 +1,15 @@
 // `retrace`: the command-line program. Each subcommand lives in its own file and registers here.
 #include "cli/commands.hpp"
+#include "cli/progress.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cstdio>
+#include <functional>
 #include <iostream>
 
 int main(int argc, char** argv) {
@@ -18,6 +22,25 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "Only log errors");
 
   retrace::cli::register_all(app);
+
+  // CLI11 reports an unknown first word as a missing subcommand; name it instead.
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.empty() || arg[0] == '-') continue;
+    const CLI::App& root = app;
+    const auto subs = root.get_subcommands(
+        std::function<bool(const CLI::App*)>([](const CLI::App*) { return true; }));
+    const bool known = std::any_of(subs.begin(), subs.end(),
+                                   [&](const CLI::App* s) { return s->check_name(arg); });
+    if (!known) {
+      std::string names;
+      for (const auto* sub : subs) names += (names.empty() ? "" : ", ") + sub->get_name();
+      std::fprintf(stderr, "unknown command '%s' (commands: %s; see retrace --help)\n", arg.c_str(),
+                   names.c_str());
+      return 2;
+    }
+    break;
+  }
 
   try {
     app.parse(argc, argv);
@@ -39,6 +62,7 @@ int main(int argc, char** argv) {
                     : quiet        ? spdlog::level::err
                                    : spdlog::level::info);
   retrace::set_logger(logger);
+  retrace::cli::ProgressBar::enabled() = !quiet;
   try {
     return retrace::cli::run_selected(app);
   } catch (const retrace::InputError& e) {

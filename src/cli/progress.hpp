@@ -11,7 +11,13 @@ class ProgressBar {
   explicit ProgressBar(std::string label)
       : label_(std::move(label)), tty_(isatty(fileno(stderr))) {}
   ~ProgressBar() { finish(); }
+  /// Off for the whole program (`-q`): progress is neither an error nor a result.
+  static bool& enabled() {
+    static bool on = true;
+    return on;
+  }
   void update(double fraction, const std::string& status = {}) {
+    if (!enabled()) return;
     fraction = fraction < 0 ? 0 : (fraction > 1 ? 1 : fraction);
     const int pct = static_cast<int>(fraction * 100);
     if (tty_) {

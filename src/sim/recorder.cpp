@@ -1,5 +1,6 @@
 #include "sim/recorder.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/io/canvas.hpp"
 
 #include <nlohmann/json.hpp>
@@ -26,16 +27,18 @@ void draw_world(TopDownCanvas& c, const Scenario& s, bool repeat_phase) {
       c.rect(b.center, b.yaw, b.size.head<2>(), cv::Scalar(0, 200, 255), true);
 }
 
-RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
-                               const std::filesystem::path& out, bool with_right,
-                               const Progress& progress, bool with_depth) {
+namespace {
+
+RecordSummary record_into(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
+                          const std::filesystem::path& out, bool with_right,
+                          const Progress& progress, bool with_depth) {
   const auto t0 = std::chrono::steady_clock::now();
   Simulator sim(scenario, Phase::Teach, cfg, seed);
   RunDirWriter writer(out, sim.calibration(), with_right);
   PurePursuit op(scenario.teach_route, scenario.teach_speed);
   const double period = 1.0 / cfg.camera_rate_hz;
   const double length = scenario.route_length();
-  const double timeout = 3.0 * length / scenario.teach_speed + 30;
+  const double timeout = std::min(3.0 * length / scenario.teach_speed + 30, cfg.max_duration_s);
   std::vector<Vec2> gt_path, odom_path;
   const SE3 T_w_o = sim.start_pose().to_se3();  // odometry starts at the start pose
   int index = 0;
@@ -82,7 +85,7 @@ RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, u
                    {"resolution", {cfg.width, cfg.height}},
                    {"wall_seconds", s.wall_seconds},
                    {"sim_seconds_per_wall_second", s.sim_seconds_per_wall_second}};
-  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
+  write_text_file(out / "summary.json", j.dump(2) + "\n");
 
   auto [lo, hi] = TopDownCanvas::bounds(world_outline_points(scenario), 0.5);
   TopDownCanvas canvas(lo, hi, 40);
@@ -94,6 +97,22 @@ RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, u
   canvas.legend("wheel odometry", cv::Scalar(0, 0, 220));
   canvas.save(out / "plot.png");
   return s;
+}
+
+}  // namespace
+
+RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
+                               const std::filesystem::path& out, bool with_right,
+                               const Progress& progress, bool with_depth) {
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(out, ec);
+  try {
+    return record_into(scenario, cfg, seed, out, with_right, progress, with_depth);
+  } catch (...) {
+    // A failed recording leaves no half-made run directory behind for teach to trip over.
+    if (!existed) std::filesystem::remove_all(out, ec);
+    throw;
+  }
 }
 
 }  // namespace retrace::sim

@@ -1,5 +1,7 @@
 #include "sim/renderer.hpp"
 
+#include "sim/mujoco_messages.hpp"
+
 #include <EGL/egl.h>
 #include <opencv2/imgproc.hpp>
 
@@ -20,6 +22,7 @@ std::string egl_error() {
 Renderer::Renderer(const mjModel* model, int width, int height) : width_(width), height_(height) {
   // Mesa needs a platform without a window system; keep a user's explicit choice.
   setenv("EGL_PLATFORM", "surfaceless", 0);
+  route_mujoco_messages();
   EGLDisplay dpy = eglGetDisplay(EGL_DEFAULT_DISPLAY);
   EGLint major = 0, minor = 0;
   if (dpy == EGL_NO_DISPLAY || !eglInitialize(dpy, &major, &minor))
@@ -55,14 +58,23 @@ Renderer::Renderer(const mjModel* model, int width, int height) : width_(width),
   mjv_defaultCamera(&camera_);
   mjv_defaultOption(&option_);
   mjr_defaultContext(&context_mj_);
-  mjv_makeScene(model, &scene_, 4000);
-  mjr_makeContext(model, &context_mj_, mjFONTSCALE_100);
-  mjr_setBuffer(mjFB_OFFSCREEN, &context_mj_);
-  if (context_mj_.offWidth < width || context_mj_.offHeight < height)
-    throw RenderError("offscreen buffer smaller than the requested image");
+  try {
+    mjv_makeScene(model, &scene_, 4000);
+    mjr_makeContext(model, &context_mj_, mjFONTSCALE_100);
+    mjr_setBuffer(mjFB_OFFSCREEN, &context_mj_);
+    if (context_mj_.offWidth < width || context_mj_.offHeight < height)
+      throw RenderError("offscreen buffer smaller than the requested image");
+  } catch (...) {
+    release();  // the destructor does not run for a constructor that throws
+    throw;
+  }
 }
 
 Renderer::~Renderer() {
+  release();
+}
+
+void Renderer::release() {
   mjr_freeContext(&context_mj_);
   mjv_freeScene(&scene_);
   auto dpy = static_cast<EGLDisplay>(display_);

@@ -26,6 +26,7 @@ class Renderer {
   cv::Mat render(const mjModel* m, mjData* d, int camera_id, cv::Mat* depth = nullptr);
 
  private:
+  void release();  ///< frees the MuJoCo and EGL contexts
   int width_, height_;
   void* display_ = nullptr;
   void* context_ = nullptr;

@@ -266,7 +266,181 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
   }
 }
 
+// ---- Validation: the YAML's keys at every level, then every element of the parsed scenario. ----
+
+/// Keys a map may hold, and the schema of the maps nested under some of them.
+struct KeySchema {
+  std::vector<std::string> keys;
+  std::map<std::string, const KeySchema*> maps;   ///< key -> schema of the map it holds
+  std::map<std::string, const KeySchema*> lists;  ///< key -> schema of each map in its list
+};
+
+void check_keys(const YAML::Node& n, const KeySchema& schema, const std::string& where,
+                const Ctx& c) {
+  if (!n || n.IsNull()) return;
+  if (!n.IsMap()) c.fail("'" + where + "' must be a map");
+  for (const auto& kv : n) {
+    if (!kv.first.IsScalar())
+      c.fail("keys must be plain names" + (where.empty() ? "" : " in '" + where + "'"));
+    const auto key = kv.first.as<std::string>();
+    const std::string at = where.empty() ? key : where + "." + key;
+    if (std::find(schema.keys.begin(), schema.keys.end(), key) == schema.keys.end()) {
+      const std::string hint = closest_key(key, schema.keys);
+      c.fail("unknown key '" + at + "'" + (hint.empty() ? "" : " (did you mean '" + hint + "'?)"));
+    }
+    if (const auto m = schema.maps.find(key); m != schema.maps.end())
+      check_keys(kv.second, *m->second, at, c);
+    if (const auto l = schema.lists.find(key); l != schema.lists.end()) {
+      if (!kv.second.IsNull() && !kv.second.IsSequence()) c.fail("'" + at + "' must be a list");
+      for (size_t i = 0; i < kv.second.size(); ++i)
+        check_keys(kv.second[i], *l->second, at + "[" + std::to_string(i) + "]", c);
+    }
+  }
+}
+
+void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
+  static const KeySchema wall{{"a", "b", "thickness", "height", "style", "texture"}, {}, {}};
+  static const KeySchema box{{"name", "center", "yaw_deg", "size", "style"}, {}, {}};
+  static const KeySchema obstacle{
+      {"name", "center", "at_route", "yaw_deg", "size", "style"}, {}, {}};
+  static const KeySchema pillar{{"name", "center", "radius", "height"}, {}, {}};
+  static const KeySchema poster{
+      {"name", "center", "facing_deg", "width", "height", "z", "seed"}, {}, {}};
+  static const KeySchema light{{"pos", "intensity"}, {}, {}};
+  static const KeySchema segment{{"straight", "arc_deg", "radius"}, {}, {}};
+  static const KeySchema corridor{{"start", "width", "style", "segments", "door_every",
+                                   "poster_every", "poster_variants", "light_every"},
+                                  {},
+                                  {{"segments", &segment}}};
+  static const KeySchema teach{{"route", "speed"}, {}, {}};
+  static const KeySchema moved{{"name", "center", "yaw_deg"}, {}, {}};
+  static const KeySchema mover{{"name", "size", "from", "to", "speed"}, {}, {}};
+  static const KeySchema repeat{{"start_offset", "odometry_noise", "seed", "obstacles", "moved",
+                                 "removed", "swapped", "light_scale", "movers"},
+                                {},
+                                {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
+  static const KeySchema scenario{
+      {"name", "description", "extends", "seed", "floor", "walls", "boxes", "pillars", "posters",
+       "lights", "corridor", "teach", "repeat"},
+      {{"corridor", &corridor}, {"teach", &teach}, {"repeat", &repeat}},
+      {{"walls", &wall},
+       {"boxes", &box},
+       {"pillars", &pillar},
+       {"posters", &poster},
+       {"lights", &light}}};
+  if (!root.IsMap()) c.fail("a scenario must be a YAML map");
+  check_keys(root, scenario, "", c);
+}
+
+/// Longest corridor the generator builds (it samples the centreline every 0.5 m).
+constexpr double kMaxCorridorLength = 20000;
+
+/// The corridor generator's numbers, before it runs (it would build walls from any of them).
+void check_corridor(const YAML::Node& n, const Ctx& c) {
+  if (!n || !n.IsMap()) return;
+  const auto number = [&](const YAML::Node& v, const std::string& key) {
+    const double x = v.as<double>();
+    if (!std::isfinite(x)) c.fail("'corridor." + key + "' must be finite");
+    return x;
+  };
+  if (n["width"]) {
+    const double w = number(n["width"], "width");
+    if (!(w >= 0.5 && w <= 100)) c.fail("'corridor.width' must be in [0.5, 100] m");
+  }
+  for (const char* key : {"door_every", "poster_every", "light_every"})
+    if (n[key] && number(n[key], key) < 0)
+      c.fail(std::string("'corridor.") + key + "' must be >= 0");
+  if (n["poster_variants"]) {
+    const int v = n["poster_variants"].as<int>();
+    if (v < 1 || v > 1000) c.fail("'corridor.poster_variants' must be in [1, 1000]");
+  }
+  if (n["start"] && n["start"].IsSequence())
+    for (const auto& v : n["start"]) number(v, "start");
+  double total = 0;
+  for (size_t i = 0; n["segments"] && i < n["segments"].size(); ++i) {
+    const YAML::Node seg = n["segments"][i];
+    const std::string at = "segments[" + std::to_string(i) + "]";
+    if (seg["straight"]) {
+      const double len = number(seg["straight"], at + ".straight");
+      if (!(len > 0)) c.fail("'corridor." + at + ".straight' must be > 0");
+      total += len;
+    } else if (seg["arc_deg"]) {
+      const double ang = number(seg["arc_deg"], at + ".arc_deg");
+      const double r = seg["radius"] ? number(seg["radius"], at + ".radius") : 4.0;
+      if (ang == 0 || std::abs(ang) > 3600)
+        c.fail("'corridor." + at + ".arc_deg' must be non-zero and within +-3600");
+      if (!(r > 0)) c.fail("'corridor." + at + ".radius' must be > 0");
+      total += std::abs(ang) * kDeg * r;
+    }
+    if (total > kMaxCorridorLength)
+      c.fail("the corridor is longer than " + std::to_string(static_cast<int>(kMaxCorridorLength)) +
+             " m");
+  }
+}
+
+void check_finite(const Ctx& c, const std::string& what, std::initializer_list<double> values) {
+  for (double v : values)
+    if (!std::isfinite(v)) c.fail(what + " must be finite");
+}
+void check_positive(const Ctx& c, const std::string& what, double v) {
+  if (!(v > 0 && std::isfinite(v))) c.fail(what + " must be finite and > 0");
+}
+void check_box(const Box& b, const Ctx& c, const std::string& what) {
+  check_finite(c, what + " '" + b.name + "' center / yaw_deg", {b.center.x(), b.center.y(), b.yaw});
+  for (int i = 0; i < 3; ++i) check_positive(c, what + " '" + b.name + "' size", b.size[i]);
+}
+
+void validate_elements(const Scenario& s, const Ctx& c) {
+  for (size_t i = 0; i < s.walls.size(); ++i) {
+    const Wall& w = s.walls[i];
+    const std::string at = "walls[" + std::to_string(i) + "]";
+    check_finite(c, at + " end points a, b", {w.a.x(), w.a.y(), w.b.x(), w.b.y()});
+    check_positive(c, at + ".thickness", w.thickness);
+    check_positive(c, at + ".height", w.height);
+  }
+  for (const auto& b : s.boxes) check_box(b, c, "box");
+  for (const auto& p : s.pillars) {
+    check_finite(c, "pillar '" + p.name + "' center", {p.center.x(), p.center.y()});
+    check_positive(c, "pillar '" + p.name + "' radius", p.radius);
+    check_positive(c, "pillar '" + p.name + "' height", p.height);
+  }
+  for (const auto& p : s.posters) {
+    check_finite(c, "poster '" + p.name + "' center / facing_deg / z",
+                 {p.center.x(), p.center.y(), p.facing, p.z});
+    check_positive(c, "poster '" + p.name + "' width", p.width);
+    check_positive(c, "poster '" + p.name + "' height", p.height);
+  }
+  for (size_t i = 0; i < s.lights.size(); ++i) {
+    const Light& l = s.lights[i];
+    const std::string at = "lights[" + std::to_string(i) + "]";
+    check_finite(c, at + ".pos", {l.pos.x(), l.pos.y(), l.pos.z()});
+    if (!(l.intensity >= 0 && l.intensity <= 10)) c.fail(at + ".intensity must be in [0, 10]");
+  }
+  for (size_t i = 0; i < s.teach_route.size(); ++i)
+    check_finite(c, "teach.route[" + std::to_string(i) + "]",
+                 {s.teach_route[i].x(), s.teach_route[i].y()});
+  if (s.teach_route.size() >= 2 && !(s.route_length() >= 0.05))
+    c.fail("the teach route has zero length (teach.route)");
+  if (s.teach_route.size() >= 2 && (s.teach_route[1] - s.teach_route[0]).norm() < 1e-6)
+    c.fail("the first two waypoints of teach.route coincide (no start heading)");
+  const auto& r = s.repeat;
+  check_finite(c, "repeat.start_offset", {r.start_offset.x, r.start_offset.y, r.start_offset.yaw});
+  if (!(r.odometry_noise >= 0 && r.odometry_noise <= 100))
+    c.fail("repeat.odometry_noise must be in [0, 100]");
+  if (!(r.light_scale >= 0 && r.light_scale <= 10)) c.fail("repeat.light_scale must be in [0, 10]");
+  for (const auto& b : r.obstacles) check_box(b, c, "obstacle");
+  for (const auto& m : r.moved)
+    check_finite(c, "moved '" + m.name + "' center / yaw_deg", {m.center.x(), m.center.y(), m.yaw});
+  for (const auto& m : r.movers) {
+    check_finite(c, "mover '" + m.name + "' from / to",
+                 {m.from.x(), m.from.y(), m.to.x(), m.to.y()});
+    for (int i = 0; i < 3; ++i) check_positive(c, "mover '" + m.name + "' size", m.size[i]);
+    if (!(m.speed >= 0 && m.speed <= 10)) c.fail("mover '" + m.name + "' speed must be in [0, 10]");
+  }
+}
+
 void validate(const Scenario& s, const Ctx& c) {
+  validate_elements(s, c);
   if (s.teach_route.size() < 2) c.fail("the teach route needs at least two waypoints");
   if (!(s.teach_speed > 0 && s.teach_speed < 2)) c.fail("teach speed must be in (0, 2) m/s");
   for (const auto& m : s.repeat.moved) {
@@ -296,7 +470,16 @@ std::vector<std::string> builtin_scenarios() {
   return names;
 }
 
-Scenario parse_scenario(const std::string& yaml_text, const std::string& context) {
+namespace {
+
+/// Scenarios being loaded, outermost first: `extends` must not lead back into one of them.
+using ExtendsChain = std::vector<std::string>;
+constexpr size_t kMaxExtendsDepth = 16;
+
+Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain);
+
+Scenario parse_scenario_in(const std::string& yaml_text, const std::string& context,
+                           ExtendsChain& chain) {
   Ctx c{context};
   YAML::Node root;
   try {
@@ -306,7 +489,10 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& context
   }
   Scenario s;
   try {
-    if (root.IsMap() && root["extends"]) s = load_scenario(root["extends"].as<std::string>());
+    check_scenario_keys(root, c);
+    check_corridor(root["corridor"], c);
+    if (root.IsMap() && root["extends"])
+      s = load_scenario_in(root["extends"].as<std::string>(), chain);
     parse_into(root, s, c);
   } catch (const YAML::Exception& e) {
     c.fail(std::string("bad value: ") + e.what());
@@ -316,19 +502,64 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& context
   return s;
 }
 
-Scenario load_scenario(const std::string& name_or_path) {
+/// What identifies a scenario in the chain: the built-in's name, or the file's canonical path.
+std::string chain_identity(const std::string& name_or_path, bool builtin) {
+  if (builtin) return "built-in '" + name_or_path + "'";
+  std::error_code ec;
+  const auto p = std::filesystem::weakly_canonical(name_or_path, ec);
+  return ec ? name_or_path : p.string();
+}
+
+void enter_chain(ExtendsChain& chain, const std::string& id) {
+  if (std::find(chain.begin(), chain.end(), id) != chain.end() ||
+      chain.size() >= kMaxExtendsDepth) {
+    std::string path;
+    for (const auto& c : chain) path += c + " -> ";
+    throw InputError("scenario " + (chain.empty() ? id : chain.front()) +
+                     ": 'extends' forms a cycle or is deeper than " +
+                     std::to_string(kMaxExtendsDepth) + " (" + path + id + ")");
+  }
+  chain.push_back(id);
+}
+
+Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain) {
   for (const auto& [name, text] : builtin_scenario_texts())
-    if (name == name_or_path) return parse_scenario(text, "built-in scenario '" + name + "'");
+    if (name == name_or_path) {
+      enter_chain(chain, chain_identity(name, true));
+      Scenario s = parse_scenario_in(text, "built-in scenario '" + name + "'", chain);
+      chain.pop_back();
+      return s;
+    }
   if (!std::filesystem::exists(name_or_path)) {
     std::string names;
     for (const auto& n : builtin_scenarios()) names += (names.empty() ? "" : ", ") + n;
     throw InputError("unknown scenario '" + name_or_path + "': not a built-in (" + names +
                      ") and no such file");
   }
+  if (!std::filesystem::is_regular_file(name_or_path))
+    throw InputError("scenario " + name_or_path + " is not a regular file");
+  enter_chain(chain, chain_identity(name_or_path, false));
   std::ifstream in(name_or_path);
+  if (!in) throw InputError("cannot read scenario " + name_or_path);
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_scenario(ss.str(), name_or_path);
+  Scenario s = parse_scenario_in(ss.str(), name_or_path, chain);
+  chain.pop_back();
+  return s;
+}
+
+}  // namespace
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& context) {
+  std::error_code ec;
+  ExtendsChain chain{std::filesystem::is_regular_file(context, ec) ? chain_identity(context, false)
+                                                                   : context};
+  return parse_scenario_in(yaml_text, context, chain);
+}
+
+Scenario load_scenario(const std::string& name_or_path) {
+  ExtendsChain chain;
+  return load_scenario_in(name_or_path, chain);
 }
 
 }  // namespace retrace::sim

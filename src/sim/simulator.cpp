@@ -1,6 +1,7 @@
 #include "sim/simulator.hpp"
 
 #include "retrace/common/log.hpp"
+#include "sim/mujoco_messages.hpp"
 #include "sim/renderer.hpp"
 
 #include <mujoco/mujoco.h>
@@ -11,8 +12,45 @@
 
 namespace retrace::sim {
 
+void SimConfig::validate(const ConfigCheck& c) const {
+  c.in_range("width", width, 16, kMaxImageSide);
+  c.in_range("height", height, 16, kMaxImageSide);
+  c.in_range("camera_rate_hz", camera_rate_hz, 0.1, 1000);
+  c.in_range("laser_noise_m", laser_noise_m, 0, 1);
+  c.in_range("laser_fov_deg", laser_fov_deg, 1, 360);
+  c.in_range("laser_resolution_deg", laser_resolution_deg, 0.01, 45);
+  c.in_range("laser_range_max", laser_range_max, 0.1, 1000);
+  for (const auto& [key, sigma] : {std::pair{"odom_scale_sigma", odom_scale_sigma},
+                                   {"odom_diff_sigma", odom_diff_sigma},
+                                   {"odom_white_sigma", odom_white_sigma},
+                                   {"odom_baseline_sigma", odom_baseline_sigma}})
+    c.in_range(key, sigma, 0, 0.5);
+  c.in_range("max_accel", max_accel, 0.01, 100);
+  c.in_range("max_angular_accel", max_angular_accel, 0.01, 1000);
+  c.positive("max_route_m", max_route_m);
+  c.positive("max_duration_s", max_duration_s);
+}
+
+void Simulator::check_drive_bounds(const Scenario& scenario, const SimConfig& cfg) {
+  const double length = scenario.route_length();
+  if (!(length <= cfg.max_route_m))
+    throw InputError(
+        fmt::format("scenario {}: the teach route is {:.6g} m long, beyond max_route_m ({:.6g} m)",
+                    scenario.name, length, cfg.max_route_m));
+  const double duration = length / scenario.teach_speed;
+  if (!(duration <= cfg.max_duration_s))
+    throw InputError(
+        fmt::format("scenario {}: the teach drive takes {:.6g} s at {:.6g} m/s, beyond "
+                    "max_duration_s ({:.6g} s)",
+                    scenario.name, duration, scenario.teach_speed, cfg.max_duration_s));
+}
+
 Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg, uint64_t seed)
     : scenario_(scenario), phase_(phase), cfg_(cfg), rng_(seed) {
+  // Checked here, before any world is built, so that no drive can run without end.
+  validate_config(cfg, "simulator config");
+  check_drive_bounds(scenario, cfg);
+  route_mujoco_messages();
   robot_.fovy_deg = 55;
   start_ = scenario.start_pose();
   if (phase == Phase::Repeat) {

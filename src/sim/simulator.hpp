@@ -15,6 +15,9 @@ namespace retrace::sim {
 
 class Renderer;
 
+/// Largest image side the simulator renders (MuJoCo's offscreen buffer; software rendering).
+constexpr int kMaxImageSide = 4096;
+
 struct SimConfig {
   int width = 640;
   int height = 480;
@@ -30,6 +33,9 @@ struct SimConfig {
   double odom_baseline_sigma = 0.005;  ///< per-run wheel separation error, relative
   double max_accel = 0.6;              ///< m/s^2 applied to commands
   double max_angular_accel = 2.0;      ///< rad/s^2
+  // Bounds that end every drive: scenarios beyond them are refused before driving.
+  double max_route_m = 5000;      ///< longest teach route accepted
+  double max_duration_s = 36000;  ///< longest simulated drive (teach at the scenario's speed)
 
   template <class V>
   void visit(V& v) {
@@ -39,7 +45,9 @@ struct SimConfig {
     v("odom_scale_sigma", odom_scale_sigma), v("odom_diff_sigma", odom_diff_sigma);
     v("odom_white_sigma", odom_white_sigma), v("odom_baseline_sigma", odom_baseline_sigma);
     v("max_accel", max_accel), v("max_angular_accel", max_angular_accel);
+    v("max_route_m", max_route_m), v("max_duration_s", max_duration_s);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct StereoImages {
@@ -59,6 +67,8 @@ class Simulator {
   /// Advances physics by `seconds` (whole physics steps).
   void step(double seconds);
   StereoImages render(bool right, bool depth = false);
+  /// Throws InputError when driving `scenario`'s teach route would exceed `cfg`'s bounds.
+  static void check_drive_bounds(const Scenario& scenario, const SimConfig& cfg);
   LaserScan laser();
 
   Pose2 odometry() const { return odom_; }  ///< T_o_r; o is the start pose

@@ -7,7 +7,7 @@ namespace retrace {
 EntryId BowDatabase::add(BowVector v, FeatureVector fv) {
   const EntryId id = static_cast<EntryId>(vectors_.size());
   for (const auto& [w, x] : v.entries) {
-    if (w >= inverted_.size()) inverted_.resize(w + 1);
+    if (w >= inverted_.size()) inverted_.resize(size_t{w} + 1);
     inverted_[w].emplace_back(id, x);
   }
   vectors_.push_back(std::move(v));

@@ -164,11 +164,37 @@ void Vocabulary::cluster(std::vector<const Descriptor*>& items, uint32_t node, i
 
 void Vocabulary::finalize_words() {
   words_.clear();
-  for (size_t i = 0; i < nodes_.size(); ++i)
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    nodes_[i].word = -1;  // word ids come from the tree, never from a file
     if (nodes_[i].child_count == 0 && i != 0) {
       nodes_[i].word = static_cast<int32_t>(words_.size());
       words_.push_back(static_cast<NodeId>(i));
     }
+  }
+}
+
+void Vocabulary::check_tree(const std::string& file) const {
+  const auto fail = [&](const std::string& what) {
+    throw InputError("vocabulary " + file + ": " + what);
+  };
+  if (k_ < 2 || k_ > 64) fail("branching factor k = " + std::to_string(k_) + " outside [2, 64]");
+  if (L_ < 1 || L_ > 16) fail("depth L = " + std::to_string(L_) + " outside [1, 16]");
+  if (nodes_.empty()) fail("no nodes");
+  if (nodes_[0].child_count == 0) fail("the root has no children (no words)");
+  // 64-bit arithmetic: a 32-bit first_child + child_count could wrap and pass the bounds check.
+  const uint64_t count = nodes_.size();
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    const Node& n = nodes_[i];
+    const std::string node = "node " + std::to_string(i);
+    if (n.child_count > 0) {
+      const uint64_t first = n.first_child, end = first + n.child_count;
+      // Children after their parent: every descent ends, whatever the file says.
+      if (first <= i || end > count) fail("corrupt tree (" + node + " has children out of range)");
+      if (n.child_count > k_) fail("corrupt tree (" + node + " has more than k children)");
+    } else if (!std::isfinite(n.weight) || n.weight < 0) {
+      fail(node + ": weight must be finite and >= 0");
+    }
+  }
 }
 
 uint32_t Vocabulary::descend(const Descriptor& d, int direct_level, uint32_t* at_level) const {
@@ -259,13 +285,7 @@ Vocabulary Vocabulary::load(const std::filesystem::path& file) {
   v.k_ = static_cast<int>(r.get<uint32_t>());
   v.L_ = static_cast<int>(r.get<uint32_t>());
   v.nodes_ = r.get_vector<Node>();
-  if (v.nodes_.empty()) throw InputError("vocabulary: no nodes");
-  for (size_t i = 0; i < v.nodes_.size(); ++i) {
-    const Node& n = v.nodes_[i];
-    if (n.child_count > 0 &&
-        (n.first_child <= i || n.first_child + n.child_count > v.nodes_.size()))
-      throw InputError("vocabulary " + file.string() + ": corrupt tree");
-  }
+  v.check_tree(file.string());
   v.finalize_words();
   v.checksum_ = v.compute_checksum();
   return v;

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <string>
 #include <vector>
 
 namespace retrace {
@@ -73,6 +74,8 @@ class Vocabulary {
   void cluster(std::vector<const Descriptor*>& items, uint32_t node, int level,
                uint64_t& rng_state);
   void finalize_words();
+  /// Throws InputError unless the loaded tree is one every descent can walk safely.
+  void check_tree(const std::string& file) const;
   uint64_t compute_checksum() const;
 
   int k_ = 10, L_ = 5, iterations_ = 10;

@@ -1,7 +1,13 @@
 #include "retrace/common/binary_io.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <fstream>
 #include <random>
+#include <system_error>
 
 namespace retrace {
 
@@ -19,6 +25,11 @@ uint64_t checksum64(const uint8_t* data, size_t size) {
 }
 
 std::vector<uint8_t> read_checked_file(const std::filesystem::path& file, const std::string& what) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec))
+    throw InputError(
+        what + " " + file.string() +
+        (std::filesystem::exists(file, ec) ? " is not a regular file" : " does not exist"));
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError("cannot open " + what + " " + file.string());
   in.seekg(0, std::ios::end);
@@ -36,30 +47,128 @@ std::vector<uint8_t> read_checked_file(const std::filesystem::path& file, const 
   return buf;
 }
 
-void atomic_write(const std::filesystem::path& file, const std::vector<uint8_t>& bytes) {
-  const auto dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
-  if (!std::filesystem::is_directory(dir)) std::filesystem::create_directories(dir);
-  std::random_device rd;
-  std::string name = ".";
-  name.append(file.filename().string()).append(".tmp").append(std::to_string(rd()));
-  const auto tmp = dir / name;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError("cannot write " + tmp.string());
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::filesystem::remove(tmp);
-      throw InputError("failed writing " + file.string() + " (disk full?)");
+namespace {
+
+std::filesystem::path parent_of(const std::filesystem::path& file) {
+  return file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+}
+
+std::string temp_prefix(const std::filesystem::path& file) {
+  std::string prefix = ".";  // appended, not "." + name: GCC 12 warns wrongly (-Wrestrict)
+  prefix.append(file.filename().string()).append(".tmp");
+  return prefix;
+}
+
+/// Removes `.NAME.tmpNNN` files a killed earlier write of `file` left behind.
+void remove_stale_temps(const std::filesystem::path& dir, const std::filesystem::path& file) {
+  const std::string prefix = temp_prefix(file);
+  std::error_code ec;
+  for (auto it = std::filesystem::directory_iterator(dir, ec);
+       !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
+        std::all_of(name.begin() + static_cast<std::ptrdiff_t>(prefix.size()), name.end(),
+                    [](char ch) { return ch >= '0' && ch <= '9'; })) {
+      std::error_code ignored;
+      std::filesystem::remove(it->path(), ignored);
     }
   }
+}
+
+void write_all(int fd, const uint8_t* data, size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(fd, data, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::system_error(errno, std::generic_category());
+    data += n;
+    size -= static_cast<size_t>(n);
+  }
+}
+
+void fsync_dir(const std::filesystem::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;  // best effort: some file systems do not allow it
+  ::fsync(fd);
+  ::close(fd);
+}
+
+void atomic_write_bytes(const std::filesystem::path& file, const uint8_t* data, size_t size) {
+  const auto dir = parent_of(file);
   std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw InputError("cannot create folder " + dir.string() + ": " + ec.message());
+  }
+  if (std::filesystem::is_directory(file, ec))
+    throw InputError("cannot write " + file.string() + ": it is a folder");
+  remove_stale_temps(dir, file);
+  std::random_device rd;
+  const auto tmp = dir / (temp_prefix(file) + std::to_string(rd()));
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
+  try {
+    write_all(fd, data, size);
+    if (::fsync(fd) != 0) throw std::system_error(errno, std::generic_category());
+  } catch (const std::system_error& e) {
+    ::close(fd);
+    std::filesystem::remove(tmp, ec);
+    throw InputError("failed writing " + file.string() + ": " + e.code().message());
+  }
+  if (::close(fd) != 0) {
+    std::filesystem::remove(tmp, ec);
+    throw InputError("failed writing " + file.string() + ": " + std::strerror(errno));
+  }
   std::filesystem::rename(tmp, file, ec);
   if (ec) {
-    std::filesystem::remove(tmp);
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
     throw InputError("cannot replace " + file.string() + ": " + ec.message());
   }
+  fsync_dir(dir);  // the rename itself survives a power cut only once the folder is synced
+}
+
+}  // namespace
+
+void atomic_write(const std::filesystem::path& file, const std::vector<uint8_t>& bytes) {
+  atomic_write_bytes(file, bytes.data(), bytes.size());
+}
+
+void atomic_write(const std::filesystem::path& file, const std::string& text) {
+  atomic_write_bytes(file, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+}
+
+void check_writable_dir(const std::filesystem::path& dir_in, const std::string& what) {
+  namespace fs = std::filesystem;
+  const fs::path dir = dir_in.empty() ? fs::path(".") : dir_in;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError(what + " " + dir.string() + " exists and is not a folder");
+  // Nothing is created here: the nearest existing ancestor must be a folder we can write into.
+  fs::path existing = dir;
+  while (!fs::exists(existing, ec) && existing.has_parent_path() &&
+         existing.parent_path() != existing)
+    existing = existing.parent_path();
+  if (!fs::exists(existing, ec)) existing = ".";
+  if (!fs::is_directory(existing, ec))
+    throw InputError("cannot create " + what + " " + dir.string() + ": " + existing.string() +
+                     " is not a folder");
+  // A real probe file: permission bits alone do not tell (root, read-only mounts).
+  std::random_device rd;
+  const fs::path probe = existing / (".write-probe.tmp" + std::to_string(rd()));
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0)
+    throw InputError(what + " " + dir.string() + " is not writable (" + existing.string() +
+                     "): " + std::strerror(errno));
+  ::close(fd);
+  fs::remove(probe, ec);
+}
+
+void check_writable(const std::filesystem::path& file, const std::string& what) {
+  std::error_code ec;
+  if (file.empty() || !file.has_filename()) throw InputError(what + ": no file name given");
+  if (std::filesystem::is_directory(file, ec))
+    throw InputError(what + " " + file.string() + " is a folder, not a file");
+  check_writable_dir(parent_of(file), what);
 }
 
 }  // namespace retrace

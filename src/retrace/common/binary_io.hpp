@@ -77,7 +77,20 @@ class BinaryReader {
 /// Reads a whole file and checks its trailing checksum; returns the payload without it.
 std::vector<uint8_t> read_checked_file(const std::filesystem::path& file, const std::string& what);
 
-/// Writes `bytes` to `file` through a temporary file in the same folder and a rename.
+/// Writes `bytes` to `file` through a temporary file in the same folder, fsync and a rename (then
+/// an fsync of the folder), creating the folder when needed. Temporary files that an interrupted
+/// earlier write of the same file left behind are removed first.
 void atomic_write(const std::filesystem::path& file, const std::vector<uint8_t>& bytes);
+void atomic_write(const std::filesystem::path& file, const std::string& text);
+/// A text file (report, table, JSON) written atomically; throws InputError on failure.
+inline void write_text_file(const std::filesystem::path& file, const std::string& text) {
+  atomic_write(file, text);
+}
+
+/// Throws InputError unless `file` can be created or replaced: its folder exists or can be made,
+/// is writable, and `file` itself is not a folder. For checking outputs before long work.
+void check_writable(const std::filesystem::path& file, const std::string& what);
+/// The same for an output folder.
+void check_writable_dir(const std::filesystem::path& dir, const std::string& what);
 
 }  // namespace retrace

@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 namespace retrace {
 
@@ -16,31 +19,76 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Reads fields from a YAML map; unknown keys are reported by `check_unknown`.
+/// The known key closest to `key` (edit distance), or empty when none is close enough to be a typo.
+std::string closest_key(const std::string& key, const std::vector<std::string>& known);
+
+/// Range checks of a config struct's fields; errors name the file or section and the key.
+/// A struct opts in with `void validate(const ConfigCheck&) const`, run whenever it is loaded.
+class ConfigCheck {
+ public:
+  explicit ConfigCheck(std::string context) : context_(std::move(context)) {}
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
+  void finite(const char* key, double v) const;
+  void positive(const char* key, double v) const;                        ///< finite and > 0
+  void non_negative(const char* key, double v) const;                    ///< finite and >= 0
+  void in_range(const char* key, double v, double lo, double hi) const;  ///< finite, lo <= v <= hi
+  /// `low` must be below `high` (both finite).
+  void less(const char* low_key, double low, const char* high_key, double high) const;
+  void one_of(const char* key, const std::string& v, const std::vector<std::string>& allowed) const;
+  const std::string& context() const { return context_; }
+
+ private:
+  std::string context_;
+};
+
+/// Runs the struct's `validate` when it has one.
+template <class Config>
+void validate_config(const Config& cfg, const std::string& context) {
+  if constexpr (requires(const Config& c, const ConfigCheck& k) { c.validate(k); })
+    cfg.validate(ConfigCheck(context));
+}
+
+/// Reads fields from a YAML map. Keys the struct does not list are errors (with the closest known
+/// key suggested), so that a typo never passes silently; each struct is validated once read.
 class YamlReader {
  public:
-  YamlReader(const YAML::Node& node, std::string context)
-      : node_(node), context_(std::move(context)) {}
+  YamlReader(const YAML::Node& node, std::string context);
   template <class T>
   void operator()(const char* key, T& value) {
-    if (!node_[key]) return;
+    known_.emplace_back(key);
+    if (!is_map()) return;
+    const YAML::Node child = std::as_const(node_)[key];
+    if (!child) return;
     try {
-      value = node_[key].template as<T>();
+      value = child.template as<T>();
     } catch (const YAML::Exception& e) {
       throw InputError(context_ + ": bad value for '" + key + "': " + e.what());
     }
   }
   template <class Sub>
   void section(const char* key, Sub& sub) {
-    if (!node_[key]) return;
-    YamlReader r(node_[key], context_ + "." + key);
+    known_.emplace_back(key);
+    if (!is_map()) return;
+    const YAML::Node child = std::as_const(node_)[key];
+    if (!child) return;
+    YamlReader r(child, context_ + "." + key);
     sub.visit(r);
+    r.check_unknown();
+    validate_config(sub, context_ + "." + key);
   }
+  /// Throws InputError for a key that no visited field claimed.
+  void check_unknown() const;
 
  private:
+  bool is_map() const { return node_ && node_.IsMap(); }
   YAML::Node node_;
   std::string context_;
+  std::vector<std::string> known_;
 };
+
+/// The shortest decimal text that reads back as exactly `v` (0.15, not 0.14999999999999999);
+/// YAML's .inf / .nan spellings for the rest.
+std::string shortest_decimal(double v);
 
 /// Writes fields into a YAML map.
 class YamlWriter {
@@ -48,7 +96,10 @@ class YamlWriter {
   explicit YamlWriter(YAML::Node& node) : node_(node) {}
   template <class T>
   void operator()(const char* key, const T& value) {
-    node_[key] = value;
+    if constexpr (std::is_floating_point_v<T>)
+      node_[key] = shortest_decimal(static_cast<double>(value));
+    else
+      node_[key] = value;
   }
   template <class Sub>
   void section(const char* key, const Sub& sub) {
@@ -67,6 +118,8 @@ template <class Config>
 void load_config(const YAML::Node& node, Config& cfg, const std::string& context = "config") {
   YamlReader r(node, context);
   cfg.visit(r);
+  r.check_unknown();
+  validate_config(cfg, context);
 }
 
 /// Load a config from a YAML file, or return defaults when `path` is empty.

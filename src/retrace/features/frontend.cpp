@@ -1,5 +1,7 @@
 #include "retrace/features/frontend.hpp"
 
+#include "retrace/common/config.hpp"
+
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -68,11 +70,7 @@ std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int
 }
 
 Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
-  if (cfg_.descriptor != "brief" && cfg_.descriptor != "orb")
-    throw InputError("frontend: descriptor must be 'brief' or 'orb', not '" + cfg_.descriptor +
-                     "'");
-  if (cfg_.max_features <= 0 || cfg_.grid_cols <= 0 || cfg_.grid_rows <= 0)
-    throw InputError("frontend: max_features and grid sizes must be positive");
+  cfg_.validate(ConfigCheck("frontend config"));
 }
 
 std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total) const {
@@ -304,6 +302,25 @@ void Frontend::points_from_depth(FrameFeatures& f, const cv::Mat& depth,
     if (!(z >= cfg_.min_depth && z <= cfg_.max_depth)) continue;
     f.points[i] = cam.backproject(Vec2(u, v), z).cast<float>();
   }
+}
+
+void FrontendConfig::validate(const ConfigCheck& c) const {
+  c.in_range("max_features", max_features, 1, 100000);
+  c.in_range("fast_threshold", fast_threshold, 1, 255);
+  c.in_range("min_fast_threshold", min_fast_threshold, 1, fast_threshold);
+  c.in_range("grid_cols", grid_cols, 1, 256);
+  c.in_range("grid_rows", grid_rows, 1, 256);
+  c.one_of("descriptor", descriptor, {"brief", "orb"});
+  c.in_range("pyramid_levels", pyramid_levels, 1, 16);
+  c.in_range("pyramid_scale", pyramid_scale, 1, 4);
+  if (pyramid_levels > 1 && pyramid_scale <= 1)
+    c.fail("pyramid_scale", "must be > 1 when pyramid_levels > 1");
+  c.in_range("stereo_window", stereo_window, 3, 51);
+  if (stereo_window % 2 == 0) c.fail("stereo_window", "must be odd");
+  c.positive("min_depth", min_depth);
+  c.less("min_depth", min_depth, "max_depth", max_depth);
+  c.in_range("min_zncc", min_zncc, -1, 1);
+  c.in_range("uniqueness", uniqueness, 0, 2);
 }
 
 }  // namespace retrace

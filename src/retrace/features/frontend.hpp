@@ -53,6 +53,7 @@ struct FrontendConfig {
     v("stereo_window", stereo_window), v("max_depth", max_depth);
     v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 /// Evenly distributed subset: at most `per_cell` best-scored items per cell of `cell_px` pixels.

@@ -1,6 +1,7 @@
 #pragma once
 #include "retrace/geometry/se3.hpp"
 
+#include <cmath>
 #include <optional>
 
 namespace retrace {
@@ -23,7 +24,10 @@ struct PinholeCamera {
     return px.x() >= border && px.y() >= border && px.x() < width - border &&
            px.y() < height - border;
   }
-  bool valid() const { return width > 0 && height > 0 && fx > 0 && fy > 0; }
+  bool valid() const {
+    return width > 0 && height > 0 && fx > 0 && fy > 0 && std::isfinite(fx) && std::isfinite(fy) &&
+           std::isfinite(cx) && std::isfinite(cy);
+  }
 };
 
 /// Rectified stereo pair: the right camera is displaced by `baseline` along the left camera's x.

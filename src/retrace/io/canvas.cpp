@@ -1,5 +1,7 @@
 #include "retrace/io/canvas.hpp"
 
+#include "retrace/common/binary_io.hpp"
+
 #include "retrace/common/config.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -74,7 +76,9 @@ void TopDownCanvas::title(const std::string& s) {
 }
 
 void TopDownCanvas::save(const std::filesystem::path& file) const {
-  if (!cv::imwrite(file.string(), img_)) throw InputError("cannot write plot " + file.string());
+  std::vector<uint8_t> png;
+  if (!cv::imencode(".png", img_, png)) throw InputError("cannot encode plot " + file.string());
+  atomic_write(file, png);  // creates the folder, like every other output
 }
 
 }  // namespace retrace

@@ -1,11 +1,13 @@
 #include "retrace/io/run_dir.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -41,10 +43,18 @@ void save_calibration(const fs::path& file, const Calibration& c) {
                 {"range_min", l.range_min},
                 {"range_max", l.range_max},
                 {"T_robot_laser", {l.T_robot_laser.x, l.T_robot_laser.y, l.T_robot_laser.yaw}}};
-  std::ofstream out(file);
-  if (!out) throw InputError("cannot write " + file.string());
-  out << j.dump(2) << "\n";
+  write_text_file(file, j.dump(2) + "\n");
 }
+
+namespace {
+/// An integer field read as a number first: a cast of an out-of-range float would be undefined.
+int json_int(const json& j, const char* key, const fs::path& file) {
+  const double v = j.at(key).get<double>();
+  if (!(v >= -1e9 && v <= 1e9) || v != std::floor(v))
+    throw InputError("calibration " + file.string() + ": '" + key + "' must be an integer");
+  return static_cast<int>(v);
+}
+}  // namespace
 
 Calibration load_calibration(const fs::path& file) {
   std::ifstream in(file);
@@ -53,8 +63,8 @@ Calibration load_calibration(const fs::path& file) {
   try {
     json j = json::parse(in);
     auto& cam = j.at("camera");
-    c.stereo.left.width = cam.at("width");
-    c.stereo.left.height = cam.at("height");
+    c.stereo.left.width = json_int(cam, "width", file);
+    c.stereo.left.height = json_int(cam, "height", file);
     c.stereo.left.fx = cam.at("fx");
     c.stereo.left.fy = cam.at("fy");
     c.stereo.left.cx = cam.at("cx");
@@ -68,7 +78,7 @@ Calibration load_calibration(const fs::path& file) {
       auto& l = j["laser"];
       c.laser.angle_min = l.at("angle_min");
       c.laser.angle_increment = l.at("angle_increment");
-      c.laser.count = l.at("count");
+      c.laser.count = json_int(l, "count", file);
       c.laser.range_min = l.at("range_min");
       c.laser.range_max = l.at("range_max");
       auto p = l.at("T_robot_laser").get<std::vector<double>>();
@@ -78,7 +88,20 @@ Calibration load_calibration(const fs::path& file) {
     throw InputError("bad calibration file " + file.string() + ": " + e.what());
   }
   if (!c.stereo.left.valid() || !is_finite(c.T_robot_camera))
-    throw InputError("calibration " + file.string() + " has invalid intrinsics or extrinsics");
+    throw InputError("calibration " + file.string() +
+                     ": camera width, height, fx, fy must be positive and finite, cx, cy and "
+                     "T_robot_camera finite");
+  if (c.stereo.left.width > 100000 || c.stereo.left.height > 100000)
+    throw InputError("calibration " + file.string() + ": camera width or height beyond 100000");
+  if (!std::isfinite(c.stereo.baseline) || c.stereo.baseline < 0)
+    throw InputError("calibration " + file.string() + ": camera baseline must be finite and >= 0");
+  const auto& l = c.laser;
+  if (l.count < 0 || l.count > 100000)
+    throw InputError("calibration " + file.string() + ": laser count must be in [0, 100000]");
+  for (double v : {l.angle_min, l.angle_increment, l.range_min, l.range_max, l.T_robot_laser.x,
+                   l.T_robot_laser.y, l.T_robot_laser.yaw})
+    if (!std::isfinite(v))
+      throw InputError("calibration " + file.string() + ": laser geometry must be finite");
   return c;
 }
 
@@ -87,9 +110,11 @@ struct RunDirWriter::Files {
 };
 
 RunDirWriter::RunDirWriter(const fs::path& dir, const Calibration& calib, bool with_right)
-    : dir_(dir), with_right_(with_right), files_(new Files) {
-  fs::create_directories(dir / "left");
-  if (with_right) fs::create_directories(dir / "right");
+    : dir_(dir), with_right_(with_right), files_(std::make_unique<Files>()) {
+  std::error_code ec;
+  fs::create_directories(dir / "left", ec);
+  if (!ec && with_right) fs::create_directories(dir / "right", ec);
+  if (ec) throw InputError("cannot create run directory " + dir.string() + ": " + ec.message());
   save_calibration(dir / "calibration.json", calib);
   files_->frames.open(dir / "frames.csv");
   files_->laser.open(dir / "laser.csv");
@@ -101,21 +126,27 @@ RunDirWriter::RunDirWriter(const fs::path& dir, const Calibration& calib, bool w
 }
 
 RunDirWriter::~RunDirWriter() {
-  close();
-  delete files_;
+  if (files_) {  // no throwing from a destructor: close() reports errors to its callers
+    files_->frames.flush();
+    files_->laser.flush();
+  }
 }
 
 void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right,
                        const LaserScan& scan, const cv::Mat& depth) {
   const std::string name = image_name(rec.index);
-  if (!cv::imwrite((dir_ / "left" / name).string(), left))
-    throw InputError("cannot write image into " + dir_.string());
-  if (with_right_ && !right.empty()) cv::imwrite((dir_ / "right" / name).string(), right);
+  const auto write_image = [&](const char* folder, const cv::Mat& img) {
+    const fs::path p = dir_ / folder / name;
+    if (!cv::imwrite(p.string(), img)) throw InputError("cannot write image " + p.string());
+  };
+  write_image("left", left);
+  if (with_right_ && !right.empty()) write_image("right", right);
   if (!depth.empty()) {
-    fs::create_directories(dir_ / "depth");
+    std::error_code ec;
+    fs::create_directories(dir_ / "depth", ec);  // a failure shows in the write below
     cv::Mat mm;
     depth.convertTo(mm, CV_16U, 1000.0);  // saturates beyond 65 m
-    cv::imwrite((dir_ / "depth" / name).string(), mm);
+    write_image("depth", mm);
   }
   auto& f = files_->frames;
   f << rec.index << ',' << rec.time_s << ',' << rec.odom.x << ',' << rec.odom.y << ','
@@ -133,10 +164,12 @@ void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Ma
 }
 
 void RunDirWriter::close() {
-  if (files_) {
-    files_->frames.flush();
-    files_->laser.flush();
-  }
+  if (!files_) return;
+  files_->frames.flush();
+  files_->laser.flush();
+  if (!files_->frames || !files_->laser)
+    throw InputError("failed writing frames.csv or laser.csv in " + dir_.string() +
+                     " (disk full?)");
 }
 
 namespace {
@@ -148,15 +181,21 @@ std::vector<std::string> split_csv(const std::string& line) {
   if (!line.empty() && line.back() == ',') out.emplace_back();
   return out;
 }
-double to_double(const std::string& s, const std::string& where) {
+/// A finite number, or InputError naming the file, line and column.
+double to_double(const std::string& s, const std::string& where, const char* column) {
+  double v = 0;
+  size_t n = 0;
   try {
-    size_t n = 0;
-    double v = std::stod(s, &n);
-    return v;
+    v = std::stod(s, &n);
   } catch (...) {
-    throw InputError("bad number '" + s + "' in " + where);
+    n = 0;
   }
+  if (n == 0 || !std::isfinite(v))
+    throw InputError("bad number '" + s + "' for " + column + " in " + where);
+  return v;
 }
+
+constexpr double kMaxFrameIndex = 99999999;  // image names have (at least) six digits
 }  // namespace
 
 RunDir::RunDir(const fs::path& dir) : dir_(dir) {
@@ -171,16 +210,19 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
     ++lineno;
     if (line.empty()) continue;
     auto c = split_csv(line);
-    const std::string where = "frames.csv line " + std::to_string(lineno);
+    const std::string where = (dir / "frames.csv").string() + " line " + std::to_string(lineno);
     if (c.size() < 5) throw InputError("too few columns in " + where);
     FrameRecord r;
-    r.index = static_cast<int>(to_double(c[0], where));
-    r.time_s = to_double(c[1], where);
-    r.odom = {to_double(c[2], where), to_double(c[3], where), to_double(c[4], where)};
-    if (!r.odom.finite()) throw InputError("non-finite odometry pose in " + where);
+    const double index = to_double(c[0], where, "index");
+    if (index < 0 || index > kMaxFrameIndex || index != std::floor(index))
+      throw InputError("index must be an integer in [0, 99999999] in " + where);
+    r.index = static_cast<int>(index);
+    r.time_s = to_double(c[1], where, "time_s");
+    r.odom = {to_double(c[2], where, "odom_x"), to_double(c[3], where, "odom_y"),
+              to_double(c[4], where, "odom_yaw")};
     if (c.size() >= 8 && !c[5].empty())
-      r.ground_truth =
-          Pose2{to_double(c[5], where), to_double(c[6], where), to_double(c[7], where)};
+      r.ground_truth = Pose2{to_double(c[5], where, "gt_x"), to_double(c[6], where, "gt_y"),
+                             to_double(c[7], where, "gt_yaw")};
     frames_.push_back(r);
   }
   if (frames_.empty()) throw InputError("run directory " + dir.string() + " has no frames");
@@ -189,13 +231,28 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
   std::ifstream lin(dir / "laser.csv");
   if (lin) {
     std::getline(lin, line);
+    int laser_line = 1;
     while (std::getline(lin, line)) {
+      ++laser_line;
       if (line.empty()) continue;
+      const std::string where =
+          (dir / "laser.csv").string() + " line " + std::to_string(laser_line);
       auto c = split_csv(line);
       LaserScan s;
-      if (c.size() >= 2) s.time_s = to_double(c[1], "laser.csv");
-      for (size_t k = 2; k < c.size(); ++k)
-        s.ranges.push_back(static_cast<float>(to_double(c[k], "laser.csv")));
+      if (c.size() >= 2) s.time_s = to_double(c[1], where, "time_s");
+      for (size_t k = 2; k < c.size(); ++k) {
+        // "inf" is how many drivers say "no return"; this format says 0.
+        double r = 0;
+        try {
+          r = std::stod(c[k]);
+        } catch (const std::out_of_range&) {
+          r = 0;
+        } catch (...) {
+          throw InputError("bad number '" + c[k] + "' for range " + std::to_string(k - 2) + " in " +
+                           where);
+        }
+        s.ranges.push_back(std::isfinite(r) && r > 0 ? static_cast<float>(r) : 0.f);
+      }
       scans_.push_back(std::move(s));
     }
     if (!scans_.empty() && scans_.size() != frames_.size())

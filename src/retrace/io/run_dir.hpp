@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,10 +38,12 @@ class RunDirWriter {
  public:
   RunDirWriter(const std::filesystem::path& dir, const Calibration& calib, bool with_right);
   ~RunDirWriter();
+  RunDirWriter(const RunDirWriter&) = delete;  // owns open files
+  RunDirWriter& operator=(const RunDirWriter&) = delete;
   /// `depth`: metres (CV_32F) or empty.
   void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right, const LaserScan& scan,
            const cv::Mat& depth = {});
-  void close();
+  void close();  ///< flushes; throws InputError when the CSV files could not be written
   int frames() const { return frames_; }
 
  private:
@@ -48,7 +51,7 @@ class RunDirWriter {
   bool with_right_;
   int frames_ = 0;
   struct Files;
-  Files* files_;
+  std::unique_ptr<Files> files_;
 };
 
 /// Reads a run directory; images are loaded on demand.

@@ -7,6 +7,12 @@ namespace {
 
 constexpr char kMagic[8] = {'R', 'T', 'M', 'A', 'P', '\0', '\0', '\0'};
 constexpr uint32_t kVersion = 1;
+constexpr size_t kSe3Bytes = 12 * sizeof(double);
+constexpr size_t kEmptyFeatureBytes = 2 * sizeof(uint64_t);  // two array sizes
+// id, T_prev_this, features, thumbnail size, loop flag, merged size, expanded count, odometry,
+// ground-truth flag: the least a keyframe record takes on disk.
+constexpr size_t kMinKeyframeBytes = 4 + kSe3Bytes + kEmptyFeatureBytes + 8 + 1 + 8 + 8 + 24 + 1;
+constexpr size_t kMinExpandedBytes = 4 + kSe3Bytes + kEmptyFeatureBytes;
 
 void put_se3(BinaryWriter& w, const SE3& T) {
   for (int r = 0; r < 3; ++r)
@@ -16,8 +22,20 @@ SE3 get_se3(BinaryReader& r) {
   SE3 T = SE3::Identity();
   for (int i = 0; i < 3; ++i)
     for (int c = 0; c < 4; ++c) T.matrix()(i, c) = r.get<double>();
-  if (!is_finite(T)) throw InputError("map: non-finite transform in file");
+  if (!is_finite(T)) throw InputError("non-finite transform");
   return T;
+}
+
+void check_camera(const PinholeCamera& K, const std::string& where) {
+  const std::pair<const char*, double> fields[] = {{"width", K.width}, {"height", K.height},
+                                                   {"fx", K.fx},       {"fy", K.fy},
+                                                   {"cx", K.cx},       {"cy", K.cy}};
+  for (const auto& [name, value] : fields)
+    if (!std::isfinite(value)) throw InputError(where + ": camera " + name + " is not finite");
+  for (const auto& [name, value] : fields)
+    if (value <= 0 && name[0] != 'c')
+      throw InputError(where + ": camera " + name + " must be positive");
+  if (!K.valid()) throw InputError(where + ": invalid camera");
 }
 
 // Pixels are not stored: every stored point projects onto its pixel (stereo points are
@@ -31,15 +49,56 @@ FeatureSet get_features(BinaryReader& r, const PinholeCamera& K) {
   f.descriptors = r.get_vector<Descriptor>();
   f.points = r.get_vector<Eigen::Vector3f>();
   if (f.points.size() != f.descriptors.size())
-    throw InputError("map: feature arrays differ in size");
+    throw InputError("feature arrays (descriptors, points) differ in size");
   f.pixels.resize(f.points.size());
   for (size_t i = 0; i < f.points.size(); ++i) {
     const Eigen::Vector3f& p = f.points[i];
-    if (!(p.z() > 0) || !p.allFinite()) throw InputError("map: invalid 3D point in file");
+    if (!(p.z() > 0) || !p.allFinite())
+      throw InputError("3D point " + std::to_string(i) + " is not finite or not in front");
     f.pixels[i] = Eigen::Vector2f(static_cast<float>(K.fx * p.x() / p.z() + K.cx),
                                   static_cast<float>(K.fy * p.y() / p.z() + K.cy));
   }
   return f;
+}
+
+Keyframe read_keyframe(BinaryReader& r, const PinholeCamera& camera) {
+  Keyframe k;
+  k.id = KeyframeId{r.get<uint32_t>()};
+  k.T_prev_this = get_se3(r);
+  k.features = get_features(r, camera);
+  const int tw = r.get<int32_t>(), th = r.get<int32_t>();
+  if (tw < 0 || th < 0 || static_cast<size_t>(tw) * th > r.remaining())
+    throw InputError("corrupt thumbnail size");
+  if (tw > 0 && th > 0) {
+    k.thumbnail = cv::Mat(th, tw, CV_8UC1);
+    r.get_bytes(k.thumbnail.data, k.thumbnail.total());
+  }
+  if (r.get<uint8_t>()) {
+    LoopEdge e;
+    e.target = KeyframeId{r.get<uint32_t>()};
+    e.T_target_this = get_se3(r);
+    e.inliers = r.get<int32_t>();
+    k.loop = e;
+  }
+  for (uint32_t id : r.get_vector<uint32_t>()) k.merged.push_back(KeyframeId{id});
+  const auto ne = r.get<uint64_t>();
+  if (ne > r.remaining() / kMinExpandedBytes) throw InputError("corrupt expanded-frame count");
+  for (uint64_t i = 0; i < ne; ++i) {
+    ExpandedFrame e;
+    e.id = ExpandedFrameId{r.get<uint32_t>()};
+    e.T_keyframe_frame = get_se3(r);
+    e.features = get_features(r, camera);
+    k.expanded.push_back(std::move(e));
+  }
+  k.teach_odom.x = r.get<double>();
+  k.teach_odom.y = r.get<double>();
+  k.teach_odom.yaw = r.get<double>();
+  if (r.get<uint8_t>()) {
+    Pose2 g;
+    g.x = r.get<double>(), g.y = r.get<double>(), g.yaw = r.get<double>();
+    k.teach_ground_truth = g;
+  }
+  return k;
 }
 
 }  // namespace
@@ -164,58 +223,41 @@ Map Map::load(const std::filesystem::path& file) {
   m.camera_.fy = r.get<double>();
   m.camera_.cx = r.get<double>();
   m.camera_.cy = r.get<double>();
-  if (!m.camera_.valid()) throw InputError("map " + file.string() + ": invalid camera");
-  m.T_robot_camera_ = get_se3(r);
+  check_camera(m.camera_, "map " + file.string());
+  try {
+    m.T_robot_camera_ = get_se3(r);
+  } catch (const InputError& e) {
+    throw InputError("map " + file.string() + ": T_robot_camera: " + e.what());
+  }
   m.vocabulary_checksum = r.get<uint64_t>();
   m.clustered = r.get<uint8_t>() != 0;
   m.raw_keyframes = r.get<uint64_t>();
   m.next_id_ = r.get<uint32_t>();
   m.next_expanded_ = r.get<uint32_t>();
   const auto n = r.get<uint64_t>();
-  if (n > r.remaining()) throw InputError("map " + file.string() + ": corrupt keyframe count");
-  m.keyframes_.resize(n);
-  for (auto& k : m.keyframes_) {
-    k.id = KeyframeId{r.get<uint32_t>()};
-    k.T_prev_this = get_se3(r);
-    k.features = get_features(r, m.camera_);
-    const int tw = r.get<int32_t>(), th = r.get<int32_t>();
-    if (tw < 0 || th < 0 || static_cast<size_t>(tw) * th > r.remaining())
-      throw InputError("map: corrupt thumbnail");
-    if (tw > 0 && th > 0) {
-      k.thumbnail = cv::Mat(th, tw, CV_8UC1);
-      r.get_bytes(k.thumbnail.data, k.thumbnail.total());
-    }
-    if (r.get<uint8_t>()) {
-      LoopEdge e;
-      e.target = KeyframeId{r.get<uint32_t>()};
-      e.T_target_this = get_se3(r);
-      e.inliers = r.get<int32_t>();
-      k.loop = e;
-    }
-    for (uint32_t id : r.get_vector<uint32_t>()) k.merged.push_back(KeyframeId{id});
-    const auto ne = r.get<uint64_t>();
-    if (ne > r.remaining()) throw InputError("map: corrupt expanded-frame count");
-    for (uint64_t i = 0; i < ne; ++i) {
-      ExpandedFrame e;
-      e.id = ExpandedFrameId{r.get<uint32_t>()};
-      e.T_keyframe_frame = get_se3(r);
-      e.features = get_features(r, m.camera_);
-      k.expanded.push_back(std::move(e));
-    }
-    k.teach_odom.x = r.get<double>();
-    k.teach_odom.y = r.get<double>();
-    k.teach_odom.yaw = r.get<double>();
-    if (r.get<uint8_t>()) {
-      Pose2 g;
-      g.x = r.get<double>(), g.y = r.get<double>(), g.yaw = r.get<double>();
-      k.teach_ground_truth = g;
+  // Checked against the smallest possible record, so that a corrupt count cannot make the
+  // loader allocate far more than the file could hold.
+  if (n > r.remaining() / kMinKeyframeBytes)
+    throw InputError("map " + file.string() + ": corrupt keyframe count");
+  m.keyframes_.reserve(n);
+  for (uint64_t i = 0; i < n; ++i) {
+    try {
+      m.keyframes_.push_back(read_keyframe(r, m.camera_));
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      if (what.rfind("map ", 0) == 0) throw;  // the reader's own message names the file
+      throw InputError("map " + file.string() + ": keyframe record " + std::to_string(i) + ": " +
+                       what);
     }
   }
+
   if (r.remaining() != 0) throw InputError("map " + file.string() + ": trailing bytes");
   m.reindex();
   for (const auto& k : m.keyframes_)
     if (k.loop && !m.contains(k.loop->target))
-      throw InputError("map: loop edge to a missing keyframe");
+      throw InputError("map " + file.string() + ": keyframe " + std::to_string(k.id.value) +
+                       " has a loop edge to missing keyframe " +
+                       std::to_string(k.loop->target.value));
   return m;
 }
 

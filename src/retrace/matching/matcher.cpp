@@ -1,5 +1,7 @@
 #include "retrace/matching/matcher.hpp"
 
+#include "retrace/common/config.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -69,6 +71,14 @@ std::vector<Match> grid_filter_matches(const std::vector<Match>& m, const FrameF
   for (size_t i : grid_filter(pts, frame.width, frame.height, cfg.grid_cell_px, cfg.grid_per_cell))
     out.push_back(m[i]);
   return out;
+}
+
+void MatchConfig::validate(const ConfigCheck& c) const {
+  c.in_range("radius_px", radius_px, 1, 10000);
+  c.in_range("max_hamming", max_hamming, 0, 256);
+  c.in_range("ratio", ratio, 0.01, 1);
+  c.in_range("grid_cell_px", grid_cell_px, 1, 10000);
+  c.in_range("grid_per_cell", grid_per_cell, 1, 10000);
 }
 
 }  // namespace retrace

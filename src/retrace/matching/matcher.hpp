@@ -20,6 +20,7 @@ struct MatchConfig {
     v("radius_px", radius_px), v("max_hamming", max_hamming), v("ratio", ratio);
     v("grid_cell_px", grid_cell_px), v("grid_per_cell", grid_per_cell);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct Match {

@@ -135,4 +135,14 @@ PnpResult solve_pnp(const std::vector<Vec3>& P, const std::vector<Vec2>& U, cons
   return second.ok || second.inliers > res.inliers ? second : res;
 }
 
+void PnpConfig::validate(const ConfigCheck& c) const {
+  c.in_range("max_iterations", max_iterations, 1, 1000);
+  c.positive("convergence_eps", convergence_eps);
+  c.positive("huber_px", huber_px);
+  c.positive("outlier_px", outlier_px);
+  c.in_range("prune_rounds", prune_rounds, 0, 100);
+  c.in_range("min_inliers", min_inliers, 4, 100000);
+  c.in_range("min_inlier_ratio", min_inlier_ratio, 0, 1);
+}
+
 }  // namespace retrace

@@ -31,6 +31,7 @@ struct PnpConfig {
     v("outlier_px", outlier_px), v("prune_rounds", prune_rounds), v("min_inliers", min_inliers);
     v("min_inlier_ratio", min_inlier_ratio), v("ransac_fallback", ransac_fallback);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct PnpResult {

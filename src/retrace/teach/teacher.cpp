@@ -1,5 +1,6 @@
 #include "retrace/teach/teacher.hpp"
 
+#include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
 
 #include <opencv2/imgproc.hpp>
@@ -251,6 +252,23 @@ ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows,
   rep.keyframes_after = kfs.size();
   for (const auto& k : kfs) rep.points_after += k.features.size();
   return rep;
+}
+
+void TeachConfig::validate(const ConfigCheck& c) const {
+  c.in_range("keyframe_every", keyframe_every, 1, 100000);
+  c.positive("keyframe_distance", keyframe_distance);
+  c.in_range("keyframe_angle_deg", keyframe_angle_deg, 0.01, 360);
+  c.non_negative("min_motion", min_motion);
+  c.in_range("loop_exclude_recent", loop_exclude_recent, 0, 1000000);
+  c.in_range("loop_min_score", loop_min_score, 0, 1);
+  c.in_range("loop_candidates", loop_candidates, 1, 1000);
+  c.in_range("loop_min_inliers", loop_min_inliers, 4, 100000);
+  c.in_range("cluster_similarity", cluster_similarity, 0, 1);
+  c.in_range("cluster_max_span", cluster_max_span, 1, 10000);
+  c.non_negative("cluster_max_distance", cluster_max_distance);
+  c.in_range("cluster_max_angle_deg", cluster_max_angle_deg, 0, 360);
+  c.in_range("cluster_max_points", cluster_max_points, 1, 1000000);
+  c.in_range("thumbnail_width", thumbnail_width, 0, 1024);
 }
 
 }  // namespace retrace

@@ -44,6 +44,7 @@ struct TeachConfig {
     v("cluster_max_angle_deg", cluster_max_angle_deg), v("cluster_max_points", cluster_max_points);
     v("thumbnail_width", thumbnail_width);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct TeachFrame {

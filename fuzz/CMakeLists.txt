@@ -1,0 +1,20 @@
+# Fuzzing entry points (always built: the regression test replays kept inputs through them) and,
+# with RETRACE_BUILD_FUZZ=ON and clang, one libFuzzer binary per reader (scripts/fuzz.sh).
+add_library(retrace_fuzz_entries STATIC entries.cpp)
+target_include_directories(retrace_fuzz_entries PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(retrace_fuzz_entries PUBLIC retrace_core retrace_sim)
+
+if(RETRACE_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RETRACE_BUILD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  add_executable(fuzz_make_seeds make_seeds.cpp)
+  target_link_libraries(fuzz_make_seeds PRIVATE retrace_fuzz_entries)
+  foreach(target map vocabulary scenario run_dir)
+    add_executable(fuzz_${target} fuzz_target.cpp)
+    target_compile_definitions(fuzz_${target} PRIVATE RETRACE_FUZZ_TARGET="${target}")
+    target_compile_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_${target} PRIVATE retrace_fuzz_entries)
+  endforeach()
+endif()

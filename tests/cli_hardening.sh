@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Bad command lines and input files as a user gives them: each gets a clear error and the right
+# exit code, early, without a crash, a hang or leftovers. Usage: cli_hardening.sh PATH_TO_RETRACE
+set -u
+bin="$1"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+fail() { echo "FAIL: $*"; exit 1; }
+# expect CODE PATTERN CMD...: exit code CODE and PATTERN in the output (stdin closed: no hang).
+expect() {
+  local code="$1" pattern="$2"
+  shift 2
+  out=$(timeout 120 "$@" </dev/null 2>&1)
+  local rc=$?
+  [ "$rc" -eq "$code" ] || fail "exit $rc (want $code): $* -> $out"
+  echo "$out" | grep -qi -- "$pattern" || fail "no '$pattern' in: $* -> $out"
+}
+
+# Unknown command.
+expect 2 "unknown command 'frobnicate'" "$bin" frobnicate
+
+# Seeds and image sizes out of range.
+expect 2 "seed must be" "$bin" sim record hallway --out "$work/r" --seed -1
+expect 2 "seed must be" "$bin" sim record hallway --out "$work/r" --seed 99999999999999999999
+expect 2 "width" "$bin" sim record hallway --out "$work/r" --width 0 --height -5
+expect 2 "width" "$bin" sim hallway --width 100000 --height 100000
+
+# Config typos and values: errors naming the key, before any simulation, no MuJoCo log file.
+printf 'widht: 320\n' > typo.yaml
+expect 1 "did you mean 'width'" "$bin" sim record hallway --out "$work/r" --config typo.yaml
+printf 'width: 0\n' > zero.yaml
+expect 1 "'width'" "$bin" sim record hallway --out "$work/r" --config zero.yaml
+printf 'teach:\n  keyframe_distanse: 0.3\n' > loop.yaml
+expect 1 "did you mean 'keyframe_distance'" "$bin" sim hallway --config loop.yaml
+[ -e MUJOCO_LOG.TXT ] && fail "MuJoCo wrote MUJOCO_LOG.TXT into the working directory"
+[ -e "$work/r" ] && fail "a refused recording left a run directory"
+
+# Endless or huge drives are refused before driving.
+printf 'teach:\n  route: [[0, 0], [1e9, 0]]\n' > far.yaml
+expect 1 "max_route_m" "$bin" sim record far.yaml --out "$work/far"
+[ -e "$work/far" ] && fail "a refused recording left a run directory"
+printf 'extends: self.yaml\n' > self.yaml
+expect 1 "cycle" "$bin" sim record self.yaml --out "$work/self"
+
+# Inputs and outputs checked before long work.
+mkdir -p adir
+expect 1 "not a regular file" "$bin" sim hallway --vocab adir
+expect 1 "map" "$bin" sim hallway --map "$work/missing.rmap"
+echo x > plain
+expect 1 "output map" "$bin" teach "$work/no-run" --out plain/map.rmap
+
+# A short real recording: -q prints no progress, printed config is exact, plot makes its folder.
+cat > tiny.yaml <<'YAML'
+extends: hallway
+teach:
+  route: [[0, 0], [0.8, 0]]
+YAML
+printf 'laser_noise_m: 0.015\n' > cfg.yaml
+out=$("$bin" sim record tiny.yaml --out "$work/tiny" --width 160 --height 120 --config cfg.yaml \
+  </dev/null 2>&1) || fail "record tiny: $out"
+echo "$out" | grep -q "laser_noise_m: 0.015$" || fail "printed config is not exact: $out"
+out=$("$bin" -q teach "$work/tiny" --out "$work/tiny.rmap" </dev/null 2>&1) || fail "teach: $out"
+echo "$out" | grep -Eq "^teach: [0-9]+%" && fail "-q still prints progress: $out"
+"$bin" -q map plot "$work/tiny.rmap" --out "$work/new/folder/map.png" >/dev/null ||
+  fail "map plot into a missing folder"
+[ -s "$work/new/folder/map.png" ] || fail "map plot wrote nothing"
+echo "cli hardening: all checks passed"

@@ -1,0 +1,373 @@
+// Bad input gets a clear InputError, never a crash, a hang or a huge allocation. The crafted
+// files are made by small generators here (the formats' own writer plus targeted patches).
+#include "retrace/bow/database.hpp"
+#include "retrace/bow/vocabulary.hpp"
+#include "retrace/common/binary_io.hpp"
+#include "retrace/common/config.hpp"
+#include "retrace/io/canvas.hpp"
+#include "retrace/io/run_dir.hpp"
+#include "retrace/map/map.hpp"
+#include "retrace/teach/teacher.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <type_traits>
+
+using namespace retrace;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("retrace_hardening_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::vector<uint8_t> read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void write_bytes(const fs::path& p, const std::vector<uint8_t>& b) {
+  std::ofstream(p, std::ios::binary)
+      .write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+}
+
+/// Re-seals a payload whose bytes were patched, so that only the patched field is wrong.
+void reseal(std::vector<uint8_t>& file) {
+  const uint64_t sum = checksum64(file.data(), file.size() - 8);
+  std::memcpy(file.data() + file.size() - 8, &sum, 8);
+}
+
+/// The message of the InputError `f` throws (fails the test when it throws nothing or else).
+template <class F>
+std::string input_error(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not an InputError: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "no error thrown";
+  return {};
+}
+
+// ---- Vocabulary files -------------------------------------------------------------------------
+
+/// A vocabulary node as the file stores it (48 bytes, see Vocabulary::Node).
+struct RawNode {
+  Descriptor descriptor{};
+  uint32_t first_child = 0;
+  uint16_t child_count = 0;
+  uint16_t level = 0;
+  float weight = 0;
+  int32_t word = -1;
+};
+static_assert(sizeof(RawNode) == 48);
+
+void write_vocabulary(const fs::path& file, const std::vector<RawNode>& nodes, uint32_t k = 10,
+                      uint32_t L = 5) {
+  BinaryWriter w;
+  w.put_bytes("RTVOCAB", 8);
+  w.put<uint32_t>(1);  // version
+  w.put<uint8_t>(0);   // BRIEF
+  w.put<uint8_t>(32);
+  w.put<uint16_t>(0);
+  w.put<uint32_t>(k);
+  w.put<uint32_t>(L);
+  w.put_vector(nodes);
+  w.seal();
+  atomic_write(file, w.buffer());
+}
+
+/// A root with two leaf children: descriptors all-zero and all-one bits.
+std::vector<RawNode> two_word_tree() {
+  std::vector<RawNode> n(3);
+  n[0].first_child = 1, n[0].child_count = 2;
+  n[1].level = n[2].level = 1;
+  n[2].descriptor = {~0ULL, ~0ULL, ~0ULL, ~0ULL};
+  n[1].weight = n[2].weight = 1.0f;
+  return n;
+}
+
+}  // namespace
+
+TEST(InputHardening, CraftedVocabularyGeneratorMakesALoadableTree) {
+  const auto dir = scratch("voc_ok");
+  write_vocabulary(dir / "ok.rvoc", two_word_tree());
+  const Vocabulary v = Vocabulary::load(dir / "ok.rvoc");
+  EXPECT_EQ(v.size(), 2u);
+  EXPECT_EQ(v.word({~0ULL, ~0ULL, ~0ULL, 0}), 1u);
+}
+
+TEST(InputHardening, VocabularyChildRangeThatWrapsIn32BitsIsRejected) {
+  const auto dir = scratch("voc_wrap");
+  auto nodes = two_word_tree();
+  nodes[0].first_child = 0xFFFFFFFFu;  // 0xFFFFFFFF + 1 wraps to 0 <= nodes in uint32
+  nodes[0].child_count = 1;
+  write_vocabulary(dir / "wrap.rvoc", nodes);
+  EXPECT_NE(input_error([&] { Vocabulary::load(dir / "wrap.rvoc"); }).find("corrupt tree"),
+            std::string::npos);
+}
+
+TEST(InputHardening, VocabularyWithALeafRootIsRejected) {
+  const auto dir = scratch("voc_leaf_root");
+  std::vector<RawNode> root(1);
+  root[0].word = -1;  // was used as a word id: inverted_.resize(w + 1) wrapped to 0
+  root[0].weight = 1;
+  write_vocabulary(dir / "leaf.rvoc", root);
+  EXPECT_NE(input_error([&] { Vocabulary::load(dir / "leaf.rvoc"); }).find("root"),
+            std::string::npos);
+}
+
+TEST(InputHardening, VocabularyWordIdsComeFromTheTreeNotTheFile) {
+  const auto dir = scratch("voc_words");
+  auto nodes = two_word_tree();
+  nodes[1].word = -1;
+  nodes[2].word = 123456;
+  write_vocabulary(dir / "words.rvoc", nodes);
+  const Vocabulary v = Vocabulary::load(dir / "words.rvoc");
+  const BowVector bv = v.transform({{~0ULL, ~0ULL, ~0ULL, ~0ULL}, {0, 0, 0, 0}});
+  ASSERT_EQ(bv.entries.size(), 2u);
+  EXPECT_EQ(bv.entries[0].first, 0u);
+  EXPECT_EQ(bv.entries[1].first, 1u);
+  BowDatabase db(&v);
+  db.add(bv);  // wrote out of bounds with the file's word ids
+  EXPECT_EQ(db.query(bv).front().entry, 0u);
+}
+
+TEST(InputHardening, VocabularyWithBadWeightsOrBranchingIsRejected) {
+  const auto dir = scratch("voc_values");
+  auto inf = two_word_tree();
+  inf[1].weight = std::numeric_limits<float>::infinity();
+  write_vocabulary(dir / "inf.rvoc", inf);
+  EXPECT_NE(input_error([&] { Vocabulary::load(dir / "inf.rvoc"); }).find("weight"),
+            std::string::npos);
+  auto nan = two_word_tree();
+  nan[2].weight = std::nanf("");
+  write_vocabulary(dir / "nan.rvoc", nan);
+  EXPECT_NE(input_error([&] { Vocabulary::load(dir / "nan.rvoc"); }).find("weight"),
+            std::string::npos);
+  write_vocabulary(dir / "k0.rvoc", two_word_tree(), 0);
+  EXPECT_NE(input_error([&] { Vocabulary::load(dir / "k0.rvoc"); }).find("k = 0"),
+            std::string::npos);
+  write_vocabulary(dir / "k1.rvoc", two_word_tree(), 1);  // two children but k = 1
+  EXPECT_FALSE(input_error([&] { Vocabulary::load(dir / "k1.rvoc"); }).empty());
+}
+
+TEST(InputHardening, FolderGivenAsVocabularyOrMapIsAClearError) {
+  const auto dir = scratch("voc_dir");
+  EXPECT_NE(input_error([&] { Vocabulary::load(dir); }).find("not a regular file"),
+            std::string::npos);
+  EXPECT_NE(input_error([&] { Map::load(dir); }).find("not a regular file"), std::string::npos);
+}
+
+// ---- Map files -------------------------------------------------------------------------------
+
+namespace {
+
+constexpr size_t kCameraOffset = 8 + 4;  // after magic and version
+constexpr size_t kKeyframeCountOffset = 8 + 4 + 8 + 32 + 96 + 8 + 1 + 8 + 4 + 4;
+
+Map small_map(int keyframes) {
+  PinholeCamera K;
+  K.width = 64, K.height = 48, K.fx = K.fy = 50, K.cx = 31.5, K.cy = 23.5;
+  Map m(K, SE3::Identity());
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < keyframes; ++i) {
+    Keyframe k;
+    k.T_prev_this.translation() = Vec3(0, 0, 0.5);
+    for (int f = 0; f < 20; ++f) {
+      k.features.points.emplace_back(0.1f * f, 0.05f * f, 2.f + f);
+      k.features.pixels.emplace_back(0, 0);
+      k.features.descriptors.push_back({rng(), rng(), rng(), rng()});
+    }
+    m.add(std::move(k));
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST(InputHardening, MapKeyframeCountIsCheckedAgainstTheSmallestRecord) {
+  const auto dir = scratch("map_count");
+  small_map(40).save(dir / "good.rmap");
+  auto b = read_bytes(dir / "good.rmap");
+  uint64_t stored = 0;
+  std::memcpy(&stored, b.data() + kKeyframeCountOffset, 8);
+  ASSERT_EQ(stored, 40u) << "the generator's offsets no longer match the map format";
+  // A count equal to the bytes left passed the old check and made the loader allocate ~630 bytes
+  // per promised keyframe before finding the file truncated.
+  const uint64_t left = b.size() - 8 - kKeyframeCountOffset - 8;
+  std::memcpy(b.data() + kKeyframeCountOffset, &left, 8);
+  reseal(b);
+  write_bytes(dir / "count.rmap", b);
+  EXPECT_NE(input_error([&] { Map::load(dir / "count.rmap"); }).find("corrupt keyframe count"),
+            std::string::npos);
+}
+
+TEST(InputHardening, MapWithNonFiniteIntrinsicsIsRejectedNamingTheField) {
+  const auto dir = scratch("map_camera");
+  small_map(2).save(dir / "good.rmap");
+  const auto good = read_bytes(dir / "good.rmap");
+  const std::pair<const char*, double> cases[] = {
+      {"fx", std::nan("")}, {"fy", HUGE_VAL}, {"cx", std::nan("")}, {"cy", -HUGE_VAL}};
+  for (size_t i = 0; i < 4; ++i) {
+    auto b = good;
+    std::memcpy(b.data() + kCameraOffset + 8 + 8 * i, &cases[i].second, 8);
+    reseal(b);
+    write_bytes(dir / "bad.rmap", b);
+    const std::string msg = input_error([&] { Map::load(dir / "bad.rmap"); });
+    EXPECT_NE(msg.find(std::string("camera ") + cases[i].first), std::string::npos) << msg;
+  }
+}
+
+// ---- Config files ----------------------------------------------------------------------------
+
+TEST(InputHardening, UnknownConfigKeysAreRejectedWithTheClosestKnownKey) {
+  TeachConfig t;
+  const std::string a = input_error([&] { load_config(YAML::Load("keyframe_distanse: 0.3"), t); });
+  EXPECT_NE(a.find("unknown key 'keyframe_distanse'"), std::string::npos) << a;
+  EXPECT_NE(a.find("did you mean 'keyframe_distance'"), std::string::npos) << a;
+  const std::string b = input_error([&] { load_config(YAML::Load("cluster_max_dist: 1"), t); });
+  EXPECT_NE(b.find("cluster_max_distance"), std::string::npos) << b;
+  // Nested sections too, with the section in the message.
+  const std::string c =
+      input_error([&] { load_config(YAML::Load("frontend: {grid_colz: 4}"), t, "teach.yaml"); });
+  EXPECT_NE(c.find("teach.yaml.frontend: unknown key 'grid_colz'"), std::string::npos) << c;
+  EXPECT_NE(c.find("'grid_cols'"), std::string::npos) << c;
+  // Nothing close: no suggestion.
+  EXPECT_EQ(input_error([&] { load_config(YAML::Load("zzzzzzzzzz: 1"), t); }).find("did you"),
+            std::string::npos);
+  EXPECT_NO_THROW(load_config(YAML::Load("keyframe_distance: 0.3\nfrontend: {grid_cols: 4}"), t));
+  EXPECT_EQ(t.frontend.grid_cols, 4);
+}
+
+TEST(InputHardening, ConfigValuesOutOfRangeAreRejectedNamingTheKey) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"thumbnail_width: 100000", "'thumbnail_width'"},
+      {"frontend: {grid_cols: 100000}", "'grid_cols'"},
+      {"frontend: {pyramid_scale: 0}", "'pyramid_scale'"},
+      {"frontend: {min_depth: 5, max_depth: 2}", "'min_depth'"},
+      {"keyframe_distance: .nan", "'keyframe_distance' must be finite"},
+      {"pnp: {huber_px: -1}", "'huber_px'"},
+      {"loop_match: {ratio: 0}", "'ratio'"},
+  };
+  for (const auto& [yaml, key] : cases) {
+    TeachConfig t;
+    const std::string msg = input_error([&] { load_config(YAML::Load(yaml), t, "t.yaml"); });
+    EXPECT_NE(msg.find(key), std::string::npos) << yaml << " -> " << msg;
+    EXPECT_NE(msg.find("t.yaml"), std::string::npos) << msg;
+  }
+  // The library checks configs given in code as well.
+  FrontendConfig f;
+  f.grid_cols = 100000;
+  EXPECT_NE(input_error([&] { Frontend{f}; }).find("grid_cols"), std::string::npos);
+}
+
+TEST(InputHardening, PrintedConfigUsesTheShortestExactDecimal) {
+  TeachConfig t;
+  t.keyframe_distance = 0.15;
+  t.cluster_similarity = 0.1 + 0.2;  // 0.30000000000000004: needs all its digits
+  const std::string text = to_yaml_string(t);
+  EXPECT_NE(text.find("keyframe_distance: 0.15\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("0.1499999"), std::string::npos) << text;
+  TeachConfig back;
+  load_config(YAML::Load(text), back);
+  EXPECT_EQ(back.keyframe_distance, 0.15);
+  EXPECT_EQ(back.cluster_similarity, 0.1 + 0.2);
+  EXPECT_EQ(shortest_decimal(HUGE_VAL), ".inf");
+}
+
+// ---- Atomic writes and output checks ---------------------------------------------------------
+
+TEST(InputHardening, SaveRemovesStaleTempFilesOfTheSameDestinationOnly) {
+  const auto dir = scratch("stale_tmp");
+  for (const char* name :
+       {".map.rmap.tmp123", ".map.rmap.tmp98765", ".other.rmap.tmp1", ".map.rmap.tmpnotmine"})
+    std::ofstream(dir / name) << "left by a killed save";
+  atomic_write(dir / "map.rmap", std::string("new"));
+  EXPECT_FALSE(fs::exists(dir / ".map.rmap.tmp123"));
+  EXPECT_FALSE(fs::exists(dir / ".map.rmap.tmp98765"));
+  EXPECT_TRUE(fs::exists(dir / ".other.rmap.tmp1"));
+  EXPECT_TRUE(fs::exists(dir / ".map.rmap.tmpnotmine"));
+  EXPECT_EQ(read_bytes(dir / "map.rmap"), std::vector<uint8_t>({'n', 'e', 'w'}));
+}
+
+TEST(InputHardening, OutputPathsAreCheckedBeforeWork) {
+  const auto dir = scratch("outputs");
+  std::ofstream(dir / "plain_file") << "x";
+  EXPECT_NE(input_error([&] {
+              check_writable(dir / "plain_file" / "map.rmap", "output map");
+            }).find("output map"),
+            std::string::npos);
+  EXPECT_FALSE(input_error([&] { check_writable(dir, "output map"); }).empty());  // a folder
+  EXPECT_FALSE(input_error([&] { check_writable_dir(dir / "plain_file", "out"); }).empty());
+  EXPECT_NO_THROW(check_writable(dir / "new" / "deeper" / "map.rmap", "output map"));
+  EXPECT_FALSE(fs::exists(dir / "new")) << "a check creates nothing";
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find("probe"), std::string::npos);
+}
+
+TEST(InputHardening, PlotIntoAMissingFolderCreatesIt) {
+  const auto dir = scratch("plot");
+  TopDownCanvas c(Vec2(0, 0), Vec2(1, 1), 40);
+  c.title("plot");
+  c.save(dir / "new" / "folder" / "plot.png");
+  EXPECT_GT(fs::file_size(dir / "new" / "folder" / "plot.png"), 0u);
+}
+
+// ---- Run directories -------------------------------------------------------------------------
+
+static_assert(!std::is_copy_constructible_v<RunDirWriter> &&
+                  !std::is_copy_assignable_v<RunDirWriter>,
+              "a copied writer would close the same files twice");
+
+TEST(InputHardening, RunDirWriterReportsUnwritableRightAndDepthImages) {
+  const auto dir = scratch("writer");
+  const cv::Mat img(8, 8, CV_8UC1, cv::Scalar(7));
+  FrameRecord rec;
+  {
+    RunDirWriter w(dir / "run_a", Calibration{}, true);
+    fs::remove_all(dir / "run_a" / "right");
+    std::ofstream(dir / "run_a" / "right") << "a file where the folder was";
+    EXPECT_NE(input_error([&] { w.add(rec, img, img, LaserScan{}); }).find("right"),
+              std::string::npos);
+  }
+  {
+    RunDirWriter w(dir / "run_b", Calibration{}, false);
+    std::ofstream(dir / "run_b" / "depth") << "a file where the folder goes";
+    const cv::Mat depth(8, 8, CV_32F, cv::Scalar(1.5));
+    EXPECT_NE(input_error([&] { w.add(rec, img, {}, LaserScan{}, depth); }).find("depth"),
+              std::string::npos);
+  }
+}
+
+TEST(InputHardening, RunDirectoryNumbersAreCheckedNamingFileLineAndColumn) {
+  const auto dir = scratch("run_read");
+  save_calibration(dir / "calibration.json", Calibration{});
+  const std::pair<const char*, const char*> cases[] = {
+      {"0,0.1,0,0,nan", "odom_yaw"}, {"1e300,0.1,0,0,0", "index"},    {"-3,0.1,0,0,0", "index"},
+      {"0,abc,0,0,0", "time_s"},     {"0,0.1,0,0,0,1,inf,0", "gt_y"},
+  };
+  for (const auto& [line, column] : cases) {
+    std::ofstream(dir / "frames.csv") << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n"
+                                      << line << "\n";
+    const std::string msg = input_error([&] { RunDir r(dir); });
+    EXPECT_NE(msg.find(column), std::string::npos) << line << " -> " << msg;
+    EXPECT_NE(msg.find("frames.csv line 2"), std::string::npos) << msg;
+  }
+  std::ofstream(dir / "calibration.json")
+      << R"({"camera": {"width": 1e30, "height": 48, "fx": 50, "fy": 50, "cx": 1, "cy": 1},)"
+      << R"( "T_robot_camera": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})";
+  EXPECT_NE(input_error([&] { load_calibration(dir / "calibration.json"); }).find("width"),
+            std::string::npos);
+}
