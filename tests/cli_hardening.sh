@@ -32,7 +32,7 @@ expect 1 "did you mean 'width'" "$bin" sim record hallway --out "$work/r" --conf
 printf 'width: 0\n' > zero.yaml
 expect 1 "'width'" "$bin" sim record hallway --out "$work/r" --config zero.yaml
 printf 'teach:\n  keyframe_distanse: 0.3\n' > loop.yaml
-expect 1 "did you mean 'keyframe_distance'" "$bin" sim hallway --config loop.yaml
+expect 1 "did you mean 'teach.keyframe_distance'" "$bin" sim hallway --config loop.yaml
 [ -e MUJOCO_LOG.TXT ] && fail "MuJoCo wrote MUJOCO_LOG.TXT into the working directory"
 [ -e "$work/r" ] && fail "a refused recording left a run directory"
 

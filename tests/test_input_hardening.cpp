@@ -242,8 +242,12 @@ TEST(InputHardening, UnknownConfigKeysAreRejectedWithTheClosestKnownKey) {
   // Nested sections too, with the section in the message.
   const std::string c =
       input_error([&] { load_config(YAML::Load("frontend: {grid_colz: 4}"), t, "teach.yaml"); });
-  EXPECT_NE(c.find("teach.yaml.frontend: unknown key 'grid_colz'"), std::string::npos) << c;
-  EXPECT_NE(c.find("'grid_cols'"), std::string::npos) << c;
+  EXPECT_NE(c.find("teach.yaml: unknown key 'frontend.grid_colz'"), std::string::npos) << c;
+  EXPECT_NE(c.find("did you mean 'frontend.grid_cols'"), std::string::npos) << c;
+  // Typos are reported before any value check (a misspelt key is the likelier mistake).
+  const std::string d = input_error(
+      [&] { load_config(YAML::Load("frontend: {pyramid_scale: 0}\nthumbnail_widht: 9"), t); });
+  EXPECT_NE(d.find("thumbnail_widht"), std::string::npos) << d;
   // Nothing close: no suggestion.
   EXPECT_EQ(input_error([&] { load_config(YAML::Load("zzzzzzzzzz: 1"), t); }).find("did you"),
             std::string::npos);
@@ -254,12 +258,12 @@ TEST(InputHardening, UnknownConfigKeysAreRejectedWithTheClosestKnownKey) {
 TEST(InputHardening, ConfigValuesOutOfRangeAreRejectedNamingTheKey) {
   const std::pair<const char*, const char*> cases[] = {
       {"thumbnail_width: 100000", "'thumbnail_width'"},
-      {"frontend: {grid_cols: 100000}", "'grid_cols'"},
-      {"frontend: {pyramid_scale: 0}", "'pyramid_scale'"},
-      {"frontend: {min_depth: 5, max_depth: 2}", "'min_depth'"},
+      {"frontend: {grid_cols: 100000}", "'frontend.grid_cols'"},
+      {"frontend: {pyramid_scale: 0}", "'frontend.pyramid_scale'"},
+      {"frontend: {min_depth: 5, max_depth: 2}", "'frontend.min_depth'"},
       {"keyframe_distance: .nan", "'keyframe_distance' must be finite"},
-      {"pnp: {huber_px: -1}", "'huber_px'"},
-      {"loop_match: {ratio: 0}", "'ratio'"},
+      {"pnp: {huber_px: -1}", "'pnp.huber_px'"},
+      {"loop_match: {ratio: 0}", "'loop_match.ratio'"},
   };
   for (const auto& [yaml, key] : cases) {
     TeachConfig t;

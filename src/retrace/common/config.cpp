@@ -51,7 +51,7 @@ std::string shortest_decimal(double v) {
 }
 
 void ConfigCheck::fail(const std::string& key, const std::string& what) const {
-  throw InputError(context_ + ": '" + key + "' " + what);
+  throw InputError(context_ + ": '" + prefix_ + key + "' " + what);
 }
 void ConfigCheck::finite(const char* key, double v) const {
   if (!std::isfinite(v)) fail(key, "must be finite, not " + number(v));
@@ -84,21 +84,22 @@ void ConfigCheck::one_of(const char* key, const std::string& v,
   fail(key, "must be one of " + list + ", not '" + v + "'");
 }
 
-YamlReader::YamlReader(const YAML::Node& node, std::string context)
-    : node_(node), context_(std::move(context)) {
+YamlReader::YamlReader(const YAML::Node& node, std::string context, std::string prefix)
+    : node_(node), context_(std::move(context)), prefix_(std::move(prefix)) {
   if (node_ && !node_.IsNull() && !node_.IsMap())
-    throw InputError(context_ + ": expected a map of keys and values");
+    throw InputError(context_ + ": " + (prefix_.empty() ? "the file" : "'" + prefix_ + "'") +
+                     " must be a map of keys and values");
 }
 
-void YamlReader::check_unknown() const {
+void YamlReader::check_unknown(const std::vector<std::string>& known) const {
   if (!is_map()) return;
   for (const auto& kv : node_) {
     if (!kv.first.IsScalar()) throw InputError(context_ + ": keys must be plain names");
     const auto key = kv.first.as<std::string>();
-    if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
-    const std::string hint = closest_key(key, known_);
-    throw InputError(context_ + ": unknown key '" + key + "'" +
-                     (hint.empty() ? "" : " (did you mean '" + hint + "'?)"));
+    if (std::find(known.begin(), known.end(), key) != known.end()) continue;
+    const std::string hint = closest_key(key, known);
+    throw InputError(context_ + ": unknown key '" + prefix_ + key + "'" +
+                     (hint.empty() ? "" : " (did you mean '" + prefix_ + hint + "'?)"));
   }
 }
 

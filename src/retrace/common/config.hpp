@@ -26,7 +26,9 @@ std::string closest_key(const std::string& key, const std::vector<std::string>& 
 /// A struct opts in with `void validate(const ConfigCheck&) const`, run whenever it is loaded.
 class ConfigCheck {
  public:
-  explicit ConfigCheck(std::string context) : context_(std::move(context)) {}
+  /// `context`: the file (or what the values came from); `prefix`: the section path, "a.b.".
+  explicit ConfigCheck(std::string context, std::string prefix = {})
+      : context_(std::move(context)), prefix_(std::move(prefix)) {}
   [[noreturn]] void fail(const std::string& key, const std::string& what) const;
   void finite(const char* key, double v) const;
   void positive(const char* key, double v) const;                        ///< finite and > 0
@@ -38,52 +40,74 @@ class ConfigCheck {
   const std::string& context() const { return context_; }
 
  private:
-  std::string context_;
+  std::string context_, prefix_;
 };
 
 /// Runs the struct's `validate` when it has one.
 template <class Config>
-void validate_config(const Config& cfg, const std::string& context) {
+void validate_config(const Config& cfg, const std::string& context,
+                     const std::string& prefix = {}) {
   if constexpr (requires(const Config& c, const ConfigCheck& k) { c.validate(k); })
-    cfg.validate(ConfigCheck(context));
+    cfg.validate(ConfigCheck(context, prefix));
 }
+
+/// Lists the keys a struct's `visit` names (fields and sections).
+class KeyLister {
+ public:
+  template <class T>
+  void operator()(const char* key, T&) {
+    keys.emplace_back(key);
+  }
+  template <class Sub>
+  void section(const char* key, Sub&) {
+    keys.emplace_back(key);
+  }
+  std::vector<std::string> keys;
+};
 
 /// Reads fields from a YAML map. Keys the struct does not list are errors (with the closest known
 /// key suggested), so that a typo never passes silently; each struct is validated once read.
 class YamlReader {
  public:
-  YamlReader(const YAML::Node& node, std::string context);
+  /// `prefix`: path of the section being read ("" or "teach.frontend.").
+  YamlReader(const YAML::Node& node, std::string context, std::string prefix = {});
   template <class T>
   void operator()(const char* key, T& value) {
-    known_.emplace_back(key);
     if (!is_map()) return;
     const YAML::Node child = std::as_const(node_)[key];
     if (!child) return;
     try {
       value = child.template as<T>();
     } catch (const YAML::Exception& e) {
-      throw InputError(context_ + ": bad value for '" + key + "': " + e.what());
+      throw InputError(context_ + ": bad value for '" + prefix_ + key + "': " + e.what());
     }
   }
   template <class Sub>
   void section(const char* key, Sub& sub) {
-    known_.emplace_back(key);
     if (!is_map()) return;
     const YAML::Node child = std::as_const(node_)[key];
     if (!child) return;
-    YamlReader r(child, context_ + "." + key);
-    sub.visit(r);
-    r.check_unknown();
-    validate_config(sub, context_ + "." + key);
+    read(child, sub, context_, prefix_ + key + ".");
   }
-  /// Throws InputError for a key that no visited field claimed.
-  void check_unknown() const;
+  /// Reads `cfg` from `node`: unknown keys first, then the values, then `cfg.validate`.
+  template <class Config>
+  static void read(const YAML::Node& node, Config& cfg, const std::string& context,
+                   const std::string& prefix = {}) {
+    YamlReader r(node, context, prefix);
+    KeyLister lister;
+    Config copy = cfg;
+    copy.visit(lister);
+    r.check_unknown(lister.keys);
+    cfg.visit(r);
+    validate_config(cfg, context, prefix);
+  }
+  /// Throws InputError for a key of the map that is not in `known`.
+  void check_unknown(const std::vector<std::string>& known) const;
 
  private:
   bool is_map() const { return node_ && node_.IsMap(); }
   YAML::Node node_;
-  std::string context_;
-  std::vector<std::string> known_;
+  std::string context_, prefix_;
 };
 
 /// The shortest decimal text that reads back as exactly `v` (0.15, not 0.14999999999999999);
@@ -116,10 +140,7 @@ class YamlWriter {
 /// Load `cfg` fields present in `node` (missing ones keep their defaults).
 template <class Config>
 void load_config(const YAML::Node& node, Config& cfg, const std::string& context = "config") {
-  YamlReader r(node, context);
-  cfg.visit(r);
-  r.check_unknown();
-  validate_config(cfg, context);
+  YamlReader::read(node, cfg, context);
 }
 
 /// Load a config from a YAML file, or return defaults when `path` is empty.
