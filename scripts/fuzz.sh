@@ -41,5 +41,5 @@ for t in "${targets[@]}"; do
   build-fuzz/fuzz/fuzz_"$t" "$corpus" build-fuzz/seeds/"$t" tests/fuzz_regressions/"$t" \
     -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
     -artifact_prefix="build-fuzz/crashes/$t/" -print_final_stats=1 2>&1 |
-    tee "build-fuzz/fuzz_$t.log" | grep -E "^#[0-9]+ +(INITED|DONE|pulse)|ERROR|SUMMARY|stat::" || true
+    tee "build-fuzz/fuzz_$t.log" | grep -E "^#[0-9]+[[:space:]]+(INITED|DONE|pulse)|ERROR|SUMMARY|stat::" || true
 done

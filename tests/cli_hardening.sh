@@ -50,12 +50,17 @@ expect 1 "map" "$bin" sim hallway --map "$work/missing.rmap"
 echo x > plain
 expect 1 "output map" "$bin" teach "$work/no-run" --out plain/map.rmap
 
-# A short real recording: -q prints no progress, printed config is exact, plot makes its folder.
 cat > tiny.yaml <<'YAML'
 extends: hallway
 teach:
   route: [[0, 0], [0.8, 0]]
 YAML
+# A recording that fails part-way (here: no display for rendering) leaves no run directory.
+expect 1 "EGL" env EGL_PLATFORM=x11 DISPLAY= "$bin" sim record tiny.yaml --out "$work/broken" \
+  --width 64 --height 48
+[ -e "$work/broken" ] && fail "a failed recording left a half-made run directory"
+
+# A short real recording: -q prints no progress, printed config is exact, plot makes its folder.
 printf 'laser_noise_m: 0.015\n' > cfg.yaml
 out=$("$bin" sim record tiny.yaml --out "$work/tiny" --width 160 --height 120 --config cfg.yaml \
   </dev/null 2>&1) || fail "record tiny: $out"

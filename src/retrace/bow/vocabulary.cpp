@@ -279,7 +279,8 @@ Vocabulary Vocabulary::load(const std::filesystem::path& file) {
   Vocabulary v;
   const auto type = r.get<uint8_t>();
   if (type > 1 || r.get<uint8_t>() != 32)
-    throw InputError("vocabulary: unsupported descriptor type");
+    throw InputError("vocabulary " + file.string() +
+                     ": unsupported descriptor type or size (BRIEF or ORB, 32 bytes)");
   v.type_ = static_cast<DescriptorType>(type);
   r.get<uint16_t>();
   v.k_ = static_cast<int>(r.get<uint32_t>());

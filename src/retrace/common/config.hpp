@@ -1,7 +1,8 @@
 #pragma once
 // Config loading pattern: every module has a plain struct with defaults in the struct, and a
-// `visit(Visitor&)` listing its fields once. The same list drives YAML loading, YAML printing and
-// equality, so the three never disagree.
+// `visit(Visitor&)` listing its fields once. The same list drives YAML loading (where keys it does
+// not list are errors), YAML printing and equality, so they never disagree. An optional
+// `validate(const ConfigCheck&)` checks ranges whenever the struct is loaded.
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
