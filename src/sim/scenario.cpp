@@ -530,13 +530,14 @@ Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain) 
       chain.pop_back();
       return s;
     }
-  if (!std::filesystem::exists(name_or_path)) {
+  std::error_code ec;  // a name the file system refuses (too long, ...) is no file either
+  if (!std::filesystem::exists(name_or_path, ec)) {
     std::string names;
     for (const auto& n : builtin_scenarios()) names += (names.empty() ? "" : ", ") + n;
     throw InputError("unknown scenario '" + name_or_path + "': not a built-in (" + names +
                      ") and no such file");
   }
-  if (!std::filesystem::is_regular_file(name_or_path))
+  if (!std::filesystem::is_regular_file(name_or_path, ec))
     throw InputError("scenario " + name_or_path + " is not a regular file");
   enter_chain(chain, chain_identity(name_or_path, false));
   std::ifstream in(name_or_path);

@@ -22,13 +22,14 @@ std::vector<std::filesystem::path> list_images(const std::vector<std::filesystem
   };
   std::vector<fs::path> out;
   for (const auto& in : inputs) {
-    if (fs::is_directory(in)) {
+    std::error_code ec;  // a path the file system refuses (too long, ...) is reported below
+    if (fs::is_directory(in, ec)) {
       std::vector<fs::path> dir;
       for (const auto& e : fs::directory_iterator(in))
         if (e.is_regular_file() && is_image(e.path())) dir.push_back(e.path());
       std::sort(dir.begin(), dir.end(), numeric_less);
       out.insert(out.end(), dir.begin(), dir.end());
-    } else if (fs::is_regular_file(in)) {
+    } else if (fs::is_regular_file(in, ec)) {
       out.push_back(in);
     } else {
       throw InputError("no such image or folder: " + in.string());
