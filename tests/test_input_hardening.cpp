@@ -265,7 +265,9 @@ TEST(InputHardening, ConfigValuesOutOfRangeAreRejectedNamingTheKey) {
       {"pnp: {huber_px: -1}", "'pnp.huber_px'"},
       {"loop_match: {ratio: 0}", "'loop_match.ratio'"},
   };
-  for (const auto& [yaml, key] : cases) {
+  for (const auto& item : cases) {
+    const auto& yaml = item.first;
+    const auto& key = item.second;
     TeachConfig t;
     const std::string msg = input_error([&] { load_config(YAML::Load(yaml), t, "t.yaml"); });
     EXPECT_NE(msg.find(key), std::string::npos) << yaml << " -> " << msg;
@@ -362,7 +364,9 @@ TEST(InputHardening, RunDirectoryNumbersAreCheckedNamingFileLineAndColumn) {
       {"0,0.1,0,0,nan", "odom_yaw"}, {"1e300,0.1,0,0,0", "index"},    {"-3,0.1,0,0,0", "index"},
       {"0,abc,0,0,0", "time_s"},     {"0,0.1,0,0,0,1,inf,0", "gt_y"},
   };
-  for (const auto& [line, column] : cases) {
+  for (const auto& item : cases) {
+    const auto& line = item.first;
+    const auto& column = item.second;
     std::ofstream(dir / "frames.csv") << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n"
                                       << line << "\n";
     const std::string msg = input_error([&] { RunDir r(dir); });

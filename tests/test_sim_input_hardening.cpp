@@ -77,7 +77,9 @@ TEST(SimInputHardening, UnknownNestedScenarioKeysAreRejectedWithASuggestion) {
        "'repeat.movers[0].sped'"},
       {scenario_text("corridor:\n  segments: [{straigth: 3}]\n"), "'straight'"},
   };
-  for (const auto& [yaml, expected] : cases) {
+  for (const auto& item : cases) {
+    const auto& yaml = item.first;
+    const auto& expected = item.second;
     const std::string msg = input_error([&] { parse_scenario(yaml, "s.yaml"); });
     EXPECT_NE(msg.find(expected), std::string::npos) << yaml << " -> " << msg;
   }
@@ -94,7 +96,9 @@ TEST(SimInputHardening, ScenarioElementsAreValidatedNamingTheElement) {
       {"corridor:\n  segments: [{straight: .nan}]\n", "segments[0].straight"},
       {scenario_text("repeat:\n  light_scale: -1\n"), "light_scale"},
   };
-  for (const auto& [yaml, expected] : cases) {
+  for (const auto& item : cases) {
+    const auto& yaml = item.first;
+    const auto& expected = item.second;
     const std::string msg = input_error([&] { parse_scenario(yaml, "s.yaml"); });
     EXPECT_NE(msg.find(expected), std::string::npos) << yaml << " -> " << msg;
   }
@@ -120,7 +124,9 @@ TEST(SimInputHardening, SimConfigIsValidatedWhenLoaded) {
       {"laser_resolution_deg: 0", "'laser_resolution_deg'"},
       {"max_route_m: .inf", "'max_route_m'"},
   };
-  for (const auto& [yaml, expected] : cases) {
+  for (const auto& item : cases) {
+    const auto& yaml = item.first;
+    const auto& expected = item.second;
     SimConfig cfg;
     const std::string msg = input_error([&] { load_config(YAML::Load(yaml), cfg, "sim.yaml"); });
     EXPECT_NE(msg.find(expected), std::string::npos) << yaml << " -> " << msg;
