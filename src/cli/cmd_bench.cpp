@@ -4,6 +4,7 @@
 #ifdef RETRACE_WITH_SIM
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
@@ -175,7 +176,10 @@ std::string random_table(const std::vector<Run>& runs) {
 
 int run_bench(BenchArgs a) {
   if (!a.vocab.empty()) Vocabulary::load(a.vocab);  // a bad vocabulary fails now, not per run
-  std::filesystem::create_directories(a.out);
+  check_writable_dir(a.out, "output folder");
+  sim::SimConfig sim_cfg;
+  if (a.width > 0) sim_cfg.width = a.width;
+  if (a.height > 0) sim_cfg.height = a.height;
   std::vector<Run> runs;
   if (a.random > 0) {
     for (int k = 0; k < a.random; ++k) {
@@ -188,7 +192,8 @@ int run_bench(BenchArgs a) {
     }
   } else {
     for (const auto& name : a.scenarios) {
-      sim::load_scenario(name);  // unknown names fail before any run
+      // Every scenario is loaded and checked before the first (long) run.
+      sim::Simulator::check_drive_bounds(sim::load_scenario(name), sim_cfg);
       for (const auto& method : a.methods)
         for (int k = 0; k < a.seeds; ++k) {
           const uint64_t seed = a.first_seed + static_cast<uint64_t>(k);
@@ -203,8 +208,8 @@ int run_bench(BenchArgs a) {
   nlohmann::json all = nlohmann::json::array();
   for (const auto& r : runs) all.push_back(r.report);
   const std::string table = a.random > 0 ? random_table(runs) : suite_table(runs, a);
-  std::ofstream(std::filesystem::path(a.out) / "results.json") << all.dump(2) << "\n";
-  std::ofstream(std::filesystem::path(a.out) / "results.md") << table;
+  write_text_file(std::filesystem::path(a.out) / "results.json", all.dump(2) + "\n");
+  write_text_file(std::filesystem::path(a.out) / "results.md", table);
   std::printf("\n%s", table.c_str());
   return 0;
 }
@@ -220,15 +225,18 @@ void register_bench(CLI::App& app) {
       ->delimiter(',')
       ->check(CLI::IsMember(sim::closed_loop_methods()));
   b->add_option("--seeds", a->seeds, "Seeds per scenario and method")->check(CLI::PositiveNumber);
-  b->add_option("--first-seed", a->first_seed, "First seed (of the worlds, with --random)");
+  b->add_option("--first-seed", a->first_seed, "First seed (of the worlds, with --random)")
+      ->check(seed_validator());
   b->add_option("--random", a->random,
                 "Run this many generated worlds (seeds first-seed, first-seed + 1, ...)")
       ->check(CLI::PositiveNumber);
   b->add_option("--jobs", a->jobs, "Runs in parallel (processes)")->check(CLI::Range(1, 64));
   b->add_option("--out", a->out, "Output folder (default out/bench); finished runs are kept");
   b->add_option("--vocab", a->vocab, "Vocabulary file");
-  b->add_option("--width", a->width, "Image width (default 640)");
-  b->add_option("--height", a->height, "Image height (default 480)");
+  b->add_option("--width", a->width, "Image width (default 640)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
+  b->add_option("--height", a->height, "Image height (default 480)")
+      ->check(CLI::Range(16, sim::kMaxImageSide));
   commands().push_back({b, [a] { return run_bench(*a); }});
 }
 

@@ -1,5 +1,6 @@
 #include "sim/closed_loop.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/canvas.hpp"
 
@@ -69,7 +70,8 @@ TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const Closed
       opt.progress(0.3 * std::min(1.0, sim.distance() / s.route_length()), "teach");
   }
   if (!op.done())
-    throw std::runtime_error("teach: the scripted operator did not reach the route's end");
+    throw InputError("scenario '" + s.name +
+                     "': the scripted teach operator did not reach the route's end in time");
   teacher.add_final_frame(frame_now(true));
   t.end = sim.ground_truth();
   const SE3 T_w_o = sim.start_pose().to_se3();
@@ -281,7 +283,7 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.repeat_odometry_drift_percent =
       100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
   if (!opt.out.empty()) {
-    std::ofstream(opt.out / "report.json") << r.to_json().dump(2) << "\n";
+    write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
     if (opt.save_expanded) map.save(opt.out / "map-expanded.rmap");
   }
