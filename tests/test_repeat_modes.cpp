@@ -179,7 +179,9 @@ TEST(RepeatModes, NoMatchEverEndsLost) {
     const LaserScan scan = w.scan({0, 0, 0}, t);
     const ControlOutput out = c.step({0, 0, 0}, &scan, std::nullopt, t);
     s = out.status;
-    if (!is_final(s)) EXPECT_EQ(s, RepeatStatus::Localising);
+    if (!is_final(s)) {
+      EXPECT_EQ(s, RepeatStatus::Localising);
+    }
   }
   EXPECT_EQ(s, RepeatStatus::Lost);
   EXPECT_NEAR(t, RepeatConfig{}.lost_timeout_s, 0.5);

@@ -44,12 +44,19 @@ class ConfigCheck {
   std::string context_, prefix_;
 };
 
+/// Whether a config struct has `validate(const ConfigCheck&)` (a trait rather than a
+/// requires-expression: this header is also compiled as C++17 by the ROS node).
+template <class C, class = void>
+struct has_validate : std::false_type {};
+template <class C>
+struct has_validate<C, std::void_t<decltype(std::declval<const C&>().validate(
+                           std::declval<const ConfigCheck&>()))>> : std::true_type {};
+
 /// Runs the struct's `validate` when it has one.
 template <class Config>
 void validate_config(const Config& cfg, const std::string& context,
                      const std::string& prefix = {}) {
-  if constexpr (requires(const Config& c, const ConfigCheck& k) { c.validate(k); })
-    cfg.validate(ConfigCheck(context, prefix));
+  if constexpr (has_validate<Config>::value) cfg.validate(ConfigCheck(context, prefix));
 }
 
 /// Lists the keys a struct's `visit` names (fields and sections).
