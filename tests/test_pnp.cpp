@@ -1,16 +1,52 @@
 #include "retrace/features/frontend.hpp"
 #include "retrace/matching/matcher.hpp"
 #include "retrace/pnp/pnp.hpp"
+#include "retrace/repeat/localizer.hpp"
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
 #include <algorithm>
+#include <optional>
 #include <random>
 
 using namespace retrace;
 
 namespace {
+
+/// KITTI frames with features and stereo points, extracted once for all tests of this file.
+struct KittiFrames {
+  test::Kitti kitti;
+  StereoCamera cam;
+  std::vector<FrameFeatures> frames;
+};
+
+const KittiFrames& kitti_frames(const std::filesystem::path& dir) {
+  static std::optional<KittiFrames> cache;
+  if (cache) return *cache;
+  KittiFrames k;
+  k.kitti = test::load_kitti(dir);
+  k.cam.left.width = 1226, k.cam.left.height = 370;
+  k.cam.left.fx = k.kitti.fx, k.cam.left.fy = k.kitti.fy;
+  k.cam.left.cx = k.kitti.cx, k.cam.left.cy = k.kitti.cy;
+  k.cam.baseline = k.kitti.baseline;
+  FrontendConfig fc;
+  fc.max_features = 2000;
+  fc.grid_cols = 16, fc.grid_rows = 5;
+  fc.min_depth = 2.0, fc.max_depth = 60;
+  Frontend fe(fc);
+  for (size_t i = 0; i < k.kitti.T_w_c.size(); ++i) {
+    const int f = static_cast<int>(i);
+    k.frames.push_back(fe.extract(k.kitti.left(f)));
+    fe.triangulate_stereo(k.frames.back(), k.kitti.left(f), k.kitti.right(f), k.cam);
+  }
+  cache = std::move(k);
+  return *cache;
+}
+
 PinholeCamera test_camera() {
   PinholeCamera K;
   K.width = 640, K.height = 480, K.fx = 460, K.fy = 460, K.cx = 319.5, K.cy = 239.5;
@@ -85,28 +121,152 @@ TEST(Pnp, RejectsPureNoise) {
   EXPECT_FALSE(solve_pnp(P, U, K).ok);
 }
 
+namespace {
+
+/// Points in front of the camera seen from a pose T_true with noise and a share of outliers.
+struct Scene {
+  std::vector<Vec3> P;
+  std::vector<Vec2> U;
+};
+
+Scene make_scene(const SE3& T_true, double outlier_share, uint32_t seed, double x_range = 6) {
+  const PinholeCamera K = test_camera();
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::uniform_real_distribution<double> share(0, 1);
+  std::normal_distribution<double> noise(0, 0.5);
+  Scene s;
+  while (s.P.size() < 200) {
+    const Vec3 p(u(rng) * x_range, u(rng) * 2, 8 + 4 * u(rng));
+    auto px = K.project(T_true * p);
+    if (!px || !K.inside(*px)) continue;
+    s.P.push_back(p);
+    s.U.push_back(share(rng) < outlier_share ? Vec2(u(rng) * 320 + 320, u(rng) * 240 + 240)
+                                             : *px + Vec2(noise(rng), noise(rng)));
+  }
+  return s;
+}
+
+SE3 wide_motion() {
+  SE3 T = SE3::Identity();  // T_c_p: the camera 3 m ahead, turned 15 deg
+  T.linear() = so3_exp(Vec3(0, 15 * M_PI / 180, 0));
+  T.translation() = T.linear() * Vec3(0.3, 0, -3.0);
+  return T;
+}
+
+}  // namespace
+
+TEST(Pnp, WideBaselineFromIdentityWithManyOutliers) {
+  const SE3 T_true = wide_motion();
+  const Scene s = make_scene(T_true, 0.5, 11);
+  const PnpResult r = solve_pnp(s.P, s.U, test_camera());
+  ASSERT_TRUE(r.ok) << to_string(r.verdict);
+  EXPECT_GT(r.ransac_iterations, 0);
+  const SE3 err = T_true.inverse() * r.T_c_p;
+  EXPECT_LT(err.translation().norm(), 0.05);
+  EXPECT_LT(rotation_angle(err) * 180 / M_PI, 0.2);
+}
+
+TEST(Pnp, DeterministicAndLeavesOpenCvRandomStateAlone) {
+  const Scene s = make_scene(wide_motion(), 0.5, 12);
+  const uint64_t before = cv::theRNG().state;
+  const PnpResult a = solve_pnp(s.P, s.U, test_camera());
+  EXPECT_EQ(cv::theRNG().state, before);
+  const PnpResult b = solve_pnp(s.P, s.U, test_camera());
+  EXPECT_TRUE(a.T_c_p.isApprox(b.T_c_p, 0));
+  EXPECT_EQ(a.inlier_mask, b.inlier_mask);
+  EXPECT_EQ(a.ransac_iterations, b.ransac_iterations);
+}
+
+TEST(Pnp, TrustedPriorSkipsRansacAndConverges) {
+  const SE3 T_true = wide_motion();
+  const Scene s = make_scene(T_true, 0.3, 13);
+  SE3 prior = T_true;
+  prior.translation() += Vec3(0.01, 0, 0.02);
+  const PnpResult r = solve_pnp(s.P, s.U, test_camera(), {}, prior);
+  ASSERT_TRUE(r.ok) << to_string(r.verdict);
+  EXPECT_TRUE(r.prior_trusted);
+  EXPECT_EQ(r.ransac_iterations, 0);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LT((T_true.inverse() * r.T_c_p).translation().norm(), 0.05);
+}
+
+TEST(Pnp, DistantPriorIsNotTrustedAndTheAnswerIsRefused) {
+  const SE3 T_true = wide_motion();
+  const Scene s = make_scene(T_true, 0.3, 14);
+  SE3 prior = T_true;
+  prior.translation() += Vec3(0, 0, 2.0);  // 2 m off: beyond max_prior_m
+  const PnpResult r = solve_pnp(s.P, s.U, test_camera(), {}, prior);
+  EXPECT_FALSE(r.prior_trusted);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.verdict, PnpVerdict::FarFromPrior);
+  // RANSAC still found the true pose; only the verdict refuses it.
+  EXPECT_LT((T_true.inverse() * r.T_c_p).translation().norm(), 0.05);
+}
+
+TEST(Pnp, InliersClusteredInOneCornerAreRefused) {
+  // All points in a small patch of the image: a pose fitted to them is poorly constrained.
+  const PinholeCamera K = test_camera();
+  std::mt19937 rng(15);
+  std::uniform_real_distribution<double> u(0, 1);
+  Scene s;
+  for (int i = 0; i < 80; ++i) {
+    const Vec2 px(20 + 100 * u(rng), 20 + 80 * u(rng));
+    s.P.push_back(K.backproject(px, 6 + 2 * u(rng)));
+    s.U.push_back(px);
+  }
+  const PnpResult r = solve_pnp(s.P, s.U, K);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.verdict, PnpVerdict::Clustered);
+}
+
+TEST(Matcher, UncertaintyWindowsHoldTrueMatchesOfNearPointsUnderForwardMotion) {
+  // 3 m forward: near points off-centre move far more than one fixed radius; the windows of the
+  // "lost" uncertainty must contain almost all true positions, and be small for far points.
+  const PinholeCamera K = test_camera();
+  SE3 T = SE3::Identity();
+  T.translation() = Vec3(0, 0, -3.0);
+  std::mt19937 rng(16);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector3f> pts;
+  std::vector<Vec2> truth;
+  while (pts.size() < 300) {
+    const Vec3 p(u(rng) * 6, u(rng) * 1.5, 10 + 8 * u(rng));
+    auto a = K.project(p), b = K.project(T * p);
+    if (!a || !b || !K.inside(*a) || !K.inside(*b)) continue;
+    pts.push_back(p.cast<float>());
+    truth.push_back(*b);
+  }
+  const LocalizerConfig lc;
+  const auto w = predicted_windows(pts, SE3::Identity(), lc.unpredicted_sigma, K, lc.windows);
+  int inside = 0, beyond_fixed = 0;
+  double far_r = 0, near_r = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    ASSERT_TRUE(w[i].centre.allFinite());
+    const Vec2 d = truth[i] - w[i].centre;
+    inside += d.dot(w[i].info * d) <= 1.0;
+    beyond_fixed += d.norm() > 150;
+    (pts[i].z() > 15 ? far_r : near_r) = std::max(pts[i].z() > 15 ? far_r : near_r, w[i].radius);
+  }
+  EXPECT_GT(beyond_fixed, 0);  // the motion is one a fixed 150 px window cannot hold
+  EXPECT_GE(inside, 0.97 * pts.size());
+  EXPECT_LT(far_r, near_r);
+}
+
 // Frame-to-frame relative poses on real stereo driving data (KITTI), against ground truth.
 TEST(Pnp, KittiFrameToFrameAccuracy) {
   RETRACE_REQUIRE_DATA("kitti-stereo-seq1");
-  const auto kitti = test::load_kitti(data_dir);
+  const KittiFrames& kf = kitti_frames(data_dir);
+  const auto& kitti = kf.kitti;
+  const StereoCamera& cam = kf.cam;
   ASSERT_GE(kitti.T_w_c.size(), 51u);
-  StereoCamera cam;
-  cam.left.width = 1226, cam.left.height = 370;
-  cam.left.fx = kitti.fx, cam.left.fy = kitti.fy, cam.left.cx = kitti.cx, cam.left.cy = kitti.cy;
-  cam.baseline = kitti.baseline;
-  FrontendConfig fc;
-  fc.max_features = 2000;
-  fc.grid_cols = 16, fc.grid_rows = 5;
-  fc.min_depth = 2.0, fc.max_depth = 60;
-  Frontend fe(fc);
   MatchConfig mc;
   mc.radius_px = 150;
   PnpConfig pc;
   std::vector<double> t_err, r_err;
   for (int i = 0; i + 1 < 51; ++i) {
-    FrameFeatures a = fe.extract(kitti.left(i));
-    fe.triangulate_stereo(a, kitti.left(i), kitti.right(i), cam);
-    const FrameFeatures b = fe.extract(kitti.left(i + 1));
+    const FrameFeatures& a = kf.frames[i];
+    const FrameFeatures& b = kf.frames[i + 1];
     std::vector<Vec2> centres;
     for (size_t k = 0; k < a.size(); ++k)
       centres.push_back(a.has_point(k) ? Vec2(a.keypoints[k].x, a.keypoints[k].y)
@@ -143,4 +303,113 @@ TEST(Pnp, KittiFrameToFrameAccuracy) {
   EXPECT_LE(median, 1.6);
   EXPECT_GE(within2 / n, 0.65);
   EXPECT_GE(within3 / n, 0.90);
+}
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double direction_error_deg(const Vec3& a, const Vec3& b) {
+  const double c = a.normalized().dot(b.normalized());
+  return std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI;
+}
+
+/// OpenCV's RANSAC PnP on the same correspondences, as the reference to beat.
+std::optional<SE3> opencv_pnp(const std::vector<Vec3>& P, const std::vector<Vec2>& U,
+                              const PinholeCamera& K) {
+  if (P.size() < 6) return std::nullopt;
+  std::vector<cv::Point3d> obj;
+  std::vector<cv::Point2d> img;
+  for (size_t i = 0; i < P.size(); ++i) {
+    obj.emplace_back(P[i].x(), P[i].y(), P[i].z());
+    img.emplace_back(U[i].x(), U[i].y());
+  }
+  const cv::Matx33d Kcv(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  cv::Mat rvec, tvec;
+  std::vector<int> inl;
+  cv::setRNGSeed(1);  // the test's, not the library's
+  if (!cv::solvePnPRansac(obj, img, Kcv, cv::noArray(), rvec, tvec, false, 1000, 3.0f, 0.999, inl))
+    return std::nullopt;
+  if (inl.size() < 12) return std::nullopt;
+  cv::Mat Rcv;
+  cv::Rodrigues(rvec, Rcv);
+  Mat3 R;
+  cv::cv2eigen(Rcv, R);
+  SE3 T = SE3::Identity();
+  T.linear() = R;
+  T.translation() = Vec3(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
+  return T;
+}
+
+}  // namespace
+
+// Wide baselines on KITTI: frame i (features + stereo 3D) against frame i + s (features), matched
+// without any prediction in windows sized from the "lost" motion uncertainty of the localizer.
+// Our RANSAC + Gauss-Newton must fail rarely, never call a wrong pose good, and be at least as
+// accurate as OpenCV's solvePnPRansac on the very same correspondences.
+TEST(Pnp, KittiWideBaselines) {
+  RETRACE_REQUIRE_DATA("kitti-stereo-seq1");
+  const KittiFrames& kf = kitti_frames(data_dir);
+  const auto& kitti = kf.kitti;
+  const StereoCamera& cam = kf.cam;
+  const auto& frames = kf.frames;
+  ASSERT_GE(kitti.T_w_c.size(), 51u);
+  const LocalizerConfig lc;
+  struct Limits {
+    int spacing;
+    double max_failure;
+  };
+  for (const Limits lim : {Limits{1, 0.02}, Limits{3, 0.05}, Limits{5, 0.20}}) {
+    int pairs = 0, failures = 0, wrong_good = 0, cv_failures = 0;
+    std::vector<double> rot, dir, cv_rot, cv_dir;
+    for (int i = 0; i + lim.spacing < 51; ++i) {
+      const FrameFeatures& a = frames[i];
+      const FrameFeatures& b = frames[i + lim.spacing];
+      const auto windows =
+          predicted_windows(a.points, SE3::Identity(), lc.unpredicted_sigma, cam.left, lc.windows);
+      const auto matches = match_in_windows(windows, a.descriptors, b, lc.match);
+      std::vector<Vec3> P;
+      std::vector<Vec2> U;
+      for (const auto& m : matches) {
+        P.push_back(a.points[m.ref].cast<double>());
+        U.emplace_back(b.keypoints[m.frame].x, b.keypoints[m.frame].y);
+      }
+      const SE3 T_gt = kitti.T_w_c[i + lim.spacing].inverse() * kitti.T_w_c[i];
+      ++pairs;
+      const PnpResult r = solve_pnp(P, U, cam.left);
+      const auto cv_T = opencv_pnp(P, U, cam.left);
+      cv_failures += !cv_T;
+      if (!r.ok) {
+        ++failures;
+        continue;
+      }
+      const double r_err = rotation_angle(T_gt.inverse() * r.T_c_p) * 180 / M_PI;
+      const double d_err = direction_error_deg(r.T_c_p.translation(), T_gt.translation());
+      const bool wrong = r_err > 2 || d_err > 10;
+      wrong_good += wrong;
+      EXPECT_FALSE(wrong) << "spacing " << lim.spacing << " pair " << i << ": " << r_err
+                          << " deg, direction " << d_err << " deg, " << r.inliers << " of "
+                          << P.size() << " inliers";
+      if (!cv_T) continue;
+      rot.push_back(r_err), dir.push_back(d_err);
+      cv_rot.push_back(rotation_angle(T_gt.inverse() * *cv_T) * 180 / M_PI);
+      cv_dir.push_back(direction_error_deg(cv_T->translation(), T_gt.translation()));
+    }
+    std::printf(
+        "KITTI %d apart: %d pairs, ours fails %.1f %% (%d wrong marked good), OpenCV fails %.1f "
+        "%%; "
+        "median rotation error %.4f vs %.4f deg, direction %.3f vs %.3f deg (ours vs OpenCV, %zu "
+        "pairs)\n",
+        lim.spacing, pairs, 100.0 * failures / pairs, wrong_good, 100.0 * cv_failures / pairs,
+        median(rot), median(cv_rot), median(dir), median(cv_dir), rot.size());
+    EXPECT_LE(failures, lim.max_failure * pairs) << "spacing " << lim.spacing;
+    EXPECT_EQ(wrong_good, 0) << "spacing " << lim.spacing;
+    ASSERT_FALSE(rot.empty());
+    EXPECT_LE(median(rot), median(cv_rot)) << "spacing " << lim.spacing;
+    EXPECT_LE(median(dir), median(cv_dir)) << "spacing " << lim.spacing;
+  }
 }

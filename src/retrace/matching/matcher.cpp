@@ -1,5 +1,7 @@
 #include "retrace/matching/matcher.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 
@@ -32,17 +34,19 @@ void KeypointGrid::for_each_within(const Vec2& c, double r, F&& fn) const {
       }
 }
 
-std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
-                                    const std::vector<Descriptor>& ref_desc,
-                                    const FrameFeatures& frame, const MatchConfig& cfg) {
+namespace {
+
+/// Best frame feature per reference feature among those `window(i, j)` admits; one-to-one.
+template <class Window>
+std::vector<Match> match_best(size_t n_ref, const std::vector<Descriptor>& ref_desc,
+                              const FrameFeatures& frame, const MatchConfig& cfg,
+                              Window&& for_each_candidate) {
   std::vector<Match> best_for_frame(frame.size(), Match{0, 0, 1 << 20});
   if (frame.size() == 0) return {};
-  KeypointGrid grid(frame, static_cast<int>(std::max(16.0, cfg.radius_px)));
-  for (uint32_t i = 0; i < centres.size(); ++i) {
-    if (!centres[i].allFinite()) continue;
+  for (uint32_t i = 0; i < n_ref; ++i) {
     int b1 = 1 << 20, b2 = 1 << 20;
     uint32_t bi = 0;
-    grid.for_each_within(centres[i], cfg.radius_px, [&](uint32_t j) {
+    for_each_candidate(i, [&](uint32_t j) {
       const int h = hamming(ref_desc[i], frame.descriptors[j]);
       if (h < b1)
         b2 = b1, b1 = h, bi = j;
@@ -55,6 +59,82 @@ std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
   std::vector<Match> out;
   for (const auto& m : best_for_frame)
     if (m.distance < (1 << 20)) out.push_back(m);
+  return out;
+}
+
+}  // namespace
+
+std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
+                                    const std::vector<Descriptor>& ref_desc,
+                                    const FrameFeatures& frame, const MatchConfig& cfg) {
+  KeypointGrid grid(frame, static_cast<int>(std::max(16.0, cfg.radius_px)));
+  return match_best(centres.size(), ref_desc, frame, cfg, [&](uint32_t i, auto&& visit) {
+    if (centres[i].allFinite()) grid.for_each_within(centres[i], cfg.radius_px, visit);
+  });
+}
+
+std::vector<Match> match_in_windows(const std::vector<Window>& windows,
+                                    const std::vector<Descriptor>& ref_desc,
+                                    const FrameFeatures& frame, const MatchConfig& cfg) {
+  KeypointGrid grid(frame, 32);
+  return match_best(windows.size(), ref_desc, frame, cfg, [&](uint32_t i, auto&& visit) {
+    const Window& w = windows[i];
+    if (!w.centre.allFinite()) return;
+    grid.for_each_within(w.centre, w.radius, [&](uint32_t j) {
+      const Vec2 d(frame.keypoints[j].x - w.centre.x(), frame.keypoints[j].y - w.centre.y());
+      if (d.dot(w.info * d) <= 1.0) visit(j);
+    });
+  });
+}
+
+Eigen::Matrix<double, 6, 6> MotionSigma::covariance() const {
+  const double r = M_PI / 180;
+  Vec6 s;
+  s << lateral_m, vertical_m, forward_m, tilt_deg * r, yaw_deg * r, tilt_deg * r;
+  return s.cwiseAbs2().asDiagonal();
+}
+
+MotionSigma MotionSigma::scaled_translation(double add_m, double add_deg) const {
+  MotionSigma s = *this;
+  s.lateral_m += add_m, s.vertical_m += add_m, s.forward_m += add_m;
+  s.yaw_deg += add_deg, s.tilt_deg += add_deg;
+  return s;
+}
+
+std::vector<Window> predicted_windows(const std::vector<Eigen::Vector3f>& points,
+                                      const SE3& T_c_ref, const MotionSigma& sigma,
+                                      const PinholeCamera& K, const WindowConfig& cfg) {
+  const Eigen::Matrix<double, 6, 6> C = sigma.covariance();
+  const double n2 = cfg.n_sigma * cfg.n_sigma;
+  const double rmin2 = cfg.min_radius_px * cfg.min_radius_px;
+  std::vector<Window> out(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) continue;
+    const Vec3 q = T_c_ref * points[i].cast<double>();
+    if (q.z() < 1e-3) continue;
+    const double iz = 1.0 / q.z();
+    const Vec2 px(K.fx * q.x() * iz + K.cx, K.fy * q.y() * iz + K.cy);
+    // Pixel Jacobian of the left perturbation (as in the PnP, paper Eqs. 10-11).
+    Eigen::Matrix<double, 2, 3> de_dq;
+    de_dq << K.fx * iz, 0, -K.fx * q.x() * iz * iz, 0, K.fy * iz, -K.fy * q.y() * iz * iz;
+    Eigen::Matrix<double, 3, 6> dq_dxi;
+    dq_dxi.leftCols<3>().setIdentity();
+    dq_dxi.rightCols<3>() = -hat(q);
+    const Eigen::Matrix<double, 2, 6> J = de_dq * dq_dxi;
+    Eigen::Matrix2d S = n2 * (J * C * J.transpose());
+    S += n2 * cfg.pixel_sigma * cfg.pixel_sigma * Eigen::Matrix2d::Identity();
+    // Never narrower than the minimum radius in any direction.
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(S);
+    Eigen::Vector2d ev = es.eigenvalues().cwiseMax(rmin2);
+    const double rmax2 = cfg.max_radius_px * cfg.max_radius_px;
+    ev = ev.cwiseMin(rmax2);
+    const double radius = std::sqrt(ev.maxCoeff());
+    if (!K.inside(px, -radius)) continue;
+    Window& w = out[i];
+    w.centre = px;
+    w.radius = radius;
+    w.info = es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+  }
   return out;
 }
 

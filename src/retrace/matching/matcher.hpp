@@ -1,8 +1,12 @@
 #pragma once
 // Frame-to-keyframe matching by radius windows (paper Eq. 7): each keyframe feature looks for its
 // best descriptor match among the current frame's features within gamma pixels of a centre pixel
-// (its own pixel, or where the predicted relative pose projects its 3D point).
+// (its own pixel, or where the predicted relative pose projects its 3D point). Windows can also be
+// ellipses sized from the prediction's uncertainty: a near point far from the image centre moves
+// much more under a forward motion than a distant one near the centre, so one fixed radius is
+// either too small for the first or needlessly ambiguous for the second.
 #include "retrace/features/frontend.hpp"
+#include "retrace/geometry/se3.hpp"
 
 #include <vector>
 
@@ -21,6 +25,52 @@ struct MatchConfig {
     v("grid_cell_px", grid_cell_px), v("grid_per_cell", grid_per_cell);
   }
 };
+
+/// Standard deviations of the camera's motion relative to a predicted pose, in the camera frame of
+/// a forward-looking camera on a ground robot (x right, y down, z forward).
+struct MotionSigma {
+  double lateral_m = 0.05, vertical_m = 0.02, forward_m = 0.05;
+  double yaw_deg = 1.0;   ///< about the camera's y axis (the robot's heading)
+  double tilt_deg = 0.5;  ///< pitch and roll
+
+  template <class V>
+  void visit(V& v) {
+    v("lateral_m", lateral_m), v("vertical_m", vertical_m), v("forward_m", forward_m);
+    v("yaw_deg", yaw_deg), v("tilt_deg", tilt_deg);
+  }
+  /// Covariance of the left perturbation [dt, dtheta] of T_c_ref (see pnp/pnp.hpp).
+  Eigen::Matrix<double, 6, 6> covariance() const;
+  MotionSigma scaled_translation(double add_m, double add_deg) const;
+};
+
+struct WindowConfig {
+  double n_sigma = 3.0;       ///< window = this many standard deviations
+  double pixel_sigma = 1.5;   ///< keypoint and depth noise, pixels
+  double min_radius_px = 30;  ///< never smaller than the paper's gamma
+  double max_radius_px = 300;
+
+  template <class V>
+  void visit(V& v) {
+    v("n_sigma", n_sigma), v("pixel_sigma", pixel_sigma), v("min_radius_px", min_radius_px);
+    v("max_radius_px", max_radius_px);
+  }
+};
+
+/// An elliptic search window {x : (x - centre)^T info (x - centre) <= 1} inside a circle of
+/// `radius`. A NaN centre means "do not search".
+struct Window {
+  Vec2 centre = Vec2::Constant(NAN);
+  Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
+  double radius = 0;
+};
+
+/// Windows for reference points `points` (reference camera frame, NaN = none) under the predicted
+/// pose T_c_ref with motion uncertainty `sigma`: centred where the prediction projects each point,
+/// shaped by the first-order propagation J Sigma J^T + pixel noise. Points projecting outside the
+/// image (by more than their window) get no window.
+std::vector<Window> predicted_windows(const std::vector<Eigen::Vector3f>& points,
+                                      const SE3& T_c_ref, const MotionSigma& sigma,
+                                      const PinholeCamera& K, const WindowConfig& cfg);
 
 struct Match {
   uint32_t ref;    ///< index into the reference (keyframe) features
@@ -44,6 +94,11 @@ class KeypointGrid {
 /// For each reference feature i with centre `centres[i]` (NaN = skip), the best frame feature in
 /// its window. One-to-one: a frame feature keeps only its best reference.
 std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
+                                    const std::vector<Descriptor>& ref_desc,
+                                    const FrameFeatures& frame, const MatchConfig& cfg);
+
+/// The same with a window per reference feature.
+std::vector<Match> match_in_windows(const std::vector<Window>& windows,
                                     const std::vector<Descriptor>& ref_desc,
                                     const FrameFeatures& frame, const MatchConfig& cfg);
 

@@ -3,6 +3,7 @@
 #include "retrace/common/log.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace retrace {
 
@@ -56,6 +57,12 @@ std::optional<Localization> Localizer::localize(
         cands.push_back({id, 0.0});
     }
   }
+  MotionSigma sigma = cfg_.unpredicted_sigma;
+  if (prediction && !global) {
+    const double d = distance_since_match(*prediction);
+    sigma = cfg_.prediction_sigma.scaled_translation(cfg_.odometry_drift * d,
+                                                     cfg_.odometry_drift_deg_per_m * d);
+  }
   for (const auto& c : cands) {
     const Entry& e = entries_[c.entry];
     std::optional<SE3> pred;
@@ -65,8 +72,9 @@ std::optional<Localization> Localizer::localize(
       pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
-    if (auto loc = try_candidate(frame, e, pred, c.score)) {
+    if (auto loc = try_candidate(frame, e, pred, sigma, c.score)) {
       failures_ = 0;
+      last_match_ = std::make_pair(loc->keyframe, loc->T_k_c);
       return loc;
     }
   }
@@ -74,28 +82,29 @@ std::optional<Localization> Localizer::localize(
   return std::nullopt;
 }
 
+double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const {
+  if (!last_match_) return 0;
+  const SE3 T_last_c = map_.relative(last_match_->first, prediction.first) * prediction.second;
+  const double d = (last_match_->second.inverse() * T_last_c).translation().norm();
+  return std::isfinite(d) ? d : 0;
+}
+
 std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const Entry& e,
                                                      const std::optional<SE3>& T_ref_c_pred,
-                                                     double score) {
+                                                     const MotionSigma& sigma, double score) {
   const Keyframe& kf = map_.at(e.keyframe);
   const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
   const PinholeCamera& K = map_.camera();
-  // Window centres: where the predicted pose projects each 3D point; without a prediction, the
-  // feature's own pixel with a wide window.
-  std::vector<Vec2> centres(fs.size(), Vec2::Constant(NAN));
-  MatchConfig mc = cfg_.match;
-  SE3 T_c_ref_init = SE3::Identity();
-  if (T_ref_c_pred) {
-    T_c_ref_init = T_ref_c_pred->inverse();
-    for (size_t i = 0; i < fs.size(); ++i)
-      if (auto px = K.project(T_c_ref_init * fs.points[i].cast<double>());
-          px && K.inside(*px, -mc.radius_px))
-        centres[i] = *px;
-  } else {
-    mc.radius_px = cfg_.unpredicted_radius_px;
-    for (size_t i = 0; i < fs.size(); ++i) centres[i] = fs.pixels[i].cast<double>();
-  }
-  auto matches = match_in_windows(centres, fs.descriptors, frame, mc);
+  // Windows: around where the predicted pose projects each 3D point (without a prediction, the
+  // feature's own pixel), as large as the prediction's uncertainty makes that projection.
+  const MatchConfig& mc = cfg_.match;
+  std::optional<SE3> T_c_ref_prior;
+  if (T_ref_c_pred) T_c_ref_prior = T_ref_c_pred->inverse();
+  WindowConfig wc = cfg_.windows;
+  wc.min_radius_px = std::max(wc.min_radius_px, mc.radius_px);
+  const auto windows =
+      predicted_windows(fs.points, T_c_ref_prior.value_or(SE3::Identity()), sigma, K, wc);
+  auto matches = match_in_windows(windows, fs.descriptors, frame, mc);
   matches = grid_filter_matches(matches, frame, mc);
   if (static_cast<int>(matches.size()) < cfg_.min_matches) return std::nullopt;
   std::vector<Vec3> P;
@@ -104,7 +113,7 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
     P.push_back(fs.points[m.ref].cast<double>());
     U.emplace_back(frame.keypoints[m.frame].x, frame.keypoints[m.frame].y);
   }
-  const PnpResult r = solve_pnp(P, U, K, cfg_.pnp, T_c_ref_init);
+  const PnpResult r = solve_pnp(P, U, K, cfg_.pnp, T_c_ref_prior);
   if (!r.ok) return std::nullopt;
   // Without a prediction nothing vouches for the match but its own support: ask for more.
   if (!T_ref_c_pred && r.inliers < cfg_.unpredicted_min_inliers) return std::nullopt;

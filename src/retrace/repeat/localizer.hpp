@@ -13,9 +13,14 @@
 namespace retrace {
 
 struct LocalizerConfig {
-  MatchConfig match{30, 64, 0.85, 32, 3};  ///< gamma = 30 px around the predicted pixel
-  double unpredicted_radius_px = 120;      ///< window when no prediction exists (lost, start)
-  int unpredicted_min_inliers = 25;        ///< inliers a match without prediction needs
+  MatchConfig match{30, 64, 0.85, 32, 3};  ///< gamma = 30 px: the smallest window
+  WindowConfig windows;                    ///< windows sized from the prediction's uncertainty
+  MotionSigma prediction_sigma;            ///< uncertainty of a prediction right after a match
+  double odometry_drift = 0.05;            ///< ... growing by this many m per m driven since
+  double odometry_drift_deg_per_m = 1.0;   ///< ... and this many degrees per m
+  /// Without a prediction (lost, start): where the camera may be relative to the keyframe.
+  MotionSigma unpredicted_sigma{1.0, 0.3, 2.0, 8.0, 2.0};
+  int unpredicted_min_inliers = 25;  ///< inliers a match without prediction needs
   PnpConfig pnp;
   int candidates = 3;  ///< keyframes tried per frame, best BoW score first
   int window_back = 2, window_ahead = 6;
@@ -26,8 +31,10 @@ struct LocalizerConfig {
 
   template <class V>
   void visit(V& v) {
-    v.section("match", match), v("unpredicted_radius_px", unpredicted_radius_px),
-        v.section("pnp", pnp);
+    v.section("match", match), v.section("windows", windows);
+    v.section("prediction_sigma", prediction_sigma), v("odometry_drift", odometry_drift);
+    v("odometry_drift_deg_per_m", odometry_drift_deg_per_m);
+    v.section("unpredicted_sigma", unpredicted_sigma), v.section("pnp", pnp);
     v("candidates", candidates), v("window_back", window_back), v("window_ahead", window_ahead);
     v("lost_frames_global", lost_frames_global), v("min_matches", min_matches);
     v("max_prediction_error_m", max_prediction_error_m),
@@ -62,7 +69,10 @@ class Localizer {
     int expanded = -1;  ///< index into the keyframe's expanded frames, -1 = the keyframe itself
   };
   std::optional<Localization> try_candidate(const FrameFeatures& frame, const Entry& e,
-                                            const std::optional<SE3>& T_k_c_pred, double score);
+                                            const std::optional<SE3>& T_k_c_pred,
+                                            const MotionSigma& sigma, double score);
+  /// Distance from the last match to the predicted pose: how far odometry alone has carried us.
+  double distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const;
 
   const Map& map_;
   const Vocabulary& voc_;
@@ -70,6 +80,7 @@ class Localizer {
   BowDatabase db_;
   std::vector<Entry> entries_;
   int failures_ = 0;
+  std::optional<std::pair<KeyframeId, SE3>> last_match_;  ///< keyframe and T_k_c
 };
 
 }  // namespace retrace
