@@ -19,3 +19,8 @@ if(RETRACE_BUILD_SIM)
   add_test(NAME cli.smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_smoke.sh $<TARGET_FILE:retrace>)
   set_tests_properties(cli.smoke PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 300)
 endif()
+
+# Real-data acceptance of import -> teach -> repeat (skipped when ../shared/data is absent).
+add_test(NAME cli.kitti_repeat
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kitti_repeat.sh $<TARGET_FILE:retrace> ${RETRACE_SHARED_DATA})
+set_tests_properties(cli.kitti_repeat PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -15,6 +15,8 @@ void register_all(CLI::App& app) {
   register_teach(app);
   register_map(app);
   register_vocab(app);
+  register_import(app);
+  register_repeat(app);
 }
 
 int run_selected(CLI::App&) {

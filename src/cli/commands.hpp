@@ -23,5 +23,7 @@ void register_teach(CLI::App& app);
 void register_map(CLI::App& app);
 void register_vocab(CLI::App& app);
 void register_bench(CLI::App& app);
+void register_import(CLI::App& app);
+void register_repeat(CLI::App& app);
 
 }  // namespace retrace::cli

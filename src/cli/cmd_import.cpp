@@ -1,0 +1,79 @@
+// `retrace import kitti SRC --out RUN_DIR`: a KITTI-odometry-style recording as a run directory.
+#include "cli/commands.hpp"
+#include "retrace/common/config.hpp"
+#include "retrace/io/kitti_import.hpp"
+
+#include <memory>
+#include <sstream>
+
+namespace retrace::cli {
+namespace {
+
+struct ImportArgs {
+  std::string src, out, T_robot_camera, odometry = "drift";
+  KittiImportOptions opt;
+};
+
+SE3 parse_transform(const std::string& s) {
+  std::stringstream ss(s);
+  std::vector<double> v;
+  double x;
+  while (ss >> x) {
+    v.push_back(x);
+    if (ss.peek() == ',') ss.ignore();
+  }
+  if (v.size() != 16 && v.size() != 12)
+    throw InputError("--T-robot-camera: expected 12 or 16 numbers (row-major), got " +
+                     std::to_string(v.size()));
+  SE3 T = SE3::Identity();
+  for (size_t k = 0; k < 12; ++k) T.matrix()(k / 4, k % 4) = v[k];
+  const Mat3 R = T.linear();
+  if (!is_finite(T) || (R.transpose() * R - Mat3::Identity()).norm() > 1e-4 || R.determinant() < 0)
+    throw InputError("--T-robot-camera: the 3x3 part is not a rotation");
+  return T;
+}
+
+int run_import(ImportArgs& a) {
+  if (!a.T_robot_camera.empty()) a.opt.T_robot_camera = parse_transform(a.T_robot_camera);
+  if (a.odometry != "drift" && a.odometry != "gt")
+    throw InputError("--odometry must be 'drift' or 'gt'");
+  a.opt.exact_odometry = a.odometry == "gt";
+  const auto rep = import_kitti(a.src, a.out, a.opt);
+  std::printf("run directory %s: %d frames, %.1f m, odometry %s (end-point drift %.2f %%)\n",
+              a.out.c_str(), rep.frames, rep.distance_m,
+              a.opt.exact_odometry ? "= ground truth" : "with injected drift",
+              rep.odometry_drift_percent);
+  return 0;
+}
+
+}  // namespace
+
+void register_import(CLI::App& app) {
+  auto* imp = app.add_subcommand("import", "Convert a recording into a run directory");
+  imp->require_subcommand(1);
+  auto* kitti = imp->add_subcommand("kitti",
+                                    "KITTI odometry layout: image_0/image_1 (or image_l/image_r), "
+                                    "calib.txt, poses.txt, times.txt (optional)");
+  auto a = std::make_shared<ImportArgs>();
+  kitti->add_option("src", a->src, "Source folder")->required();
+  kitti->add_option("--out", a->out, "Run directory to write")->required();
+  kitti->add_option("--T-robot-camera", a->T_robot_camera,
+                    "Left camera in the robot frame, 12 or 16 row-major numbers (default: camera "
+                    "z forward = robot x, 1.65 m up, the KITTI car)");
+  kitti->add_option("--odometry", a->odometry, "gt (exact) or drift (ground truth + drift model)")
+      ->capture_default_str();
+  kitti->add_option("--drift-scale-bias", a->opt.drift.scale_bias)->capture_default_str();
+  kitti->add_option("--drift-scale-noise", a->opt.drift.scale_noise)->capture_default_str();
+  kitti->add_option("--drift-yaw-bias", a->opt.drift.yaw_bias_deg_per_m, "degrees per metre")
+      ->capture_default_str();
+  kitti->add_option("--drift-yaw-noise", a->opt.drift.yaw_noise_deg, "degrees per sqrt(metre)")
+      ->capture_default_str();
+  kitti->add_option("--seed", a->opt.drift.seed, "Seed of the drift model")->capture_default_str();
+  kitti->add_option("--stride", a->opt.stride, "Import every N-th frame")->capture_default_str();
+  kitti->add_option("--offset", a->opt.offset, "First frame imported")->capture_default_str();
+  kitti->add_option("--rate", a->opt.rate_hz, "Frame rate when times.txt is absent (Hz)")
+      ->capture_default_str();
+  commands().push_back({kitti, [a] { return run_import(*a); }});
+}
+
+}  // namespace retrace::cli
