@@ -74,7 +74,7 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
     try {
       const FrameFeatures f = frontend.extract(run.left(static_cast<int>(i)));
       std::optional<std::pair<KeyframeId, SE3>> pred;
-      if (last)
+      if (last && frames[i].odom.finite())
         pred = std::make_pair(
             last->first, last->second * T_r_c.inverse() * T_o_r_last.inverse() * T_o_r * T_r_c);
       r.loc = localizer.localize(f, pred);
@@ -85,7 +85,10 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
     }
     r.step_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (r.loc) last = std::make_pair(r.loc->keyframe, r.loc->T_k_c), T_o_r_last = T_o_r;
+    if (!frames[i].odom.finite())
+      last.reset();  // the next prediction would compose unknown odometry
+    else if (r.loc)
+      last = std::make_pair(r.loc->keyframe, r.loc->T_k_c), T_o_r_last = T_o_r;
     planar_error(map, frames[i], r);
     out.push_back(std::move(r));
     bar.update(static_cast<double>(i + 1) / frames.size());
@@ -102,6 +105,11 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
   for (size_t i = 0; i < frames.size(); ++i) {
     FrameResult r;
     r.index = frames[i].index, r.time_s = frames[i].time_s;
+    if (!frames[i].odom.finite()) {
+      r.status = "no odometry";  // skipped: the repeater needs odometry every step
+      out.push_back(std::move(r));
+      continue;
+    }
     RepeatInput in;
     try {
       in.left = run.left(static_cast<int>(i));

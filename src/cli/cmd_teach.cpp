@@ -4,14 +4,37 @@
 #include "cli/progress.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/run_dir.hpp"
-#include "retrace/teach/teacher.hpp"
+#include "retrace/teach/run_teach.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <memory>
 
 namespace retrace::cli {
 namespace {
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+void print_edge_report(const EdgeCheckReport& e) {
+  if (e.checked == 0) return;
+  std::printf("odometry edges checked by vision: %d; %d agree, %d disagree, %d unverified",
+              e.checked, e.agree, e.disagree, e.unverified);
+  if (!e.errors_m.empty())
+    std::printf("; median odometry-vs-vision difference %.3f m, %.2f deg", median_of(e.errors_m),
+                median_of(e.errors_deg));
+  std::printf("\n");
+  for (const auto& d : e.disagreements)
+    std::printf(
+        "  edge to raw keyframe %zu (%.2f m): odometry and vision differ by %.2f m, %.1f "
+        "deg\n",
+        d.keyframe, d.length_m, d.error_m, d.error_deg);
+}
 
 struct TeachArgs {
   std::string run_dir, out, vocab, config;
@@ -20,59 +43,34 @@ struct TeachArgs {
 
 int run_teach(const TeachArgs& a) {
   const RunDir run(a.run_dir);
-  if (!run.has_right() && !run.has_depth())
-    throw InputError("teach: run directory " + a.run_dir +
-                     " has neither right images nor depth (3D points needed)");
   const auto vocab_path = a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   TeachConfig cfg = load_config_file<TeachConfig>(a.config);
   if (a.no_cluster) cfg.cluster = false;
   log().info("vocabulary {} ({} words)", vocab_path.string(), voc.size());
   log().info("teach config:\n{}", to_yaml_string(cfg));
-  Teacher teacher(voc, run.calibration().stereo, run.calibration().T_robot_camera, cfg);
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("teach");
-  const auto& frames = run.frames();
-  for (size_t i = 0; i < frames.size(); ++i) {
-    TeachFrame f;
-    f.odom = frames[i].odom;
-    f.time_s = frames[i].time_s;
-    f.ground_truth = frames[i].ground_truth;
-    const bool last = i + 1 == frames.size();
-    if (last || teacher.wants_keyframe(f.odom)) {
-      try {
-        f.left = run.left(static_cast<int>(i));
-        if (run.has_right())
-          f.right = run.right(static_cast<int>(i));
-        else
-          f.depth = run.depth(static_cast<int>(i));
-      } catch (const InputError& e) {
-        log().warn("{}", e.what());  // the teacher counts and skips the frame
-      }
-    }
-    if (last)
-      teacher.add_final_frame(f);
-    else
-      teacher.add_frame(f);
-    if (i % 10 == 0 || i + 1 == frames.size())
-      bar.update(static_cast<double>(i + 1) / frames.size(),
-                 std::to_string(teacher.stats().keyframes_raw) + " keyframes");
-  }
+  RunTeachReport rep;
+  const Map map =
+      teach_run(run, voc, cfg, rep, [&](double f, const std::string& s) { bar.update(f, s); });
   bar.finish();
-  const Map map = teacher.finish();
   map.save(a.out);
   const auto s = map.stats();
-  const auto& ts = teacher.stats();
-  const auto& cr = teacher.cluster_report();
+  const auto& ts = rep.stats;
+  const auto& cr = rep.clustering;
   if (cr.keyframes_before > 0)
     std::printf("clustering: %zu -> %zu keyframes, %zu -> %zu points\n", cr.keyframes_before,
                 cr.keyframes_after, cr.points_before, cr.points_after);
   std::printf(
       "map %s: %zu keyframes (%d raw), %zu points, %zu loop edges, %.1f m route, %.1f s\n"
-      "  frames %d, skipped %d; clustering kept %.0f %% of the keyframes\n",
+      "  frames %d, skipped %d (%d NaN odometry, %d unreadable images); clustering kept %.0f %% "
+      "of the keyframes\n",
       a.out.c_str(), s.keyframes, ts.keyframes_raw, s.points, s.loops, s.route_length_m,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), ts.frames,
-      ts.rejected_frames, 100.0 * s.keyframes / std::max(1, ts.keyframes_raw));
+      ts.rejected_frames, rep.non_finite_odometry, rep.unreadable_images,
+      100.0 * s.keyframes / std::max(1, ts.keyframes_raw));
+  print_edge_report(rep.edges);
   return 0;
 }
 

@@ -6,6 +6,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -177,7 +179,7 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
     r.index = static_cast<int>(to_double(c[0], where));
     r.time_s = to_double(c[1], where);
     r.odom = {to_double(c[2], where), to_double(c[3], where), to_double(c[4], where)};
-    if (!r.odom.finite()) throw InputError("non-finite odometry pose in " + where);
+    if (!r.odom.finite()) ++non_finite_odometry_;  // skipped by teach, counted
     if (c.size() >= 8 && !c[5].empty())
       r.ground_truth =
           Pose2{to_double(c[5], where), to_double(c[6], where), to_double(c[7], where)};
@@ -210,8 +212,14 @@ static cv::Mat load_grey(const fs::path& p) {
   return img;
 }
 
+fs::path RunDir::left_path(int i) const {
+  return dir_ / "left" / image_name(frames_.at(i).index);
+}
+fs::path RunDir::right_path(int i) const {
+  return dir_ / "right" / image_name(frames_.at(i).index);
+}
 cv::Mat RunDir::left(int i) const {
-  return load_grey(dir_ / "left" / image_name(frames_.at(i).index));
+  return load_grey(left_path(i));
 }
 cv::Mat RunDir::depth(int i) const {
   const fs::path p = dir_ / "depth" / image_name(frames_.at(i).index);
@@ -223,7 +231,88 @@ cv::Mat RunDir::depth(int i) const {
 }
 
 cv::Mat RunDir::right(int i) const {
-  return load_grey(dir_ / "right" / image_name(frames_.at(i).index));
+  return load_grey(right_path(i));
+}
+
+namespace {
+
+void check_extrinsics(const RunDir& run) {
+  const std::string file = (run.path() / "calibration.json").string();
+  const SE3& T = run.calibration().T_robot_camera;
+  const Mat3 R = T.linear();
+  const Eigen::RowVector4d last = T.matrix().row(3);
+  if (!is_finite(T) || (R.transpose() * R - Mat3::Identity()).norm() > 1e-3 ||
+      R.determinant() < 0 || (last - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw InputError(file + ": T_robot_camera is not a rigid transform (its 3x3 part must be a " +
+                     "rotation, its last row 0 0 0 1)");
+  if (T.matrix().isIdentity(1e-9))
+    throw InputError(file +
+                     ": T_robot_camera is the identity, which points the camera's optical axis "
+                     "(z) up; the camera (x right, y down, z forward) must be mapped into the "
+                     "robot frame (x forward, y left, z up)");
+}
+
+void check_baseline(const RunDir& run) {
+  if (!run.has_right()) return;  // depth runs need no baseline
+  const double b = run.calibration().stereo.baseline;
+  if (!(b > 0) || !std::isfinite(b))
+    throw InputError((run.path() / "calibration.json").string() +
+                     ": camera.baseline is missing, zero or negative (" + std::to_string(b) +
+                     " m); stereo needs the right camera's offset along the left camera's x");
+}
+
+void check_times(const RunDir& run) {
+  const auto& f = run.frames();
+  for (size_t i = 1; i < f.size(); ++i)
+    if (!(f[i].time_s > f[i - 1].time_s))
+      throw InputError((run.path() / "frames.csv").string() + " line " + std::to_string(i + 2) +
+                       " (frame " + std::to_string(f[i].index) + "): time_s " +
+                       std::to_string(f[i].time_s) +
+                       (f[i].time_s == f[i - 1].time_s ? " duplicates" : " is before") +
+                       " the previous frame's " + std::to_string(f[i - 1].time_s));
+}
+
+void check_odometry_jumps(const RunDir& run, const TeachInputLimits& lim) {
+  const auto& f = run.frames();
+  std::vector<double> steps;
+  std::vector<size_t> at;
+  for (size_t i = 1; i < f.size(); ++i) {
+    if (!f[i].odom.finite() || !f[i - 1].odom.finite()) continue;
+    steps.push_back(std::hypot(f[i].odom.x - f[i - 1].odom.x, f[i].odom.y - f[i - 1].odom.y));
+    at.push_back(i);
+  }
+  if (steps.size() < 3) return;
+  std::vector<double> sorted = steps;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double limit = std::max(lim.min_jump_m, lim.max_jump_factor * sorted[sorted.size() / 2]);
+  for (size_t k = 0; k < steps.size(); ++k)
+    if (steps[k] > limit) {
+      const size_t i = at[k];
+      throw InputError((run.path() / "frames.csv").string() + " line " + std::to_string(i + 2) +
+                       " (frame " + std::to_string(f[i].index) + "): odom_x/odom_y jump " +
+                       std::to_string(steps[k]) + " m from the previous frame in " +
+                       std::to_string(f[i].time_s - f[i - 1].time_s) + " s (median step " +
+                       std::to_string(sorted[sorted.size() / 2]) +
+                       " m): frames out of order or odometry reset");
+    }
+}
+
+}  // namespace
+
+void check_run_for_teach(const RunDir& run, const TeachInputLimits& limits) {
+  check_extrinsics(run);
+  check_baseline(run);
+  check_times(run);
+  check_odometry_jumps(run, limits);
+}
+
+void check_image_size(const cv::Mat& img, const RunDir& run, int i, const fs::path& file) {
+  const auto& cam = run.calibration().stereo.left;
+  if (img.cols == cam.width && img.rows == cam.height) return;
+  throw InputError(file.string() + " (frame " + std::to_string(run.frames().at(i).index) +
+                   "): image is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
+                   ", calibration.json camera.width x camera.height is " +
+                   std::to_string(cam.width) + "x" + std::to_string(cam.height));
 }
 
 }  // namespace retrace

@@ -65,6 +65,10 @@ class RunDir {
   cv::Mat right(int i) const;  ///< 8-bit grey; throws InputError when unreadable
   const LaserScan& laser(int i) const { return scans_.at(i); }
   const std::filesystem::path& path() const { return dir_; }
+  /// Frames whose odometry is not finite (NaN in frames.csv): kept, for callers to skip.
+  int non_finite_odometry() const { return non_finite_odometry_; }
+  std::filesystem::path left_path(int i) const;
+  std::filesystem::path right_path(int i) const;
 
  private:
   std::filesystem::path dir_;
@@ -73,7 +77,23 @@ class RunDir {
   std::vector<LaserScan> scans_;
   bool has_right_ = false;
   bool has_depth_ = false;
+  int non_finite_odometry_ = 0;
 };
+
+/// Refuses a run directory that cannot make a correct map, with an InputError naming the file,
+/// frame and field: a T_robot_camera that is not a rotation or is the identity (camera axes not
+/// mapped to the robot's), a zero, negative or missing stereo baseline when teaching from stereo,
+/// decreasing or duplicate timestamps, and odometry jumps implausible between consecutive frames
+/// (shuffled frames): a step beyond `max_jump_factor` times the median step and `min_jump_m`.
+struct TeachInputLimits {
+  double max_jump_factor = 10;
+  double min_jump_m = 1.0;
+};
+void check_run_for_teach(const RunDir& run, const TeachInputLimits& limits = {});
+
+/// Throws InputError when an image's size differs from the calibration (file, frame, field).
+void check_image_size(const cv::Mat& img, const RunDir& run, int i,
+                      const std::filesystem::path& file);
 
 void save_calibration(const std::filesystem::path& file, const Calibration& c);
 Calibration load_calibration(const std::filesystem::path& file);

@@ -98,6 +98,8 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
     with3d.keypoints.push_back({kf.features.pixels[i].x(), kf.features.pixels[i].y(), 0});
     with3d.descriptors.push_back(kf.features.descriptors[i]);
   }
+  if (cfg_.check_edges && last_kf_odom_ && !map_.empty())
+    check_edge(map_.keyframes().back(), f, kf.T_prev_this);
   BowVector bow = voc_.transform(kf.features.descriptors);
   if (cfg_.detect_loops) detect_loop(kf, bow, with3d);
   db_.add(bow);
@@ -107,6 +109,50 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
   frames_since_kf_ = 0;
   ++stats_.keyframes_raw;
   return true;
+}
+
+void Teacher::check_edge(const Keyframe& prev, const FrameFeatures& current,
+                         const SE3& T_prev_this) {
+  ++edges_.checked;
+  const double length = T_prev_this.translation().norm();
+  const MotionSigma sigma = cfg_.edge_sigma.scaled_translation(0.1 * length, 2.0 * length);
+  WindowConfig wc;
+  const auto windows =
+      predicted_windows(prev.features.points, T_prev_this.inverse(), sigma, camera_.left, wc);
+  MatchConfig mc = cfg_.loop_match;
+  mc.radius_px = wc.min_radius_px;
+  auto matches = match_in_windows(windows, prev.features.descriptors, current, mc);
+  std::vector<Vec3> P;
+  std::vector<Vec2> U;
+  for (const auto& m : matches) {
+    P.push_back(prev.features.points[m.ref].cast<double>());
+    U.emplace_back(current.keypoints[m.frame].x, current.keypoints[m.frame].y);
+  }
+  // The odometry is what is being checked: it seeds RANSAC's competition but does not bound the
+  // answer.
+  PnpConfig pc = cfg_.pnp;
+  pc.max_prior_m = 0, pc.max_prior_deg = 0;
+  const PnpResult r = solve_pnp(P, U, camera_.left, pc, T_prev_this.inverse());
+  if (!r.ok) {
+    ++edges_.unverified;
+    log().debug("teach: edge to keyframe {} unverified ({}, {} matches)", map_.size(),
+                to_string(r.verdict), P.size());
+    return;
+  }
+  const SE3 d = T_prev_this.inverse() * r.T_c_p.inverse();
+  const double em = d.translation().norm(), ed = rotation_angle(d) * 180 / M_PI;
+  edges_.errors_m.push_back(em), edges_.errors_deg.push_back(ed);
+  if (em > cfg_.edge_max_error_m + cfg_.edge_max_error_frac * length ||
+      ed > cfg_.edge_max_error_deg) {
+    ++edges_.disagree;
+    edges_.disagreements.push_back({map_.size(), em, ed, length});
+    log().warn(
+        "teach: odometry edge to keyframe {} ({:.2f} m) disagrees with vision by {:.2f} m, "
+        "{:.1f} deg",
+        map_.size(), length, em, ed);
+  } else {
+    ++edges_.agree;
+  }
 }
 
 void Teacher::detect_loop(Keyframe& kf, const BowVector& bow, const FrameFeatures& feats) {

@@ -30,6 +30,12 @@ struct TeachConfig {
   double cluster_max_angle_deg = 25;
   int cluster_max_points = 1500;
   int thumbnail_width = 80;  ///< 0: no thumbnails
+  // Visual check of every odometry edge: PnP between consecutive keyframes against odometry.
+  bool check_edges = true;
+  MotionSigma edge_sigma{0.05, 0.05, 0.05, 2.0, 1.0};  ///< odometry edge uncertainty (+ 10 %/m)
+  double edge_max_error_m = 0.10;     ///< disagreement: beyond this plus edge_max_error_frac ...
+  double edge_max_error_frac = 0.10;  ///< ... of the edge length
+  double edge_max_error_deg = 3.0;
 
   template <class V>
   void visit(V& v) {
@@ -42,7 +48,9 @@ struct TeachConfig {
         v("cluster_similarity", cluster_similarity);
     v("cluster_max_span", cluster_max_span), v("cluster_max_distance", cluster_max_distance);
     v("cluster_max_angle_deg", cluster_max_angle_deg), v("cluster_max_points", cluster_max_points);
-    v("thumbnail_width", thumbnail_width);
+    v("thumbnail_width", thumbnail_width), v("check_edges", check_edges);
+    v.section("edge_sigma", edge_sigma), v("edge_max_error_m", edge_max_error_m);
+    v("edge_max_error_frac", edge_max_error_frac), v("edge_max_error_deg", edge_max_error_deg);
   }
 };
 
@@ -58,6 +66,20 @@ struct TeachFrame {
 struct TeachStats {
   int frames = 0, keyframes_raw = 0, keyframes = 0, loops = 0, points = 0;
   int rejected_frames = 0;  ///< frames that could not be used (bad image, NaN pose)
+};
+
+/// Odometry edges checked against vision (PnP from the previous keyframe to this one).
+struct EdgeCheckReport {
+  int checked = 0;     ///< edges with a previous keyframe
+  int agree = 0;       ///< PnP good and within the tolerance of odometry
+  int disagree = 0;    ///< PnP good but odometry differs: slip, bad calibration, wrong frames
+  int unverified = 0;  ///< PnP could not decide (too few matches, verdict failed)
+  struct Disagreement {
+    size_t keyframe;  ///< chain position of the edge's later keyframe (raw, before clustering)
+    double error_m, error_deg, length_m;
+  };
+  std::vector<Disagreement> disagreements;
+  std::vector<double> errors_m, errors_deg;  ///< of the verified edges
 };
 
 struct ClusterReport {
@@ -81,10 +103,12 @@ class Teacher {
   Map finish();
   const TeachStats& stats() const { return stats_; }
   const ClusterReport& cluster_report() const { return cluster_report_; }
+  const EdgeCheckReport& edge_report() const { return edges_; }
 
  private:
   bool add(const TeachFrame& frame, bool force);
   void detect_loop(Keyframe& kf, const BowVector& bow, const FrameFeatures& feats);
+  void check_edge(const Keyframe& prev, const FrameFeatures& current, const SE3& T_prev_this);
 
   const Vocabulary& voc_;
   StereoCamera camera_;
@@ -98,6 +122,7 @@ class Teacher {
   int frames_since_kf_ = 0;
   TeachStats stats_;
   ClusterReport cluster_report_;
+  EdgeCheckReport edges_;
 };
 
 /// Redundancy reduction (paper Sec. III-B.3) on a raw map with one BoW vector per keyframe.
