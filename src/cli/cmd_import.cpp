@@ -35,14 +35,23 @@ SE3 parse_transform(const std::string& s) {
 
 int run_import(ImportArgs& a) {
   if (!a.T_robot_camera.empty()) a.opt.T_robot_camera = parse_transform(a.T_robot_camera);
-  if (a.odometry != "drift" && a.odometry != "gt")
-    throw InputError("--odometry must be 'drift' or 'gt'");
-  a.opt.exact_odometry = a.odometry == "gt";
+  using Odometry = KittiImportOptions::Odometry;
+  if (a.odometry == "gt")
+    a.opt.odometry = Odometry::GroundTruth;
+  else if (a.odometry == "drift")
+    a.opt.odometry = Odometry::Drift;
+  else if (a.odometry == "vo")
+    a.opt.odometry = Odometry::Vision;
+  else
+    throw InputError("--odometry must be 'gt', 'drift' or 'vo', not '" + a.odometry + "'");
   const auto rep = import_kitti(a.src, a.out, a.opt);
-  std::printf("run directory %s: %d frames, %.1f m, odometry %s (end-point drift %.2f %%)\n",
-              a.out.c_str(), rep.frames, rep.distance_m,
-              a.opt.exact_odometry ? "= ground truth" : "with injected drift",
-              rep.odometry_drift_percent);
+  const char* what = a.opt.odometry == Odometry::GroundTruth ? "= ground truth"
+                     : a.opt.odometry == Odometry::Drift     ? "with injected drift"
+                                                             : "from stereo visual odometry";
+  std::printf("run directory %s: %d frames, %.1f m, odometry %s (end-point drift %.2f %%",
+              a.out.c_str(), rep.frames, rep.distance_m, what, rep.odometry_drift_percent);
+  if (a.opt.odometry == Odometry::Vision) std::printf(", %d frames untracked", rep.vo_failures);
+  std::printf(")\n");
   return 0;
 }
 
@@ -60,7 +69,9 @@ void register_import(CLI::App& app) {
   kitti->add_option("--T-robot-camera", a->T_robot_camera,
                     "Left camera in the robot frame, 12 or 16 row-major numbers (default: camera "
                     "z forward = robot x, 1.65 m up, the KITTI car)");
-  kitti->add_option("--odometry", a->odometry, "gt (exact) or drift (ground truth + drift model)")
+  kitti
+      ->add_option("--odometry", a->odometry,
+                   "gt (exact), drift (ground truth + drift model) or vo (stereo visual odometry)")
       ->capture_default_str();
   kitti->add_option("--drift-scale-bias", a->opt.drift.scale_bias)->capture_default_str();
   kitti->add_option("--drift-scale-noise", a->opt.drift.scale_noise)->capture_default_str();

@@ -2,6 +2,7 @@
 
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
+#include "retrace/vo/stereo_odometry.hpp"
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -144,6 +145,25 @@ std::vector<double> read_times(const fs::path& file, size_t n, double rate_hz) {
   return t;
 }
 
+/// Planar robot odometry from stereo VO over the picked frames, starting at `start`.
+std::vector<Pose2> visual_odometry(const Source& s, const std::vector<size_t>& picked,
+                                   const Calibration& calib, const Pose2& start,
+                                   KittiImportReport& rep) {
+  StereoOdometry vo(calib.stereo);
+  std::vector<Pose2> out;
+  for (size_t i : picked) {
+    const cv::Mat l = cv::imread((s.left_dir / s.names[i]).string(), cv::IMREAD_GRAYSCALE);
+    const cv::Mat r = cv::imread((s.right_dir / s.names[i]).string(), cv::IMREAD_GRAYSCALE);
+    if (l.empty() || r.empty())
+      throw InputError("import kitti: cannot read the stereo pair " + s.names[i]);
+    const VoStep step = vo.add(l, r);
+    const Pose2 moved = planar_robot_pose(step.T_c0_c, calib.T_robot_camera);
+    out.push_back(Pose2::from_se3(start.to_se3() * moved.to_se3()));
+  }
+  rep.vo_failures = vo.failures();
+  return out;
+}
+
 }  // namespace
 
 KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
@@ -173,8 +193,14 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
   if (picked.empty()) throw InputError("import kitti: offset beyond the last image");
   std::vector<Pose2> truth;
   for (size_t i : picked) truth.push_back(planar_robot_pose(poses[i], opt.T_robot_camera));
-  OdometryDrift drift = opt.drift;
-  const std::vector<Pose2> odom = opt.exact_odometry ? truth : drifted_odometry(truth, drift);
+  const OdometryDrift& drift = opt.drift;
+  KittiImportReport rep;
+  using Odometry = KittiImportOptions::Odometry;
+  std::vector<Pose2> odom;
+  if (opt.odometry == Odometry::GroundTruth) odom = truth;
+  if (opt.odometry == Odometry::Drift) odom = drifted_odometry(truth, drift);
+  if (opt.odometry == Odometry::Vision)
+    odom = visual_odometry(s, picked, calib, truth.front(), rep);
 
   fs::create_directories(out / "left");
   fs::create_directories(out / "right");
@@ -183,7 +209,6 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
   if (!frames) throw InputError("cannot write into " + out.string());
   frames.precision(10);
   frames << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
-  KittiImportReport rep;
   for (size_t k = 0; k < picked.size(); ++k) {
     const size_t i = picked[k];
     const std::string name = image_name(static_cast<int>(i));
@@ -204,11 +229,14 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
   nlohmann::json j{{"source", fs::absolute(src).string()},
                    {"frames", rep.frames},
                    {"distance_m", rep.distance_m},
-                   {"odometry", opt.exact_odometry ? "ground truth" : "ground truth with drift"},
+                   {"odometry", opt.odometry == Odometry::GroundTruth ? "ground truth"
+                                : opt.odometry == Odometry::Drift     ? "ground truth with drift"
+                                                                      : "stereo visual odometry"},
+                   {"vo_failures", rep.vo_failures},
                    {"odometry_drift_percent", rep.odometry_drift_percent},
                    {"stride", opt.stride},
                    {"offset", opt.offset}};
-  if (!opt.exact_odometry)
+  if (opt.odometry == Odometry::Drift)
     j["drift_model"] = {{"scale_bias", drift.scale_bias},
                         {"scale_noise", drift.scale_noise},
                         {"yaw_bias_deg_per_m", drift.yaw_bias_deg_per_m},

@@ -33,7 +33,12 @@ SE3 kitti_T_robot_camera();
 
 struct KittiImportOptions {
   SE3 T_robot_camera = kitti_T_robot_camera();
-  bool exact_odometry = false;  ///< odometry = ground truth; otherwise `drift` is injected
+  enum class Odometry {
+    GroundTruth,  ///< odometry = ground truth exactly
+    Drift,        ///< ground truth with `drift` injected
+    Vision        ///< stereo visual odometry (src/retrace/vo) over the imported frames
+  };
+  Odometry odometry = Odometry::Drift;
   OdometryDrift drift;
   int stride = 1, offset = 0;  ///< import source frames offset, offset + stride, ...
   double rate_hz = 10;         ///< frame times when times.txt is absent
@@ -43,6 +48,7 @@ struct KittiImportReport {
   int frames = 0;
   double distance_m = 0;
   double odometry_drift_percent = 0;  ///< end-point odometry error over the distance
+  int vo_failures = 0;                ///< frames visual odometry could not track
 };
 
 /// Planar robot pose from a camera pose in the first camera's frame (see the header comment).

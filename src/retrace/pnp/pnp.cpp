@@ -157,8 +157,10 @@ Hypothesis ransac(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const 
       best.T = T, best.s = s;
       // Iterations for `confidence` of having drawn one all-inlier sample at this inlier ratio.
       const double w = std::min(0.999, best.s.inliers / n);
+      if (w <= 0) continue;
       const double k = std::log(1 - cfg.ransac_confidence) / std::log(1 - w * w * w);
-      needed = std::max(cfg.ransac_min_iterations, static_cast<int>(std::ceil(k)));
+      if (std::isfinite(k) && k < cfg.ransac_max_iterations)
+        needed = std::max(cfg.ransac_min_iterations, static_cast<int>(std::ceil(k)));
     }
   }
   best.iterations = it;
