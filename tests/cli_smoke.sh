@@ -23,4 +23,17 @@ grep -q '"collisions": 0' "$work/run/summary.json" || fail "collisions in the ha
 "$bin" -q teach "$work/run" --out "$work/map.rmap" || fail "teach"
 "$bin" map info "$work/map.rmap" | grep -q "keyframes" || fail "map info"
 "$bin" map plot "$work/map.rmap" --out "$work/map.png" && [ -s "$work/map.png" ] || fail "map plot"
+# Open-loop repeat over the recording itself: with its laser the full Repeater runs, so the
+# planner's commands are recorded, and every frame should localise against its own route.
+"$bin" -q repeat "$work/run" --map "$work/map.rmap" --out "$work/rep" || fail "repeat"
+for f in frames.csv summary.json plot.png; do
+  [ -s "$work/rep/$f" ] || fail "repeat did not write $f"
+done
+grep -q '"with_planner": true' "$work/rep/summary.json" || fail "repeat with a laser must plan"
+rate=$(grep '"localisation_rate":' "$work/rep/summary.json" | sed 's/.*: *//; s/,$//')
+awk -v r="$rate" 'BEGIN { exit !(r >= 0.8) }' || fail "repeat over the teach run localised $rate"
+awk -F, 'NR > 1 && $18 != "" { n++ } END { exit !(n > 0) }' "$work/rep/frames.csv" ||
+  fail "repeat frames.csv has no planner commands"
+"$bin" repeat "$work/run" --map "$work/missing.rmap" --out "$work/rep2" >/dev/null 2>&1
+[ $? -eq 1 ] || fail "repeat with a missing map must exit 1"
 echo "cli smoke: all checks passed"
