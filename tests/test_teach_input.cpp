@@ -50,6 +50,16 @@ fs::path make_run(const std::string& name, bool odometry_matches_images = true) 
   return dir;
 }
 
+/// Removes the crafted run directory when the test ends.
+struct TempRun {
+  explicit TempRun(fs::path p) : path(std::move(p)) {}
+  ~TempRun() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  fs::path path;
+};
+
 const Vocabulary& vocabulary() {
   static const Vocabulary v =
       Vocabulary::load(fs::path(RETRACE_SOURCE_DIR) / "data/vocab/default.rvoc");
@@ -104,7 +114,8 @@ void set_T(const fs::path& dir, const std::vector<double>& T) {
 }  // namespace
 
 TEST(TeachInput, AcceptsTheWellFormedRun) {
-  const fs::path dir = make_run("good");
+  const TempRun tmp(make_run("good"));
+  const fs::path& dir = tmp.path;
   const RunDir run(dir);
   RunTeachReport rep;
   const Map map = teach_run(run, vocabulary(), TeachConfig{}, rep);
@@ -116,7 +127,8 @@ TEST(TeachInput, AcceptsTheWellFormedRun) {
 
 TEST(TeachInput, ReportsOdometryEdgesThatVisionContradicts) {
   // Odometry says forward, the images say sideways: every verified edge disagrees.
-  const fs::path dir = make_run("contradicted", false);
+  const TempRun tmp(make_run("contradicted", false));
+  const fs::path& dir = tmp.path;
   const RunDir run(dir);
   RunTeachReport rep;
   teach_run(run, vocabulary(), TeachConfig{}, rep);
@@ -126,27 +138,31 @@ TEST(TeachInput, ReportsOdometryEdgesThatVisionContradicts) {
 }
 
 TEST(TeachInput, RefusesImagesOfAnotherSize) {
-  const fs::path dir = make_run("size");
+  const TempRun tmp(make_run("size"));
+  const fs::path& dir = tmp.path;
   cv::imwrite((dir / "left" / "000000.png").string(), cv::Mat(120, 160, CV_8U, cv::Scalar(9)));
   const std::string e = teach_error(dir);
   EXPECT_MENTIONS(e, "left/000000.png", "frame 0", "160x120", "camera.width");
 }
 
 TEST(TeachInput, RefusesIdentityExtrinsics) {
-  const fs::path dir = make_run("identity");
+  const TempRun tmp(make_run("identity"));
+  const fs::path& dir = tmp.path;
   set_T(dir, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1});
   EXPECT_MENTIONS(teach_error(dir), "calibration.json", "T_robot_camera", "identity");
 }
 
 TEST(TeachInput, RefusesAllZeroExtrinsics) {
-  const fs::path dir = make_run("zero");
+  const TempRun tmp(make_run("zero"));
+  const fs::path& dir = tmp.path;
   set_T(dir, std::vector<double>(16, 0.0));
   EXPECT_MENTIONS(teach_error(dir), "calibration.json", "T_robot_camera", "rotation");
 }
 
 TEST(TeachInput, RefusesZeroNegativeOrMissingBaseline) {
   for (const char* what : {"zero", "negative", "missing"}) {
-    const fs::path dir = make_run(std::string("baseline_") + what);
+    const TempRun tmp(make_run(std::string("baseline_") + what));
+    const fs::path& dir = tmp.path;
     auto j = read_json(dir / "calibration.json");
     if (std::string(what) == "missing")
       j["camera"].erase("baseline");
@@ -158,14 +174,16 @@ TEST(TeachInput, RefusesZeroNegativeOrMissingBaseline) {
 }
 
 TEST(TeachInput, RefusesWhenNoImageIsReadable) {
-  const fs::path dir = make_run("unreadable");
+  const TempRun tmp(make_run("unreadable"));
+  const fs::path& dir = tmp.path;
   for (int i = 0; i < kFrames; ++i) std::ofstream(dir / "left" / image_name(i)) << "not a png";
   EXPECT_MENTIONS(teach_error(dir), "no readable image", "left");
 }
 
 TEST(TeachInput, RefusesDecreasingOrDuplicateTimestamps) {
   for (const bool duplicate : {false, true}) {
-    const fs::path dir = make_run(duplicate ? "time_dup" : "time_back");
+    const TempRun tmp(make_run(duplicate ? "time_dup" : "time_back"));
+    const fs::path& dir = tmp.path;
     auto lines = read_lines(dir / "frames.csv");
     // Line 12 of the file is frame 10: give it the time of frame 9 (or earlier).
     std::string& l = lines[11];
@@ -177,7 +195,8 @@ TEST(TeachInput, RefusesDecreasingOrDuplicateTimestamps) {
 }
 
 TEST(TeachInput, RefusesShuffledFrames) {
-  const fs::path dir = make_run("shuffled");
+  const TempRun tmp(make_run("shuffled"));
+  const fs::path& dir = tmp.path;
   auto lines = read_lines(dir / "frames.csv");
   // Frames 5 and 30 swapped (times kept in order): odometry jumps 1.6 m in 0.1 s.
   auto odom_of = [](const std::string& l) { return l.substr(l.find(',', l.find(',') + 1)); };
@@ -190,7 +209,8 @@ TEST(TeachInput, RefusesShuffledFrames) {
 }
 
 TEST(TeachInput, SkipsAndCountsNaNOdometry) {
-  const fs::path dir = make_run("nan");
+  const TempRun tmp(make_run("nan"));
+  const fs::path& dir = tmp.path;
   auto lines = read_lines(dir / "frames.csv");
   for (int frame : {3, 17}) {
     std::string& l = lines[frame + 1];
