@@ -145,7 +145,15 @@ Hypothesis ransac(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const 
   const cv::Matx33d Kcv(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
   std::mt19937 rng(static_cast<uint32_t>(cfg.seed));
   const double n = static_cast<double>(P.size());
+  // A pose with fewer inliers than min_inlier_ratio fails the verdict anyway, so never draw more
+  // samples than finding an all-inlier sample at that ratio needs.
   int needed = cfg.ransac_max_iterations;
+  const double w_min = std::clamp(cfg.min_inlier_ratio, 0.0, 0.999);
+  if (w_min > 0) {
+    const double k = std::log(1 - cfg.ransac_confidence) / std::log(1 - w_min * w_min * w_min);
+    if (std::isfinite(k) && k < needed)
+      needed = std::max(cfg.ransac_min_iterations, static_cast<int>(std::ceil(k)));
+  }
   std::array<size_t, 3> idx{};
   int it = 0;
   for (; it < std::min(needed, cfg.ransac_max_iterations); ++it) {
