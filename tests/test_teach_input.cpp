@@ -252,3 +252,62 @@ TEST(KittiImport, DriftIsSeededAndGrowsWithDistance) {
   d.scale_bias = d.scale_noise = d.yaw_bias_deg_per_m = d.yaw_noise_deg = 0;
   EXPECT_NEAR(drifted_odometry(truth, d).back().x, truth.back().x, 1e-9);
 }
+
+namespace {
+
+/// A tiny KITTI-layout folder: `n` stereo pairs, calib.txt, and `poses` lines in poses.txt.
+fs::path make_kitti(const std::string& name, int n, int poses) {
+  const fs::path dir = fs::temp_directory_path() / ("retrace_kitti_import_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir / "image_0");
+  fs::create_directories(dir / "image_1");
+  for (int i = 0; i < n; ++i) {
+    cv::imwrite((dir / "image_0" / image_name(i)).string(), cv::Mat(40, 60, CV_8U, cv::Scalar(i)));
+    cv::imwrite((dir / "image_1" / image_name(i)).string(), cv::Mat(40, 60, CV_8U, cv::Scalar(i)));
+  }
+  std::ofstream(dir / "calib.txt") << "P0: 50 0 30 0 0 50 20 0 0 0 1 0\n"
+                                   << "P1: 50 0 30 -25 0 50 20 0 0 0 1 0\n";
+  std::ofstream ps(dir / "poses.txt");
+  for (int i = 0; i < poses; ++i) ps << "1 0 0 0 0 1 0 0 0 0 1 " << 0.5 * i << "\n";
+  return dir;
+}
+
+}  // namespace
+
+TEST(KittiImport, WritesARunDirectoryWithGroundTruthAndOdometry) {
+  const TempRun src(make_kitti("good", 6, 6));
+  const TempRun out(fs::temp_directory_path() / "retrace_kitti_import_good_out");
+  KittiImportOptions opt;
+  opt.odometry = KittiImportOptions::Odometry::GroundTruth;
+  opt.stride = 2, opt.offset = 1;
+  const auto rep = import_kitti(src.path, out.path, opt);
+  EXPECT_EQ(rep.frames, 3);  // frames 1, 3, 5
+  const RunDir run(out.path);
+  ASSERT_EQ(run.frames().size(), 3u);
+  EXPECT_EQ(run.frames()[1].index, 3);
+  EXPECT_NEAR(run.calibration().stereo.baseline, 0.5, 1e-12);
+  EXPECT_EQ(run.calibration().stereo.left.width, 60);
+  ASSERT_TRUE(run.frames()[1].ground_truth);
+  EXPECT_NEAR(run.frames()[1].ground_truth->x, 1.5, 1e-9);  // 0.5 m per frame along camera z
+  EXPECT_NEAR(run.frames()[1].odom.x, 1.5, 1e-9);
+  EXPECT_TRUE(run.has_right());
+  EXPECT_NO_THROW(check_run_for_teach(run));
+}
+
+TEST(KittiImport, RefusesMissingFoldersAndMismatchedPoses) {
+  const TempRun bad(make_kitti("poses", 4, 3));
+  const TempRun out(fs::temp_directory_path() / "retrace_kitti_import_bad_out");
+  try {
+    import_kitti(bad.path, out.path, {});
+    ADD_FAILURE() << "3 poses for 4 images accepted";
+  } catch (const InputError& e) {
+    EXPECT_MENTIONS(std::string(e.what()), "poses.txt", "3 poses for 4 images");
+  }
+  fs::remove_all(bad.path / "image_1");
+  try {
+    import_kitti(bad.path, out.path, {});
+    ADD_FAILURE() << "missing right images accepted";
+  } catch (const InputError& e) {
+    EXPECT_MENTIONS(std::string(e.what()), "image_0/image_1");
+  }
+}
