@@ -108,7 +108,10 @@ TEST(RunDir, MissingOrBrokenRunDirectoriesGiveErrors) {
   EXPECT_THROW(RunDir{dir}, InputError);  // no frames
   std::ofstream(dir / "frames.csv")
       << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,nan,0,0,,,\n";
-  EXPECT_THROW(RunDir{dir}, InputError);  // NaN pose
+  EXPECT_EQ(RunDir{dir}.non_finite_odometry(), 1);  // NaN pose: kept, counted, skipped by teach
+  std::ofstream(dir / "frames.csv")
+      << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,zero,0,0,,,\n";
+  EXPECT_THROW(RunDir{dir}, InputError);  // not a number at all
   std::ofstream(dir / "frames.csv")
       << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n0,0,0,0,0,,,\n";
   const RunDir ok(dir);
