@@ -2,6 +2,7 @@
 // skips (and counts) frames it can do without. Each test crafts its run directory in a temp dir.
 #include "retrace/io/kitti_import.hpp"
 #include "retrace/io/run_dir.hpp"
+#include "retrace/io/tum_import.hpp"
 #include "retrace/teach/run_teach.hpp"
 
 #include <gtest/gtest.h>
@@ -309,5 +310,54 @@ TEST(KittiImport, RefusesMissingFoldersAndMismatchedPoses) {
     ADD_FAILURE() << "missing right images accepted";
   } catch (const InputError& e) {
     EXPECT_MENTIONS(std::string(e.what()), "image_0/image_1");
+  }
+}
+
+TEST(TumImport, AssociatesByTimeConvertsDepthAndMakesPlanarGroundTruth) {
+  const TempRun src(fs::temp_directory_path() / "retrace_tum_import");
+  const TempRun out(fs::temp_directory_path() / "retrace_tum_import_out");
+  fs::remove_all(src.path);
+  fs::create_directories(src.path / "rgb");
+  fs::create_directories(src.path / "depth");
+  std::ofstream rgb(src.path / "rgb.txt"), depth(src.path / "depth.txt"),
+      gt(src.path / "groundtruth.txt");
+  rgb << "# timestamp filename\n";
+  gt << "# timestamp tx ty tz qx qy qz qw\n";
+  // The world is turned 90 deg about its z; the camera moves 0.1 m per frame along its own z.
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitZ()));
+  for (int i = 0; i < 5; ++i) {
+    const double t = 1.0 + 0.1 * i;
+    const std::string name = std::to_string(t);
+    cv::imwrite((src.path / "rgb" / (name + ".png")).string(),
+                cv::Mat(48, 64, CV_8UC3, cv::Scalar(10 * i, 20, 30)));
+    cv::imwrite((src.path / "depth" / (name + ".png")).string(),
+                cv::Mat(48, 64, CV_16U, cv::Scalar(5000)));  // 1 m in TUM units
+    rgb << t << " rgb/" << name << ".png\n";
+    depth << t + 0.005 << " depth/" << name << ".png\n";
+    const Vec3 p = q * Vec3(0, 0, 0.1 * i);
+    gt << t + 0.003 << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' ' << q.y()
+       << ' ' << q.z() << ' ' << q.w() << "\n";
+  }
+  rgb.close(), depth.close(), gt.close();
+  TumImportOptions opt;
+  opt.exact_odometry = true;
+  const auto rep = import_tum(src.path, out.path, opt);
+  EXPECT_EQ(rep.frames, 5);
+  const RunDir run(out.path);
+  EXPECT_TRUE(run.has_depth());
+  EXPECT_FALSE(run.has_right());
+  EXPECT_EQ(run.calibration().stereo.left.width, 64);
+  EXPECT_NEAR(run.depth(2).at<float>(10, 10), 1.0, 1e-3);
+  ASSERT_TRUE(run.frames()[4].ground_truth);
+  EXPECT_NEAR(run.frames()[4].ground_truth->x, 0.4, 1e-6);  // forward, whatever the world frame
+  EXPECT_NEAR(run.frames()[4].ground_truth->y, 0.0, 1e-6);
+  EXPECT_NO_THROW(check_run_for_teach(run));
+
+  opt.max_time_difference_s = 0.001;  // nothing within 1 ms: refused, saying why
+  try {
+    import_tum(src.path, out.path, opt);
+    ADD_FAILURE() << "no association accepted";
+  } catch (const InputError& e) {
+    EXPECT_MENTIONS(std::string(e.what()), "rgb.txt", "ground-truth pose within");
   }
 }

@@ -1,0 +1,183 @@
+#include "retrace/io/tum_import.hpp"
+
+#include "retrace/common/config.hpp"
+#include "retrace/io/run_dir.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+namespace retrace {
+namespace fs = std::filesystem;
+
+PinholeCamera tum_freiburg3_camera() {
+  PinholeCamera K;
+  K.width = 640, K.height = 480;
+  K.fx = 535.4, K.fy = 539.2, K.cx = 320.1, K.cy = 247.6;
+  return K;
+}
+
+namespace {
+
+struct Stamped {
+  double t;
+  std::string file;
+};
+
+/// "timestamp filename" lines, '#' comments skipped.
+std::vector<Stamped> read_list(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError("import tum: missing " + file.string());
+  std::vector<Stamped> out;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty() || line[0] == '#') continue;
+    std::stringstream ss(line);
+    Stamped s;
+    if (!(ss >> s.t >> s.file))
+      throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
+                       ": expected 'timestamp filename'");
+    out.push_back(s);
+  }
+  if (out.empty()) throw InputError("import tum: " + file.string() + " lists no images");
+  return out;
+}
+
+struct StampedPose {
+  double t;
+  SE3 T_w_c;
+};
+
+/// "timestamp tx ty tz qx qy qz qw" lines.
+std::vector<StampedPose> read_ground_truth(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError("import tum: missing " + file.string() + " (odometry needs it)");
+  std::vector<StampedPose> out;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty() || line[0] == '#') continue;
+    std::stringstream ss(line);
+    double t, x, y, z, qx, qy, qz, qw;
+    if (!(ss >> t >> x >> y >> z >> qx >> qy >> qz >> qw))
+      throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
+                       ": expected 'timestamp tx ty tz qx qy qz qw'");
+    const Eigen::Quaterniond q(qw, qx, qy, qz);
+    if (!(std::abs(q.norm() - 1) < 1e-3))
+      throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
+                       ": the quaternion is not of unit length");
+    SE3 T = SE3::Identity();
+    T.linear() = q.normalized().toRotationMatrix();
+    T.translation() = Vec3(x, y, z);
+    out.push_back({t, T});
+  }
+  std::sort(out.begin(), out.end(),
+            [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
+  return out;
+}
+
+/// Index of the entry nearest in time, or -1 when none is within `max_dt`.
+template <class T>
+int nearest(const std::vector<T>& v, double t, double max_dt) {
+  const auto it =
+      std::lower_bound(v.begin(), v.end(), t, [](const T& a, double b) { return a.t < b; });
+  int best = -1;
+  double best_dt = max_dt;
+  for (auto c : {it, it == v.begin() ? it : std::prev(it)})
+    if (c != v.end() && std::abs(c->t - t) <= best_dt)
+      best = static_cast<int>(c - v.begin()), best_dt = std::abs(c->t - t);
+  return best;
+}
+
+}  // namespace
+
+KittiImportReport import_tum(const fs::path& src, const fs::path& out,
+                             const TumImportOptions& opt) {
+  if (opt.stride < 1 || opt.offset < 0)
+    throw InputError("import tum: stride must be >= 1 and offset >= 0");
+  if (!(opt.depth_per_metre > 0)) throw InputError("import tum: depth scale must be positive");
+  const auto rgb = read_list(src / "rgb.txt");
+  auto depth = read_list(src / "depth.txt");
+  std::sort(depth.begin(), depth.end(),
+            [](const Stamped& a, const Stamped& b) { return a.t < b.t; });
+  const auto gt = read_ground_truth(src / "groundtruth.txt");
+  // Associate each colour image with the nearest depth image and ground-truth pose.
+  struct Frame {
+    const Stamped* rgb;
+    const Stamped* depth;
+    SE3 T_w_c;
+  };
+  std::vector<Frame> frames;
+  for (const auto& r : rgb) {
+    const int d = nearest(depth, r.t, opt.max_time_difference_s);
+    const int g = nearest(gt, r.t, opt.max_time_difference_s);
+    if (d >= 0 && g >= 0) frames.push_back({&r, &depth[d], gt[g].T_w_c});
+  }
+  std::vector<Frame> picked;
+  for (size_t i = static_cast<size_t>(opt.offset); i < frames.size();
+       i += static_cast<size_t>(opt.stride))
+    picked.push_back(frames[i]);
+  if (picked.empty())
+    throw InputError("import tum: no colour image of " + (src / "rgb.txt").string() +
+                     " has a depth image and a ground-truth pose within " +
+                     std::to_string(opt.max_time_difference_s) + " s");
+
+  Calibration calib;
+  calib.stereo.left = opt.camera;
+  calib.stereo.baseline = 0;  // depth, not stereo
+  calib.T_robot_camera = opt.T_robot_camera;
+  const cv::Mat first = cv::imread((src / picked.front().rgb->file).string(), cv::IMREAD_UNCHANGED);
+  if (first.empty()) throw InputError("import tum: cannot read " + picked.front().rgb->file);
+  calib.stereo.left.width = first.cols, calib.stereo.left.height = first.rows;
+
+  const SE3 T_c0_w = picked.front().T_w_c.inverse();
+  std::vector<Pose2> truth;
+  for (const auto& f : picked)
+    truth.push_back(planar_robot_pose(T_c0_w * f.T_w_c, opt.T_robot_camera));
+  const std::vector<Pose2> odom = opt.exact_odometry ? truth : drifted_odometry(truth, opt.drift);
+
+  fs::create_directories(out / "left");
+  fs::create_directories(out / "depth");
+  save_calibration(out / "calibration.json", calib);
+  std::ofstream csv(out / "frames.csv");
+  if (!csv) throw InputError("cannot write into " + out.string());
+  csv.precision(16);
+  csv << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
+  KittiImportReport rep;
+  for (size_t k = 0; k < picked.size(); ++k) {
+    const std::string name = image_name(static_cast<int>(k));
+    const cv::Mat colour = cv::imread((src / picked[k].rgb->file).string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat raw = cv::imread((src / picked[k].depth->file).string(), cv::IMREAD_ANYDEPTH);
+    if (colour.empty()) throw InputError("import tum: cannot read " + picked[k].rgb->file);
+    if (raw.empty() || raw.type() != CV_16U)
+      throw InputError("import tum: " + picked[k].depth->file + " is not a 16-bit depth PNG");
+    cv::Mat mm;
+    raw.convertTo(mm, CV_16U, 1000.0 / opt.depth_per_metre);
+    if (!cv::imwrite((out / "left" / name).string(), colour) ||
+        !cv::imwrite((out / "depth" / name).string(), mm))
+      throw InputError("cannot write images into " + out.string());
+    csv << k << ',' << picked[k].rgb->t << ',' << odom[k].x << ',' << odom[k].y << ','
+        << odom[k].yaw << ',' << truth[k].x << ',' << truth[k].y << ',' << truth[k].yaw << '\n';
+    if (k > 0)
+      rep.distance_m += std::hypot(truth[k].x - truth[k - 1].x, truth[k].y - truth[k - 1].y);
+  }
+  rep.frames = static_cast<int>(picked.size());
+  rep.odometry_drift_percent =
+      100 * std::hypot(odom.back().x - truth.back().x, odom.back().y - truth.back().y) /
+      std::max(1e-9, rep.distance_m);
+  nlohmann::json j{{"source", fs::absolute(src).string()},
+                   {"frames", rep.frames},
+                   {"distance_m", rep.distance_m},
+                   {"odometry", opt.exact_odometry ? "ground truth" : "ground truth with drift"},
+                   {"odometry_drift_percent", rep.odometry_drift_percent}};
+  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
+  return rep;
+}
+
+}  // namespace retrace
