@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -101,7 +102,7 @@ StereoCamera read_calib(const fs::path& file) {
   cam.left.fx = rows[0][0], cam.left.cx = rows[0][2];
   cam.left.fy = rows[0][5], cam.left.cy = rows[0][6];
   cam.baseline = -rows[1][3] / rows[1][0];
-  if (!(cam.left.fx > 0) || !(cam.baseline > 0))
+  if (!(cam.left.fx > 0) || !(cam.baseline > 0) || !std::isfinite(cam.baseline))
     throw InputError("import kitti: " + file.string() +
                      ": P0 fx must be positive and P1[3] = -fx * baseline negative");
   return cam;
