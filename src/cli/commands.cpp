@@ -18,6 +18,8 @@ void register_all(CLI::App& app) {
 #ifdef RETRACE_WITH_ROSBAG
   register_bag(app);
 #endif
+  register_import(app);
+  register_repeat(app);
 }
 
 int run_selected(CLI::App&) {

@@ -24,5 +24,7 @@ void register_map(CLI::App& app);
 void register_vocab(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_bag(CLI::App& app);  // when built with rosbag (ros/)
+void register_import(CLI::App& app);
+void register_repeat(CLI::App& app);
 
 }  // namespace retrace::cli
