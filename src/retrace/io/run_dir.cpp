@@ -183,7 +183,8 @@ std::vector<std::string> split_csv(const std::string& line) {
   return out;
 }
 /// A finite number, or InputError naming the file, line and column.
-double to_double(const std::string& s, const std::string& where, const char* column) {
+double to_double(const std::string& s, const std::string& where, const char* column,
+                 bool allow_non_finite = false) {
   double v = 0;
   size_t n = 0;
   try {
@@ -191,7 +192,7 @@ double to_double(const std::string& s, const std::string& where, const char* col
   } catch (...) {
     n = 0;
   }
-  if (n == 0 || !std::isfinite(v))
+  if (n == 0 || (!allow_non_finite && !std::isfinite(v)))
     throw InputError("bad number '" + s + "' for " + column + " in " + where);
   return v;
 }
@@ -219,8 +220,9 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
       throw InputError("index must be an integer in [0, 99999999] in " + where);
     r.index = static_cast<int>(index);
     r.time_s = to_double(c[1], where, "time_s");
-    r.odom = {to_double(c[2], where, "odom_x"), to_double(c[3], where, "odom_y"),
-              to_double(c[4], where, "odom_yaw")};
+    // Non-finite odometry (a dropout of the source) is read, then skipped by teach and counted.
+    r.odom = {to_double(c[2], where, "odom_x", true), to_double(c[3], where, "odom_y", true),
+              to_double(c[4], where, "odom_yaw", true)};
     if (!r.odom.finite()) ++non_finite_odometry_;  // skipped by teach, counted
     if (c.size() >= 8 && !c[5].empty())
       r.ground_truth = Pose2{to_double(c[5], where, "gt_x"), to_double(c[6], where, "gt_y"),

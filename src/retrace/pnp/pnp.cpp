@@ -351,7 +351,13 @@ PnpResult solve_pnp(const std::vector<Vec3>& P, const std::vector<Vec2>& U, cons
 
 void PnpConfig::validate(const ConfigCheck& c) const {
   c.in_range("max_iterations", max_iterations, 1, 1000);
-  c.positive("convergence_eps", convergence_eps);
+  c.positive("cost_tolerance", cost_tolerance);
+  c.in_range("ransac_max_iterations", ransac_max_iterations, 1, 100000);
+  c.in_range("ransac_min_iterations", ransac_min_iterations, 0, ransac_max_iterations);
+  c.in_range("ransac_confidence", ransac_confidence, 0.5, 1.0);
+  c.positive("max_rms_px", max_rms_px);
+  c.in_range("spread_grid", spread_grid, 1, 64);
+  c.in_range("min_spread_cells", min_spread_cells, 0, spread_grid * spread_grid);
   c.positive("huber_px", huber_px);
   c.positive("outlier_px", outlier_px);
   c.in_range("prune_rounds", prune_rounds, 0, 100);
