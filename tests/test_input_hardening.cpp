@@ -361,8 +361,9 @@ TEST(InputHardening, RunDirectoryNumbersAreCheckedNamingFileLineAndColumn) {
   const auto dir = scratch("run_read");
   save_calibration(dir / "calibration.json", Calibration{});
   const std::pair<const char*, const char*> cases[] = {
-      {"0,0.1,0,0,nan", "odom_yaw"}, {"1e300,0.1,0,0,0", "index"},    {"-3,0.1,0,0,0", "index"},
-      {"0,abc,0,0,0", "time_s"},     {"0,0.1,0,0,0,1,inf,0", "gt_y"},
+      // (non-finite odometry is read and skipped by teach, see RunDir tests)
+      {"0,0.1,0,0,x", "odom_yaw"}, {"1e300,0.1,0,0,0", "index"},    {"-3,0.1,0,0,0", "index"},
+      {"0,abc,0,0,0", "time_s"},   {"0,0.1,0,0,0,1,inf,0", "gt_y"},
   };
   for (const auto& item : cases) {
     const auto& line = item.first;

@@ -42,9 +42,8 @@ TEST(MovingObstacles, PersonCrossingACorridorIsTrackedWithItsVelocity) {
   ScriptedWorld w;
   w.walls = retrace::test::corridor(-2, 12, 1.9);
   // A 0.4 m person crossing 3 m ahead at 0.5 m/s, from the right wall to the left.
-  w.boxes.push_back({{3, -0.7}, {0.2, 0.2}, [](double t) {
-                       return Vec2(3.0, std::min(0.7, -0.7 + 0.5 * t));
-                     }});
+  w.boxes.push_back(
+      {{3, -0.7}, {0.2, 0.2}, [](double t) { return Vec2(3.0, std::min(0.7, -0.7 + 0.5 * t)); }});
   const TrackerRun r = run(w, 0.0, 2.5);
   int first = -1;
   for (size_t k = 0; k < r.seen.size(); ++k)
@@ -67,8 +66,8 @@ TEST(MovingObstacles, StaticWorldSeenFromADrivingRobotHasNoMovers) {
   w.boxes.push_back({{10, 0}, {0.2, 0.6}, {}});
   const TrackerRun r = run(w, 0.3, 25);
   for (size_t k = 0; k < r.seen.size(); ++k)
-    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s, at ("
-                                   << r.seen[k][0].position_o.transpose() << ")";
+    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1
+                                   << " s, at (" << r.seen[k][0].position_o.transpose() << ")";
 }
 
 TEST(MovingObstacles, RotatingInFrontOfABarrierSeesNoMovers) {

@@ -50,8 +50,7 @@ double clearance(const ScriptedWorld& w, const Vec2& p, double t) {
 /// Drives the controller in the world for at most `seconds` (kinematic robot, exact odometry).
 /// `drop_scan`: steps (by time) on which the laser is missing.
 Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg = {},
-            Pose2 start = {0, 0, 0},
-            const std::function<bool(double)>& drop_scan = {}) {
+            Pose2 start = {0, 0, 0}, const std::function<bool(double)>& drop_scan = {}) {
   RepeatController c(map, w.laser(), cfg);
   Drive d;
   Pose2 p = start;
@@ -118,7 +117,8 @@ TEST(RepeatModes, DetoursAroundAWideBoxAndRejoinsTheRoute) {
   EXPECT_NEAR(d.poses.back().y, 0.0, 0.05);
   EXPECT_GT(d.min_clearance, kInscribed);
   // Never further from the route than the detour bound.
-  for (const auto& p : d.poses) EXPECT_LT(std::abs(p.y), RepeatConfig{}.detour.max_route_distance_m);
+  for (const auto& p : d.poses)
+    EXPECT_LT(std::abs(p.y), RepeatConfig{}.detour.max_route_distance_m);
 }
 
 TEST(RepeatModes, WaitsForAPersonCrossingThenGoesOn) {
@@ -158,14 +158,15 @@ TEST(RepeatModes, ALaserDropoutStopsAndPausesTheTimers) {
   const Map map = straight_map(8);
   const Drive plain = drive(w, map, 150);
   // The same, with the laser missing for 15 s once the robot stands before the wall.
-  const Drive dropped = drive(w, map, 150, {}, {0, 0, 0}, [](double t) { return t > 20 && t < 35; });
+  const Drive dropped =
+      drive(w, map, 150, {}, {0, 0, 0}, [](double t) { return t > 20 && t < 35; });
   ASSERT_EQ(plain.final_status, RepeatStatus::Blocked);
   ASSERT_EQ(dropped.final_status, RepeatStatus::Blocked);
   EXPECT_EQ(plain.messages.back(), dropped.messages.back());
   EXPECT_NEAR(dropped.end_time - plain.end_time, 15.0, 1.0);
-  EXPECT_NE(std::find(dropped.messages.begin(), dropped.messages.end(),
-                      "laser scan missing: stopped"),
-            dropped.messages.end());
+  EXPECT_NE(
+      std::find(dropped.messages.begin(), dropped.messages.end(), "laser scan missing: stopped"),
+      dropped.messages.end());
 }
 
 TEST(RepeatModes, NoMatchEverEndsLost) {

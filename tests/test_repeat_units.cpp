@@ -83,7 +83,7 @@ TEST(GoalList, ErasesReachedGoalsAndGoalsLeftBehindOutOfScope) {
   }
   GoalList g;
   g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());  // goals at x = 1, 2, 3
-  g.prune({0.8, 0, 0});                                            // 0.2 m from g0: reached
+  g.prune({0.8, 0, 0});                                             // 0.2 m from g0: reached
   ASSERT_EQ(g.goals().size(), 2u);
   EXPECT_NEAR(g.goals()[0].position_o.x(), 2.0, 1e-9);
   g.prune({2.2, 0.6, 0});  // g0 = (2, 0) is behind, beyond +-60 deg: erased

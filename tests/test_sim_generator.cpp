@@ -32,14 +32,15 @@ TEST(SimGenerator, WorldsAreValidVariedAndReproducible) {
     with_people += !s.repeat.movers.empty();
     const auto& r = s.teach_route;
     for (size_t i = 2; i < r.size(); ++i)
-      for (size_t j = 0; j + 1 < i - 1; ++j) laps += (r[i] - r[j]).norm() < 0.5 && i == r.size() - 1;
+      for (size_t j = 0; j + 1 < i - 1; ++j)
+        laps += (r[i] - r[j]).norm() < 0.5 && i == r.size() - 1;
     // Obstacles leaving a gap leave at least 0.9 m of it beside them.
     for (const auto& b : s.repeat.obstacles) {
       if (s.repeat.expect_blocked) continue;
       const Vec2 side(-std::sin(b.yaw), std::cos(b.yaw));
-      const double room = std::max(
-          free_distance(s, b.center + side * (b.size.y() / 2 + 0.01), side, 5),
-          free_distance(s, b.center - side * (b.size.y() / 2 + 0.01), -side, 5));
+      const double room =
+          std::max(free_distance(s, b.center + side * (b.size.y() / 2 + 0.01), side, 5),
+                   free_distance(s, b.center - side * (b.size.y() / 2 + 0.01), -side, 5));
       EXPECT_GE(room, 0.85) << b.name;
     }
   }

@@ -31,16 +31,16 @@ double length(const std::vector<Vec2>& r) {
 
 TEST(SimOperator, DrivesBothLapsOfARouteThatComesBackToItsStart) {
   // Two laps of a 6 x 4 m rectangle; the fifth waypoint lies 0.1 m from the start.
-  const std::vector<Vec2> route{{0, 0}, {6, 0}, {6, 4}, {0, 4}, {0, 0.1}, {6, 0.1},
-                                {6, 4.1}, {0, 4.1}, {0, 0.2}};
+  const std::vector<Vec2> route{{0, 0},   {6, 0},   {6, 4},   {0, 4},  {0, 0.1},
+                                {6, 0.1}, {6, 4.1}, {0, 4.1}, {0, 0.2}};
   const auto [driven, done] = drive(route, 0.3);
   EXPECT_TRUE(done);
   EXPECT_NEAR(driven, length(route), 0.05 * length(route));
 }
 
 TEST(SimOperator, FigureEightIsDrivenInOrder) {
-  const std::vector<Vec2> route{{0, 0}, {3, 3}, {6, 0}, {3, -3}, {0, 0}, {-3, 3}, {-6, 0},
-                                {-3, -3}, {-0.2, -0.2}};
+  const std::vector<Vec2> route{{0, 0},  {3, 3},  {6, 0},   {3, -3},     {0, 0},
+                                {-3, 3}, {-6, 0}, {-3, -3}, {-0.2, -0.2}};
   const auto [driven, done] = drive(route, 0.3);
   EXPECT_TRUE(done);
   EXPECT_NEAR(driven, length(route), 0.05 * length(route));

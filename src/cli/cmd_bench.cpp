@@ -77,8 +77,9 @@ void execute(Run& r, const BenchArgs& a) {
     }
   }
   if (r.report.is_null())
-    r.report = {{"scenario", r.scenario}, {"method", r.method}, {"seed", r.seed},
-                {"status", "error"},      {"success", false},  {"error", "no report; see log.txt"}};
+    r.report = {{"scenario", r.scenario}, {"method", r.method},
+                {"seed", r.seed},         {"status", "error"},
+                {"success", false},       {"error", "no report; see log.txt"}};
 }
 
 void run_all(std::vector<Run>& runs, const BenchArgs& a) {
@@ -89,15 +90,17 @@ void run_all(std::vector<Run>& runs, const BenchArgs& a) {
     for (size_t i; (i = next++) < runs.size();) {
       execute(runs[i], a);
       const size_t n = ++done;
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::lock_guard<std::mutex> lock(print);
       const auto& j = runs[i].report;
-      std::printf("[%zu/%zu, ETA %.0f min] %s %s seed %llu: %s, %s, end error %.3f m, %zu contacts\n",
-                  n, runs.size(), el / n * (runs.size() - n) / 60, runs[i].scenario.c_str(),
-                  runs[i].method.c_str(), static_cast<unsigned long long>(runs[i].seed),
-                  j.value("success", false) ? "success" : "FAILURE",
-                  j.value("status", std::string("?")).c_str(), j.value("endpoint_error_m", -1.0),
-                  j.contains("contacts") ? j["contacts"].size() : size_t{0});
+      std::printf(
+          "[%zu/%zu, ETA %.0f min] %s %s seed %llu: %s, %s, end error %.3f m, %zu contacts\n", n,
+          runs.size(), el / n * (runs.size() - n) / 60, runs[i].scenario.c_str(),
+          runs[i].method.c_str(), static_cast<unsigned long long>(runs[i].seed),
+          j.value("success", false) ? "success" : "FAILURE",
+          j.value("status", std::string("?")).c_str(), j.value("endpoint_error_m", -1.0),
+          j.contains("contacts") ? j["contacts"].size() : size_t{0});
       std::fflush(stdout);
     }
   };

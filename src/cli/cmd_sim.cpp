@@ -32,8 +32,9 @@ std::string scenario_help() {
   std::string s = "Built-in scenario (";
   const auto names = sim::builtin_scenarios();
   for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
-  return s + "), `random` (the generated world of --seed), random:SEED, or a scenario YAML file "
-             "(docs/scenarios.md)";
+  return s +
+         "), `random` (the generated world of --seed), random:SEED, or a scenario YAML file "
+         "(docs/scenarios.md)";
 }
 
 int run_record(const RecordArgs& a) {

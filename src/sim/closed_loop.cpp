@@ -265,9 +265,9 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.route_driven_fraction = rep.route_progress();
   r.detours = rep.stats().detours;
   r.waits = rep.stats().waits;
-  r.success = r.collisions == 0 &&
-              (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
-                                       : r.arrived && r.endpoint_error_m <= 0.5);
+  r.success =
+      r.collisions == 0 && (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
+                                                    : r.arrived && r.endpoint_error_m <= 0.5);
   double sq = 0;
   for (const auto& p : path) sq += std::pow(distance_to_polyline(p, taught.path), 2);
   r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());

@@ -29,8 +29,8 @@ struct ClosedLoopReport {
   bool success = false, arrived = false, timeout = false;
   /// How the run ended: arrived, blocked, lost, timeout, or collided (any contact at all).
   std::string status;
-  std::string repeat_status;  ///< the repeater's own last mode
-  std::string message;        ///< the repeater's last reason
+  std::string repeat_status;        ///< the repeater's own last mode
+  std::string message;              ///< the repeater's last reason
   std::string expected = "arrive";  ///< the scenario's expectation: arrive or blocked
   std::vector<Contact> contacts;
   double stopped_x = 0, stopped_y = 0;  ///< where the robot ended (world frame)

@@ -48,9 +48,10 @@ std::string route_yaml(const std::vector<Vec2>& route, double speed) {
 std::string office_layout(Dice& d, uint64_t seed) {
   const double W = d.uniform(11, 18), H = d.uniform(8, 13), cw = d.uniform(2.2, 3.4);
   const std::string style = d.pick<std::string>({"office", "concrete", "office"});
-  std::string y = fmt::format("name: random-office-{}\ndescription: Generated office loop "
-                              "({:.1f} x {:.1f} m, corridors {:.1f} m)\nseed: {}\nwalls:\n",
-                              seed, W, H, cw, seed % 100000);
+  std::string y = fmt::format(
+      "name: random-office-{}\ndescription: Generated office loop "
+      "({:.1f} x {:.1f} m, corridors {:.1f} m)\nseed: {}\nwalls:\n",
+      seed, W, H, cw, seed % 100000);
   auto wall = [&](Vec2 a, Vec2 b) {
     y += fmt::format("  - {{a: [{:.2f}, {:.2f}], b: [{:.2f}, {:.2f}], style: {}}}\n", a.x(), a.y(),
                      b.x(), b.y(), style);
@@ -86,10 +87,11 @@ std::string office_layout(Dice& d, uint64_t seed) {
   auto posters_along = [&](Vec2 a, Vec2 b, double facing_deg) {
     const double len = (b - a).norm();
     for (double s = d.uniform(1, 2.5); s < len - 1; s += d.uniform(2.0, 4.0))
-      y += fmt::format("  - {{name: poster{}, center: [{:.2f}, {:.2f}], facing_deg: {:.0f}, seed: "
-                       "{}}}\n",
-                       np++, (a + (b - a) * (s / len)).x(), (a + (b - a) * (s / len)).y(),
-                       facing_deg, d.integer(1, 40));
+      y += fmt::format(
+          "  - {{name: poster{}, center: [{:.2f}, {:.2f}], facing_deg: {:.0f}, seed: "
+          "{}}}\n",
+          np++, (a + (b - a) * (s / len)).x(), (a + (b - a) * (s / len)).y(), facing_deg,
+          d.integer(1, 40));
   };
   posters_along(o0, o1, 90), posters_along(o1, o2, 180), posters_along(o3, o2, -90),
       posters_along(o0, o3, 0);
@@ -102,7 +104,8 @@ std::string office_layout(Dice& d, uint64_t seed) {
   int sides = d.integer(2, 4);
   auto length_of = [&](int k) {
     double len = -1.0;
-    for (int i = 0; i < k; ++i) len += (corners[(first + i + 1) % 4] - corners[(first + i) % 4]).norm();
+    for (int i = 0; i < k; ++i)
+      len += (corners[(first + i + 1) % 4] - corners[(first + i) % 4]).norm();
     return len;
   };
   while (sides < 4 && length_of(sides) < 22) ++sides;
@@ -129,9 +132,10 @@ std::string warehouse_layout(Dice& d, uint64_t seed) {
   const int rows = d.integer(2, 3);
   const double aisle = d.uniform(2.4, 3.4), shelf = 0.6, L = d.uniform(8, 14), end = 2.6;
   const double W = L + 2 * end, H = rows * shelf + (rows + 1) * aisle;
-  std::string y = fmt::format("name: random-warehouse-{}\ndescription: Generated warehouse, {} "
-                              "shelf rows, aisles {:.1f} m\nseed: {}\nfloor: concrete\nwalls:\n",
-                              seed, rows, aisle, seed % 100000);
+  std::string y = fmt::format(
+      "name: random-warehouse-{}\ndescription: Generated warehouse, {} "
+      "shelf rows, aisles {:.1f} m\nseed: {}\nfloor: concrete\nwalls:\n",
+      seed, rows, aisle, seed % 100000);
   for (auto [a, b] : std::vector<std::pair<Vec2, Vec2>>{
            {{0, 0}, {W, 0}}, {{W, 0}, {W, H}}, {{W, H}, {0, H}}, {{0, H}, {0, 0}}})
     y += fmt::format("  - {{a: [{:.2f}, {:.2f}], b: [{:.2f}, {:.2f}], style: concrete}}\n", a.x(),
@@ -143,10 +147,11 @@ std::string warehouse_layout(Dice& d, uint64_t seed) {
     // A row of shelf units with small gaps between them.
     for (double x = end; x < end + L - 0.5;) {
       const double len = std::min(d.uniform(1.8, 3.0), end + L - x);
-      y += fmt::format("  - {{name: shelf{}, center: [{:.2f}, {:.2f}], size: [{:.2f}, {:.2f}, "
-                       "{:.2f}], style: {}}}\n",
-                       n++, x + len / 2, cy, len - 0.05, shelf, d.uniform(1.6, 2.4),
-                       d.pick<std::string>({"wood", "metal", "crate"}));
+      y += fmt::format(
+          "  - {{name: shelf{}, center: [{:.2f}, {:.2f}], size: [{:.2f}, {:.2f}, "
+          "{:.2f}], style: {}}}\n",
+          n++, x + len / 2, cy, len - 0.05, shelf, d.uniform(1.6, 2.4),
+          d.pick<std::string>({"wood", "metal", "crate"}));
       x += len;
     }
   }
@@ -155,8 +160,9 @@ std::string warehouse_layout(Dice& d, uint64_t seed) {
   for (double x = 1.5; x < W - 1; x += d.uniform(2.5, 4.0)) {
     y += fmt::format("  - {{name: poster{}, center: [{:.2f}, 0], facing_deg: 90, seed: {}}}\n",
                      np++, x, d.integer(1, 40));
-    y += fmt::format("  - {{name: poster{}, center: [{:.2f}, {:.2f}], facing_deg: -90, seed: {}}}\n",
-                     np++, x, H, d.integer(1, 40));
+    y +=
+        fmt::format("  - {{name: poster{}, center: [{:.2f}, {:.2f}], facing_deg: -90, seed: {}}}\n",
+                    np++, x, H, d.integer(1, 40));
   }
   // Serpentine through the aisles (at least two).
   const int aisles = std::min(rows + 1, d.integer(2, 3));
@@ -224,9 +230,10 @@ std::string corridor_layout(Dice& d, uint64_t seed) {
       "corridor:\n  start: [0, 0, 0]\n  width: {:.2f}\n  style: {}\n  segments:\n",
       seed, width, seed % 100000, width, d.pick<std::string>({"plain", "office", "concrete"}));
   y += segments;
-  y += fmt::format("  door_every: {:.1f}\n  poster_every: {:.1f}\n  poster_variants: {}\n"
-                   "  light_every: 4\nteach:\n  speed: 0.3\n",
-                   d.uniform(4, 8), d.uniform(3, 7), d.integer(2, 8));
+  y += fmt::format(
+      "  door_every: {:.1f}\n  poster_every: {:.1f}\n  poster_variants: {}\n"
+      "  light_every: 4\nteach:\n  speed: 0.3\n",
+      d.uniform(4, 8), d.uniform(3, 7), d.integer(2, 8));
   return y;
 }
 
@@ -303,7 +310,8 @@ void add_changes(Scenario& s, Dice& d, bool allow_blocking) {
   rc.seed = static_cast<uint64_t>(d.integer(1, 1000000));
   const double kind = d.uniform(0, 1);
   if (kind < 0.3) {  // a box leaving a narrow gap
-    if (auto rp = straight_point(s, d.uniform(0.2, 0.6), 1.2)) add_gap_obstacle(s, d, *rp, "gap_box", 0);
+    if (auto rp = straight_point(s, d.uniform(0.2, 0.6), 1.2))
+      add_gap_obstacle(s, d, *rp, "gap_box", 0);
   } else if (kind < 0.45) {  // two boxes on alternate sides (slalom)
     if (auto a = straight_point(s, d.uniform(0.2, 0.4), 1.2))
       if (add_gap_obstacle(s, d, *a, "slalom_a", 1))
@@ -356,7 +364,8 @@ void add_changes(Scenario& s, Dice& d, bool allow_blocking) {
   const Vec2 left(-std::sin(start.yaw), std::cos(start.yaw));
   const double room_l = free_distance(s, {start.x, start.y}, left, 3) - 0.5;
   const double room_r = free_distance(s, {start.x, start.y}, -left, 3) - 0.5;
-  const double lateral = std::clamp(d.uniform(-0.5, 0.5), -std::max(0.0, room_r), std::max(0.0, room_l));
+  const double lateral =
+      std::clamp(d.uniform(-0.5, 0.5), -std::max(0.0, room_r), std::max(0.0, room_l));
   rc.start_offset = {d.uniform(-0.3, 0.3), lateral, d.uniform(-15, 15) * kDeg};
 }
 

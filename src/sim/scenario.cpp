@@ -325,7 +325,8 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
                                   {{"segments", &segment}}};
   static const KeySchema teach{{"route", "speed"}, {}, {}};
   static const KeySchema moved{{"name", "center", "yaw_deg"}, {}, {}};
-  static const KeySchema mover{{"name", "size", "from", "to", "speed", "pause_s", "phase_s"}, {}, {}};
+  static const KeySchema mover{
+      {"name", "size", "from", "to", "speed", "pause_s", "phase_s"}, {}, {}};
   static const KeySchema repeat{{"start_offset", "odometry_noise", "seed", "obstacles", "moved",
                                  "removed", "swapped", "light_scale", "movers", "expect"},
                                 {},

@@ -21,9 +21,9 @@ constexpr int kMaxImageSide = 4096;
 /// One contact of the robot with the world (counted once per touch, at its onset).
 struct Contact {
   double time_s = 0;
-  std::string kind;  ///< wall, furniture, obstacle, person
-  std::string name;  ///< the geom touched
-  double robot_speed = 0;   ///< m/s, ground truth, at the onset
+  std::string kind;                   ///< wall, furniture, obstacle, person
+  std::string name;                   ///< the geom touched
+  double robot_speed = 0;             ///< m/s, ground truth, at the onset
   bool robot_moving_towards = false;  ///< the robot's velocity pointed at the contact point
 };
 

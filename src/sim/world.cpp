@@ -162,7 +162,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
       const std::string mat = b.material("metal", 31, false, {m.size.x(), m.size.z()});
       movers += fmt::format(
           "    <body name=\"mover_{}\" mocap=\"true\" pos=\"{:.3f} {:.3f} {:.3f}\">\n"
-          "      <geom name=\"mover_{}\" type=\"box\" size=\"{:.3f} {:.3f} {:.3f}\" material=\"{}\"/>\n    </body>\n",
+          "      <geom name=\"mover_{}\" type=\"box\" size=\"{:.3f} {:.3f} {:.3f}\" "
+          "material=\"{}\"/>\n    </body>\n",
           m.name, m.from.x(), m.from.y(), m.size.z() / 2, m.name, m.size.x() / 2, m.size.y() / 2,
           m.size.z() / 2, mat);
     }

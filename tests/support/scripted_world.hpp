@@ -16,8 +16,8 @@ struct Segment {
 
 struct ScriptedBox {
   Vec2 centre;
-  Vec2 half;                                ///< half extents (axis-aligned)
-  std::function<Vec2(double t)> motion;     ///< centre at time t; empty = static
+  Vec2 half;                             ///< half extents (axis-aligned)
+  std::function<Vec2(double t)> motion;  ///< centre at time t; empty = static
   Vec2 at(double t) const { return motion ? motion(t) : centre; }
 };
 

@@ -49,8 +49,9 @@ class ConfigCheck {
 template <class C, class = void>
 struct has_validate : std::false_type {};
 template <class C>
-struct has_validate<C, std::void_t<decltype(std::declval<const C&>().validate(
-                           std::declval<const ConfigCheck&>()))>> : std::true_type {};
+struct has_validate<
+    C, std::void_t<decltype(std::declval<const C&>().validate(std::declval<const ConfigCheck&>()))>>
+    : std::true_type {};
 
 /// Runs the struct's `validate` when it has one.
 template <class Config>

@@ -95,7 +95,7 @@ Calibration load_calibration(const fs::path& file) {
   if (c.stereo.left.width > 100000 || c.stereo.left.height > 100000)
     throw InputError("calibration " + file.string() + ": camera width or height beyond 100000");
   if (!std::isfinite(c.stereo.baseline) || c.stereo.baseline < 0)
-    throw InputError("calibration " + file.string() + ": camera baseline must be finite and >= 0");
+    throw InputError("calibration " + file.string() + ": camera.baseline must be finite and >= 0");
   const auto& l = c.laser;
   if (l.count < 0 || l.count > 100000)
     throw InputError("calibration " + file.string() + ": laser count must be in [0, 100000]");

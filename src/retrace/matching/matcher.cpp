@@ -1,7 +1,7 @@
 #include "retrace/matching/matcher.hpp"
 
-#include "retrace/common/config.hpp"
 #include <Eigen/Eigenvalues>
+#include "retrace/common/config.hpp"
 
 #include <algorithm>
 #include <cmath>

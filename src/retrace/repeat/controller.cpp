@@ -130,10 +130,9 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
 
 void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, double now) {
   const std::vector<Vec2> pts = scan_points(scan, laser_);
-  const std::vector<bool> on_moving =
-      tracker_.update(pts, T_o_r, now, [&](const Vec2& p) {
-        return memory_.known_since(p, now, cfg_.movers.static_age_s);
-      });
+  const std::vector<bool> on_moving = tracker_.update(pts, T_o_r, now, [&](const Vec2& p) {
+    return memory_.known_since(p, now, cfg_.movers.static_age_s);
+  });
   movers_ = tracker_.moving();
   memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
   // What a person left in the map before it was recognised as moving is no obstacle.
@@ -232,9 +231,10 @@ bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
     detour_.reset();
     return false;
   }
-  log().trace("repeat t={:.1f}s: detour to goal {} at ({:.2f}, {:.2f}), {:.1f} m, {} obstacle cells",
-              now, goals_.goals()[path->target].index, path->points_o.back().x(),
-              path->points_o.back().y(), path->length_m, obstacles.size());
+  log().trace(
+      "repeat t={:.1f}s: detour to goal {} at ({:.2f}, {:.2f}), {:.1f} m, {} obstacle cells", now,
+      goals_.goals()[path->target].index, path->points_o.back().x(), path->points_o.back().y(),
+      path->length_m, obstacles.size());
   goals_.skip_to(path->target);  // the goals before the target are behind the obstacle
   path->target = 0;
   detour_ = std::move(path);
@@ -274,11 +274,10 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
     detour_.reset();
     if (no_goals_since_ < 0) no_goals_since_ = now;
     if (now - no_goals_since_ > cfg_.lost_timeout_s)
-      return enter(S::Lost, now,
-                   fmt::format("no goal for {:.0f} s: lost", now - no_goals_since_));
-    return enter(S::Localising, now,
-                 matches_ == 0 ? "looking for a first match"
-                                           : "every goal lost: looking for a match");
+      return enter(S::Lost, now, fmt::format("no goal for {:.0f} s: lost", now - no_goals_since_));
+    return enter(
+        S::Localising, now,
+        matches_ == 0 ? "looking for a first match" : "every goal lost: looking for a match");
   }
   no_goals_since_ = -1;
 
@@ -288,10 +287,11 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
     if (!waiting_for_people_) {
       ++stats_.waits, people_since_ = now;
       for (const auto& m : movers_)
-        log().debug("repeat t={:.1f}s: moving obstacle {} at ({:.2f}, {:.2f}) (robot frame), "
-                    "{:.2f} m/s, radius {:.2f}",
-                    now, m.id, to_robot_frame(T_o_r, m.position_o).x(),
-                    to_robot_frame(T_o_r, m.position_o).y(), m.velocity_o.norm(), m.radius);
+        log().debug(
+            "repeat t={:.1f}s: moving obstacle {} at ({:.2f}, {:.2f}) (robot frame), "
+            "{:.2f} m/s, radius {:.2f}",
+            now, m.id, to_robot_frame(T_o_r, m.position_o).x(),
+            to_robot_frame(T_o_r, m.position_o).y(), m.velocity_o.norm(), m.radius);
     }
     waiting_for_people_ = true;
     if (now - people_since_ > cfg_.max_wait_s)
@@ -306,9 +306,9 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
 
   // The way along the route: detour around what blocks it, or wait and then give up.
   if (mode_ == S::Detouring && now - detour_since_ > cfg_.detour.max_duration_s)
-    return enter(S::Blocked, now,
-                 fmt::format("the detour took longer than {:.0f} s: stopped",
-                             cfg_.detour.max_duration_s));
+    return enter(
+        S::Blocked, now,
+        fmt::format("the detour took longer than {:.0f} s: stopped", cfg_.detour.max_duration_s));
   if (f.route_blocked) {
     const bool replan = !detour_ || now - last_plan_s_ >= cfg_.detour.replan_period_s ||
                         !f.arcs_free || mode_ != S::Detouring;
@@ -401,7 +401,8 @@ void RepeatController::command_recovering(double now, ControlOutput& out) {
 bool RepeatController::rear_free() const {
   // The laser looks forward; what is behind is known from the remembered scans.
   const auto& p = cfg_.planner;
-  const double hl = p.robot_length / 2 + p.inflation_margin, hw = p.robot_width / 2 + p.inflation_margin;
+  const double hl = p.robot_length / 2 + p.inflation_margin,
+               hw = p.robot_width / 2 + p.inflation_margin;
   for (const Vec2& q : memory_.points_robot(last_odom_.value_or(Pose2{}), hl + 0.6))
     if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
   return true;

@@ -42,20 +42,20 @@ struct RepeatConfig {
   int expansion_min_features = 20;    ///< an unmatched frame with fewer 3D features is not kept
   double recovery_timeout_s = 25;     ///< Recovering at most this long, then Blocked
   double recovery_turn_rate = 0.4;
-  double recovery_backoff_s = 2.0;      ///< too close to rotate: back off at most this long...
+  double recovery_backoff_s = 2.0;       ///< too close to rotate: back off at most this long...
   double recovery_backoff_speed = 0.05;  ///< ...this slowly
   double lost_timeout_s = 60;            ///< no goals at all for this long: Lost
   double blocked_timeout_s = 20;         ///< no path to any goal for this long: Blocked
-  double route_check_m = 3.0;      ///< how far along the goals the way ahead is checked
-  double stop_ttc_s = 2.0;         ///< stop when a moving obstacle would meet us sooner
-  double backoff_ttc_s = 1.5;      ///< standing, and one comes at us sooner: back away
-  double backoff_speed = 0.15;     ///< m/s, backing away from a moving obstacle
-  double wait_clear_s = 1.0;       ///< the way must stay clear this long before going on
-  double max_wait_s = 90;          ///< waiting for moving obstacles longer than this: Blocked
-  double people_margin_m = 0.25;   ///< clearance kept from moving obstacles
-  double arrival_overshoot_m = 0.15;  ///< final goal behind the robot and this close: arrived
-  double safety_lookahead_s = 0.3;    ///< forward commands must keep this much time free
-  double first_step_dt_s = 0.1;       ///< time step assumed before the second input
+  double route_check_m = 3.0;            ///< how far along the goals the way ahead is checked
+  double stop_ttc_s = 2.0;               ///< stop when a moving obstacle would meet us sooner
+  double backoff_ttc_s = 1.5;            ///< standing, and one comes at us sooner: back away
+  double backoff_speed = 0.15;           ///< m/s, backing away from a moving obstacle
+  double wait_clear_s = 1.0;             ///< the way must stay clear this long before going on
+  double max_wait_s = 90;                ///< waiting for moving obstacles longer than this: Blocked
+  double people_margin_m = 0.25;         ///< clearance kept from moving obstacles
+  double arrival_overshoot_m = 0.15;     ///< final goal behind the robot and this close: arrived
+  double safety_lookahead_s = 0.3;       ///< forward commands must keep this much time free
+  double first_step_dt_s = 0.1;          ///< time step assumed before the second input
 
   template <class V>
   void visit(V& v) {
@@ -129,7 +129,7 @@ class RepeatController {
     double ttc_go = -1;     ///< ...drive the motion we would drive
     double ttc_stand = -1;  ///< ...stand still
     double ttc_back = -1;   ///< ...back away
-    PlanResult follow;         ///< Algorithm 1 against the goal list
+    PlanResult follow;      ///< Algorithm 1 against the goal list
   };
   void perceive(const LaserScan& scan, const Pose2& T_o_r, double now);
   Facts assess(const Pose2& T_o_r);

@@ -67,8 +67,8 @@ std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles
     return (g.centre_of(c) - start_o).norm() < 0.4 && clear[c] >= start_clear;
   };
   auto step_cost = [&](int c, double len) {
-    const double lack = std::clamp((min_clearance_ + cfg_.comfort_m - clear[c]) / cfg_.comfort_m,
-                                   0.0, 1.0);
+    const double lack =
+        std::clamp((min_clearance_ + cfg_.comfort_m - clear[c]) / cfg_.comfort_m, 0.0, 1.0);
     return len * (1 + cfg_.comfort_weight * lack);
   };
   // Dijkstra over the reachable band (one search serves every candidate target).

@@ -25,7 +25,8 @@ std::vector<bool> grazing(const std::vector<Vec2>& pts, double gap) {
     if (!has_prev && !has_next) continue;
     const Vec2 tangent = (has_next ? pts[i + 1] : pts[i]) - (has_prev ? pts[i - 1] : pts[i]);
     const Vec2 beam = pts[i].normalized();
-    const double s = std::abs(tangent.normalized().x() * beam.y() - tangent.normalized().y() * beam.x());
+    const double s =
+        std::abs(tangent.normalized().x() * beam.y() - tangent.normalized().y() * beam.x());
     out[i] = s < 0.34;  // the beam within 20 deg of the surface
   }
   return out;

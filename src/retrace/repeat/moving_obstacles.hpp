@@ -12,16 +12,16 @@
 namespace retrace {
 
 struct MovingObstacleConfig {
-  double cluster_gap_m = 0.15;  ///< neighbouring scan points closer than this form one object
-  double max_size_m = 0.9;      ///< larger clusters are structure (walls), never tracked
-  int min_points = 4;           ///< an object shows at least this many points facing the laser
-  double associate_m = 0.45;    ///< a track continues to the nearest cluster within this
-  double min_speed = 0.2;       ///< m/s; slower tracks count as static
-  double window_s = 1.0;        ///< speed is judged from the displacement over this long...
+  double cluster_gap_m = 0.15;    ///< neighbouring scan points closer than this form one object
+  double max_size_m = 0.9;        ///< larger clusters are structure (walls), never tracked
+  int min_points = 4;             ///< an object shows at least this many points facing the laser
+  double associate_m = 0.45;      ///< a track continues to the nearest cluster within this
+  double min_speed = 0.2;         ///< m/s; slower tracks count as static
+  double window_s = 1.0;          ///< speed is judged from the displacement over this long...
   double min_static_share = 0.4;  ///< ...and a cluster this much on old structure is static
   double static_age_s = 0.7;      ///< structure: obstacle cells first seen this long ago
-  double smoothing = 0.5;       ///< weight of the newest velocity in the running estimate
-  double forget_s = 1.0;        ///< a track unseen for this long is dropped
+  double smoothing = 0.5;         ///< weight of the newest velocity in the running estimate
+  double forget_s = 1.0;          ///< a track unseen for this long is dropped
 
   template <class V>
   void visit(V& v) {

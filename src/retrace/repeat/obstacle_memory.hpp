@@ -13,9 +13,9 @@
 namespace retrace {
 
 struct ObstacleMemoryConfig {
-  double cell_m = 0.05;        ///< points are kept at most one per cell of this size
-  double keep_s = 40;          ///< forget cells not seen for this long
-  double radius_m = 6;         ///< forget cells further than this from the robot
+  double cell_m = 0.05;          ///< points are kept at most one per cell of this size
+  double keep_s = 40;            ///< forget cells not seen for this long
+  double radius_m = 6;           ///< forget cells further than this from the robot
   double clear_margin_m = 0.15;  ///< a beam clears a cell it passes this far before its end
 
   template <class V>
