@@ -88,7 +88,11 @@ std::vector<bool> MovingObstacleTracker::update(
       if (d < bd) bd = d, best = static_cast<int>(k);
     }
     if (best < 0) {
-      Track t{next_id_++, c.centre_o, Vec2::Zero(), c.radius, time_s};
+      Track t;
+      t.id = next_id_++;
+      t.position_o = c.centre_o;
+      t.radius = c.radius;
+      t.last_s = time_s;
       t.history.push_back({time_s, c.centre_o});
       born.push_back(std::move(t));
       continue;

@@ -55,9 +55,9 @@ class MovingObstacleTracker {
 
  private:
   struct Track {
-    int id;
-    Vec2 position_o, velocity_o{0, 0};
-    double radius, last_s;
+    int id = 0;
+    Vec2 position_o{0, 0}, velocity_o{0, 0};
+    double radius = 0.2, last_s = 0;
     int updates = 0;
     bool on_structure = false;
     std::deque<std::pair<double, Vec2>> history;  ///< (time, centre) over the last window
