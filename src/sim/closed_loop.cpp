@@ -197,6 +197,9 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   // Repeat.
   Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
   const Calibration calib = sim.calibration();
+  // One robot description: the planner's footprint is the simulated robot's.
+  opt.repeat.planner.robot_length = sim.robot().footprint_length();
+  opt.repeat.planner.robot_width = sim.robot().footprint_width();
   Repeater rep(map, voc, calib.stereo, calib.laser, opt.repeat);
   const double period = 1.0 / opt.sim.camera_rate_hz;
   const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;

@@ -14,6 +14,9 @@ struct RobotGeometry {
   double wheel_radius = 0.08, wheel_separation = 0.40, wheel_width = 0.04;
   double camera_x = 0.2, camera_z = 0.6, baseline = 0.12, fovy_deg = 55;
   double laser_x = 0.24, laser_z = 0.25;
+  /// The planner's rectangular footprint of this robot: chassis length, outer wheel width.
+  double footprint_length() const { return chassis_length; }
+  double footprint_width() const { return wheel_separation + wheel_width; }
 };
 
 enum class Phase { Teach, Repeat };

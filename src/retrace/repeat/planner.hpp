@@ -20,7 +20,9 @@ struct PlannerConfig {
   bool second_stage = true;  ///< repeat the arc set at each end point (paper figure)
   double grid_resolution = 0.05;
   double grid_extent = 4.0;                       ///< metres around the robot covered by the grid
-  double robot_length = 0.5, robot_width = 0.45;  ///< rectangular footprint about the base
+  /// Rectangular footprint about the base; the defaults are the simulated robot's (sim/world.hpp
+  /// RobotGeometry: chassis length x outer wheel width), which the simulator also sets here.
+  double robot_length = 0.5, robot_width = 0.44;
   double inflation_margin = 0.06;                 ///< clearance kept around the footprint
   double near_goal_distance = 0.5;                ///< Algorithm 1's near-goal branch
   double max_v = 0.35, max_w = 0.9;
