@@ -19,12 +19,12 @@ struct PlannerConfig {
   double horizon_s = 1.0;
   bool second_stage = true;  ///< repeat the arc set at each end point (paper figure)
   double grid_resolution = 0.05;
-  double grid_extent = 4.0;                       ///< metres around the robot covered by the grid
+  double grid_extent = 4.0;  ///< metres around the robot covered by the grid
   /// Rectangular footprint about the base; the defaults are the simulated robot's (sim/world.hpp
   /// RobotGeometry: chassis length x outer wheel width), which the simulator also sets here.
   double robot_length = 0.5, robot_width = 0.44;
-  double inflation_margin = 0.06;                 ///< clearance kept around the footprint
-  double near_goal_distance = 0.5;                ///< Algorithm 1's near-goal branch
+  double inflation_margin = 0.06;   ///< clearance kept around the footprint
+  double near_goal_distance = 0.5;  ///< Algorithm 1's near-goal branch
   double max_v = 0.35, max_w = 0.9;
   double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
   double arrival_tolerance = 0.015;                 ///< final goal: arrived when closer than this
