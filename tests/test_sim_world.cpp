@@ -159,3 +159,31 @@ TEST(SimWorld, RepeatPhaseAppliesChanges) {
   EXPECT_EQ(rc.xml.find("box_cabinet1"), std::string::npos);  // removed
   EXPECT_NE(rc.xml.find("mover_person"), std::string::npos);
 }
+
+namespace {
+/// A standing robot in an empty room and one person walking straight at it.
+int contacts_with_person_walking_at_robot(bool attentive) {
+  Scenario s = parse_scenario(R"(
+walls:
+  - {a: [-3, -3], b: [6, -3]}
+  - {a: [6, -3], b: [6, 3]}
+  - {a: [6, 3], b: [-3, 3]}
+  - {a: [-3, 3], b: [-3, -3]}
+teach: {route: [[0, 0], [2, 0]]}
+repeat:
+  movers:
+    - {name: p, from: [4, 0], to: [-2, 0], speed: 0.6}
+)",
+                              "person test");
+  s.repeat.movers[0].attentive = attentive;
+  Simulator sim(s, Phase::Repeat, noiseless(small_config()), 1);
+  sim.set_command(0, 0);
+  for (int i = 0; i < 160; ++i) sim.step(0.05);  // 8 s: a blind walker meets the robot by 6 s
+  return sim.collisions();
+}
+}  // namespace
+
+TEST(SimWorld, AttentivePeopleStopShortOfTheRobotAndBlindOnesWalkIntoIt) {
+  EXPECT_EQ(contacts_with_person_walking_at_robot(true), 0);
+  EXPECT_GE(contacts_with_person_walking_at_robot(false), 1);
+}

@@ -74,6 +74,7 @@ Mover parse_mover(const YAML::Node& n, const Ctx& c, int i) {
   m.speed = get<double>(n, "speed", m.speed);
   m.pause_s = get<double>(n, "pause_s", m.pause_s);
   m.phase_s = get<double>(n, "phase_s", m.phase_s);
+  m.attentive = get<bool>(n, "attentive", m.attentive);
   if (!(m.speed > 0 && m.speed < 5)) c.fail("mover '" + m.name + "' needs a speed in (0, 5) m/s");
   if (!(m.pause_s >= 0)) c.fail("mover '" + m.name + "' needs pause_s >= 0");
   return m;
@@ -326,7 +327,7 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
   static const KeySchema teach{{"route", "speed"}, {}, {}};
   static const KeySchema moved{{"name", "center", "yaw_deg"}, {}, {}};
   static const KeySchema mover{
-      {"name", "size", "from", "to", "speed", "pause_s", "phase_s"}, {}, {}};
+      {"name", "size", "from", "to", "speed", "pause_s", "phase_s", "attentive"}, {}, {}};
   static const KeySchema repeat{{"start_offset", "odometry_noise", "seed", "obstacles", "moved",
                                  "removed", "swapped", "light_scale", "movers", "expect"},
                                 {},

@@ -53,6 +53,10 @@ struct Mover {
   double speed = 0.4;  ///< m/s, back and forth
   double pause_s = 0;  ///< standing time at each end
   double phase_s = 0;  ///< time offset into the back-and-forth cycle
+  /// Watches where it walks, as people do: stands still rather than step into the robot, and
+  /// walks on once the robot is out of its way. `false`: a blind mover that walks into whatever
+  /// stands in its path (the worst case).
+  bool attentive = true;
 };
 
 struct MovedObject {

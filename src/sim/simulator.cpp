@@ -87,8 +87,11 @@ Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg
   qvel_right_ = model_->jnt_dofadr[mj_name2id(model_, mjOBJ_JOINT, "wheel_right")];
   if (phase == Phase::Repeat)
     for (const auto& m : scenario.repeat.movers)
+    {
       mover_mocap_.push_back(
           model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, ("mover_" + m.name).c_str())]);
+      mover_clock_.push_back(m.phase_s);
+    }
 
   // Per-run odometry errors: a real robot's wheels are never exactly the nominal size.
   const double k = phase == Phase::Repeat ? scenario.repeat.odometry_noise : 1.0;
@@ -206,24 +209,54 @@ void Simulator::update_contacts() {
   in_contact_ = touching;
 }
 
+namespace {
+/// Where a mover is at time t of its cycle: back and forth, standing `pause_s` at each end.
+Vec2 mover_position(const Mover& m, double t) {
+  const double len = (m.to - m.from).norm();
+  const double leg = len / m.speed, cycle = 2 * (leg + m.pause_s);
+  t = std::fmod(t, cycle);
+  double u;
+  if (t < leg)
+    u = t / leg;
+  else if (t < leg + m.pause_s)
+    u = 1;
+  else if (t < 2 * leg + m.pause_s)
+    u = 1 - (t - leg - m.pause_s) / leg;
+  else
+    u = 0;
+  return m.from + (m.to - m.from) * u;
+}
+
+/// Gap between a mover (a circle around its box) and the robot's footprint rectangle.
+double gap_to_robot(const Vec2& p, const Mover& m, const Pose2& robot, const RobotGeometry& g) {
+  const Vec2 d(p.x() - robot.x, p.y() - robot.y);
+  const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
+  const double x = std::abs(c * d.x() + s * d.y()), y = std::abs(-s * d.x() + c * d.y());
+  const double dx = std::max(0.0, x - g.footprint_length() / 2);
+  const double dy = std::max(0.0, y - g.footprint_width() / 2);
+  return std::hypot(dx, dy) - std::max(m.size.x(), m.size.y()) / 2;
+}
+}  // namespace
+
 void Simulator::update_movers() {
+  // An attentive mover looks `kLookahead` ahead: a step that would bring it that close to the
+  // robot, and closer than it is, is not taken; it stands until the robot is out of its way.
+  constexpr double kLookahead = 0.25;
+  const double dt = model_->opt.timestep;
+  const Pose2 robot = ground_truth();
   for (size_t i = 0; i < mover_mocap_.size(); ++i) {
     const Mover& m = scenario_.repeat.movers[i];
-    const double len = (m.to - m.from).norm();
-    if (len < 1e-6 || mover_mocap_[i] < 0) continue;
-    // Back and forth, standing `pause_s` at each end.
-    const double leg = len / m.speed, cycle = 2 * (leg + m.pause_s);
-    const double t = std::fmod(data_->time + m.phase_s, cycle);
-    double u;
-    if (t < leg)
-      u = t / leg;
-    else if (t < leg + m.pause_s)
-      u = 1;
-    else if (t < 2 * leg + m.pause_s)
-      u = 1 - (t - leg - m.pause_s) / leg;
-    else
-      u = 0;
-    const Vec2 p = m.from + (m.to - m.from) * u;
+    if ((m.to - m.from).norm() < 1e-6 || mover_mocap_[i] < 0) continue;
+    const Vec2 now = mover_position(m, mover_clock_[i]);
+    const Vec2 next = mover_position(m, mover_clock_[i] + dt);
+    bool held = false;
+    if (m.attentive && (next - now).norm() > 1e-9) {
+      const Vec2 ahead = next + (next - now).normalized() * kLookahead;
+      held = gap_to_robot(ahead, m, robot, robot_) < 0 &&
+             gap_to_robot(ahead, m, robot, robot_) < gap_to_robot(now, m, robot, robot_);
+    }
+    if (!held) mover_clock_[i] += dt;
+    const Vec2 p = held ? now : next;
     data_->mocap_pos[3 * mover_mocap_[i] + 0] = p.x();
     data_->mocap_pos[3 * mover_mocap_[i] + 1] = p.y();
   }

@@ -111,6 +111,7 @@ class Simulator {
   int robot_body_ = -1, laser_site_ = -1, cam_left_ = -1, cam_right_ = -1;
   int floor_geom_ = -1, qvel_left_ = -1, qvel_right_ = -1, act_left_ = 0, act_right_ = 1;
   std::vector<int> mover_mocap_;
+  std::vector<double> mover_clock_;  ///< each mover's time along its cycle (stands still when held)
   std::mt19937_64 rng_;
   double scale_left_ = 1, scale_right_ = 1, baseline_scale_ = 1, white_ = 0;
   Pose2 odom_;
