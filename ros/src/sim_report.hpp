@@ -1,5 +1,6 @@
 #pragma once
 // What retrace_sim_robot measures over ROS, written as report.json and plot.png like `retrace sim`.
+#include "sim/metrics.hpp"
 #include "sim/scenario.hpp"
 
 #include <nlohmann/json.hpp>
@@ -28,8 +29,8 @@ struct SimRobotReport {
   nlohmann::json to_json() const;
 };
 
-double percentile(std::vector<double> v, double p);
-double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line);
+using sim::distance_to_polyline;  // sim/metrics.hpp
+using sim::percentile;
 
 void plot_run(const SimRobotReport& r, const sim::Scenario& s, const std::vector<Vec2>& taught,
               const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched,

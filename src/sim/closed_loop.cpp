@@ -3,29 +3,13 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/canvas.hpp"
+#include "sim/metrics.hpp"
 
 #include <algorithm>
 #include <fstream>
 
 namespace retrace::sim {
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
-double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line) {
-  double best = 1e18;
-  for (size_t i = 0; i + 1 < line.size(); ++i) {
-    const Vec2 a = line[i], b = line[i + 1];
-    const double t =
-        std::clamp((p - a).dot(b - a) / std::max(1e-12, (b - a).squaredNorm()), 0.0, 1.0);
-    best = std::min(best, (a + (b - a) * t - p).norm());
-  }
-  return line.size() == 1 ? (p - line[0]).norm() : best;
-}
 
 struct TeachOutcome {
   Map map;

@@ -41,6 +41,11 @@ double min_clearance(const PlannerConfig& p) {
 double circumscribed_radius(const PlannerConfig& p) {
   return std::hypot(p.robot_length / 2, p.robot_width / 2);
 }
+
+/// Distance from the robot's centre to an obstacle beyond which it can turn in place.
+double turn_clearance(const PlannerConfig& p) {
+  return circumscribed_radius(p) + p.inflation_margin;
+}
 }  // namespace
 
 RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, RepeatConfig cfg)
@@ -51,7 +56,7 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       planner_(cfg_.planner),
       memory_(cfg_.obstacles),
       tracker_(cfg_.movers),
-      detour_planner_(cfg_.detour, min_clearance(cfg_.planner)) {}
+      detour_planner_(cfg_.detour, min_clearance(cfg_.planner), turn_clearance(cfg_.planner)) {}
 
 double RepeatController::route_progress() const {
   if (mode_ == RepeatStatus::Arrived) return 1.0;
@@ -193,7 +198,8 @@ double RepeatController::worst_ttc(double v, double w, const Pose2& T_o_r) const
 
 RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
   PruneRules rules;
-  rules.scope = mode_ != RepeatStatus::Detouring;  // a detour points away from goals on purpose
+  // A detour points away from the goals on purpose, also while it waits for a person to pass.
+  rules.scope = mode_ != RepeatStatus::Detouring && !detour_;
   rules.unreachable = [this](const Vec2& g) { return planner_.goal_unreachable(g); };
   goals_.prune(T_o_r, rules);
   Facts f;
@@ -373,8 +379,11 @@ void RepeatController::command_detouring(const Pose2& T_o_r, ControlOutput& out)
   const PlanResult p = planner_.select(carrots, false);
   out.v = p.v;
   out.w = p.w;
-  if (p.branch == PlanBranch::Blocked && planner_.can_rotate())  // face the path again
+  if (p.branch != PlanBranch::Blocked) return;
+  if (planner_.can_rotate())  // face the path again
     out.w = (carrots.empty() || carrots.front().y() >= 0 ? 1.0 : -1.0) * cfg_.recovery_turn_rate;
+  else if (rear_free())  // too close to turn: make room, slowly, the way we came
+    out.v = -cfg_.recovery_backoff_speed;
 }
 
 void RepeatController::command_waiting(const Facts& f, ControlOutput& out) {

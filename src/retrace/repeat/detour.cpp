@@ -45,8 +45,8 @@ std::vector<Vec2> sample_polyline(const std::vector<Vec2>& line, double step) {
 
 }  // namespace
 
-DetourPlanner::DetourPlanner(DetourConfig cfg, double min_clearance)
-    : cfg_(cfg), min_clearance_(min_clearance) {}
+DetourPlanner::DetourPlanner(DetourConfig cfg, double min_clearance, double turn_clearance)
+    : cfg_(cfg), min_clearance_(min_clearance), turn_clearance_(turn_clearance) {}
 
 std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles_o,
                                               const Vec2& start_o, const std::vector<Vec2>& route_o,
@@ -96,7 +96,8 @@ std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles
   const size_t last = std::min(goals_o.size(), first + static_cast<size_t>(cfg_.max_targets));
   for (size_t i = first; i < last; ++i) {
     const int t = g.cell(goals_o[i]);
-    if (t < 0 || cost[t] >= 1e18 || clear[t] < min_clearance_) continue;
+    // A target hard by an obstacle would leave the robot unable to turn on towards the next one.
+    if (t < 0 || cost[t] >= 1e18 || clear[t] < turn_clearance_) continue;
     DetourPath p;
     p.target = i;
     for (int c = t; c >= 0; c = parent[c]) p.points_o.push_back(g.centre_of(c));

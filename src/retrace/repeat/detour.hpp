@@ -45,8 +45,9 @@ struct DetourPath {
 class DetourPlanner {
  public:
   /// `min_clearance`: the distance from the robot's centre to the nearest obstacle below which it
-  /// cannot be (its inscribed radius plus the safety margin).
-  DetourPlanner(DetourConfig cfg, double min_clearance);
+  /// cannot be (its inscribed radius plus the safety margin); `turn_clearance`: the clearance a
+  /// target needs so that the robot can turn there (its circumscribed radius plus the margin).
+  DetourPlanner(DetourConfig cfg, double min_clearance, double turn_clearance);
   /// Path from `start_o` to the first of `goals_o` (from index `first`) that can be reached with
   /// the clearance, within the band of `max_route_distance_m` around the polyline `route_o`.
   std::optional<DetourPath> plan(const std::vector<Vec2>& obstacles_o, const Vec2& start_o,
@@ -59,7 +60,7 @@ class DetourPlanner {
 
  private:
   DetourConfig cfg_;
-  double min_clearance_;
+  double min_clearance_, turn_clearance_;
 };
 
 }  // namespace retrace
