@@ -44,10 +44,8 @@ int main(int argc, char** argv) {
     k.thumbnail = cv::Mat(2, 3, CV_8UC1, cv::Scalar(i));
     m.add(std::move(k));
   }
-  m.mutable_keyframes()[2].loop = LoopEdge{KeyframeId{0}, SE3::Identity(), 30};
-  ExpandedFrame e;
-  e.features = m.keyframes()[0].features;
-  m.mutable_keyframes()[1].expanded.push_back(e);
+  m.set_loop(KeyframeId{2}, LoopEdge{KeyframeId{0}, SE3::Identity(), 30});
+  m.attach_expanded(KeyframeId{1}, SE3::Identity(), m.keyframes()[0].features);
   m.save(out / "seed.rmap");
   strip_checksum(out / "seed.rmap", out / "map" / "seed");
   fs::remove(out / "seed.rmap");

@@ -35,12 +35,8 @@ Map synthetic_map(int n, int features, uint64_t seed) {
     k.thumbnail = cv::Mat(60, 80, CV_8UC1, cv::Scalar(i));
     m.add(std::move(k));
   }
-  m.mutable_keyframes()[n - 1].loop = LoopEdge{KeyframeId{1}, Pose2{0.1, 0.2, 0.3}.to_se3(), 42};
-  ExpandedFrame e;
-  e.id = m.next_expanded_id();
-  e.T_keyframe_frame = Pose2{0.1, 0, 0.05}.to_se3();
-  e.features = m.keyframes()[0].features;
-  m.mutable_keyframes()[2].expanded.push_back(e);
+  m.set_loop(m.keyframes()[n - 1].id, LoopEdge{KeyframeId{1}, Pose2{0.1, 0.2, 0.3}.to_se3(), 42});
+  m.attach_expanded(m.keyframes()[2].id, Pose2{0.1, 0, 0.05}.to_se3(), m.keyframes()[0].features);
   m.raw_keyframes = n;
   return m;
 }

@@ -2,6 +2,8 @@
 
 #include "retrace/common/binary_io.hpp"
 
+#include <stdexcept>
+
 namespace retrace {
 namespace {
 
@@ -137,6 +139,45 @@ SE3 Map::relative(KeyframeId a, KeyframeId b) const {
   for (size_t i = std::min(pa, pb) + 1; i <= std::max(pa, pb); ++i)
     T = T * keyframes_[i].T_prev_this;
   return pa <= pb ? T : T.inverse();
+}
+
+void Map::replace_chain(std::vector<Keyframe> chain) {
+  std::map<uint32_t, size_t> index;
+  for (size_t i = 0; i < chain.size(); ++i) {
+    const uint32_t id = chain[i].id.value;
+    if (id >= next_id_)
+      throw std::invalid_argument("map: replace_chain: keyframe id " + std::to_string(id) +
+                                  " was not assigned by this map");
+    if (!index.emplace(id, i).second)
+      throw std::invalid_argument("map: replace_chain: keyframe id " + std::to_string(id) +
+                                  " appears twice");
+  }
+  for (const auto& k : chain)
+    if (k.loop && (!index.count(k.loop->target.value) || k.loop->target == k.id))
+      throw std::invalid_argument("map: replace_chain: keyframe " + std::to_string(k.id.value) +
+                                  " has a loop edge to " + std::to_string(k.loop->target.value) +
+                                  ", not another keyframe of the chain");
+  keyframes_ = std::move(chain);
+  index_ = std::move(index);
+}
+
+void Map::set_loop(KeyframeId id, const LoopEdge& edge) {
+  Keyframe& k = at(id);
+  if (!contains(edge.target) || edge.target == id)
+    throw std::invalid_argument("map: loop edge of keyframe " + std::to_string(id.value) + " to " +
+                                std::to_string(edge.target.value) +
+                                ", not another keyframe of the map");
+  k.loop = edge;
+}
+
+size_t Map::attach_expanded(KeyframeId id, const SE3& T_keyframe_frame, FeatureSet features) {
+  Keyframe& k = at(id);
+  ExpandedFrame e;
+  e.id = ExpandedFrameId{next_expanded_++};
+  e.T_keyframe_frame = T_keyframe_frame;
+  e.features = std::move(features);
+  k.expanded.push_back(std::move(e));
+  return k.expanded.size() - 1;
 }
 
 void Map::reindex() {

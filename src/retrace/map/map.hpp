@@ -27,16 +27,22 @@ class Map {
   /// Position in the chain (0 = start) of a keyframe.
   size_t position(KeyframeId id) const;
   const std::vector<Keyframe>& keyframes() const { return keyframes_; }
-  std::vector<Keyframe>& mutable_keyframes() { return keyframes_; }
   size_t size() const { return keyframes_.size(); }
   bool empty() const { return keyframes_.empty(); }
   /// Next keyframe along the chain, if any.
   std::optional<KeyframeId> next(KeyframeId id) const;
   /// T_a_b by composing relative transforms along the chain (a before or after b).
   SE3 relative(KeyframeId a, KeyframeId b) const;
-  /// Rebuilds the id index (after the keyframe list was edited, e.g. by clustering).
-  void reindex();
-  ExpandedFrameId next_expanded_id() { return ExpandedFrameId{next_expanded_++}; }
+  /// Replaces the whole chain (redundancy reduction does): the keyframes keep their ids, which
+  /// must be ids this map assigned, each at most once; loop edges must point into the new chain.
+  /// Throws std::invalid_argument otherwise (the map is then unchanged).
+  void replace_chain(std::vector<Keyframe> chain);
+  /// Sets (or replaces) keyframe `id`'s loop edge; its target must be another keyframe of the
+  /// map. Throws std::out_of_range / std::invalid_argument otherwise.
+  void set_loop(KeyframeId id, const LoopEdge& edge);
+  /// Attaches a frame seen during repeat to keyframe `id` (paper Sec. III-C.2) and assigns its
+  /// id; returns its position in the keyframe's `expanded` list.
+  size_t attach_expanded(KeyframeId id, const SE3& T_keyframe_frame, FeatureSet features);
 
   const PinholeCamera& camera() const { return camera_; }
   const SE3& T_robot_camera() const { return T_robot_camera_; }
@@ -51,6 +57,8 @@ class Map {
   static Map load(const std::filesystem::path& file);  ///< throws InputError on bad files
 
  private:
+  void reindex();  ///< rebuilds the id -> chain position index
+
   PinholeCamera camera_;
   SE3 T_robot_camera_ = SE3::Identity();
   std::vector<Keyframe> keyframes_;

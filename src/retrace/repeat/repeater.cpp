@@ -126,13 +126,9 @@ void Repeater::attach_pending(const Localization& now) {
       const double d = (T_o_k.translation() - p.T_o_c.translation()).norm();
       if (d < bd) bd = d, best = i, T_o_best = T_o_k;
     }
-    Keyframe& kf = map_.mutable_keyframes()[best];
-    ExpandedFrame e;
-    e.id = map_.next_expanded_id();
-    e.T_keyframe_frame = T_o_best.inverse() * p.T_o_c;
-    e.features = std::move(p.features);
-    kf.expanded.push_back(std::move(e));
-    localizer_.add_expanded(kf.id, kf.expanded.size() - 1);
+    const KeyframeId kf = map_.keyframes()[best].id;
+    const size_t e = map_.attach_expanded(kf, T_o_best.inverse() * p.T_o_c, std::move(p.features));
+    localizer_.add_expanded(kf, e);
     ++stats_.expanded_frames;
   }
   pending_.clear();

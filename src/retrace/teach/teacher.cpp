@@ -241,7 +241,9 @@ void merge_points(Keyframe& dst, const Keyframe& src, const SE3& T_i_j, const Pi
 ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows,
                                 const TeachConfig& cfg) {
   ClusterReport rep;
-  auto& kfs = map.mutable_keyframes();
+  // Works on a copy of the chain (relative transforms are re-expressed as clusters end), then
+  // hands the representatives to the map.
+  std::vector<Keyframe> kfs = map.keyframes();
   rep.keyframes_before = kfs.size();
   for (const auto& k : kfs) rep.points_before += k.features.size();
   if (bows.size() != kfs.size())
@@ -292,11 +294,10 @@ ClusterReport cluster_keyframes(Map& map, const std::vector<BowVector>& bows,
     k.loop->target = out[it->second.first].id;
     if (k.loop->target == k.id) k.loop.reset();
   }
-  kfs = std::move(out);
-  map.reindex();
+  map.replace_chain(std::move(out));
   map.clustered = true;
-  rep.keyframes_after = kfs.size();
-  for (const auto& k : kfs) rep.points_after += k.features.size();
+  rep.keyframes_after = map.size();
+  for (const auto& k : map.keyframes()) rep.points_after += k.features.size();
   return rep;
 }
 
