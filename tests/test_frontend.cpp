@@ -76,9 +76,20 @@ TEST(Frontend, BadInputGetsClearErrors) {
   EXPECT_THROW(fe.extract(cv::Mat()), InputError);
   EXPECT_THROW(fe.extract(cv::Mat(480, 640, CV_8UC3)), InputError);
   EXPECT_THROW(fe.extract(cv::Mat(10, 10, CV_8UC1)), InputError);
-  FrontendConfig bad;
-  bad.descriptor = "sift";
-  EXPECT_THROW(Frontend{bad}, InputError);
+  // The descriptor type is an enum; a config naming another one is refused, naming the key.
+  FrontendConfig fc;
+  try {
+    load_config(YAML::Load("descriptor: sift"), fc, "frontend.yaml");
+    ADD_FAILURE() << "descriptor 'sift' accepted";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("descriptor"), std::string::npos) << what;
+    EXPECT_NE(what.find("sift"), std::string::npos) << what;
+  }
+  load_config(YAML::Load("descriptor: orb"), fc);
+  EXPECT_EQ(fc.descriptor, DescriptorType::Orb);
+  EXPECT_EQ(Frontend(fc).descriptor_type(), DescriptorType::Orb);
+  EXPECT_NE(to_yaml_string(fc).find("descriptor: orb"), std::string::npos);
 }
 
 TEST(Config, YamlRoundTripAndUnknownValues) {

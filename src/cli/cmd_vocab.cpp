@@ -32,7 +32,9 @@ int run_train(const VocabArgs& a) {
   for (size_t i = 0; i < files.size(); i += std::max(1, a.every)) used.push_back(files[i]);
   FrontendConfig fc;
   fc.max_features = a.features;
-  fc.descriptor = a.descriptor;
+  const auto type = parse_descriptor_type(a.descriptor);
+  if (!type) throw InputError("--descriptor must be brief or orb, not '" + a.descriptor + "'");
+  fc.descriptor = *type;
   Frontend fe(fc);
   std::vector<std::vector<Descriptor>> images;
   ProgressBar bar("features");

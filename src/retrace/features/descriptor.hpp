@@ -2,6 +2,8 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 namespace retrace {
@@ -15,5 +17,16 @@ inline int hamming(const Descriptor& a, const Descriptor& b) {
 }
 
 enum class DescriptorType : uint8_t { Brief = 0, Orb = 1 };
+
+/// "brief" or "orb", as configs and the command line spell them.
+inline const char* descriptor_name(DescriptorType t) {
+  return t == DescriptorType::Orb ? "orb" : "brief";
+}
+/// The type a name spells, or nothing for an unknown name.
+inline std::optional<DescriptorType> parse_descriptor_type(std::string_view name) {
+  if (name == "brief") return DescriptorType::Brief;
+  if (name == "orb") return DescriptorType::Orb;
+  return std::nullopt;
+}
 
 }  // namespace retrace

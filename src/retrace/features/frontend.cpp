@@ -126,7 +126,7 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total) co
 void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
                         std::vector<Descriptor>& out) const {
   out.resize(kps.size());
-  if (cfg_.descriptor == "orb") {
+  if (cfg_.descriptor == DescriptorType::Orb) {
     std::vector<cv::KeyPoint> cv_kps;
     for (const auto& k : kps) cv_kps.emplace_back(cv::Point2f(k.x, k.y), 31.f, -1.f, k.score);
     cv::Mat desc;
@@ -310,7 +310,8 @@ void FrontendConfig::validate(const ConfigCheck& c) const {
   c.in_range("min_fast_threshold", min_fast_threshold, 1, fast_threshold);
   c.in_range("grid_cols", grid_cols, 1, 256);
   c.in_range("grid_rows", grid_rows, 1, 256);
-  c.one_of("descriptor", descriptor, {"brief", "orb"});
+  if (descriptor != DescriptorType::Brief && descriptor != DescriptorType::Orb)
+    c.fail("descriptor", "must be brief or orb");
   c.in_range("pyramid_levels", pyramid_levels, 1, 16);
   c.in_range("pyramid_scale", pyramid_scale, 1, 4);
   if (pyramid_levels > 1 && pyramid_scale <= 1)

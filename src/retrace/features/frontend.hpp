@@ -9,7 +9,23 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
+
+/// Descriptor types in YAML configs are spelled "brief" and "orb".
+template <>
+struct YAML::convert<retrace::DescriptorType> {
+  static Node encode(retrace::DescriptorType t) { return Node(retrace::descriptor_name(t)); }
+  static bool decode(const Node& node, retrace::DescriptorType& t) {
+    if (!node.IsScalar()) return false;
+    const auto parsed = retrace::parse_descriptor_type(node.Scalar());
+    if (!parsed)
+      throw RepresentationException(node.Mark(),
+                                    "expected brief or orb, not '" + node.Scalar() + "'");
+    t = *parsed;
+    return true;
+  }
+};
 
 namespace retrace {
 
@@ -34,8 +50,8 @@ struct FrontendConfig {
   int fast_threshold = 20;
   int min_fast_threshold = 6;  ///< lowered adaptively in texture-poor images
   int grid_cols = 8, grid_rows = 6;
-  std::string descriptor = "brief";  ///< brief | orb
-  int pyramid_levels = 4;            ///< > 1: detect and describe on a scale pyramid too
+  DescriptorType descriptor = DescriptorType::Brief;  ///< YAML: brief | orb
+  int pyramid_levels = 4;  ///< > 1: detect and describe on a scale pyramid too
   double pyramid_scale = 1.2;
   // Stereo
   int stereo_window = 11;  ///< ZNCC window (odd)
@@ -72,9 +88,7 @@ class Frontend {
   /// Adds 3D points from a metric depth image (CV_32F metres or CV_16U millimetres).
   void points_from_depth(FrameFeatures& f, const cv::Mat& depth, const PinholeCamera& cam) const;
   const FrontendConfig& config() const { return cfg_; }
-  DescriptorType descriptor_type() const {
-    return cfg_.descriptor == "orb" ? DescriptorType::Orb : DescriptorType::Brief;
-  }
+  DescriptorType descriptor_type() const { return cfg_.descriptor; }
 
  private:
   std::vector<Keypoint> detect(const cv::Mat& grey, int budget) const;
