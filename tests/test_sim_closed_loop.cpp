@@ -1,4 +1,5 @@
 #include "sim/closed_loop.hpp"
+#include "sim/sim_teach_drive.hpp"
 
 #include <gtest/gtest.h>
 
@@ -37,21 +38,12 @@ TEST(ClosedLoop, OfficeClusteringKeepsAThirdAndRepresentsDroppedPoints) {
   TeachConfig tc;
   tc.cluster = false;  // keep the raw map, cluster below
   Teacher teacher(vocabulary(), calib.stereo, calib.T_robot_camera, tc);
-  PurePursuit op(s.teach_route, s.teach_speed);
-  while (sim.time() < 200) {
-    auto [v, w] = op.command(sim.ground_truth());
-    if (op.done()) break;
-    TeachFrame f;
-    f.odom = sim.odometry();
-    if (teacher.wants_keyframe(f.odom)) {
-      auto img = sim.render(true);
-      f.left = img.left, f.right = img.right;
-    }
-    teacher.add_frame(f);
-    sim.set_command(v, w);
-    sim.step(0.1);
-  }
-  ASSERT_TRUE(op.done());
+  SimTeachDrive drive(sim, s.teach_route, s.teach_speed, 0.1, 200);
+  const TeachDriveResult driven = drive_teach(teacher, drive);
+  ASSERT_TRUE(driven.reached_end);
+  // Images were rendered only for the keyframes (and the final frame, which may not be one).
+  EXPECT_GE(driven.images, teacher.stats().keyframes_raw);
+  EXPECT_LE(driven.images, teacher.stats().keyframes_raw + 1);
   Map raw = teacher.finish();
   std::vector<BowVector> bows;
   for (const auto& k : raw.keyframes())

@@ -3,6 +3,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/canvas.hpp"
+#include "sim/sim_teach_drive.hpp"
 
 #include <algorithm>
 #include <fstream>
@@ -41,38 +42,16 @@ TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const Closed
   TeachConfig tc = opt.teach;
   if (opt.method == "no-clustering") tc.cluster = false;
   Teacher teacher(voc, calib.stereo, calib.T_robot_camera, tc);
-  PurePursuit op(s.teach_route, s.teach_speed);
-  const double period = 1.0 / opt.sim.camera_rate_hz;
   const double timeout = 3.0 * s.route_length() / s.teach_speed + 30;
-  TeachOutcome t;
-  auto frame_now = [&](bool with_images) {
-    TeachFrame f;
-    f.odom = sim.odometry();
-    f.time_s = sim.time();
-    f.ground_truth = sim.ground_truth();
-    if (with_images) {
-      const StereoImages img = sim.render(true);
-      f.left = img.left;
-      f.right = img.right;
-    }
-    return f;
-  };
-  while (sim.time() < timeout) {
-    const Pose2 gt = sim.ground_truth();
-    t.path.emplace_back(gt.x, gt.y);
-    auto [v, w] = op.command(gt);
-    if (op.done()) break;
-    // Render only the frames that become keyframes: the rest would be thrown away.
-    teacher.add_frame(frame_now(teacher.wants_keyframe(sim.odometry())));
-    sim.set_command(v, w);
-    sim.step(period);
-    if (opt.progress && t.path.size() % 20 == 0)
-      opt.progress(0.3 * std::min(1.0, sim.distance() / s.route_length()), "teach");
-  }
-  if (!op.done())
+  SimTeachDrive drive(sim, s.teach_route, s.teach_speed, 1.0 / opt.sim.camera_rate_hz, timeout);
+  drive_teach(teacher, drive, [&](double f, const std::string&) {
+    if (opt.progress) opt.progress(0.3 * f, "teach");
+  });
+  if (!drive.reached_end())
     throw InputError("scenario '" + s.name +
                      "': the scripted teach operator did not reach the route's end in time");
-  teacher.add_final_frame(frame_now(true));
+  TeachOutcome t;
+  t.path = drive.path();
   t.end = sim.ground_truth();
   const SE3 T_w_o = sim.start_pose().to_se3();
   const Vec2 odom_end = (T_w_o * sim.odometry().to_se3()).translation().head<2>();

@@ -1,29 +1,53 @@
 #include "retrace/teach/run_teach.hpp"
 
 #include "retrace/common/log.hpp"
+#include "retrace/teach/teach_drive.hpp"
 
 namespace retrace {
 
 namespace {
 
-/// Loads the images a keyframe needs; unreadable ones are counted (the teacher skips the frame),
-/// a readable image of the wrong size is refused.
-void load_images(const RunDir& run, int i, TeachFrame& f, RunTeachReport& report) {
-  try {
-    f.left = run.left(i);
-    if (run.has_right())
-      f.right = run.right(i);
-    else
-      f.depth = run.depth(i);
-  } catch (const InputError& e) {
-    log().warn("{}", e.what());
-    ++report.unreadable_images;
-    f.left = cv::Mat(), f.right = cv::Mat(), f.depth = cv::Mat();
-    return;
+/// A recorded run directory as a teach drive: images are loaded on demand; unreadable ones are
+/// counted (the teacher skips the frame), a readable image of the wrong size is refused.
+class RunDirDrive : public TeachDrive {
+ public:
+  RunDirDrive(const RunDir& run, RunTeachReport& report) : run_(run), report_(report) {}
+
+  std::optional<DriveFrame> next() override {
+    const auto& frames = run_.frames();
+    if (next_ >= frames.size()) return std::nullopt;
+    current_ = next_++;
+    const FrameRecord& r = frames[current_];
+    return DriveFrame{r.odom, r.time_s, r.ground_truth, next_ == frames.size()};
   }
-  check_image_size(f.left, run, i, run.left_path(i));
-  if (!f.right.empty()) check_image_size(f.right, run, i, run.right_path(i));
-}
+
+  void images(TeachFrame& f) override {
+    const int i = static_cast<int>(current_);
+    try {
+      f.left = run_.left(i);
+      if (run_.has_right())
+        f.right = run_.right(i);
+      else
+        f.depth = run_.depth(i);
+    } catch (const InputError& e) {
+      log().warn("{}", e.what());
+      ++report_.unreadable_images;
+      f.left = cv::Mat(), f.right = cv::Mat(), f.depth = cv::Mat();
+      return;
+    }
+    check_image_size(f.left, run_, i, run_.left_path(i));
+    if (!f.right.empty()) check_image_size(f.right, run_, i, run_.right_path(i));
+  }
+
+  double progress() const override {
+    return static_cast<double>(next_) / std::max<size_t>(1, run_.frames().size());
+  }
+
+ private:
+  const RunDir& run_;
+  RunTeachReport& report_;
+  size_t next_ = 0, current_ = 0;
+};
 
 }  // namespace
 
@@ -37,27 +61,9 @@ Map teach_run(const RunDir& run, const Vocabulary& voc, const TeachConfig& cfg,
   report = {};
   report.non_finite_odometry = run.non_finite_odometry();
   Teacher teacher(voc, run.calibration().stereo, run.calibration().T_robot_camera, cfg);
-  const auto& frames = run.frames();
-  int loaded = 0;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    TeachFrame f;
-    f.odom = frames[i].odom;
-    f.time_s = frames[i].time_s;
-    f.ground_truth = frames[i].ground_truth;
-    const bool last = i + 1 == frames.size();
-    if (f.odom.finite() && (last || teacher.wants_keyframe(f.odom))) {
-      load_images(run, static_cast<int>(i), f, report);
-      loaded += !f.left.empty();
-    }
-    if (last)
-      teacher.add_final_frame(f);
-    else
-      teacher.add_frame(f);
-    if (progress && (i % 10 == 0 || last))
-      progress(static_cast<double>(i + 1) / frames.size(),
-               std::to_string(teacher.stats().keyframes_raw) + " keyframes");
-  }
-  if (loaded == 0)
+  RunDirDrive drive(run, report);
+  const TeachDriveResult r = drive_teach(teacher, drive, progress);
+  if (r.images == 0)
     throw InputError("teach: no readable image in " + (run.path() / "left").string() + " (" +
                      std::to_string(report.unreadable_images) + " tried)");
   if (teacher.stats().keyframes_raw == 0)
