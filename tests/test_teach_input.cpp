@@ -340,7 +340,7 @@ TEST(TumImport, AssociatesByTimeConvertsDepthAndMakesPlanarGroundTruth) {
   }
   rgb.close(), depth.close(), gt.close();
   TumImportOptions opt;
-  opt.exact_odometry = true;
+  opt.odometry = ImportOdometry::GroundTruth;
   const auto rep = import_tum(src.path, out.path, opt);
   EXPECT_EQ(rep.frames, 5);
   const RunDir run(out.path);

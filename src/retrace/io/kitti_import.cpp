@@ -2,15 +2,12 @@
 
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
-#include "retrace/vo/stereo_odometry.hpp"
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <random>
 #include <sstream>
 
 namespace retrace {
@@ -21,30 +18,6 @@ SE3 kitti_T_robot_camera() {
   T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
   T.translation() = Vec3(0, 0, 1.65);
   return T;
-}
-
-Pose2 planar_robot_pose(const SE3& T_c0_ci, const SE3& T_robot_camera) {
-  return Pose2::from_se3(T_robot_camera * T_c0_ci * T_robot_camera.inverse());
-}
-
-std::vector<Pose2> drifted_odometry(const std::vector<Pose2>& truth, const OdometryDrift& d) {
-  std::vector<Pose2> out;
-  if (truth.empty()) return out;
-  std::mt19937 rng(d.seed);
-  std::normal_distribution<double> unit(0, 1);
-  SE3 T = truth.front().to_se3();
-  out.push_back(truth.front());
-  for (size_t i = 1; i < truth.size(); ++i) {
-    const Pose2 step = Pose2::from_se3(truth[i - 1].to_se3().inverse() * truth[i].to_se3());
-    const double len = std::hypot(step.x, step.y);
-    const double scale = 1 + d.scale_bias + d.scale_noise * unit(rng);
-    const double dyaw =
-        step.yaw +
-        (d.yaw_bias_deg_per_m * len + d.yaw_noise_deg * std::sqrt(len) * unit(rng)) * M_PI / 180;
-    T = T * Pose2{step.x * scale, step.y * scale, dyaw}.to_se3();
-    out.push_back(Pose2::from_se3(T));
-  }
-  return out;
 }
 
 namespace {
@@ -146,29 +119,9 @@ std::vector<double> read_times(const fs::path& file, size_t n, double rate_hz) {
   return t;
 }
 
-/// Planar robot odometry from stereo VO over the picked frames, starting at `start`.
-std::vector<Pose2> visual_odometry(const Source& s, const std::vector<size_t>& picked,
-                                   const Calibration& calib, const Pose2& start,
-                                   KittiImportReport& rep) {
-  StereoOdometry vo(calib.stereo);
-  std::vector<Pose2> out;
-  for (size_t i : picked) {
-    const cv::Mat l = cv::imread((s.left_dir / s.names[i]).string(), cv::IMREAD_GRAYSCALE);
-    const cv::Mat r = cv::imread((s.right_dir / s.names[i]).string(), cv::IMREAD_GRAYSCALE);
-    if (l.empty() || r.empty())
-      throw InputError("import kitti: cannot read the stereo pair " + s.names[i]);
-    const VoStep step = vo.add(l, r);
-    const Pose2 moved = planar_robot_pose(step.T_c0_c, calib.T_robot_camera);
-    out.push_back(Pose2::from_se3(start.to_se3() * moved.to_se3()));
-  }
-  rep.vo_failures = vo.failures();
-  return out;
-}
-
 }  // namespace
 
-KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
-                               const KittiImportOptions& opt) {
+ImportReport import_kitti(const fs::path& src, const fs::path& out, const KittiImportOptions& opt) {
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import kitti: stride must be >= 1 and offset >= 0");
   const Source s = find_images(src);
@@ -187,64 +140,32 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
 
   // Ground truth of every source frame (world = robot frame at source frame 0), odometry over
   // the imported frames only: what a robot driving just those frames would have measured.
+  // Frame indices and image names are the source's.
   std::vector<size_t> picked;
+  std::vector<ImportedFrame> frames;
   for (size_t i = static_cast<size_t>(opt.offset); i < s.names.size();
-       i += static_cast<size_t>(opt.stride))
+       i += static_cast<size_t>(opt.stride)) {
     picked.push_back(i);
-  if (picked.empty()) throw InputError("import kitti: offset beyond the last image");
-  std::vector<Pose2> truth;
-  for (size_t i : picked) truth.push_back(planar_robot_pose(poses[i], opt.T_robot_camera));
-  const OdometryDrift& drift = opt.drift;
-  KittiImportReport rep;
-  using Odometry = KittiImportOptions::Odometry;
-  std::vector<Pose2> odom;
-  if (opt.odometry == Odometry::GroundTruth) odom = truth;
-  if (opt.odometry == Odometry::Drift) odom = drifted_odometry(truth, drift);
-  if (opt.odometry == Odometry::Vision)
-    odom = visual_odometry(s, picked, calib, truth.front(), rep);
-
-  fs::create_directories(out / "left");
-  fs::create_directories(out / "right");
-  save_calibration(out / "calibration.json", calib);
-  std::ofstream frames(out / "frames.csv");
-  if (!frames) throw InputError("cannot write into " + out.string());
-  frames.precision(10);
-  frames << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
-  for (size_t k = 0; k < picked.size(); ++k) {
+    frames.push_back(
+        {static_cast<int>(i), times[i], planar_robot_pose(poses[i], opt.T_robot_camera)});
+  }
+  if (frames.empty()) throw InputError("import kitti: offset beyond the last image");
+  ImportSettings set;
+  set.format = "kitti";
+  set.odometry = opt.odometry;
+  set.drift = opt.drift;
+  set.right = true;
+  // Copied byte for byte: KITTI images are already rectified 8-bit PNGs.
+  const auto copy = [&](size_t k, const std::string& name) {
     const size_t i = picked[k];
-    const std::string name = image_name(static_cast<int>(i));
-    // Copied byte for byte: KITTI images are already rectified 8-bit PNGs.
     fs::copy_file(s.left_dir / s.names[i], out / "left" / name,
                   fs::copy_options::overwrite_existing);
     fs::copy_file(s.right_dir / s.names[i], out / "right" / name,
                   fs::copy_options::overwrite_existing);
-    frames << i << ',' << times[i] << ',' << odom[k].x << ',' << odom[k].y << ',' << odom[k].yaw
-           << ',' << truth[k].x << ',' << truth[k].y << ',' << truth[k].yaw << '\n';
-    if (k > 0)
-      rep.distance_m += std::hypot(truth[k].x - truth[k - 1].x, truth[k].y - truth[k - 1].y);
-  }
-  rep.frames = static_cast<int>(picked.size());
-  rep.odometry_drift_percent =
-      100 * std::hypot(odom.back().x - truth.back().x, odom.back().y - truth.back().y) /
-      std::max(1e-9, rep.distance_m);
-  nlohmann::json j{{"source", fs::absolute(src).string()},
-                   {"frames", rep.frames},
-                   {"distance_m", rep.distance_m},
-                   {"odometry", opt.odometry == Odometry::GroundTruth ? "ground truth"
-                                : opt.odometry == Odometry::Drift     ? "ground truth with drift"
-                                                                      : "stereo visual odometry"},
-                   {"vo_failures", rep.vo_failures},
-                   {"odometry_drift_percent", rep.odometry_drift_percent},
-                   {"stride", opt.stride},
-                   {"offset", opt.offset}};
-  if (opt.odometry == Odometry::Drift)
-    j["drift_model"] = {{"scale_bias", drift.scale_bias},
-                        {"scale_noise", drift.scale_noise},
-                        {"yaw_bias_deg_per_m", drift.yaw_bias_deg_per_m},
-                        {"yaw_noise_deg", drift.yaw_noise_deg},
-                        {"seed", drift.seed}};
-  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
-  return rep;
+  };
+  return write_imported_run(
+      out, calib, frames, copy, set,
+      {{"source", fs::absolute(src).string()}, {"stride", opt.stride}, {"offset", opt.offset}});
 }
 
 }  // namespace retrace

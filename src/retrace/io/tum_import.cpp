@@ -3,7 +3,6 @@
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
@@ -97,11 +96,12 @@ int nearest(const std::vector<T>& v, double t, double max_dt) {
 
 }  // namespace
 
-KittiImportReport import_tum(const fs::path& src, const fs::path& out,
-                             const TumImportOptions& opt) {
+ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImportOptions& opt) {
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import tum: stride must be >= 1 and offset >= 0");
   if (!(opt.depth_per_metre > 0)) throw InputError("import tum: depth scale must be positive");
+  if (opt.odometry == ImportOdometry::Vision)
+    throw InputError("import tum: --odometry vo needs stereo images; TUM RGB-D has depth only");
   const auto rgb = read_list(src / "rgb.txt");
   auto depth = read_list(src / "depth.txt");
   std::sort(depth.begin(), depth.end(),
@@ -137,21 +137,16 @@ KittiImportReport import_tum(const fs::path& src, const fs::path& out,
   calib.stereo.left.width = first.cols, calib.stereo.left.height = first.rows;
 
   const SE3 T_c0_w = picked.front().T_w_c.inverse();
-  std::vector<Pose2> truth;
-  for (const auto& f : picked)
-    truth.push_back(planar_robot_pose(T_c0_w * f.T_w_c, opt.T_robot_camera));
-  const std::vector<Pose2> odom = opt.exact_odometry ? truth : drifted_odometry(truth, opt.drift);
-
-  fs::create_directories(out / "left");
-  fs::create_directories(out / "depth");
-  save_calibration(out / "calibration.json", calib);
-  std::ofstream csv(out / "frames.csv");
-  if (!csv) throw InputError("cannot write into " + out.string());
-  csv.precision(16);
-  csv << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
-  KittiImportReport rep;
-  for (size_t k = 0; k < picked.size(); ++k) {
-    const std::string name = image_name(static_cast<int>(k));
+  std::vector<ImportedFrame> frames_out;
+  for (size_t k = 0; k < picked.size(); ++k)
+    frames_out.push_back({static_cast<int>(k), picked[k].rgb->t,
+                          planar_robot_pose(T_c0_w * picked[k].T_w_c, opt.T_robot_camera)});
+  ImportSettings set;
+  set.format = "tum";
+  set.odometry = opt.odometry;
+  set.drift = opt.drift;
+  set.depth = true;
+  const auto convert = [&](size_t k, const std::string& name) {
     const cv::Mat colour = cv::imread((src / picked[k].rgb->file).string(), cv::IMREAD_UNCHANGED);
     const cv::Mat raw = cv::imread((src / picked[k].depth->file).string(), cv::IMREAD_ANYDEPTH);
     if (colour.empty()) throw InputError("import tum: cannot read " + picked[k].rgb->file);
@@ -162,21 +157,10 @@ KittiImportReport import_tum(const fs::path& src, const fs::path& out,
     if (!cv::imwrite((out / "left" / name).string(), colour) ||
         !cv::imwrite((out / "depth" / name).string(), mm))
       throw InputError("cannot write images into " + out.string());
-    csv << k << ',' << picked[k].rgb->t << ',' << odom[k].x << ',' << odom[k].y << ','
-        << odom[k].yaw << ',' << truth[k].x << ',' << truth[k].y << ',' << truth[k].yaw << '\n';
-    if (k > 0)
-      rep.distance_m += std::hypot(truth[k].x - truth[k - 1].x, truth[k].y - truth[k - 1].y);
-  }
-  rep.frames = static_cast<int>(picked.size());
-  rep.odometry_drift_percent =
-      100 * std::hypot(odom.back().x - truth.back().x, odom.back().y - truth.back().y) /
-      std::max(1e-9, rep.distance_m);
-  nlohmann::json j{{"source", fs::absolute(src).string()},
-                   {"frames", rep.frames},
-                   {"distance_m", rep.distance_m},
-                   {"odometry", opt.exact_odometry ? "ground truth" : "ground truth with drift"},
-                   {"odometry_drift_percent", rep.odometry_drift_percent}};
-  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
+  };
+  ImportReport rep = write_imported_run(out, calib, frames_out, convert, set,
+                                        {{"source", fs::absolute(src).string()}});
+  rep.dropped_frames = static_cast<int>(rgb.size() - frames.size());
   return rep;
 }
 

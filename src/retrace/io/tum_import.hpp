@@ -4,6 +4,7 @@
 // truth becomes planar robot odometry as for KITTI (kitti_import.hpp): T_c0_ci is the pose of
 // camera i in the first imported camera, from groundtruth.txt's T_w_ci.
 #include "retrace/geometry/camera.hpp"
+#include "retrace/io/import.hpp"
 #include "retrace/io/kitti_import.hpp"
 
 #include <filesystem>
@@ -16,7 +17,8 @@ PinholeCamera tum_freiburg3_camera();
 struct TumImportOptions {
   PinholeCamera camera = tum_freiburg3_camera();  ///< width/height are read from the images
   SE3 T_robot_camera = kitti_T_robot_camera();    ///< camera z forward = robot x
-  bool exact_odometry = false;  ///< odometry = ground truth; otherwise `drift` is injected
+  /// Ground truth or ground truth with `drift` (no stereo, so no visual odometry).
+  ImportOdometry odometry = ImportOdometry::Drift;
   OdometryDrift drift;
   double depth_per_metre = 5000;        ///< TUM depth PNG units
   double max_time_difference_s = 0.02;  ///< rgb, depth and ground truth associated within this
@@ -25,7 +27,7 @@ struct TumImportOptions {
 
 /// Reads SRC, writes the run directory OUT (left/ = the colour images, depth/ in millimetres).
 /// Throws InputError naming the file on bad input.
-KittiImportReport import_tum(const std::filesystem::path& src, const std::filesystem::path& out,
-                             const TumImportOptions& opt);
+ImportReport import_tum(const std::filesystem::path& src, const std::filesystem::path& out,
+                        const TumImportOptions& opt);
 
 }  // namespace retrace
