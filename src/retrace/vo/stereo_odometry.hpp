@@ -10,13 +10,15 @@
 
 namespace retrace {
 
-/// Outdoor-friendly frontend: more features, points up to 40 m (distant points fix rotation).
+/// Outdoor-friendly frontend: more features, spread over a 16 x 5 grid, points from 2 to 60 m
+/// (distant points fix rotation; points nearer than 2 m change too much between frames). On
+/// KITTI this halves the rotation drift of the default frontend (docs/real-data.md).
 inline FrontendConfig vo_frontend() {
   FrontendConfig f;
-  f.max_features = 1500;
-  f.grid_cols = 16;
-  f.max_depth = 40;
-  f.min_depth = 1.0;
+  f.max_features = 2000;
+  f.grid_cols = 16, f.grid_rows = 5;
+  f.max_depth = 60;
+  f.min_depth = 2.0;
   return f;
 }
 
