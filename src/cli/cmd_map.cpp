@@ -1,7 +1,7 @@
 // `retrace map info|plot`: inspect a saved map.
 #include "cli/commands.hpp"
 #include "retrace/common/binary_io.hpp"
-#include "retrace/io/canvas.hpp"
+#include "retrace/io/map_plot.hpp"
 #include "retrace/map/map.hpp"
 
 #include <filesystem>
@@ -9,18 +9,6 @@
 
 namespace retrace::cli {
 namespace {
-
-/// Robot positions of the keyframes in the first keyframe's robot frame, by composing the chain.
-std::vector<Vec2> chain_positions(const Map& map) {
-  std::vector<Vec2> out;
-  const SE3 T_r_c = map.T_robot_camera();
-  SE3 T_c0_ci = SE3::Identity();
-  for (size_t i = 0; i < map.size(); ++i) {
-    if (i > 0) T_c0_ci = T_c0_ci * map.keyframes()[i].T_prev_this;
-    out.push_back((T_r_c * T_c0_ci * T_r_c.inverse()).translation().head<2>());
-  }
-  return out;
-}
 
 int run_info(const std::string& file) {
   const Map map = Map::load(file);
@@ -49,30 +37,7 @@ int run_info(const std::string& file) {
 int run_plot(const std::string& file, const std::string& out) {
   check_writable(out, "output plot");
   const Map map = Map::load(file);
-  const auto pos = chain_positions(map);
-  auto [lo, hi] = TopDownCanvas::bounds(pos, 1.0);
-  TopDownCanvas c(lo, hi, 40);
-  c.polyline(pos, cv::Scalar(200, 120, 0), 2);
-  for (size_t i = 0; i < map.size(); ++i) {
-    const auto& k = map.keyframes()[i];
-    if (k.loop) c.line(pos[i], pos[map.position(k.loop->target)], cv::Scalar(0, 160, 0), 1);
-    // Circle area grows with the number of keyframes merged into this representative.
-    c.dot(pos[i], cv::Scalar(200, 120, 0), 2 + static_cast<int>(k.merged.size()), false);
-    c.dot(pos[i], cv::Scalar(200, 120, 0), 2);
-    for (size_t e = 0; e < k.expanded.size(); ++e) {
-      const SE3 T_r_c = map.T_robot_camera();
-      const Vec2 pe =
-          pos[i] +
-          (T_r_c * k.expanded[e].T_keyframe_frame * T_r_c.inverse()).translation().head<2>();
-      c.dot(pe, cv::Scalar(0, 140, 255), 3, false);
-    }
-  }
-  c.title(std::filesystem::path(file).filename().string() + ": " + std::to_string(map.size()) +
-          " keyframes");
-  c.legend("keyframe chain (circle: merged keyframes)", cv::Scalar(200, 120, 0));
-  c.legend("loop edges", cv::Scalar(0, 160, 0));
-  c.legend("expanded frames", cv::Scalar(0, 140, 255));
-  c.save(out);
+  plot_map(map, std::filesystem::path(file).filename().string()).save(out);
   std::printf("wrote %s\n", out.c_str());
   return 0;
 }
@@ -87,8 +52,8 @@ void register_map(CLI::App& app) {
   auto* info = m->add_subcommand("info", "Keyframes, points, loops, route length, size on disk");
   info->add_option("map", *file, "Map file")->required()->check(CLI::ExistingFile);
   commands().push_back({info, [file] { return run_info(*file); }});
-  auto* plot =
-      m->add_subcommand("plot", "Top-down PNG of the keyframe graph, loop edges and cluster spans");
+  auto* plot = m->add_subcommand(
+      "plot", "Top-down PNG of the keyframe graph, loop edges, cluster spans and ground truth");
   plot->add_option("map", *file, "Map file")->required()->check(CLI::ExistingFile);
   plot->add_option("--out", *out, "Output PNG")->required();
   commands().push_back({plot, [file, out] { return run_plot(*file, *out); }});

@@ -186,7 +186,8 @@ nlohmann::json summarise(const std::vector<FrameResult>& rs, bool laser) {
 }
 
 /// Top-down plot in ground truth (odometry when there is none): keyframes, repeat frames
-/// (green localised, red lost) and a line from each frame to its matched keyframe.
+/// (green localised, red lost), a line from each frame to its matched keyframe, start and end
+/// marks of the repeat, a grid and a scale bar.
 void plot(const fs::path& file, const RunDir& run, const Map& map,
           const std::vector<FrameResult>& rs) {
   auto robot_pos = [](const std::optional<Pose2>& gt, const Pose2& odom) {
@@ -200,12 +201,17 @@ void plot(const fs::path& file, const RunDir& run, const Map& map,
   const auto [lo, hi] = TopDownCanvas::bounds(all, 2.0);
   const double span = std::max(hi.x() - lo.x(), hi.y() - lo.y());
   TopDownCanvas c(lo, hi, std::clamp(900.0 / std::max(span, 1.0), 5.0, 80.0));
-  c.title("repeat: " + run.path().filename().string());
+  c.grid_and_scale_bar();
+  const bool truth = !run.frames().empty() && run.frames().front().ground_truth.has_value();
+  c.title("repeat: " + run.path().filename().string() +
+          (truth ? " (positions: ground truth)" : " (positions: odometry, no ground truth)"));
   c.legend("keyframes (teach)", {200, 80, 0});
   c.legend("frame localised", {0, 160, 0});
   c.legend("frame lost", {0, 0, 220});
+  std::vector<Vec2> path;
   for (size_t i = 0; i < rs.size(); ++i) {
     const Vec2 p = robot_pos(run.frames()[i].ground_truth, run.frames()[i].odom);
+    path.push_back(p);
     if (rs[i].loc) {
       const auto& k = map.at(rs[i].loc->keyframe);
       c.line(p, robot_pos(k.teach_ground_truth, k.teach_odom), {160, 160, 160});
@@ -213,9 +219,9 @@ void plot(const fs::path& file, const RunDir& run, const Map& map,
   }
   for (const auto& k : map.keyframes())
     c.dot(robot_pos(k.teach_ground_truth, k.teach_odom), {200, 80, 0}, 4, false);
+  if (!path.empty()) c.start_end(path.front(), path.back());
   for (size_t i = 0; i < rs.size(); ++i)
-    c.dot(robot_pos(run.frames()[i].ground_truth, run.frames()[i].odom),
-          rs[i].loc ? cv::Scalar(0, 160, 0) : cv::Scalar(0, 0, 220), 2);
+    c.dot(path[i], rs[i].loc ? cv::Scalar(0, 160, 0) : cv::Scalar(0, 0, 220), 2);
   c.save(file);
 }
 

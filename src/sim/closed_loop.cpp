@@ -69,12 +69,14 @@ void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>&
   pts.insert(pts.end(), repeat.begin(), repeat.end());
   auto [lo, hi] = TopDownCanvas::bounds(pts, 0.5);
   TopDownCanvas c(lo, hi, 40);
+  c.grid_and_scale_bar();
   draw_world(c, s, true);
   c.polyline(taught, cv::Scalar(0, 170, 0), 3);
   c.polyline(repeat, cv::Scalar(200, 80, 0), 2);
   for (const auto& p : matched) c.dot(p, cv::Scalar(150, 0, 150), 2);
   for (const auto& p : expanded) c.dot(p, cv::Scalar(0, 140, 255), 4, false);
   if (!taught.empty()) c.dot(taught.back(), cv::Scalar(0, 120, 0), 6, false);
+  if (!repeat.empty()) c.start_end(repeat.front(), repeat.back());
   c.title(fmt::format("{} / {} / seed {}: {} (end error {:.3f} m)", r.scenario, r.method, r.seed,
                       r.success ? "SUCCESS" : "FAILURE", r.endpoint_error_m));
   c.legend("taught path", cv::Scalar(0, 170, 0));

@@ -89,9 +89,11 @@ RecordSummary record_into(const Scenario& scenario, const SimConfig& cfg, uint64
 
   auto [lo, hi] = TopDownCanvas::bounds(world_outline_points(scenario), 0.5);
   TopDownCanvas canvas(lo, hi, 40);
+  canvas.grid_and_scale_bar();
   draw_world(canvas, scenario, false);
   canvas.polyline(gt_path, cv::Scalar(0, 160, 0), 2);
   canvas.polyline(odom_path, cv::Scalar(0, 0, 220), 1);
+  if (!gt_path.empty()) canvas.start_end(gt_path.front(), gt_path.back());
   canvas.title(scenario.name + ": teach drive");
   canvas.legend("ground truth", cv::Scalar(0, 160, 0));
   canvas.legend("wheel odometry", cv::Scalar(0, 0, 220));

@@ -7,6 +7,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
+#include <cstdio>
+
 namespace retrace {
 
 TopDownCanvas::TopDownCanvas(Vec2 min, Vec2 max, double px_per_m, int margin_px)
@@ -35,6 +38,16 @@ cv::Point TopDownCanvas::px(const Vec2& p) const {
 
 void TopDownCanvas::line(const Vec2& a, const Vec2& b, cv::Scalar c, int t) {
   cv::line(img_, px(a), px(b), c, t, cv::LINE_AA);
+}
+
+void TopDownCanvas::dashed_line(const Vec2& a, const Vec2& b, cv::Scalar c, int t, int dash_px) {
+  const double len_px = (b - a).norm() * scale_;
+  const int n = std::max(1, static_cast<int>(len_px / (2 * dash_px)));
+  for (int i = 0; i < n; ++i) {
+    const Vec2 p = a + (b - a) * (2.0 * i / (2 * n - 1));
+    const Vec2 q = a + (b - a) * ((2.0 * i + 1) / (2 * n - 1));
+    cv::line(img_, px(p), px(q), c, t, cv::LINE_AA);
+  }
 }
 
 void TopDownCanvas::polyline(const std::vector<Vec2>& pts, cv::Scalar c, int t) {
@@ -68,6 +81,42 @@ void TopDownCanvas::legend(const std::string& label, cv::Scalar c) {
   cv::line(img_, {10, y - 4}, {30, y - 4}, c, 3);
   cv::putText(img_, label, {36, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
               cv::LINE_AA);
+}
+
+double TopDownCanvas::grid_and_scale_bar() {
+  // The step: 1, 2 or 5 times a power of ten, the first at least 80 px long.
+  double step = std::pow(10.0, std::floor(std::log10(80.0 / scale_)));
+  for (const double m : {1.0, 2.0, 5.0, 10.0})
+    if (step * m * scale_ >= 80) {
+      step *= m;
+      break;
+    }
+  // World extent of the image (y up).
+  const double x0 = min_.x() - margin_ / scale_, x1 = x0 + img_.cols / scale_;
+  const double y0 = min_.y() - margin_ / scale_, y1 = y0 + img_.rows / scale_;
+  for (double x = std::ceil(x0 / step) * step; x <= x1; x += step)
+    cv::line(img_, px({x, y0}), px({x, y1}), plot_colour::kGrid, 1);
+  for (double y = std::ceil(y0 / step) * step; y <= y1; y += step)
+    cv::line(img_, px({x0, y}), px({x1, y}), plot_colour::kGrid, 1);
+  // Scale bar in the bottom margin, with end ticks.
+  const int len = static_cast<int>(std::lround(step * scale_));
+  const cv::Point a(10, img_.rows - 14), b(10 + len, img_.rows - 14);
+  cv::line(img_, a, b, plot_colour::kScaleBar, 2);
+  cv::line(img_, a + cv::Point(0, -5), a + cv::Point(0, 5), plot_colour::kScaleBar, 2);
+  cv::line(img_, b + cv::Point(0, -5), b + cv::Point(0, 5), plot_colour::kScaleBar, 2);
+  char label[64];
+  std::snprintf(label, sizeof label, "%g m (grid %g m)", step, step);
+  cv::putText(img_, label, b + cv::Point(8, 5), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              plot_colour::kScaleBar, 1, cv::LINE_AA);
+  return step;
+}
+
+void TopDownCanvas::start_end(const Vec2& start, const Vec2& end) {
+  cv::circle(img_, px(start), 7, plot_colour::kStart, cv::FILLED, cv::LINE_AA);
+  const cv::Point e = px(end);
+  cv::rectangle(img_, e - cv::Point(6, 6), e + cv::Point(6, 6), plot_colour::kEnd, cv::FILLED);
+  legend("start", plot_colour::kStart);
+  legend("end", plot_colour::kEnd);
 }
 
 void TopDownCanvas::title(const std::string& s) {
