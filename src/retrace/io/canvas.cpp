@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -18,8 +19,9 @@ TopDownCanvas::TopDownCanvas(Vec2 min, Vec2 max, double px_per_m, int margin_px)
   // Keep the image a sensible size whatever the extent.
   const double longest = std::max(size.x(), size.y()) * scale_;
   if (longest > 2400) scale_ *= 2400 / longest;
-  const int w = static_cast<int>(size.x() * scale_) + 2 * margin_;
-  const int h = static_cast<int>(size.y() * scale_) + 2 * margin_ + 30;
+  const int w = static_cast<int>(size.x() * scale_) + 2 * margin_ + kLegendWidth;
+  // At least tall enough for a legend of ten entries.
+  const int h = std::max(static_cast<int>(size.y() * scale_) + 2 * margin_ + 30, 45 + 18 * 10);
   img_ = cv::Mat(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
 }
 
@@ -77,9 +79,10 @@ void TopDownCanvas::text(const Vec2& p, const std::string& s, cv::Scalar c) {
 }
 
 void TopDownCanvas::legend(const std::string& label, cv::Scalar c) {
-  const int y = 45 + 18 * legend_rows_++;
-  cv::line(img_, {10, y - 4}, {30, y - 4}, c, 3);
-  cv::putText(img_, label, {36, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+  // In a column of its own at the right, so that it never hides the plot.
+  const int x = img_.cols - kLegendWidth + 10, y = 45 + 18 * legend_rows_++;
+  cv::line(img_, {x, y - 4}, {x + 20, y - 4}, c, 3);
+  cv::putText(img_, label, {x + 26, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
               cv::LINE_AA);
 }
 
@@ -92,7 +95,7 @@ double TopDownCanvas::grid_and_scale_bar() {
       break;
     }
   // World extent of the image (y up).
-  const double x0 = min_.x() - margin_ / scale_, x1 = x0 + img_.cols / scale_;
+  const double x0 = min_.x() - margin_ / scale_, x1 = x0 + (img_.cols - kLegendWidth) / scale_;
   const double y0 = min_.y() - margin_ / scale_, y1 = y0 + img_.rows / scale_;
   for (double x = std::ceil(x0 / step) * step; x <= x1; x += step)
     cv::line(img_, px({x, y0}), px({x, y1}), plot_colour::kGrid, 1);
@@ -115,8 +118,8 @@ void TopDownCanvas::start_end(const Vec2& start, const Vec2& end) {
   cv::circle(img_, px(start), 7, plot_colour::kStart, cv::FILLED, cv::LINE_AA);
   const cv::Point e = px(end);
   cv::rectangle(img_, e - cv::Point(6, 6), e + cv::Point(6, 6), plot_colour::kEnd, cv::FILLED);
-  legend("start", plot_colour::kStart);
-  legend("end", plot_colour::kEnd);
+  legend("start (disc)", plot_colour::kStart);
+  legend("end (square)", plot_colour::kEnd);
 }
 
 void TopDownCanvas::title(const std::string& s) {

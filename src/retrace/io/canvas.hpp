@@ -37,7 +37,7 @@ class TopDownCanvas {
   void dot(const Vec2& p, cv::Scalar colour, int radius = 3, bool filled = true);
   void rect(const Vec2& centre, double yaw, const Vec2& size, cv::Scalar colour, bool filled);
   void text(const Vec2& p, const std::string& s, cv::Scalar colour);
-  /// A legend entry at the top-left, stacked.
+  /// A legend entry in the column right of the plot, stacked from the top.
   void legend(const std::string& label, cv::Scalar colour);
   /// Grid lines every 1, 2 or 5 x 10^k metres (about 100 px apart) and a scale bar of one grid
   /// step at the bottom left; draw it first, beneath the content. Returns the step in metres.
@@ -50,6 +50,7 @@ class TopDownCanvas {
   const cv::Mat& image() const { return img_; }
 
  private:
+  static constexpr int kLegendWidth = 360;  ///< the legend's column, right of the plot
   Vec2 min_;
   double scale_;
   int margin_;

@@ -59,7 +59,7 @@ TopDownCanvas plot_map(const Map& map, const std::string& title) {
   if (!pos.empty()) c.start_end(pos.front(), pos.back());
   c.title(title + ": " + std::to_string(map.size()) + " keyframes, " +
           std::to_string(map.stats().loops) + " loop edges");
-  c.legend("keyframe chain (circle: merged keyframes)", pc::kChain);
+  c.legend("keyframe chain (circle size: merged)", pc::kChain);
   c.legend("loop edges (dashed)", pc::kLoop);
   c.legend("expanded frames", cv::Scalar(0, 140, 255));
   if (!truth.empty()) c.legend("ground truth of the keyframes", pc::kGroundTruth);
