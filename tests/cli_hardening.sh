@@ -70,4 +70,13 @@ echo "$out" | grep -Eq "^teach: [0-9]+%" && fail "-q still prints progress: $out
 "$bin" -q map plot "$work/tiny.rmap" --out "$work/new/folder/map.png" >/dev/null ||
   fail "map plot into a missing folder"
 [ -s "$work/new/folder/map.png" ] || fail "map plot wrote nothing"
+# Importers: a source in another layout, a bad option value, a transform that is not rigid; each
+# refused with the folder, option or file named, and nothing written.
+mkdir -p not-euroc
+expect 1 "mav0/cam0" "$bin" import euroc not-euroc --out "$work/euroc-out"
+expect 1 "odometry must be" "$bin" import euroc not-euroc --out "$work/euroc-out" --odometry wheels
+expect 1 "T-robot-body" "$bin" import euroc not-euroc --out "$work/euroc-out" \
+  --T-robot-body "2 0 0 0 0 1 0 0 0 0 1 0"
+expect 1 "no stereo" "$bin" import tum not-euroc --out "$work/tum-out" --odometry vo
+[ -e "$work/euroc-out" ] || [ -e "$work/tum-out" ] && fail "a refused import left a run directory"
 echo "cli hardening: all checks passed"
