@@ -70,4 +70,20 @@ echo "$out" | grep -Eq "^teach: [0-9]+%" && fail "-q still prints progress: $out
 "$bin" -q map plot "$work/tiny.rmap" --out "$work/new/folder/map.png" >/dev/null ||
   fail "map plot into a missing folder"
 [ -s "$work/new/folder/map.png" ] || fail "map plot wrote nothing"
+
+# Config values out of range: exit 1 naming the key and the allowed range, before any work.
+printf 'planner:\n  max_accel: -1\n' > accel.yaml
+expect 1 "'planner.max_accel' must be in .0.01, 100., not -1" \
+  "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/rep" --config accel.yaml
+[ -e "$work/rep" ] && fail "a refused repeat left an output folder"
+printf 'detour:\n  carrot_m: 0\n' > carrot.yaml
+expect 1 "'detour.carrot_m' must be in" \
+  "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/rep" --config carrot.yaml
+echo x > "$work/plain_out"
+expect 1 "output folder" "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/plain_out"
+printf 'repeat:\n  planner:\n    max_accel: -1\n' > loop_accel.yaml
+expect 1 "'repeat.planner.max_accel' must be in" "$bin" sim tiny.yaml --config loop_accel.yaml
+printf 'edge_max_error_deg: -1\n' > edge.yaml
+expect 1 "'edge_max_error_deg' must be in .0, 180." \
+  "$bin" teach "$work/tiny" --out "$work/edge.rmap" --config edge.yaml
 echo "cli hardening: all checks passed"

@@ -7,7 +7,10 @@
 #include "retrace/io/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
+#include "retrace/repeat/controller.hpp"
 #include "retrace/teach/teacher.hpp"
+#include "support/config_sweep.hpp"
+#include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
 
@@ -22,11 +25,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("retrace_hardening_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+test::ScratchDir scratch(const std::string& name) {
+  return test::ScratchDir("hardening_" + name);
 }
 
 std::vector<uint8_t> read_bytes(const fs::path& p) {
@@ -277,6 +277,86 @@ TEST(InputHardening, ConfigValuesOutOfRangeAreRejectedNamingTheKey) {
   FrontendConfig f;
   f.grid_cols = 100000;
   EXPECT_NE(input_error([&] { Frontend{f}; }).find("grid_cols"), std::string::npos);
+}
+
+TEST(InputHardening, RepeatConfigValuesOutOfRangeAreRejectedNamingTheKeyAndTheRange) {
+  const std::pair<const char*, const char*> cases[] = {
+      // max_accel: -1 handed std::clamp a low bound above its high one and ran without end.
+      {"planner: {max_accel: -1}", "'planner.max_accel' must be in [0.01, 100], not -1"},
+      {"planner: {candidates: 0}", "'planner.candidates' must be in [1, 201], not 0"},
+      {"planner: {grid_extent: 100, grid_resolution: 0.005}",
+       "'planner.grid_extent' (100) must be at most 2000 cells of 'planner.grid_resolution' "
+       "(0.005)"},
+      {"goals: {reach_radius: 0}", "'goals.reach_radius' must be in [0.001, 100], not 0"},
+      {"obstacles: {cell_m: 0}", "'obstacles.cell_m' must be in [0.005, 10], not 0"},
+      {"movers: {smoothing: 2}", "'movers.smoothing' must be in [0.001, 1], not 2"},
+      {"detour: {carrot_m: 0}", "'detour.carrot_m' must be in [0.01, 100], not 0"},
+      {"detour: {extent_m: 50, resolution_m: 0.01}",
+       "'detour.extent_m' (50) must be at most 2000 cells of 'detour.resolution_m'"},
+      {"localizer: {candidates: 0}", "'localizer.candidates' must be in [1, 1000], not 0"},
+      {"localizer: {windows: {max_radius_px: 10}}",
+       "'localizer.windows.max_radius_px' must be in [30, 10000], not 10"},
+      {"localizer: {prediction_sigma: {yaw_deg: -1}}",
+       "'localizer.prediction_sigma.yaw_deg' must be in [0, 180], not -1"},
+      {"localizer: {pnp: {max_prior_deg: 500}}", "'localizer.pnp.max_prior_deg'"},
+      {"frontend: {max_features: 0}", "'frontend.max_features' must be in [1, 100000], not 0"},
+      {"lost_timeout_s: .inf", "'lost_timeout_s' must be finite, not .inf"},
+      {"first_step_dt_s: 0", "'first_step_dt_s' must be in [0.001, 10], not 0"},
+  };
+  for (const auto& item : cases) {
+    RepeatConfig r;
+    const std::string msg = input_error([&] { load_config(YAML::Load(item.first), r, "r.yaml"); });
+    EXPECT_NE(msg.find(std::string("r.yaml: ") + item.second), std::string::npos)
+        << item.first << " -> " << msg;
+  }
+  // A relation names both keys, each with its section.
+  TeachConfig t;
+  const std::string rel = input_error(
+      [&] { load_config(YAML::Load("frontend: {min_depth: 5, max_depth: 2}"), t, "t.yaml"); });
+  EXPECT_NE(rel.find("'frontend.min_depth' (5) must be below 'frontend.max_depth' (2)"),
+            std::string::npos)
+      << rel;
+  RepeatConfig ok;
+  EXPECT_NO_THROW(load_config(YAML::Load("planner: {max_accel: 0.8}\ngoals: {horizon_m: 8}"), ok));
+  EXPECT_EQ(ok.planner.max_accel, 0.8);
+}
+
+TEST(InputHardening, EveryNumericTeachAndRepeatConfigValueIsRangeChecked) {
+  test::expect_every_number_range_checked<TeachConfig>({"pnp.seed"});
+  test::expect_every_number_range_checked<RepeatConfig>({"localizer.pnp.seed"});
+  // The sweep sees every section: keys from each of them.
+  std::vector<std::string> keys;
+  test::numeric_leaves(to_yaml(RepeatConfig{}), "", keys);
+  for (const char* k :
+       {"planner.max_accel", "goals.scope_deg", "obstacles.keep_s", "movers.window_s",
+        "detour.max_targets", "localizer.windows.n_sigma", "localizer.unpredicted_sigma.tilt_deg",
+        "frontend.uniqueness", "backoff_speed"})
+    EXPECT_NE(std::find(keys.begin(), keys.end(), k), keys.end()) << k;
+}
+
+TEST(InputHardening, ConfigsGivenInCodeAreCheckedBeforeUse) {
+  // A planner config that would have stalled the controller, and a detour grid of 10^10 cells.
+  const Map map(PinholeCamera{}, SE3::Identity());
+  RepeatConfig r;
+  r.planner.max_accel = -1;
+  EXPECT_NE(input_error([&] {
+              RepeatController{map, LaserGeometry{}, r};
+            }).find("repeat config: 'planner.max_accel'"),
+            std::string::npos);
+  r = RepeatConfig{};
+  r.detour.resolution_m = 0.0001;
+  EXPECT_NE(input_error([&] {
+              RepeatController{map, LaserGeometry{}, r};
+            }).find("detour."),
+            std::string::npos);
+  EXPECT_NO_THROW((RepeatController{map, LaserGeometry{}, RepeatConfig{}}));
+  // validate_tree walks the sections the way loading does.
+  TeachConfig t;
+  t.edge_sigma.forward_m = -0.1;
+  EXPECT_NE(input_error([&] {
+              validate_tree(t, "teach config");
+            }).find("teach config: 'edge_sigma.forward_m' must be in [0, 100], not -0.1"),
+            std::string::npos);
 }
 
 TEST(InputHardening, PrintedConfigUsesTheShortestExactDecimal) {

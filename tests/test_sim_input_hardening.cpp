@@ -3,6 +3,8 @@
 #include "sim/recorder.hpp"
 #include "sim/scenario.hpp"
 #include "sim/simulator.hpp"
+#include "support/config_sweep.hpp"
+#include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
@@ -16,11 +18,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("retrace_sim_hardening_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+test::ScratchDir scratch(const std::string& name) {
+  return test::ScratchDir("sim_hardening_" + name);
 }
 
 template <class F>
@@ -131,6 +130,10 @@ TEST(SimInputHardening, SimConfigIsValidatedWhenLoaded) {
     const std::string msg = input_error([&] { load_config(YAML::Load(yaml), cfg, "sim.yaml"); });
     EXPECT_NE(msg.find(expected), std::string::npos) << yaml << " -> " << msg;
   }
+}
+
+TEST(SimInputHardening, EveryNumericSimConfigValueIsRangeChecked) {
+  test::expect_every_number_range_checked<SimConfig>({});
 }
 
 TEST(SimInputHardening, RouteBeyondTheBoundsIsRefusedBeforeDriving) {

@@ -22,6 +22,7 @@ struct FullConfig {
     node.visit(v);
     v.section("teach", teach), v.section("repeat", repeat);
   }
+  void validate(const ConfigCheck& c) const { node.validate(c); }
 };
 
 std::filesystem::path vocabulary_path(const std::string& configured) {
@@ -43,6 +44,17 @@ MapGeometry geometry_of(const Map& map, const std::vector<SE3>& chain) {
 }
 
 }  // namespace
+
+void NodeSettings::validate(const ConfigCheck& c) const {
+  c.in_range("scan_timeout_s", scan_timeout_s, 0.001, 1000);
+  c.in_range("odom_timeout_s", odom_timeout_s, 0.001, 1000);
+  c.in_range("image_timeout_s", image_timeout_s, 0.001, 1000);
+  c.in_range("watchdog_rate_hz", watchdog_rate_hz, 1, 10000);
+  c.in_range("sync_slop_s", sync_slop_s, 0, 10);
+  c.in_range("sensor_wait_s", sensor_wait_s, 0, 10);
+  c.in_range("max_linear", max_linear, 0.01, 10);
+  c.in_range("max_angular", max_angular, 0.01, 20);
+}
 
 struct Engine::Impl {
   FullConfig cfg;

@@ -13,6 +13,10 @@
 #include <string>
 #include <vector>
 
+namespace retrace {
+class ConfigCheck;
+}
+
 namespace retrace::ros1 {
 
 /// The node's own parameters (beside the `teach` and `repeat` sections of the library's config).
@@ -44,6 +48,7 @@ struct NodeSettings {
     v("sync_slop_s", sync_slop_s), v("sensor_wait_s", sensor_wait_s);
     v("max_linear", max_linear), v("max_angular", max_angular);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the parameter
 };
 
 struct EngineFrame {

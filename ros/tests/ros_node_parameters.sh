@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # retrace_node maps its private parameters onto the config keys: a known nested key is applied
-# and printed, an unknown or mistyped one stops the node (exit 2) with the parameter named.
+# and printed, an unknown, mistyped or out-of-range one stops the node (exit 2) with the parameter
+# named.
 # Usage: ros_node_parameters.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
@@ -17,6 +18,12 @@ status=0
 timeout 20 "$build/retrace_node" __name:=mistyped _scan_timeout_s:=soon >"$out/node.log" 2>&1 || status=$?
 [ $status -eq 2 ] || fail "mistyped parameter: exit $status, expected 2"
 grep -q "bad value for 'scan_timeout_s'" "$out/node.log" || fail "mistyped parameter not named"
+
+status=0
+timeout 20 "$build/retrace_node" __name:=out_of_range _repeat/planner/max_accel:=-1 >"$out/node.log" 2>&1 || status=$?
+[ $status -eq 2 ] || fail "out-of-range parameter: exit $status, expected 2"
+grep -q "'repeat.planner.max_accel' must be in \[0.01, 100\], not -1" "$out/node.log" ||
+  fail "out-of-range parameter not named with its range"
 
 # A valid nested key is applied: the printed config shows it.
 timeout -s INT 8 "$build/retrace_node" __name:=valid _repeat/planner/speed:=0.123 _scan_timeout_s:=0.4 >"$out/node.log" 2>&1 || true

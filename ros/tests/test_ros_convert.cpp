@@ -1,5 +1,6 @@
 // Message conversions and parameter mapping of the ROS node (no ROS master needed).
 #include "convert.hpp"
+#include "engine.hpp"
 #include "params.hpp"
 
 #include <gtest/gtest.h>
@@ -141,4 +142,23 @@ TEST(RosParams, NestedKeysLoadAndUnknownOnesAreNamed) {
     EXPECT_NE(std::string(e.what()).find("~repeat/gian"), std::string::npos) << e.what();
   }
   EXPECT_THROW(load_params(YAML::Load("{scan_timeout_s: soon}"), p, "~"), InputError);
+}
+
+TEST(RosParams, ValuesOutOfRangeAreRefusedNamingTheParameter) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"{scan_timeout_s: -1}", "'scan_timeout_s' must be in [0.001, 1000], not -1"},
+      {"{watchdog_rate_hz: 0}", "'watchdog_rate_hz' must be in [1, 10000], not 0"},
+      {"{max_linear: .nan}", "'max_linear' must be finite"},
+      {"{repeat: {planner: {max_accel: -1}}}", "'repeat.planner.max_accel' must be in"},
+      {"{teach: {keyframe_distance: 0}}", "'teach.keyframe_distance' must be > 0"},
+  };
+  for (const auto& item : cases) {
+    try {
+      Engine e(YAML::Load(item.first), "~");
+      ADD_FAILURE() << item.first << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(item.second), std::string::npos)
+          << item.first << " -> " << e.what();
+    }
+  }
 }

@@ -22,7 +22,10 @@ size_t edit_distance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
+/// Numbers in messages: whole numbers in full (100000, not 1e+05), others the shortest exact form.
 std::string number(double v) {
+  if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e15)
+    return std::to_string(static_cast<long long>(v));
   return shortest_decimal(v);
 }
 
@@ -73,8 +76,8 @@ void ConfigCheck::less(const char* low_key, double low, const char* high_key, do
   finite(low_key, low);
   finite(high_key, high);
   if (!(low < high))
-    fail(low_key, std::string("(").append(number(low)).append(") must be below '") + high_key +
-                      "' (" + number(high) + ")");
+    fail(low_key, std::string("(").append(number(low)).append(") must be below '") + prefix_ +
+                      high_key + "' (" + number(high) + ")");
 }
 void ConfigCheck::one_of(const char* key, const std::string& v,
                          const std::vector<std::string>& allowed) const {

@@ -39,6 +39,8 @@ class ConfigCheck {
   void less(const char* low_key, double low, const char* high_key, double high) const;
   void one_of(const char* key, const std::string& v, const std::vector<std::string>& allowed) const;
   const std::string& context() const { return context_; }
+  /// `key` with the section path, as messages name it ("planner.grid_resolution").
+  std::string name(const std::string& key) const { return prefix_ + key; }
 
  private:
   std::string context_, prefix_;
@@ -58,6 +60,35 @@ template <class Config>
 void validate_config(const Config& cfg, const std::string& context,
                      const std::string& prefix = {}) {
   if constexpr (has_validate<Config>::value) cfg.validate(ConfigCheck(context, prefix));
+}
+
+template <class Config>
+void validate_tree(const Config& cfg, const std::string& context, const std::string& prefix = {});
+
+/// Visits the sections of a struct for validate_tree (fields are the struct's own validate's).
+class SectionValidator {
+ public:
+  SectionValidator(const std::string& context, const std::string& prefix)
+      : context_(context), prefix_(prefix) {}
+  template <class T>
+  void operator()(const char*, T&) {}
+  template <class Sub>
+  void section(const char* key, Sub& sub) {
+    validate_tree(sub, context_, prefix_ + key + ".");
+  }
+
+ private:
+  const std::string& context_;
+  const std::string& prefix_;
+};
+
+/// Validates every section of `cfg` (depth first), then `cfg` itself: the check of a config built
+/// in code, which YAML loading does section by section as it reads.
+template <class Config>
+void validate_tree(const Config& cfg, const std::string& context, const std::string& prefix) {
+  SectionValidator v(context, prefix);
+  const_cast<Config&>(cfg).visit(v);  // the visitor only reads
+  validate_config(cfg, context, prefix);
 }
 
 /// Lists the keys a struct's `visit` names (fields and sections).

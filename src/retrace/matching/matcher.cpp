@@ -160,4 +160,19 @@ void MatchConfig::validate(const ConfigCheck& c) const {
   c.in_range("grid_per_cell", grid_per_cell, 1, 10000);
 }
 
+void MotionSigma::validate(const ConfigCheck& c) const {
+  c.in_range("lateral_m", lateral_m, 0, 100);
+  c.in_range("vertical_m", vertical_m, 0, 100);
+  c.in_range("forward_m", forward_m, 0, 100);
+  c.in_range("yaw_deg", yaw_deg, 0, 180);
+  c.in_range("tilt_deg", tilt_deg, 0, 180);
+}
+
+void WindowConfig::validate(const ConfigCheck& c) const {
+  c.in_range("n_sigma", n_sigma, 0.1, 100);
+  c.in_range("pixel_sigma", pixel_sigma, 0.01, 1000);
+  c.in_range("min_radius_px", min_radius_px, 1, 10000);
+  c.in_range("max_radius_px", max_radius_px, min_radius_px, 10000);
+}
+
 }  // namespace retrace

@@ -39,6 +39,7 @@ struct MotionSigma {
     v("lateral_m", lateral_m), v("vertical_m", vertical_m), v("forward_m", forward_m);
     v("yaw_deg", yaw_deg), v("tilt_deg", tilt_deg);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
   /// Covariance of the left perturbation [dt, dtheta] of T_c_ref (see pnp/pnp.hpp).
   Eigen::Matrix<double, 6, 6> covariance() const;
   MotionSigma scaled_translation(double add_m, double add_deg) const;
@@ -55,6 +56,7 @@ struct WindowConfig {
     v("n_sigma", n_sigma), v("pixel_sigma", pixel_sigma), v("min_radius_px", min_radius_px);
     v("max_radius_px", max_radius_px);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 /// An elliptic search window {x : (x - centre)^T info (x - centre) <= 1} inside a circle of

@@ -363,6 +363,8 @@ void PnpConfig::validate(const ConfigCheck& c) const {
   c.in_range("prune_rounds", prune_rounds, 0, 100);
   c.in_range("min_inliers", min_inliers, 4, 100000);
   c.in_range("min_inlier_ratio", min_inlier_ratio, 0, 1);
+  c.in_range("max_prior_m", max_prior_m, 0, 1000);  // 0: no check
+  c.in_range("max_prior_deg", max_prior_deg, 0, 180);
 }
 
 }  // namespace retrace

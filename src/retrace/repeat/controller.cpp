@@ -41,12 +41,18 @@ double min_clearance(const PlannerConfig& p) {
 double circumscribed_radius(const PlannerConfig& p) {
   return std::hypot(p.robot_length / 2, p.robot_width / 2);
 }
+
+/// A config given in code is checked like a loaded one, before any grid is sized from it.
+RepeatConfig checked(RepeatConfig cfg) {
+  validate_tree(cfg, "repeat config");
+  return cfg;
+}
 }  // namespace
 
 RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, RepeatConfig cfg)
     : map_(map),
       laser_(laser),
-      cfg_(std::move(cfg)),
+      cfg_(checked(std::move(cfg))),
       goals_(cfg_.goals),
       planner_(cfg_.planner),
       memory_(cfg_.obstacles),
@@ -425,6 +431,27 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
   last_v_ = out.v;
   last_w_ = out.w;
   return out;
+}
+
+void RepeatConfig::validate(const ConfigCheck& c) const {
+  c.in_range("expansion_spacing_m", expansion_spacing_m, 0, 1000);
+  c.in_range("expansion_min_features", expansion_min_features, 0, 100000);
+  c.in_range("recovery_timeout_s", recovery_timeout_s, 0.1, 1e6);
+  c.in_range("recovery_turn_rate", recovery_turn_rate, 0.01, 20);
+  c.in_range("recovery_backoff_s", recovery_backoff_s, 0, 1000);
+  c.in_range("recovery_backoff_speed", recovery_backoff_speed, 0, 10);
+  c.in_range("lost_timeout_s", lost_timeout_s, 0.1, 1e6);
+  c.in_range("blocked_timeout_s", blocked_timeout_s, 0.1, 1e6);
+  c.in_range("route_check_m", route_check_m, 0, 1000);
+  c.in_range("stop_ttc_s", stop_ttc_s, 0, 1000);
+  c.in_range("backoff_ttc_s", backoff_ttc_s, 0, 1000);
+  c.in_range("backoff_speed", backoff_speed, 0, 10);
+  c.in_range("wait_clear_s", wait_clear_s, 0, 1e6);
+  c.in_range("max_wait_s", max_wait_s, 0.1, 1e6);
+  c.in_range("people_margin_m", people_margin_m, 0, 100);
+  c.in_range("arrival_overshoot_m", arrival_overshoot_m, 0, 100);
+  c.in_range("safety_lookahead_s", safety_lookahead_s, 0, 100);
+  c.in_range("first_step_dt_s", first_step_dt_s, 0.001, 10);
 }
 
 }  // namespace retrace

@@ -75,6 +75,9 @@ struct RepeatConfig {
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
         v("first_step_dt_s", first_step_dt_s);
   }
+  /// The fields of this struct (YAML loading checks the sections as it reads them; validate_tree
+  /// checks a whole config built in code).
+  void validate(const ConfigCheck& c) const;
 };
 
 enum class RepeatStatus {

@@ -129,4 +129,20 @@ std::vector<Vec2> DetourPlanner::carrots(const DetourPath& path, const Vec2& rob
   return out;
 }
 
+void DetourConfig::validate(const ConfigCheck& c) const {
+  c.in_range("resolution_m", resolution_m, 0.005, 1);
+  c.in_range("extent_m", extent_m, 0.5, 100);
+  if (extent_m / resolution_m > 2000)
+    c.fail("extent_m", "(" + shortest_decimal(extent_m) + ") must be at most 2000 cells of '" +
+                           c.name("resolution_m") + "' (" + shortest_decimal(resolution_m) + ")");
+  c.in_range("max_route_distance_m", max_route_distance_m, 0.01, 100);
+  c.in_range("max_duration_s", max_duration_s, 0.1, 1e6);
+  c.in_range("comfort_m", comfort_m, 0.001, 100);
+  c.in_range("comfort_weight", comfort_weight, 0, 1000);
+  c.in_range("replan_period_s", replan_period_s, 0.01, 1000);
+  c.in_range("carrot_m", carrot_m, 0.01, 100);
+  c.in_range("max_targets", max_targets, 1, 1000);
+  c.in_range("max_length_factor", max_length_factor, 1, 1000);
+}
+
 }  // namespace retrace

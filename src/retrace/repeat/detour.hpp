@@ -5,6 +5,7 @@
 // reached beyond the obstacle. The search never leaves a band around the taught route, so a
 // blocked route ends in a stop rather than a tour of the building. The repeater follows the path
 // with the same arc critics, through carrots along it, and rejoins the route at its end.
+#include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
 
 #include <optional>
@@ -34,6 +35,7 @@ struct DetourConfig {
         v("replan_period_s", replan_period_s), v("carrot_m", carrot_m);
     v("max_targets", max_targets), v("max_length_factor", max_length_factor);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct DetourPath {

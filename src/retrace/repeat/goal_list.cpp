@@ -71,4 +71,11 @@ std::vector<Vec2> GoalList::in_robot_frame(const Pose2& T_o_r, size_t n) const {
   return out;
 }
 
+void GoalConfig::validate(const ConfigCheck& c) const {
+  c.in_range("horizon_m", horizon_m, 0.1, 10000);
+  c.in_range("reach_radius", reach_radius, 0.001, 100);
+  c.in_range("scope_deg", scope_deg, 1, 180);
+  c.in_range("scope_min_distance", scope_min_distance, 0, 100);
+}
+
 }  // namespace retrace

@@ -7,6 +7,7 @@
 // Route progress only moves forward: goals that were reached, skipped or found unreachable raise
 // the progress mark, and a later match never brings back a goal before it. A route that passes
 // the same place twice (laps) is therefore driven in the taught order.
+#include "retrace/common/config.hpp"
 #include "retrace/map/map.hpp"
 
 #include <deque>
@@ -27,6 +28,7 @@ struct GoalConfig {
     v("horizon_m", horizon_m), v("reach_radius", reach_radius), v("scope_deg", scope_deg);
     v("scope_min_distance", scope_min_distance), v("single_goal", single_goal);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct Goal {

@@ -139,4 +139,17 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   return loc;
 }
 
+void LocalizerConfig::validate(const ConfigCheck& c) const {
+  c.in_range("odometry_drift", odometry_drift, 0, 10);
+  c.in_range("odometry_drift_deg_per_m", odometry_drift_deg_per_m, 0, 360);
+  c.in_range("unpredicted_min_inliers", unpredicted_min_inliers, 4, 100000);
+  c.in_range("candidates", candidates, 1, 1000);
+  c.in_range("window_back", window_back, 0, 100000);
+  c.in_range("window_ahead", window_ahead, 0, 100000);
+  c.in_range("lost_frames_global", lost_frames_global, 0, 1000000);
+  c.in_range("min_matches", min_matches, 4, 100000);
+  c.in_range("max_prediction_error_m", max_prediction_error_m, 0.001, 1000);
+  c.in_range("max_prediction_error_deg", max_prediction_error_deg, 0.01, 180);
+}
+
 }  // namespace retrace

@@ -40,6 +40,7 @@ struct LocalizerConfig {
     v("max_prediction_error_m", max_prediction_error_m),
         v("max_prediction_error_deg", max_prediction_error_deg);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct Localization {

@@ -150,4 +150,17 @@ double time_to_conflict(const MovingObstacle& o, double v, double w, double clea
   return -1;
 }
 
+void MovingObstacleConfig::validate(const ConfigCheck& c) const {
+  c.in_range("cluster_gap_m", cluster_gap_m, 0.001, 100);
+  c.in_range("max_size_m", max_size_m, 0.01, 100);
+  c.in_range("min_points", min_points, 1, 100000);
+  c.in_range("associate_m", associate_m, 0.001, 100);
+  c.in_range("min_speed", min_speed, 0, 100);
+  c.in_range("window_s", window_s, 0.01, 1000);
+  c.in_range("min_static_share", min_static_share, 0, 1);
+  c.in_range("static_age_s", static_age_s, 0, 1e6);
+  c.in_range("smoothing", smoothing, 0.001, 1);
+  c.in_range("forget_s", forget_s, 0.01, 1e6);
+}
+
 }  // namespace retrace

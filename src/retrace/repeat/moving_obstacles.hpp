@@ -3,6 +3,7 @@
 // neighbouring points, small clusters are tracked in the odometry frame by nearest-neighbour
 // association, and their velocity is estimated; a track that keeps moving is a moving obstacle.
 // The repeater stops by time to collision against them and never stores them as static obstacles.
+#include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
 
 #include <deque>
@@ -31,6 +32,7 @@ struct MovingObstacleConfig {
         v("static_age_s", static_age_s);
     v("smoothing", smoothing), v("forget_s", forget_s);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 struct MovingObstacle {

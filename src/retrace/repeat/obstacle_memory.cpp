@@ -90,4 +90,11 @@ std::vector<Vec2> ObstacleMemory::points_robot(const Pose2& T_o_r, double radius
   return out;
 }
 
+void ObstacleMemoryConfig::validate(const ConfigCheck& c) const {
+  c.in_range("cell_m", cell_m, 0.005, 10);
+  c.in_range("keep_s", keep_s, 0, 1e6);
+  c.in_range("radius_m", radius_m, 0.1, 1000);
+  c.in_range("clear_margin_m", clear_margin_m, 0, 100);
+}
+
 }  // namespace retrace

@@ -3,6 +3,7 @@
 // it saw a moment ago is remembered while the robot drives past it (beside a box during a detour,
 // a wall while turning). Cells are forgotten by age and distance, and cleared when a newer beam
 // passes through them (a person who walked away leaves no ghost behind).
+#include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
 #include "retrace/sensors/laser.hpp"
 
@@ -23,6 +24,7 @@ struct ObstacleMemoryConfig {
     v("cell_m", cell_m), v("keep_s", keep_s), v("radius_m", radius_m),
         v("clear_margin_m", clear_margin_m);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 class ObstacleMemory {

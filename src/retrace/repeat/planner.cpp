@@ -242,4 +242,29 @@ std::string LocalPlanner::dump() const {
   return s;
 }
 
+void PlannerConfig::validate(const ConfigCheck& c) const {
+  // Each candidate carries the whole fan again as its second stage: candidates^2 arcs.
+  c.in_range("candidates", candidates, 1, 201);
+  c.in_range("max_angle_deg", max_angle_deg, 0, 180);
+  c.in_range("speed", speed, 0.01, 10);
+  c.in_range("horizon_s", horizon_s, 0.05, 30);
+  c.in_range("grid_resolution", grid_resolution, 0.005, 1);
+  c.in_range("grid_extent", grid_extent, 0.5, 100);
+  if (grid_extent / grid_resolution > 2000)
+    c.fail("grid_extent", "(" + shortest_decimal(grid_extent) +
+                              ") must be at most 2000 cells of '" + c.name("grid_resolution") +
+                              "' (" + shortest_decimal(grid_resolution) + ")");
+  c.in_range("robot_length", robot_length, 0.01, 20);
+  c.in_range("robot_width", robot_width, 0.01, 20);
+  c.in_range("inflation_margin", inflation_margin, 0, 5);
+  c.in_range("near_goal_distance", near_goal_distance, 0, 100);
+  c.in_range("max_v", max_v, 0.01, 10);
+  c.in_range("max_w", max_w, 0.01, 20);
+  c.in_range("max_accel", max_accel, 0.01, 100);
+  c.in_range("max_angular_accel", max_angular_accel, 0.01, 1000);
+  c.in_range("arrival_tolerance", arrival_tolerance, 0.001, 10);
+  c.in_range("clearance_weight", clearance_weight, 0, 100);
+  c.in_range("clearance_saturation", clearance_saturation, 0.01, 100);
+}
+
 }  // namespace retrace

@@ -44,6 +44,7 @@ struct PlannerConfig {
     v("arrival_tolerance", arrival_tolerance), v("clearance_weight", clearance_weight);
     v("clearance_saturation", clearance_saturation);
   }
+  void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
 /// Robot-centric occupancy grid (x forward, y left) from one scan, with a distance transform so

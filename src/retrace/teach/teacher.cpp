@@ -19,6 +19,7 @@ Teacher::Teacher(const Vocabulary& vocabulary, const StereoCamera& camera,
       map_(camera.left, T_robot_camera),
       db_(&vocabulary) {
   if (vocabulary.empty()) throw InputError("teach: the vocabulary is empty");
+  validate_tree(cfg_, "teach config");  // a config given in code is checked like a loaded one
   map_.vocabulary_checksum = vocabulary.checksum();
 }
 
@@ -315,6 +316,9 @@ void TeachConfig::validate(const ConfigCheck& c) const {
   c.in_range("cluster_max_angle_deg", cluster_max_angle_deg, 0, 360);
   c.in_range("cluster_max_points", cluster_max_points, 1, 1000000);
   c.in_range("thumbnail_width", thumbnail_width, 0, 1024);
+  c.in_range("edge_max_error_m", edge_max_error_m, 0, 100);
+  c.in_range("edge_max_error_frac", edge_max_error_frac, 0, 10);
+  c.in_range("edge_max_error_deg", edge_max_error_deg, 0, 180);
 }
 
 }  // namespace retrace
