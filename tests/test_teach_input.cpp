@@ -4,12 +4,14 @@
 #include "retrace/io/run_dir.hpp"
 #include "retrace/io/tum_import.hpp"
 #include "retrace/teach/run_teach.hpp"
+#include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -24,7 +26,7 @@ constexpr int kFrames = 40;
 /// A textured fronto-parallel scene 4 m ahead: the right image is the left shifted by the
 /// disparity fx * b / z, so stereo finds 3D points.
 fs::path make_run(const std::string& name, bool odometry_matches_images = true) {
-  const fs::path dir = fs::temp_directory_path() / ("retrace_teach_input_" + name);
+  const fs::path dir = test::scratch_path("teach_input_" + name);
   fs::remove_all(dir);
   Calibration c;
   c.stereo.left.width = 320, c.stereo.left.height = 240;
@@ -258,7 +260,7 @@ namespace {
 
 /// A tiny KITTI-layout folder: `n` stereo pairs, calib.txt, and `poses` lines in poses.txt.
 fs::path make_kitti(const std::string& name, int n, int poses) {
-  const fs::path dir = fs::temp_directory_path() / ("retrace_kitti_import_" + name);
+  const fs::path dir = test::scratch_path("kitti_import_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir / "image_0");
   fs::create_directories(dir / "image_1");
@@ -277,7 +279,7 @@ fs::path make_kitti(const std::string& name, int n, int poses) {
 
 TEST(KittiImport, WritesARunDirectoryWithGroundTruthAndOdometry) {
   const TempRun src(make_kitti("good", 6, 6));
-  const TempRun out(fs::temp_directory_path() / "retrace_kitti_import_good_out");
+  const TempRun out(test::scratch_path("kitti_import_good_out"));
   KittiImportOptions opt;
   opt.odometry = KittiImportOptions::Odometry::GroundTruth;
   opt.stride = 2, opt.offset = 1;
@@ -293,11 +295,38 @@ TEST(KittiImport, WritesARunDirectoryWithGroundTruthAndOdometry) {
   EXPECT_NEAR(run.frames()[1].odom.x, 1.5, 1e-9);
   EXPECT_TRUE(run.has_right());
   EXPECT_NO_THROW(check_run_for_teach(run));
+  // The tables and the summary are whole files (written atomically), and the import leaves no
+  // temporary file behind.
+  std::ifstream csv(out.path / "frames.csv");
+  const std::string text{std::istreambuf_iterator<char>(csv), {}};
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 4) << text;  // header and 3 frames
+  EXPECT_TRUE(fs::exists(out.path / "summary.json"));
+  for (const auto& e : fs::directory_iterator(out.path))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
+
+TEST(KittiImport, AnUnwritableOutputIsFoundBeforeAnyWork) {
+  const TempRun src(make_kitti("unwritable", 2, 2));
+  const TempRun plain(test::scratch_path("kitti_import_plain_file"));
+  std::ofstream(plain.path) << "a file, not a folder";
+  try {
+    import_kitti(src.path, plain.path / "out", {});
+    ADD_FAILURE() << "an output inside a file accepted";
+  } catch (const InputError& e) {
+    EXPECT_MENTIONS(std::string(e.what()), "import output folder");
+  }
+  TumImportOptions tum;
+  try {
+    import_tum(src.path, plain.path / "out", tum);
+    ADD_FAILURE() << "an output inside a file accepted";
+  } catch (const InputError& e) {
+    EXPECT_MENTIONS(std::string(e.what()), "import output folder");  // before its lists are read
+  }
 }
 
 TEST(KittiImport, RefusesMissingFoldersAndMismatchedPoses) {
   const TempRun bad(make_kitti("poses", 4, 3));
-  const TempRun out(fs::temp_directory_path() / "retrace_kitti_import_bad_out");
+  const TempRun out(test::scratch_path("kitti_import_bad_out"));
   try {
     import_kitti(bad.path, out.path, {});
     ADD_FAILURE() << "3 poses for 4 images accepted";
@@ -314,8 +343,8 @@ TEST(KittiImport, RefusesMissingFoldersAndMismatchedPoses) {
 }
 
 TEST(TumImport, AssociatesByTimeConvertsDepthAndMakesPlanarGroundTruth) {
-  const TempRun src(fs::temp_directory_path() / "retrace_tum_import");
-  const TempRun out(fs::temp_directory_path() / "retrace_tum_import_out");
+  const TempRun src(test::scratch_path("tum_import"));
+  const TempRun out(test::scratch_path("tum_import_out"));
   fs::remove_all(src.path);
   fs::create_directories(src.path / "rgb");
   fs::create_directories(src.path / "depth");

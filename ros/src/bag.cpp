@@ -1,6 +1,7 @@
 #include "bag.hpp"
 
 #include "convert.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -108,6 +109,7 @@ BagImportSummary import_bag(const std::filesystem::path& path, const std::filesy
   } catch (const rosbag::BagException& e) {
     throw InputError("cannot open bag " + path.string() + ": " + e.what());
   }
+  check_writable_dir(out, "output run directory");  // before reading the bag, not after it
   const SmallMessages s = read_small(bag, t);
   if (s.odom.empty()) throw InputError(path.string() + ": no odometry on " + t.odom);
   BagImportSummary sum;

@@ -7,6 +7,7 @@
 // (its diagnostics name the frame's stamp), so results do not depend on the machine's speed and
 // match the in-process `retrace sim` run with the same seed.
 #include "convert.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "sim/operator.hpp"
 #include "sim/simulator.hpp"
 #include "sim_report.hpp"
@@ -440,7 +441,7 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   }
   if (!a.out.empty()) {
     std::filesystem::create_directories(a.out);
-    std::ofstream(std::filesystem::path(a.out) / "report.json") << r.to_json().dump(2) << "\n";
+    write_text_file(std::filesystem::path(a.out) / "report.json", r.to_json().dump(2) + "\n");
     plot_run(r, s, taught.path, path, matched, std::filesystem::path(a.out) / "plot.png");
   }
   return r;

@@ -10,6 +10,12 @@ mkdir -p "$out"
 export EGL_PLATFORM=surfaceless
 "$build/retrace" -q sim record hallway --seed 4 --width 320 --height 240 --out "$out/run" \
   --bag "$out/run.bag" | grep -E "wrote|recorded"
+# An output inside a file is refused before the bag is read, naming the output.
+echo x >"$out/plain"
+status=0
+msg=$("$build/retrace" -q bag import "$out/run.bag" --out "$out/plain/imported" 2>&1) || status=$?
+[ $status -eq 1 ] && echo "$msg" | grep -q "output run directory" ||
+  { echo "FAIL: bag import into a file: exit $status: $msg"; exit 1; }
 "$build/retrace" -q bag import "$out/run.bag" --out "$out/imported"
 "$build/retrace" -q teach "$out/run" --out "$out/run.rmap" | grep "^map" | tee "$out/run.txt"
 "$build/retrace" -q teach "$out/imported" --out "$out/imported.rmap" | grep "^map" | tee "$out/imported.txt"

@@ -4,6 +4,7 @@
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
 #include "cli/progress.hpp"
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
@@ -14,8 +15,8 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <memory>
+#include <sstream>
 
 namespace retrace::cli {
 namespace {
@@ -132,8 +133,7 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
 }
 
 void write_csv(const fs::path& file, const std::vector<FrameResult>& rs, const Map& map) {
-  std::ofstream f(file);
-  if (!f) throw InputError("cannot write " + file.string());
+  std::ostringstream f;
   f.precision(9);
   f << "index,time_s,status,keyframe,keyframe_position,expanded,inliers,matches,"
        "tx,ty,tz,rx,ry,rz,err_m,err_deg,step_ms,v,w\n";
@@ -158,6 +158,7 @@ void write_csv(const fs::path& file, const std::vector<FrameResult>& rs, const M
       f << ',';
     f << '\n';
   }
+  write_text_file(file, f.str());
 }
 
 nlohmann::json summarise(const std::vector<FrameResult>& rs, bool laser) {
@@ -232,6 +233,7 @@ int run_repeat(const RepeatArgs& a) {
                      ", the map's " + std::to_string(map.camera().width) + "x" +
                      std::to_string(map.camera().height));
   log().info("repeat config:\n{}", to_yaml_string(cfg));
+  check_writable_dir(a.out, "output folder");
   fs::create_directories(a.out);
   ProgressBar bar("repeat");
   const bool laser = run.has_laser();
@@ -241,7 +243,7 @@ int run_repeat(const RepeatArgs& a) {
   const fs::path out(a.out);
   write_csv(out / "frames.csv", rs, map);
   const nlohmann::json j = summarise(rs, laser);
-  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
+  write_text_file(out / "summary.json", j.dump(2) + "\n");
   plot(out / "plot.png", run, map, rs);
   std::printf("repeat %s: %d of %zu frames localised (%.1f %%), step %.1f ms median",
               a.run_dir.c_str(), j["localised"].get<int>(), rs.size(),

@@ -1,5 +1,6 @@
 #include "retrace/io/kitti_import.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/vo/stereo_odometry.hpp"
@@ -171,6 +172,7 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
                                const KittiImportOptions& opt) {
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import kitti: stride must be >= 1 and offset >= 0");
+  check_writable_dir(out, "import output folder");
   const Source s = find_images(src);
   Calibration calib;
   calib.stereo = read_calib(src / "calib.txt");
@@ -206,8 +208,7 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
   fs::create_directories(out / "left");
   fs::create_directories(out / "right");
   save_calibration(out / "calibration.json", calib);
-  std::ofstream frames(out / "frames.csv");
-  if (!frames) throw InputError("cannot write into " + out.string());
+  std::ostringstream frames;  // written at the end, atomically
   frames.precision(10);
   frames << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
   for (size_t k = 0; k < picked.size(); ++k) {
@@ -243,7 +244,8 @@ KittiImportReport import_kitti(const fs::path& src, const fs::path& out,
                         {"yaw_bias_deg_per_m", drift.yaw_bias_deg_per_m},
                         {"yaw_noise_deg", drift.yaw_noise_deg},
                         {"seed", drift.seed}};
-  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
+  write_text_file(out / "frames.csv", frames.str());
+  write_text_file(out / "summary.json", j.dump(2) + "\n");
   return rep;
 }
 

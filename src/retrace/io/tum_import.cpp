@@ -1,5 +1,6 @@
 #include "retrace/io/tum_import.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -102,6 +103,7 @@ KittiImportReport import_tum(const fs::path& src, const fs::path& out,
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import tum: stride must be >= 1 and offset >= 0");
   if (!(opt.depth_per_metre > 0)) throw InputError("import tum: depth scale must be positive");
+  check_writable_dir(out, "import output folder");
   const auto rgb = read_list(src / "rgb.txt");
   auto depth = read_list(src / "depth.txt");
   std::sort(depth.begin(), depth.end(),
@@ -145,8 +147,7 @@ KittiImportReport import_tum(const fs::path& src, const fs::path& out,
   fs::create_directories(out / "left");
   fs::create_directories(out / "depth");
   save_calibration(out / "calibration.json", calib);
-  std::ofstream csv(out / "frames.csv");
-  if (!csv) throw InputError("cannot write into " + out.string());
+  std::ostringstream csv;  // written at the end, atomically
   csv.precision(16);
   csv << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
   KittiImportReport rep;
@@ -176,7 +177,8 @@ KittiImportReport import_tum(const fs::path& src, const fs::path& out,
                    {"distance_m", rep.distance_m},
                    {"odometry", opt.exact_odometry ? "ground truth" : "ground truth with drift"},
                    {"odometry_drift_percent", rep.odometry_drift_percent}};
-  std::ofstream(out / "summary.json") << j.dump(2) << "\n";
+  write_text_file(out / "frames.csv", csv.str());
+  write_text_file(out / "summary.json", j.dump(2) + "\n");
   return rep;
 }
 
