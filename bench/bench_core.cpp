@@ -6,6 +6,7 @@
 #include "retrace/pnp/pnp.hpp"
 
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -63,13 +64,25 @@ const Vocabulary& big_vocabulary() {
   return v;
 }
 
+/// A file in the temporary directory, named per process (parallel runs never share one), removed
+/// when the object goes.
+struct BenchFile {
+  BenchFile(const std::string& stem, const std::string& ext)
+      : path(fs::temp_directory_path() / (stem + "_" + std::to_string(getpid()) + ext)) {}
+  ~BenchFile() {
+    std::error_code ec;
+    fs::remove(path, ec);
+  }
+  BenchFile(const BenchFile&) = delete;
+  BenchFile& operator=(const BenchFile&) = delete;
+  fs::path path;
+};
+
 const fs::path& big_vocabulary_file() {
-  static const fs::path f = [] {
-    const fs::path p = fs::temp_directory_path() / "retrace_bench_vocab.rvoc";
-    big_vocabulary().save(p);
-    return p;
-  }();
-  return f;
+  static const BenchFile f("retrace_bench_vocab", ".rvoc");
+  static const bool saved = (big_vocabulary().save(f.path), true);
+  (void)saved;
+  return f.path;
 }
 
 }  // namespace
@@ -113,7 +126,8 @@ static void BM_VocabularyLoad(benchmark::State& state) {
 BENCHMARK(BM_VocabularyLoad)->Unit(benchmark::kMillisecond);
 
 static void BM_MapLoad1000Keyframes(benchmark::State& state) {
-  const fs::path f = fs::temp_directory_path() / "retrace_bench_map.rmap";
+  const BenchFile file("retrace_bench_map", ".rmap");
+  const fs::path& f = file.path;
   {
     PinholeCamera K;
     Map m(K, SE3::Identity());

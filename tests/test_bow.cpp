@@ -1,6 +1,7 @@
 #include "retrace/bow/database.hpp"
 #include "retrace/bow/vocabulary.hpp"
 #include "retrace/features/frontend.hpp"
+#include "support/scratch.hpp"
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
@@ -41,8 +42,7 @@ TEST(Bow, TrainingIsDeterministicAndFileRoundTrips) {
   VocabularyParams p;
   p.branching = 6, p.depth = 3, p.seed = 42;
   const Vocabulary a = Vocabulary::train(imgs, p), b = Vocabulary::train(imgs, p);
-  const auto dir = std::filesystem::temp_directory_path() / "retrace_test_vocab";
-  std::filesystem::create_directories(dir);
+  const test::ScratchDir dir("test_vocab");
   a.save(dir / "a.rvoc");
   b.save(dir / "b.rvoc");
   EXPECT_EQ(file_bytes(dir / "a.rvoc"), file_bytes(dir / "b.rvoc"));
@@ -61,7 +61,8 @@ TEST(Bow, CorruptVocabularyFileIsRejected) {
   const auto imgs = random_images(5, 100, 1);
   VocabularyParams p;
   p.branching = 4, p.depth = 2;
-  const auto file = std::filesystem::temp_directory_path() / "retrace_corrupt.rvoc";
+  const test::ScratchDir dir("corrupt_vocab");
+  const auto file = dir / "corrupt.rvoc";
   Vocabulary::train(imgs, p).save(file);
   auto bytes = file_bytes(file);
   bytes[bytes.size() / 2] ^= 0x40;

@@ -2,6 +2,7 @@
 #include "retrace/io/run_dir.hpp"
 #include "retrace/repeat/repeater.hpp"
 #include "retrace/teach/teacher.hpp"
+#include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -98,8 +99,8 @@ TEST(Config, YamlRoundTripAndUnknownValues) {
 }
 
 TEST(RunDir, MissingOrBrokenRunDirectoriesGiveErrors) {
-  const auto dir = std::filesystem::temp_directory_path() / "retrace_bad_run";
-  std::filesystem::remove_all(dir);
+  const test::ScratchDir scratch("bad_run");
+  const auto dir = scratch / "run";
   EXPECT_THROW(RunDir{dir}, InputError);
   std::filesystem::create_directories(dir);
   EXPECT_THROW(RunDir{dir}, InputError);  // no calibration

@@ -1,5 +1,6 @@
 #include "retrace/common/config.hpp"
 #include "retrace/map/map.hpp"
+#include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
 
@@ -53,8 +54,7 @@ std::vector<char> bytes(const std::filesystem::path& p) {
 }  // namespace
 
 TEST(Map, SaveLoadSaveGivesIdenticalBytes) {
-  const auto dir = std::filesystem::temp_directory_path() / "retrace_map_test";
-  std::filesystem::create_directories(dir);
+  const test::ScratchDir dir("map_test");
   const Map m = synthetic_map(12, 200, 3);
   m.save(dir / "a.rmap");
   const Map loaded = Map::load(dir / "a.rmap");
@@ -84,8 +84,7 @@ TEST(Map, RelativeTransformsComposeAlongTheChain) {
 }
 
 TEST(Map, CorruptOrTruncatedFilesAreRejectedAndNeverReplaceAGoodOne) {
-  const auto dir = std::filesystem::temp_directory_path() / "retrace_map_corrupt";
-  std::filesystem::create_directories(dir);
+  const test::ScratchDir dir("map_corrupt");
   const Map m = synthetic_map(5, 50, 2);
   m.save(dir / "good.rmap");
   auto b = bytes(dir / "good.rmap");
