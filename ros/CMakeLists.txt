@@ -121,6 +121,10 @@ if(RETRACE_BUILD_SIM)
       set_tests_properties(ros_hallway_closed_loop ros_pause_and_scan_dropout ros_node_parameters
                            ros_hallway_free_run PROPERTIES
                            LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400 RUN_SERIAL TRUE)
+      # Whole simulated drives through a ROS graph are also `slow`: left out of .ci/run's
+      # sanitizer phase (see there). The parameter checks are not.
+      set_property(TEST ros_hallway_closed_loop ros_pause_and_scan_dropout ros_hallway_free_run
+                   APPEND PROPERTY LABELS slow)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")
     endif()

@@ -42,6 +42,8 @@ else
   echo "setup: all packages present"
 fi
 
+# ccache (when installed) makes a rebuild of unchanged sources, as in repeated CI runs, cheap.
+command -v ccache >/dev/null && cmake_extra+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B "$build_dir" "${cmake_extra[@]}" >/dev/null
 cmake --build "$build_dir" -j "$jobs"

@@ -13,16 +13,33 @@ get_filename_component(RETRACE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data
 target_compile_definitions(retrace_tests PRIVATE
   RETRACE_SHARED_DATA="${RETRACE_SHARED_DATA}"
   RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless")
+# Scratch files go to a folder of this build tree (TMPDIR), named per test process as well
+# (support/scratch.hpp, mktemp in the scripts), so that two builds testing at once never meet.
+set(RETRACE_TEST_TMPDIR "${CMAKE_CURRENT_BINARY_DIR}/tmp")
+file(MAKE_DIRECTORY "${RETRACE_TEST_TMPDIR}")
+# (ENVIRONMENT_MODIFICATION: gtest_discover_tests flattens a list-valued ENVIRONMENT.)
+# Whole closed-loop drives (teach and repeat in the simulator) are labelled `slow`: .ci/run
+# leaves them out of its sanitizer phase (see there), every other run has them.
+gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-ClosedLoop.*" PROPERTIES
+                     ENVIRONMENT "EGL_PLATFORM=surfaceless"
+                     ENVIRONMENT_MODIFICATION "TMPDIR=set:${RETRACE_TEST_TMPDIR}")
+if(RETRACE_BUILD_SIM)
+  gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "ClosedLoop.*" PROPERTIES
+                       LABELS slow
+                       ENVIRONMENT "EGL_PLATFORM=surfaceless"
+                       ENVIRONMENT_MODIFICATION "TMPDIR=set:${RETRACE_TEST_TMPDIR}")
+endif()
+set(RETRACE_TEST_ENV "EGL_PLATFORM=surfaceless;TMPDIR=${RETRACE_TEST_TMPDIR}")
 
 if(RETRACE_BUILD_SIM)
   add_test(NAME cli.smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_smoke.sh $<TARGET_FILE:retrace>)
-  set_tests_properties(cli.smoke PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 300)
+  set_tests_properties(cli.smoke PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 300)
   add_test(NAME cli.hardening COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_hardening.sh $<TARGET_FILE:retrace>)
-  set_tests_properties(cli.hardening PROPERTIES ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 300)
+  set_tests_properties(cli.hardening PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 300)
 endif()
 
 # Real-data acceptance of import -> teach -> repeat (skipped when ../shared/data is absent).
 add_test(NAME cli.kitti_repeat
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kitti_repeat.sh $<TARGET_FILE:retrace> ${RETRACE_SHARED_DATA})
-set_tests_properties(cli.kitti_repeat PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+set_tests_properties(cli.kitti_repeat PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+                     ENVIRONMENT "TMPDIR=${RETRACE_TEST_TMPDIR}")
