@@ -13,20 +13,30 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <system_error>
 
 namespace retrace::fuzz {
 namespace {
 
 namespace fs = std::filesystem;
 
-/// A scratch folder per process (fuzzers may run several jobs at once).
+/// A scratch folder per process (fuzzers may run several jobs at once), removed at exit.
+struct ScratchFolder {
+  ScratchFolder() : path(fs::temp_directory_path() / ("retrace-fuzz-" + std::to_string(getpid()))) {
+    fs::create_directories(path);
+  }
+  ~ScratchFolder() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  ScratchFolder(const ScratchFolder&) = delete;
+  ScratchFolder& operator=(const ScratchFolder&) = delete;
+  fs::path path;
+};
+
 const fs::path& scratch() {
-  static const fs::path dir = [] {
-    const fs::path d = fs::temp_directory_path() / ("retrace-fuzz-" + std::to_string(getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
+  static const ScratchFolder dir;
+  return dir.path;
 }
 
 void write_file(const fs::path& p, const uint8_t* data, size_t size) {

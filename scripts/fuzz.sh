@@ -37,8 +37,12 @@ export UBSAN_OPTIONS=print_stacktrace=1
 for t in "${targets[@]}"; do
   corpus=build-fuzz/corpus/$t
   mkdir -p "$corpus" "build-fuzz/crashes/$t"
+  # Seeds and kept regression inputs (a target may have none yet: libFuzzer stops at a missing
+  # folder).
+  inputs=(build-fuzz/seeds/"$t")
+  [ -d tests/fuzz_regressions/"$t" ] && inputs+=(tests/fuzz_regressions/"$t")
   echo "== fuzz_$t for ${seconds}s"
-  build-fuzz/fuzz/fuzz_"$t" "$corpus" build-fuzz/seeds/"$t" tests/fuzz_regressions/"$t" \
+  build-fuzz/fuzz/fuzz_"$t" "$corpus" "${inputs[@]}" \
     -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
     -artifact_prefix="build-fuzz/crashes/$t/" -print_final_stats=1 2>&1 |
     tee "build-fuzz/fuzz_$t.log" | grep -E "^#[0-9]+[[:space:]]+(INITED|DONE|pulse)|ERROR|SUMMARY|stat::" || true
