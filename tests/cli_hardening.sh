@@ -79,4 +79,20 @@ expect 1 "T-robot-body" "$bin" import euroc not-euroc --out "$work/euroc-out" \
   --T-robot-body "2 0 0 0 0 1 0 0 0 0 1 0"
 expect 1 "no stereo" "$bin" import tum not-euroc --out "$work/tum-out" --odometry vo
 [ -e "$work/euroc-out" ] || [ -e "$work/tum-out" ] && fail "a refused import left a run directory"
+
+# Config values out of range: exit 1 naming the key and the allowed range, before any work.
+printf 'planner:\n  max_accel: -1\n' > accel.yaml
+expect 1 "'planner.max_accel' must be in .0.01, 100., not -1" \
+  "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/rep" --config accel.yaml
+[ -e "$work/rep" ] && fail "a refused repeat left an output folder"
+printf 'detour:\n  carrot_m: 0\n' > carrot.yaml
+expect 1 "'detour.carrot_m' must be in" \
+  "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/rep" --config carrot.yaml
+echo x > "$work/plain_out"
+expect 1 "output folder" "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/plain_out"
+printf 'repeat:\n  planner:\n    max_accel: -1\n' > loop_accel.yaml
+expect 1 "'repeat.planner.max_accel' must be in" "$bin" sim tiny.yaml --config loop_accel.yaml
+printf 'edge_max_error_deg: -1\n' > edge.yaml
+expect 1 "'edge_max_error_deg' must be in .0, 180." \
+  "$bin" teach "$work/tiny" --out "$work/edge.rmap" --config edge.yaml
 echo "cli hardening: all checks passed"

@@ -1,5 +1,6 @@
 #include "retrace/io/euroc_import.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -219,6 +220,7 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
     throw InputError("import euroc: stride must be >= 1 and offset >= 0");
   if (!(opt.alpha >= 0 && opt.alpha <= 1))
     throw InputError("import euroc: --alpha must be between 0 and 1");
+  check_writable_dir(out, "import output folder");
   const fs::path mav = fs::is_directory(src / "mav0") ? src / "mav0" : src;
   if (!fs::is_directory(mav / "cam0") || !fs::is_directory(mav / "cam1"))
     throw InputError("import euroc: " + src.string() +

@@ -1,5 +1,6 @@
 #include "retrace/io/kitti_import.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -124,6 +125,7 @@ std::vector<double> read_times(const fs::path& file, size_t n, double rate_hz) {
 ImportReport import_kitti(const fs::path& src, const fs::path& out, const KittiImportOptions& opt) {
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import kitti: stride must be >= 1 and offset >= 0");
+  check_writable_dir(out, "import output folder");
   const Source s = find_images(src);
   Calibration calib;
   calib.stereo = read_calib(src / "calib.txt");

@@ -1,5 +1,6 @@
 #include "retrace/io/tum_import.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -102,6 +103,7 @@ ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImpor
   if (!(opt.depth_per_metre > 0)) throw InputError("import tum: depth scale must be positive");
   if (opt.odometry == ImportOdometry::Vision)
     throw InputError("import tum: --odometry vo needs stereo images; TUM RGB-D has depth only");
+  check_writable_dir(out, "import output folder");
   const auto rgb = read_list(src / "rgb.txt");
   auto depth = read_list(src / "depth.txt");
   std::sort(depth.begin(), depth.end(),
