@@ -41,6 +41,7 @@ if(RETRACE_BUILD_FUZZ)
 endif()
 
 add_subdirectory(src/retrace)
+add_subdirectory(src/baselines)
 if(RETRACE_BUILD_SIM)
   find_package(mujoco 2.2 REQUIRED)
   add_subdirectory(src/sim)
