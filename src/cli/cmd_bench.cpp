@@ -224,7 +224,8 @@ void register_bench(CLI::App& app) {
       "bench", "Run scenarios x methods x seeds (or generated worlds) in closed loop; table, JSON");
   auto a = std::make_shared<BenchArgs>();
   b->add_option("--scenarios", a->scenarios, "Scenarios (names or files)")->delimiter(',');
-  b->add_option("--methods", a->methods, "Methods: ours, single-goal, no-clustering")
+  b->add_option("--methods", a->methods,
+                "Methods: ours, single-goal, no-clustering, bvtr, bvtr-planner")
       ->delimiter(',')
       ->check(CLI::IsMember(sim::closed_loop_methods()));
   b->add_option("--seeds", a->seeds, "Seeds per scenario and method")->check(CLI::PositiveNumber);

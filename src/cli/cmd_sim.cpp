@@ -138,7 +138,9 @@ void register_sim(CLI::App& app) {
       "sim", "Teach and repeat in a simulated world (closed loop), or record a teach drive");
   auto loop = std::make_shared<LoopArgs>();
   sim->add_option("scenario", loop->scenario, scenario_help());
-  sim->add_option("--method", loop->method, "ours, single-goal or no-clustering")
+  sim->add_option("--method", loop->method,
+                  "ours, single-goal, no-clustering, bvtr (the BVTR baseline) or bvtr-planner "
+                  "(BVTR's goals driven by our local planner)")
       ->check(CLI::IsMember(sim::closed_loop_methods()));
   sim->add_option("--seed", loop->seed, "Random seed (sensor noise, odometry errors)")
       ->check(seed_validator());

@@ -1,10 +1,12 @@
 #include "sim/closed_loop.hpp"
 
+#include "baselines/bvtr/bvtr.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/io/canvas.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <fstream>
 
 namespace retrace::sim {
@@ -35,7 +37,14 @@ struct TeachOutcome {
   double drift_percent = 0;
 };
 
-TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const ClosedLoopOptions& opt) {
+bool is_bvtr(const std::string& method) {
+  return method == "bvtr" || method == "bvtr-planner";
+}
+
+/// The teach drive. `bvtr`: also records BVTR's keyframes (its own spacing, left camera) during
+/// the same drive.
+TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const ClosedLoopOptions& opt,
+                          bvtr::Teacher* bvtr = nullptr) {
   Simulator sim(s, Phase::Teach, opt.sim, opt.seed);
   const Calibration calib = sim.calibration();
   TeachConfig tc = opt.teach;
@@ -63,7 +72,10 @@ TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const Closed
     auto [v, w] = op.command(gt);
     if (op.done()) break;
     // Render only the frames that become keyframes: the rest would be thrown away.
-    teacher.add_frame(frame_now(teacher.wants_keyframe(sim.odometry())));
+    const bool bvtr_wants = bvtr && bvtr->wants_keyframe(sim.odometry());
+    TeachFrame f = frame_now(bvtr_wants || teacher.wants_keyframe(sim.odometry()));
+    if (bvtr_wants) bvtr->add(f.left, f.odom);
+    teacher.add_frame(std::move(f));
     sim.set_command(v, w);
     sim.step(period);
     if (opt.progress && t.path.size() % 20 == 0)
@@ -72,7 +84,9 @@ TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const Closed
   if (!op.done())
     throw InputError("scenario '" + s.name +
                      "': the scripted teach operator did not reach the route's end in time");
-  teacher.add_final_frame(frame_now(true));
+  TeachFrame last = frame_now(true);
+  if (bvtr) bvtr->add_final(last.left, last.odom);
+  teacher.add_final_frame(std::move(last));
   t.end = sim.ground_truth();
   const SE3 T_w_o = sim.start_pose().to_se3();
   const Vec2 odom_end = (T_w_o * sim.odometry().to_se3()).translation().head<2>();
@@ -133,8 +147,155 @@ double distance_to_obstacles(const Scenario& s, const Vec2& p) {
   return best;
 }
 
+/// BVTR's repeat: its goal chain and image corrections, driven by its drive-to-pose law (bvtr)
+/// or by our local planner on the laser scan (bvtr-planner). The report's fields mean what they
+/// mean for ours; a frame counts as localised when its best correlation reaches BVTR's
+/// recognition threshold. Without a laser, BVTR pushes against what it meets: the run ends after
+/// 15 s of contact without progress.
+namespace {
+
+void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOutcome& taught,
+                 std::vector<bvtr::Keyframe> route, ClosedLoopReport& r) {
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
+  const Calibration calib = sim.calibration();
+  const PinholeCamera& cam = calib.stereo.left;
+  const double fov = 2 * std::atan(cam.width / (2 * cam.fx));
+  const bool with_planner = opt.method == "bvtr-planner";
+  const bvtr::BvtrConfig bc;
+  bvtr::Repeater rep(std::move(route), fov, bc);
+  rep.set_pass_by_projection(with_planner);
+  PlannerConfig pc = opt.repeat.planner;
+  pc.robot_length = sim.robot().footprint_length();
+  pc.robot_width = sim.robot().footprint_width();
+  LocalPlanner planner(pc);
+  const double period = 1.0 / opt.sim.camera_rate_hz;
+  const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;
+  std::vector<Vec2> path, matched;
+  std::vector<double> step_ms, loc_ms, plan_ms;
+  RepeatStatus status = RepeatStatus::Following;
+  std::string message = "following the goal chain";
+  double blocked_since = -1, met_obstacle_s = -1;
+  Vec2 still_at(sim.ground_truth().x, sim.ground_truth().y);
+  double still_since = 0;
+  bool pushing = false;
+  int localizations = 0, frames = 0;
+  while (sim.time() < timeout) {
+    const Pose2 gt = sim.ground_truth();
+    const Vec2 p(gt.x, gt.y);
+    path.push_back(p);
+    if (met_obstacle_s < 0 && distance_to_obstacles(s, p) < 1.5) met_obstacle_s = sim.time();
+    const StereoImages img = sim.render(false);
+    const Pose2 odom = sim.odometry();
+    const auto t0 = Clock::now();
+    const bvtr::StepInfo info = rep.update(img.left, odom);
+    const auto t1 = Clock::now();
+    ++frames;
+    if (info.correlation >= bc.recognition_threshold) ++localizations, matched.push_back(p);
+    double v = 0, w = 0;
+    auto t2 = t1;
+    if (info.finished) {
+      status = RepeatStatus::Arrived;
+      message = "reached the last goal";
+    } else if (!with_planner) {
+      const bvtr::Command c = bvtr::drive_to_pose(odom, info.target, info.stop_at_goal, bc);
+      v = c.v, w = c.w;
+      t2 = Clock::now();
+    } else {
+      const LaserScan scan = sim.laser();
+      const auto tp = Clock::now();
+      planner.prepare(scan, calib.laser);
+      std::vector<Pose2> ahead = rep.goals_ahead(3);
+      ahead.front() = info.target;
+      const SE3 T_r_o = odom.to_se3().inverse();
+      std::vector<Vec2> goals_r;
+      for (const Pose2& g : ahead) goals_r.push_back((T_r_o * Vec3(g.x, g.y, 0)).head<2>());
+      const PlanResult plan = planner.select(goals_r, rep.goal_index() + 1 == rep.size());
+      t2 = Clock::now();
+      plan_ms.push_back(ms(tp, t2));
+      t2 = t1;
+      v = plan.v, w = plan.w;
+      if (plan.branch == PlanBranch::Blocked ||
+          (plan.branch == PlanBranch::NearGoal && !plan.way_free)) {
+        if (blocked_since < 0) blocked_since = sim.time();
+        status = RepeatStatus::Waiting;
+        message = "no free way towards the goals";
+        if (sim.time() - blocked_since > opt.repeat.blocked_timeout_s) {
+          status = RepeatStatus::Blocked;
+          message = "no free way towards the goals for too long";
+        }
+      } else {
+        blocked_since = -1;
+        status = RepeatStatus::Following;
+        message = "following the goal chain";
+      }
+    }
+    // The step's cost: comparisons and control (the simulator's laser casting not counted).
+    step_ms.push_back(ms(t0, t1) +
+                      (with_planner ? (plan_ms.empty() ? 0.0 : plan_ms.back()) : ms(t1, t2)));
+    loc_ms.push_back(ms(t0, t1));
+    if (is_final(status)) break;
+    if ((p - still_at).norm() > 0.1) still_at = p, still_since = sim.time();
+    if (!sim.contacts().empty() && sim.time() - still_since > 15) {
+      pushing = true;
+      message = "in contact and not moving for 15 s: run ended";
+      break;
+    }
+    sim.set_command(v, w);
+    sim.step(period);
+    if (opt.progress && path.size() % 20 == 0)
+      opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (s.route_length() / s.teach_speed * 1.3)),
+                   fmt::format("repeat, goal {} of {}, {}", rep.goal_index(), rep.size(),
+                               to_string(status)));
+  }
+  const Pose2 end = sim.ground_truth();
+  r.arrived = status == RepeatStatus::Arrived;
+  r.timeout = !is_final(status) && !pushing;
+  r.repeat_status = to_string(status);
+  r.message = message;
+  r.status = r.timeout ? "timeout" : r.repeat_status;
+  r.contacts = sim.contacts();
+  if (!r.contacts.empty()) r.status = "collided";
+  r.expected = s.repeat.expect_blocked ? "blocked" : "arrive";
+  r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
+  r.stopped_x = end.x, r.stopped_y = end.y;
+  r.collisions = sim.collisions();
+  r.duration_s = sim.time();
+  if (status == RepeatStatus::Blocked && met_obstacle_s >= 0)
+    r.blocked_after_s = sim.time() - met_obstacle_s;
+  r.route_driven_fraction =
+      rep.size() > 1 ? static_cast<double>(rep.finished() ? rep.size() - 1 : rep.goal_index() - 1) /
+                           static_cast<double>(rep.size() - 1)
+                     : 1.0;
+  r.success =
+      r.collisions == 0 && (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
+                                                    : r.arrived && r.endpoint_error_m <= 0.5);
+  double sq = 0;
+  for (const auto& q : path) sq += std::pow(distance_to_polyline(q, taught.path), 2);
+  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  r.localizations = localizations;
+  r.frames = frames;
+  r.step_ms_median = median(step_ms);
+  r.frontend_ms_median = 0;  // the image preparation is part of the comparison below
+  r.localize_ms_median = median(loc_ms);
+  r.plan_ms_median = median(plan_ms);
+  const Vec2 odom_end =
+      (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
+  r.repeat_odometry_drift_percent =
+      100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
+  if (!opt.out.empty()) {
+    write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
+    plot(r, s, taught.path, path, matched, {}, opt.out / "plot.png");
+  }
+}
+
+}  // namespace
+
 std::vector<std::string> closed_loop_methods() {
-  return {"ours", "single-goal", "no-clustering"};
+  return {"ours", "single-goal", "no-clustering", "bvtr", "bvtr-planner"};
 }
 
 nlohmann::json ClosedLoopReport::to_json() const {
@@ -175,15 +336,28 @@ nlohmann::json ClosedLoopReport::to_json() const {
 ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, ClosedLoopOptions opt) {
   const auto methods = closed_loop_methods();
   if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
-    throw InputError("unknown method '" + opt.method + "' (ours, single-goal, no-clustering)");
+    throw InputError("unknown method '" + opt.method +
+                     "' (ours, single-goal, no-clustering, bvtr, bvtr-planner)");
   if (opt.method == "single-goal") opt.repeat.goals.single_goal = true;
+  if (is_bvtr(opt.method) && !opt.map_in.empty())
+    throw InputError("method '" + opt.method + "' repeats on its own teach images; --map is ours");
   ClosedLoopReport r;
   r.scenario = s.name;
   r.method = opt.method;
   r.seed = opt.seed;
 
   // Teach (always driven, so that the taught path and end are known), or load a given map.
-  TeachOutcome taught = teach_in_sim(s, voc, opt);
+  bvtr::Teacher bvtr_teacher;
+  TeachOutcome taught = teach_in_sim(s, voc, opt, is_bvtr(opt.method) ? &bvtr_teacher : nullptr);
+  if (is_bvtr(opt.method)) {
+    // BVTR repeats on its own keyframes (its map), not on ours.
+    std::vector<bvtr::Keyframe> route = bvtr_teacher.finish();
+    r.keyframes_raw = r.keyframes_clustered = static_cast<int>(route.size());
+    r.teach_odometry_drift_percent = taught.drift_percent;
+    if (!opt.out.empty()) std::filesystem::create_directories(opt.out);
+    repeat_bvtr(s, opt, taught, std::move(route), r);
+    return r;
+  }
   if (!opt.map_in.empty()) taught.map = Map::load(opt.map_in);
   Map& map = taught.map;
   r.keyframes_raw = taught.keyframes_raw;
