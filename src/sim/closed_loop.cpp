@@ -208,11 +208,16 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
       const LaserScan scan = sim.laser();
       const auto tp = Clock::now();
       planner.prepare(scan, calib.laser);
-      std::vector<Pose2> ahead = rep.goals_ahead(3);
-      ahead.front() = info.target;
       const SE3 T_r_o = odom.to_se3().inverse();
+      auto in_robot = [&](const Pose2& g) -> Vec2 { return (T_r_o * Vec3(g.x, g.y, 0)).head<2>(); };
+      // As our goal list does: an intermediate goal the robot cannot stand on (inside something
+      // new) is passed, so the planner steers for the goals beyond it.
+      for (int k = 0; k < 20 && planner.goal_unreachable(in_robot(rep.goals_ahead(1).front())); ++k)
+        if (!rep.skip_goal()) break;
+      std::vector<Pose2> ahead = rep.goals_ahead(3);
+      if (rep.goal_index() == info.goal_index) ahead.front() = info.target;
       std::vector<Vec2> goals_r;
-      for (const Pose2& g : ahead) goals_r.push_back((T_r_o * Vec3(g.x, g.y, 0)).head<2>());
+      for (const Pose2& g : ahead) goals_r.push_back(in_robot(g));
       const PlanResult plan = planner.select(goals_r, rep.goal_index() + 1 == rep.size());
       t2 = Clock::now();
       plan_ms.push_back(ms(tp, t2));

@@ -162,6 +162,12 @@ void Repeater::advance() {
   goal_ = goal_ * route_[old].pose.to_se3().inverse() * route_[index_].pose.to_se3();
 }
 
+bool Repeater::skip_goal() {
+  if (finished_ || index_ + 1 >= route_.size()) return false;
+  advance();
+  return true;
+}
+
 std::vector<Pose2> Repeater::goals_ahead(size_t n) const {
   std::vector<Pose2> out;
   SE3 g = goal_;

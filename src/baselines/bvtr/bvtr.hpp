@@ -121,6 +121,9 @@ class Repeater {
   /// aligned to 5 deg. With an external planner (on) the heading is not controlled, so passing
   /// the goal along its segment also counts, and the route's end must be met closely.
   void set_pass_by_projection(bool on) { pass_by_projection_ = on; }
+  /// Passes the current goal without reaching it (an external planner found it unreachable);
+  /// false at the route's end, which is never skipped.
+  bool skip_goal();
   /// The current goal and the next n-1 goals chained from it (odometry frame).
   std::vector<Pose2> goals_ahead(size_t n) const;
   bool finished() const { return finished_; }
