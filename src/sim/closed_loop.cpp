@@ -228,6 +228,14 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
         if (blocked_since < 0) blocked_since = sim.time();
         status = RepeatStatus::Waiting;
         message = "no free way towards the goals";
+        // No arc free: turn on the spot (towards the goal's side) where that is safe, as our
+        // repeat's recovery does, until an arc opens.
+        if (plan.branch == PlanBranch::Blocked && planner.can_rotate()) {
+          v = 0;
+          w = (goals_r.empty() || goals_r.front().y() >= 0 ? 1 : -1) *
+              opt.repeat.recovery_turn_rate;
+          message = "no free arc: turning on the spot";
+        }
         if (sim.time() - blocked_since > opt.repeat.blocked_timeout_s) {
           status = RepeatStatus::Blocked;
           message = "no free way towards the goals for too long";
