@@ -228,13 +228,19 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
         if (blocked_since < 0) blocked_since = sim.time();
         status = RepeatStatus::Waiting;
         message = "no free way towards the goals";
-        // No arc free: turn on the spot (towards the goal's side) where that is safe, as our
-        // repeat's recovery does, until an arc opens.
-        if (plan.branch == PlanBranch::Blocked && planner.can_rotate()) {
-          v = 0;
-          w = (goals_r.empty() || goals_r.front().y() >= 0 ? 1 : -1) *
-              opt.repeat.recovery_turn_rate;
-          message = "no free arc: turning on the spot";
+        // No arc free, as our repeat's recovery does: back off slowly first (the arcs start at
+        // the robot, so standing too close to something blocks them all), then turn on the spot
+        // towards the goal's side where that is safe, until an arc opens.
+        if (plan.branch == PlanBranch::Blocked) {
+          if (sim.time() - blocked_since < opt.repeat.recovery_backoff_s) {
+            v = -opt.repeat.recovery_backoff_speed, w = 0;
+            message = "no free arc: backing off";
+          } else if (planner.can_rotate()) {
+            v = 0;
+            w = (goals_r.empty() || goals_r.front().y() >= 0 ? 1 : -1) *
+                opt.repeat.recovery_turn_rate;
+            message = "no free arc: turning on the spot";
+          }
         }
         if (sim.time() - blocked_since > opt.repeat.blocked_timeout_s) {
           status = RepeatStatus::Blocked;
