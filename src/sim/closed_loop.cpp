@@ -172,6 +172,7 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
   pc.robot_length = sim.robot().footprint_length();
   pc.robot_width = sim.robot().footprint_width();
   LocalPlanner planner(pc);
+  ObstacleMemory memory(opt.repeat.obstacles);
   const double period = 1.0 / opt.sim.camera_rate_hz;
   const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;
   std::vector<Vec2> path, matched;
@@ -207,7 +208,10 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
     } else {
       const LaserScan scan = sim.laser();
       const auto tp = Clock::now();
-      planner.prepare(scan, calib.laser);
+      // The laser sees the front half only: the rolling obstacle map (ours) keeps what the robot
+      // passes beside, so the planner does not turn into an obstacle it has just driven past.
+      memory.add_scan(scan, calib.laser, odom, sim.time(), scan_points(scan, calib.laser));
+      planner.prepare(scan, calib.laser, memory.points_robot(odom, pc.grid_extent * 1.5));
       const SE3 T_r_o = odom.to_se3().inverse();
       auto in_robot = [&](const Pose2& g) -> Vec2 { return (T_r_o * Vec3(g.x, g.y, 0)).head<2>(); };
       // As our goal list does: an intermediate goal the robot cannot stand on (inside something
