@@ -69,8 +69,7 @@ TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const Closed
   if (opt.method == "no-clustering") tc.cluster = false;
   Teacher teacher(voc, calib.stereo, calib.T_robot_camera, tc);
   const double timeout = 3.0 * s.route_length() / s.teach_speed + 30;
-  SimTeachDrive sim_drive(sim, s.teach_route, s.teach_speed, 1.0 / opt.sim.camera_rate_hz,
-                          timeout);
+  SimTeachDrive sim_drive(sim, s.teach_route, s.teach_speed, 1.0 / opt.sim.camera_rate_hz, timeout);
   BvtrRecordingDrive drive(sim_drive, bvtr);
   drive_teach(teacher, drive, [&](double f, const std::string&) {
     if (opt.progress) opt.progress(0.3 * f, "teach");

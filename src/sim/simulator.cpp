@@ -86,8 +86,7 @@ Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg
   qvel_left_ = model_->jnt_dofadr[mj_name2id(model_, mjOBJ_JOINT, "wheel_left")];
   qvel_right_ = model_->jnt_dofadr[mj_name2id(model_, mjOBJ_JOINT, "wheel_right")];
   if (phase == Phase::Repeat)
-    for (const auto& m : scenario.repeat.movers)
-    {
+    for (const auto& m : scenario.repeat.movers) {
       mover_mocap_.push_back(
           model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, ("mover_" + m.name).c_str())]);
       mover_clock_.push_back(m.phase_s);
