@@ -114,6 +114,39 @@ void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>&
   c.save(file);
 }
 
+/// The report's outcome fields, the same for every method: how the run ended against what the
+/// scenario expects, where the robot stopped, and how closely it followed the taught path.
+void fill_outcome(ClosedLoopReport& r, const Simulator& sim, const Scenario& s,
+                  const TeachOutcome& taught, RepeatStatus status, bool timeout,
+                  const std::string& message, double met_obstacle_s,
+                  const std::vector<Vec2>& path) {
+  const Pose2 end = sim.ground_truth();
+  r.arrived = status == RepeatStatus::Arrived;
+  r.timeout = timeout;
+  r.repeat_status = to_string(status);
+  r.message = message;
+  r.status = r.timeout ? "timeout" : r.repeat_status;
+  r.contacts = sim.contacts();
+  if (!r.contacts.empty()) r.status = "collided";
+  r.expected = s.repeat.expect_blocked ? "blocked" : "arrive";
+  r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
+  r.stopped_x = end.x, r.stopped_y = end.y;
+  r.collisions = sim.collisions();
+  r.duration_s = sim.time();
+  if (status == RepeatStatus::Blocked && met_obstacle_s >= 0)
+    r.blocked_after_s = sim.time() - met_obstacle_s;
+  r.success =
+      r.collisions == 0 && (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
+                                                    : r.arrived && r.endpoint_error_m <= 0.5);
+  double sq = 0;
+  for (const auto& q : path) sq += std::pow(distance_to_polyline(q, taught.path), 2);
+  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  const Vec2 odom_end =
+      (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
+  r.repeat_odometry_drift_percent =
+      100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
+}
+
 }  // namespace
 
 nlohmann::json contacts_json(const std::vector<Contact>& contacts) {
@@ -268,41 +301,18 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
                    fmt::format("repeat, goal {} of {}, {}", rep.goal_index(), rep.size(),
                                to_string(status)));
   }
-  const Pose2 end = sim.ground_truth();
-  r.arrived = status == RepeatStatus::Arrived;
-  r.timeout = !is_final(status) && !pushing;
-  r.repeat_status = to_string(status);
-  r.message = message;
-  r.status = r.timeout ? "timeout" : r.repeat_status;
-  r.contacts = sim.contacts();
-  if (!r.contacts.empty()) r.status = "collided";
-  r.expected = s.repeat.expect_blocked ? "blocked" : "arrive";
-  r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
-  r.stopped_x = end.x, r.stopped_y = end.y;
-  r.collisions = sim.collisions();
-  r.duration_s = sim.time();
-  if (status == RepeatStatus::Blocked && met_obstacle_s >= 0)
-    r.blocked_after_s = sim.time() - met_obstacle_s;
+  fill_outcome(r, sim, s, taught, status, !is_final(status) && !pushing, message, met_obstacle_s,
+               path);
   r.route_driven_fraction =
       rep.size() > 1 ? static_cast<double>(rep.finished() ? rep.size() - 1 : rep.goal_index() - 1) /
                            static_cast<double>(rep.size() - 1)
                      : 1.0;
-  r.success =
-      r.collisions == 0 && (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
-                                                    : r.arrived && r.endpoint_error_m <= 0.5);
-  double sq = 0;
-  for (const auto& q : path) sq += std::pow(distance_to_polyline(q, taught.path), 2);
-  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
   r.localizations = localizations;
   r.frames = frames;
   r.step_ms_median = median(step_ms);
   r.frontend_ms_median = 0;  // the image preparation is part of the comparison below
   r.localize_ms_median = median(loc_ms);
   r.plan_ms_median = median(plan_ms);
-  const Vec2 odom_end =
-      (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
-  r.repeat_odometry_drift_percent =
-      100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, {}, opt.out / "plot.png");
@@ -441,30 +451,10 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
       opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (s.route_length() / s.teach_speed * 1.3)),
                    fmt::format("repeat, {} goals, {}", out.goals, to_string(status)));
   }
-  const Pose2 end = sim.ground_truth();
-  r.arrived = status == RepeatStatus::Arrived;
-  r.timeout = !is_final(status);
-  r.repeat_status = to_string(status);
-  r.message = message;
-  r.status = r.timeout ? "timeout" : r.repeat_status;
-  r.contacts = sim.contacts();
-  if (!r.contacts.empty()) r.status = "collided";
-  r.expected = s.repeat.expect_blocked ? "blocked" : "arrive";
-  r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
-  r.stopped_x = end.x, r.stopped_y = end.y;
-  r.collisions = sim.collisions();
-  r.duration_s = sim.time();
-  if (status == RepeatStatus::Blocked && met_obstacle_s >= 0)
-    r.blocked_after_s = sim.time() - met_obstacle_s;
+  fill_outcome(r, sim, s, taught, status, !is_final(status), message, met_obstacle_s, path);
   r.route_driven_fraction = rep.route_progress();
   r.detours = rep.stats().detours;
   r.waits = rep.stats().waits;
-  r.success =
-      r.collisions == 0 && (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
-                                                    : r.arrived && r.endpoint_error_m <= 0.5);
-  double sq = 0;
-  for (const auto& p : path) sq += std::pow(distance_to_polyline(p, taught.path), 2);
-  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
   r.localizations = rep.stats().localizations;
   r.frames = rep.stats().frames;
   r.expanded_frames = rep.stats().expanded_frames;
@@ -472,10 +462,6 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.frontend_ms_median = median(fe_ms);
   r.localize_ms_median = median(loc_ms);
   r.plan_ms_median = median(plan_ms);
-  const Vec2 odom_end =
-      (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
-  r.repeat_odometry_drift_percent =
-      100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
