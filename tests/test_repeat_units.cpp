@@ -93,6 +93,30 @@ TEST(GoalList, ErasesReachedGoalsAndGoalsLeftBehindOutOfScope) {
   EXPECT_EQ(g.goals().size(), 1u);
 }
 
+TEST(GoalList, KeepsTheGoalsOfATurnAheadWhenTheRobotFacesAwayFromIt) {
+  // The route goes (1,0), (2,0), then turns left up to (2,3). The robot comes to the corner
+  // facing 35 deg away from the turn (as after a detour): the turn's goals are beside and behind
+  // it, but still ahead along the route, so none of them may be erased as out of scope.
+  PinholeCamera K;
+  Map map(K, SE3::Identity());
+  for (int i = 0; i < 6; ++i) {
+    Keyframe k;
+    if (i > 0) k.T_prev_this = Pose2{1.0, 0, i == 2 ? M_PI / 2 : 0}.to_se3();
+    map.add(k);
+  }
+  GoalList g;
+  g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());
+  ASSERT_EQ(g.goals().size(), 5u);  // (1,0) (2,0) (2,1) (2,2) (2,3)
+  g.prune({2.0, -0.2, -0.6});
+  // (1,0) is left behind (the robot is past it along the route), (2,0) is reached.
+  ASSERT_EQ(g.goals().size(), 3u);
+  EXPECT_LT((g.goals().front().position_o - Vec2(2, 1)).norm(), 1e-9);
+  // Once the robot has come level with (2,1) beside it, the paper's scope rule erases it.
+  g.prune({2.6, 1.1, -0.3});
+  ASSERT_EQ(g.goals().size(), 2u);
+  EXPECT_LT((g.goals().front().position_o - Vec2(2, 2)).norm(), 1e-9);
+}
+
 TEST(Planner, GoalScoreIsThePapersFormula) {
   // theta = 0 -> 1; theta = 90 deg -> 1 - sqrt(0.45); averaged over the given goals.
   EXPECT_NEAR(LocalPlanner::goal_score({1, 0}, {{2, 0}}), 1.0, 1e-12);

@@ -33,10 +33,25 @@ bool GoalList::reached(const Goal& g, const Pose2& T_o_r) const {
   return (g.position_o - Vec2(T_o_r.x, T_o_r.y)).norm() < cfg_.reach_radius;
 }
 
-bool GoalList::out_of_scope(const Goal& g, const Pose2& T_o_r) const {
+bool GoalList::out_of_scope(size_t i, const Pose2& T_o_r) const {
+  const Goal& g = goals_[i];
   const Vec2 local = to_robot_frame(T_o_r, g.position_o);
   const double bearing = std::abs(std::atan2(local.y(), local.x())) * 180 / M_PI;
-  return bearing > cfg_.scope_deg && (local.norm() < cfg_.scope_min_distance || local.x() < 0);
+  if (bearing <= cfg_.scope_deg) return false;
+  if (local.norm() >= cfg_.scope_min_distance && local.x() >= 0) return false;
+  // Beside or behind the robot is not enough: the robot must also have come level with the goal
+  // along the route there. A robot that reaches a corner facing away from the turn has the
+  // goals of the turn beside and behind it, and they are still to come.
+  const Vec2 robot(T_o_r.x, T_o_r.y);
+  Vec2 tangent = Vec2::Zero();
+  if (i + 1 < goals_.size())
+    tangent = goals_[i + 1].position_o - g.position_o;
+  else if (i > 0)
+    tangent = g.position_o - goals_[i - 1].position_o;
+  else if (last_passed_)
+    tangent = g.position_o - *last_passed_;
+  if (tangent.norm() < 1e-6) return true;  // no route direction known: the paper's rule alone
+  return (robot - g.position_o).dot(tangent.normalized()) > -cfg_.reach_radius;
 }
 
 void GoalList::pass_front() {
@@ -50,7 +65,7 @@ size_t GoalList::prune(const Pose2& T_o_r, const PruneRules& rules) {
   while (!goals_.empty() && !goals_.front().final) {  // the final goal is left by arrival only
     const Goal& g = goals_.front();
     const bool gone = reached(g, T_o_r) ||
-                      (rules.scope && goals_.size() > 1 && out_of_scope(g, T_o_r)) ||
+                      (rules.scope && goals_.size() > 1 && out_of_scope(0, T_o_r)) ||
                       (rules.unreachable && goals_.size() > 1 &&
                        rules.unreachable(to_robot_frame(T_o_r, g.position_o)));
     if (!gone) break;

@@ -20,7 +20,8 @@ struct GoalConfig {
   double reach_radius = 0.3;  ///< an intermediate goal closer than this is reached
   double scope_deg = 60;      ///< g0 outside +-scope (after an avoidance manoeuvre) is erased...
   double scope_min_distance = 0.8;  ///< ...when closer than this or behind the robot (a goal
-                                    ///< further ahead but to the side is a turn still to come)
+                                    ///< further ahead but to the side is a turn still to come),
+                                    ///< and the robot has come level with it along the route
   bool single_goal = false;         ///< ablation: keep g0 only
 
   template <class V>
@@ -71,7 +72,8 @@ class GoalList {
 
  private:
   bool reached(const Goal& g, const Pose2& T_o_r) const;
-  bool out_of_scope(const Goal& g, const Pose2& T_o_r) const;
+  /// The paper's scope rule for goals_[i], once the robot is level with it along the route.
+  bool out_of_scope(size_t i, const Pose2& T_o_r) const;
   void pass_front();
   GoalConfig cfg_;
   std::deque<Goal> goals_;
