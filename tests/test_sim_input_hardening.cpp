@@ -103,6 +103,30 @@ TEST(SimInputHardening, ScenarioElementsAreValidatedNamingTheElement) {
   }
 }
 
+TEST(SimInputHardening, RepeatedElementNamesAreRejectedAlsoAcrossExtends) {
+  // MuJoCo refuses a model with two bodies of one name; the scenario says so when it is loaded.
+  const std::string two_movers = scenario_text(
+      "repeat:\n  movers:\n    - {name: p, from: [0, 0], to: [1, 0]}\n"
+      "    - {name: p, from: [0, 1], to: [1, 1]}\n");
+  EXPECT_NE(input_error([&] { parse_scenario(two_movers, "s.yaml"); }).find("movers are named 'p'"),
+            std::string::npos);
+  const std::string two_boxes =
+      scenario_text("boxes:\n  - {name: b, center: [1, 1]}\n  - {name: b, center: [2, 1]}\n");
+  EXPECT_NE(input_error([&] { parse_scenario(two_boxes, "s.yaml"); }).find("'b'"),
+            std::string::npos);
+  // `extends` appends lists: a mover named like one of the base's is a repeated name.
+  const std::string ext =
+      "extends: corridor-people\nrepeat:\n  movers:\n"
+      "    - {name: crossing, from: [5, -0.7], to: [5, 0.7]}\n";
+  EXPECT_NE(input_error([&] { parse_scenario(ext, "ext.yaml"); }).find("'crossing'"),
+            std::string::npos);
+  // Different names, and equal names in different kinds of element, are fine.
+  EXPECT_NO_THROW(parse_scenario(
+      "extends: corridor-people\nrepeat:\n  movers:\n    - {name: third, from: [5, -0.7], to: "
+      "[5, 0.7]}\n  obstacles:\n    - {name: crossing, center: [2, 0]}\n",
+      "ext2.yaml"));
+}
+
 TEST(SimInputHardening, HugeCorridorIsRejectedBeforeItIsGenerated) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string msg = input_error(

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 namespace retrace::sim {
@@ -452,8 +453,24 @@ void validate_elements(const Scenario& s, const Ctx& c) {
   }
 }
 
+/// Each element becomes a named MuJoCo body or geom (`box_NAME`, `mover_NAME`, ...), and the
+/// model rejects a repeated name; found here, the error comes before a teach drive, not after it.
+template <class T>
+void check_unique_names(const std::vector<T>& elements, const Ctx& c, const std::string& what) {
+  std::set<std::string> seen;
+  for (const auto& e : elements)
+    if (!seen.insert(e.name).second)
+      c.fail("two " + what + " are named '" + e.name + "' (names must be unique; with `extends` " +
+             "the lists append)");
+}
+
 void validate(const Scenario& s, const Ctx& c) {
   validate_elements(s, c);
+  check_unique_names(s.boxes, c, "boxes");
+  check_unique_names(s.pillars, c, "pillars");
+  check_unique_names(s.posters, c, "posters");
+  check_unique_names(s.repeat.obstacles, c, "obstacles");
+  check_unique_names(s.repeat.movers, c, "movers");
   if (s.teach_route.size() < 2) c.fail("the teach route needs at least two waypoints");
   if (!(s.teach_speed > 0 && s.teach_speed < 2)) c.fail("teach speed must be in (0, 2) m/s");
   for (const auto& m : s.repeat.moved) {
