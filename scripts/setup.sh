@@ -9,7 +9,9 @@ build_dir=build
 cmake_extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    --sanitize) build_dir=build-asan; cmake_extra+=(-DRETRACE_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRETRACE_BUILD_BENCH=OFF) ;;
+    # -O1 -g1 (line tables): what ASan recommends, and it compiles 2-3x faster than -O2 -g.
+    --sanitize) build_dir=build-asan; cmake_extra+=(-DRETRACE_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
+                  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" -DRETRACE_BUILD_BENCH=OFF) ;;
     --build-dir) build_dir="$2"; shift ;;
     -h|--help) sed -n 2,4p "$0"; exit 0 ;;
     *) echo "setup.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
