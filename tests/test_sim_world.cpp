@@ -161,8 +161,9 @@ TEST(SimWorld, RepeatPhaseAppliesChanges) {
 }
 
 namespace {
-/// A standing robot in an empty room and one person walking straight at it.
-int contacts_with_person_walking_at_robot(bool attentive) {
+/// A standing robot in an empty room, facing `yaw_deg`, and one person walking along the x axis
+/// at `offset` beside the robot's centre (0: straight at it).
+int contacts_with_person_walking_by_robot(bool attentive, double offset = 0, double yaw_deg = 0) {
   Scenario s = parse_scenario(R"(
 walls:
   - {a: [-3, -3], b: [6, -3]}
@@ -175,6 +176,9 @@ repeat:
     - {name: p, from: [4, 0], to: [-2, 0], speed: 0.6}
 )",
                               "person test");
+  const double yaw = yaw_deg * M_PI / 180;
+  s.teach_route[1] = Vec2(2 * std::cos(yaw), 2 * std::sin(yaw));
+  s.repeat.movers[0].from.y() = s.repeat.movers[0].to.y() = offset;
   s.repeat.movers[0].attentive = attentive;
   Simulator sim(s, Phase::Repeat, noiseless(small_config()), 1);
   sim.set_command(0, 0);
@@ -184,6 +188,17 @@ repeat:
 }  // namespace
 
 TEST(SimWorld, AttentivePeopleStopShortOfTheRobotAndBlindOnesWalkIntoIt) {
-  EXPECT_EQ(contacts_with_person_walking_at_robot(true), 0);
-  EXPECT_GE(contacts_with_person_walking_at_robot(false), 1);
+  EXPECT_EQ(contacts_with_person_walking_by_robot(true), 0);
+  EXPECT_GE(contacts_with_person_walking_by_robot(false), 1);
+  // Crossing just in front of the robot's nose (the robot faces the person's path, straight or
+  // at an angle): the corners of the person's box come closest, and an attentive person still
+  // never brushes the robot. (A person modelled as the circle inside its box did, at 0.45 m.)
+  int blind = 0;
+  for (double offset : {0.4, 0.45, 0.5})
+    for (double yaw : {75.0, 90.0}) {
+      SCOPED_TRACE(testing::Message() << "offset " << offset << " m, yaw " << yaw << " deg");
+      EXPECT_EQ(contacts_with_person_walking_by_robot(true, offset, yaw), 0);
+      blind += contacts_with_person_walking_by_robot(false, offset, yaw) > 0;
+    }
+  EXPECT_GE(blind, 1);  // the sweep does reach the robot
 }

@@ -226,21 +226,24 @@ Vec2 mover_position(const Mover& m, double t) {
   return m.from + (m.to - m.from) * u;
 }
 
-/// Gap between a mover (a circle around its box) and the robot's footprint rectangle.
+/// Gap between a mover (the circle through its box's corners, so a corner never reaches the
+/// robot unseen) and the robot's footprint rectangle.
 double gap_to_robot(const Vec2& p, const Mover& m, const Pose2& robot, const RobotGeometry& g) {
   const Vec2 d(p.x() - robot.x, p.y() - robot.y);
   const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
   const double x = std::abs(c * d.x() + s * d.y()), y = std::abs(-s * d.x() + c * d.y());
   const double dx = std::max(0.0, x - g.footprint_length() / 2);
   const double dy = std::max(0.0, y - g.footprint_width() / 2);
-  return std::hypot(dx, dy) - std::max(m.size.x(), m.size.y()) / 2;
+  return std::hypot(dx, dy) - std::hypot(m.size.x(), m.size.y()) / 2;
 }
 }  // namespace
 
 void Simulator::update_movers() {
   // An attentive mover looks `kLookahead` ahead: a step that would bring it that close to the
-  // robot, and closer than it is, is not taken; it stands until the robot is out of its way.
-  constexpr double kLookahead = 0.25;
+  // robot, and closer than it is, is not taken; nor is a step that passes the robot closer
+  // than `kPersonalSpace` (a person walking by a robot's corner does not brush it). It stands
+  // until the robot is out of its way.
+  constexpr double kLookahead = 0.25, kPersonalSpace = 0.05;
   const double dt = model_->opt.timestep;
   const Pose2 robot = ground_truth();
   for (size_t i = 0; i < mover_mocap_.size(); ++i) {
@@ -251,8 +254,11 @@ void Simulator::update_movers() {
     bool held = false;
     if (m.attentive && (next - now).norm() > 1e-9) {
       const Vec2 ahead = next + (next - now).normalized() * kLookahead;
-      held = gap_to_robot(ahead, m, robot, robot_) < 0 &&
-             gap_to_robot(ahead, m, robot, robot_) < gap_to_robot(now, m, robot, robot_);
+      const double gap_now = gap_to_robot(now, m, robot, robot_);
+      const double gap_ahead = gap_to_robot(ahead, m, robot, robot_);
+      const double gap_next = gap_to_robot(next, m, robot, robot_);
+      held = (gap_ahead < 0 && gap_ahead < gap_now) ||
+             (gap_next < kPersonalSpace && gap_next < gap_now);
     }
     if (!held) mover_clock_[i] += dt;
     const Vec2 p = held ? now : next;
