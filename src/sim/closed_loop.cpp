@@ -313,6 +313,9 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
   r.frontend_ms_median = 0;  // the image preparation is part of the comparison below
   r.localize_ms_median = median(loc_ms);
   r.plan_ms_median = median(plan_ms);
+  r.step_ms_p99 = percentile(step_ms, 99);
+  r.localize_ms_p99 = percentile(loc_ms, 99);
+  r.plan_ms_p99 = percentile(plan_ms, 99);
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, {}, opt.out / "plot.png");
@@ -353,6 +356,9 @@ nlohmann::json ClosedLoopReport::to_json() const {
            {{"frontend", frontend_ms_median},
             {"localize", localize_ms_median},
             {"plan", plan_ms_median}}},
+          {"step_ms_p99", step_ms_p99},
+          {"step_breakdown_ms_p99",
+           {{"frontend", frontend_ms_p99}, {"localize", localize_ms_p99}, {"plan", plan_ms_p99}}},
           {"keyframes_raw", keyframes_raw},
           {"keyframes_clustered", keyframes_clustered},
           {"expanded_frames", expanded_frames},
@@ -462,6 +468,10 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.frontend_ms_median = median(fe_ms);
   r.localize_ms_median = median(loc_ms);
   r.plan_ms_median = median(plan_ms);
+  r.step_ms_p99 = percentile(step_ms, 99);
+  r.frontend_ms_p99 = percentile(fe_ms, 99);
+  r.localize_ms_p99 = percentile(loc_ms, 99);
+  r.plan_ms_p99 = percentile(plan_ms, 99);
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");

@@ -41,6 +41,7 @@ struct ClosedLoopReport {
   int collisions = 0, localizations = 0, frames = 0, expanded_frames = 0;
   int keyframes_raw = 0, keyframes_clustered = 0;
   double step_ms_median = 0, frontend_ms_median = 0, localize_ms_median = 0, plan_ms_median = 0;
+  double step_ms_p99 = 0, frontend_ms_p99 = 0, localize_ms_p99 = 0, plan_ms_p99 = 0;
   double teach_odometry_drift_percent = 0, repeat_odometry_drift_percent = 0;
   nlohmann::json to_json() const;
 };

@@ -16,6 +16,7 @@ namespace {
 
 constexpr int kPatchRadius = 15;           // BRIEF pairs lie within a 31x31 patch
 constexpr int kBorder = kPatchRadius + 2;  // keypoints this far from the border are describable
+constexpr int kFastRadius = 3;             // FAST's circle: it finds no corner closer to a border
 
 /// BRIEF test pairs: 256 point pairs drawn once from an isotropic Gaussian (sigma = S/5, S = 31),
 /// Calonder et al.'s "G II" sampling, with a fixed seed so descriptors are reproducible.
@@ -34,16 +35,107 @@ const std::vector<std::array<int8_t, 4>>& brief_pattern() {
   return pattern;
 }
 
-Descriptor brief_at(const cv::Mat& smooth, int x, int y) {
-  Descriptor d{0, 0, 0, 0};
+/// The pattern as byte offsets from the keypoint for a given row step: two loads per test, no
+/// per-sample address arithmetic. [2i] and [2i + 1] are test i's two points.
+std::array<int, 512> brief_offsets(size_t step) {
+  std::array<int, 512> off{};
   const auto& pat = brief_pattern();
+  const int s = static_cast<int>(step);
   for (int i = 0; i < 256; ++i) {
-    const auto& q = pat[i];
-    const uint8_t a = smooth.at<uint8_t>(y + q[1], x + q[0]);
-    const uint8_t b = smooth.at<uint8_t>(y + q[3], x + q[2]);
-    if (a < b) d[i >> 6] |= uint64_t{1} << (i & 63);
+    off[2 * i] = pat[i][1] * s + pat[i][0];
+    off[2 * i + 1] = pat[i][3] * s + pat[i][2];
+  }
+  return off;
+}
+
+Descriptor brief_at(const uint8_t* centre, const std::array<int, 512>& off) {
+  Descriptor d{0, 0, 0, 0};
+  for (int w = 0; w < 4; ++w) {
+    uint64_t bits = 0;
+    for (int b = 0; b < 64; ++b) {
+      const int i = w * 64 + b;
+      bits |= static_cast<uint64_t>(centre[off[2 * i]] < centre[off[2 * i + 1]]) << b;
+    }
+    d[w] = bits;
   }
   return d;
+}
+
+// The smoothing loops are plain integer code the compiler vectorises; on x86-64 with GCC an AVX2
+// clone is picked at load time where the CPU has it (the results are the same bits either way).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define RETRACE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RETRACE_VECTOR_CLONES
+#endif
+
+/// BRIEF's pre-smoothing (sigma = 2): a 9-tap triangular kernel (a 5-box applied twice, variance
+/// 2 + 2), separable, in 16-bit fixed point. Within a third of a grey level of a 9x9 Gaussian
+/// with sigma 2 on average, at a third of cv::GaussianBlur's time. Rows past the border repeat
+/// the edge row (BRIEF reads no pixel closer than 2 to the border).
+RETRACE_VECTOR_CLONES void smooth_for_brief(const cv::Mat& src, cv::Mat& dst,
+                                            std::vector<uint16_t>& row) {
+  const int w = src.cols, h = src.rows;
+  dst.create(h, w, CV_8UC1);
+  row.resize(static_cast<size_t>(w) + 8);
+  uint16_t* b = row.data() + 4;
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* r[9];
+    for (int i = 0; i < 9; ++i) r[i] = src.ptr<uint8_t>(std::clamp(y + i - 4, 0, h - 1));
+    // Vertical: sum of weights 25, at most 6375; quartered (rounded) so the horizontal pass
+    // stays within 16 bits.
+    for (int x = 0; x < w; ++x) {
+      // 16-bit intermediates let the compiler use 16-bit lanes (twice as many as 32-bit ones).
+      const auto v =
+          static_cast<uint16_t>(r[0][x] + r[8][x] + 2 * (r[1][x] + r[7][x]) +
+                                3 * (r[2][x] + r[6][x]) + 4 * (r[3][x] + r[5][x]) + 5 * r[4][x]);
+      b[x] = static_cast<uint16_t>((v + 2) >> 2);
+    }
+    for (int x = 0; x < 4; ++x) b[-1 - x] = b[0], b[w + x] = b[w - 1];
+    // Horizontal: at most 25 * 1594 + 78 < 2^16; then divide by 625 / 4 (x 419 / 2^16).
+    uint8_t* d = dst.ptr<uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      const auto a = static_cast<uint16_t>(b[x - 4] + b[x + 4] + 2 * (b[x - 3] + b[x + 3]) +
+                                           3 * (b[x - 2] + b[x + 2]) + 4 * (b[x - 1] + b[x + 1]) +
+                                           5 * b[x] + 78);
+      d[x] = static_cast<uint8_t>((static_cast<uint32_t>(a) * 419u) >> 16);
+    }
+  }
+}
+
+/// Sizes of the pyramid levels: level l is the image scaled by 1 / scale^l.
+cv::Size level_size(const cv::Mat& grey, double scale, int l) {
+  const double s = std::pow(scale, l);
+  return {static_cast<int>(grey.cols / s), static_cast<int>(grey.rows / s)};
+}
+
+/// Buffers reused from one image to the next (per thread, as extract() is const and may run on
+/// several threads): fresh ones cost a page fault per 4 KB on every image.
+struct Scratch {
+  std::vector<cv::Mat> levels;  ///< pyramid levels 1, 2, ...
+  cv::Mat smooth;
+  std::vector<uint16_t> row;
+  std::vector<cv::KeyPoint> raw;
+};
+Scratch& scratch() {
+  thread_local Scratch s;
+  return s;
+}
+
+/// The scale pyramid, each level resized bilinearly from the one above (as ORB builds it): a
+/// 1/1.2 step needs no wider filter, and an area resize from the full image costs 10x as much.
+/// Stops before a level too small to hold a describable feature. Levels past 0 live in scratch().
+std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale) {
+  std::vector<cv::Mat> pyr{grey};
+  auto& store = scratch().levels;
+  store.resize(static_cast<size_t>(std::max(0, levels - 1)));
+  for (int l = 1; l < levels; ++l) {
+    const cv::Size sz = level_size(grey, scale, l);
+    if (sz.width < 2 * kBorder + 8 || sz.height < 2 * kBorder + 8) break;
+    cv::resize(pyr.back(), store[l - 1], sz, 0, 0, cv::INTER_LINEAR);
+    pyr.push_back(store[l - 1]);
+  }
+  return pyr;
 }
 
 }  // namespace
@@ -73,52 +165,93 @@ Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
   cfg_.validate(ConfigCheck("frontend config"));
 }
 
-std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total) const {
-  std::vector<cv::KeyPoint> raw;
-  // Adaptive threshold: texture-poor images (the corridor) still get enough corners.
-  for (int th = cfg_.fast_threshold;; th = std::max(cfg_.min_fast_threshold, th / 2)) {
-    raw.clear();
-    cv::FAST(grey, raw, th, true);
-    if (static_cast<int>(raw.size()) >= budget_total || th <= cfg_.min_fast_threshold) break;
+/// FAST corners at least kBorder from every edge, with the adaptive threshold applied: the first
+/// of fast_threshold, its half, ... down to min_fast_threshold that yields `budget` corners.
+/// FAST's score is the highest threshold at which a pixel is still a corner, so the corners a
+/// detection at threshold t finds are those of a detection at a lower one that score at least t:
+/// one detection at the lowest threshold and a filter replace the repeated detections. A low
+/// threshold costs three times a high one, so `try_high_first` (textured images, where the high
+/// threshold usually suffices) tries it first; the corners are the same either way.
+std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget,
+                                             bool& try_high_first) const {
+  // FAST finds nothing within its circle's radius of the edge: a region kFastRadius wider than
+  // the describable one gives exactly the describable corners.
+  const int m = kBorder - kFastRadius;
+  const cv::Mat roi = grey(cv::Rect(m, m, grey.cols - 2 * m, grey.rows - 2 * m));
+  std::vector<cv::KeyPoint>& raw = scratch().raw;
+  bool done = false;
+  if (try_high_first) {
+    cv::FAST(roi, raw, cfg_.fast_threshold, true);
+    done = static_cast<int>(raw.size()) >= budget || cfg_.fast_threshold <= cfg_.min_fast_threshold;
+    try_high_first = done;
   }
+  if (!done) cv::FAST(roi, raw, cfg_.min_fast_threshold, true);
+  int th = cfg_.fast_threshold;
+  auto count_at = [&](int t) {
+    return std::count_if(raw.begin(), raw.end(), [&](const cv::KeyPoint& k) {
+      return k.response >= static_cast<float>(t);
+    });
+  };
+  while (th > cfg_.min_fast_threshold && count_at(th) < budget)
+    th = std::max(cfg_.min_fast_threshold, th / 2);
   std::vector<Keypoint> pts;
   pts.reserve(raw.size());
+  const auto off = static_cast<float>(m);
   for (const auto& k : raw)
-    if (k.pt.x >= kBorder && k.pt.y >= kBorder && k.pt.x < grey.cols - kBorder &&
-        k.pt.y < grey.rows - kBorder)
-      pts.push_back({k.pt.x, k.pt.y, k.response, 0});
-  if (static_cast<int>(pts.size()) <= budget_total) return pts;
+    if (k.response >= static_cast<float>(th))
+      pts.push_back({k.pt.x + off, k.pt.y + off, k.response, 0});
+  return pts;
+}
+
+std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total,
+                                       bool& try_high_first) const {
+  std::vector<Keypoint> pts = fast_corners(grey, budget_total, try_high_first);
+  const size_t n = pts.size();
+  if (static_cast<int>(n) <= budget_total) return pts;
   // Even spread: a share of the budget per grid cell, the rest to the strongest leftovers.
   const int cell_w = (grey.cols + cfg_.grid_cols - 1) / cfg_.grid_cols;
   const int cell_h = (grey.rows + cfg_.grid_rows - 1) / cfg_.grid_rows;
-  const int per_cell = std::max(1, budget_total / (cfg_.grid_cols * cfg_.grid_rows));
-  std::vector<std::vector<size_t>> cells(cfg_.grid_cols * cfg_.grid_rows);
-  for (size_t i = 0; i < pts.size(); ++i) {
+  const int n_cells = cfg_.grid_cols * cfg_.grid_rows;
+  const int per_cell = std::max(1, budget_total / n_cells);
+  // Corners bucketed by cell (a counting sort, in detection order within a cell).
+  std::vector<int> cell(n), start(static_cast<size_t>(n_cells) + 1, 0);
+  for (size_t i = 0; i < n; ++i) {
     const int cx = std::min(cfg_.grid_cols - 1, static_cast<int>(pts[i].x) / cell_w);
     const int cy = std::min(cfg_.grid_rows - 1, static_cast<int>(pts[i].y) / cell_h);
-    cells[cy * cfg_.grid_cols + cx].push_back(i);
+    cell[i] = cy * cfg_.grid_cols + cx;
+    ++start[cell[i] + 1];
   }
-  std::vector<char> taken(pts.size(), 0);
-  std::vector<size_t> rest;
-  int budget = budget_total;
-  for (auto& c : cells) {
-    std::sort(c.begin(), c.end(), [&](size_t a, size_t b) { return pts[a].score > pts[b].score; });
-    for (size_t k = 0; k < c.size(); ++k) {
-      if (static_cast<int>(k) < per_cell && budget > 0) {
-        taken[c[k]] = 1;
-        --budget;
-      } else {
-        rest.push_back(c[k]);
-      }
-    }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<uint32_t> order(n);
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (size_t i = 0; i < n; ++i) order[fill[cell[i]]++] = static_cast<uint32_t>(i);
   }
-  std::sort(rest.begin(), rest.end(), [&](size_t a, size_t b) {
+  // Ties in score go to the earlier corner, so the choice never depends on the sort's internals.
+  auto stronger = [&](uint32_t a, uint32_t b) {
     return pts[a].score != pts[b].score ? pts[a].score > pts[b].score : a < b;
-  });
-  for (size_t k = 0; k < rest.size() && budget > 0; ++k, --budget) taken[rest[k]] = 1;
+  };
+  std::vector<char> taken(n, 0);
+  std::vector<uint32_t> rest;
+  rest.reserve(n);
+  int budget = budget_total;
+  for (int c = 0; c < n_cells; ++c) {
+    const auto first = order.begin() + start[c], last = order.begin() + start[c + 1];
+    const auto keep = std::min<std::ptrdiff_t>(last - first, std::min(per_cell, budget));
+    std::partial_sort(first, first + keep, last, stronger);
+    for (auto it = first; it != first + keep; ++it) taken[*it] = 1;
+    budget -= static_cast<int>(keep);
+    rest.insert(rest.end(), first + keep, last);
+  }
+  // Only which leftovers are the strongest matters (the output keeps detection order).
+  const size_t extra = std::min(rest.size(), static_cast<size_t>(budget));
+  if (extra < rest.size())
+    std::nth_element(rest.begin(), rest.begin() + static_cast<std::ptrdiff_t>(extra), rest.end(),
+                     stronger);
+  for (size_t k = 0; k < extra; ++k) taken[rest[k]] = 1;
   std::vector<Keypoint> out;
-  out.reserve(budget_total);
-  for (size_t i = 0; i < pts.size(); ++i)
+  out.reserve(static_cast<size_t>(budget_total));
+  for (size_t i = 0; i < n; ++i)
     if (taken[i]) out.push_back(pts[i]);
   return out;
 }
@@ -140,11 +273,15 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
     }
     return;
   }
-  cv::Mat smooth;
-  cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
-  for (size_t i = 0; i < kps.size(); ++i)
-    out[i] = brief_at(smooth, static_cast<int>(std::lround(kps[i].x)),
-                      static_cast<int>(std::lround(kps[i].y)));
+  cv::Mat& smooth = scratch().smooth;
+  smooth_for_brief(grey, smooth, scratch().row);
+  const std::array<int, 512> off = brief_offsets(smooth.step[0]);
+  for (size_t i = 0; i < kps.size(); ++i) {
+    // FAST corners sit on whole pixels; the rounding only guards against a caller's keypoints.
+    const int x = static_cast<int>(std::lround(kps[i].x)),
+              y = static_cast<int>(std::lround(kps[i].y));
+    out[i] = brief_at(smooth.ptr<uint8_t>(y) + x, off);
+  }
 }
 
 FrameFeatures Frontend::extract(const cv::Mat& grey) const {
@@ -160,21 +297,18 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
   std::vector<double> share(levels);
   double total = 0;
   for (int l = 0; l < levels; ++l) total += share[l] = std::pow(cfg_.pyramid_scale, -2.0 * l);
-  cv::Mat level_img = grey;
-  for (int l = 0; l < levels; ++l) {
-    if (l > 0) {
-      const double s = std::pow(cfg_.pyramid_scale, l);
-      cv::resize(grey, level_img,
-                 cv::Size(static_cast<int>(grey.cols / s), static_cast<int>(grey.rows / s)), 0, 0,
-                 cv::INTER_AREA);
-      if (level_img.cols < 2 * kBorder + 8 || level_img.rows < 2 * kBorder + 8) break;
-    }
+  const std::vector<cv::Mat> pyr = build_pyramid(grey, levels, cfg_.pyramid_scale);
+  f.keypoints.reserve(static_cast<size_t>(cfg_.max_features));
+  f.descriptors.reserve(static_cast<size_t>(cfg_.max_features));
+  std::vector<Descriptor> desc;
+  // Coarser levels are sharper: when level 0 has enough strong corners, they usually do too.
+  bool try_high_first = true;
+  for (int l = 0; l < static_cast<int>(pyr.size()); ++l) {
     const int budget = levels == 1
                            ? cfg_.max_features
                            : std::max(1, static_cast<int>(cfg_.max_features * share[l] / total));
-    std::vector<Keypoint> kps = detect(level_img, budget);
-    std::vector<Descriptor> desc;
-    describe(level_img, kps, desc);
+    std::vector<Keypoint> kps = detect(pyr[l], budget, try_high_first);
+    describe(pyr[l], kps, desc);
     const float s = static_cast<float>(std::pow(cfg_.pyramid_scale, l));
     for (size_t i = 0; i < kps.size(); ++i) {
       kps[i].x *= s, kps[i].y *= s, kps[i].level = l;

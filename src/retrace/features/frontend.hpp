@@ -91,7 +91,10 @@ class Frontend {
   DescriptorType descriptor_type() const { return cfg_.descriptor; }
 
  private:
-  std::vector<Keypoint> detect(const cv::Mat& grey, int budget) const;
+  /// `try_high_first`: detect at fast_threshold before falling back (a cost choice only; the
+  /// corners are the same); cleared when the fallback was needed, for the next level.
+  std::vector<Keypoint> fast_corners(const cv::Mat& grey, int budget, bool& try_high_first) const;
+  std::vector<Keypoint> detect(const cv::Mat& grey, int budget, bool& try_high_first) const;
   void describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
                 std::vector<Descriptor>& out) const;
   FrontendConfig cfg_;

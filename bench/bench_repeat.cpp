@@ -1,0 +1,97 @@
+// The repeat step's stages (frontend, localisation, planning) over a recorded run, single thread.
+// Needs a run directory with a laser (`retrace sim record office --out RUN`) and a map taught on
+// it or on another drive of the route (`retrace teach RUN --out MAP`):
+//   RETRACE_BENCH_RUN=RUN RETRACE_BENCH_MAP=MAP retrace_bench --benchmark_filter=Repeat
+// Skipped when RETRACE_BENCH_RUN is not set. The map defaults to RUN/map.rmap.
+#include "retrace/bow/vocabulary.hpp"
+#include "retrace/io/run_dir.hpp"
+#include "retrace/map/map.hpp"
+#include "retrace/repeat/repeater.hpp"
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core/utility.hpp>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+
+using namespace retrace;
+namespace fs = std::filesystem;
+
+namespace {
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1)))];
+}
+
+struct StageTimes {
+  std::vector<double> total, frontend, localise, plan;
+  void add(const StepTimings& t) {
+    total.push_back(t.total_ms), frontend.push_back(t.frontend_ms);
+    localise.push_back(t.localize_ms), plan.push_back(t.plan_ms);
+  }
+  void append(const StageTimes& o) {
+    auto cat = [](std::vector<double>& a, const std::vector<double>& b) {
+      a.insert(a.end(), b.begin(), b.end());
+    };
+    cat(total, o.total), cat(frontend, o.frontend), cat(localise, o.localise), cat(plan, o.plan);
+  }
+};
+
+/// One open-loop pass of the Repeater over the run (nothing is driven; image decoding is not
+/// timed). A fresh copy of the map each pass: the repeater expands it in place.
+StageTimes repeat_pass(const RunDir& run, const Map& taught, const Vocabulary& voc) {
+  Map map = taught;
+  Repeater rep(map, voc, run.calibration().stereo, run.calibration().laser);
+  StageTimes t;
+  const auto& frames = run.frames();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    if (!frames[i].odom.finite()) continue;
+    RepeatInput in;
+    in.left = run.left(static_cast<int>(i));
+    in.odom = frames[i].odom;
+    in.scan = &run.laser(static_cast<int>(i));
+    in.time_s = frames[i].time_s;
+    t.add(rep.step(in).timings);
+    if (is_final(rep.status())) break;
+  }
+  return t;
+}
+
+}  // namespace
+
+static void BM_RepeatStepRecordedRun(benchmark::State& state) {
+  const char* run_env = std::getenv("RETRACE_BENCH_RUN");
+  if (!run_env) {
+    state.SkipWithError("RETRACE_BENCH_RUN not set (a recorded run directory with a laser)");
+    return;
+  }
+  cv::setNumThreads(1);
+  const RunDir run{fs::path(run_env)};
+  if (!run.has_laser()) {
+    state.SkipWithError("the run has no laser: the repeater needs one");
+    return;
+  }
+  const char* map_env = std::getenv("RETRACE_BENCH_MAP");
+  const Map map = Map::load(map_env ? fs::path(map_env) : fs::path(run_env) / "map.rmap");
+  const Vocabulary voc =
+      Vocabulary::load(fs::path(RETRACE_SOURCE_DIR) / "data" / "vocab" / "default.rvoc");
+  StageTimes all;
+  for (auto _ : state) {
+    const StageTimes t = repeat_pass(run, map, voc);
+    double sum = 0;
+    for (double ms : t.total) sum += ms;
+    state.SetIterationTime(sum * 1e-3);
+    all.append(t);
+  }
+  state.counters["steps"] = static_cast<double>(all.total.size());
+  state.counters["step_p50_ms"] = percentile(all.total, 0.5);
+  state.counters["step_p99_ms"] = percentile(all.total, 0.99);
+  state.counters["frontend_p50_ms"] = percentile(all.frontend, 0.5);
+  state.counters["localise_p50_ms"] = percentile(all.localise, 0.5);
+  state.counters["localise_p99_ms"] = percentile(all.localise, 0.99);
+  state.counters["plan_p50_ms"] = percentile(all.plan, 0.5);
+}
+BENCHMARK(BM_RepeatStepRecordedRun)->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);
