@@ -5,9 +5,11 @@
 #include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <fstream>
+#include <set>
 
 using namespace retrace;
 
@@ -44,6 +46,42 @@ TEST(Frontend, CapsAndSpreadsFeaturesAndIsDeterministic) {
   for (const auto& k : a.keypoints)
     cells[std::min(5, static_cast<int>(k.y) / 80) * 8 + std::min(7, static_cast<int>(k.x) / 80)]++;
   EXPECT_EQ(std::count(cells.begin(), cells.end(), 0), 0);
+}
+
+// The adaptive threshold is applied to one low-threshold detection; the corners must be those a
+// detection at the chosen threshold finds (OpenCV's FAST on the whole image, border dropped).
+TEST(Frontend, AdaptiveThresholdKeepsWhatADetectionAtThatThresholdFinds) {
+  cv::Mat img = textured(320, 240, 9);
+  img = img / 4 + 96;     // low contrast: the default threshold (20) finds too few corners
+  const int border = 17;  // the 31x31 BRIEF patch and a pixel of margin each side
+  auto describable = [&](int th) {
+    std::vector<cv::KeyPoint> raw;
+    cv::FAST(img, raw, th, true);
+    std::set<std::pair<int, int>> out;
+    for (const auto& k : raw)
+      if (k.pt.x >= border && k.pt.y >= border && k.pt.x < img.cols - border &&
+          k.pt.y < img.rows - border)
+        out.insert({static_cast<int>(k.pt.x), static_cast<int>(k.pt.y)});
+    return out;
+  };
+  const auto at20 = describable(20), at10 = describable(10);
+  ASSERT_LT(at20.size() + 20, at10.size());
+  FrontendConfig cfg;
+  cfg.pyramid_levels = 1;
+  cfg.max_features = static_cast<int>(at10.size());  // too many for 20, enough for 10: picks 10
+  std::set<std::pair<int, int>> got;
+  for (const auto& k : Frontend(cfg).extract(img).keypoints)
+    got.insert({static_cast<int>(k.x), static_cast<int>(k.y)});
+  // Every corner at 10 is kept; any extra one sits on the border line, where the whole-image
+  // detection's non-maximum suppression saw a stronger neighbour just outside.
+  for (const auto& p : at10) EXPECT_TRUE(got.count(p)) << p.first << "," << p.second;
+  for (const auto& p : got) {
+    if (at10.count(p)) continue;
+    EXPECT_TRUE(p.first == border || p.second == border || p.first == img.cols - border - 1 ||
+                p.second == img.rows - border - 1)
+        << p.first << "," << p.second;
+  }
+  EXPECT_LE(got.size(), at10.size() + 10);
 }
 
 TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {

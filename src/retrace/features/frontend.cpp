@@ -61,48 +61,6 @@ Descriptor brief_at(const uint8_t* centre, const std::array<int, 512>& off) {
   return d;
 }
 
-// The smoothing loops are plain integer code the compiler vectorises; on x86-64 with GCC an AVX2
-// clone is picked at load time where the CPU has it (the results are the same bits either way).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define RETRACE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define RETRACE_VECTOR_CLONES
-#endif
-
-/// BRIEF's pre-smoothing (sigma = 2): a 9-tap triangular kernel (a 5-box applied twice, variance
-/// 2 + 2), separable, in 16-bit fixed point. Within a third of a grey level of a 9x9 Gaussian
-/// with sigma 2 on average, at a third of cv::GaussianBlur's time. Rows past the border repeat
-/// the edge row (BRIEF reads no pixel closer than 2 to the border).
-RETRACE_VECTOR_CLONES void smooth_for_brief(const cv::Mat& src, cv::Mat& dst,
-                                            std::vector<uint16_t>& row) {
-  const int w = src.cols, h = src.rows;
-  dst.create(h, w, CV_8UC1);
-  row.resize(static_cast<size_t>(w) + 8);
-  uint16_t* b = row.data() + 4;
-  for (int y = 0; y < h; ++y) {
-    const uint8_t* r[9];
-    for (int i = 0; i < 9; ++i) r[i] = src.ptr<uint8_t>(std::clamp(y + i - 4, 0, h - 1));
-    // Vertical: sum of weights 25, at most 6375; quartered (rounded) so the horizontal pass
-    // stays within 16 bits.
-    for (int x = 0; x < w; ++x) {
-      // 16-bit intermediates let the compiler use 16-bit lanes (twice as many as 32-bit ones).
-      const auto v =
-          static_cast<uint16_t>(r[0][x] + r[8][x] + 2 * (r[1][x] + r[7][x]) +
-                                3 * (r[2][x] + r[6][x]) + 4 * (r[3][x] + r[5][x]) + 5 * r[4][x]);
-      b[x] = static_cast<uint16_t>((v + 2) >> 2);
-    }
-    for (int x = 0; x < 4; ++x) b[-1 - x] = b[0], b[w + x] = b[w - 1];
-    // Horizontal: at most 25 * 1594 + 78 < 2^16; then divide by 625 / 4 (x 419 / 2^16).
-    uint8_t* d = dst.ptr<uint8_t>(y);
-    for (int x = 0; x < w; ++x) {
-      const auto a = static_cast<uint16_t>(b[x - 4] + b[x + 4] + 2 * (b[x - 3] + b[x + 3]) +
-                                           3 * (b[x - 2] + b[x + 2]) + 4 * (b[x - 1] + b[x + 1]) +
-                                           5 * b[x] + 78);
-      d[x] = static_cast<uint8_t>((static_cast<uint32_t>(a) * 419u) >> 16);
-    }
-  }
-}
-
 /// Sizes of the pyramid levels: level l is the image scaled by 1 / scale^l.
 cv::Size level_size(const cv::Mat& grey, double scale, int l) {
   const double s = std::pow(scale, l);
@@ -114,7 +72,6 @@ cv::Size level_size(const cv::Mat& grey, double scale, int l) {
 struct Scratch {
   std::vector<cv::Mat> levels;  ///< pyramid levels 1, 2, ...
   cv::Mat smooth;
-  std::vector<uint16_t> row;
   std::vector<cv::KeyPoint> raw;
 };
 Scratch& scratch() {
@@ -122,9 +79,10 @@ Scratch& scratch() {
   return s;
 }
 
-/// The scale pyramid, each level resized bilinearly from the one above (as ORB builds it): a
-/// 1/1.2 step needs no wider filter, and an area resize from the full image costs 10x as much.
-/// Stops before a level too small to hold a describable feature. Levels past 0 live in scratch().
+/// The scale pyramid, each level resized bilinearly from the full image. An area resize costs ten
+/// times as much at these non-integer factors; resizing each level from the one above (as ORB
+/// does) is as fast but gave worse KITTI PnP directions. Stops before a level too small to hold a
+/// describable feature. Levels past 0 live in scratch().
 std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale) {
   std::vector<cv::Mat> pyr{grey};
   auto& store = scratch().levels;
@@ -132,7 +90,7 @@ std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale
   for (int l = 1; l < levels; ++l) {
     const cv::Size sz = level_size(grey, scale, l);
     if (sz.width < 2 * kBorder + 8 || sz.height < 2 * kBorder + 8) break;
-    cv::resize(pyr.back(), store[l - 1], sz, 0, 0, cv::INTER_LINEAR);
+    cv::resize(grey, store[l - 1], sz, 0, 0, cv::INTER_LINEAR);
     pyr.push_back(store[l - 1]);
   }
   return pyr;
@@ -273,8 +231,10 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
     }
     return;
   }
+  // BRIEF's pre-smoothing (sigma = 2, Calonder et al.). A 9-tap triangular kernel of the same
+  // variance runs in a third of the time but moved the KITTI PnP figures the wrong way.
   cv::Mat& smooth = scratch().smooth;
-  smooth_for_brief(grey, smooth, scratch().row);
+  cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
   const std::array<int, 512> off = brief_offsets(smooth.step[0]);
   for (size_t i = 0; i < kps.size(); ++i) {
     // FAST corners sit on whole pixels; the rounding only guards against a caller's keypoints.
