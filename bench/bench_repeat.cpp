@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 
 using namespace retrace;
@@ -26,8 +27,17 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1)))];
 }
 
+/// This thread's CPU time in ms: unlike the wall clock, not inflated when other processes take
+/// the core mid-step (the machine is shared).
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
 struct StageTimes {
   std::vector<double> total, frontend, localise, plan;
+  std::vector<double> cpu;  ///< the whole step, thread CPU time
   void add(const StepTimings& t) {
     total.push_back(t.total_ms), frontend.push_back(t.frontend_ms);
     localise.push_back(t.localize_ms), plan.push_back(t.plan_ms);
@@ -37,6 +47,7 @@ struct StageTimes {
       a.insert(a.end(), b.begin(), b.end());
     };
     cat(total, o.total), cat(frontend, o.frontend), cat(localise, o.localise), cat(plan, o.plan);
+    cat(cpu, o.cpu);
   }
 };
 
@@ -54,7 +65,9 @@ StageTimes repeat_pass(const RunDir& run, const Map& taught, const Vocabulary& v
     in.odom = frames[i].odom;
     in.scan = &run.laser(static_cast<int>(i));
     in.time_s = frames[i].time_s;
+    const double c0 = thread_cpu_ms();
     t.add(rep.step(in).timings);
+    t.cpu.push_back(thread_cpu_ms() - c0);
     if (is_final(rep.status())) break;
   }
   return t;
@@ -89,6 +102,8 @@ static void BM_RepeatStepRecordedRun(benchmark::State& state) {
   state.counters["steps"] = static_cast<double>(all.total.size());
   state.counters["step_p50_ms"] = percentile(all.total, 0.5);
   state.counters["step_p99_ms"] = percentile(all.total, 0.99);
+  state.counters["step_cpu_p50_ms"] = percentile(all.cpu, 0.5);
+  state.counters["step_cpu_p99_ms"] = percentile(all.cpu, 0.99);
   state.counters["frontend_p50_ms"] = percentile(all.frontend, 0.5);
   state.counters["localise_p50_ms"] = percentile(all.localise, 0.5);
   state.counters["localise_p99_ms"] = percentile(all.localise, 0.99);
