@@ -79,10 +79,10 @@ Scratch& scratch() {
   return s;
 }
 
-/// The scale pyramid, each level resized bilinearly from the full image. An area resize costs ten
-/// times as much at these non-integer factors; resizing each level from the one above (as ORB
-/// does) is as fast but gave worse KITTI PnP directions. Stops before a level too small to hold a
-/// describable feature. Levels past 0 live in scratch().
+/// The scale pyramid, each level resized bilinearly from the full image. An area resize costs
+/// about eight times as much at these non-integer factors; resizing each level from the one above
+/// (as ORB does) is as fast but gave worse KITTI PnP directions. Stops before a level too small to
+/// hold a describable feature. Levels past 0 live in scratch().
 std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale) {
   std::vector<cv::Mat> pyr{grey};
   auto& store = scratch().levels;
@@ -124,7 +124,8 @@ Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
 }
 
 /// FAST corners at least kBorder from every edge, with the adaptive threshold applied: the first
-/// of fast_threshold, its half, ... down to min_fast_threshold that yields `budget` corners.
+/// of fast_threshold, its half, ... down to min_fast_threshold that yields `budget` corners, so
+/// texture-poor images (the corridor) still get enough of them.
 /// FAST's score is the highest threshold at which a pixel is still a corner, so the corners a
 /// detection at threshold t finds are those of a detection at a lower one that score at least t:
 /// one detection at the lowest threshold and a filter replace the repeated detections. A low
@@ -133,7 +134,8 @@ Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
 std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget,
                                              bool& try_high_first) const {
   // FAST finds nothing within its circle's radius of the edge: a region kFastRadius wider than
-  // the describable one gives exactly the describable corners.
+  // the describable one gives the describable corners (on its edge line, non-maximum suppression
+  // no longer sees the neighbours outside: a few more corners can survive there).
   const int m = kBorder - kFastRadius;
   const cv::Mat roi = grey(cv::Rect(m, m, grey.cols - 2 * m, grey.rows - 2 * m));
   std::vector<cv::KeyPoint>& raw = scratch().raw;
