@@ -8,7 +8,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <fstream>
+#include <map>
 #include <random>
+#include <thread>
 
 using namespace retrace;
 
@@ -19,6 +21,23 @@ std::vector<std::vector<Descriptor>> random_images(int n, int per, uint64_t seed
   std::vector<std::vector<Descriptor>> out(n);
   for (auto& img : out)
     for (int i = 0; i < per; ++i) img.push_back({rng(), rng(), rng(), rng()});
+  return out;
+}
+
+/// L1-normalised vectors of 20-120 distinct words out of `words`, random weights.
+std::vector<BowVector> random_bow_vectors(int n, uint32_t words, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<uint32_t> word(0, words - 1);
+  std::uniform_int_distribution<int> count(20, 120);
+  std::uniform_real_distribution<float> weight(0.01f, 1.f);
+  std::vector<BowVector> out(n);
+  for (auto& v : out) {
+    std::map<WordId, float> m;
+    for (int i = count(rng); i > 0; --i) m[word(rng)] = weight(rng);
+    float sum = 0;
+    for (const auto& [w, x] : m) sum += x;
+    for (const auto& [w, x] : m) v.entries.emplace_back(w, x / sum);
+  }
   return out;
 }
 
@@ -169,4 +188,84 @@ TEST(Bow, RtabmapLoopRetrievalWithTheShippedSimulatedVocabulary) {
       "rtabmap-loops, shipped simulated vocabulary (%zu words): rank-1 %.1f %%, top-3 %.1f %%\n",
       voc.size(), 100.0 * r.top1 / r.queries, 100.0 * r.top3 / r.queries);
   EXPECT_GE(static_cast<double>(r.top1) / r.queries, 0.85);
+}
+
+// The windowed query must return exactly what scoring every entry of the window would: each
+// entry with a positive score, with that score, best first.
+TEST(Bow, WindowedQueryEqualsBruteForceOverTheWindow) {
+  const auto vectors = random_bow_vectors(3000, 2000, 21);
+  BowDatabase db;
+  for (const auto& v : vectors) db.add(v);
+  const auto queries = random_bow_vectors(40, 2000, 22);
+  std::mt19937_64 rng(23);
+  for (const auto& q : queries) {
+    const EntryId a = static_cast<EntryId>(rng() % vectors.size());
+    const EntryId b = std::min<EntryId>(a + static_cast<EntryId>(rng() % 120), 2999);
+    QueryOptions opt;
+    opt.min_id = a, opt.max_id = b, opt.max_results = vectors.size();
+    std::map<EntryId, double> expected;
+    for (EntryId e = a; e <= b; ++e) {
+      if (const double s = bow_score(q, vectors[e]); s > 1e-9) expected[e] = s;
+    }
+    const auto got = db.query(q, opt);
+    ASSERT_EQ(got.size(), expected.size()) << "window " << a << ".." << b;
+    for (size_t i = 0; i < got.size(); ++i) {
+      ASSERT_TRUE(expected.count(got[i].entry)) << got[i].entry << " outside " << a << ".." << b;
+      EXPECT_NEAR(got[i].score, expected[got[i].entry], 1e-5);
+      if (i > 0) {
+        EXPECT_GE(got[i - 1].score, got[i].score);
+      }
+    }
+    // A short list is the head of the full one.
+    opt.max_results = 3;
+    const auto top = db.query(q, opt);
+    ASSERT_EQ(top.size(), std::min<size_t>(3, got.size()));
+    for (size_t i = 0; i < top.size(); ++i) EXPECT_EQ(top[i].entry, got[i].entry);
+  }
+}
+
+TEST(Bow, WindowAndExclusionCombine) {
+  const auto vectors = random_bow_vectors(100, 300, 31);
+  BowDatabase db;
+  for (const auto& v : vectors) db.add(v);
+  QueryOptions opt;
+  opt.min_id = 50, opt.exclude_recent = 40, opt.max_results = 100;  // ids 50..59 remain
+  const auto r = db.query(vectors[55], opt);
+  ASSERT_FALSE(r.empty());
+  EXPECT_EQ(r[0].entry, 55u);
+  for (const auto& x : r) EXPECT_TRUE(x.entry >= 50 && x.entry <= 59) << x.entry;
+  opt.min_id = 70;  // window entirely excluded
+  EXPECT_TRUE(db.query(vectors[75], opt).empty());
+  opt = {};
+  opt.min_id = 200;  // beyond the newest entry
+  EXPECT_TRUE(db.query(vectors[5], opt).empty());
+}
+
+// Two threads querying one database get what one thread gets (no shared scratch state).
+TEST(Bow, ConcurrentQueriesMatchSequentialOnes) {
+  const auto vectors = random_bow_vectors(2000, 1500, 41);
+  BowDatabase db;
+  for (const auto& v : vectors) db.add(v);
+  const auto queries = random_bow_vectors(200, 1500, 42);
+  const auto run = [&](size_t first, size_t step, std::vector<std::vector<QueryResult>>& out) {
+    for (size_t i = first; i < queries.size(); i += step) {
+      QueryOptions opt;
+      opt.max_results = 10;
+      if (i % 2) opt.min_id = static_cast<EntryId>(i * 7), opt.max_id = opt.min_id.value() + 50;
+      out[i] = db.query(queries[i], opt);
+    }
+  };
+  std::vector<std::vector<QueryResult>> sequential(queries.size()), parallel(queries.size());
+  run(0, 1, sequential);
+  std::thread t0([&] { run(0, 2, parallel); });
+  std::thread t1([&] { run(1, 2, parallel); });
+  t0.join();
+  t1.join();
+  for (size_t i = 0; i < queries.size(); ++i) {
+    ASSERT_EQ(parallel[i].size(), sequential[i].size()) << "query " << i;
+    for (size_t j = 0; j < sequential[i].size(); ++j) {
+      EXPECT_EQ(parallel[i][j].entry, sequential[i][j].entry);
+      EXPECT_EQ(parallel[i][j].score, sequential[i][j].score);
+    }
+  }
 }

@@ -2,6 +2,7 @@
 // `--random N` generated worlds. Each run is a `retrace sim` process of its own writing its
 // report.json, so runs go in parallel (--jobs) and a finished run is never recomputed.
 #ifdef RETRACE_WITH_SIM
+#include "cli/bench_report.hpp"
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
 #include "retrace/common/binary_io.hpp"
@@ -32,14 +33,36 @@ struct BenchArgs {
   int jobs = 1;
   std::string out = "out/bench", vocab;
   int width = 0, height = 0;
+  bool quick = false;
 };
 
-struct Run {
-  std::string scenario, method;
-  uint64_t seed;
-  std::filesystem::path dir;
-  nlohmann::json report;
-};
+/// `--quick`: the paper's office experiments and a detour, our method beside single-goal and
+/// BVTR with our planner, one seed at 320x240 on two processes; options given explicitly win.
+void apply_quick(BenchArgs& a, const CLI::App& b) {
+  if (!b.count("--scenarios")) a.scenarios = {"office", "office-obstacle", "office-detour"};
+  if (!b.count("--methods")) a.methods = {"ours", "single-goal", "bvtr-planner"};
+  if (!b.count("--seeds")) a.seeds = 1;
+  if (!b.count("--jobs")) a.jobs = 2;
+  if (!b.count("--width")) a.width = 320;
+  if (!b.count("--height")) a.height = 240;
+  if (!b.count("--out")) a.out = "out/bench-quick";
+}
+
+/// results.md's table and the plots beside it (scenario suite only).
+void write_suite_outputs(const std::vector<BenchRun>& runs, const BenchArgs& a,
+                         const std::string& table) {
+  const std::filesystem::path out(a.out);
+  plot_end_errors(runs, a.scenarios, a.methods, out / "end_error.png");
+  std::string md = "# Bench results\n\n" + table + "\n![end error per run](end_error.png)\n";
+  for (const auto& name : a.scenarios) {
+    const std::string png = "paths-" + std::filesystem::path(name).stem().string() + ".png";
+    plot_paths(runs, name, a.methods, out / png);
+    md += "\n![" + name + ": repeat paths](" + png + ")\n";
+  }
+  write_text_file(out / "results.md", md);
+}
+
+using Run = BenchRun;
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -107,35 +130,6 @@ void run_all(std::vector<Run>& runs, const BenchArgs& a) {
   std::vector<std::thread> pool;
   for (int k = 0; k < std::max(1, a.jobs); ++k) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-}
-
-std::string suite_table(const std::vector<Run>& runs, const BenchArgs& a) {
-  std::ostringstream table;
-  table << "| scenario | method | success | end error median (m) | worst (m) | path RMS median (m) "
-           "| contacts | step median (ms) |\n"
-        << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
-  for (const auto& name : a.scenarios)
-    for (const auto& method : a.methods) {
-      std::vector<double> err, rms, step;
-      int ok = 0, n = 0;
-      size_t contacts = 0;
-      for (const auto& r : runs) {
-        if (r.scenario != name || r.method != method) continue;
-        ++n;
-        ok += r.report.value("success", false);
-        err.push_back(r.report.value("endpoint_error_m", 0.0));
-        rms.push_back(r.report.value("path_rms_m", 0.0));
-        step.push_back(r.report.value("step_ms_median", 0.0));
-        if (r.report.contains("contacts")) contacts += r.report["contacts"].size();
-      }
-      char row[512];
-      std::snprintf(row, sizeof row, "| %s | %s | %d/%d | %.3f | %.3f | %.3f | %zu | %.1f |\n",
-                    name.c_str(), method.c_str(), ok, n, median(err),
-                    err.empty() ? 0.0 : *std::max_element(err.begin(), err.end()), median(rms),
-                    contacts, median(step));
-      table << row;
-    }
-  return table.str();
 }
 
 std::string random_table(const std::vector<Run>& runs) {
@@ -210,9 +204,13 @@ int run_bench(BenchArgs a) {
   run_all(runs, a);
   nlohmann::json all = nlohmann::json::array();
   for (const auto& r : runs) all.push_back(r.report);
-  const std::string table = a.random > 0 ? random_table(runs) : suite_table(runs, a);
+  const std::string table =
+      a.random > 0 ? random_table(runs) : suite_table(runs, a.scenarios, a.methods);
   write_text_file(std::filesystem::path(a.out) / "results.json", all.dump(2) + "\n");
-  write_text_file(std::filesystem::path(a.out) / "results.md", table);
+  if (a.random > 0)
+    write_text_file(std::filesystem::path(a.out) / "results.md", table);
+  else
+    write_suite_outputs(runs, a, table);
   std::printf("\n%s", table.c_str());
   return 0;
 }
@@ -241,7 +239,13 @@ void register_bench(CLI::App& app) {
       ->check(CLI::Range(16, sim::kMaxImageSide));
   b->add_option("--height", a->height, "Image height (default 480)")
       ->check(CLI::Range(16, sim::kMaxImageSide));
-  commands().push_back({b, [a] { return run_bench(*a); }});
+  b->add_flag("--quick", a->quick,
+              "A subset in minutes: office, office-obstacle, office-detour x ours, single-goal, "
+              "bvtr-planner, 1 seed, 320x240, 2 jobs, out/bench-quick (explicit options win)");
+  commands().push_back({b, [a, b] {
+                          if (a->quick) apply_quick(*a, *b);
+                          return run_bench(*a);
+                        }});
 }
 
 }  // namespace retrace::cli

@@ -20,6 +20,7 @@ void register_all(CLI::App& app) {
 #endif
   register_import(app);
   register_repeat(app);
+  register_scale(app);
 }
 
 int run_selected(CLI::App&) {

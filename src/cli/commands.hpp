@@ -26,5 +26,6 @@ void register_bench(CLI::App& app);
 void register_bag(CLI::App& app);  // when built with rosbag (ros/)
 void register_import(CLI::App& app);
 void register_repeat(CLI::App& app);
+void register_scale(CLI::App& app);
 
 }  // namespace retrace::cli

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <sstream>
 
 namespace retrace::sim {
 namespace {
@@ -114,6 +115,16 @@ void plot(const ClosedLoopReport& r, const Scenario& s, const std::vector<Vec2>&
   c.save(file);
 }
 
+/// The taught and the repeat path as `phase,x,y` rows: the bench overlays all methods' repeats.
+void write_paths(const std::filesystem::path& file, const std::vector<Vec2>& taught,
+                 const std::vector<Vec2>& repeat) {
+  std::ostringstream csv;
+  csv << "phase,x,y\n";
+  for (const auto& p : taught) csv << "teach," << p.x() << ',' << p.y() << '\n';
+  for (const auto& p : repeat) csv << "repeat," << p.x() << ',' << p.y() << '\n';
+  write_text_file(file, csv.str());
+}
+
 /// The report's outcome fields, the same for every method: how the run ended against what the
 /// scenario expects, where the robot stopped, and how closely it followed the taught path.
 void fill_outcome(ClosedLoopReport& r, const Simulator& sim, const Scenario& s,
@@ -141,6 +152,7 @@ void fill_outcome(ClosedLoopReport& r, const Simulator& sim, const Scenario& s,
   double sq = 0;
   for (const auto& q : path) sq += std::pow(distance_to_polyline(q, taught.path), 2);
   r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  r.repeat_distance_m = sim.distance();
   const Vec2 odom_end =
       (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();
   r.repeat_odometry_drift_percent =
@@ -316,6 +328,7 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, {}, opt.out / "plot.png");
+    write_paths(opt.out / "path.csv", taught.path, path);
   }
 }
 
@@ -346,6 +359,7 @@ nlohmann::json ClosedLoopReport::to_json() const {
           {"collisions", collisions},
           {"duration_s", duration_s},
           {"path_rms_m", path_rms_m},
+          {"repeat_distance_m", repeat_distance_m},
           {"localizations", localizations},
           {"frames", frames},
           {"step_ms_median", step_ms_median},
@@ -465,6 +479,7 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
+    write_paths(opt.out / "path.csv", taught.path, path);
     if (opt.save_expanded) map.save(opt.out / "map-expanded.rmap");
   }
   return r;

@@ -38,6 +38,7 @@ struct ClosedLoopReport {
   double route_driven_fraction = 0;  ///< share of the taught chain passed, in order
   int detours = 0, waits = 0;
   double endpoint_error_m = 0, path_rms_m = 0, duration_s = 0;
+  double repeat_distance_m = 0;  ///< driven during the repeat (odometry-free ground truth)
   int collisions = 0, localizations = 0, frames = 0, expanded_frames = 0;
   int keyframes_raw = 0, keyframes_clustered = 0;
   double step_ms_median = 0, frontend_ms_median = 0, localize_ms_median = 0, plan_ms_median = 0;

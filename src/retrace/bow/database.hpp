@@ -1,5 +1,5 @@
 #pragma once
-// Inverted index over BoW vectors (and the direct index per entry) for place recognition.
+// Inverted index over BoW vectors for place recognition.
 #include "retrace/bow/vocabulary.hpp"
 
 #include <functional>
@@ -24,22 +24,25 @@ struct QueryOptions {
   std::function<bool(EntryId)> accept;
 };
 
+/// Entries get consecutive ids in the order they are added; every posting list is therefore
+/// sorted by entry id, which lets a windowed query touch only the window's postings.
 class BowDatabase {
  public:
   explicit BowDatabase(const Vocabulary* voc = nullptr) : voc_(voc) {}
-  EntryId add(BowVector v, FeatureVector fv = {});
+  EntryId add(BowVector v);
+  /// Best entries by L1 score, highest first (ties: lower id first). Costs what the window holds
+  /// (plus a binary search per query word), not the whole database. Safe to call from several
+  /// threads at once as long as nobody adds entries meanwhile.
   std::vector<QueryResult> query(const BowVector& q, const QueryOptions& opt = {}) const;
   size_t size() const { return vectors_.size(); }
   const BowVector& vector(EntryId e) const { return vectors_.at(e); }
-  const FeatureVector& features(EntryId e) const { return direct_.at(e); }
   void clear();
 
  private:
+  using Posting = std::pair<EntryId, float>;
   const Vocabulary* voc_;
-  std::vector<std::vector<std::pair<EntryId, float>>> inverted_;
+  std::vector<std::vector<Posting>> inverted_;
   std::vector<BowVector> vectors_;
-  std::vector<FeatureVector> direct_;
-  mutable std::vector<float> acc_;
 };
 
 }  // namespace retrace

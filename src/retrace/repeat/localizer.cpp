@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace retrace {
 
@@ -11,6 +12,7 @@ Localizer::Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
     : map_(map), voc_(voc), cfg_(std::move(cfg)), db_(&voc) {
   if (map.empty()) throw InputError("repeat: the map has no keyframes");
   for (const auto& k : map.keyframes()) {
+    first_entry_.push_back(static_cast<EntryId>(entries_.size()));
     db_.add(voc.transform(k.features.descriptors));
     entries_.push_back({k.id, -1});
     for (size_t e = 0; e < k.expanded.size(); ++e) {
@@ -18,11 +20,39 @@ Localizer::Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
       entries_.push_back({k.id, static_cast<int>(e)});
     }
   }
+  loaded_entries_ = static_cast<EntryId>(entries_.size());
+  first_entry_.push_back(loaded_entries_);
 }
 
 void Localizer::add_expanded(KeyframeId k, size_t expanded_index) {
   db_.add(voc_.transform(map_.at(k).expanded.at(expanded_index).features.descriptors));
   entries_.push_back({k, static_cast<int>(expanded_index)});
+}
+
+std::vector<QueryResult> Localizer::candidates(const BowVector& bow, size_t lo, size_t hi) const {
+  // The loaded entries of the window are one id range, so the query costs what the window holds
+  // however long the route; frames expanded during this repeat are few and filtered by position.
+  QueryOptions q;
+  q.max_results = static_cast<size_t>(cfg_.candidates);
+  q.min_id = first_entry_[lo];
+  q.max_id = first_entry_[hi + 1] - 1;
+  std::vector<QueryResult> cands = db_.query(bow, q);
+  if (db_.size() == loaded_entries_) return cands;
+  q.min_id = loaded_entries_;
+  q.max_id.reset();
+  q.accept = [&](EntryId e) {
+    const size_t p = map_.position(entries_[e].keyframe);
+    return p >= lo && p <= hi;
+  };
+  const std::vector<QueryResult> expanded = db_.query(bow, q);
+  // Both lists are ordered by (score desc, id asc) and every id of the second is larger, so a
+  // stable merge gives the order one query over the union would.
+  std::vector<QueryResult> merged;
+  std::merge(cands.begin(), cands.end(), expanded.begin(), expanded.end(),
+             std::back_inserter(merged),
+             [](const QueryResult& a, const QueryResult& b) { return a.score > b.score; });
+  merged.resize(std::min(merged.size(), q.max_results));
+  return merged;
 }
 
 std::optional<Localization> Localizer::localize(
@@ -38,13 +68,7 @@ std::optional<Localization> Localizer::localize(
     hi = std::min(map_.size() - 1, p + cfg_.window_ahead);
   }
   if (bounds) lo = std::max(lo, bounds->first), hi = std::min(hi, bounds->second);
-  QueryOptions q;
-  q.max_results = static_cast<size_t>(cfg_.candidates);
-  q.accept = [&](EntryId e) {
-    const size_t p = map_.position(entries_[e].keyframe);
-    return p >= lo && p <= hi;
-  };
-  std::vector<QueryResult> cands = db_.query(bow, q);
+  std::vector<QueryResult> cands = candidates(bow, lo, hi);
   // The predicted keyframe and its successor are always tried: BoW alone can miss in
   // texture-poor places where geometry still works.
   if (!global) {

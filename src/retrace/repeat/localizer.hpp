@@ -76,12 +76,18 @@ class Localizer {
                                             const MotionSigma& sigma, double score);
   /// Distance from the last match to the predicted pose: how far odometry alone has carried us.
   double distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const;
+  /// BoW candidates among the entries of chain positions [lo, hi], best first.
+  std::vector<QueryResult> candidates(const BowVector& bow, size_t lo, size_t hi) const;
 
   const Map& map_;
   const Vocabulary& voc_;
   LocalizerConfig cfg_;
   BowDatabase db_;
   std::vector<Entry> entries_;
+  /// Entries of the map as loaded come in chain order: position p owns the ids
+  /// [first_entry_[p], first_entry_[p + 1]); frames expanded later follow from `loaded_entries_`.
+  std::vector<EntryId> first_entry_;
+  EntryId loaded_entries_ = 0;
   int failures_ = 0;
   std::optional<std::pair<KeyframeId, SE3>> last_match_;  ///< keyframe and T_k_c
 };

@@ -1,0 +1,197 @@
+#ifdef RETRACE_WITH_SIM
+#include "cli/bench_report.hpp"
+
+#include "retrace/common/binary_io.hpp"
+#include "retrace/common/config.hpp"
+#include "retrace/common/log.hpp"
+#include "retrace/io/canvas.hpp"
+#include "sim/recorder.hpp"
+#include "sim/scenario.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace retrace::cli {
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+double worst(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+}
+
+std::vector<const BenchRun*> runs_of(const std::vector<BenchRun>& runs, const std::string& scenario,
+                                     const std::string& method) {
+  std::vector<const BenchRun*> out;
+  for (const auto& r : runs)
+    if (r.scenario == scenario && r.method == method) out.push_back(&r);
+  return out;
+}
+
+/// Localisations per metre driven in the repeat (0 when it did not move).
+double localisations_per_metre(const nlohmann::json& j) {
+  const double d = j.value("repeat_distance_m", 0.0);
+  return d > 0 ? j.value("localizations", 0) / d : 0.0;
+}
+
+/// A colour per method, the same in every plot.
+cv::Scalar method_colour(size_t index) {
+  static const cv::Scalar palette[] = {{200, 80, 0},  {0, 0, 210},   {0, 150, 0}, {200, 0, 200},
+                                       {0, 140, 255}, {120, 120, 0}, {80, 80, 80}};
+  return palette[index % std::size(palette)];
+}
+
+}  // namespace
+
+std::string suite_table(const std::vector<BenchRun>& runs,
+                        const std::vector<std::string>& scenarios,
+                        const std::vector<std::string>& methods) {
+  std::ostringstream table;
+  table << "| scenario | method | success | end error median (m) | worst (m) | path RMS median (m) "
+           "| localisations / m | step median (ms) | localise median (ms) | contacts |\n"
+        << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& name : scenarios)
+    for (const auto& method : methods) {
+      std::vector<double> err, rms, per_m, step, loc;
+      int ok = 0;
+      size_t contacts = 0;
+      const auto mine = runs_of(runs, name, method);
+      for (const BenchRun* r : mine) {
+        const auto& j = r->report;
+        ok += j.value("success", false);
+        err.push_back(j.value("endpoint_error_m", 0.0));
+        rms.push_back(j.value("path_rms_m", 0.0));
+        per_m.push_back(localisations_per_metre(j));
+        step.push_back(j.value("step_ms_median", 0.0));
+        if (j.contains("step_breakdown_ms_median"))
+          loc.push_back(j["step_breakdown_ms_median"].value("localize", 0.0));
+        if (j.contains("contacts")) contacts += j["contacts"].size();
+      }
+      table << fmt::format(
+          "| {} | {} | {}/{} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.1f} | {:.2f} | {} |\n", name,
+          method, ok, mine.size(), median(err), worst(err), median(rms), median(per_m),
+          median(step), median(loc), contacts);
+    }
+  return table.str();
+}
+
+void plot_end_errors(const std::vector<BenchRun>& runs, const std::vector<std::string>& scenarios,
+                     const std::vector<std::string>& methods, const std::filesystem::path& file) {
+  // Log axis from 1 cm to 100 m: successes sit near 0.1 m, failures metres away.
+  const int left = 70, top = 40, plot_h = 420,
+            col_w = std::max(120, 40 * static_cast<int>(methods.size()));
+  const int legend_w = 200, w = left + col_w * static_cast<int>(scenarios.size()) + legend_w;
+  cv::Mat img(top + plot_h + 90, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double lo = -2, hi = 2;  // log10 metres
+  const auto y_of = [&](double m) {
+    const double l = std::clamp(std::log10(std::max(m, 1e-3)), lo, hi);
+    return top + static_cast<int>(plot_h * (hi - l) / (hi - lo));
+  };
+  const auto text = [&](const std::string& s, cv::Point p, double scale = 0.45) {
+    cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  };
+  const int right = left + col_w * static_cast<int>(scenarios.size());
+  for (const double m : {0.01, 0.1, 1.0, 10.0, 100.0}) {
+    cv::line(img, {left, y_of(m)}, {right, y_of(m)}, cv::Scalar(228, 228, 228), 1);
+    text(fmt::format("{:g} m", m), {5, y_of(m) + 4});
+  }
+  for (int x = left; x < right; x += 12)  // the success limit
+    cv::line(img, {x, y_of(0.5)}, {std::min(x + 6, right), y_of(0.5)}, cv::Scalar(0, 0, 160), 1);
+  cv::rectangle(img, {left, top}, {right, top + plot_h}, cv::Scalar(0, 0, 0), 1);
+  for (size_t si = 0; si < scenarios.size(); ++si) {
+    const int x0 = left + col_w * static_cast<int>(si);
+    text(scenarios[si], {x0 + 5, top + plot_h + 20 + 16 * static_cast<int>(si % 2)});
+    for (size_t mi = 0; mi < methods.size(); ++mi) {
+      const int x = x0 + col_w * static_cast<int>(mi + 1) / static_cast<int>(methods.size() + 1);
+      std::vector<double> err;
+      for (const BenchRun* r : runs_of(runs, scenarios[si], methods[mi])) {
+        const double e = r->report.value("endpoint_error_m", 0.0);
+        err.push_back(e);
+        cv::circle(img, {x, y_of(e)}, 4, method_colour(mi),
+                   r->report.value("success", false) ? cv::FILLED : 1, cv::LINE_AA);
+      }
+      if (!err.empty())
+        cv::line(img, {x - 10, y_of(median(err))}, {x + 10, y_of(median(err))}, method_colour(mi),
+                 2);
+    }
+  }
+  for (size_t mi = 0; mi < methods.size(); ++mi) {
+    const cv::Point p(right + 15, top + 10 + 20 * static_cast<int>(mi));
+    cv::circle(img, p, 5, method_colour(mi), cv::FILLED, cv::LINE_AA);
+    text(methods[mi], p + cv::Point(12, 5));
+  }
+  text("end error per run (filled: success, hollow: failure, bar: median; dashed: 0.5 m)",
+       {left, 25});
+  std::vector<uint8_t> png;
+  if (!cv::imencode(".png", img, png)) throw InputError("cannot encode plot " + file.string());
+  atomic_write(file, png);
+}
+
+namespace {
+
+/// The `phase` rows (teach or repeat) of a run's path.csv; empty when it has none.
+std::vector<Vec2> read_path(const std::filesystem::path& file, const std::string& phase) {
+  std::vector<Vec2> out;
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string ph, x, y;
+    if (!std::getline(row, ph, ',') || ph != phase || !std::getline(row, x, ',') ||
+        !std::getline(row, y))
+      continue;
+    try {
+      out.emplace_back(std::stod(x), std::stod(y));
+    } catch (const std::exception&) {
+      return {};  // a damaged file draws nothing rather than a wrong path
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void plot_paths(const std::vector<BenchRun>& runs, const std::string& scenario,
+                const std::vector<std::string>& methods, const std::filesystem::path& file) {
+  const sim::Scenario s = sim::load_scenario(scenario);
+  std::vector<std::pair<size_t, std::vector<Vec2>>> repeats;
+  std::vector<Vec2> taught;
+  for (size_t mi = 0; mi < methods.size(); ++mi) {
+    const auto mine = runs_of(runs, scenario, methods[mi]);
+    if (mine.empty()) continue;
+    const BenchRun* first =
+        *std::min_element(mine.begin(), mine.end(),
+                          [](const BenchRun* a, const BenchRun* b) { return a->seed < b->seed; });
+    auto path = read_path(first->dir / "path.csv", "repeat");
+    if (taught.empty()) taught = read_path(first->dir / "path.csv", "teach");
+    if (!path.empty()) repeats.emplace_back(mi, std::move(path));
+  }
+  auto pts = sim::world_outline_points(s);
+  for (const auto& [mi, p] : repeats) pts.insert(pts.end(), p.begin(), p.end());
+  const auto [lo, hi] = TopDownCanvas::bounds(pts, 0.5);
+  TopDownCanvas c(lo, hi, 40);
+  c.grid_and_scale_bar();
+  sim::draw_world(c, s, true);
+  c.polyline(taught, cv::Scalar(160, 160, 160), 5);
+  c.legend("taught path", cv::Scalar(160, 160, 160));
+  for (const auto& [mi, p] : repeats) {
+    c.polyline(p, method_colour(mi), 2);
+    c.dot(p.back(), method_colour(mi), 5);
+    c.legend(methods[mi] + " repeat", method_colour(mi));
+  }
+  c.title(scenario + ": repeat paths of every method (lowest seed); dot = where it stopped");
+  c.save(file);
+}
+
+}  // namespace retrace::cli
+#endif  // RETRACE_WITH_SIM
