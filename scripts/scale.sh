@@ -3,11 +3,12 @@
 # aisles, curved corridors, each 20-80 m), joined into one chain by `retrace scale`, which
 # reports the map's size on disk, load time and localisation time per frame along it.
 # Usage: scripts/scale.sh [--metres M] [--out DIR] [--retrace BIN] [--width W --height H]
+#        [--rate HZ]   (camera rate of the teach drives, default 10; lower records faster)
 # Pieces already recorded and taught in DIR are kept (resumable).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-metres=1000 out=out/scale retrace=build/retrace width=320 height=240 first_seed=1
+metres=1000 out=out/scale retrace=build/retrace width=320 height=240 first_seed=1 rate=10
 while [ $# -gt 0 ]; do
   case "$1" in
     --metres) metres="$2"; shift ;;
@@ -16,7 +17,8 @@ while [ $# -gt 0 ]; do
     --width) width="$2"; shift ;;
     --height) height="$2"; shift ;;
     --first-seed) first_seed="$2"; shift ;;
-    -h|--help) sed -n 2,6p "$0"; exit 0 ;;
+    --rate) rate="$2"; shift ;;
+    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
     *) echo "scale.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
   esac
   shift
@@ -24,6 +26,7 @@ done
 [ -x "$retrace" ] || { echo "scale.sh: no executable $retrace (build first)" >&2; exit 2; }
 export EGL_PLATFORM=${EGL_PLATFORM:-surfaceless}
 mkdir -p "$out/pieces"
+echo "camera_rate_hz: $rate" > "$out/sim.yaml"
 
 route_m() {  # route length of a taught piece, from `retrace map info`
   "$retrace" map info "$1" | awk '/route length/ {print $3}'
@@ -36,7 +39,7 @@ while awk -v t="$total" -v m="$metres" 'BEGIN {exit !(t < m)}'; do
     rm -rf "$piece" && mkdir -p "$piece"
     start=$(date +%s.%N)
     "$retrace" -q sim record "random:$seed" --seed "$seed" --width "$width" --height "$height" \
-      --out "$piece/run" > "$piece/record.log" 2>&1
+      --config "$out/sim.yaml" --out "$piece/run" > "$piece/record.log" 2>&1
     mid=$(date +%s.%N)
     "$retrace" -q teach "$piece/run" --out "$piece/map.tmp.rmap" > "$piece/teach.log" 2>&1
     end=$(date +%s.%N)

@@ -26,6 +26,10 @@ expect 2 "seed must be" "$bin" sim record hallway --out "$work/r" --seed 9999999
 expect 2 "width" "$bin" sim record hallway --out "$work/r" --width 0 --height -5
 expect 2 "width" "$bin" sim hallway --width 100000 --height 100000
 
+# A scale study over a folder without taught pieces says what it expected.
+mkdir -p "$work/nopieces"
+expect 1 "no piece folders" "$bin" scale "$work/nopieces" --out "$work/scale-out"
+
 # Config typos and values: errors naming the key, before any simulation, no MuJoCo log file.
 printf 'widht: 320\n' > typo.yaml
 expect 1 "did you mean 'width'" "$bin" sim record hallway --out "$work/r" --config typo.yaml

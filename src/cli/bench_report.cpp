@@ -90,7 +90,7 @@ void plot_end_errors(const std::vector<BenchRun>& runs, const std::vector<std::s
   // Log axis from 1 cm to 100 m: successes sit near 0.1 m, failures metres away.
   const int left = 70, top = 40, plot_h = 420,
             col_w = std::max(120, 40 * static_cast<int>(methods.size()));
-  const int legend_w = 200, w = left + col_w * static_cast<int>(scenarios.size()) + legend_w;
+  const int legend_w = 240, w = left + col_w * static_cast<int>(scenarios.size()) + legend_w;
   cv::Mat img(top + plot_h + 90, w, CV_8UC3, cv::Scalar(255, 255, 255));
   const double lo = -2, hi = 2;  // log10 metres
   const auto y_of = [&](double m) {
