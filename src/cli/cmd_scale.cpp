@@ -91,7 +91,8 @@ Map join(const std::vector<Piece>& pieces, size_t n, std::vector<size_t>* offset
   return out;
 }
 
-/// Recorded frames of one piece to localise: `n` consecutive ones from a quarter of its way.
+/// Recorded frames of one piece to localise: `n` spread evenly over its drive (the first and last
+/// twentieth left out), so that a probe sees the piece's textured and its plain stretches alike.
 struct Probe {
   size_t piece;
   std::vector<FrameRecord> records;
@@ -102,8 +103,9 @@ Probe make_probe(const std::vector<Piece>& pieces, size_t piece, int n, const Fr
   const RunDir run(pieces[piece].dir / "run");
   Probe p{piece, {}, {}};
   const auto& frames = run.frames();
-  const size_t first = frames.size() / 4;
-  for (size_t i = first; i < frames.size() && p.records.size() < static_cast<size_t>(n); ++i) {
+  const size_t first = frames.size() / 20, span = frames.size() - 2 * first;
+  for (int k = 0; k < n; ++k) {
+    const size_t i = first + span * static_cast<size_t>(k) / static_cast<size_t>(n);
     p.records.push_back(frames[i]);
     p.features.push_back(fe.extract(run.left(static_cast<int>(i))));
   }
@@ -127,33 +129,23 @@ KeyframeId nearest_keyframe(const Map& joined, const Map& piece, size_t offset, 
   return joined.keyframes()[offset + best].id;
 }
 
-/// Localises the probe's frames in order as a repeat would: predicted from the last match and
-/// odometry, the first from the nearest keyframe by teach odometry. Times `localize` only.
+/// Localises each probe frame predicted at the keyframe nearest by teach odometry, as a repeat
+/// does with a prediction: the window of candidates follows that keyframe. Times `localize` only.
 ProbeResult run_probe(const Probe& probe, const Map& joined, const Map& piece, size_t offset,
                       const Vocabulary& voc) {
-  Localizer loc(joined, voc);
   const SE3 T_rc = joined.T_robot_camera();
-  std::optional<std::pair<KeyframeId, SE3>> last;
-  SE3 T_o_c_last = SE3::Identity();
   std::vector<double> ms;
   ProbeResult r;
   for (size_t i = 0; i < probe.records.size(); ++i) {
+    Localizer loc(joined, voc);  // fresh: no frame's failures carry over to the next
     const SE3 T_o_c = probe.records[i].odom.to_se3() * T_rc;
-    std::pair<KeyframeId, SE3> pred;
-    if (last) {
-      pred = {last->first, last->second * T_o_c_last.inverse() * T_o_c};
-    } else {
-      const KeyframeId k = nearest_keyframe(joined, piece, offset, probe.records[i].odom);
-      pred = {k, (joined.at(k).teach_odom.to_se3() * T_rc).inverse() * T_o_c};
-    }
+    const KeyframeId k = nearest_keyframe(joined, piece, offset, probe.records[i].odom);
+    const std::pair<KeyframeId, SE3> pred{
+        k, (joined.at(k).teach_odom.to_se3() * T_rc).inverse() * T_o_c};
     const auto t0 = std::chrono::steady_clock::now();
     const auto l = loc.localize(probe.features[i], pred);
     ms.push_back(1e3 * seconds_since(t0));
-    if (l) {
-      ++r.localised;
-      last = std::make_pair(l->keyframe, l->T_k_c);
-      T_o_c_last = T_o_c;
-    }
+    r.localised += l.has_value();
   }
   r.frames = static_cast<int>(ms.size());
   r.median_ms = median(ms);
