@@ -32,6 +32,7 @@ void Localizer::add_expanded(KeyframeId k, size_t expanded_index) {
 std::vector<QueryResult> Localizer::candidates(const BowVector& bow, size_t lo, size_t hi) const {
   // The loaded entries of the window are one id range, so the query costs what the window holds
   // however long the route; frames expanded during this repeat are few and filtered by position.
+  if (lo > hi || hi >= map_.size()) return {};  // route-progress bounds can leave no window
   QueryOptions q;
   q.max_results = static_cast<size_t>(cfg_.candidates);
   q.min_id = first_entry_[lo];
