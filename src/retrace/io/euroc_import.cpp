@@ -65,23 +65,31 @@ uint64_t timestamp(const std::string& s, const fs::path& file, int lineno) {
   fail(file, "line " + std::to_string(lineno) + ": bad timestamp '" + s + "' (nanoseconds)");
 }
 
-/// cam*/data.csv: timestamp (ns) -> image file name.
-std::map<uint64_t, std::string> read_image_list(const fs::path& file) {
+/// Calls `row(fields, "line N: ")` for every data line of a EuRoC CSV file (comments and blank
+/// lines skipped); `missing` is the error when the file cannot be opened.
+template <class Row>
+void for_each_csv_row(const fs::path& file, const std::string& missing, Row&& row) {
   std::ifstream in(file);
-  if (!in) throw InputError("import euroc: missing " + file.string());
-  std::map<uint64_t, std::string> out;
+  if (!in) throw InputError(missing);
   std::string line;
   int lineno = 0;
   while (std::getline(in, line)) {
     ++lineno;
     const auto f = csv_fields(line);
-    if (f.empty()) continue;
+    if (!f.empty()) row(f, lineno);
+  }
+}
+
+/// cam*/data.csv: timestamp (ns) -> image file name.
+std::map<uint64_t, std::string> read_image_list(const fs::path& file) {
+  std::map<uint64_t, std::string> out;
+  for_each_csv_row(file, "import euroc: missing " + file.string(), [&](const auto& f, int lineno) {
     if (f.size() < 2)
       fail(file, "line " + std::to_string(lineno) + ": expected 'timestamp,filename'");
     const uint64_t t = timestamp(f[0], file, lineno);
     if (!out.emplace(t, f[1]).second)
       fail(file, "line " + std::to_string(lineno) + ": duplicate timestamp " + f[0]);
-  }
+  });
   if (out.empty()) fail(file, "lists no images");
   return out;
 }
@@ -94,15 +102,9 @@ struct GtSample {
 
 /// state_groundtruth_estimate0/data.csv: timestamp, p_RS_R (x, y, z), q_RS (w, x, y, z), ...
 std::vector<GtSample> read_ground_truth(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError("import euroc: missing " + file.string() + " (odometry needs it)");
   std::vector<GtSample> out;
-  std::string line;
-  int lineno = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
-    const auto f = csv_fields(line);
-    if (f.empty()) continue;
+  const std::string missing = "import euroc: missing " + file.string() + " (odometry needs it)";
+  for_each_csv_row(file, missing, [&](const auto& f, int lineno) {
     const std::string where = "line " + std::to_string(lineno) + ": ";
     if (f.size() < 8) fail(file, where + "expected timestamp, position (3) and quaternion (4)");
     GtSample s;
@@ -122,7 +124,7 @@ std::vector<GtSample> read_ground_truth(const fs::path& file) {
       fail(file, where + "the quaternion is not of unit length");
     s.q.normalize();
     out.push_back(s);
-  }
+  });
   std::sort(out.begin(), out.end(), [](const GtSample& a, const GtSample& b) { return a.t < b.t; });
   if (out.empty()) fail(file, "has no poses");
   return out;
