@@ -20,8 +20,7 @@ Localizer::Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
       entries_.push_back({k.id, static_cast<int>(e)});
     }
   }
-  loaded_entries_ = static_cast<EntryId>(entries_.size());
-  first_entry_.push_back(loaded_entries_);
+  first_entry_.push_back(static_cast<EntryId>(entries_.size()));
 }
 
 void Localizer::add_expanded(KeyframeId k, size_t expanded_index) {
@@ -38,8 +37,9 @@ std::vector<QueryResult> Localizer::candidates(const BowVector& bow, size_t lo, 
   q.min_id = first_entry_[lo];
   q.max_id = first_entry_[hi + 1] - 1;
   std::vector<QueryResult> cands = db_.query(bow, q);
-  if (db_.size() == loaded_entries_) return cands;
-  q.min_id = loaded_entries_;
+  const EntryId loaded = first_entry_.back();  // the first id expanded during this repeat
+  if (db_.size() == loaded) return cands;
+  q.min_id = loaded;
   q.max_id.reset();
   q.accept = [&](EntryId e) {
     const size_t p = map_.position(entries_[e].keyframe);

@@ -85,9 +85,8 @@ class Localizer {
   BowDatabase db_;
   std::vector<Entry> entries_;
   /// Entries of the map as loaded come in chain order: position p owns the ids
-  /// [first_entry_[p], first_entry_[p + 1]); frames expanded later follow from `loaded_entries_`.
+  /// [first_entry_[p], first_entry_[p + 1]); frames expanded later follow from the last element.
   std::vector<EntryId> first_entry_;
-  EntryId loaded_entries_ = 0;
   int failures_ = 0;
   std::optional<std::pair<KeyframeId, SE3>> last_match_;  ///< keyframe and T_k_c
 };
