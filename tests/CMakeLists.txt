@@ -6,7 +6,7 @@ endif()
 add_executable(retrace_tests ${RETRACE_TEST_SOURCES})
 target_link_libraries(retrace_tests PRIVATE retrace_core retrace_bvtr GTest::gtest_main)
 if(RETRACE_BUILD_SIM)
-  target_link_libraries(retrace_tests PRIVATE retrace_sim retrace_fuzz_entries)
+  target_link_libraries(retrace_tests PRIVATE retrace_sim retrace_fuzz_entries retrace_bench_report)
 endif()
 # Real camera data lives beside the repository when present; tests skip cleanly without it.
 get_filename_component(RETRACE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)

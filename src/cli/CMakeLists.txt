@@ -1,9 +1,15 @@
 find_package(CLI11 REQUIRED)
 file(GLOB RETRACE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM RETRACE_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/bench_report.cpp)
 add_executable(retrace ${RETRACE_CLI_SOURCES})
 target_link_libraries(retrace PRIVATE retrace_core CLI11::CLI11)
 if(RETRACE_BUILD_SIM)
-  target_link_libraries(retrace PRIVATE retrace_sim)
+  # The scoreboard's table and plots: a library of their own so that the tests reach them.
+  add_library(retrace_bench_report STATIC bench_report.cpp)
+  target_include_directories(retrace_bench_report PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(retrace_bench_report PUBLIC retrace_core retrace_sim)
+  target_compile_definitions(retrace_bench_report PUBLIC RETRACE_WITH_SIM=1)
+  target_link_libraries(retrace PRIVATE retrace_sim retrace_bench_report)
   target_compile_definitions(retrace PRIVATE RETRACE_WITH_SIM=1)
 endif()
 # The executable sits at the top of the build tree: build/retrace.

@@ -8,6 +8,7 @@
 #include "sim/recorder.hpp"
 #include "sim/scenario.hpp"
 
+#include <fmt/ranges.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -44,6 +45,13 @@ double localisations_per_metre(const nlohmann::json& j) {
   return d > 0 ? j.value("localizations", 0) / d : 0.0;
 }
 
+/// How a failed run ended: its status, with the distance when it arrived too far off.
+std::string failure_description(const nlohmann::json& j) {
+  const std::string status = j.value("status", std::string("error"));
+  return status == "arrived" ? fmt::format("arrived {:.2f} m", j.value("endpoint_error_m", 0.0))
+                             : status;
+}
+
 /// A colour per method, the same in every plot.
 cv::Scalar method_colour(size_t index) {
   static const cv::Scalar palette[] = {{200, 80, 0},  {0, 0, 210},   {0, 150, 0}, {200, 0, 200},
@@ -57,12 +65,14 @@ std::string suite_table(const std::vector<BenchRun>& runs,
                         const std::vector<std::string>& scenarios,
                         const std::vector<std::string>& methods) {
   std::ostringstream table;
-  table << "| scenario | method | success | end error median (m) | worst (m) | path RMS median (m) "
-           "| localisations / m | step median (ms) | localise median (ms) | contacts |\n"
-        << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  table << "| scenario | method | seeds | success | end error median (m) | worst (m) "
+           "| path RMS median (m) | localisations / m | step median (ms) | localise median (ms) "
+           "| contacts | how the failures ended |\n"
+        << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const auto& name : scenarios)
     for (const auto& method : methods) {
       std::vector<double> err, rms, per_m, step, loc;
+      std::vector<std::string> failures;
       int ok = 0;
       size_t contacts = 0;
       const auto mine = runs_of(runs, name, method);
@@ -76,11 +86,17 @@ std::string suite_table(const std::vector<BenchRun>& runs,
         if (j.contains("step_breakdown_ms_median"))
           loc.push_back(j["step_breakdown_ms_median"].value("localize", 0.0));
         if (j.contains("contacts")) contacts += j["contacts"].size();
+        if (!j.value("success", false)) failures.push_back(failure_description(j));
       }
+      // Each way of failing once, in seed order ("arrived" ones keep their distance).
+      std::vector<std::string> ways;
+      for (const auto& f : failures)
+        if (std::find(ways.begin(), ways.end(), f) == ways.end()) ways.push_back(f);
       table << fmt::format(
-          "| {} | {} | {}/{} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.1f} | {:.2f} | {} |\n", name,
-          method, ok, mine.size(), median(err), worst(err), median(rms), median(per_m),
-          median(step), median(loc), contacts);
+          "| {} | {} | {} | {}/{} | {:.3f} | {:.3f} | {:.3f} | {:.1f} | {:.1f} | {:.2f} | {} | {} "
+          "|\n",
+          name, method, mine.size(), ok, mine.size(), median(err), worst(err), median(rms),
+          median(per_m), median(step), median(loc), contacts, fmt::join(ways, ", "));
     }
   return table.str();
 }
