@@ -127,6 +127,24 @@ TEST(SimInputHardening, RepeatedElementNamesAreRejectedAlsoAcrossExtends) {
       "ext2.yaml"));
 }
 
+TEST(SimInputHardening, RepeatChangesNamingNothingAreRejected) {
+  // A misspelt name in a change would otherwise leave the world unchanged, silently.
+  const std::pair<const char*, const char*> cases[] = {
+      {"extends: office\nrepeat: {removed: [poster44]}\n", "'removed' names unknown"},
+      {"extends: office\nrepeat: {swapped: [desk1]}\n", "'swapped' names unknown poster 'desk1'"},
+      {"extends: office\nrepeat: {repainted: [9]}\n", "walls are numbered 0 to 8"},
+      {"extends: office\nrepeat: {repainted: [-1]}\n", "'repainted' names wall -1"},
+  };
+  for (const auto& [yaml, expected] : cases) {
+    const std::string msg = input_error([&] { parse_scenario(yaml, "s.yaml"); });
+    EXPECT_NE(msg.find(expected), std::string::npos) << yaml << " -> " << msg;
+  }
+  EXPECT_NO_THROW(parse_scenario(
+      "extends: office\nrepeat: {removed: [pillar1, desk1, poster4], swapped: [poster1], "
+      "repainted: [0, 8], new_floor: true}\n",
+      "ok.yaml"));
+}
+
 TEST(SimInputHardening, HugeCorridorIsRejectedBeforeItIsGenerated) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string msg = input_error(

@@ -160,6 +160,37 @@ TEST(SimWorld, RepeatPhaseAppliesChanges) {
   EXPECT_NE(rc.xml.find("mover_person"), std::string::npos);
 }
 
+/// The material of geom `name` in a world's MJCF.
+std::string material_of(const std::string& xml, const std::string& name) {
+  const size_t g = xml.find("name=\"" + name + "\"");
+  if (g == std::string::npos) return "";
+  const size_t m = xml.find("material=\"", g), end = xml.find('"', m + 10);
+  return xml.substr(m + 10, end - m - 10);
+}
+
+TEST(SimWorld, RepaintedWallsAndANewFloorChangeOnlyThoseTextures) {
+  Scenario s = load_scenario("office");
+  s.repeat.repainted = {0, 4};
+  s.repeat.new_floor = true;
+  const WorldModel teach =
+      build_world(s, Phase::Teach, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  const WorldModel repeat =
+      build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  for (int i = 0; i < static_cast<int>(s.walls.size()); ++i) {
+    const std::string wall = "wall" + std::to_string(i);
+    const std::string a = material_of(teach.xml, wall), b = material_of(repeat.xml, wall);
+    ASSERT_FALSE(a.empty()) << wall;
+    if (i == 0 || i == 4)
+      EXPECT_NE(a, b) << wall << " is repainted";
+    else
+      EXPECT_EQ(a, b) << wall << " is not";
+  }
+  EXPECT_NE(material_of(teach.xml, "floor"), material_of(repeat.xml, "floor"));
+  EXPECT_EQ(material_of(teach.xml, "ceiling"), material_of(repeat.xml, "ceiling"));
+  // A repainted wall does not take another wall's texture of the teach world.
+  EXPECT_EQ(teach.xml.find(material_of(repeat.xml, "wall0")), std::string::npos);
+}
+
 namespace {
 /// A standing robot in an empty room, facing `yaw_deg`, and one person walking along the x axis
 /// at `offset` beside the robot's centre (0: straight at it).

@@ -89,6 +89,22 @@ repeat:
     - {name: person, size: [0.4, 0.4, 1.7], from: [3, 9.05], to: [9, 9.05], speed: 0.4}
 )";
 
+// The office refurbished: new paint and floor covering everywhere, the light halved, and in the
+// second corridor and part of the third new posters and furniture gone. A fresh map localises
+// clearly less here (about 90 % of frames, with gaps in the second corridor), which is what
+// map expansion is for: repeated on the map expanded by a first repeat, every frame localises.
+const char* kOfficeRefurbished = R"(
+extends: office
+name: office-refurbished
+description: Office refurbished; walls repainted, new floor, light halved, posters and furniture replaced in two corridors.
+repeat:
+  light_scale: 0.5
+  new_floor: true
+  repainted: [0, 1, 2, 3, 4, 5, 6, 7, 8]
+  swapped: [poster6, poster7, poster8, poster9, poster10, poster13]
+  removed: [shelf1, desk2, cabinet2]
+)";
+
 // Corridor: long, strongly curved, texture-poor; identical doors and two alternating poster
 // pictures make places look alike.
 const char* kCorridor = R"(
@@ -260,6 +276,7 @@ const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts()
       {"office", kOffice},
       {"office-obstacle", kOfficeObstacle},
       {"office-changed", kOfficeChanged},
+      {"office-refurbished", kOfficeRefurbished},
       {"corridor", kCorridor},
       {"corridor-obstacle", kCorridorObstacle},
       {"hallway", kHallway},

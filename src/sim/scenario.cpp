@@ -268,6 +268,8 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     }
     for (const auto& n : r["removed"]) rc.removed.push_back(n.as<std::string>());
     for (const auto& n : r["swapped"]) rc.swapped.push_back(n.as<std::string>());
+    for (const auto& n : r["repainted"]) rc.repainted.push_back(n.as<int>());
+    rc.new_floor = get<bool>(r, "new_floor", rc.new_floor);
     rc.light_scale = get<double>(r, "light_scale", rc.light_scale);
     for (const auto& m : r["movers"])
       rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
@@ -329,10 +331,11 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
   static const KeySchema moved{{"name", "center", "yaw_deg"}, {}, {}};
   static const KeySchema mover{
       {"name", "size", "from", "to", "speed", "pause_s", "phase_s", "attentive"}, {}, {}};
-  static const KeySchema repeat{{"start_offset", "odometry_noise", "seed", "obstacles", "moved",
-                                 "removed", "swapped", "light_scale", "movers", "expect"},
-                                {},
-                                {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
+  static const KeySchema repeat{
+      {"start_offset", "odometry_noise", "seed", "obstacles", "moved", "removed", "swapped",
+       "repainted", "new_floor", "light_scale", "movers", "expect"},
+      {},
+      {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
   static const KeySchema scenario{
       {"name", "description", "extends", "seed", "floor", "walls", "boxes", "pillars", "posters",
        "lights", "corridor", "teach", "repeat"},
@@ -478,6 +481,23 @@ void validate(const Scenario& s, const Ctx& c) {
     for (const auto& b : s.boxes) found |= b.name == m.name;
     if (!found) c.fail("'moved' names unknown box '" + m.name + "'");
   }
+  // A misspelt name would otherwise change nothing, silently.
+  for (const auto& n : s.repeat.removed) {
+    bool found = false;
+    for (const auto& b : s.boxes) found |= b.name == n;
+    for (const auto& p : s.pillars) found |= p.name == n;
+    for (const auto& p : s.posters) found |= p.name == n;
+    if (!found) c.fail("'removed' names unknown box, pillar or poster '" + n + "'");
+  }
+  for (const auto& n : s.repeat.swapped) {
+    bool found = false;
+    for (const auto& p : s.posters) found |= p.name == n;
+    if (!found) c.fail("'swapped' names unknown poster '" + n + "'");
+  }
+  for (const int i : s.repeat.repainted)
+    if (i < 0 || i >= static_cast<int>(s.walls.size()))
+      c.fail("'repainted' names wall " + std::to_string(i) + ", but the walls are numbered 0 to " +
+             std::to_string(static_cast<int>(s.walls.size()) - 1));
   if (!(s.repeat.odometry_noise >= 0)) c.fail("odometry_noise must be >= 0");
 }
 

@@ -74,6 +74,8 @@ struct RepeatChanges {
   std::vector<MovedObject> moved;
   std::vector<std::string> removed;  ///< names of boxes, pillars or posters
   std::vector<std::string> swapped;  ///< posters whose picture changes
+  std::vector<int> repainted;        ///< walls (indices into `walls`) with a new texture
+  bool new_floor = false;            ///< the floor covering replaced (a new texture)
   double light_scale = 1.0;
   std::vector<Mover> movers;
   bool expect_blocked = false;  ///< the changes block the route wholly: a stop is the success

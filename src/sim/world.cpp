@@ -84,7 +84,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   if (s.walls.empty()) minx = miny = -10, maxx = maxy = 10;
 
   // Floor and ceiling.
-  const std::string floor = b.material(s.floor_style, s.seed, true, texture_extent(s.floor_style));
+  const uint64_t floor_seed = repeat && rc.new_floor ? s.seed + (uint64_t{1} << 40) : s.seed;
+  const std::string floor =
+      b.material(s.floor_style, floor_seed, true, texture_extent(s.floor_style));
   b.body_ += fmt::format(
       "    <geom name=\"floor\" type=\"plane\" pos=\"{:.3f} {:.3f} 0\" size=\"{:.3f} {:.3f} 0.1\" "
       "material=\"{}\" friction=\"0.01 0.001 0.0001\" contype=\"2\" conaffinity=\"2\"/>\n",
@@ -100,7 +102,11 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   for (size_t i = 0; i < s.walls.size(); ++i) {
     const Wall& w = s.walls[i];
     const Vec2 d = w.b - w.a;
-    const uint64_t seed = w.texture >= 0 ? s.seed * 1000 + w.texture : s.seed * 1000 + 100 + i;
+    const bool repainted = repeat && std::find(rc.repainted.begin(), rc.repainted.end(),
+                                               static_cast<int>(i)) != rc.repainted.end();
+    // A repainted wall's seed lies beyond any wall's of the teach world (those stay below 2^40).
+    const uint64_t seed = (w.texture >= 0 ? s.seed * 1000 + w.texture : s.seed * 1000 + 100 + i) +
+                          (repainted ? uint64_t{1} << 40 : 0);
     // Shared textures (corridor) keep one size so that they really are one texture.
     const double len = w.texture >= 0 ? 4.0 : d.norm();
     const std::string mat = b.material(w.style, seed, false, {len, w.height});
