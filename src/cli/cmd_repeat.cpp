@@ -31,6 +31,7 @@ struct FrameResult {
   double time_s = 0;
   std::optional<Localization> loc;
   double step_ms = 0;
+  double localize_ms = 0;  ///< the Localizer's share of the step (place recognition and PnP)
   std::optional<double> err_m, err_deg;              ///< against ground truth, when known
   std::optional<std::pair<double, double>> command;  ///< v, w from the planner
   std::string status;
@@ -78,7 +79,10 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
       if (last && frames[i].odom.finite())
         pred = std::make_pair(
             last->first, last->second * T_r_c.inverse() * T_o_r_last.inverse() * T_o_r * T_r_c);
+      const auto tl = std::chrono::steady_clock::now();
       r.loc = localizer.localize(f, pred);
+      r.localize_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tl).count();
       r.status = r.loc ? "localised" : "lost";
     } catch (const InputError& e) {
       log().warn("{}", e.what());
@@ -123,6 +127,7 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
     const RepeatOutput o = repeater.step(in);
     r.loc = o.localization;
     r.step_ms = o.timings.total_ms;
+    r.localize_ms = o.timings.localize_ms;
     r.command = std::make_pair(o.v, o.w);
     r.status = to_string(o.status);
     planar_error(map, frames[i], r);
@@ -136,7 +141,7 @@ void write_csv(const fs::path& file, const std::vector<FrameResult>& rs, const M
   std::ostringstream f;
   f.precision(9);
   f << "index,time_s,status,keyframe,keyframe_position,expanded,inliers,matches,"
-       "tx,ty,tz,rx,ry,rz,err_m,err_deg,step_ms,v,w\n";
+       "tx,ty,tz,rx,ry,rz,err_m,err_deg,step_ms,v,w,localize_ms\n";
   for (const auto& r : rs) {
     f << r.index << ',' << r.time_s << ',' << r.status << ',';
     if (r.loc) {
@@ -156,25 +161,44 @@ void write_csv(const fs::path& file, const std::vector<FrameResult>& rs, const M
       f << r.command->first << ',' << r.command->second;
     else
       f << ',';
-    f << '\n';
+    f << ',' << r.localize_ms << '\n';
   }
   write_text_file(file, f.str());
 }
 
-nlohmann::json summarise(const std::vector<FrameResult>& rs, bool laser) {
-  std::vector<double> em, ed, ms;
+/// Distance driven by wheel odometry over the run's frames (frames without odometry skipped).
+double odometry_distance(const std::vector<FrameRecord>& frames) {
+  double d = 0;
+  const FrameRecord* prev = nullptr;
+  for (const auto& f : frames) {
+    if (!f.odom.finite()) continue;
+    if (prev) d += std::hypot(f.odom.x - prev->odom.x, f.odom.y - prev->odom.y);
+    prev = &f;
+  }
+  return d;
+}
+
+nlohmann::json summarise(const std::vector<FrameResult>& rs, bool laser, double distance_m) {
+  std::vector<double> em, ed, ms, inliers, loc_ms;
   int localised = 0;
   for (const auto& r : rs) {
     localised += r.loc.has_value();
+    if (r.loc) inliers.push_back(r.loc->inliers);
     ms.push_back(r.step_ms);
+    loc_ms.push_back(r.localize_ms);
     if (r.err_m) em.push_back(*r.err_m), ed.push_back(*r.err_deg);
   }
   nlohmann::json j{{"frames", rs.size()},
                    {"localised", localised},
                    {"localisation_rate", rs.empty() ? 0.0 : double(localised) / rs.size()},
+                   {"distance_m", distance_m},
+                   {"localisations_per_m", distance_m > 0 ? localised / distance_m : 0.0},
+                   {"inliers_median", percentile(inliers, 0.5)},
+                   {"inliers_p10", percentile(inliers, 0.1)},
                    {"with_planner", laser},
                    {"step_ms_median", percentile(ms, 0.5)},
-                   {"step_ms_p90", percentile(ms, 0.9)}};
+                   {"step_ms_p90", percentile(ms, 0.9)},
+                   {"localize_ms_median", percentile(loc_ms, 0.5)}};
   if (!em.empty())
     j["error"] = {{"frames", em.size()},
                   {"translation_m_median", percentile(em, 0.5)},
@@ -248,7 +272,7 @@ int run_repeat(const RepeatArgs& a) {
   bar.finish();
   const fs::path out(a.out);
   write_csv(out / "frames.csv", rs, map);
-  const nlohmann::json j = summarise(rs, laser);
+  const nlohmann::json j = summarise(rs, laser, odometry_distance(run.frames()));
   write_text_file(out / "summary.json", j.dump(2) + "\n");
   plot(out / "plot.png", run, map, rs);
   std::printf("repeat %s: %d of %zu frames localised (%.1f %%), step %.1f ms median",

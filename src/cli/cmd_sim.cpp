@@ -26,6 +26,7 @@ struct RecordArgs {
   bool no_right = false;
   bool depth = false;
   std::string bag;
+  std::string world = "teach";  ///< teach | repeat: which world of the scenario is driven
 };
 
 std::string scenario_help() {
@@ -54,7 +55,8 @@ int run_record(const RecordArgs& a) {
   ProgressBar bar("record " + scenario.name);
   const auto s = sim::record_teach_run(
       scenario, cfg, a.seed, a.out, !a.no_right,
-      [&](double f, const std::string& st) { bar.update(f, st); }, a.depth);
+      [&](double f, const std::string& st) { bar.update(f, st); }, a.depth,
+      a.world == "repeat" ? sim::Phase::Repeat : sim::Phase::Teach);
   bar.finish();
 #ifdef RETRACE_WITH_ROSBAG
   if (!a.bag.empty())
@@ -175,6 +177,10 @@ void register_sim(CLI::App& app) {
   rec->add_option("--height", args->height, "Image height (default 480)")
       ->check(CLI::Range(16, sim::kMaxImageSide));
   rec->add_flag("--no-right", args->no_right, "Do not render or store the right camera");
+  rec->add_option("--world", args->world,
+                  "teach (default) or repeat: drive the taught route through the world as the "
+                  "repeat finds it (changes, start offset), for offline repeats and map studies")
+      ->check(CLI::IsMember({"teach", "repeat"}));
   rec->add_flag("--depth", args->depth,
                 "Also store the left camera's depth (depth/NNNNNN.png, 16-bit mm)");
 #ifdef RETRACE_WITH_ROSBAG

@@ -31,9 +31,9 @@ namespace {
 
 RecordSummary record_into(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
                           const std::filesystem::path& out, bool with_right,
-                          const Progress& progress, bool with_depth) {
+                          const Progress& progress, bool with_depth, Phase phase) {
   const auto t0 = std::chrono::steady_clock::now();
-  Simulator sim(scenario, Phase::Teach, cfg, seed);
+  Simulator sim(scenario, phase, cfg, seed);
   RunDirWriter writer(out, sim.calibration(), with_right);
   PurePursuit op(scenario.teach_route, scenario.teach_speed);
   const double period = 1.0 / cfg.camera_rate_hz;
@@ -75,6 +75,7 @@ RecordSummary record_into(const Scenario& scenario, const SimConfig& cfg, uint64
   s.sim_seconds_per_wall_second = s.duration_s / std::max(1e-6, s.wall_seconds);
 
   nlohmann::json j{{"scenario", scenario.name},
+                   {"world", phase == Phase::Repeat ? "repeat" : "teach"},
                    {"seed", seed},
                    {"frames", s.frames},
                    {"distance_m", s.distance_m},
@@ -90,11 +91,12 @@ RecordSummary record_into(const Scenario& scenario, const SimConfig& cfg, uint64
   auto [lo, hi] = TopDownCanvas::bounds(world_outline_points(scenario), 0.5);
   TopDownCanvas canvas(lo, hi, 40);
   canvas.grid_and_scale_bar();
-  draw_world(canvas, scenario, false);
+  draw_world(canvas, scenario, phase == Phase::Repeat);
   canvas.polyline(gt_path, cv::Scalar(0, 160, 0), 2);
   canvas.polyline(odom_path, cv::Scalar(0, 0, 220), 1);
   if (!gt_path.empty()) canvas.start_end(gt_path.front(), gt_path.back());
-  canvas.title(scenario.name + ": teach drive");
+  canvas.title(scenario.name +
+               (phase == Phase::Repeat ? ": drive in the repeat world" : ": teach drive"));
   canvas.legend("ground truth", cv::Scalar(0, 160, 0));
   canvas.legend("wheel odometry", cv::Scalar(0, 0, 220));
   canvas.save(out / "plot.png");
@@ -105,11 +107,11 @@ RecordSummary record_into(const Scenario& scenario, const SimConfig& cfg, uint64
 
 RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
                                const std::filesystem::path& out, bool with_right,
-                               const Progress& progress, bool with_depth) {
+                               const Progress& progress, bool with_depth, Phase phase) {
   std::error_code ec;
   const bool existed = std::filesystem::exists(out, ec);
   try {
-    return record_into(scenario, cfg, seed, out, with_right, progress, with_depth);
+    return record_into(scenario, cfg, seed, out, with_right, progress, with_depth, phase);
   } catch (...) {
     // A failed recording leaves no half-made run directory behind for teach to trip over.
     if (!existed) std::filesystem::remove_all(out, ec);

@@ -24,9 +24,13 @@ struct RecordSummary {
 using Progress = std::function<void(double fraction, const std::string& status)>;
 
 /// Records the teach drive of `scenario` into `out` (run directory + summary.json + plot.png).
+/// `phase` Repeat drives the same route through the world as the repeat finds it (its changes,
+/// start offset and odometry noise applied): frames for offline repeats and map studies. The
+/// operator follows the taught route blindly, so obstacles on it are driven into.
 RecordSummary record_teach_run(const Scenario& scenario, const SimConfig& cfg, uint64_t seed,
                                const std::filesystem::path& out, bool with_right = true,
-                               const Progress& progress = {}, bool with_depth = false);
+                               const Progress& progress = {}, bool with_depth = false,
+                               Phase phase = Phase::Teach);
 
 /// Draws the scenario's walls, furniture and (repeat-phase) obstacles onto a canvas.
 void draw_world(retrace::TopDownCanvas& canvas, const Scenario& s, bool repeat_phase);
