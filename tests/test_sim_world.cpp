@@ -3,6 +3,7 @@
 #include "sim/simulator.hpp"
 #include "sim/world.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -189,6 +190,29 @@ TEST(SimWorld, RepaintedWallsAndANewFloorChangeOnlyThoseTextures) {
   EXPECT_EQ(material_of(teach.xml, "ceiling"), material_of(repeat.xml, "ceiling"));
   // A repainted wall does not take another wall's texture of the teach world.
   EXPECT_EQ(teach.xml.find(material_of(repeat.xml, "wall0")), std::string::npos);
+}
+
+TEST(SimWorld, AWorldOfMoreGeomsThanAFixedSceneBufferStillRendersAll) {
+  // 4,200 short wall pieces behind the robot come first in the model, the box in front of it
+  // last: a scene buffer of fixed size (it was 4,000 geoms) dropped the box, and in a long
+  // route the corridors far along it.
+  auto world = [](bool with_box) {
+    std::string yaml = "teach: {route: [[0, 0], [2, 0]]}\nwalls:\n";
+    for (int i = 0; i < 4200; ++i)
+      yaml += fmt::format("  - {{a: [{:.3f}, -1], b: [{:.3f}, -1], texture: 0}}\n", -3 - 0.01 * i,
+                          -3.005 - 0.01 * i);
+    if (with_box) yaml += "boxes:\n  - {name: b, center: [2.5, 0], size: [0.5, 1.5, 1.5]}\n";
+    return parse_scenario(yaml, "many geoms");
+  };
+  Simulator with(world(true), Phase::Teach, noiseless(small_config()), 1);
+  Simulator without(world(false), Phase::Teach, noiseless(small_config()), 1);
+  const cv::Mat a = with.render(false).left, b = without.render(false).left;
+  ASSERT_EQ(a.size(), b.size());
+  // The box fills the middle of the view.
+  const cv::Rect mid(a.cols / 3, a.rows / 3, a.cols / 3, a.rows / 3);
+  cv::Mat diff;
+  cv::absdiff(a(mid), b(mid), diff);
+  EXPECT_GT(cv::countNonZero(diff > 20), mid.area() / 2);
 }
 
 namespace {

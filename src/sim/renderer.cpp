@@ -5,6 +5,7 @@
 #include <EGL/egl.h>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -59,7 +60,9 @@ Renderer::Renderer(const mjModel* model, int width, int height) : width_(width),
   mjv_defaultOption(&option_);
   mjr_defaultContext(&context_mj_);
   try {
-    mjv_makeScene(model, &scene_, 4000);
+    // Room for every geom of the model (and the few decorative ones MuJoCo adds): a fixed
+    // buffer silently drops the geoms beyond it, which in a long world are whole corridors.
+    mjv_makeScene(model, &scene_, model->ngeom + 1000);
     mjr_makeContext(model, &context_mj_, mjFONTSCALE_100);
     mjr_setBuffer(mjFB_OFFSCREEN, &context_mj_);
     if (context_mj_.offWidth < width || context_mj_.offHeight < height)
@@ -82,12 +85,31 @@ void Renderer::release() {
   eglDestroyContext(dpy, static_cast<EGLContext>(context_));
 }
 
+void Renderer::cull_far_geoms() {
+  // Drawing costs per geom, and a long route has thousands; what lies this far off is a few
+  // pixels at most (and nothing of the built-in worlds, which are smaller). The floor and
+  // ceiling planes are one geom each whose size spans the world: never culled.
+  constexpr float kRenderDistance = 60.0f;
+  const float* eye = scene_.camera[0].pos;
+  int kept = 0;
+  for (int i = 0; i < scene_.ngeom; ++i) {
+    const mjvGeom& g = scene_.geoms[i];
+    const float dx = g.pos[0] - eye[0], dy = g.pos[1] - eye[1], dz = g.pos[2] - eye[2];
+    const float reach =
+        std::sqrt(g.size[0] * g.size[0] + g.size[1] * g.size[1] + g.size[2] * g.size[2]);
+    if (g.type == mjGEOM_PLANE || std::sqrt(dx * dx + dy * dy + dz * dz) - reach < kRenderDistance)
+      scene_.geoms[kept++] = g;
+  }
+  scene_.ngeom = kept;
+}
+
 cv::Mat Renderer::render(const mjModel* m, mjData* d, int camera_id, cv::Mat* depth) {
   eglMakeCurrent(static_cast<EGLDisplay>(display_), EGL_NO_SURFACE, EGL_NO_SURFACE,
                  static_cast<EGLContext>(context_));
   camera_.type = mjCAMERA_FIXED;
   camera_.fixedcamid = camera_id;
   mjv_updateScene(m, d, &option_, nullptr, &camera_, mjCAT_ALL, &scene_);
+  cull_far_geoms();
   const mjrRect vp{0, 0, width_, height_};
   mjr_render(vp, &scene_, &context_mj_);
   cv::Mat rgb(height_, width_, CV_8UC3);

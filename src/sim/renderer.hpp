@@ -26,7 +26,8 @@ class Renderer {
   cv::Mat render(const mjModel* m, mjData* d, int camera_id, cv::Mat* depth = nullptr);
 
  private:
-  void release();  ///< frees the MuJoCo and EGL contexts
+  void release();         ///< frees the MuJoCo and EGL contexts
+  void cull_far_geoms();  ///< drops the scene's geoms beyond the render distance
   int width_, height_;
   void* display_ = nullptr;
   void* context_ = nullptr;

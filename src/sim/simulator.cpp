@@ -77,6 +77,7 @@ Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg
   mj_deleteVFS(&vfs);
   if (!model_) throw InputError(std::string("simulator: cannot build the world: ") + error);
   data_ = mj_makeData(model_);
+  log().debug("simulator: world of {} geoms, {} textures", model_->ngeom, model_->ntex);
 
   robot_body_ = mj_name2id(model_, mjOBJ_BODY, "robot");
   laser_site_ = mj_name2id(model_, mjOBJ_SITE, "laser");
