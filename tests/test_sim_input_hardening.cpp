@@ -145,6 +145,25 @@ TEST(SimInputHardening, RepeatChangesNamingNothingAreRejected) {
       "ok.yaml"));
 }
 
+TEST(SimInputHardening, ACorridorRunningIntoItselfIsRejected) {
+  // Straight on, a loop to the left of 270 degrees, straight on across the first leg: the
+  // walls of one stretch would stand across the other.
+  const std::string crossing =
+      "corridor:\n  width: 2\n  segments:\n    - {straight: 12}\n"
+      "    - {arc_deg: 270, radius: 3}\n    - {straight: 12}\n";
+  EXPECT_NE(input_error([&] { parse_scenario(crossing, "c.yaml"); }).find("runs into itself"),
+            std::string::npos);
+  // Two legs of a tight U-turn are one stretch, not a crossing; nor is a loop that stays clear.
+  EXPECT_NO_THROW(
+      parse_scenario("corridor:\n  width: 2\n  segments:\n    - {straight: 12}\n"
+                     "    - {arc_deg: 180, radius: 2.2}\n    - {straight: 12}\n",
+                     "u.yaml"));
+  EXPECT_NO_THROW(
+      parse_scenario("corridor:\n  width: 2\n  segments:\n    - {straight: 4}\n"
+                     "    - {arc_deg: 270, radius: 4}\n    - {straight: 1}\n",
+                     "loop.yaml"));
+}
+
 TEST(SimInputHardening, HugeCorridorIsRejectedBeforeItIsGenerated) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string msg = input_error(

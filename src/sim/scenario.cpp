@@ -5,6 +5,7 @@
 #include "retrace/common/config.hpp"
 #include "sim/builtin_scenarios.hpp"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -82,6 +83,35 @@ Mover parse_mover(const YAML::Node& n, const Ctx& c, int i) {
 }
 
 /// Walls, route, doors, posters and lights along a centreline of straight and arc segments.
+/// A corridor whose centreline comes back closer to itself than its width plus both walls
+/// crosses itself: its walls would stand across its own route, and the teach drive would push
+/// against them until its time runs out. Points closer along the line than three widths are
+/// the same stretch of corridor (a tight turn), not a crossing.
+void check_corridor_apart(const std::vector<Pose2>& line, double width, const Ctx& c) {
+  const double need = width + 0.24, cell = need;
+  std::vector<double> along(line.size(), 0.0);
+  for (size_t i = 1; i < line.size(); ++i)
+    along[i] = along[i - 1] + std::hypot(line[i].x - line[i - 1].x, line[i].y - line[i - 1].y);
+  std::map<std::pair<long, long>, std::vector<size_t>> grid;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const long cx = std::lround(std::floor(line[i].x / cell)),
+               cy = std::lround(std::floor(line[i].y / cell));
+    for (long dx = -1; dx <= 1; ++dx)
+      for (long dy = -1; dy <= 1; ++dy) {
+        const auto it = grid.find({cx + dx, cy + dy});
+        if (it == grid.end()) continue;
+        for (size_t j : it->second)
+          if (along[i] - along[j] > 3 * width &&
+              std::hypot(line[i].x - line[j].x, line[i].y - line[j].y) < need)
+            c.fail(fmt::format(
+                "the corridor runs into itself near ({:.1f}, {:.1f}): at {:.0f} m and {:.0f} m "
+                "along it, its centreline is less than its width plus walls ({:.2f} m) apart",
+                line[i].x, line[i].y, along[j], along[i], need));
+      }
+    grid[{cx, cy}].push_back(i);
+  }
+}
+
 void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
   Vec3 start = n["start"] ? vec3(n["start"], c, "start") : Vec3(0, 0, 0);
   const double width = get<double>(n, "width", 2.4);
@@ -115,6 +145,7 @@ void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
       line.push_back({p.x + ds * std::cos(mid), p.y + ds * std::sin(mid), p.yaw + curvature * ds});
     }
   }
+  check_corridor_apart(line, width, c);
   // Walls: one box per centreline step and side, slightly overlapping to stay closed.
   const double h = width / 2;
   auto side_point = [&](const Pose2& p, double off) {
