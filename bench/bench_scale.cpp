@@ -3,7 +3,8 @@
 //   RETRACE_BENCH_TEACH_RUN=TEACH RETRACE_BENCH_MAP=MAP RETRACE_BENCH_REPEAT_RUN=DRIVE
 //   retrace_bench --benchmark_filter=AlongRoute
 // TEACH is the teach recording (BVTR keeps its own keyframes from it), MAP our map taught on it.
-// Counters: median thread CPU time per frame in the first, middle and last tenth of the drive,
+// Counters: median thread CPU time per frame in the first, middle and last tenth of the drive
+// (and in each tenth),
 // and the share of frames localised (ours) or recognised (BVTR, best correlation >= threshold).
 // Skipped when the variables are not set.
 #include "baselines/bvtr/bvtr.hpp"
@@ -49,6 +50,8 @@ void tenths(benchmark::State& state, const std::vector<double>& ms) {
   state.counters["start_ms"] = part(0);
   state.counters["middle_ms"] = part(n / 2 - t / 2);
   state.counters["end_ms"] = part(n - t);
+  for (size_t k = 0; k < 10; ++k)  // every tenth of the route, for time against route length
+    state.counters["tenth" + std::to_string(k + 1) + "_ms"] = part(k * n / 10);
   state.counters["frames"] = static_cast<double>(n);
 }
 
