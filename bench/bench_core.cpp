@@ -4,6 +4,7 @@
 #include "retrace/features/frontend.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/pnp/pnp.hpp"
+#include "retrace/repeat/distance_transform.hpp"
 
 #include <benchmark/benchmark.h>
 #include <unistd.h>
@@ -166,3 +167,19 @@ static void BM_Pnp300Points(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(solve_pnp(P, U, K));
 }
 BENCHMARK(BM_Pnp300Points)->Unit(benchmark::kMillisecond);
+
+// The local planner's clearance map: the chamfer distance transform of its 160 x 160 grid (8 m
+// at 5 cm) with a laser scan's worth of obstacle cells, once per repeat step.
+static void BM_DistanceTransformPlannerGrid(benchmark::State& state) {
+  const int n = 160;
+  std::vector<float> cells(static_cast<size_t>(n) * n, 1.0f);
+  std::mt19937 rng(3);
+  for (int k = 0; k < 400; ++k) cells[rng() % cells.size()] = 0.0f;
+  std::vector<float> work;
+  for (auto _ : state) {
+    work = cells;
+    distance_transform(work, n, 0.05f);
+    benchmark::DoNotOptimize(work.data());
+  }
+}
+BENCHMARK(BM_DistanceTransformPlannerGrid)->Unit(benchmark::kMicrosecond);

@@ -1,7 +1,11 @@
+#include "retrace/repeat/distance_transform.hpp"
 #include "retrace/repeat/goal_list.hpp"
 #include "retrace/repeat/planner.hpp"
 
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
 
 using namespace retrace;
 
@@ -35,6 +39,64 @@ std::vector<Vec2> box_points(Vec2 c, double hx, double hy) {
 }
 
 }  // namespace
+
+namespace {
+/// The chamfer transform written cell by cell, as in the textbook: the reference.
+std::vector<float> chamfer_reference(std::vector<float> d, int n, float res, float none) {
+  const float inf = 1e6f, d1 = 1.0f, d2 = 1.41421356f;
+  for (auto& v : d) v = v == 0 ? 0.0f : inf;
+  auto at = [&](int x, int y) -> float& { return d[static_cast<size_t>(y) * n + x]; };
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      float& v = at(x, y);
+      if (x > 0) v = std::min(v, at(x - 1, y) + d1);
+      if (y > 0) v = std::min(v, at(x, y - 1) + d1);
+      if (x > 0 && y > 0) v = std::min(v, at(x - 1, y - 1) + d2);
+      if (x + 1 < n && y > 0) v = std::min(v, at(x + 1, y - 1) + d2);
+    }
+  for (int y = n - 1; y >= 0; --y)
+    for (int x = n - 1; x >= 0; --x) {
+      float& v = at(x, y);
+      if (x + 1 < n) v = std::min(v, at(x + 1, y) + d1);
+      if (y + 1 < n) v = std::min(v, at(x, y + 1) + d1);
+      if (x + 1 < n && y + 1 < n) v = std::min(v, at(x + 1, y + 1) + d2);
+      if (x > 0 && y + 1 < n) v = std::min(v, at(x - 1, y + 1) + d2);
+    }
+  for (auto& v : d) v = v >= inf ? none : v * res;
+  return d;
+}
+}  // namespace
+
+TEST(DistanceTransform, EqualsTheCellByCellChamferAndBoundsTheEuclideanDistance) {
+  std::mt19937 rng(7);
+  for (int n : {1, 2, 3, 17, 64}) {
+    for (double density : {0.0, 0.002, 0.05, 0.5}) {
+      std::vector<float> cells(static_cast<size_t>(n) * n);
+      std::vector<std::pair<int, int>> obstacles;
+      for (int i = 0; i < n * n; ++i) {
+        const bool obstacle = std::uniform_real_distribution<>(0, 1)(rng) < density;
+        cells[i] = obstacle ? 0.0f : 1.0f;
+        if (obstacle) obstacles.emplace_back(i % n, i / n);
+      }
+      const auto expected = chamfer_reference(cells, n, 0.05f, 1e3f);
+      distance_transform(cells, n, 0.05f, 1e3f);
+      SCOPED_TRACE(testing::Message() << "n " << n << ", density " << density);
+      ASSERT_EQ(cells, expected);  // the same floats, not merely close ones
+      // Chamfer 1 / sqrt 2 lies between the Euclidean distance and 1.0824 times it.
+      for (int i = 0; i < n * n; ++i) {
+        if (obstacles.empty()) {
+          EXPECT_EQ(cells[i], 1e3f);
+          continue;
+        }
+        double best = 1e9;
+        for (const auto& [ox, oy] : obstacles)
+          best = std::min(best, std::hypot(i % n - ox, i / n - oy));
+        EXPECT_GE(cells[i], 0.05 * best - 1e-4);
+        EXPECT_LE(cells[i], 0.05 * best * 1.0825 + 1e-4);
+      }
+    }
+  }
+}
 
 TEST(GoalList, ComposesGoalsFromTheMatchAndTheChain) {
   // Camera = robot frame here (T_robot_camera = identity) to keep the arithmetic by hand.
