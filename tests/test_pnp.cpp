@@ -220,6 +220,43 @@ TEST(Pnp, InliersClusteredInOneCornerAreRefused) {
   EXPECT_EQ(r.verdict, PnpVerdict::Clustered);
 }
 
+TEST(Matcher, KeypointGridVisitsWhatAListPerCellVisitsInTheSameOrder) {
+  // The reference: a list of keypoint indices per cell, cells row by row, each cell in index
+  // order, a keypoint visited when strictly inside the radius. The grid must visit the same
+  // keypoints in the same order (the matcher keeps the first of equally good candidates), also
+  // for windows partly or wholly outside the image.
+  std::mt19937 rng(11);
+  FrameFeatures f;
+  f.width = 640, f.height = 480;
+  std::uniform_real_distribution<float> ux(0, 639.99f), uy(0, 479.99f);
+  for (int i = 0; i < 1500; ++i) f.keypoints.push_back({ux(rng), uy(rng), 1, 0});
+  const int cell = 32, cols = 20, rows = 15;
+  std::vector<std::vector<uint32_t>> lists(cols * rows);
+  for (uint32_t i = 0; i < f.size(); ++i)
+    lists[std::min(rows - 1, static_cast<int>(f.keypoints[i].y) / cell) * cols +
+          std::min(cols - 1, static_cast<int>(f.keypoints[i].x) / cell)]
+        .push_back(i);
+  const KeypointGrid grid(f, cell);
+  std::uniform_real_distribution<double> cx(-200, 840), cy(-200, 680), cr(1, 150);
+  for (int w = 0; w < 2000; ++w) {
+    const Vec2 c(cx(rng), cy(rng));
+    const double r = cr(rng);
+    std::vector<uint32_t> expected, got;
+    const int x0 = std::max(0, static_cast<int>(std::floor((c.x() - r) / cell)));
+    const int x1 = std::min(cols - 1, static_cast<int>(std::floor((c.x() + r) / cell)));
+    const int y0 = std::max(0, static_cast<int>(std::floor((c.y() - r) / cell)));
+    const int y1 = std::min(rows - 1, static_cast<int>(std::floor((c.y() + r) / cell)));
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        for (uint32_t i : lists[y * cols + x]) {
+          const double dx = f.keypoints[i].x - c.x(), dy = f.keypoints[i].y - c.y();
+          if (dx * dx + dy * dy < r * r) expected.push_back(i);
+        }
+    grid.for_each_within(c, r, [&](uint32_t i) { got.push_back(i); });
+    ASSERT_EQ(got, expected) << "window at (" << c.x() << ", " << c.y() << "), radius " << r;
+  }
+}
+
 TEST(Matcher, UncertaintyWindowsHoldTrueMatchesOfNearPointsUnderForwardMotion) {
   // 3 m forward: near points off-centre move far more than one fixed radius; the windows of the
   // "lost" uncertainty must contain almost all true positions, and be small for far points.

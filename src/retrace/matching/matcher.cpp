@@ -8,31 +8,26 @@
 
 namespace retrace {
 
-KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px)
-    : f_(f), cell_(std::max(8, cell_px)) {
+KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px) : cell_(std::max(8, cell_px)) {
   cols_ = std::max(1, (f.width + cell_ - 1) / cell_);
   rows_ = std::max(1, (f.height + cell_ - 1) / cell_);
-  cells_.resize(static_cast<size_t>(cols_) * rows_);
-  for (uint32_t i = 0; i < f.size(); ++i) {
+  // A counting sort by cell: stable, so each cell keeps its keypoints in index order.
+  const size_t n = f.size();
+  std::vector<uint32_t> cell(n);
+  start_.assign(static_cast<size_t>(cols_) * rows_ + 1, 0);
+  for (uint32_t i = 0; i < n; ++i) {
     const int cx = std::clamp(static_cast<int>(f.keypoints[i].x) / cell_, 0, cols_ - 1);
     const int cy = std::clamp(static_cast<int>(f.keypoints[i].y) / cell_, 0, rows_ - 1);
-    cells_[cy * cols_ + cx].push_back(i);
+    cell[i] = static_cast<uint32_t>(cy * cols_ + cx);
+    ++start_[cell[i] + 1];
   }
-}
-
-template <class F>
-void KeypointGrid::for_each_within(const Vec2& c, double r, F&& fn) const {
-  const int x0 = std::max(0, static_cast<int>(std::floor((c.x() - r) / cell_)));
-  const int x1 = std::min(cols_ - 1, static_cast<int>(std::floor((c.x() + r) / cell_)));
-  const int y0 = std::max(0, static_cast<int>(std::floor((c.y() - r) / cell_)));
-  const int y1 = std::min(rows_ - 1, static_cast<int>(std::floor((c.y() + r) / cell_)));
-  const double r2 = r * r;
-  for (int y = y0; y <= y1; ++y)
-    for (int x = x0; x <= x1; ++x)
-      for (uint32_t i : cells_[y * cols_ + x]) {
-        const double dx = f_.keypoints[i].x - c.x(), dy = f_.keypoints[i].y - c.y();
-        if (dx * dx + dy * dy < r2) fn(i);
-      }
+  for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+  index_.resize(n), x_.resize(n), y_.resize(n);
+  std::vector<uint32_t> fill(start_.begin(), start_.end() - 1);
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t k = fill[cell[i]]++;
+    index_[k] = i, x_[k] = f.keypoints[i].x, y_[k] = f.keypoints[i].y;
+  }
 }
 
 namespace {

@@ -8,6 +8,9 @@
 #include "retrace/features/frontend.hpp"
 #include "retrace/geometry/se3.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace retrace {
@@ -89,10 +92,29 @@ class KeypointGrid {
   void for_each_within(const Vec2& c, double r, F&& f) const;
 
  private:
-  const FrameFeatures& f_;
   int cell_, cols_, rows_;
-  std::vector<std::vector<uint32_t>> cells_;
+  // Keypoints sorted by cell (row-major), in index order within a cell: cell c holds entries
+  // [start_[c], start_[c + 1]). Positions are stored beside the indices so that a window's scan
+  // reads contiguous memory.
+  std::vector<uint32_t> start_, index_;
+  std::vector<float> x_, y_;
 };
+
+template <class F>
+void KeypointGrid::for_each_within(const Vec2& c, double r, F&& fn) const {
+  const int x0 = std::max(0, static_cast<int>(std::floor((c.x() - r) / cell_)));
+  const int x1 = std::min(cols_ - 1, static_cast<int>(std::floor((c.x() + r) / cell_)));
+  const int y0 = std::max(0, static_cast<int>(std::floor((c.y() - r) / cell_)));
+  const int y1 = std::min(rows_ - 1, static_cast<int>(std::floor((c.y() + r) / cell_)));
+  if (x0 > x1 || y0 > y1) return;  // the window lies wholly beside the image
+  const double r2 = r * r;
+  for (int y = y0; y <= y1; ++y)
+    for (uint32_t k = start_[y * cols_ + x0], end = start_[y * cols_ + x1 + 1]; k < end; ++k) {
+      // The cells x0..x1 of a row are contiguous in the sorted order.
+      const double dx = x_[k] - c.x(), dy = y_[k] - c.y();
+      if (dx * dx + dy * dy < r2) fn(index_[k]);
+    }
+}
 
 /// For each reference feature i with centre `centres[i]` (NaN = skip), the best frame feature in
 /// its window. One-to-one: a frame feature keeps only its best reference.
