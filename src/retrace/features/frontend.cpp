@@ -1,5 +1,6 @@
 #include "retrace/features/frontend.hpp"
 
+#include "retrace/common/buckets.hpp"
 #include "retrace/common/config.hpp"
 
 #include <opencv2/features2d.hpp>
@@ -8,7 +9,6 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
-#include <numeric>
 #include <random>
 
 namespace retrace {
@@ -102,18 +102,21 @@ std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int
                                 int cell_px, int per_cell) {
   cell_px = std::max(1, cell_px);
   const int cols = (width + cell_px - 1) / cell_px, rows = (height + cell_px - 1) / cell_px;
-  std::vector<std::vector<size_t>> cells(static_cast<size_t>(std::max(1, cols * rows)));
+  std::vector<uint32_t> cell(pts.size());
   for (size_t i = 0; i < pts.size(); ++i) {
     const int cx = std::clamp(static_cast<int>(pts[i].x) / cell_px, 0, cols - 1);
     const int cy = std::clamp(static_cast<int>(pts[i].y) / cell_px, 0, rows - 1);
-    cells[cy * cols + cx].push_back(i);
+    cell[i] = static_cast<uint32_t>(cy * cols + cx);
   }
+  Buckets cells = bucket_by(cell, static_cast<size_t>(std::max(1, cols * rows)));
   std::vector<size_t> kept;
-  for (auto& c : cells) {
-    std::sort(c.begin(), c.end(), [&](size_t a, size_t b) {
+  for (size_t c = 0; c + 1 < cells.start.size(); ++c) {
+    const auto first = cells.order.begin() + cells.start[c],
+               last = cells.order.begin() + cells.start[c + 1];
+    std::sort(first, last, [&](uint32_t a, uint32_t b) {
       return pts[a].score != pts[b].score ? pts[a].score > pts[b].score : a < b;
     });
-    for (int k = 0; k < per_cell && k < static_cast<int>(c.size()); ++k) kept.push_back(c[k]);
+    for (auto it = first; it != last && it - first < per_cell; ++it) kept.push_back(*it);
   }
   std::sort(kept.begin(), kept.end());
   return kept;
@@ -173,20 +176,14 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total,
   const int cell_h = (grey.rows + cfg_.grid_rows - 1) / cfg_.grid_rows;
   const int n_cells = cfg_.grid_cols * cfg_.grid_rows;
   const int per_cell = std::max(1, budget_total / n_cells);
-  // Corners bucketed by cell (a counting sort, in detection order within a cell).
-  std::vector<int> cell(n), start(static_cast<size_t>(n_cells) + 1, 0);
+  // Corners bucketed by cell, in detection order within a cell.
+  std::vector<uint32_t> cell(n);
   for (size_t i = 0; i < n; ++i) {
     const int cx = std::min(cfg_.grid_cols - 1, static_cast<int>(pts[i].x) / cell_w);
     const int cy = std::min(cfg_.grid_rows - 1, static_cast<int>(pts[i].y) / cell_h);
-    cell[i] = cy * cfg_.grid_cols + cx;
-    ++start[cell[i] + 1];
+    cell[i] = static_cast<uint32_t>(cy * cfg_.grid_cols + cx);
   }
-  std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<uint32_t> order(n);
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (size_t i = 0; i < n; ++i) order[fill[cell[i]]++] = static_cast<uint32_t>(i);
-  }
+  Buckets cells = bucket_by(cell, static_cast<size_t>(n_cells));
   // Ties in score go to the earlier corner, so the choice never depends on the sort's internals.
   auto stronger = [&](uint32_t a, uint32_t b) {
     return pts[a].score != pts[b].score ? pts[a].score > pts[b].score : a < b;
@@ -196,7 +193,8 @@ std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total,
   rest.reserve(n);
   int budget = budget_total;
   for (int c = 0; c < n_cells; ++c) {
-    const auto first = order.begin() + start[c], last = order.begin() + start[c + 1];
+    const auto first = cells.order.begin() + cells.start[c],
+               last = cells.order.begin() + cells.start[c + 1];
     const auto keep = std::min<std::ptrdiff_t>(last - first, std::min(per_cell, budget));
     std::partial_sort(first, first + keep, last, stronger);
     for (auto it = first; it != first + keep; ++it) taken[*it] = 1;

@@ -1,6 +1,7 @@
 #include "retrace/matching/matcher.hpp"
 
 #include <Eigen/Eigenvalues>
+#include "retrace/common/buckets.hpp"
 #include "retrace/common/config.hpp"
 
 #include <algorithm>
@@ -11,23 +12,18 @@ namespace retrace {
 KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px) : cell_(std::max(8, cell_px)) {
   cols_ = std::max(1, (f.width + cell_ - 1) / cell_);
   rows_ = std::max(1, (f.height + cell_ - 1) / cell_);
-  // A counting sort by cell: stable, so each cell keeps its keypoints in index order.
   const size_t n = f.size();
   std::vector<uint32_t> cell(n);
-  start_.assign(static_cast<size_t>(cols_) * rows_ + 1, 0);
   for (uint32_t i = 0; i < n; ++i) {
     const int cx = std::clamp(static_cast<int>(f.keypoints[i].x) / cell_, 0, cols_ - 1);
     const int cy = std::clamp(static_cast<int>(f.keypoints[i].y) / cell_, 0, rows_ - 1);
     cell[i] = static_cast<uint32_t>(cy * cols_ + cx);
-    ++start_[cell[i] + 1];
   }
-  for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
-  index_.resize(n), x_.resize(n), y_.resize(n);
-  std::vector<uint32_t> fill(start_.begin(), start_.end() - 1);
-  for (uint32_t i = 0; i < n; ++i) {
-    const uint32_t k = fill[cell[i]]++;
-    index_[k] = i, x_[k] = f.keypoints[i].x, y_[k] = f.keypoints[i].y;
-  }
+  Buckets b = bucket_by(cell, static_cast<size_t>(cols_) * rows_);
+  start_ = std::move(b.start);
+  index_ = std::move(b.order);
+  x_.resize(n), y_.resize(n);
+  for (size_t k = 0; k < n; ++k) x_[k] = f.keypoints[index_[k]].x, y_[k] = f.keypoints[index_[k]].y;
 }
 
 namespace {
