@@ -498,6 +498,11 @@ void check_unique_names(const std::vector<T>& elements, const Ctx& c, const std:
              "the lists append)");
 }
 
+template <class T>
+bool has_name(const std::vector<T>& elements, const std::string& name) {
+  return std::any_of(elements.begin(), elements.end(), [&](const T& e) { return e.name == name; });
+}
+
 void validate(const Scenario& s, const Ctx& c) {
   validate_elements(s, c);
   check_unique_names(s.boxes, c, "boxes");
@@ -507,24 +512,14 @@ void validate(const Scenario& s, const Ctx& c) {
   check_unique_names(s.repeat.movers, c, "movers");
   if (s.teach_route.size() < 2) c.fail("the teach route needs at least two waypoints");
   if (!(s.teach_speed > 0 && s.teach_speed < 2)) c.fail("teach speed must be in (0, 2) m/s");
-  for (const auto& m : s.repeat.moved) {
-    bool found = false;
-    for (const auto& b : s.boxes) found |= b.name == m.name;
-    if (!found) c.fail("'moved' names unknown box '" + m.name + "'");
-  }
   // A misspelt name would otherwise change nothing, silently.
-  for (const auto& n : s.repeat.removed) {
-    bool found = false;
-    for (const auto& b : s.boxes) found |= b.name == n;
-    for (const auto& p : s.pillars) found |= p.name == n;
-    for (const auto& p : s.posters) found |= p.name == n;
-    if (!found) c.fail("'removed' names unknown box, pillar or poster '" + n + "'");
-  }
-  for (const auto& n : s.repeat.swapped) {
-    bool found = false;
-    for (const auto& p : s.posters) found |= p.name == n;
-    if (!found) c.fail("'swapped' names unknown poster '" + n + "'");
-  }
+  for (const auto& m : s.repeat.moved)
+    if (!has_name(s.boxes, m.name)) c.fail("'moved' names unknown box '" + m.name + "'");
+  for (const auto& n : s.repeat.removed)
+    if (!has_name(s.boxes, n) && !has_name(s.pillars, n) && !has_name(s.posters, n))
+      c.fail("'removed' names unknown box, pillar or poster '" + n + "'");
+  for (const auto& n : s.repeat.swapped)
+    if (!has_name(s.posters, n)) c.fail("'swapped' names unknown poster '" + n + "'");
   for (const int i : s.repeat.repainted)
     if (i < 0 || i >= static_cast<int>(s.walls.size()))
       c.fail("'repainted' names wall " + std::to_string(i) + ", but the walls are numbered 0 to " +
