@@ -12,9 +12,14 @@
 namespace retrace::sim {
 namespace {
 
-bool contains(const std::vector<std::string>& v, const std::string& s) {
-  return std::find(v.begin(), v.end(), s) != v.end();
+template <class T>
+bool contains(const std::vector<T>& v, const T& x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
 }
+
+/// Added to the texture seed of what the repeat renews (walls, floor): beyond every seed of the
+/// teach world, which stay below 2^40.
+constexpr uint64_t kRenewedSeed = uint64_t{1} << 40;
 
 class Builder {
  public:
@@ -84,7 +89,7 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   if (s.walls.empty()) minx = miny = -10, maxx = maxy = 10;
 
   // Floor and ceiling.
-  const uint64_t floor_seed = repeat && rc.new_floor ? s.seed + (uint64_t{1} << 40) : s.seed;
+  const uint64_t floor_seed = repeat && rc.new_floor ? s.seed + kRenewedSeed : s.seed;
   const std::string floor =
       b.material(s.floor_style, floor_seed, true, texture_extent(s.floor_style));
   b.body_ += fmt::format(
@@ -102,11 +107,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   for (size_t i = 0; i < s.walls.size(); ++i) {
     const Wall& w = s.walls[i];
     const Vec2 d = w.b - w.a;
-    const bool repainted = repeat && std::find(rc.repainted.begin(), rc.repainted.end(),
-                                               static_cast<int>(i)) != rc.repainted.end();
-    // A repainted wall's seed lies beyond any wall's of the teach world (those stay below 2^40).
+    const bool repainted = repeat && contains(rc.repainted, static_cast<int>(i));
     const uint64_t seed = (w.texture >= 0 ? s.seed * 1000 + w.texture : s.seed * 1000 + 100 + i) +
-                          (repainted ? uint64_t{1} << 40 : 0);
+                          (repainted ? kRenewedSeed : 0);
     // Shared textures (corridor) keep one size so that they really are one texture.
     const double len = w.texture >= 0 ? 4.0 : d.norm();
     const std::string mat = b.material(w.style, seed, false, {len, w.height});
