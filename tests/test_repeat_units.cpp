@@ -98,15 +98,24 @@ TEST(DistanceTransform, EqualsTheCellByCellChamferAndBoundsTheEuclideanDistance)
   }
 }
 
-TEST(GoalList, ComposesGoalsFromTheMatchAndTheChain) {
-  // Camera = robot frame here (T_robot_camera = identity) to keep the arithmetic by hand.
-  PinholeCamera K;
-  Map map(K, SE3::Identity());
-  for (int i = 0; i < 4; ++i) {
+namespace {
+/// Keyframes 1 m apart along x, camera = robot frame (T_robot_camera = identity); with
+/// `left_turn`, a 90 deg left turn at the third keyframe.
+Map chain_map(int keyframes, bool left_turn) {
+  Map map(PinholeCamera{}, SE3::Identity());
+  for (int i = 0; i < keyframes; ++i) {
     Keyframe k;
-    if (i > 0) k.T_prev_this = Pose2{1.0, 0, i == 2 ? M_PI / 2 : 0}.to_se3();
+    if (i > 0) k.T_prev_this = Pose2{1.0, 0, left_turn && i == 2 ? M_PI / 2 : 0}.to_se3();
     map.add(k);
   }
+  return map;
+}
+
+}  // namespace
+
+TEST(GoalList, ComposesGoalsFromTheMatchAndTheChain) {
+  // Camera = robot frame here (T_robot_camera = identity) to keep the arithmetic by hand.
+  const Map map = chain_map(4, true);
   // Robot at odometry pose (5, 2, 90 deg); matched keyframe 0 with T_k_c = (0.2, -0.1, 10 deg).
   const Pose2 robot{5, 2, M_PI / 2};
   const SE3 T_k_c = Pose2{0.2, -0.1, 10 * M_PI / 180}.to_se3();
@@ -136,13 +145,7 @@ TEST(GoalList, ComposesGoalsFromTheMatchAndTheChain) {
 }
 
 TEST(GoalList, ErasesReachedGoalsAndGoalsLeftBehindOutOfScope) {
-  PinholeCamera K;
-  Map map(K, SE3::Identity());
-  for (int i = 0; i < 4; ++i) {
-    Keyframe k;
-    if (i > 0) k.T_prev_this = Pose2{1.0, 0, 0}.to_se3();
-    map.add(k);
-  }
+  const Map map = chain_map(4, false);
   GoalList g;
   g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());  // goals at x = 1, 2, 3
   g.prune({0.8, 0, 0});                                             // 0.2 m from g0: reached
@@ -159,13 +162,7 @@ TEST(GoalList, KeepsTheGoalsOfATurnAheadWhenTheRobotFacesAwayFromIt) {
   // The route goes (1,0), (2,0), then turns left up to (2,3). The robot comes to the corner
   // facing 35 deg away from the turn (as after a detour): the turn's goals are beside and behind
   // it, but still ahead along the route, so none of them may be erased as out of scope.
-  PinholeCamera K;
-  Map map(K, SE3::Identity());
-  for (int i = 0; i < 6; ++i) {
-    Keyframe k;
-    if (i > 0) k.T_prev_this = Pose2{1.0, 0, i == 2 ? M_PI / 2 : 0}.to_se3();
-    map.add(k);
-  }
+  const Map map = chain_map(6, true);
   GoalList g;
   g.rebuild(map, SE3::Identity(), KeyframeId{0}, SE3::Identity());
   ASSERT_EQ(g.goals().size(), 5u);  // (1,0) (2,0) (2,1) (2,2) (2,3)
