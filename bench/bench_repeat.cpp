@@ -7,16 +7,17 @@
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/repeat/repeater.hpp"
+#include "thread_cpu.hpp"
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 
 using namespace retrace;
+using retrace::bench::thread_cpu_ms;
 namespace fs = std::filesystem;
 
 namespace {
@@ -25,14 +26,6 @@ double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1)))];
-}
-
-/// This thread's CPU time in ms: unlike the wall clock, not inflated when other processes take
-/// the core mid-step (the machine is shared).
-double thread_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 struct StageTimes {

@@ -13,6 +13,7 @@
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/repeat/localizer.hpp"
+#include "thread_cpu.hpp"
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core/utility.hpp>
@@ -20,19 +21,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 
 using namespace retrace;
+using retrace::bench::thread_cpu_ms;
 namespace fs = std::filesystem;
 
 namespace {
-
-double cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -90,9 +85,9 @@ static void BM_OursAlongRoute(benchmark::State& state) {
       if (last)
         pred = std::make_pair(
             last->first, last->second * T_r_c.inverse() * T_o_r_last.inverse() * T_o_r * T_r_c);
-      const double c0 = cpu_ms();
+      const double c0 = thread_cpu_ms();
       const auto l = loc.localize(f, pred);
-      ms.push_back(cpu_ms() - c0);
+      ms.push_back(thread_cpu_ms() - c0);
       if (l) ++localised, last = std::make_pair(l->keyframe, l->T_k_c), T_o_r_last = T_o_r;
     }
   }
@@ -129,9 +124,9 @@ static void BM_BvtrAlongRoute(benchmark::State& state) {
     bvtr::Repeater rep(teacher.finish(), fov, cfg);
     for (size_t i = 0; i < run.frames().size() && !rep.finished(); ++i) {
       const cv::Mat img = run.left(static_cast<int>(i));
-      const double c0 = cpu_ms();
+      const double c0 = thread_cpu_ms();
       const bvtr::StepInfo info = rep.update(img, run.frames()[i].odom);
-      ms.push_back(cpu_ms() - c0);
+      ms.push_back(thread_cpu_ms() - c0);
       recognised += info.correlation >= cfg.recognition_threshold;
     }
   }
