@@ -4,6 +4,8 @@
 #include "retrace/repeat/localizer.hpp"
 #include "test_data.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <gtest/gtest.h>
 
 #include <opencv2/calib3d.hpp>
@@ -255,6 +257,48 @@ TEST(Matcher, KeypointGridVisitsWhatAListPerCellVisitsInTheSameOrder) {
     grid.for_each_within(c, r, [&](uint32_t i) { got.push_back(i); });
     ASSERT_EQ(got, expected) << "window at (" << c.x() << ", " << c.y() << "), radius " << r;
   }
+}
+
+TEST(Matcher, WindowCollectionKeepsWhatTheCircleAndEllipseTestsKeepInTheSameOrder) {
+  // collect_in_window replaces "visit the circle, then test the ellipse" by one branch-free scan;
+  // it must keep exactly those keypoints, in that order, for ellipses of any shape and for
+  // windows beside the image. The windows come from predicted_windows, as the matcher's do.
+  std::mt19937 rng(12);
+  FrameFeatures f;
+  f.width = 640, f.height = 480;
+  std::uniform_real_distribution<float> ux(0, 639.99f), uy(0, 479.99f);
+  for (int i = 0; i < 1500; ++i) f.keypoints.push_back({ux(rng), uy(rng), 1, 0});
+  const KeypointGrid grid(f, 32);
+  const PinholeCamera K = test_camera();
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i < 2000; ++i)
+    pts.emplace_back(static_cast<float>(4 * u(rng)), static_cast<float>(u(rng)),
+                     static_cast<float>(3 + 2 * u(rng)));
+  MotionSigma sigma;
+  sigma.forward_m = 0.5, sigma.lateral_m = 0.2, sigma.yaw_deg = 5;
+  std::vector<Window> windows = predicted_windows(pts, SE3::Identity(), sigma, K, {});
+  Window beside;  // a circle that touches the image's cells but not a keypoint
+  beside.centre = Vec2(-100, 200), beside.radius = 120, beside.info = Eigen::Matrix2d::Identity();
+  windows.push_back(beside);
+  windows.emplace_back();  // NaN centre: nothing
+  size_t kept = 0, elongated = 0;
+  std::vector<uint32_t> got;
+  for (const Window& w : windows) {
+    std::vector<uint32_t> expected;
+    if (w.centre.allFinite())
+      grid.for_each_within(w.centre, w.radius, [&](uint32_t j) {
+        const Vec2 d(f.keypoints[j].x - w.centre.x(), f.keypoints[j].y - w.centre.y());
+        if (d.dot(w.info * d) <= 1.0) expected.push_back(j);
+      });
+    grid.collect_in_window(w, got);
+    ASSERT_EQ(got, expected) << "window at (" << w.centre.x() << ", " << w.centre.y() << ")";
+    kept += got.size();
+    const Eigen::Vector2d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(w.info).eigenvalues();
+    elongated += w.centre.allFinite() && ev.maxCoeff() > 2 * ev.minCoeff();
+  }
+  EXPECT_GT(kept, windows.size());  // the windows held keypoints ...
+  EXPECT_GT(elongated, 100u);       // ... and many were ellipses, not circles
 }
 
 TEST(Matcher, UncertaintyWindowsHoldTrueMatchesOfNearPointsUnderForwardMotion) {

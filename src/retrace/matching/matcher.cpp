@@ -26,6 +26,28 @@ KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px) : cell_(std::max
   for (size_t k = 0; k < n; ++k) x_[k] = f.keypoints[index_[k]].x, y_[k] = f.keypoints[index_[k]].y;
 }
 
+void KeypointGrid::collect_in_window(const Window& w, std::vector<uint32_t>& out) const {
+  out.clear();
+  int x0, x1, y0, y1;
+  if (!w.centre.allFinite() || !cell_range(w.centre, w.radius, x0, x1, y0, y1)) return;
+  size_t total = 0;
+  for (int y = y0; y <= y1; ++y) total += start_[y * cols_ + x1 + 1] - start_[y * cols_ + x0];
+  out.resize(total);
+  const double cx = w.centre.x(), cy = w.centre.y(), r2 = w.radius * w.radius;
+  // The ellipse's quadratic form evaluated in the order Eigen's d.dot(info * d) takes, so that
+  // the same keypoints pass: this is a reordering of the scan, not a new test.
+  const double i00 = w.info(0, 0), i01 = w.info(0, 1), i10 = w.info(1, 0), i11 = w.info(1, 1);
+  size_t n = 0;
+  for (int y = y0; y <= y1; ++y)
+    for (uint32_t k = start_[y * cols_ + x0], end = start_[y * cols_ + x1 + 1]; k < end; ++k) {
+      const double dx = x_[k] - cx, dy = y_[k] - cy;
+      const double q = dx * (i00 * dx + i01 * dy) + dy * (i10 * dx + i11 * dy);
+      out[n] = index_[k];
+      n += static_cast<size_t>((dx * dx + dy * dy < r2) & (q <= 1.0));
+    }
+  out.resize(n);
+}
+
 namespace {
 
 /// Best frame feature per reference feature among those `window(i, j)` admits; one-to-one.
@@ -69,13 +91,10 @@ std::vector<Match> match_in_windows(const std::vector<Window>& windows,
                                     const std::vector<Descriptor>& ref_desc,
                                     const FrameFeatures& frame, const MatchConfig& cfg) {
   KeypointGrid grid(frame, 32);
+  std::vector<uint32_t> inside;
   return match_best(windows.size(), ref_desc, frame, cfg, [&](uint32_t i, auto&& visit) {
-    const Window& w = windows[i];
-    if (!w.centre.allFinite()) return;
-    grid.for_each_within(w.centre, w.radius, [&](uint32_t j) {
-      const Vec2 d(frame.keypoints[j].x - w.centre.x(), frame.keypoints[j].y - w.centre.y());
-      if (d.dot(w.info * d) <= 1.0) visit(j);
-    });
+    grid.collect_in_window(windows[i], inside);
+    for (const uint32_t j : inside) visit(j);
   });
 }
 

@@ -90,8 +90,16 @@ class KeypointGrid {
   KeypointGrid(const FrameFeatures& f, int cell_px);
   template <class F>
   void for_each_within(const Vec2& c, double r, F&& f) const;
+  /// The keypoints inside window `w` (its circle and its ellipse), in the order for_each_within
+  /// visits them, into `out` (cleared first). Branch-free: about a third of the keypoints a
+  /// window's cells hold lie outside it, and a mispredicted test per keypoint cost more than the
+  /// test itself.
+  void collect_in_window(const Window& w, std::vector<uint32_t>& out) const;
 
  private:
+  /// Cells x0..x1, y0..y1 that a circle of radius r around c touches; false when it lies wholly
+  /// beside the image.
+  bool cell_range(const Vec2& c, double r, int& x0, int& x1, int& y0, int& y1) const;
   int cell_, cols_, rows_;
   // Keypoints sorted by cell (row-major), in index order within a cell: cell c holds entries
   // [start_[c], start_[c + 1]). Positions are stored beside the indices so that a window's scan
@@ -100,13 +108,19 @@ class KeypointGrid {
   std::vector<float> x_, y_;
 };
 
+inline bool KeypointGrid::cell_range(const Vec2& c, double r, int& x0, int& x1, int& y0,
+                                     int& y1) const {
+  x0 = std::max(0, static_cast<int>(std::floor((c.x() - r) / cell_)));
+  x1 = std::min(cols_ - 1, static_cast<int>(std::floor((c.x() + r) / cell_)));
+  y0 = std::max(0, static_cast<int>(std::floor((c.y() - r) / cell_)));
+  y1 = std::min(rows_ - 1, static_cast<int>(std::floor((c.y() + r) / cell_)));
+  return x0 <= x1 && y0 <= y1;
+}
+
 template <class F>
 void KeypointGrid::for_each_within(const Vec2& c, double r, F&& fn) const {
-  const int x0 = std::max(0, static_cast<int>(std::floor((c.x() - r) / cell_)));
-  const int x1 = std::min(cols_ - 1, static_cast<int>(std::floor((c.x() + r) / cell_)));
-  const int y0 = std::max(0, static_cast<int>(std::floor((c.y() - r) / cell_)));
-  const int y1 = std::min(rows_ - 1, static_cast<int>(std::floor((c.y() + r) / cell_)));
-  if (x0 > x1 || y0 > y1) return;  // the window lies wholly beside the image
+  int x0, x1, y0, y1;
+  if (!cell_range(c, r, x0, x1, y0, y1)) return;
   const double r2 = r * r;
   for (int y = y0; y <= y1; ++y)
     for (uint32_t k = start_[y * cols_ + x0], end = start_[y * cols_ + x1 + 1]; k < end; ++k) {
