@@ -259,16 +259,17 @@ TEST(Matcher, KeypointGridVisitsWhatAListPerCellVisitsInTheSameOrder) {
   }
 }
 
-TEST(Matcher, WindowCollectionKeepsWhatTheCircleAndEllipseTestsKeepInTheSameOrder) {
-  // collect_in_window replaces "visit the circle, then test the ellipse" by one branch-free scan;
-  // it must keep exactly those keypoints, in that order, for ellipses of any shape and for
-  // windows beside the image. The windows come from predicted_windows, as the matcher's do.
+TEST(Matcher, WindowCollectionKeepsExactlyTheKeypointsOfTheCircleAndTheEllipse) {
+  // collect_in_window scans only the cells that each cell row's chord and the ellipse's bounding
+  // box reach: it must still find every keypoint that the circle and ellipse tests keep, checked
+  // here against all keypoints, for the matcher's windows (from predicted_windows), for random
+  // ellipses of any shape and orientation, for keypoints just outside the image (clamped into
+  // the edge cells) and for windows beside the image.
   std::mt19937 rng(12);
   FrameFeatures f;
   f.width = 640, f.height = 480;
-  std::uniform_real_distribution<float> ux(0, 639.99f), uy(0, 479.99f);
+  std::uniform_real_distribution<float> ux(-3, 643), uy(-3, 483);
   for (int i = 0; i < 1500; ++i) f.keypoints.push_back({ux(rng), uy(rng), 1, 0});
-  const KeypointGrid grid(f, 32);
   const PinholeCamera K = test_camera();
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<Eigen::Vector3f> pts;
@@ -278,27 +279,39 @@ TEST(Matcher, WindowCollectionKeepsWhatTheCircleAndEllipseTestsKeepInTheSameOrde
   MotionSigma sigma;
   sigma.forward_m = 0.5, sigma.lateral_m = 0.2, sigma.yaw_deg = 5;
   std::vector<Window> windows = predicted_windows(pts, SE3::Identity(), sigma, K, {});
-  Window beside;  // a circle that touches the image's cells but not a keypoint
-  beside.centre = Vec2(-100, 200), beside.radius = 120, beside.info = Eigen::Matrix2d::Identity();
-  windows.push_back(beside);
+  for (int i = 0; i < 2000; ++i) {  // random ellipses, axes 2-150 px, inside their circle
+    const double a = 2 + 148 * std::abs(u(rng)), b = 2 + 148 * std::abs(u(rng)), t = 4 * u(rng);
+    const Eigen::Matrix2d R = Eigen::Rotation2Dd(t).toRotationMatrix();
+    Window w;
+    w.centre = Vec2(320 + 500 * u(rng), 240 + 400 * u(rng));
+    w.info = R * Eigen::Vector2d(1 / (a * a), 1 / (b * b)).asDiagonal() * R.transpose();
+    w.radius = std::max(a, b) * (1 + 0.2 * std::abs(u(rng)));
+    windows.push_back(w);
+  }
   windows.emplace_back();  // NaN centre: nothing
   size_t kept = 0, elongated = 0;
   std::vector<uint32_t> got;
-  for (const Window& w : windows) {
-    std::vector<uint32_t> expected;
-    if (w.centre.allFinite())
-      grid.for_each_within(w.centre, w.radius, [&](uint32_t j) {
+  for (const int cell : {16, 32}) {
+    const KeypointGrid grid(f, cell);
+    for (const Window& w : windows) {
+      std::vector<uint32_t> expected;
+      for (uint32_t j = 0; w.centre.allFinite() && j < f.size(); ++j) {
         const Vec2 d(f.keypoints[j].x - w.centre.x(), f.keypoints[j].y - w.centre.y());
-        if (d.dot(w.info * d) <= 1.0) expected.push_back(j);
-      });
-    grid.collect_in_window(w, got);
-    ASSERT_EQ(got, expected) << "window at (" << w.centre.x() << ", " << w.centre.y() << ")";
-    kept += got.size();
-    const Eigen::Vector2d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(w.info).eigenvalues();
-    elongated += w.centre.allFinite() && ev.maxCoeff() > 2 * ev.minCoeff();
+        if (d.squaredNorm() < w.radius * w.radius && d.dot(w.info * d) <= 1.0)
+          expected.push_back(j);
+      }
+      grid.collect_in_window(w, got);
+      std::sort(got.begin(), got.end());
+      ASSERT_EQ(got, expected) << "cells of " << cell << " px, window at (" << w.centre.x() << ", "
+                               << w.centre.y() << "), radius " << w.radius;
+      kept += got.size();
+      const Eigen::Vector2d ev =
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(w.info).eigenvalues();
+      elongated += w.centre.allFinite() && ev.maxCoeff() > 2 * ev.minCoeff();
+    }
   }
   EXPECT_GT(kept, windows.size());  // the windows held keypoints ...
-  EXPECT_GT(elongated, 100u);       // ... and many were ellipses, not circles
+  EXPECT_GT(elongated, 1000u);      // ... and many were ellipses, not circles
 }
 
 TEST(Matcher, UncertaintyWindowsHoldTrueMatchesOfNearPointsUnderForwardMotion) {

@@ -28,24 +28,45 @@ KeypointGrid::KeypointGrid(const FrameFeatures& f, int cell_px) : cell_(std::max
 
 void KeypointGrid::collect_in_window(const Window& w, std::vector<uint32_t>& out) const {
   out.clear();
-  int x0, x1, y0, y1;
-  if (!w.centre.allFinite() || !cell_range(w.centre, w.radius, x0, x1, y0, y1)) return;
-  size_t total = 0;
-  for (int y = y0; y <= y1; ++y) total += start_[y * cols_ + x1 + 1] - start_[y * cols_ + x0];
-  out.resize(total);
+  if (!w.centre.allFinite() || !(w.radius > 0)) return;
   const double cx = w.centre.x(), cy = w.centre.y(), r2 = w.radius * w.radius;
   // The ellipse's quadratic form evaluated in the order Eigen's d.dot(info * d) takes, so that
-  // the same keypoints pass: this is a reordering of the scan, not a new test.
+  // exactly the keypoints of the circle-then-ellipse test pass.
   const double i00 = w.info(0, 0), i01 = w.info(0, 1), i10 = w.info(1, 0), i11 = w.info(1, 1);
+  // The ellipse's half-widths are the square roots of the diagonal of the form's inverse; a pixel
+  // more covers rounding. Only a positive definite form has them; otherwise the circle bounds.
+  double hx = w.radius, hy = w.radius;
+  const double sym = 0.5 * (i01 + i10), det = i00 * i11 - sym * sym;
+  if (i00 > 0 && i11 > 0 && det > 0) {
+    hx = std::min(hx, std::sqrt(i11 / det) + 1.0);
+    hy = std::min(hy, std::sqrt(i00 / det) + 1.0);
+  }
+  int x0, x1, y0, y1;
+  if (!cell_range(w.centre, w.radius, x0, x1, y0, y1)) return;
+  y0 = std::max(y0, static_cast<int>(std::floor((cy - hy) / cell_)));
+  y1 = std::min(y1, static_cast<int>(std::floor((cy + hy) / cell_)));
   size_t n = 0;
-  for (int y = y0; y <= y1; ++y)
-    for (uint32_t k = start_[y * cols_ + x0], end = start_[y * cols_ + x1 + 1]; k < end; ++k) {
+  for (int y = y0; y <= y1; ++y) {
+    // The circle's widest chord within this cell row (the edge rows also hold keypoints clamped
+    // into them, so they reach to infinity), a pixel wider against rounding.
+    const double top = y == 0 ? -INFINITY : y * cell_;
+    const double bottom = y == rows_ - 1 ? INFINITY : (y + 1) * cell_;
+    const double gap = cy < top ? top - cy : (cy > bottom ? cy - bottom : 0.0);
+    if (gap * gap >= r2) continue;
+    const double half = std::min(hx, std::sqrt(r2 - gap * gap) + 1.0);
+    const int a = std::max(x0, static_cast<int>(std::floor((cx - half) / cell_)));
+    const int b = std::min(x1, static_cast<int>(std::floor((cx + half) / cell_)));
+    if (a > b) continue;
+    const uint32_t first = start_[y * cols_ + a], last = start_[y * cols_ + b + 1];
+    out.resize(n + (last - first));
+    for (uint32_t k = first; k < last; ++k) {
       const double dx = x_[k] - cx, dy = y_[k] - cy;
       const double q = dx * (i00 * dx + i01 * dy) + dy * (i10 * dx + i11 * dy);
       out[n] = index_[k];
       n += static_cast<size_t>((dx * dx + dy * dy < r2) & (q <= 1.0));
     }
-  out.resize(n);
+    out.resize(n);
+  }
 }
 
 namespace {
@@ -90,7 +111,8 @@ std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
 std::vector<Match> match_in_windows(const std::vector<Window>& windows,
                                     const std::vector<Descriptor>& ref_desc,
                                     const FrameFeatures& frame, const MatchConfig& cfg) {
-  KeypointGrid grid(frame, 32);
+  // Cells of half the smallest window radius: a window scans little beyond itself.
+  KeypointGrid grid(frame, 16);
   std::vector<uint32_t> inside;
   return match_best(windows.size(), ref_desc, frame, cfg, [&](uint32_t i, auto&& visit) {
     grid.collect_in_window(windows[i], inside);

@@ -90,10 +90,11 @@ class KeypointGrid {
   KeypointGrid(const FrameFeatures& f, int cell_px);
   template <class F>
   void for_each_within(const Vec2& c, double r, F&& f) const;
-  /// The keypoints inside window `w` (its circle and its ellipse), in the order for_each_within
-  /// visits them, into `out` (cleared first). Branch-free: about a third of the keypoints a
-  /// window's cells hold lie outside it, and a mispredicted test per keypoint cost more than the
-  /// test itself.
+  /// The keypoints inside window `w` (its circle and its ellipse) into `out` (cleared first), in
+  /// no particular order: the matcher's result does not depend on it (two equally good best
+  /// candidates fail its ratio test whichever comes first). Only the cells of each cell row that
+  /// the window's chord there and the ellipse's bounding box reach are scanned, and without a
+  /// branch per keypoint: a mispredicted test cost more than the test itself.
   void collect_in_window(const Window& w, std::vector<uint32_t>& out) const;
 
  private:
