@@ -10,6 +10,7 @@
 
 #include <fstream>
 #include <set>
+#include <thread>
 
 using namespace retrace;
 
@@ -82,6 +83,52 @@ TEST(Frontend, AdaptiveThresholdKeepsWhatADetectionAtThatThresholdFinds) {
         << p.first << "," << p.second;
   }
   EXPECT_LE(got.size(), at10.size() + 10);
+}
+
+TEST(Frontend, FeaturesDoNotDependOnTheImagesBefore) {
+  // Each level remembers whether the last image needed the low FAST threshold, to run that
+  // detection first: a cost choice that must not change any feature. A low-contrast image (needs
+  // the fallback at every level) and a textured one (does not), extracted in either order on one
+  // thread, must give what each gives on a fresh thread.
+  const cv::Mat poor = cv::Mat(textured(640, 480, 4) / 8 + 100);
+  // Strong corners on the left only: enough at the default threshold, while the grid spread
+  // would take weak ones on the right if the threshold were lowered.
+  cv::Mat rich = poor.clone();
+  textured(320, 480, 3).copyTo(rich(cv::Rect(0, 0, 320, 480)));
+  const Frontend fe;
+  auto on_fresh_thread = [&](const std::vector<cv::Mat>& images) {
+    std::vector<FrameFeatures> out;
+    std::thread([&] {
+      for (const cv::Mat& img : images) out.push_back(fe.extract(img));
+    }).join();
+    return out;
+  };
+  auto same = [](const FrameFeatures& a, const FrameFeatures& b) {
+    if (a.size() != b.size() || a.descriptors != b.descriptors) return false;
+    for (size_t i = 0; i < a.size(); ++i)
+      if (a.keypoints[i].x != b.keypoints[i].x || a.keypoints[i].y != b.keypoints[i].y ||
+          a.keypoints[i].score != b.keypoints[i].score ||
+          a.keypoints[i].level != b.keypoints[i].level)
+        return false;
+    return true;
+  };
+  const FrameFeatures rich_fresh = on_fresh_thread({rich})[0];
+  const FrameFeatures poor_fresh = on_fresh_thread({poor})[0];
+  const auto rich_then_poor = on_fresh_thread({rich, poor, rich});
+  const auto poor_then_rich = on_fresh_thread({poor, rich, poor});
+  EXPECT_TRUE(same(rich_then_poor[1], poor_fresh));
+  EXPECT_TRUE(same(rich_then_poor[2], rich_fresh));
+  EXPECT_TRUE(same(poor_then_rich[1], rich_fresh));
+  EXPECT_TRUE(same(poor_then_rich[2], poor_fresh));
+  // The two images do take different detections: the poor one's weakest corner is below the
+  // default threshold, the rich one's is not, though its right half has weaker ones.
+  auto weakest = [](const FrameFeatures& f) {
+    float m = 1e9f;
+    for (const auto& k : f.keypoints) m = std::min(m, k.score);
+    return m;
+  };
+  EXPECT_LT(weakest(poor_fresh), FrontendConfig{}.fast_threshold);
+  EXPECT_GE(weakest(rich_fresh), FrontendConfig{}.fast_threshold);
 }
 
 TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {

@@ -73,6 +73,11 @@ struct Scratch {
   std::vector<cv::Mat> levels;  ///< pyramid levels 1, 2, ...
   cv::Mat smooth;
   std::vector<cv::KeyPoint> raw;
+  /// Per pyramid level: did the last image's detection at fast_threshold give enough corners
+  /// (-1: no image yet)? Consecutive images of a drive are alike, so this predicts which detection
+  /// to run first. A cost choice only: the corners are the same either way.
+  std::array<int8_t, 16> high_sufficed;
+  Scratch() { high_sufficed.fill(-1); }
 };
 Scratch& scratch() {
   thread_local Scratch s;
@@ -134,8 +139,9 @@ Frontend::Frontend(FrontendConfig cfg) : cfg_(std::move(cfg)) {
 /// one detection at the lowest threshold and a filter replace the repeated detections. A low
 /// threshold costs three times a high one, so `try_high_first` (textured images, where the high
 /// threshold usually suffices) tries it first; the corners are the same either way.
-std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget,
-                                             bool& try_high_first) const {
+/// `high_sufficed` tells whether the high threshold alone gave `budget` corners.
+std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget, bool try_high_first,
+                                             bool& high_sufficed) const {
   // FAST finds nothing within its circle's radius of the edge: a region kFastRadius wider than
   // the describable one gives the describable corners (on its edge line, non-maximum suppression
   // no longer sees the neighbours outside: a few more corners can survive there).
@@ -146,7 +152,6 @@ std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget,
   if (try_high_first) {
     cv::FAST(roi, raw, cfg_.fast_threshold, true);
     done = static_cast<int>(raw.size()) >= budget || cfg_.fast_threshold <= cfg_.min_fast_threshold;
-    try_high_first = done;
   }
   if (!done) cv::FAST(roi, raw, cfg_.min_fast_threshold, true);
   int th = cfg_.fast_threshold;
@@ -155,6 +160,7 @@ std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget,
       return k.response >= static_cast<float>(t);
     });
   };
+  high_sufficed = done || count_at(th) >= budget;
   while (th > cfg_.min_fast_threshold && count_at(th) < budget)
     th = std::max(cfg_.min_fast_threshold, th / 2);
   std::vector<Keypoint> pts;
@@ -166,9 +172,9 @@ std::vector<Keypoint> Frontend::fast_corners(const cv::Mat& grey, int budget,
   return pts;
 }
 
-std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total,
-                                       bool& try_high_first) const {
-  std::vector<Keypoint> pts = fast_corners(grey, budget_total, try_high_first);
+std::vector<Keypoint> Frontend::detect(const cv::Mat& grey, int budget_total, bool try_high_first,
+                                       bool& high_sufficed) const {
+  std::vector<Keypoint> pts = fast_corners(grey, budget_total, try_high_first, high_sufficed);
   const size_t n = pts.size();
   if (static_cast<int>(n) <= budget_total) return pts;
   // Even spread: a share of the budget per grid cell, the rest to the strongest leftovers.
@@ -261,13 +267,20 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
   f.keypoints.reserve(static_cast<size_t>(cfg_.max_features));
   f.descriptors.reserve(static_cast<size_t>(cfg_.max_features));
   std::vector<Descriptor> desc;
-  // Coarser levels are sharper: when level 0 has enough strong corners, they usually do too.
-  bool try_high_first = true;
+  // Which detection runs first at a level: as on the last image at that level; on the first
+  // image, as on the finer level before (coarser levels are sharper: when level 0 has enough
+  // strong corners, they usually do too).
+  auto& high_sufficed = scratch().high_sufficed;
+  bool finer_sufficed = true;
   for (int l = 0; l < static_cast<int>(pyr.size()); ++l) {
     const int budget = levels == 1
                            ? cfg_.max_features
                            : std::max(1, static_cast<int>(cfg_.max_features * share[l] / total));
-    std::vector<Keypoint> kps = detect(pyr[l], budget, try_high_first);
+    int8_t& hint = high_sufficed[static_cast<size_t>(l)];
+    bool sufficed = false;
+    std::vector<Keypoint> kps =
+        detect(pyr[l], budget, hint >= 0 ? hint > 0 : finer_sufficed, sufficed);
+    hint = static_cast<int8_t>(sufficed), finer_sufficed = sufficed;
     describe(pyr[l], kps, desc);
     const float s = static_cast<float>(std::pow(cfg_.pyramid_scale, l));
     for (size_t i = 0; i < kps.size(); ++i) {

@@ -92,9 +92,11 @@ class Frontend {
 
  private:
   /// `try_high_first`: detect at fast_threshold before falling back (a cost choice only; the
-  /// corners are the same); cleared when the fallback was needed, for the next level.
-  std::vector<Keypoint> fast_corners(const cv::Mat& grey, int budget, bool& try_high_first) const;
-  std::vector<Keypoint> detect(const cv::Mat& grey, int budget, bool& try_high_first) const;
+  /// corners are the same). `high_sufficed`: whether fast_threshold alone gave `budget` corners.
+  std::vector<Keypoint> fast_corners(const cv::Mat& grey, int budget, bool try_high_first,
+                                     bool& high_sufficed) const;
+  std::vector<Keypoint> detect(const cv::Mat& grey, int budget, bool try_high_first,
+                               bool& high_sufficed) const;
   void describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
                 std::vector<Descriptor>& out) const;
   FrontendConfig cfg_;
