@@ -70,8 +70,8 @@ cv::Size level_size(const cv::Mat& grey, double scale, int l) {
 /// Buffers reused from one image to the next (per thread, as extract() is const and may run on
 /// several threads): fresh ones cost a page fault per 4 KB on every image.
 struct Scratch {
-  std::vector<cv::Mat> levels;  ///< pyramid levels 1, 2, ...
-  cv::Mat smooth;
+  std::vector<cv::Mat> levels;           ///< pyramid levels 1, 2, ...
+  std::vector<uint8_t> smooth, widened;  ///< BRIEF's smoothed image; the image widened for it
   std::vector<cv::KeyPoint> raw;
   /// Per pyramid level: did the last image's detection at fast_threshold give enough corners
   /// (-1: no image yet)? Consecutive images of a drive are alike, so this predicts which detection
@@ -99,6 +99,41 @@ std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale
     pyr.push_back(store[l - 1]);
   }
   return pyr;
+}
+
+/// The 9x9, sigma 2 Gaussian of `grey` with reflected borders, as cv::GaussianBlur computes it
+/// (its bit-exact 8-bit path). That path runs its vector loop over 64 pixels at a time and the
+/// rest of each row pixel by pixel, so a width just short of a multiple of 64 costs up to 1.8x
+/// per pixel (the pyramid's 533- and 370-pixel levels of a 640 image). Such images are blurred
+/// as a copy widened to a multiple of 64 by the mirrored columns that BORDER_REFLECT would read:
+/// the image's own columns come out the same. Returns a view into scratch().
+cv::Mat brief_smoothing(const cv::Mat& grey) {
+  constexpr int kLanes = 64, kCheapTail = 8, kRadius = 4;  // the kernel's half-width
+  Scratch& sc = scratch();
+  const int w = grey.cols;
+  const bool widen = w % kLanes > kCheapTail && !grey.isSubmatrix();  // (a view takes another path)
+  const int wide = widen ? (w + kRadius + kLanes - 1) / kLanes * kLanes : w;
+  // Both images live in buffers kept across levels and images: a Mat per level size would be
+  // freed and allocated again four times an image, and each time the heap is trimmed and grown,
+  // its pages fault in anew.
+  const size_t bytes = static_cast<size_t>(grey.rows) * static_cast<size_t>(wide);
+  if (sc.smooth.size() < bytes) sc.smooth.resize(bytes);
+  cv::Mat smooth(grey.rows, wide, CV_8UC1, sc.smooth.data());  // GaussianBlur writes into it
+  if (!widen) {
+    cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
+    return smooth;
+  }
+  if (sc.widened.size() < bytes) sc.widened.resize(bytes);
+  cv::Mat widened(grey.rows, wide, CV_8UC1, sc.widened.data());
+  for (int y = 0; y < grey.rows; ++y) {
+    const uint8_t* src = grey.ptr<uint8_t>(y);
+    uint8_t* dst = widened.ptr<uint8_t>(y);
+    std::memcpy(dst, src, static_cast<size_t>(w));
+    // BORDER_REFLECT: ...fgh|hgf...; columns past the kernel's reach only need to be defined.
+    for (int x = w; x < wide; ++x) dst[x] = src[std::max(0, 2 * w - 1 - x)];
+  }
+  cv::GaussianBlur(widened, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
+  return smooth(cv::Rect(0, 0, w, grey.rows));
 }
 
 }  // namespace
@@ -239,8 +274,7 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
   }
   // BRIEF's pre-smoothing (sigma = 2, Calonder et al.). A 9-tap triangular kernel of the same
   // variance runs in a third of the time but moved the KITTI PnP figures the wrong way.
-  cv::Mat& smooth = scratch().smooth;
-  cv::GaussianBlur(grey, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
+  const cv::Mat smooth = brief_smoothing(grey);
   const std::array<int, 512> off = brief_offsets(smooth.step[0]);
   for (size_t i = 0; i < kps.size(); ++i) {
     // FAST corners sit on whole pixels; the rounding only guards against a caller's keypoints.
