@@ -131,6 +131,23 @@ TEST(Frontend, FeaturesDoNotDependOnTheImagesBefore) {
   EXPECT_GE(weakest(rich_fresh), FrontendConfig{}.fast_threshold);
 }
 
+TEST(Frontend, BriefSmoothingIsOpenCvsGaussianAtEveryWidth) {
+  // Some widths are blurred as a copy widened by mirrored columns: at every width (each residue
+  // modulo 64, both paths) the result must be cv::GaussianBlur's to the grey level.
+  const cv::Mat big = textured(720, 60, 5);
+  size_t widened = 0;
+  for (int w = 40; w <= 720; w += 7) {
+    const cv::Mat img = big(cv::Rect(0, 0, w, 60)).clone();
+    cv::Mat expected;
+    cv::GaussianBlur(img, expected, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
+    const cv::Mat got = detail::brief_smoothing(img);
+    ASSERT_EQ(got.size(), img.size());
+    EXPECT_EQ(cv::norm(got, expected, cv::NORM_INF), 0.0) << "width " << w;
+    widened += got.isSubmatrix();
+  }
+  EXPECT_GT(widened, 50u);  // most widths took the widened path
+}
+
 TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {
   const cv::Mat img = textured(320, 240, 5);
   cv::Mat shifted;

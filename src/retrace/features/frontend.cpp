@@ -101,13 +101,15 @@ std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale
   return pyr;
 }
 
+}  // namespace
+
 /// The 9x9, sigma 2 Gaussian of `grey` with reflected borders, as cv::GaussianBlur computes it
 /// (its bit-exact 8-bit path). That path runs its vector loop over 64 pixels at a time and the
 /// rest of each row pixel by pixel, so a width just short of a multiple of 64 costs up to 1.8x
 /// per pixel (the pyramid's 533- and 370-pixel levels of a 640 image). Such images are blurred
 /// as a copy widened to a multiple of 64 by the mirrored columns that BORDER_REFLECT would read:
 /// the image's own columns come out the same. Returns a view into scratch().
-cv::Mat brief_smoothing(const cv::Mat& grey) {
+cv::Mat detail::brief_smoothing(const cv::Mat& grey) {
   constexpr int kLanes = 64, kCheapTail = 8, kRadius = 4;  // the kernel's half-width
   Scratch& sc = scratch();
   const int w = grey.cols;
@@ -135,8 +137,6 @@ cv::Mat brief_smoothing(const cv::Mat& grey) {
   cv::GaussianBlur(widened, smooth, cv::Size(9, 9), 2.0, 2.0, cv::BORDER_REFLECT);
   return smooth(cv::Rect(0, 0, w, grey.rows));
 }
-
-}  // namespace
 
 std::vector<size_t> grid_filter(const std::vector<Keypoint>& pts, int width, int height,
                                 int cell_px, int per_cell) {
@@ -274,7 +274,7 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
   }
   // BRIEF's pre-smoothing (sigma = 2, Calonder et al.). A 9-tap triangular kernel of the same
   // variance runs in a third of the time but moved the KITTI PnP figures the wrong way.
-  const cv::Mat smooth = brief_smoothing(grey);
+  const cv::Mat smooth = detail::brief_smoothing(grey);
   const std::array<int, 512> off = brief_offsets(smooth.step[0]);
   for (size_t i = 0; i < kps.size(); ++i) {
     // FAST corners sit on whole pixels; the rounding only guards against a caller's keypoints.

@@ -102,6 +102,12 @@ class Frontend {
   FrontendConfig cfg_;
 };
 
+namespace detail {
+/// BRIEF's pre-smoothing: what cv::GaussianBlur(grey, out, 9x9, sigma 2, BORDER_REFLECT) gives,
+/// computed faster for some widths. A view into this thread's scratch, valid until its next call.
+cv::Mat brief_smoothing(const cv::Mat& grey);
+}  // namespace detail
+
 /// Refines disparity `d0` of pixel (u, v) to sub-pixel accuracy (window radius r).
 std::optional<double> refine_disparity(const cv::Mat& left, const cv::Mat& right, int u, int v,
                                        double d0, int r);
