@@ -69,9 +69,8 @@ void vocabulary_target(const uint8_t* data, size_t size) {
   const Vocabulary v = Vocabulary::load(p);
   // Every descent must stay inside the tree, and every word id inside the database.
   std::vector<Descriptor> ds{{0, 0, 0, 0}, {~0ULL, ~0ULL, ~0ULL, ~0ULL}, {0x5555, 0xAAAA, 1, 2}};
-  FeatureVector fv;
   BowDatabase db(&v);
-  db.add(v.transform(ds, &fv, 2));
+  db.add(v.transform(ds));
   (void)db.query(v.transform(ds));
 }
 

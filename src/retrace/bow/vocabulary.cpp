@@ -197,9 +197,8 @@ void Vocabulary::check_tree(const std::string& file) const {
   }
 }
 
-uint32_t Vocabulary::descend(const Descriptor& d, int direct_level, uint32_t* at_level) const {
+uint32_t Vocabulary::descend(const Descriptor& d) const {
   uint32_t n = 0;
-  if (at_level) *at_level = 0;
   while (nodes_[n].child_count > 0) {
     const Node& node = nodes_[n];
     uint32_t best = node.first_child;
@@ -209,25 +208,21 @@ uint32_t Vocabulary::descend(const Descriptor& d, int direct_level, uint32_t* at
       if (h < bd) bd = h, best = c;
     }
     n = best;
-    if (at_level && nodes_[n].level <= direct_level) *at_level = n;
   }
   return n;
 }
 
 WordId Vocabulary::word(const Descriptor& d) const {
-  return static_cast<WordId>(nodes_[descend(d, 0, nullptr)].word);
+  return static_cast<WordId>(nodes_[descend(d)].word);
 }
 
-BowVector Vocabulary::transform(const std::vector<Descriptor>& descriptors, FeatureVector* fv,
-                                int direct_level) const {
+BowVector Vocabulary::transform(const std::vector<Descriptor>& descriptors) const {
   BowVector v;
   if (empty()) return v;
   std::vector<std::pair<WordId, float>> raw;
   raw.reserve(descriptors.size());
-  for (size_t i = 0; i < descriptors.size(); ++i) {
-    uint32_t at_level = 0;
-    const uint32_t n = descend(descriptors[i], direct_level, &at_level);
-    if (fv) (*fv)[at_level].push_back(static_cast<uint32_t>(i));
+  for (const Descriptor& d : descriptors) {
+    const uint32_t n = descend(d);
     if (nodes_[n].weight > 0)
       raw.emplace_back(static_cast<WordId>(nodes_[n].word), nodes_[n].weight);
   }

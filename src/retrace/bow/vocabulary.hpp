@@ -6,7 +6,6 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <map>
 #include <string>
 #include <vector>
 
@@ -20,10 +19,6 @@ struct BowVector {
   std::vector<std::pair<WordId, float>> entries;
   bool empty() const { return entries.empty(); }
 };
-
-/// Feature indices grouped by their ancestor node at the vocabulary's direct-index level: matching
-/// can be restricted to descriptors under the same node.
-using FeatureVector = std::map<NodeId, std::vector<uint32_t>>;
 
 /// L1 similarity in [0, 1]: 1 - 0.5 * |a - b|_1 for L1-normalised vectors.
 double bow_score(const BowVector& a, const BowVector& b);
@@ -43,9 +38,8 @@ class Vocabulary {
   static Vocabulary train(const std::vector<std::vector<Descriptor>>& images,
                           const VocabularyParams& p, DescriptorType type = DescriptorType::Brief);
 
-  /// Word and weighted vector of a set of descriptors; fills `fv` at `direct_level` when given.
-  BowVector transform(const std::vector<Descriptor>& descriptors, FeatureVector* fv = nullptr,
-                      int direct_level = 2) const;
+  /// Weighted word vector of a set of descriptors (L1-normalised).
+  BowVector transform(const std::vector<Descriptor>& descriptors) const;
   WordId word(const Descriptor& d) const;
 
   /// Versioned binary file: magic, version, descriptor type and size, tree, checksum.
@@ -69,8 +63,8 @@ class Vocabulary {
     float weight = 0;  ///< IDF, leaves only
     int32_t word = -1;
   };
-  /// Leaf node of `d`; `at_level` (when given) gets its ancestor at `direct_level`.
-  uint32_t descend(const Descriptor& d, int direct_level, uint32_t* at_level) const;
+  /// Leaf node of `d`: the nearest child at every level.
+  uint32_t descend(const Descriptor& d) const;
   void cluster(std::vector<const Descriptor*>& items, uint32_t node, int level,
                uint64_t& rng_state);
   void finalize_words();
