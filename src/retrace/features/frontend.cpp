@@ -104,11 +104,12 @@ std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale
 }  // namespace
 
 /// The 9x9, sigma 2 Gaussian of `grey` with reflected borders, as cv::GaussianBlur computes it
-/// (its bit-exact 8-bit path). That path runs its vector loop over 64 pixels at a time and the
-/// rest of each row pixel by pixel, so a width just short of a multiple of 64 costs up to 1.8x
-/// per pixel (the pyramid's 533- and 370-pixel levels of a 640 image). Such images are blurred
-/// as a copy widened to a multiple of 64 by the mirrored columns that BORDER_REFLECT would read:
-/// the image's own columns come out the same. Returns a view into scratch().
+/// (its bit-exact 8-bit path). That path's cost per pixel grows with the width's remainder
+/// modulo 64, as if the rest of each row after whole blocks of 64 ran pixel by pixel: up to 1.8x
+/// just short of a multiple of 64 (measured on this machine's OpenCV 4.6). Images more than 8
+/// columns past a multiple (all three coarser levels of a 640x480 image: 533, 444 and 370) are
+/// blurred as a copy widened to a multiple of 64 by the mirrored columns that BORDER_REFLECT
+/// would read: the image's own columns come out the same. Returns a view into scratch().
 cv::Mat detail::brief_smoothing(const cv::Mat& grey) {
   constexpr int kLanes = 64, kCheapTail = 8, kRadius = 4;  // the kernel's half-width
   Scratch& sc = scratch();
