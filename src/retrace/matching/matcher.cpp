@@ -111,7 +111,8 @@ std::vector<Match> match_in_windows(const std::vector<Vec2>& centres,
 std::vector<Match> match_in_windows(const std::vector<Window>& windows,
                                     const std::vector<Descriptor>& ref_desc,
                                     const FrameFeatures& frame, const MatchConfig& cfg) {
-  // Cells of half the smallest window radius: a window scans little beyond itself.
+  // Cells well below the windows (a radius of 30 px at least): a window scans little beyond
+  // itself.
   KeypointGrid grid(frame, 16);
   std::vector<uint32_t> inside;
   return match_best(windows.size(), ref_desc, frame, cfg, [&](uint32_t i, auto&& visit) {
