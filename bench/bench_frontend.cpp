@@ -51,6 +51,27 @@ static void BM_FrontendReal640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_FrontendReal640x480)->Arg(1)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
 
+// The default 4 levels shared out over Arg threads (FrontendConfig::threads, OpenCV's pool):
+// wall time, as the work runs on other threads than the one timed. On a machine with other work
+// on its cores this measures the wait for them too.
+static void BM_FrontendReal640x480Threads(benchmark::State& state) {
+  if (!real_image_or_skip(state)) return;
+  FrontendConfig cfg;
+  cfg.max_features = kFeatures;
+  cfg.threads = static_cast<int>(state.range(0));
+  cv::setNumThreads(cfg.threads);
+  const Frontend fe(cfg);
+  size_t n = 0;
+  for (auto _ : state) n = fe.extract(real_image()).size();
+  state.counters["features"] = static_cast<double>(n);
+  cv::setNumThreads(1);
+}
+BENCHMARK(BM_FrontendReal640x480Threads)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
 static void BM_OrbReal640x480(benchmark::State& state) {
   if (!real_image_or_skip(state)) return;
   const auto orb = cv::ORB::create(kFeatures, 1.2f, static_cast<int>(state.range(0)));
@@ -60,6 +81,19 @@ static void BM_OrbReal640x480(benchmark::State& state) {
   state.counters["features"] = static_cast<double>(kps.size());
 }
 BENCHMARK(BM_OrbReal640x480)->Arg(1)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
+
+// ORB, default 4 levels, with OpenCV's pool at Arg threads (its own loops use what they can).
+static void BM_OrbReal640x480Threads(benchmark::State& state) {
+  if (!real_image_or_skip(state)) return;
+  cv::setNumThreads(static_cast<int>(state.range(0)));
+  const auto orb = cv::ORB::create(kFeatures, 1.2f, 4);
+  std::vector<cv::KeyPoint> kps;
+  cv::Mat desc;
+  for (auto _ : state) orb->detectAndCompute(real_image(), cv::noArray(), kps, desc);
+  state.counters["features"] = static_cast<double>(kps.size());
+  cv::setNumThreads(1);
+}
+BENCHMARK(BM_OrbReal640x480Threads)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // ORB with FAST's threshold lowered to the frontend's lowest adaptive one: on a texture-poor image
 // ORB's default threshold (20) finds about half the requested features; this one delivers about

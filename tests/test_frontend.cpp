@@ -5,6 +5,7 @@
 #include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -129,6 +130,37 @@ TEST(Frontend, FeaturesDoNotDependOnTheImagesBefore) {
   };
   EXPECT_LT(weakest(poor_fresh), FrontendConfig{}.fast_threshold);
   EXPECT_GE(weakest(rich_fresh), FrontendConfig{}.fast_threshold);
+}
+
+TEST(Frontend, LevelsOnSeveralThreadsGiveTheSameFeatures) {
+  // `threads` shares the pyramid levels out over OpenCV's pool: the features must be those of
+  // one thread, in the same order, for any thread count and level count.
+  const int pool = cv::getNumThreads();
+  cv::setNumThreads(4);
+  cv::Mat poor = cv::Mat(textured(640, 480, 8) / 8 + 100);
+  textured(300, 480, 7).copyTo(poor(cv::Rect(0, 0, 300, 480)));
+  for (const cv::Mat& img : {textured(640, 480, 6), poor})
+    for (const int levels : {4, 8}) {
+      FrontendConfig cfg;
+      cfg.pyramid_levels = levels;
+      const FrameFeatures one = Frontend(cfg).extract(img);
+      ASSERT_GT(one.size(), 500u);
+      for (const int threads : {2, 3, 4}) {
+        cfg.threads = threads;
+        const FrameFeatures many = Frontend(cfg).extract(img);
+        ASSERT_EQ(many.size(), one.size()) << levels << " levels, " << threads << " threads";
+        EXPECT_EQ(many.descriptors, one.descriptors);
+        for (size_t i = 0; i < one.size(); ++i) {
+          EXPECT_EQ(many.keypoints[i].x, one.keypoints[i].x);
+          EXPECT_EQ(many.keypoints[i].y, one.keypoints[i].y);
+          EXPECT_EQ(many.keypoints[i].level, one.keypoints[i].level);
+        }
+      }
+    }
+  cv::setNumThreads(pool);
+  FrontendConfig bad;
+  bad.threads = 0;
+  EXPECT_THROW(Frontend{bad}, InputError);
 }
 
 TEST(Frontend, BriefSmoothingIsOpenCvsGaussianAtEveryWidth) {

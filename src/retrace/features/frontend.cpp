@@ -3,6 +3,7 @@
 #include "retrace/common/buckets.hpp"
 #include "retrace/common/config.hpp"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -99,6 +100,21 @@ std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale
     pyr.push_back(store[l - 1]);
   }
   return pyr;
+}
+
+/// The levels 0..n-1 (each smaller than the one before) shared out over at most `threads`
+/// groups, one per thread: each level to the group with the least area so far, which keeps the
+/// largest group's area near the smallest possible.
+std::vector<std::vector<int>> level_groups(const std::vector<double>& area, int n, int threads) {
+  const int count = std::clamp(threads, 1, n);
+  std::vector<std::vector<int>> groups(static_cast<size_t>(count));
+  std::vector<double> load(static_cast<size_t>(count), 0.0);
+  for (int l = 0; l < n; ++l) {
+    const auto g = static_cast<size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    groups[g].push_back(l);
+    load[g] += area[static_cast<size_t>(l)];
+  }
+  return groups;
 }
 
 }  // namespace
@@ -299,29 +315,46 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
   double total = 0;
   for (int l = 0; l < levels; ++l) total += share[l] = std::pow(cfg_.pyramid_scale, -2.0 * l);
   const std::vector<cv::Mat> pyr = build_pyramid(grey, levels, cfg_.pyramid_scale);
-  f.keypoints.reserve(static_cast<size_t>(cfg_.max_features));
-  f.descriptors.reserve(static_cast<size_t>(cfg_.max_features));
-  std::vector<Descriptor> desc;
   // Which detection runs first at a level: as on the last image at that level; on the first
   // image, as on the finer level before (coarser levels are sharper: when level 0 has enough
-  // strong corners, they usually do too).
+  // strong corners, they usually do too). Levels on other threads write only their own hint.
   auto& high_sufficed = scratch().high_sufficed;
-  bool finer_sufficed = true;
-  for (int l = 0; l < static_cast<int>(pyr.size()); ++l) {
+  const int n_levels = static_cast<int>(pyr.size());
+  std::vector<std::vector<Keypoint>> kps(static_cast<size_t>(n_levels));
+  std::vector<std::vector<Descriptor>> desc(static_cast<size_t>(n_levels));
+  auto run_level = [&](int l, bool finer_sufficed) {
     const int budget = levels == 1
                            ? cfg_.max_features
                            : std::max(1, static_cast<int>(cfg_.max_features * share[l] / total));
     int8_t& hint = high_sufficed[static_cast<size_t>(l)];
     bool sufficed = false;
-    std::vector<Keypoint> kps =
-        detect(pyr[l], budget, hint >= 0 ? hint > 0 : finer_sufficed, sufficed);
-    hint = static_cast<int8_t>(sufficed), finer_sufficed = sufficed;
-    describe(pyr[l], kps, desc);
+    kps[l] = detect(pyr[l], budget, hint >= 0 ? hint > 0 : finer_sufficed, sufficed);
+    hint = static_cast<int8_t>(sufficed);
+    describe(pyr[l], kps[l], desc[l]);
+    return sufficed;
+  };
+  const std::vector<std::vector<int>> groups = level_groups(share, n_levels, cfg_.threads);
+  if (groups.size() <= 1) {
+    bool finer_sufficed = true;
+    for (int l = 0; l < n_levels; ++l) finer_sufficed = run_level(l, finer_sufficed);
+  } else {
+    cv::parallel_for_(
+        cv::Range(0, static_cast<int>(groups.size())),
+        [&](const cv::Range& r) {
+          for (int g = r.start; g < r.end; ++g)
+            for (const int l : groups[g]) run_level(l, true);
+        },
+        static_cast<double>(groups.size()));
+  }
+  f.keypoints.reserve(static_cast<size_t>(cfg_.max_features));
+  f.descriptors.reserve(static_cast<size_t>(cfg_.max_features));
+  for (int l = 0; l < n_levels; ++l) {
     const float s = static_cast<float>(std::pow(cfg_.pyramid_scale, l));
-    for (size_t i = 0; i < kps.size(); ++i) {
-      kps[i].x *= s, kps[i].y *= s, kps[i].level = l;
-      f.keypoints.push_back(kps[i]);
-      f.descriptors.push_back(desc[i]);
+    for (size_t i = 0; i < kps[l].size(); ++i) {
+      Keypoint k = kps[l][i];
+      k.x *= s, k.y *= s, k.level = l;
+      f.keypoints.push_back(k);
+      f.descriptors.push_back(desc[l][i]);
     }
   }
   f.points.assign(f.keypoints.size(),
@@ -456,6 +489,7 @@ void FrontendConfig::validate(const ConfigCheck& c) const {
     c.fail("descriptor", "must be brief or orb");
   c.in_range("pyramid_levels", pyramid_levels, 1, 16);
   c.in_range("pyramid_scale", pyramid_scale, 1, 4);
+  c.in_range("threads", threads, 1, 64);
   if (pyramid_levels > 1 && pyramid_scale <= 1)
     c.fail("pyramid_scale", "must be > 1 when pyramid_levels > 1");
   c.in_range("stereo_window", stereo_window, 3, 51);

@@ -53,6 +53,10 @@ struct FrontendConfig {
   DescriptorType descriptor = DescriptorType::Brief;  ///< YAML: brief | orb
   int pyramid_levels = 4;  ///< > 1: detect and describe on a scale pyramid too
   double pyramid_scale = 1.2;
+  /// > 1: the pyramid levels are detected and described on up to this many threads (OpenCV's
+  /// pool, itself capped by cv::setNumThreads), shared out by area. The features are the same as
+  /// with 1, the default.
+  int threads = 1;
   // Stereo
   int stereo_window = 11;  ///< ZNCC window (odd)
   double max_depth = 20.0, min_depth = 0.3;
@@ -65,7 +69,7 @@ struct FrontendConfig {
     v("min_fast_threshold", min_fast_threshold), v("grid_cols", grid_cols),
         v("grid_rows", grid_rows);
     v("descriptor", descriptor), v("pyramid_levels", pyramid_levels),
-        v("pyramid_scale", pyramid_scale);
+        v("pyramid_scale", pyramid_scale), v("threads", threads);
     v("stereo_window", stereo_window), v("max_depth", max_depth);
     v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
   }
