@@ -103,8 +103,8 @@ std::vector<cv::Mat> build_pyramid(const cv::Mat& grey, int levels, double scale
 }
 
 /// The levels 0..n-1 (each smaller than the one before) shared out over at most `threads`
-/// groups, one per thread: each level to the group with the least area so far, which keeps the
-/// largest group's area near the smallest possible.
+/// groups (at least 2 levels and 2 threads), one per thread: each level to the group with the
+/// least area so far, which keeps the largest group's area near the smallest possible.
 std::vector<std::vector<int>> level_groups(const std::vector<double>& area, int n, int threads) {
   const int count = std::clamp(threads, 1, n);
   std::vector<std::vector<int>> groups(static_cast<size_t>(count));
@@ -333,11 +333,11 @@ FrameFeatures Frontend::extract(const cv::Mat& grey) const {
     describe(pyr[l], kps[l], desc[l]);
     return sufficed;
   };
-  const std::vector<std::vector<int>> groups = level_groups(share, n_levels, cfg_.threads);
-  if (groups.size() <= 1) {
+  if (cfg_.threads <= 1 || n_levels == 1) {
     bool finer_sufficed = true;
     for (int l = 0; l < n_levels; ++l) finer_sufficed = run_level(l, finer_sufficed);
   } else {
+    const std::vector<std::vector<int>> groups = level_groups(share, n_levels, cfg_.threads);
     cv::parallel_for_(
         cv::Range(0, static_cast<int>(groups.size())),
         [&](const cv::Range& r) {
