@@ -23,6 +23,17 @@ cv::Mat textured(int w, int h, uint64_t seed) {
   cv::GaussianBlur(img, img, cv::Size(5, 5), 1.5);
   return img;
 }
+
+/// The same features: keypoints (position, score, level) and descriptors, in the same order.
+bool same_features(const FrameFeatures& a, const FrameFeatures& b) {
+  if (a.size() != b.size() || a.descriptors != b.descriptors) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a.keypoints[i].x != b.keypoints[i].x || a.keypoints[i].y != b.keypoints[i].y ||
+        a.keypoints[i].score != b.keypoints[i].score ||
+        a.keypoints[i].level != b.keypoints[i].level)
+      return false;
+  return true;
+}
 }  // namespace
 
 TEST(Frontend, GridFilterKeepsTheBestPerCell) {
@@ -104,23 +115,14 @@ TEST(Frontend, FeaturesDoNotDependOnTheImagesBefore) {
     }).join();
     return out;
   };
-  auto same = [](const FrameFeatures& a, const FrameFeatures& b) {
-    if (a.size() != b.size() || a.descriptors != b.descriptors) return false;
-    for (size_t i = 0; i < a.size(); ++i)
-      if (a.keypoints[i].x != b.keypoints[i].x || a.keypoints[i].y != b.keypoints[i].y ||
-          a.keypoints[i].score != b.keypoints[i].score ||
-          a.keypoints[i].level != b.keypoints[i].level)
-        return false;
-    return true;
-  };
   const FrameFeatures rich_fresh = on_fresh_thread({rich})[0];
   const FrameFeatures poor_fresh = on_fresh_thread({poor})[0];
   const auto rich_then_poor = on_fresh_thread({rich, poor, rich});
   const auto poor_then_rich = on_fresh_thread({poor, rich, poor});
-  EXPECT_TRUE(same(rich_then_poor[1], poor_fresh));
-  EXPECT_TRUE(same(rich_then_poor[2], rich_fresh));
-  EXPECT_TRUE(same(poor_then_rich[1], rich_fresh));
-  EXPECT_TRUE(same(poor_then_rich[2], poor_fresh));
+  EXPECT_TRUE(same_features(rich_then_poor[1], poor_fresh));
+  EXPECT_TRUE(same_features(rich_then_poor[2], rich_fresh));
+  EXPECT_TRUE(same_features(poor_then_rich[1], rich_fresh));
+  EXPECT_TRUE(same_features(poor_then_rich[2], poor_fresh));
   // The two images do take different detections: the poor one's weakest corner is below the
   // default threshold, the rich one's is not, though its right half has weaker ones.
   auto weakest = [](const FrameFeatures& f) {
@@ -148,13 +150,7 @@ TEST(Frontend, LevelsOnSeveralThreadsGiveTheSameFeatures) {
       for (const int threads : {2, 3, 4}) {
         cfg.threads = threads;
         const FrameFeatures many = Frontend(cfg).extract(img);
-        ASSERT_EQ(many.size(), one.size()) << levels << " levels, " << threads << " threads";
-        EXPECT_EQ(many.descriptors, one.descriptors);
-        for (size_t i = 0; i < one.size(); ++i) {
-          EXPECT_EQ(many.keypoints[i].x, one.keypoints[i].x);
-          EXPECT_EQ(many.keypoints[i].y, one.keypoints[i].y);
-          EXPECT_EQ(many.keypoints[i].level, one.keypoints[i].level);
-        }
+        EXPECT_TRUE(same_features(many, one)) << levels << " levels, " << threads << " threads";
       }
     }
   cv::setNumThreads(pool);
