@@ -14,6 +14,9 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -375,17 +378,42 @@ TEST(InputHardening, PrintedConfigUsesTheShortestExactDecimal) {
 
 // ---- Atomic writes and output checks ---------------------------------------------------------
 
-TEST(InputHardening, SaveRemovesStaleTempFilesOfTheSameDestinationOnly) {
+TEST(InputHardening, SaveRemovesStaleTemporariesOfDeadProcessesOnly) {
   const auto dir = scratch("stale_tmp");
-  for (const char* name :
-       {".map.rmap.tmp123", ".map.rmap.tmp98765", ".other.rmap.tmp1", ".map.rmap.tmpnotmine"})
+  const std::string live = std::to_string(::getpid());
+  for (const std::string& name : std::vector<std::string>{
+           ".map.rmap.retrace-tmp-999999999-0badc0de", ".other.rmap.retrace-tmp-999999999-00000001",
+           ".map.rmap.retrace-tmp-" + live + "-0000abcd", ".map.rmap.tmp123", ".other.rmap.tmp1",
+           ".map.rmap.tmpnotmine"})
     std::ofstream(dir / name) << "left by a killed save";
   atomic_write(dir / "map.rmap", std::string("new"));
+  // A dead writer's temporaries go, whatever they were for; a running writer's stay.
+  EXPECT_FALSE(fs::exists(dir / ".map.rmap.retrace-tmp-999999999-0badc0de"));
+  EXPECT_FALSE(fs::exists(dir / ".other.rmap.retrace-tmp-999999999-00000001"));
+  EXPECT_TRUE(fs::exists(dir / (".map.rmap.retrace-tmp-" + live + "-0000abcd")));
+  // The numbered temporaries of earlier versions: of the same destination only.
   EXPECT_FALSE(fs::exists(dir / ".map.rmap.tmp123"));
-  EXPECT_FALSE(fs::exists(dir / ".map.rmap.tmp98765"));
   EXPECT_TRUE(fs::exists(dir / ".other.rmap.tmp1"));
   EXPECT_TRUE(fs::exists(dir / ".map.rmap.tmpnotmine"));
   EXPECT_EQ(read_bytes(dir / "map.rmap"), std::vector<uint8_t>({'n', 'e', 'w'}));
+}
+
+TEST(InputHardening, SaveNeverReplacesADeviceOrFifoAndFollowsASymbolicLink) {
+  const auto dir = scratch("save_special");
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0644), 0);
+  EXPECT_NE(
+      input_error([&] { atomic_write(dir / "fifo", std::string("x")); }).find("not a regular file"),
+      std::string::npos);
+  EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
+  fs::create_symlink("/dev/null", dir / "null");
+  EXPECT_FALSE(input_error([&] { atomic_write(dir / "null", std::string("x")); }).empty());
+  EXPECT_TRUE(fs::is_symlink(dir / "null"));
+  std::ofstream(dir / "target") << "old";
+  fs::create_symlink("target", dir / "link");
+  atomic_write(dir / "link", std::string("new"));
+  EXPECT_TRUE(fs::is_symlink(dir / "link")) << "the link stays, its target is replaced";
+  EXPECT_EQ(read_bytes(dir / "target"), std::vector<uint8_t>({'n', 'e', 'w'}));
+  EXPECT_FALSE(input_error([&] { check_writable(dir / "fifo", "output map"); }).empty());
 }
 
 TEST(InputHardening, OutputPathsAreCheckedBeforeWork) {

@@ -1,6 +1,9 @@
 #include "retrace/common/binary_io.hpp"
 
+#include "retrace/common/output_path.hpp"
+
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -53,26 +56,21 @@ std::filesystem::path parent_of(const std::filesystem::path& file) {
   return file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
 }
 
-std::string temp_prefix(const std::filesystem::path& file) {
+/// Removes `.NAME.tmpNNN` files that a killed write of `file` by an earlier version left.
+void remove_legacy_temps(const std::filesystem::path& dir, const std::filesystem::path& file) {
   std::string prefix = ".";  // appended, not "." + name: GCC 12 warns wrongly (-Wrestrict)
   prefix.append(file.filename().string()).append(".tmp");
-  return prefix;
-}
-
-/// Removes `.NAME.tmpNNN` files a killed earlier write of `file` left behind.
-void remove_stale_temps(const std::filesystem::path& dir, const std::filesystem::path& file) {
-  const std::string prefix = temp_prefix(file);
   std::error_code ec;
+  std::vector<std::filesystem::path> stale;
   for (auto it = std::filesystem::directory_iterator(dir, ec);
        !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
     const std::string name = it->path().filename().string();
     if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
         std::all_of(name.begin() + static_cast<std::ptrdiff_t>(prefix.size()), name.end(),
-                    [](char ch) { return ch >= '0' && ch <= '9'; })) {
-      std::error_code ignored;
-      std::filesystem::remove(it->path(), ignored);
-    }
+                    [](char ch) { return ch >= '0' && ch <= '9'; }))
+      stale.push_back(it->path());
   }
+  for (const auto& p : stale) std::filesystem::remove(p, ec);
 }
 
 void write_all(int fd, const uint8_t* data, size_t size) {
@@ -92,37 +90,64 @@ void fsync_dir(const std::filesystem::path& dir) {
   ::close(fd);
 }
 
-void atomic_write_bytes(const std::filesystem::path& file, const uint8_t* data, size_t size) {
-  const auto dir = parent_of(file);
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec)) {
-    std::filesystem::create_directories(dir, ec);
-    if (ec) throw InputError("cannot create folder " + dir.string() + ": " + ec.message());
+/// The file that writing `file` replaces: `file`, or the file a symbolic link points to. Throws
+/// InputError for a folder, a device, a FIFO, a socket or a dangling link.
+std::filesystem::path replaced_file(const std::filesystem::path& file) {
+  struct stat st;
+  if (::lstat(file.c_str(), &st) != 0) return file;
+  std::filesystem::path target = file;
+  if (S_ISLNK(st.st_mode)) {
+    std::error_code ec;
+    target = std::filesystem::canonical(file, ec);
+    if (ec)
+      throw InputError("cannot write " + file.string() + ": a symbolic link to " +
+                       std::filesystem::read_symlink(file, ec).string() + ", which does not exist");
+    if (::stat(target.c_str(), &st) != 0) return target;
   }
-  if (std::filesystem::is_directory(file, ec))
-    throw InputError("cannot write " + file.string() + ": it is a folder");
-  remove_stale_temps(dir, file);
-  std::random_device rd;
-  const auto tmp = dir / (temp_prefix(file) + std::to_string(rd()));
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw InputError("cannot write " + file.string() + ": it is a folder");
+  if (!S_ISREG(st.st_mode))
+    throw InputError("cannot write " + file.string() +
+                     ": it is not a regular file (a device, FIFO or socket is never replaced)");
+  return target;
+}
+
+void write_to_fd(int fd, const std::filesystem::path& tmp, const std::filesystem::path& file,
+                 const uint8_t* data, size_t size, bool sync) {
+  std::error_code ec;
   try {
     write_all(fd, data, size);
-    if (::fsync(fd) != 0) throw std::system_error(errno, std::generic_category());
+    if (sync && ::fsync(fd) != 0) throw std::system_error(errno, std::generic_category());
   } catch (const std::system_error& e) {
     ::close(fd);
     std::filesystem::remove(tmp, ec);
     throw InputError("failed writing " + file.string() + ": " + e.code().message());
   }
   if (::close(fd) != 0) {
+    const int err = errno;
     std::filesystem::remove(tmp, ec);
-    throw InputError("failed writing " + file.string() + ": " + std::strerror(errno));
+    throw InputError("failed writing " + file.string() + ": " + std::strerror(err));
   }
+}
+
+void atomic_write_bytes(const std::filesystem::path& given, const uint8_t* data, size_t size) {
+  const auto file = replaced_file(given);
+  const auto dir = parent_of(file);
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw InputError("cannot create folder " + dir.string() + ": " + ec.message());
+  }
+  remove_stale_temporaries(dir);
+  remove_legacy_temps(dir, file);
+  const auto tmp = temporary_sibling(file);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) throw InputError("cannot write " + given.string() + ": " + std::strerror(errno));
+  write_to_fd(fd, tmp, given, data, size, true);
   std::filesystem::rename(tmp, file, ec);
   if (ec) {
     std::error_code ignored;
     std::filesystem::remove(tmp, ignored);
-    throw InputError("cannot replace " + file.string() + ": " + ec.message());
+    throw InputError("cannot replace " + given.string() + ": " + ec.message());
   }
   fsync_dir(dir);  // the rename itself survives a power cut only once the folder is synced
 }
@@ -135,6 +160,12 @@ void atomic_write(const std::filesystem::path& file, const std::vector<uint8_t>&
 
 void atomic_write(const std::filesystem::path& file, const std::string& text) {
   atomic_write_bytes(file, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+}
+
+void write_file(const std::filesystem::path& file, const uint8_t* data, size_t size) {
+  const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
+  write_to_fd(fd, file, file, data, size, false);
 }
 
 void check_writable_dir(const std::filesystem::path& dir_in, const std::string& what) {
@@ -168,6 +199,9 @@ void check_writable(const std::filesystem::path& file, const std::string& what) 
   if (file.empty() || !file.has_filename()) throw InputError(what + ": no file name given");
   if (std::filesystem::is_directory(file, ec))
     throw InputError(what + " " + file.string() + " is a folder, not a file");
+  if (std::filesystem::exists(file, ec) && !std::filesystem::is_regular_file(file, ec))
+    throw InputError(what + " " + file.string() +
+                     " is not a regular file (a device, FIFO or socket is never replaced)");
   check_writable_dir(parent_of(file), what);
 }
 

@@ -77,9 +77,10 @@ class BinaryReader {
 /// Reads a whole file and checks its trailing checksum; returns the payload without it.
 std::vector<uint8_t> read_checked_file(const std::filesystem::path& file, const std::string& what);
 
-/// Writes `bytes` to `file` through a temporary file in the same folder, fsync and a rename (then
-/// an fsync of the folder), creating the folder when needed. Temporary files that an interrupted
-/// earlier write of the same file left behind are removed first.
+/// Writes `bytes` to `file` through a temporary file in the same folder (temporary_sibling in
+/// common/output_path.hpp), fsync and a rename (then an fsync of the folder), creating the folder
+/// when needed. A symbolic link is followed (its target replaced); a folder, device, FIFO or
+/// socket is refused. Temporaries that killed processes left in the folder are removed first.
 void atomic_write(const std::filesystem::path& file, const std::vector<uint8_t>& bytes);
 void atomic_write(const std::filesystem::path& file, const std::string& text);
 /// A text file (report, table, JSON) written atomically; throws InputError on failure.
@@ -87,8 +88,17 @@ inline void write_text_file(const std::filesystem::path& file, const std::string
   atomic_write(file, text);
 }
 
+/// Writes `bytes` to `file` directly, every write and the close checked (a full disk is an
+/// InputError, never a short file): for files inside a folder written as a whole through a
+/// temporary (PendingOutput), which is flushed to disk once when it is committed.
+void write_file(const std::filesystem::path& file, const uint8_t* data, size_t size);
+inline void write_file(const std::filesystem::path& file, const std::vector<uint8_t>& bytes) {
+  write_file(file, bytes.data(), bytes.size());
+}
+
 /// Throws InputError unless `file` can be created or replaced: its folder exists or can be made,
-/// is writable, and `file` itself is not a folder. For checking outputs before long work.
+/// is writable, and `file` itself is not a folder, device, FIFO or socket. For checking outputs
+/// before long work.
 void check_writable(const std::filesystem::path& file, const std::string& what);
 /// The same for an output folder.
 void check_writable_dir(const std::filesystem::path& dir, const std::string& what);

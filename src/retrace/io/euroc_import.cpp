@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/io/images.hpp"
 
 #include <yaml-cpp/yaml.h>
 #include <opencv2/calib3d.hpp>
@@ -315,9 +316,8 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
     cv::Mat rl, rr;
     cv::remap(read_grey(l, c0, y0), rl, map0x, map0y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
     cv::remap(read_grey(r, c1, y1), rr, map1x, map1y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-    if (!cv::imwrite((out / "left" / name).string(), rl) ||
-        !cv::imwrite((out / "right" / name).string(), rr))
-      throw InputError("cannot write images into " + out.string());
+    write_image(out / "left" / name, rl);
+    write_image(out / "right" / name, rr);
   };
   nlohmann::json summary{{"source", fs::absolute(src).string()},
                          {"stride", opt.stride},

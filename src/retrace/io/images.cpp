@@ -1,6 +1,9 @@
 #include "retrace/io/images.hpp"
 
+#include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+
+#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 
@@ -37,6 +40,18 @@ std::vector<std::filesystem::path> list_images(const std::vector<std::filesystem
   }
   if (out.empty()) throw InputError("no images found in the given inputs");
   return out;
+}
+
+void write_image(const std::filesystem::path& file, const cv::Mat& image) {
+  std::vector<uint8_t> bytes;
+  bool ok = false;
+  try {
+    ok = !image.empty() && cv::imencode(file.extension().string(), image, bytes);
+  } catch (const cv::Exception& e) {
+    throw InputError("cannot encode image " + file.string() + ": " + e.what());
+  }
+  if (!ok) throw InputError("cannot encode image " + file.string());
+  write_file(file, bytes);
 }
 
 }  // namespace retrace

@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/io/images.hpp"
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace retrace {
@@ -138,7 +140,7 @@ void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Ma
   const std::string name = image_name(rec.index);
   const auto write_image = [&](const char* folder, const cv::Mat& img) {
     const fs::path p = dir_ / folder / name;
-    if (!cv::imwrite(p.string(), img)) throw InputError("cannot write image " + p.string());
+    retrace::write_image(p, img);
   };
   write_image("left", left);
   if (with_right_ && !right.empty()) write_image("right", right);

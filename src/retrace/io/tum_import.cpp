@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/io/images.hpp"
 #include "retrace/io/run_dir.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -156,9 +157,8 @@ ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImpor
       throw InputError("import tum: " + picked[k].depth->file + " is not a 16-bit depth PNG");
     cv::Mat mm;
     raw.convertTo(mm, CV_16U, 1000.0 / opt.depth_per_metre);
-    if (!cv::imwrite((out / "left" / name).string(), colour) ||
-        !cv::imwrite((out / "depth" / name).string(), mm))
-      throw InputError("cannot write images into " + out.string());
+    write_image(out / "left" / name, colour);
+    write_image(out / "depth" / name, mm);
   };
   ImportReport rep = write_imported_run(out, calib, frames_out, convert, set,
                                         {{"source", fs::absolute(src).string()}});

@@ -1,0 +1,235 @@
+// Output safety (common/output_path.hpp): checks before work, temporary siblings, commit by
+// rename, and the clean-up of what killed processes left.
+#include "retrace/common/binary_io.hpp"
+#include "retrace/common/output_path.hpp"
+#include "support/scratch.hpp"
+
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <regex>
+
+using namespace retrace;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void write_text(const fs::path& p, const std::string& s) {
+  std::ofstream(p, std::ios::binary) << s;
+}
+
+/// Names in `dir` (hidden ones included), sorted.
+std::vector<std::string> entries(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+template <class F>
+std::string input_error(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not an InputError: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "no error thrown";
+  return {};
+}
+
+bool has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+constexpr const char* kDead = "999999999";  // beyond any pid_max: never a running process
+
+}  // namespace
+
+TEST(OutputPath, TemporarySiblingIsDotNamedWithThePid) {
+  const fs::path t = temporary_sibling("/some/dir/run");
+  EXPECT_EQ(t.parent_path(), fs::path("/some/dir"));
+  EXPECT_TRUE(std::regex_match(
+      t.filename().string(),
+      std::regex("\\.run\\.retrace-tmp-" + std::to_string(::getpid()) + "-[0-9a-f]{8}")))
+      << t;
+  EXPECT_NE(temporary_sibling("/some/dir/run"), t);
+}
+
+TEST(OutputPath, FolderIsReplacedAsAWholeOnlyOnCommit) {
+  const test::ScratchDir dir("output_replace");
+  fs::create_directories(dir / "out" / "right");
+  write_text(dir / "out" / "old.txt", "old");
+  write_text(dir / "out" / "right" / "000000.png", "old image");
+  {
+    PendingOutput out(dir / "out", OutputKind::Folder, "output folder", {}, true);
+    ASSERT_TRUE(fs::is_directory(out.temp()));
+    EXPECT_TRUE(fs::is_empty(out.temp()));
+    EXPECT_EQ(out.temp().parent_path(), fs::canonical(dir.path()));
+    write_text(out.temp() / "new.txt", "new");
+    EXPECT_EQ(read_text(dir / "out" / "old.txt"), "old") << "untouched until the commit";
+    out.commit();
+  }
+  EXPECT_EQ(entries(dir), std::vector<std::string>{"out"}) << "no temporary, no old copy";
+  EXPECT_EQ(entries(dir / "out"), std::vector<std::string>{"new.txt"}) << "old files gone";
+}
+
+TEST(OutputPath, NonEmptyFolderIsRefusedWithoutForceAnEmptyOneIsNot) {
+  const test::ScratchDir dir("output_nonempty");
+  fs::create_directories(dir / "full");
+  write_text(dir / "full" / "frames.csv", "x");
+  const std::string msg = input_error(
+      [&] { PendingOutput out(dir / "full", OutputKind::Folder, "output run directory"); });
+  EXPECT_TRUE(has(msg, (dir / "full").string()) && has(msg, "not empty") && has(msg, "--force"))
+      << msg;
+  EXPECT_EQ(entries(dir), std::vector<std::string>{"full"});
+  fs::create_directories(dir / "empty");
+  PendingOutput out(dir / "empty", OutputKind::Folder, "output folder");
+  write_text(out.temp() / "a", "a");
+  out.commit();
+  EXPECT_EQ(read_text(dir / "empty" / "a"), "a");
+}
+
+TEST(OutputPath, UncommittedOutputLeavesNothingNotEvenItsParentFolders) {
+  const test::ScratchDir dir("output_abort");
+  {
+    PendingOutput out(dir / "new" / "deeper" / "run", OutputKind::Folder, "output folder");
+    fs::create_directories(out.temp() / "left");
+    write_text(out.temp() / "left" / "000000.png", "partial");
+  }  // as when the work throws
+  EXPECT_TRUE(entries(dir).empty());
+  write_text(dir / "map.rmap", "old map");
+  {
+    PendingOutput out(dir / "map.rmap", OutputKind::File, "output map");
+    write_text(out.temp(), "half a map");
+  }
+  EXPECT_EQ(entries(dir), std::vector<std::string>{"map.rmap"});
+  EXPECT_EQ(read_text(dir / "map.rmap"), "old map");
+}
+
+TEST(OutputPath, FileIsReplacedOnCommitAndNeedsSomethingWritten) {
+  const test::ScratchDir dir("output_file");
+  write_text(dir / "map.rmap", "old");
+  PendingOutput out(dir / "map.rmap", OutputKind::File, "output map");
+  EXPECT_FALSE(fs::exists(out.temp())) << "a file temporary is not created";
+  EXPECT_TRUE(has(input_error([&] { out.commit(); }), "nothing was written"));
+  atomic_write(out.temp(), std::string("new"));
+  EXPECT_EQ(read_text(dir / "map.rmap"), "old");
+  out.commit();
+  EXPECT_EQ(read_text(dir / "map.rmap"), "new");
+  EXPECT_EQ(entries(dir), std::vector<std::string>{"map.rmap"});
+}
+
+TEST(OutputPath, DevicesFifosAndWrongKindsAreRefusedNamingThePath) {
+  const test::ScratchDir dir("output_special");
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0644), 0);
+  fs::create_symlink("/dev/null", dir / "null");
+  fs::create_symlink(dir / "missing", dir / "dangling");
+  write_text(dir / "plain", "x");
+  fs::create_directories(dir / "folder");
+  const auto refused = [&](const char* name, OutputKind kind, const char* expected) {
+    const std::string msg =
+        input_error([&] { PendingOutput out(dir / name, kind, "output map", {}, true); });
+    EXPECT_TRUE(has(msg, (dir / name).string()) && has(msg, expected)) << msg;
+  };
+  refused("fifo", OutputKind::File, "FIFO");
+  refused("fifo", OutputKind::Folder, "FIFO");
+  refused("null", OutputKind::File, "character device");
+  refused("null", OutputKind::File, "symbolic link to /dev/null");
+  refused("null", OutputKind::Folder, "character device");
+  refused("dangling", OutputKind::File, "does not exist");
+  refused("plain", OutputKind::Folder, "not a folder");
+  refused("folder", OutputKind::File, "a folder, not a file");
+  refused("plain/map.rmap", OutputKind::File, "is not a folder");
+  EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
+  EXPECT_TRUE(fs::is_symlink(dir / "null") && fs::is_character_file("/dev/null"));
+  EXPECT_EQ(entries(dir),
+            (std::vector<std::string>{"dangling", "fifo", "folder", "null", "plain"}));
+  EXPECT_TRUE(has(input_error([&] { check_output("/", OutputKind::Folder, "output folder"); }),
+                  "root folder"));
+}
+
+TEST(OutputPath, ASymbolicLinkToAFolderReplacesItsTarget) {
+  const test::ScratchDir dir("output_link");
+  fs::create_directories(dir / "real");
+  write_text(dir / "real" / "old", "old");
+  fs::create_symlink("real", dir / "link");
+  PendingOutput out(dir / "link", OutputKind::Folder, "output folder", {}, true);
+  write_text(out.temp() / "new", "new");
+  out.commit();
+  EXPECT_TRUE(fs::is_symlink(dir / "link"));
+  EXPECT_EQ(entries(dir / "real"), std::vector<std::string>{"new"});
+}
+
+TEST(OutputPath, AnOutputThatIsInsideOrHoldsAnInputIsRefused) {
+  const test::ScratchDir dir("output_inputs");
+  fs::create_directories(dir / "run" / "left");
+  write_text(dir / "run" / "frames.csv", "frames");
+  write_text(dir / "vocab.rvoc", "words");
+  fs::create_hard_link(dir / "vocab.rvoc", dir / "hardlink.rvoc");
+  fs::create_directory_symlink("run", dir / "runlink");
+  const std::vector<InputPath> inputs{{dir / "run", "input run directory"},
+                                      {dir / "vocab.rvoc", "input vocabulary"},
+                                      {"", "unused"},
+                                      {dir / "missing", "input config"}};
+  const auto refused = [&](const fs::path& out, OutputKind kind, const char* expected) {
+    const std::string msg =
+        input_error([&] { PendingOutput p(out, kind, "output", inputs, true); });
+    EXPECT_TRUE(has(msg, out.string()) && has(msg, expected)) << msg;
+  };
+  refused(dir / "run", OutputKind::Folder, "is the input run directory");
+  refused(dir / "runlink", OutputKind::Folder, "is the input run directory");
+  refused(dir / "run" / "repeat", OutputKind::Folder, "lies inside the input run directory");
+  refused(dir / "runlink" / "left" / "x", OutputKind::Folder, "lies inside the input run");
+  refused(dir / "run" / "map.rmap", OutputKind::File, "lies inside the input run directory");
+  refused(dir / "vocab.rvoc", OutputKind::File, "is the input vocabulary");
+  refused(dir / "hardlink.rvoc", OutputKind::File, "is the input vocabulary");
+  refused(dir, OutputKind::Folder, "would be replaced");
+  EXPECT_EQ(read_text(dir / "run" / "frames.csv"), "frames");
+  // Beside the inputs is fine.
+  PendingOutput ok(dir / "repeat", OutputKind::Folder, "output", inputs);
+}
+
+TEST(OutputPath, StaleTemporariesOfDeadProcessesAreRemovedAndSetAsideOutputsPutBack) {
+  const test::ScratchDir dir("output_stale");
+  const std::string live = std::to_string(::getpid());
+  const std::string dead = kDead;
+  fs::create_directories(dir / (".run.retrace-tmp-" + dead + "-0000beef") / "left");
+  write_text(dir / (".map.rmap.retrace-tmp-" + dead + "-00000001"), "half");
+  // A replacement killed between its two renames: the old one set aside, its name empty.
+  fs::create_directories(dir / (".gone.retrace-old-" + dead + "-00000002"));
+  write_text(dir / (".gone.retrace-old-" + dead + "-00000002") / "frames.csv", "old run");
+  // ... or killed after the second rename: the new one in place, the old one still aside.
+  fs::create_directories(dir / "kept");
+  fs::create_directories(dir / (".kept.retrace-old-" + dead + "-00000003"));
+  // Not stale: a running process's, and names that are not ours.
+  fs::create_directories(dir / (".busy.retrace-tmp-" + live + "-00000004"));
+  write_text(dir / ".x.retrace-tmp-12", "not ours");
+  write_text(dir / ".x.retrace-tmp-12-nothex!!", "not ours");
+  write_text(dir / ".bashrc", "not ours");
+  PendingOutput out(dir / "new", OutputKind::Folder, "output folder");
+  out.commit();
+  EXPECT_EQ(entries(dir),
+            (std::vector<std::string>{".bashrc", ".busy.retrace-tmp-" + live + "-00000004",
+                                      ".x.retrace-tmp-12", ".x.retrace-tmp-12-nothex!!", "gone",
+                                      "kept", "new"}));
+  EXPECT_EQ(read_text(dir / "gone" / "frames.csv"), "old run");
+}
+
+TEST(OutputPath, MessagesNameTheOutputNotItsTemporary) {
+  const test::ScratchDir dir("output_names");
+  PendingOutput out(dir / "run", OutputKind::Folder, "output run directory");
+  const std::string msg = "cannot write image " + (out.temp() / "left" / "000007.png").string();
+  EXPECT_EQ(name_outputs_in(msg), "cannot write image " + (dir / "run/left/000007.png").string());
+  EXPECT_EQ(name_outputs_in("unrelated"), "unrelated");
+}
