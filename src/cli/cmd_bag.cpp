@@ -3,6 +3,7 @@
 #ifdef RETRACE_WITH_ROSBAG
 #include "bag.hpp"
 #include "cli/commands.hpp"
+#include "retrace/common/output_path.hpp"
 
 #include <memory>
 
@@ -12,14 +13,23 @@ namespace {
 struct ImportArgs {
   std::string bag, out;
   ros1::BagTopics topics;
+  bool force = false;
 };
 
 int run_import(const ImportArgs& a) {
-  const ros1::BagImportSummary s = ros1::import_bag(a.bag, a.out, a.topics);
+  // Into a temporary run directory, moved into place when complete (never a half-written run).
+  PendingOutput out(a.out, OutputKind::Folder, "output run directory", {{a.bag, "input bag"}},
+                    a.force);
+  const ros1::BagImportSummary s = ros1::import_bag(a.bag, out.temp(), a.topics);
+  if (s.frames == 0)
+    throw InputError("bag " + a.bag +
+                     ": no frame to import (left images with their right or "
+                     "depth image and odometry); nothing written");
+  out.commit();
   std::printf("imported %s into %s: %d frames (%d skipped), %s%s%s\n", a.bag.c_str(), a.out.c_str(),
               s.frames, s.skipped, s.right ? "stereo" : "depth", s.laser ? ", laser" : ", no laser",
               s.ground_truth ? ", ground truth" : "");
-  return s.frames > 0 ? 0 : 1;
+  return 0;
 }
 
 }  // namespace
@@ -31,6 +41,7 @@ void register_bag(CLI::App& app) {
   auto a = std::make_shared<ImportArgs>();
   imp->add_option("bag", a->bag, "Bag file")->required()->check(CLI::ExistingFile);
   imp->add_option("--out", a->out, "Output run directory")->required();
+  imp->add_flag("--force", a->force, "Replace an existing non-empty run directory");
   auto& t = a->topics;
   imp->add_option("--left", t.left, "Left image topic")->capture_default_str();
   imp->add_option("--right", t.right, "Right image topic")->capture_default_str();

@@ -1,6 +1,7 @@
 // `retrace import kitti|tum|euroc SRC --out RUN_DIR`: a recorded data set as a run directory.
 #include "cli/commands.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/output_path.hpp"
 #include "retrace/io/euroc_import.hpp"
 #include "retrace/io/kitti_import.hpp"
 #include "retrace/io/tum_import.hpp"
@@ -46,12 +47,25 @@ void print_report(const std::string& out, const ImportReport& rep, ImportOdometr
 /// Arguments every importer has.
 struct CommonArgs {
   std::string src, out, odometry = "drift";
+  bool force = false;
 };
+
+/// Runs `import(folder)` into a temporary run directory and moves it into place when complete:
+/// a failed import leaves nothing, and the run that was there before as it was.
+template <class Import>
+ImportReport import_into(const CommonArgs& a, const Import& import) {
+  PendingOutput out(a.out, OutputKind::Folder, "output run directory", {{a.src, "input folder"}},
+                    a.force);
+  const ImportReport rep = import(out.temp());
+  out.commit();
+  return rep;
+}
 
 void add_common(CLI::App* app, CommonArgs& a, OdometryDrift& d, int& stride, int& offset,
                 const char* odometry_help) {
   app->add_option("src", a.src, "Source folder")->required();
   app->add_option("--out", a.out, "Run directory to write")->required();
+  app->add_flag("--force", a.force, "Replace an existing non-empty run directory");
   app->add_option("--odometry", a.odometry, odometry_help)->capture_default_str();
   app->add_option("--drift-scale-bias", d.scale_bias)->capture_default_str();
   app->add_option("--drift-scale-noise", d.scale_noise)->capture_default_str();
@@ -88,7 +102,10 @@ void register_import_kitti(CLI::App* imp) {
          if (!a->T_robot_camera.empty())
            a->opt.T_robot_camera = parse_transform(a->T_robot_camera, "--T-robot-camera");
          a->opt.odometry = parse_import_odometry(a->odometry);
-         print_report(a->out, import_kitti(a->src, a->out, a->opt), a->opt.odometry);
+         print_report(
+             a->out,
+             import_into(*a, [&](const auto& out) { return import_kitti(a->src, out, a->opt); }),
+             a->opt.odometry);
          return 0;
        }});
 }
@@ -114,19 +131,22 @@ void register_import_tum(CLI::App* imp) {
   tum->add_option("--T-robot-camera", a->T_robot_camera,
                   "Camera in the robot frame, 12 or 16 row-major numbers (default: camera z "
                   "forward = robot x, 1.65 m up)");
-  commands().push_back({tum, [a] {
-                          if (!a->T_robot_camera.empty())
-                            a->opt.T_robot_camera =
-                                parse_transform(a->T_robot_camera, "--T-robot-camera");
-                          if (a->odometry != "gt" && a->odometry != "drift")
-                            throw InputError(
-                                "--odometry must be 'gt' or 'drift' (TUM RGB-D has "
-                                "no stereo), not '" +
-                                a->odometry + "'");
-                          a->opt.odometry = parse_import_odometry(a->odometry);
-                          print_report(a->out, import_tum(a->src, a->out, a->opt), a->opt.odometry);
-                          return 0;
-                        }});
+  commands().push_back(
+      {tum, [a] {
+         if (!a->T_robot_camera.empty())
+           a->opt.T_robot_camera = parse_transform(a->T_robot_camera, "--T-robot-camera");
+         if (a->odometry != "gt" && a->odometry != "drift")
+           throw InputError(
+               "--odometry must be 'gt' or 'drift' (TUM RGB-D has "
+               "no stereo), not '" +
+               a->odometry + "'");
+         a->opt.odometry = parse_import_odometry(a->odometry);
+         print_report(
+             a->out,
+             import_into(*a, [&](const auto& out) { return import_tum(a->src, out, a->opt); }),
+             a->opt.odometry);
+         return 0;
+       }});
 }
 
 struct EurocArgs : CommonArgs {
@@ -154,7 +174,10 @@ void register_import_euroc(CLI::App* imp) {
          if (!a->T_robot_body.empty())
            a->opt.T_robot_body = parse_transform(a->T_robot_body, "--T-robot-body");
          a->opt.odometry = parse_import_odometry(a->odometry);
-         print_report(a->out, import_euroc(a->src, a->out, a->opt), a->opt.odometry);
+         print_report(
+             a->out,
+             import_into(*a, [&](const auto& out) { return import_euroc(a->src, out, a->opt); }),
+             a->opt.odometry);
          return 0;
        }});
 }

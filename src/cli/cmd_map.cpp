@@ -1,6 +1,7 @@
 // `retrace map info|plot`: inspect a saved map.
 #include "cli/commands.hpp"
 #include "retrace/common/binary_io.hpp"
+#include "retrace/common/output_path.hpp"
 #include "retrace/io/map_plot.hpp"
 #include "retrace/map/map.hpp"
 
@@ -35,9 +36,10 @@ int run_info(const std::string& file) {
 }
 
 int run_plot(const std::string& file, const std::string& out) {
-  check_writable(out, "output plot");
+  PendingOutput png(out, OutputKind::File, "output plot", {{file, "input map"}});
   const Map map = Map::load(file);
-  plot_map(map, std::filesystem::path(file).filename().string()).save(out);
+  plot_map(map, std::filesystem::path(file).filename().string()).save(png.temp());
+  png.commit();
   std::printf("wrote %s\n", out.c_str());
   return 0;
 }

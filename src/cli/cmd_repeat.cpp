@@ -6,6 +6,7 @@
 #include "cli/progress.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 #include "retrace/io/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/repeat/repeater.hpp"
@@ -24,6 +25,7 @@ namespace fs = std::filesystem;
 
 struct RepeatArgs {
   std::string run_dir, map, out, vocab, config;
+  bool force = false;
 };
 
 struct FrameResult {
@@ -251,9 +253,16 @@ void plot(const fs::path& file, const RunDir& run, const Map& map,
 }
 
 int run_repeat(const RepeatArgs& a) {
+  const auto vocab_path = a.vocab.empty() ? default_vocabulary() : fs::path(a.vocab);
+  // Written as a whole: a failed repeat leaves no new CSV beside an old plot.
+  PendingOutput pending(a.out, OutputKind::Folder, "output folder",
+                        {{a.run_dir, "input run directory"},
+                         {a.map, "input map"},
+                         {vocab_path, "input vocabulary"},
+                         {a.config, "input config"}},
+                        a.force);
   const RunDir run(a.run_dir);
   Map map = Map::load(a.map);
-  const auto vocab_path = a.vocab.empty() ? default_vocabulary() : fs::path(a.vocab);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   const RepeatConfig cfg = load_config_file<RepeatConfig>(a.config);
   const auto& cam = run.calibration().stereo.left;
@@ -263,18 +272,17 @@ int run_repeat(const RepeatArgs& a) {
                      ", the map's " + std::to_string(map.camera().width) + "x" +
                      std::to_string(map.camera().height));
   log().info("repeat config:\n{}", to_yaml_string(cfg));
-  check_writable_dir(a.out, "output folder");
-  fs::create_directories(a.out);
   ProgressBar bar("repeat");
   const bool laser = run.has_laser();
   const auto rs =
       laser ? repeat_with_laser(run, map, voc, cfg, bar) : localize_only(run, map, voc, cfg, bar);
   bar.finish();
-  const fs::path out(a.out);
+  const fs::path out = pending.temp();
   write_csv(out / "frames.csv", rs, map);
   const nlohmann::json j = summarise(rs, laser, odometry_distance(run.frames()));
   write_text_file(out / "summary.json", j.dump(2) + "\n");
   plot(out / "plot.png", run, map, rs);
+  pending.commit();
   std::printf("repeat %s: %d of %zu frames localised (%.1f %%), step %.1f ms median",
               a.run_dir.c_str(), j["localised"].get<int>(), rs.size(),
               100 * j["localisation_rate"].get<double>(), j["step_ms_median"].get<double>());
@@ -299,6 +307,7 @@ void register_repeat(CLI::App& app) {
   rep->add_option("--out", a->out, "Output folder: frames.csv, summary.json, plot.png")->required();
   rep->add_option("--vocab", a->vocab, "Vocabulary file (default: data/vocab/default.rvoc)");
   rep->add_option("--config", a->config, "Repeat config YAML (fields of RepeatConfig)");
+  rep->add_flag("--force", a->force, "Replace an existing non-empty output folder");
   commands().push_back({rep, [a] { return run_repeat(*a); }});
 }
 

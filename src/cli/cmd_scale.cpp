@@ -7,6 +7,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
@@ -29,6 +30,7 @@ namespace fs = std::filesystem;
 struct ScaleArgs {
   std::string pieces, out, vocab;
   int frames = 60;  ///< probe frames per place
+  bool force = false;
 };
 
 struct Piece {
@@ -220,16 +222,19 @@ nlohmann::json measure_map(const Map& full, const fs::path& out) {
 }
 
 int run_scale(const ScaleArgs& a) {
-  check_writable_dir(a.out, "output folder");
-  const Vocabulary voc =
-      Vocabulary::load(a.vocab.empty() ? default_vocabulary() : fs::path(a.vocab));
+  const fs::path vocab_path = a.vocab.empty() ? default_vocabulary() : fs::path(a.vocab);
+  PendingOutput pending(a.out, OutputKind::Folder, "output folder",
+                        {{a.pieces, "input pieces folder"}, {vocab_path, "input vocabulary"}},
+                        a.force);
+  const fs::path out = pending.temp();
+  const Vocabulary voc = Vocabulary::load(vocab_path);
   const std::vector<Piece> pieces = load_pieces(a.pieces);
   std::vector<size_t> offsets;
   auto t0 = std::chrono::steady_clock::now();
   const Map full = join(pieces, pieces.size(), &offsets);
   const double join_s = seconds_since(t0);
   nlohmann::json j = {{"pieces", pieces.size()}, {"join_s", join_s}};
-  j["map"] = measure_map(full, a.out);
+  j["map"] = measure_map(full, out);
   t0 = std::chrono::steady_clock::now();
   { const Localizer index(full, voc); }
   j["localizer_build_s"] = seconds_since(t0);
@@ -257,8 +262,9 @@ int run_scale(const ScaleArgs& a) {
     j["curve"].back()["keyframes"] = prefix.size();
     log().info("prefix {:.0f} m: {:.3f} ms median", curve.back().first, r.median_ms);
   }
-  plot_curve(curve, fs::path(a.out) / "localisation_vs_length.png");
-  write_text_file(fs::path(a.out) / "scale.json", j.dump(2) + "\n");
+  plot_curve(curve, out / "localisation_vs_length.png");
+  write_text_file(out / "scale.json", j.dump(2) + "\n");
+  pending.commit();
   std::printf("%s\n", j.dump(2).c_str());
   return 0;
 }
@@ -277,6 +283,7 @@ void register_scale(CLI::App& app) {
   s->add_option("--out", a->out, "Output folder: scale.json, long.rmap, the plot")->required();
   s->add_option("--vocab", a->vocab, "Vocabulary file (default: data/vocab/default.rvoc)");
   s->add_option("--frames", a->frames, "Frames localised per place")->check(CLI::Range(1, 10000));
+  s->add_flag("--force", a->force, "Replace an existing non-empty output folder");
   commands().push_back({s, [a] { return run_scale(*a); }});
 }
 

@@ -5,6 +5,7 @@
 #include "cli/progress.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
 #include "sim/recorder.hpp"
@@ -12,10 +13,19 @@
 #include "bag.hpp"
 #endif
 
+#include <algorithm>
 #include <memory>
+#include <optional>
 
 namespace retrace::cli {
 namespace {
+
+/// A scenario argument that names a file (not a built-in scenario): an input of the command.
+InputPath scenario_input(const std::string& scenario) {
+  std::error_code ec;
+  return {std::filesystem::is_regular_file(scenario, ec) ? scenario : std::string(),
+          "input scenario file"};
+}
 
 struct RecordArgs {
   std::string scenario;
@@ -27,6 +37,7 @@ struct RecordArgs {
   bool depth = false;
   std::string bag;
   std::string world = "teach";  ///< teach | repeat: which world of the scenario is driven
+  bool force = false;
 };
 
 std::string scenario_help() {
@@ -48,19 +59,35 @@ int run_record(const RecordArgs& a) {
   // Everything that can be checked is checked before the drive.
   validate_config(cfg, "simulator config");
   sim::Simulator::check_drive_bounds(scenario, cfg);
-  check_writable_dir(a.out, "output run directory");
+  // Recorded into a temporary run directory, moved into place when complete: a failed or killed
+  // recording leaves the run that was there as it was (never a mix of old and new images).
+  const std::vector<InputPath> inputs{scenario_input(a.scenario), {a.config, "input config"}};
+  PendingOutput run_out(a.out, OutputKind::Folder, "output run directory", inputs, a.force);
+  std::optional<PendingOutput> bag_out;
+  if (!a.bag.empty()) {
+    bag_out.emplace(a.bag, OutputKind::File, "output bag", inputs);
+    const auto& run = run_out.path();
+    const auto& bag = bag_out->path();
+    if (std::mismatch(run.begin(), run.end(), bag.begin(), bag.end()).first == run.end())
+      throw InputError("output bag " + a.bag + " lies inside the output run directory " + a.out +
+                       "; write it elsewhere");
+  }
   log().info("scenario {}: {} ({:.1f} m route)", scenario.name, scenario.description,
              scenario.route_length());
   log().info("simulator config:\n{}", to_yaml_string(cfg));
   ProgressBar bar("record " + scenario.name);
   const auto s = sim::record_teach_run(
-      scenario, cfg, a.seed, a.out, !a.no_right,
+      scenario, cfg, a.seed, run_out.temp(), !a.no_right,
       [&](double f, const std::string& st) { bar.update(f, st); }, a.depth,
       a.world == "repeat" ? sim::Phase::Repeat : sim::Phase::Teach);
   bar.finish();
 #ifdef RETRACE_WITH_ROSBAG
-  if (!a.bag.empty())
-    std::printf("wrote %d frames as bag %s\n", ros1::export_bag(a.out, a.bag), a.bag.c_str());
+  const int bag_frames = bag_out ? ros1::export_bag(run_out.temp(), bag_out->temp()) : 0;
+#endif
+  run_out.commit();
+  if (bag_out) bag_out->commit();
+#ifdef RETRACE_WITH_ROSBAG
+  if (bag_out) std::printf("wrote %d frames as bag %s\n", bag_frames, a.bag.c_str());
 #endif
   std::printf(
       "recorded %s into %s\n  frames %d, distance %.2f m, duration %.1f s, odometry drift %.2f %%, "
@@ -76,6 +103,7 @@ struct LoopArgs {
   uint64_t seed = 1;
   int width = 0, height = 0;
   bool save_expanded = false;
+  bool force = false;
 };
 
 /// Config file for the closed loop: sections sim, teach, repeat (all optional).
@@ -102,7 +130,15 @@ int run_loop(const LoopArgs& a) {
   validate_config(cfg.sim, "simulator config");
   sim::Simulator::check_drive_bounds(scenario, cfg.sim);
   if (!a.map_in.empty()) Map::load(a.map_in);  // a bad --map fails now, not after the teach
-  if (!a.out.empty()) check_writable_dir(a.out, "output folder");
+  // The report, plot, path and maps go into a temporary folder, moved into place as a whole.
+  std::optional<PendingOutput> out;
+  if (!a.out.empty())
+    out.emplace(a.out, OutputKind::Folder, "output folder",
+                std::vector<InputPath>{scenario_input(a.scenario),
+                                       {vocab_path, "input vocabulary"},
+                                       {a.config, "input config"},
+                                       {a.map_in, "input map"}},
+                a.force);
   log().info("scenario {}: {} ({:.1f} m route), method {}, seed {}", scenario.name,
              scenario.description, scenario.route_length(), a.method, a.seed);
   log().info("config:\n{}", to_yaml_string(cfg));
@@ -112,13 +148,14 @@ int run_loop(const LoopArgs& a) {
   opt.sim = cfg.sim;
   opt.teach = cfg.teach;
   opt.repeat = cfg.repeat;
-  opt.out = a.out;
+  if (out) opt.out = out->temp();
   opt.map_in = a.map_in;
   opt.save_expanded = a.save_expanded;
   ProgressBar bar("sim " + scenario.name);
   opt.progress = [&](double f, const std::string& st) { bar.update(f, st); };
   const sim::ClosedLoopReport r = sim::run_closed_loop(scenario, voc, opt);
   bar.finish();
+  if (out) out->commit();  // a failed repeat is a result: its report is written
   std::printf(
       "%s: %s / %s / seed %llu\n  end-point error %.3f m, path RMS %.3f m, %s, %d collisions, %.1f "
       "s\n"
@@ -157,6 +194,7 @@ void register_sim(CLI::App& app) {
       ->check(CLI::Range(16, sim::kMaxImageSide));
   sim->add_flag("--save-expanded", loop->save_expanded,
                 "Write the expanded map to OUT/map-expanded.rmap");
+  sim->add_flag("--force", loop->force, "Replace an existing non-empty output folder");
   commands().push_back({sim, [loop, sim] {
                           if (loop->scenario.empty()) {
                             std::fprintf(stderr, "%s", sim->help().c_str());
@@ -183,6 +221,8 @@ void register_sim(CLI::App& app) {
       ->check(CLI::IsMember({"teach", "repeat"}));
   rec->add_flag("--depth", args->depth,
                 "Also store the left camera's depth (depth/NNNNNN.png, 16-bit mm)");
+  rec->add_flag("--force", args->force,
+                "Replace an existing non-empty run directory (once the new one is complete)");
 #ifdef RETRACE_WITH_ROSBAG
   rec->add_option("--bag", args->bag, "Also write the drive as a ROS 1 bag (ros/src/bag.hpp)");
 #endif

@@ -4,6 +4,7 @@
 #include "cli/progress.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/teach/run_teach.hpp"
 
@@ -43,9 +44,13 @@ struct TeachArgs {
 };
 
 int run_teach(const TeachArgs& a) {
-  check_writable(a.out, "output map");  // before the teach, not after it
-  const RunDir run(a.run_dir);
   const auto vocab_path = a.vocab.empty() ? default_vocabulary() : std::filesystem::path(a.vocab);
+  // Before the teach, not after it.
+  PendingOutput out(a.out, OutputKind::File, "output map",
+                    {{a.run_dir, "input run directory"},
+                     {vocab_path, "input vocabulary"},
+                     {a.config, "input config"}});
+  const RunDir run(a.run_dir);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   TeachConfig cfg = load_config_file<TeachConfig>(a.config);
   if (a.no_cluster) cfg.cluster = false;
@@ -57,7 +62,8 @@ int run_teach(const TeachArgs& a) {
   const Map map =
       teach_run(run, voc, cfg, rep, [&](double f, const std::string& s) { bar.update(f, s); });
   bar.finish();
-  map.save(a.out);
+  map.save(out.temp());
+  out.commit();
   const auto s = map.stats();
   const auto& ts = rep.stats;
   const auto& cr = rep.clustering;

@@ -5,6 +5,7 @@
 #include "retrace/bow/vocabulary.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/images.hpp"
 
@@ -25,8 +26,10 @@ struct VocabArgs {
 };
 
 int run_train(const VocabArgs& a) {
-  check_writable(a.out, "output vocabulary");  // before the training, not after it
   std::vector<std::filesystem::path> in(a.inputs.begin(), a.inputs.end());
+  std::vector<InputPath> inputs;
+  for (const auto& p : in) inputs.push_back({p, "input image or folder"});
+  PendingOutput out(a.out, OutputKind::File, "output vocabulary", inputs);  // before the training
   auto files = list_images(in);
   std::vector<std::filesystem::path> used;
   for (size_t i = 0; i < files.size(); i += std::max(1, a.every)) used.push_back(files[i]);
@@ -57,7 +60,8 @@ int run_train(const VocabArgs& a) {
   p.depth = a.L;
   p.seed = a.seed;
   const Vocabulary voc = Vocabulary::train(images, p, fe.descriptor_type());
-  voc.save(a.out);
+  voc.save(out.temp());
+  out.commit();
   std::printf("vocabulary %s: %zu words, %zu nodes, k=%d L=%d, trained in %.1f s on %zu images\n",
               a.out.c_str(), voc.size(), voc.nodes(), a.k, a.L,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),

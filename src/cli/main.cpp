@@ -3,6 +3,7 @@
 #include "cli/progress.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <CLI/CLI.hpp>
@@ -66,10 +67,11 @@ int main(int argc, char** argv) {
   try {
     return retrace::cli::run_selected(app);
   } catch (const retrace::InputError& e) {
-    retrace::log().error("{}", e.what());
+    // Errors name the outputs the user gave, not the temporaries they were written into.
+    retrace::log().error("{}", retrace::name_outputs_in(e.what()));
     return 1;
   } catch (const std::exception& e) {
-    retrace::log().error("failed: {}", e.what());
+    retrace::log().error("failed: {}", retrace::name_outputs_in(e.what()));
     return 1;
   }
 }
