@@ -36,15 +36,22 @@ awk -F, 'NR > 1 && $18 != "" { n++ } END { exit !(n > 0) }' "$work/rep/frames.cs
   fail "repeat frames.csv has no planner commands"
 "$bin" repeat "$work/run" --map "$work/missing.rmap" --out "$work/rep2" >/dev/null 2>&1
 [ $? -eq 1 ] || fail "repeat with a missing map must exit 1"
-# The bench resumes: a run whose report exists is not driven again, and its report is scored.
-mkdir -p "$work/bench/hallway/ours/seed1"
+# The bench records its settings and resumes: a first bench whose run fails at once (no display
+# for rendering) writes bench.json and the run's log; a report put in the run's folder is then
+# scored without driving the run again.
+EGL_PLATFORM=x11 DISPLAY= "$bin" -q bench --scenarios hallway --methods ours --seeds 1 \
+  --out "$work/bench" >/dev/null || fail "bench with a failing run"
+grep -q '"width": 640' "$work/bench/bench.json" || fail "bench.json: $(cat "$work/bench/bench.json")"
+[ -s "$work/bench/hallway/ours/seed1/log.txt" ] || fail "the failed run left no log"
+log_sum=$(md5sum < "$work/bench/hallway/ours/seed1/log.txt")
 cat > "$work/bench/hallway/ours/seed1/report.json" <<'JSON'
 {"success": true, "status": "arrived", "endpoint_error_m": 0.0123, "path_rms_m": 0.05,
  "repeat_distance_m": 8.0, "localizations": 240, "step_ms_median": 3.0, "contacts": []}
 JSON
 "$bin" -q bench --scenarios hallway --methods ours --seeds 1 --out "$work/bench" >/dev/null ||
   fail "bench over a finished run"
-[ ! -e "$work/bench/hallway/ours/seed1/log.txt" ] || fail "bench drove a finished run again"
+[ "$(md5sum < "$work/bench/hallway/ours/seed1/log.txt")" = "$log_sum" ] ||
+  fail "bench drove a finished run again"
 grep -q '| hallway | ours | 1 | 1/1 | 0.012 |' "$work/bench/results.md" ||
   fail "bench results.md does not score the finished run: $(cat "$work/bench/results.md")"
 for f in results.json end_error.png paths-hallway.png; do

@@ -1,23 +1,34 @@
 // `retrace bench`: the scenario suite x methods x seeds in closed loop, as a table and JSON; or
 // `--random N` generated worlds. Each run is a `retrace sim` process of its own writing its
-// report.json, so runs go in parallel (--jobs) and a finished run is never recomputed.
+// report.json, so runs go in parallel (--jobs) and a finished run is never recomputed. The
+// folder records the settings (bench.json); resuming with other settings is refused.
 #ifdef RETRACE_WITH_SIM
 #include "cli/bench_report.hpp"
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/output_path.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
+#include <csignal>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -34,7 +45,75 @@ struct BenchArgs {
   std::string out = "out/bench", vocab;
   int width = 0, height = 0;
   bool quick = false;
+  bool force = false;
 };
+
+namespace fs = std::filesystem;
+
+/// What decides a bench's results (not --jobs), as bench.json records it in the bench folder.
+nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg) {
+  nlohmann::json j{{"format", 1}};
+  if (a.random > 0) {
+    j["random"] = a.random;
+  } else {
+    j["scenarios"] = a.scenarios;
+    j["seeds"] = a.seeds;
+  }
+  j["methods"] = a.methods;
+  j["first_seed"] = a.first_seed;
+  j["width"] = sim_cfg.width;
+  j["height"] = sim_cfg.height;
+  j["vocab"] = a.vocab;
+  return j;
+}
+
+/// The first setting in which `here` and `there` differ ("--width 640 here, 320 there"), or "".
+std::string settings_mismatch(const nlohmann::json& here, const nlohmann::json& there) {
+  static const std::pair<const char*, const char*> keys[] = {
+      {"format", "format"},     {"random", "--random"}, {"scenarios", "--scenarios"},
+      {"methods", "--methods"}, {"seeds", "--seeds"},   {"first_seed", "--first-seed"},
+      {"width", "--width"},     {"height", "--height"}, {"vocab", "--vocab"}};
+  const auto show = [](const nlohmann::json& j, const char* key) -> std::string {
+    if (!j.contains(key)) return "none";
+    const auto& v = j[key];
+    if (v.is_string()) return v.get<std::string>().empty() ? "(default)" : v.get<std::string>();
+    if (!v.is_array()) return v.dump();
+    std::string out;
+    for (const auto& e : v)
+      out += (out.empty() ? "" : ",") + (e.is_string() ? e.get<std::string>() : e.dump());
+    return out;
+  };
+  for (const auto& [key, option] : keys)
+    if (here.value(key, nlohmann::json()) != there.value(key, nlohmann::json()))
+      return std::string(option) + " " + show(here, key) + " here, " + show(there, key) + " there";
+  return {};
+}
+
+/// Refuses a non-empty bench folder that holds no bench.json or one of other settings.
+void check_resumable(const fs::path& dir, const std::string& shown,
+                     const nlohmann::json& settings) {
+  const fs::path file = dir / "bench.json";
+  if (!fs::exists(file))
+    throw InputError("output folder " + shown +
+                     " is not empty and has no bench.json (the settings of the bench results "
+                     "in it); choose another --out, or pass --force to replace it");
+  nlohmann::json there;
+  try {
+    std::ifstream in(file);
+    in >> there;
+  } catch (const std::exception& e) {
+    throw InputError("bench settings " + file.string() + " are not valid JSON (" + e.what() +
+                     "); choose another --out, or pass --force to replace the folder");
+  }
+  if (!there.is_object())
+    throw InputError("bench settings " + file.string() +
+                     " are not a JSON object; choose another --out, or pass --force");
+  const std::string diff = settings_mismatch(settings, there);
+  if (!diff.empty())
+    throw InputError("output folder " + shown + " holds bench results of other settings (" + diff +
+                     ", " + file.string() +
+                     "); choose another --out, or pass --force to replace them");
+}
 
 /// `--quick`: the paper's office experiments and a detour, our method beside single-goal and
 /// BVTR with our planner, one seed at 320x240 on two processes; options given explicitly win.
@@ -50,8 +129,7 @@ void apply_quick(BenchArgs& a, const CLI::App& b) {
 
 /// results.md's table and the plots beside it (scenario suite only).
 void write_suite_outputs(const std::vector<BenchRun>& runs, const BenchArgs& a,
-                         const std::string& table) {
-  const std::filesystem::path out(a.out);
+                         const std::string& table, const std::filesystem::path& out) {
   plot_end_errors(runs, a.scenarios, a.methods, out / "end_error.png");
   std::string md = "# Bench results\n\n" + table + "\n![end error per run](end_error.png)\n";
   for (const auto& name : a.scenarios) {
@@ -64,26 +142,62 @@ void write_suite_outputs(const std::vector<BenchRun>& runs, const BenchArgs& a,
 
 using Run = BenchRun;
 
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
+/// Runs `args` (args[0] the executable) with stdout and stderr into `log` and waits. The child
+/// dies with the thread that started it (PR_SET_PDEATHSIG), also when bench is killed, so that no
+/// orphan goes on writing into the bench folder.
+int run_child(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<char*> argv;
+  for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
+  argv.push_back(nullptr);
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw InputError("cannot write " + log.string() + ": " + std::strerror(errno));
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid == 0) {  // only async-signal-safe calls until exec
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(127);  // the parent died before prctl
+    ::dup2(fd, STDOUT_FILENO);
+    ::dup2(fd, STDERR_FILENO);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  const int err = errno;
+  ::close(fd);
+  if (pid < 0) throw InputError(std::string("cannot start a run: ") + std::strerror(err));
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return status;
 }
 
-/// Runs one closed loop as a child process unless its report exists already (resumable).
+/// Runs one closed loop as a child process unless its report exists already (resumable). The
+/// child writes its folder as a whole (PendingOutput), so a run is there complete or not at all.
 void execute(Run& r, const BenchArgs& a) {
   const auto report = r.dir / "report.json";
-  if (!std::filesystem::exists(report)) {
-    std::filesystem::create_directories(r.dir);
-    std::string cmd = shell_quote(std::filesystem::read_symlink("/proc/self/exe").string()) +
-                      " -q sim " + shell_quote(r.scenario) + " --method " + r.method + " --seed " +
-                      std::to_string(r.seed) + " --out " + shell_quote(r.dir.string());
-    if (!a.vocab.empty()) cmd += " --vocab " + shell_quote(a.vocab);
-    if (a.width > 0) cmd += " --width " + std::to_string(a.width);
-    if (a.height > 0) cmd += " --height " + std::to_string(a.height);
-    cmd += " > " + shell_quote((r.dir / "log.txt").string()) + " 2>&1";
-    const int rc = std::system(cmd.c_str());
-    (void)rc;  // a failed repeat exits 1 and still writes its report
+  remove_stale_temporaries(r.dir.parent_path());  // what a killed bench left beside the run
+  if (!fs::exists(report)) {
+    fs::create_directories(r.dir.parent_path());
+    std::vector<std::string> args{fs::read_symlink("/proc/self/exe").string(),
+                                  "-q",
+                                  "sim",
+                                  r.scenario,
+                                  "--method",
+                                  r.method,
+                                  "--seed",
+                                  std::to_string(r.seed),
+                                  "--out",
+                                  r.dir.string(),
+                                  "--force"};  // a run that failed before left its log there
+    if (!a.vocab.empty()) args.insert(args.end(), {"--vocab", a.vocab});
+    if (a.width > 0) args.insert(args.end(), {"--width", std::to_string(a.width)});
+    if (a.height > 0) args.insert(args.end(), {"--height", std::to_string(a.height)});
+    const fs::path log =
+        temporary_sibling(r.dir.parent_path() / (r.dir.filename().string() + ".log"));
+    run_child(args, log);  // a failed repeat exits 1 and still writes its report
+    std::error_code ec;
+    fs::create_directories(r.dir, ec);  // for the log of a run that wrote nothing
+    fs::rename(log, r.dir / "log.txt", ec);
+    if (ec) fs::remove(log, ec);
   }
   std::ifstream in(report);
   if (in) {
@@ -167,44 +281,62 @@ std::string random_table(const std::vector<Run>& runs) {
 
 int run_bench(BenchArgs a) {
   if (!a.vocab.empty()) Vocabulary::load(a.vocab);  // a bad vocabulary fails now, not per run
-  check_writable_dir(a.out, "output folder");
   sim::SimConfig sim_cfg;
   if (a.width > 0) sim_cfg.width = a.width;
   if (a.height > 0) sim_cfg.height = a.height;
-  std::vector<Run> runs;
+  std::vector<InputPath> inputs{{a.vocab, "input vocabulary"}};
+  std::vector<Run> runs;  // folders relative to the bench folder until it is known
   if (a.random > 0) {
     for (int k = 0; k < a.random; ++k) {
       const uint64_t seed = a.first_seed + static_cast<uint64_t>(k);
       const std::string name = "random:" + std::to_string(seed);
       for (const auto& method : a.methods)
-        runs.push_back({name, method, seed,
-                        std::filesystem::path(a.out) / ("random-" + std::to_string(seed)) / method,
-                        nullptr});
+        runs.push_back(
+            {name, method, seed, fs::path("random-" + std::to_string(seed)) / method, nullptr});
     }
   } else {
     for (const auto& name : a.scenarios) {
       // Every scenario is loaded and checked before the first (long) run.
       sim::Simulator::check_drive_bounds(sim::load_scenario(name), sim_cfg);
+      std::error_code ec;
+      if (fs::is_regular_file(name, ec)) inputs.push_back({name, "input scenario file"});
       for (const auto& method : a.methods)
         for (int k = 0; k < a.seeds; ++k) {
           const uint64_t seed = a.first_seed + static_cast<uint64_t>(k);
           runs.push_back({name, method, seed,
-                          std::filesystem::path(a.out) / std::filesystem::path(name).stem() /
-                              method / ("seed" + std::to_string(seed)),
+                          fs::path(name).stem() / method / ("seed" + std::to_string(seed)),
                           nullptr});
         }
     }
   }
+  // The bench folder: resumed in place when it holds runs of the same settings (each run is
+  // written whole, so a killed bench leaves finished runs and nothing half-made); with --force a
+  // fresh bench in a temporary folder that replaces the old one when complete.
+  const nlohmann::json settings = bench_settings(a, sim_cfg);
+  std::optional<PendingOutput> fresh;
+  fs::path dir;
+  if (a.force) {
+    fresh.emplace(a.out, OutputKind::Folder, "output folder", inputs, true);
+    dir = fresh->temp();
+  } else {
+    const CheckedOutput c = check_output(a.out, OutputKind::Folder, "output folder", inputs);
+    dir = c.path;
+    if (c.exists && !c.empty_folder) check_resumable(dir, a.out, settings);
+    fs::create_directories(dir);
+  }
+  if (!fs::exists(dir / "bench.json")) write_text_file(dir / "bench.json", settings.dump(2) + "\n");
+  for (auto& r : runs) r.dir = dir / r.dir;
   run_all(runs, a);
   nlohmann::json all = nlohmann::json::array();
   for (const auto& r : runs) all.push_back(r.report);
   const std::string table =
       a.random > 0 ? random_table(runs) : suite_table(runs, a.scenarios, a.methods);
-  write_text_file(std::filesystem::path(a.out) / "results.json", all.dump(2) + "\n");
+  write_text_file(dir / "results.json", all.dump(2) + "\n");
   if (a.random > 0)
-    write_text_file(std::filesystem::path(a.out) / "results.md", table);
+    write_text_file(dir / "results.md", table);
   else
-    write_suite_outputs(runs, a, table);
+    write_suite_outputs(runs, a, table, dir);
+  if (fresh) fresh->commit();
   std::printf("\n%s", table.c_str());
   return 0;
 }
@@ -227,7 +359,11 @@ void register_bench(CLI::App& app) {
                 "Run this many generated worlds (seeds first-seed, first-seed + 1, ...)")
       ->check(CLI::PositiveNumber);
   b->add_option("--jobs", a->jobs, "Runs in parallel (processes)")->check(CLI::Range(1, 64));
-  b->add_option("--out", a->out, "Output folder (default out/bench); finished runs are kept");
+  b->add_option("--out", a->out,
+                "Output folder (default out/bench); finished runs of the same settings are kept");
+  b->add_flag("--force", a->force,
+              "Start afresh: replace the output folder (also one of other settings) once the new "
+              "bench is complete");
   b->add_option("--vocab", a->vocab, "Vocabulary file");
   b->add_option("--width", a->width, "Image width (default 640)")
       ->check(CLI::Range(16, sim::kMaxImageSide));
