@@ -4,7 +4,8 @@
 # reports the map's size on disk, load time and localisation time per frame along it.
 # Usage: scripts/scale.sh [--metres M] [--out DIR] [--retrace BIN] [--width W --height H]
 #        [--rate HZ]   (camera rate of the teach drives, default 10; lower records faster)
-# Pieces already recorded and taught in DIR are kept (resumable).
+# Pieces already recorded and taught in DIR are kept (resumable); the study goes to DIR/study
+# (scale.json, long.rmap, the plot), replaced on each run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,7 +19,7 @@ while [ $# -gt 0 ]; do
     --height) height="$2"; shift ;;
     --first-seed) first_seed="$2"; shift ;;
     --rate) rate="$2"; shift ;;
-    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,9p "$0"; exit 0 ;;
     *) echo "scale.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
   esac
   shift
@@ -54,4 +55,5 @@ while awk -v t="$total" -v m="$metres" 'BEGIN {exit !(t < m)}'; do
 done
 awk '/teach_s/ {t += $2} /record_s/ {r += $2} END {printf "recording %.0f s, teaching (map build) %.0f s in all\n", r, t}' \
   "$out"/pieces/*/times.txt | tee "$out/build_times.txt"
-"$retrace" scale "$out/pieces" --out "$out"
+# Not DIR itself: an output folder must not hold its input (the pieces).
+"$retrace" scale "$out/pieces" --out "$out/study" --force
