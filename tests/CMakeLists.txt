@@ -36,6 +36,10 @@ if(RETRACE_BUILD_SIM)
   set_tests_properties(cli.smoke PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 300)
   add_test(NAME cli.hardening COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_hardening.sh $<TARGET_FILE:retrace>)
   set_tests_properties(cli.hardening PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 300)
+  # Output safety: crafted outputs (devices, inputs, non-empty folders, a full disk) refused
+  # with nothing changed or left behind.
+  add_test(NAME cli.outputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_outputs.sh $<TARGET_FILE:retrace>)
+  set_tests_properties(cli.outputs PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 300)
 endif()
 
 # Real-data acceptance of import -> teach -> repeat (skipped when ../shared/data is absent).

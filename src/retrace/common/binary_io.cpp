@@ -56,23 +56,6 @@ std::filesystem::path parent_of(const std::filesystem::path& file) {
   return file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
 }
 
-/// Removes `.NAME.tmpNNN` files that a killed write of `file` by an earlier version left.
-void remove_legacy_temps(const std::filesystem::path& dir, const std::filesystem::path& file) {
-  std::string prefix = ".";  // appended, not "." + name: GCC 12 warns wrongly (-Wrestrict)
-  prefix.append(file.filename().string()).append(".tmp");
-  std::error_code ec;
-  std::vector<std::filesystem::path> stale;
-  for (auto it = std::filesystem::directory_iterator(dir, ec);
-       !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
-        std::all_of(name.begin() + static_cast<std::ptrdiff_t>(prefix.size()), name.end(),
-                    [](char ch) { return ch >= '0' && ch <= '9'; }))
-      stale.push_back(it->path());
-  }
-  for (const auto& p : stale) std::filesystem::remove(p, ec);
-}
-
 void write_all(int fd, const uint8_t* data, size_t size) {
   while (size > 0) {
     const ssize_t n = ::write(fd, data, size);
@@ -138,7 +121,7 @@ void atomic_write_bytes(const std::filesystem::path& given, const uint8_t* data,
     if (ec) throw InputError("cannot create folder " + dir.string() + ": " + ec.message());
   }
   remove_stale_temporaries(dir);
-  remove_legacy_temps(dir, file);
+  remove_legacy_temporaries(file);
   const auto tmp = temporary_sibling(file);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) throw InputError("cannot write " + given.string() + ": " + std::strerror(errno));

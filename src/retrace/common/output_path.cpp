@@ -205,6 +205,23 @@ void remove_stale_temporaries(const fs::path& dir) {
   }
 }
 
+void remove_legacy_temporaries(const fs::path& file) {
+  std::string prefix = ".";  // appended, not "." + name: GCC 12 warns wrongly (-Wrestrict)
+  prefix.append(file.filename().string()).append(".tmp");
+  const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
+        std::all_of(name.begin() + static_cast<std::ptrdiff_t>(prefix.size()), name.end(),
+                    [](char ch) { return ch >= '0' && ch <= '9'; }))
+      stale.push_back(it->path());
+  }
+  for (const auto& p : stale) fs::remove(p, ec);
+}
+
 CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::string& what,
                            const std::vector<InputPath>& inputs) {
   bool was_link = false;
@@ -213,6 +230,7 @@ CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::str
   const std::string shown =
       path.string() + (was_link ? " (a symbolic link to " + r.path.string() + ")" : "");
   remove_stale_temporaries(r.path.parent_path());
+  if (kind == OutputKind::File) remove_legacy_temporaries(r.path);
   struct stat st;
   if (::stat(r.path.c_str(), &st) == 0) {
     r.exists = true;

@@ -32,6 +32,10 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& target);
 /// Never throws (best effort).
 void remove_stale_temporaries(const std::filesystem::path& dir);
 
+/// Removes `.NAME.tmpDIGITS` beside `file`: what a killed atomic write of NAME by an earlier
+/// version left (of the same name only: such names are not ours alone).
+void remove_legacy_temporaries(const std::filesystem::path& file);
+
 /// What check_output found.
 struct CheckedOutput {
   std::filesystem::path path;  ///< absolute, symbolic links resolved (where the output goes)
