@@ -171,33 +171,40 @@ int run_child(const std::vector<std::string>& args, const fs::path& log) {
 }
 
 /// Runs one closed loop as a child process unless its report exists already (resumable). The
-/// child writes its folder as a whole (PendingOutput), so a run is there complete or not at all.
+/// run's folder, log included, appears whole or not at all: the child writes into a temporary
+/// folder of bench's, the log is moved in, and the folder is committed (a run that failed, its
+/// log there but no report, is replaced by the next try).
 void execute(Run& r, const BenchArgs& a) {
   const auto report = r.dir / "report.json";
-  remove_stale_temporaries(r.dir.parent_path());  // what a killed bench left beside the run
   if (!fs::exists(report)) {
-    fs::create_directories(r.dir.parent_path());
-    std::vector<std::string> args{fs::read_symlink("/proc/self/exe").string(),
-                                  "-q",
-                                  "sim",
-                                  r.scenario,
-                                  "--method",
-                                  r.method,
-                                  "--seed",
-                                  std::to_string(r.seed),
-                                  "--out",
-                                  r.dir.string(),
-                                  "--force"};  // a run that failed before left its log there
-    if (!a.vocab.empty()) args.insert(args.end(), {"--vocab", a.vocab});
-    if (a.width > 0) args.insert(args.end(), {"--width", std::to_string(a.width)});
-    if (a.height > 0) args.insert(args.end(), {"--height", std::to_string(a.height)});
-    const fs::path log =
-        temporary_sibling(r.dir.parent_path() / (r.dir.filename().string() + ".log"));
-    run_child(args, log);  // a failed repeat exits 1 and still writes its report
-    std::error_code ec;
-    fs::create_directories(r.dir, ec);  // for the log of a run that wrote nothing
-    fs::rename(log, r.dir / "log.txt", ec);
-    if (ec) fs::remove(log, ec);
+    try {
+      PendingOutput out(r.dir, OutputKind::Folder, "bench run folder", {}, true);
+      std::vector<std::string> args{fs::read_symlink("/proc/self/exe").string(),
+                                    "-q",
+                                    "sim",
+                                    r.scenario,
+                                    "--method",
+                                    r.method,
+                                    "--seed",
+                                    std::to_string(r.seed),
+                                    "--out",
+                                    out.temp().string()};
+      if (!a.vocab.empty()) args.insert(args.end(), {"--vocab", a.vocab});
+      if (a.width > 0) args.insert(args.end(), {"--width", std::to_string(a.width)});
+      if (a.height > 0) args.insert(args.end(), {"--height", std::to_string(a.height)});
+      const fs::path log =
+          temporary_sibling(r.dir.parent_path() / (r.dir.filename().string() + ".log"));
+      run_child(args, log);  // a failed repeat exits 1 and still writes its report
+      std::error_code ec;
+      fs::rename(log, out.temp() / "log.txt", ec);
+      if (ec) {
+        fs::remove(log, ec);
+        throw InputError("cannot move the log of " + r.dir.string() + " into place");
+      }
+      out.commit();
+    } catch (const std::exception& e) {
+      log().error("{}: {}", r.dir.string(), name_outputs_in(e.what()));
+    }
   }
   std::ifstream in(report);
   if (in) {
