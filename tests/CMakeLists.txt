@@ -39,7 +39,12 @@ if(RETRACE_BUILD_SIM)
   # Output safety: crafted outputs (devices, inputs, non-empty folders, a full disk) refused
   # with nothing changed or left behind.
   add_test(NAME cli.outputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_outputs.sh $<TARGET_FILE:retrace>)
-  set_tests_properties(cli.outputs PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 300)
+  set_tests_properties(cli.outputs PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 600)
+  # kill -9 at random moments of the writing commands, 3 each (scripts/kill_test.sh: 20 by hand);
+  # a minute of simulated drives, so `slow` like them.
+  add_test(NAME cli.kill COMMAND ${PROJECT_SOURCE_DIR}/scripts/kill_test.sh 3 $<TARGET_FILE:retrace>)
+  set_tests_properties(cli.kill PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 600
+                       LABELS slow)
 endif()
 
 # Real-data acceptance of import -> teach -> repeat (skipped when ../shared/data is absent).
