@@ -65,7 +65,7 @@ add_library(retrace_ros_engine STATIC src/engine.cpp src/params.cpp)
 target_link_libraries(retrace_ros_engine PUBLIC retrace_ros_flags PRIVATE retrace_core retrace_options)
 target_compile_definitions(retrace_ros_engine PRIVATE RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-add_library(retrace_ros STATIC src/convert.cpp src/node.cpp)
+add_library(retrace_ros STATIC src/convert.cpp src/node.cpp src/safety.cpp)
 target_link_libraries(retrace_ros PUBLIC retrace_ros_engine PkgConfig::RETRACE_ROS)
 
 add_executable(retrace_node src/node_main.cpp)
@@ -88,7 +88,7 @@ endif()
 
 if(RETRACE_BUILD_TESTS)
   include(GoogleTest)
-  add_executable(retrace_ros_tests tests/test_ros_convert.cpp)
+  add_executable(retrace_ros_tests tests/test_ros_convert.cpp tests/test_ros_safety.cpp)
   target_link_libraries(retrace_ros_tests PRIVATE retrace_ros GTest::gtest_main)
   gtest_discover_tests(retrace_ros_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ros)
 endif()
@@ -117,14 +117,20 @@ if(RETRACE_BUILD_SIM)
       add_test(NAME ros_hallway_free_run
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_free_run.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/free-run)
+      add_test(NAME ros_shutdown_paths
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_shutdown_paths.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/shutdown)
+      add_test(NAME ros_fault_injection
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_fault_injection.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/faults)
       # One ROS graph at a time: serial, with the ros label (ctest -L ros).
       set_tests_properties(ros_hallway_closed_loop ros_pause_and_scan_dropout ros_node_parameters
-                           ros_hallway_free_run PROPERTIES
+                           ros_hallway_free_run ros_shutdown_paths ros_fault_injection PROPERTIES
                            LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400 RUN_SERIAL TRUE)
       # Whole simulated drives through a ROS graph are also `slow`: left out of .ci/run's
       # sanitizer phase (see there). The parameter checks are not.
       set_property(TEST ros_hallway_closed_loop ros_pause_and_scan_dropout ros_hallway_free_run
-                   APPEND PROPERTY LABELS slow)
+                   ros_shutdown_paths ros_fault_injection APPEND PROPERTY LABELS slow)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")
     endif()

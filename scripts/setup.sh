@@ -27,7 +27,11 @@ packages=(build-essential cmake pkg-config git
   libroscpp-dev librosbag-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   libstd-srvs-dev libvisualization-msgs-dev libdiagnostic-msgs-dev libros-rosgraph-msgs-dev
   libmessage-filters-dev libtf2-ros-dev libtf2-geometry-msgs-dev
-  ros-core python3-std-srvs)
+  ros-core python3-std-srvs
+  # The ROS command-line clients the README uses (rostopic echo, rosrun, tf_echo) and the safety
+  # tests' independent listener
+  python3-geometry-msgs python3-sensor-msgs python3-nav-msgs python3-diagnostic-msgs
+  python3-rosgraph-msgs rosbash tf-tools)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -240,7 +240,8 @@ int export_bag(const std::filesystem::path& run_dir, const std::filesystem::path
       h.frame_id = "camera_right_optical";
       bag.write(t.right_info, stamp, from_pinhole(c.stereo.left, c.stereo.baseline, h));
       bag.write(t.right, stamp, from_image(run.right(static_cast<int>(i)), h));
-    } else if (run.has_depth()) {
+    }
+    if (run.has_depth()) {  // beside the right images when the run has both (sim record --depth)
       sensor_msgs::Image d;
       const cv::Mat m = run.depth(static_cast<int>(i));
       d.header = h;

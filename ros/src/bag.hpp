@@ -8,9 +8,9 @@
 namespace retrace::ros1 {
 
 struct BagTopics {
-  std::string left = "/camera/left/image_raw";
-  std::string right = "/camera/right/image_raw";
-  std::string depth = "/camera/depth/image_raw";
+  std::string left = "/camera/left/image_rect";
+  std::string right = "/camera/right/image_rect";
+  std::string depth = "/camera/depth_registered/image_rect";  ///< registered to the left camera
   std::string left_info = "/camera/left/camera_info";
   std::string right_info = "/camera/right/camera_info";
   std::string odom = "/odom";

@@ -4,7 +4,11 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstring>
 
 namespace retrace::ros1 {
@@ -94,6 +98,22 @@ std::optional<PinholeCamera> to_pinhole(const sensor_msgs::CameraInfo& info) {
   return c;
 }
 
+std::string camera_info_problem(const sensor_msgs::CameraInfo& info) {
+  if (info.width == 0 || info.height == 0)
+    return fmt::format("camera info {}x{}: no image size", info.width, info.height);
+  if (std::all_of(info.P.begin(), info.P.end(), [](double p) { return p == 0; }))
+    return "camera info P is all zero (an uncalibrated camera: calibrate it and publish the "
+           "rectified projection)";
+  if (!to_pinhole(info))
+    return fmt::format("camera info P gives no usable intrinsics (fx {} fy {} cx {} cy {} for {}x{})",
+                       info.P[0], info.P[5], info.P[2], info.P[6], info.width, info.height);
+  for (double d : info.D)
+    if (d != 0)
+      return "camera info has non-zero distortion D on a rectified topic (image_rect): subscribe "
+             "to the rectified images (image_proc) or publish D = 0 for them";
+  return {};
+}
+
 std::optional<double> stereo_baseline(const sensor_msgs::CameraInfo& right) {
   const double fx = right.P[0], tx = right.P[3];
   if (!(fx > 0) || !std::isfinite(tx) || !(-tx / fx > 0)) return std::nullopt;
@@ -114,27 +134,67 @@ sensor_msgs::CameraInfo from_pinhole(const PinholeCamera& cam, double baseline_t
   return info;
 }
 
+std::string scan_geometry_problem(const sensor_msgs::LaserScan& msg) {
+  const size_t n = msg.ranges.size();
+  if (n == 0) return "scan has no beams";
+  if (n > 100000) return fmt::format("scan has {} beams (at most 100000)", n);
+  if (!std::isfinite(msg.angle_min) || !std::isfinite(msg.angle_increment) ||
+      msg.angle_increment == 0 || std::abs(msg.angle_increment * (n - 1)) > 2 * M_PI + 1e-3)
+    return fmt::format("scan angles make no sense (angle_min {}, angle_increment {}, {} beams)",
+                       msg.angle_min, msg.angle_increment, n);
+  if (!std::isfinite(msg.range_min) || !std::isfinite(msg.range_max) || msg.range_min < 0 ||
+      msg.range_max <= 0 || msg.range_min >= msg.range_max)
+    return fmt::format("scan range limits make no sense (range_min {}, range_max {})",
+                       msg.range_min, msg.range_max);
+  return {};
+}
+
+std::string scan_problem(const sensor_msgs::LaserScan& msg, double min_valid_fraction) {
+  if (auto why = scan_geometry_problem(msg); !why.empty()) return why;
+  size_t valid = 0;
+  for (float r : msg.ranges) valid += std::isfinite(r) && r >= msg.range_min;
+  const size_t n = msg.ranges.size();
+  if (static_cast<double>(valid) < min_valid_fraction * static_cast<double>(n))
+    return fmt::format(
+        "only {} of {} beams valid (finite, at least range_min {}); at least {:.0f} % needed "
+        "(scan_min_valid_fraction)",
+        valid, n, msg.range_min, 100 * min_valid_fraction);
+  return {};
+}
+
 std::optional<LaserGeometry> to_laser_geometry(const sensor_msgs::LaserScan& msg) {
+  if (!scan_geometry_problem(msg).empty()) return std::nullopt;
   LaserGeometry g;
   g.angle_min = msg.angle_min;
   g.angle_increment = msg.angle_increment;
   g.count = static_cast<int>(msg.ranges.size());
   g.range_min = msg.range_min;
   g.range_max = msg.range_max;
-  const bool ok = g.count > 0 && std::isfinite(g.angle_min) && std::isfinite(g.angle_increment) &&
-                  g.angle_increment != 0 && std::isfinite(g.range_max) && g.range_max > 0;
-  if (!ok) return std::nullopt;
   return g;
+}
+
+double scan_duration(const sensor_msgs::LaserScan& msg) {
+  double d = 0;
+  if (std::isfinite(msg.scan_time) && msg.scan_time > 0)
+    d = msg.scan_time;
+  else if (std::isfinite(msg.time_increment) && msg.time_increment > 0 && msg.ranges.size() > 1)
+    d = msg.time_increment * static_cast<double>(msg.ranges.size() - 1);
+  return d <= 1.0 ? d : 0;  // a scan takes well under a second; anything else is not a duration
 }
 
 LaserScan to_scan(const sensor_msgs::LaserScan& msg) {
   LaserScan s;
-  s.time_s = msg.header.stamp.toSec();
+  // Drivers stamp a scan at its first beam: it is complete, and as new as it gets, at its end.
+  s.time_s = msg.header.stamp.toSec() + scan_duration(msg);
   s.ranges.resize(msg.ranges.size());
   for (size_t i = 0; i < msg.ranges.size(); ++i) {
     const float r = msg.ranges[i];
-    // ROS marks "no return" with inf, NaN or values outside [range_min, range_max].
-    s.ranges[i] = std::isfinite(r) && r >= msg.range_min && r <= msg.range_max ? r : 0.0f;
+    // A finite range beyond range_max is "no return" (0, free along the beam). NaN, inf and
+    // ranges below range_min are unknown (NaN): never free space.
+    if (std::isfinite(r) && r >= msg.range_min)
+      s.ranges[i] = r <= msg.range_max ? r : 0.0f;
+    else
+      s.ranges[i] = std::numeric_limits<float>::quiet_NaN();
   }
   return s;
 }
@@ -149,8 +209,13 @@ sensor_msgs::LaserScan from_scan(const LaserScan& scan, const LaserGeometry& g,
   msg.range_min = static_cast<float>(g.range_min);
   msg.range_max = static_cast<float>(g.range_max);
   msg.ranges.resize(scan.ranges.size());
+  // "No return" as a finite range beyond range_max: retrace_node reads non-finite beams as
+  // unknown, never as free space.
+  const float no_return = msg.range_max + 1.0f;
   for (size_t i = 0; i < scan.ranges.size(); ++i)
-    msg.ranges[i] = scan.ranges[i] > 0 ? scan.ranges[i] : std::numeric_limits<float>::infinity();
+    msg.ranges[i] = !std::isfinite(scan.ranges[i]) ? std::numeric_limits<float>::quiet_NaN()
+                    : scan.ranges[i] > 0            ? scan.ranges[i]
+                                                    : no_return;
   return msg;
 }
 

@@ -37,9 +37,21 @@ std::optional<double> stereo_baseline(const sensor_msgs::CameraInfo& right);
 sensor_msgs::CameraInfo from_pinhole(const PinholeCamera& cam, double baseline_tx_m,
                                      const std_msgs::Header& header);
 
+/// Why a camera info cannot describe rectified images (zero or unusable P, no size, non-zero
+/// distortion D); empty when it can.
+std::string camera_info_problem(const sensor_msgs::CameraInfo& info);
+
+/// Why a scan's geometry makes no sense (no beams, angles, range_min >= range_max, non-finite
+/// limits); empty when it does.
+std::string scan_geometry_problem(const sensor_msgs::LaserScan& msg);
+/// scan_geometry_problem, or fewer than `min_valid_fraction` of the beams valid (finite and at
+/// least range_min; NaN and inf are not measurements).
+std::string scan_problem(const sensor_msgs::LaserScan& msg, double min_valid_fraction);
 /// Beam geometry of a scan (the laser's pose comes from TF); nothing when inconsistent.
 std::optional<LaserGeometry> to_laser_geometry(const sensor_msgs::LaserScan& msg);
-/// Ranges with the Retrace convention (0 = no return).
+/// How long the scan took (scan_time, else time_increment over the beams; 0 when not given).
+double scan_duration(const sensor_msgs::LaserScan& msg);
+/// Ranges with the Retrace convention (0 = no return, NaN = unknown), stamped at the scan's end.
 LaserScan to_scan(const sensor_msgs::LaserScan& msg);
 sensor_msgs::LaserScan from_scan(const LaserScan& scan, const LaserGeometry& g,
                                  const std_msgs::Header& header);

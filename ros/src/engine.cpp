@@ -25,8 +25,14 @@ struct FullConfig {
   void validate(const ConfigCheck& c) const { node.validate(c); }
 };
 
-std::filesystem::path vocabulary_path(const std::string& configured) {
-  if (!configured.empty()) return configured;
+std::filesystem::path absolute_in(const std::string& dir, const std::string& path) {
+  const std::filesystem::path p(path);
+  if (p.is_absolute()) return p;
+  return std::filesystem::absolute(dir.empty() ? p : std::filesystem::path(dir) / p);
+}
+
+std::filesystem::path vocabulary_path(const std::string& configured, const std::string& dir) {
+  if (!configured.empty()) return absolute_in(dir, configured);
   if (const char* env = std::getenv("RETRACE_VOCAB")) return env;
   return std::filesystem::path(RETRACE_SOURCE_DIR) / "data/vocab/default.rvoc";
 }
@@ -46,9 +52,22 @@ MapGeometry geometry_of(const Map& map, const std::vector<SE3>& chain) {
 }  // namespace
 
 void NodeSettings::validate(const ConfigCheck& c) const {
-  c.in_range("scan_timeout_s", scan_timeout_s, 0.001, 1000);
-  c.in_range("odom_timeout_s", odom_timeout_s, 0.001, 1000);
-  c.in_range("image_timeout_s", image_timeout_s, 0.001, 1000);
+  // Floors under 0.3 s stop-and-go healthy 10 Hz drivers (jitter, scans stamped at their start).
+  c.in_range("scan_timeout_s", scan_timeout_s, 0.3, 10);
+  c.in_range("odom_timeout_s", odom_timeout_s, 0.3, 10);
+  c.in_range("image_timeout_s", image_timeout_s, 0.3, 10);
+  c.in_range("timeout_periods", timeout_periods, 1.5, 20);
+  c.in_range("future_stamp_tolerance_s", future_stamp_tolerance_s, 0.01, 60);
+  c.in_range("clock_timeout_s", clock_timeout_s, 0.1, 60);
+  c.in_range("scan_min_valid_fraction", scan_min_valid_fraction, 0, 1);
+  for (const auto& [key, frame] : {std::pair<const char*, const std::string&>{"base_frame", base_frame},
+                                   {"odom_frame", odom_frame},
+                                   {"map_frame", map_frame}})
+    if (frame.empty()) throw InputError(std::string("parameter '") + key + "' is empty");
+  if (map_frame == odom_frame || map_frame == base_frame)
+    throw InputError("parameter 'map_frame' ('" + map_frame +
+                     "') must differ from odom_frame and base_frame: the node publishes it as a "
+                     "child of odom_frame");
   c.in_range("watchdog_rate_hz", watchdog_rate_hz, 1, 10000);
   c.in_range("sync_slop_s", sync_slop_s, 0, 10);
   c.in_range("sensor_wait_s", sensor_wait_s, 0, 10);
@@ -68,7 +87,7 @@ struct Engine::Impl {
 
 Engine::Engine(const YAML::Node& params, const std::string& ns) : impl_(std::make_unique<Impl>()) {
   load_params(params, impl_->cfg, ns);
-  impl_->vocabulary_file = vocabulary_path(impl_->cfg.node.vocabulary);
+  impl_->vocabulary_file = vocabulary_path(impl_->cfg.node.vocabulary, impl_->cfg.node.working_dir);
   impl_->voc = std::make_unique<Vocabulary>(Vocabulary::load(impl_->vocabulary_file));
 }
 
@@ -76,6 +95,10 @@ Engine::~Engine() = default;
 
 const NodeSettings& Engine::settings() const {
   return impl_->cfg.node;
+}
+
+std::string Engine::resolve(const std::string& path) const {
+  return absolute_in(impl_->cfg.node.working_dir, path).string();
 }
 
 std::string Engine::config_yaml() const {

@@ -28,25 +28,40 @@ struct NodeSettings {
   std::string laser_frame;                ///< empty = the scan's frame_id
   std::string vocabulary;  ///< empty = $RETRACE_VOCAB, else the shipped data/vocab/default.rvoc
   std::string map_path = "route.rmap";  ///< written by teach/stop, read by repeat/start
-  bool use_depth = false;        ///< subscribe depth (aligned with left) instead of the right image
-  double scan_timeout_s = 0.15;  ///< watchdog: stop when the newest scan is older than this
-  double odom_timeout_s = 0.15;
-  double image_timeout_s = 0.5;
+  /// Relative map_path and vocabulary are resolved against this folder (the launch file passes
+  /// the directory roslaunch was started in); empty = the node's working directory.
+  std::string working_dir;
+  bool use_depth = false;  ///< subscribe depth (registered to left) instead of the right image
+  // Liveness: a sensor is stale when nothing usable arrived for timeout_periods of its measured
+  // period, and never sooner than its floor below. Arrival times, not header stamps, count.
+  double scan_timeout_s = 0.3;
+  double odom_timeout_s = 0.3;
+  double image_timeout_s = 0.5;  ///< also the longest drive on odometry alone (unusable images)
+  double timeout_periods = 3;
+  double future_stamp_tolerance_s = 0.5;  ///< stamps further ahead of the ROS clock are faults
+  double clock_timeout_s = 0.5;  ///< sim time: a ROS clock standing still this long is a fault
+  double scan_min_valid_fraction = 0.1;  ///< fewer valid beams than this: the scan is refused
   double watchdog_rate_hz = 50;
   double sync_slop_s = 0.02;    ///< stereo pair (and camera info) approximate-time tolerance
   double sensor_wait_s = 0.05;  ///< wait this long for odometry and scan at an image's stamp
   double max_linear = 1.0;      ///< hard limits on published commands (m/s, rad/s)
   double max_angular = 2.0;
+  bool publish_tf = true;  ///< odom_frame -> map_frame (planar) on every match
 
   template <class V>
   void visit(V& v) {
     v("base_frame", base_frame), v("odom_frame", odom_frame), v("map_frame", map_frame);
     v("camera_frame", camera_frame), v("laser_frame", laser_frame);
-    v("vocabulary", vocabulary), v("map_path", map_path), v("use_depth", use_depth);
+    v("vocabulary", vocabulary), v("map_path", map_path), v("working_dir", working_dir);
+    v("use_depth", use_depth);
     v("scan_timeout_s", scan_timeout_s), v("odom_timeout_s", odom_timeout_s);
-    v("image_timeout_s", image_timeout_s), v("watchdog_rate_hz", watchdog_rate_hz);
+    v("image_timeout_s", image_timeout_s), v("timeout_periods", timeout_periods);
+    v("future_stamp_tolerance_s", future_stamp_tolerance_s);
+    v("clock_timeout_s", clock_timeout_s);
+    v("scan_min_valid_fraction", scan_min_valid_fraction);
+    v("watchdog_rate_hz", watchdog_rate_hz);
     v("sync_slop_s", sync_slop_s), v("sensor_wait_s", sensor_wait_s);
-    v("max_linear", max_linear), v("max_angular", max_angular);
+    v("max_linear", max_linear), v("max_angular", max_angular), v("publish_tf", publish_tf);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the parameter
 };
@@ -88,6 +103,8 @@ class Engine {
   Engine(const YAML::Node& params, const std::string& ns);
   ~Engine();
   const NodeSettings& settings() const;
+  /// A path from the parameters, absolute: relative ones against working_dir.
+  std::string resolve(const std::string& path) const;
   std::string config_yaml() const;  ///< every parameter with its value
   std::string vocabulary_info() const;
 

@@ -42,10 +42,8 @@ bool reply(std_srvs::Trigger::Response& res, bool ok, std::string message) {
   return true;
 }
 
-/// Sensor ages are measured from the messages' stamps: receipt times would depend on when this
-/// process last saw the clock (in simulation /clock arrives on its own connection).
-ros::Time stamp_or_now(const ros::Time& stamp) {
-  return stamp.isZero() ? ros::Time::now() : stamp;
+double steady_s() {
+  return ros::SteadyTime::now().toSec();
 }
 
 Pose2 interpolate(const Pose2& a, const Pose2& b, double f) {
@@ -63,7 +61,19 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
       pnh_(pnh),
       proc_nh_(nh),
       proc_pnh_(pnh),
-      tf_listener_(tf_buffer_) {
+      tf_listener_(tf_buffer_),
+      gate_([this](double v, double w) {
+              geometry_msgs::Twist t;
+              t.linear.x = v;
+              t.angular.z = w;
+              cmd_pub_.publish(t);
+            },
+            cfg_.max_linear, cfg_.max_angular),
+      scan_live_("laser scan", cfg_.scan_timeout_s, cfg_.timeout_periods),
+      odom_live_("odometry", cfg_.odom_timeout_s, cfg_.timeout_periods),
+      image_live_("camera images", cfg_.image_timeout_s, cfg_.timeout_periods),
+      clock_(cfg_.clock_timeout_s) {
+  sim_time_ = ros::Time::isSimTime();
   proc_nh_.setCallbackQueue(&processing);
   proc_pnh_.setCallbackQueue(&processing);
   // Safety path (global queue): odometry, scans, watchdog.
@@ -72,12 +82,13 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
   scan_sub_ =
       nh_.subscribe("scan", 5, &RetraceNode::on_scan, this, ros::TransportHints().tcpNoDelay());
   right_info_sub_ = nh_.subscribe("camera/right/camera_info", 2, &RetraceNode::on_right_info, this);
-  watchdog_ = nh_.createTimer(ros::Duration(1.0 / std::max(1.0, cfg_.watchdog_rate_hz)),
+  watchdog_ = nh_.createWallTimer(ros::WallDuration(1.0 / std::max(1.0, cfg_.watchdog_rate_hz)),
                               &RetraceNode::on_watchdog, this);
   // Processing path: images and services.
-  left_sub_.subscribe(proc_nh_, "camera/left/image_raw", 2);
-  second_sub_.subscribe(proc_nh_,
-                        cfg_.use_depth ? "camera/depth/image_raw" : "camera/right/image_raw", 2);
+  left_sub_.subscribe(proc_nh_, "camera/left/image_rect", 2);
+  second_sub_.subscribe(
+      proc_nh_, cfg_.use_depth ? "camera/depth_registered/image_rect" : "camera/right/image_rect",
+      2);
   info_sub_.subscribe(proc_nh_, "camera/left/camera_info", 2);
   sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(6), left_sub_,
                                                                       second_sub_, info_sub_);
@@ -99,38 +110,58 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
 
 // ---------------------------------------------------------------- safety path (global queue)
 
+double RetraceNode::live_now() const {
+  return sim_time_ ? ros::Time::now().toSec() : steady_s();
+}
+
+std::string RetraceNode::future_stamp(const char* sensor, const ros::Time& stamp) const {
+  const ros::Time now = ros::Time::now();
+  if (now.isZero() || stamp.isZero()) return {};
+  const double ahead = (stamp - now).toSec();
+  if (ahead <= cfg_.future_stamp_tolerance_s) return {};
+  return fmt::format("{} stamped {:.2f} s in the future (more than future_stamp_tolerance_s {:.2f} s "
+                     "ahead of the ROS clock): clocks out of sync",
+                     sensor, ahead, cfg_.future_stamp_tolerance_s);
+}
+
 void RetraceNode::on_odom(const nav_msgs::Odometry::ConstPtr& msg) {
   const Pose2 p = to_pose2(msg->pose.pose);
+  const std::string future = future_stamp("odometry", msg->header.stamp);
   {
     std::lock_guard lock(mutex_);
+    odom_fault_ = future;
+    if (!future.empty()) return;  // neither stored nor counted as alive
     if (!odom_.empty() && msg->header.stamp < odom_.back().first)
       odom_.clear();  // time jumped back
     odom_.emplace_back(msg->header.stamp, p);
     while (odom_.size() > 400) odom_.pop_front();
-    // A non-finite pose is kept (the repeater stops on it) but does not count as fresh.
-    if (p.finite()) odom_stamp_ = stamp_or_now(msg->header.stamp);
+    // A non-finite pose is kept (the repeater stops on it) but does not count as alive.
+    if (p.finite()) odom_live_.arrived(live_now());
   }
   sensors_cv_.notify_all();
 }
 
 void RetraceNode::on_scan(const sensor_msgs::LaserScan::ConstPtr& msg) {
-  auto geometry = to_laser_geometry(*msg);
-  auto scan = std::make_shared<const LaserScan>(to_scan(*msg));
+  std::string why = future_stamp("laser scan", msg->header.stamp);
+  if (why.empty()) why = scan_problem(*msg, cfg_.scan_min_valid_fraction);
+  if (!why.empty()) why = "scan refused: " + why;
+  const auto geometry = to_laser_geometry(*msg);
   {
     std::lock_guard lock(mutex_);
-    if (!geometry) {
-      ROS_WARN_THROTTLE(5, "scan with inconsistent geometry ignored");
-      return;
-    }
-    if (scan_geometry_ && scan_geometry_->count != geometry->count) {
-      ROS_WARN_THROTTLE(5, "scan beam count changed (%d -> %d): ignored", scan_geometry_->count,
-                        geometry->count);
-      return;
-    }
+    const bool repeating = mode_ == Mode::Repeating || mode_ == Mode::Paused;
+    if (why.empty() && repeating && msg->header.frame_id != repeat_laser_frame_)
+      why = fmt::format("scan refused: its frame changed from '{}' to '{}' during the repeat",
+                        repeat_laser_frame_, msg->header.frame_id);
+    if (why.empty() && repeating && scan_geometry_ && scan_geometry_->count != geometry->count)
+      why = fmt::format("scan refused: its beam count changed ({} -> {}) during the repeat",
+                        scan_geometry_->count, geometry->count);
+    if (why != scan_fault_ && !why.empty()) ROS_ERROR_THROTTLE(2, "%s", why.c_str());
+    scan_fault_ = why;
+    if (!why.empty()) return;  // a refused scan is no scan: the robot holds until a good one
     scan_geometry_ = geometry;
     laser_frame_from_msg_ = msg->header.frame_id;
-    scan_ = std::move(scan);
-    scan_stamp_ = stamp_or_now(msg->header.stamp);
+    scan_ = std::make_shared<const LaserScan>(to_scan(*msg));
+    scan_live_.arrived(live_now());
   }
   sensors_cv_.notify_all();
 }
@@ -141,37 +172,73 @@ void RetraceNode::on_right_info(const Info::ConstPtr& msg) {
   if (b) baseline_ = b;
 }
 
-std::string RetraceNode::stale_sensor(const ros::Time& now) const {
-  auto age = [&](const ros::Time& t) { return t.isZero() ? 1e9 : (now - t).toSec(); };
-  if (age(scan_stamp_) > cfg_.scan_timeout_s)
-    return fmt::format("laser scan stale ({:.2f} s > {:.2f} s): stopped", age(scan_stamp_),
-                       cfg_.scan_timeout_s);
-  if (age(odom_stamp_) > cfg_.odom_timeout_s)
-    return fmt::format("odometry stale ({:.2f} s > {:.2f} s): stopped", age(odom_stamp_),
-                       cfg_.odom_timeout_s);
-  if (age(image_stamp_) > cfg_.image_timeout_s)
-    return fmt::format("camera images stale ({:.2f} s > {:.2f} s): stopped", age(image_stamp_),
-                       cfg_.image_timeout_s);
+RetraceNode::Fault RetraceNode::fault_locked() const {
+  constexpr int kError = diagnostic_msgs::DiagnosticStatus::ERROR;
+  if (!fatal_.empty()) return {fatal_, kError};
+  if (sim_time_)
+    if (auto why = clock_.fault(steady_s()); !why.empty()) return {why + ": stopped", kError};
+  for (const std::string* f : {&scan_fault_, &odom_fault_, &camera_fault_})
+    if (!f->empty()) return {*f + ": stopped", kError};
+  const double now = live_now();
+  for (const SensorLiveness* s : {&scan_live_, &odom_live_}) {
+    if (!s->stale(now)) continue;
+    return {s->seen() ? fmt::format("{} stale (nothing for {:.2f} s > {:.2f} s): stopped",
+                                    s->name(), s->age(now), s->timeout_s())
+                      : s->name() + " never received: stopped",
+            kError};
+  }
+  if (image_live_.stale(now)) {
+    if (!image_unusable_.empty())
+      return {fmt::format("degraded: no usable camera image for {:.2f} s ({}): stopped",
+                          image_live_.age(now), image_unusable_),
+              diagnostic_msgs::DiagnosticStatus::WARN};
+    return {fmt::format("camera images stale (nothing for {:.2f} s > {:.2f} s): stopped",
+                        image_live_.age(now), image_live_.timeout_s()),
+            kError};
+  }
   return {};
 }
 
-void RetraceNode::on_watchdog(const ros::TimerEvent&) {
-  std::string why;
+void RetraceNode::on_watchdog(const ros::WallTimerEvent&) {
+  if (shutting_down_) return;
+  Fault f;
   {
     std::lock_guard lock(mutex_);
+    if (sim_time_) clock_.observe(steady_s(), ros::Time::now().toSec(), processing_);
     if (mode_ != Mode::Repeating) return;
-    why = stale_sensor(ros::Time::now());
-    if (why.empty() && !watchdog_reason_.empty()) ROS_INFO("sensors fresh again: resuming");
-    if (!why.empty() && watchdog_reason_.empty()) ROS_WARN("%s", why.c_str());
-    watchdog_reason_ = why;
+    f = fault_locked();
+    if (f.why.empty() && !watchdog_reason_.empty())
+      ROS_INFO("sensors healthy again (was: %s): resuming", watchdog_reason_.c_str());
+    if (!f.why.empty() && f.why.substr(0, 40) != watchdog_reason_.substr(0, 40)) {
+      if (f.level == diagnostic_msgs::DiagnosticStatus::ERROR)
+        ROS_ERROR("%s", f.why.c_str());
+      else
+        ROS_WARN("%s", f.why.c_str());
+    }
+    watchdog_reason_ = f.why;
   }
-  if (why.empty()) return;
-  publish_command(0, 0, why);
-  publish_status(ros::Time::now(), nullptr, why, false);
+  if (f.why.empty()) {
+    if (gate_.held().rfind("watchdog: ", 0) == 0) gate_.release();
+    return;
+  }
+  gate_.hold("watchdog: " + f.why);
+  publish_status(ros::Time::now(), nullptr, f.why, false);
 }
 
-void RetraceNode::stop_robot(const std::string& why) {
-  publish_command(0, 0, why);
+void RetraceNode::shutdown(const std::string& why) {
+  shutting_down_ = true;  // frames in progress publish nothing from now on
+  ROS_INFO("%s: stopping the robot", why.c_str());
+  gate_.shutdown();
+}
+
+void RetraceNode::fatal(const std::string& what) {
+  {
+    std::lock_guard lock(mutex_);
+    fatal_ = "internal error: " + what;
+    if (mode_ == Mode::Repeating || mode_ == Mode::Paused) mode_ = Mode::Finished;
+  }
+  ROS_ERROR("%s: the robot is held (restart the node)", fatal_.c_str());
+  gate_.hold(fatal_);
 }
 
 // ---------------------------------------------------------------- processing path
@@ -188,6 +255,10 @@ std::optional<SE3> RetraceNode::lookup(const std::string& target, const std::str
 }
 
 std::string RetraceNode::calibration(StereoCamera& stereo, SE3& T_robot_camera) {
+  {
+    std::lock_guard lock(mutex_);
+    if (!camera_fault_.empty()) return camera_fault_;
+  }
   if (!camera_) return "no camera info received yet (camera/left/camera_info with images)";
   stereo.left = *camera_;
   {
@@ -242,39 +313,87 @@ std::optional<Pose2> RetraceNode::odom_at(const ros::Time& stamp, bool need_scan
 
 void RetraceNode::on_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
                            const Info::ConstPtr& info) {
-  const ros::Time stamp = left->header.stamp;
-  {
-    std::lock_guard lock(mutex_);
-    image_stamp_ = stamp_or_now(stamp);
+  if (shutting_down_) return;
+  struct Busy {  // the clock monitor excuses a clock that waits for this frame
+    RetraceNode& n;
+    explicit Busy(RetraceNode& node) : n(node) {
+      std::lock_guard lock(n.mutex_);
+      n.processing_ = true;
+    }
+    ~Busy() {
+      std::lock_guard lock(n.mutex_);
+      n.processing_ = false;
+    }
+  } busy(*this);
+  try {
+    process_frame(left, second, info);
+  } catch (const std::exception& e) {
+    fatal(std::string("frame processing failed: ") + e.what());
   }
-  if (const auto cam = to_pinhole(*info)) {
-    camera_ = cam;
+}
+
+void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
+                                const Info::ConstPtr& info) {
+  const ros::Time stamp = left->header.stamp;
+  const std::string future = future_stamp("camera image", stamp);
+  const std::string info_problem = camera_info_problem(*info);
+  if (info_problem.empty()) {
+    camera_ = to_pinhole(*info);
     camera_frame_from_msg_ =
         info->header.frame_id.empty() ? left->header.frame_id : info->header.frame_id;
+  } else {
+    ROS_ERROR_THROTTLE(2, "%s", info_problem.c_str());
   }
   Mode mode;
   {
     std::lock_guard lock(mutex_);
+    camera_fault_ = !future.empty() ? future : info_problem;
     mode = mode_;
   }
+  std::string why;
+  cv::Mat grey = to_grey(*left, &why), other;
+  if (!grey.empty() && camera_ && (grey.cols != camera_->width || grey.rows != camera_->height)) {
+    why = fmt::format("image {}x{} differs from the camera info's {}x{}", grey.cols, grey.rows,
+                      camera_->width, camera_->height);
+    grey.release();
+  }
+  // The repeat reads no depth: only teaching needs the depth image.
+  const bool need_other = !cfg_.use_depth || mode == Mode::Teaching;
+  if (!grey.empty() && need_other) {
+    other = cfg_.use_depth ? to_depth(*second, &why) : to_grey(*second, &why);
+    if (!other.empty() && other.size() != grey.size()) {
+      why = fmt::format("{} image {}x{} differs from the left image's {}x{}",
+                        cfg_.use_depth ? "depth" : "right", other.cols, other.rows, grey.cols,
+                        grey.rows);
+      other.release();
+    } else if (other.empty()) {
+      why = (cfg_.use_depth ? "depth image: " : "right image: ") + why;
+    }
+  } else if (grey.empty()) {
+    why = "left image: " + why;
+  }
+  const bool usable = !grey.empty() && (!need_other || !other.empty()) && info_problem.empty() &&
+                      future.empty();
+  if (!usable && mode != Mode::Idle && mode != Mode::Finished)
+    ROS_WARN_THROTTLE(2, "camera image unusable: %s", why.c_str());
+  {
+    std::lock_guard lock(mutex_);
+    image_unusable_ = usable ? "" : why;
+    if (usable) image_live_.arrived(live_now());
+  }
+  // Idle and paused, images are checked too: a repeat starts (or resumes) on a live camera only.
   if (mode == Mode::Idle || mode == Mode::Finished) {
     publish_status(stamp, mode == Mode::Finished ? &last_out_ : nullptr, last_why_, true);
     return;
   }
   if (mode == Mode::Paused) {
-    publish_command(0, 0, "paused");
+    gate_.command(0, 0, "paused");
     publish_status(stamp, nullptr, "paused", true);
     return;
   }
-  std::string why;
-  cv::Mat grey = to_grey(*left, &why), other;
-  if (!grey.empty() && camera_ && (grey.cols != camera_->width || grey.rows != camera_->height)) {
-    why = "image size differs from the camera info";
-    grey.release();
-  }
-  if (grey.empty()) ROS_WARN_THROTTLE(2, "left image unusable: %s", why.c_str());
-  other = cfg_.use_depth ? to_depth(*second, &why) : to_grey(*second, &why);
-  if (!other.empty() && other.size() != grey.size()) other.release();
+  // The repeater gets no image from an unusable pair: it follows its goals on odometry, and the
+  // watchdog stops it when no usable image came for image_timeout_s.
+  if (!usable) grey.release(), other.release();
   const auto odom = odom_at(stamp, mode == Mode::Repeating);
   if (mode == Mode::Teaching) {
     EngineFrame f;
@@ -316,12 +435,12 @@ void RetraceNode::teach_frame(EngineFrame frame) {
 void RetraceNode::repeat_frame(const cv::Mat& left, const cv::Mat& right, const Pose2& odom,
                                const ros::Time& stamp) {
   std::shared_ptr<const LaserScan> scan;
-  std::string stale;
+  std::string held;
   {
     std::lock_guard lock(mutex_);
-    stale = stale_sensor(ros::Time::now());
-    // A stale scan is not given to the repeater: without a scan it stops safely.
-    if (stale.rfind("laser", 0) != 0) scan = scan_;
+    held = fault_locked().why;
+    // A stale or refused scan is not given to the repeater: without a scan it stops safely.
+    if (scan_fault_.empty() && !scan_live_.stale(live_now())) scan = scan_;
   }
   EngineFrame in;
   in.left = left;
@@ -330,14 +449,19 @@ void RetraceNode::repeat_frame(const cv::Mat& left, const cv::Mat& right, const 
   in.scan = scan.get();
   in.time_s = stamp.toSec();
   const EngineOutput out = engine_.repeat_step(in);
+  if (shutting_down_) return;
   last_out_ = out;
-  std::string why = stale;  // a stale sensor overrides whatever the repeater says
+  std::string why = held;  // a sensor fault overrides whatever the repeater says
   if (out.finished) {
     if (why.empty()) why = out.message.empty() ? out.status : out.message;
     std::lock_guard lock(mutex_);
     mode_ = Mode::Finished;
   }
-  publish_command(out.v, out.w, why);
+  // The gate also refuses motion while the watchdog holds the robot (a fault seen after `held`).
+  gate_.command(out.v, out.w, why);
+  if (out.finished)
+    ROS_INFO("repeat finished: %s%s%s", out.status.c_str(), out.message.empty() ? "" : " (",
+             out.message.empty() ? "" : (out.message + ")").c_str());
   if (why.empty() && out.v == 0 && out.w == 0) why = out.message;  // standing still: say why
   last_why_ = why;
   publish_status(stamp, &out, why, true);
@@ -384,7 +508,7 @@ bool RetraceNode::teach_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
   try {
     if (pending_teach_frame_) engine_.teach_add(*pending_teach_frame_, true);
     pending_teach_frame_.reset();
-    message = engine_.teach_finish(cfg_.map_path, geometry);
+    message = engine_.teach_finish(engine_.resolve(cfg_.map_path), geometry);
   } catch (const std::exception& e) {
     return reply(res, false, std::string("teach failed: ") + e.what());
   }
@@ -397,11 +521,18 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   {
     std::lock_guard lock(mutex_);
     if (mode_ == Mode::Paused) {
+      clock_.restart(steady_s());
+      if (const Fault f = fault_locked(); !f.why.empty())
+        return reply(res, false, "cannot resume: " + f.why);
       mode_ = Mode::Repeating;
       return reply(res, true, "repeat resumed");
     }
     if (mode_ == Mode::Teaching) return reply(res, false, "teaching: call teach/stop first");
     if (mode_ == Mode::Repeating) return reply(res, false, "already repeating");
+    // Nothing starts on a sensor or clock fault: the watchdog would stop it at once anyway.
+    clock_.restart(steady_s());
+    if (const Fault f = fault_locked(); !f.why.empty())
+      return reply(res, false, "cannot repeat: " + f.why);
   }
   StereoCamera stereo;
   SE3 T_r_c;
@@ -413,7 +544,7 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   MapGeometry geometry;
   std::string message;
   try {
-    message = engine_.repeat_start(cfg_.map_path, stereo, laser, geometry);
+    message = engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, laser, geometry);
   } catch (const std::exception& e) {
     return reply(res, false, std::string("cannot repeat: ") + e.what());
   }
@@ -423,8 +554,11 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   {
     std::lock_guard lock(mutex_);
     watchdog_reason_.clear();
+    clock_.restart(steady_s());  // the map took its time to load
+    repeat_laser_frame_ = laser_frame_from_msg_;
     mode_ = Mode::Repeating;
   }
+  if (gate_.held().rfind("watchdog: ", 0) == 0) gate_.release();
   return reply(res, true, message);
 }
 
@@ -434,7 +568,7 @@ bool RetraceNode::repeat_pause(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     if (mode_ != Mode::Repeating) return reply(res, false, "not repeating");
     mode_ = Mode::Paused;
   }
-  publish_command(0, 0, "paused");
+  gate_.command(0, 0, "paused");
   return reply(res, true, "repeat paused (repeat/start resumes)");
 }
 
@@ -445,23 +579,12 @@ bool RetraceNode::repeat_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Re
       return reply(res, false, "not repeating");
     mode_ = Mode::Idle;
   }
-  publish_command(0, 0, "repeat stopped");
+  gate_.command(0, 0, "repeat stopped");
   engine_.repeat_stop();
   return reply(res, true, "repeat stopped");
 }
 
 // ---------------------------------------------------------------- outputs
-
-void RetraceNode::publish_command(double v, double w, const std::string& why_zero) {
-  geometry_msgs::Twist t;  // zero unless the command is finite and nothing says stop
-  const bool finite = std::isfinite(v) && std::isfinite(w);
-  if (!finite) ROS_ERROR_THROTTLE(1, "non-finite command (%f, %f): publishing zero", v, w);
-  if (finite && why_zero.empty()) {
-    t.linear.x = std::clamp(v, -cfg_.max_linear, cfg_.max_linear);
-    t.angular.z = std::clamp(w, -cfg_.max_angular, cfg_.max_angular);
-  }
-  cmd_pub_.publish(t);
-}
 
 void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out,
                                  const std::string& why, bool frame) {
@@ -472,10 +595,22 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
   s.hardware_id = "retrace";
   Mode mode;
   std::string watchdog;
+  Fault fault;
+  struct Sensor {
+    const char* name;
+    double age, rate, timeout;
+  };
+  std::vector<Sensor> sensors;
   {
     std::lock_guard lock(mutex_);
     mode = mode_;
     watchdog = watchdog_reason_;
+    fault = fault_locked();
+    const double now = live_now();
+    for (const auto& [name, live] : {std::pair<const char*, const SensorLiveness*>{"scan", &scan_live_},
+                                     {"odom", &odom_live_},
+                                     {"image", &image_live_}})
+      sensors.push_back({name, live->age(now), live->rate_hz(), live->timeout_s()});
   }
   auto kv = [&](const char* key, std::string value) {
     diagnostic_msgs::KeyValue k;
@@ -484,9 +619,15 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
     s.values.push_back(k);
   };
   const std::string reason = !why.empty() ? why : watchdog;
-  s.level = reason.empty() ? diagnostic_msgs::DiagnosticStatus::OK
-                           : diagnostic_msgs::DiagnosticStatus::WARN;
-  if (out && out->failed) s.level = diagnostic_msgs::DiagnosticStatus::ERROR;
+  // Levels mean what they say: OK when all is well (arrived, paused and idle included), WARN
+  // when the robot waits or drives degraded, ERROR when a fault holds it or the repeat failed.
+  using DS = diagnostic_msgs::DiagnosticStatus;
+  s.level = DS::OK;
+  const bool quiet = mode == Mode::Paused || (out && out->arrived);
+  if (!reason.empty() && !quiet) s.level = DS::WARN;
+  if (!fault.why.empty() && (mode == Mode::Repeating || mode == Mode::Paused))
+    s.level = static_cast<uint8_t>(fault.level);
+  if (out && out->failed) s.level = DS::ERROR;
   s.message = reason.empty() ? to_string(mode) : reason;
   kv("mode", to_string(mode));
   if (out) {
@@ -503,6 +644,13 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
     kv("keyframes", std::to_string(engine_.teach_keyframes()));
   }
   kv("why_stopped", reason);
+  for (const Sensor& x : sensors) {
+    const std::string n = x.name;
+    kv((n + "_age_s").c_str(), std::isfinite(x.age) ? fmt::format("{:.3f}", x.age) : "never");
+    kv((n + "_rate_hz").c_str(), fmt::format("{:.1f}", x.rate));
+    kv((n + "_timeout_s").c_str(), fmt::format("{:.2f}", x.timeout));
+  }
+  kv("clock", sim_time_ ? "sim" : "wall");
   // The stamp of the frame this status answers (tools that drive the node frame by frame wait
   // for it); watchdog statuses carry none.
   if (frame) kv("frame_time", fmt::format("{:.9f}", stamp.toSec()));
@@ -529,7 +677,19 @@ void RetraceNode::publish_match(const EngineOutput& out, const ros::Time& stamp)
   geometry_msgs::TransformStamped t;
   t.header = path.header;
   t.child_frame_id = cfg_.map_frame;
-  t.transform = to_transform(*out.T_o_map);
+  // Planar (a robot's odometry frame and the map's first keyframe base share their plane), as
+  // a child of odom_frame: it never gives odom a second parent (AMCL's map -> odom).
+  t.transform = to_transform(Pose2::from_se3(*out.T_o_map).to_se3());
+  if (!cfg_.publish_tf || tf_refused_) return;
+  std::string parent;
+  if (tf_buffer_._getParent(cfg_.map_frame, ros::Time(0), parent) && parent != cfg_.odom_frame) {
+    tf_refused_ = true;
+    ROS_ERROR("map_frame '%s' already has the parent '%s' from another node: not publishing "
+              "%s -> %s (set map_frame to a free name, or publish_tf false)",
+              cfg_.map_frame.c_str(), parent.c_str(), cfg_.odom_frame.c_str(),
+              cfg_.map_frame.c_str());
+    return;
+  }
   tf_broadcaster_.sendTransform(t);
 }
 

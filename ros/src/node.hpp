@@ -1,8 +1,10 @@
 #pragma once
 // retrace_node: the ROS 1 front of the library. It converts messages to library types, runs the
-// Teacher or the Repeater on the processing thread, and keeps a laser/odometry watchdog on the
-// main thread so that image processing never delays a safety stop.
+// Teacher or the Repeater on the processing thread, and keeps the safety layer (sensor liveness
+// by arrival, sensor validation, the clock, the command gate) on the global queue's threads, so
+// that image processing never delays a safety stop.
 #include "engine.hpp"
+#include "safety.hpp"
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <message_filters/subscriber.h>
@@ -19,6 +21,7 @@
 #include <tf2_ros/transform_broadcaster.h>
 #include <tf2_ros/transform_listener.h>
 
+#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <memory>
@@ -35,8 +38,9 @@ class RetraceNode {
   /// sensors for the watchdog and the watchdog timer use the global queue.
   RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::CallbackQueue& processing,
               Engine& engine);
-  /// Zero velocity (shutdown, before the publishers go away).
-  void stop_robot(const std::string& why);
+  /// Shutdown, before the publishers go away: image processing stops first, then zero is
+  /// published several times; no command leaves the node after the first zero.
+  void shutdown(const std::string& why);
 
  private:
   using Image = sensor_msgs::Image;
@@ -47,12 +51,24 @@ class RetraceNode {
   void on_odom(const nav_msgs::Odometry::ConstPtr& msg);
   void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
   void on_right_info(const Info::ConstPtr& msg);
-  void on_watchdog(const ros::TimerEvent&);
-  std::string stale_sensor(const ros::Time& now) const;  ///< empty when all are fresh
+  void on_watchdog(const ros::WallTimerEvent&);
+  /// Why the robot must not move now (a sensor fault or the clock); empty when it may. Called
+  /// with mutex_ held.
+  struct Fault {
+    std::string why;
+    int level = 0;  ///< diagnostic level: WARN for degraded images, ERROR for the rest
+  };
+  Fault fault_locked() const;
+  double live_now() const;  ///< the liveness clock: steady, or the ROS clock under sim time
+  /// A stamp this far ahead of the ROS clock is a fault (empty when it is not).
+  std::string future_stamp(const char* sensor, const ros::Time& stamp) const;
+  void fatal(const std::string& what);  ///< an internal error: hold the robot for good
 
   // Processing queue: frames and services.
   void on_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
                 const Info::ConstPtr& info);
+  void process_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
+                     const Info::ConstPtr& info);
   void teach_frame(EngineFrame frame);
   void repeat_frame(const cv::Mat& left, const cv::Mat& right, const Pose2& odom,
                     const ros::Time& stamp);
@@ -69,7 +85,6 @@ class RetraceNode {
   std::optional<Pose2> odom_at(const ros::Time& stamp, bool need_scan);
 
   // Outputs.
-  void publish_command(double v, double w, const std::string& why_zero);
   void publish_status(const ros::Time& stamp, const EngineOutput* out, const std::string& why,
                       bool frame);
   void publish_match(const EngineOutput& out, const ros::Time& stamp);
@@ -87,19 +102,31 @@ class RetraceNode {
   std::unique_ptr<message_filters::Synchronizer<SyncPolicy>> sync_;
   ros::Publisher cmd_pub_, diag_pub_, goals_pub_, route_pub_, map_pub_, matched_pub_;
   std::vector<ros::ServiceServer> services_;
-  ros::Timer watchdog_;
+  ros::WallTimer watchdog_;  ///< wall time: it runs when a simulated clock stops
+  CommandGate gate_;  ///< the only way to cmd_vel
+  std::atomic<bool> shutting_down_{false};
 
   // Shared between the two threads (guarded by mutex_).
   mutable std::mutex mutex_;
   std::condition_variable sensors_cv_;
-  std::deque<std::pair<ros::Time, Pose2>> odom_;     ///< by stamp
-  ros::Time odom_stamp_, scan_stamp_, image_stamp_;  ///< newest of each sensor
+  std::deque<std::pair<ros::Time, Pose2>> odom_;  ///< by stamp
+  // Arrivals of usable messages (liveness never reads header stamps).
+  SensorLiveness scan_live_, odom_live_, image_live_;
+  ClockMonitor clock_;
+  bool sim_time_ = false;
+  bool processing_ = false;  ///< the processing thread is inside a frame
+  // Faults a message itself showed; each holds until a good message of that sensor arrives.
+  std::string scan_fault_, odom_fault_, camera_fault_;
+  std::string image_unusable_;  ///< why the newest image could not be used (empty: it could)
+  std::string fatal_;           ///< an internal error: held for good
   std::shared_ptr<const LaserScan> scan_;
   std::optional<LaserGeometry> scan_geometry_;
   std::string laser_frame_from_msg_;
+  std::string repeat_laser_frame_;  ///< the scan frame when the repeat started
   std::optional<double> baseline_;
   Mode mode_ = Mode::Idle;
   std::string watchdog_reason_;  ///< set while the watchdog holds the robot
+  bool tf_refused_ = false;      ///< map_frame belongs to someone else: not published
 
   // Processing thread only.
   std::optional<PinholeCamera> camera_;

@@ -3,32 +3,85 @@
 #include "node.hpp"
 #include "retrace/common/log.hpp"
 
-#include <spdlog/sinks/stdout_color_sinks.h>
+#include <ros/xmlrpc_manager.h>
+#include <spdlog/sinks/base_sink.h>
 
 #include <atomic>
 #include <csignal>
 #include <filesystem>
+#include <mutex>
 
 namespace {
 
+// Every way the node can be told to go: SIGINT (Ctrl-C, roslaunch), SIGTERM, and the master's
+// shutdown request (rosnode kill, a new node of the same name). All of them only set a flag; the
+// main thread stops the robot before anything goes away.
 std::atomic<bool> g_stop{false};
-void on_signal(int) {
+std::atomic<int> g_signal{0};
+void on_signal(int sig) {
+  g_signal = sig;
   g_stop = true;
 }
+std::mutex g_shutdown_mutex;
+std::string g_shutdown_reason;
+
+void on_shutdown_request(XmlRpc::XmlRpcValue& params, XmlRpc::XmlRpcValue& result) {
+  {
+    std::lock_guard lock(g_shutdown_mutex);
+    g_shutdown_reason = "shutdown requested";
+    if (params.getType() == XmlRpc::XmlRpcValue::TypeArray && params.size() > 1 &&
+        params[1].getType() == XmlRpc::XmlRpcValue::TypeString)
+      g_shutdown_reason += ": " + static_cast<std::string>(params[1]);
+  }
+  g_stop = true;
+  result = ros::xmlrpc::responseInt(1, "", 0);
+}
+
+/// The library's log lines go to rosconsole (so /rosout and set_logger_level see them), under
+/// the logger name ros.retrace.library.
+class RosconsoleSink : public spdlog::sinks::base_sink<std::mutex> {
+ protected:
+  void sink_it_(const spdlog::details::log_msg& msg) override {
+    const std::string text(msg.payload.data(), msg.payload.size());
+    switch (msg.level) {
+      case spdlog::level::trace:
+      case spdlog::level::debug:
+        ROS_DEBUG_NAMED("retrace.library", "%s", text.c_str());
+        break;
+      case spdlog::level::info:
+        ROS_INFO_NAMED("retrace.library", "%s", text.c_str());
+        break;
+      case spdlog::level::warn:
+        ROS_WARN_NAMED("retrace.library", "%s", text.c_str());
+        break;
+      case spdlog::level::err:
+        ROS_ERROR_NAMED("retrace.library", "%s", text.c_str());
+        break;
+      default:
+        ROS_FATAL_NAMED("retrace.library", "%s", text.c_str());
+        break;
+    }
+  }
+  void flush_() override {}
+};
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Our own SIGINT handler: the robot must get a zero command before the node goes away.
   ros::init(argc, argv, "retrace_node", ros::init_options::NoSigintHandler);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  auto logger = spdlog::stderr_color_mt("retrace");
-  logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
-  logger->set_level(spdlog::level::info);
+  // rosconsole filters by its own levels; the library hands it everything from debug up.
+  auto logger = std::make_shared<spdlog::logger>("retrace", std::make_shared<RosconsoleSink>());
+  logger->set_level(spdlog::level::debug);
   retrace::set_logger(logger);
 
   ros::NodeHandle nh, pnh("~");
+  // The master's shutdown request would otherwise shut roscpp down on its own thread, taking
+  // the publishers with it before the robot got its zero command.
+  ros::XMLRPCManager::instance()->unbind("shutdown");
+  ros::XMLRPCManager::instance()->bind("shutdown", on_shutdown_request);
+
   std::unique_ptr<retrace::ros1::Engine> engine;
   try {
     XmlRpc::XmlRpcValue params;
@@ -40,24 +93,39 @@ int main(int argc, char** argv) {
     return 2;
   }
   ROS_INFO("%s", engine->vocabulary_info().c_str());
+  ROS_INFO("map_path %s", engine->resolve(engine->settings().map_path).c_str());
   ROS_INFO("config (private parameters, same keys as --config YAML):\n%s",
            engine->config_yaml().c_str());
 
   ros::CallbackQueue processing;
-  retrace::ros1::RetraceNode node(nh, pnh, processing, *engine);
-  // Images and services on their own thread; odometry, scans and the watchdog on two others, so
-  // that a slow frame never holds back a safety stop.
-  ros::AsyncSpinner image_spinner(1, &processing);
-  ros::AsyncSpinner safety_spinner(2);
-  image_spinner.start();
-  safety_spinner.start();
-  ROS_INFO("ready: services %s/{teach,repeat}/{start,stop}, %s/repeat/pause",
-           pnh.getNamespace().c_str(), pnh.getNamespace().c_str());
-  while (ros::ok() && !g_stop) ros::WallDuration(0.05).sleep();
-  node.stop_robot("shutting down");
-  ros::WallDuration(0.2).sleep();  // let the zero command go out
-  safety_spinner.stop();
-  image_spinner.stop();
+  int status = 0;
+  std::string why = "shutting down";
+  {
+    retrace::ros1::RetraceNode node(nh, pnh, processing, *engine);
+    // Images and services on their own thread; odometry, scans and the watchdog on two others,
+    // so that a slow frame never holds back a safety stop.
+    ros::AsyncSpinner image_spinner(1, &processing);
+    ros::AsyncSpinner safety_spinner(2);
+    image_spinner.start();
+    safety_spinner.start();
+    ROS_INFO("ready: services %s/{teach,repeat}/{start,stop}, %s/repeat/pause",
+             pnh.getNamespace().c_str(), pnh.getNamespace().c_str());
+    try {
+      while (ros::ok() && !g_stop) ros::WallDuration(0.005).sleep();
+    } catch (const std::exception& e) {
+      why = std::string("failed: ") + e.what();
+      status = 1;
+    }
+    if (g_signal) why = g_signal == SIGINT ? "SIGINT" : "SIGTERM";
+    {
+      std::lock_guard lock(g_shutdown_mutex);
+      if (!g_shutdown_reason.empty()) why = g_shutdown_reason;
+    }
+    node.shutdown(why);              // image processing stops, then zero several times
+    ros::WallDuration(0.2).sleep();  // let the zero commands go out on the wire
+    safety_spinner.stop();
+    image_spinner.stop();
+  }
   ros::shutdown();
-  return 0;
+  return status;
 }

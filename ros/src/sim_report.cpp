@@ -31,6 +31,15 @@ nlohmann::json SimRobotReport::to_json() const {
                       {"cmd_vel_rate_hz_sim", duration_s > 0 ? commands / duration_s : 0},
                       {"cmd_vel_rate_hz_wall", wall_s > 0 ? commands / wall_s : 0},
                       {"repeat_wall_s", wall_s}};
+  j["stale_stops"] = stale_stops;
+  j["zero_switches"] = zero_switches;
+  for (const Fault& f : faults)
+    j["faults"].push_back({{"kind", f.kind},
+                           {"at_s", f.at_s},
+                           {"duration_s", f.duration_s},
+                           {"zero_after_s", f.zero_after_s},
+                           {"moved_after_zero_m", f.moved_after_zero_m},
+                           {"why", f.why}});
   if (paused_at_s >= 0)
     j["pause"] = {{"paused_at_s", paused_at_s},
                   {"max_command", pause_max_command},

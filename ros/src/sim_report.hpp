@@ -26,6 +26,17 @@ struct SimRobotReport {
   std::string why_after_drop;
   // Pause check (when asked): commands while paused, motion after the first second of it.
   double paused_at_s = -1, pause_max_command = 0, pause_moved_m = -1, resume_moved_m = 0;
+  /// One injected fault (retrace_sim_robot --fault) and how the node answered it.
+  struct Fault {
+    std::string kind;
+    double at_s = 0, duration_s = 0;  ///< repeat-phase seconds
+    double zero_after_s = -1;   ///< from the fault to the zero that held until it ended; -1: none
+    double moved_after_zero_m = -1;  ///< from 0.3 s after that zero to the fault's end
+    std::string why;  ///< the node's newest reason to stop during the fault
+  };
+  std::vector<Fault> faults;
+  int stale_stops = 0;   ///< staleness stops outside the faults' windows (a healthy robot: 0)
+  int zero_switches = 0;  ///< non-zero -> zero command changes outside the faults' windows
   nlohmann::json to_json() const;
 };
 

@@ -26,6 +26,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -43,7 +44,55 @@ struct Args {
   bool teach_scans = false;
   double rate = 0;  ///< simulated seconds per wall second at most (0: as fast as the node answers)
   bool free_run = false;  ///< never wait for the node (as a real robot); needs a rate
+  std::vector<std::string> faults;  ///< KIND@AT[+FOR] (repeat-phase seconds), see kFaultKinds
+  double scan_stamp_lag = 0;  ///< stamp scans this much before the frame (a scan's start)
+  bool skip_teach = false;    ///< repeat on the node's existing map (its map_path)
 };
+
+/// Faults a robot's drivers and clock can have, injected into what this robot publishes.
+const std::vector<std::pair<std::string, std::string>> kFaultKinds = {
+    {"scan-silence", "no scans"},
+    {"odom-silence", "no odometry (nor its TF)"},
+    {"image-silence", "no images nor camera info"},
+    {"scan-future", "five scans stamped an hour ahead, then no scans"},
+    {"odom-future", "five odometry messages stamped an hour ahead, then none"},
+    {"clock-stop", "no /clock (the sensors go on)"},
+    {"scan-bad-limits", "scans with range_min > range_max"},
+    {"scan-nan", "scans of NaN ranges only"},
+    {"image-encoding", "left images in an unsupported encoding"},
+    {"image-short", "left images with half their data"},
+    {"camera-info-zero-p", "left camera info with P all zero"}};
+
+struct FaultSpec {
+  std::string kind;
+  double at = 0, duration = 1.5;
+  bool active(double t) const { return t >= at - 1e-9 && t < at + duration - 1e-9; }
+};
+
+FaultSpec parse_fault(const std::string& text) {
+  FaultSpec f;
+  const auto at = text.find('@');
+  f.kind = text.substr(0, at);
+  const bool known = std::any_of(kFaultKinds.begin(), kFaultKinds.end(),
+                                 [&](const auto& k) { return k.first == f.kind; });
+  if (!known || at == std::string::npos)
+    throw InputError("--fault '" + text + "': expected KIND@AT[+FOR] with KIND one of " + [] {
+      std::string list;
+      for (const auto& k : kFaultKinds) list += (list.empty() ? "" : ", ") + k.first;
+      return list;
+    }());
+  try {
+    const std::string times = text.substr(at + 1);
+    const auto plus = times.find('+');
+    f.at = std::stod(times.substr(0, plus));
+    if (plus != std::string::npos) f.duration = std::stod(times.substr(plus + 1));
+  } catch (const std::exception&) {
+    throw InputError("--fault '" + text + "': AT and FOR are seconds");
+  }
+  if (!(f.at >= 0) || !(f.duration > 0) || f.duration > 60)
+    throw InputError("--fault '" + text + "': AT >= 0 and 0 < FOR <= 60 seconds");
+  return f;
+}
 
 /// Holds the simulation back to `rate` times real time (to watch it, e.g. in RViz).
 class Pacer {
@@ -65,6 +114,9 @@ struct FrameMsgs {
   sensor_msgs::CameraInfo left_info, right_info;
   nav_msgs::Odometry odom, ground_truth;
   std::optional<sensor_msgs::LaserScan> scan;
+  bool odom_on = true, images_on = true;          ///< faults switch these off
+  std::vector<sensor_msgs::LaserScan> scan_burst;  ///< published before the frame (faults)
+  std::vector<nav_msgs::Odometry> odom_burst;
 };
 
 /// What the node said about one frame (its diagnostics).
@@ -78,8 +130,8 @@ class SimRobot {
  public:
   SimRobot(ros::NodeHandle& nh, const Args& a) : args_(a) {
     clock_pub_ = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
-    left_pub_ = nh.advertise<sensor_msgs::Image>("camera/left/image_raw", 2);
-    right_pub_ = nh.advertise<sensor_msgs::Image>("camera/right/image_raw", 2);
+    left_pub_ = nh.advertise<sensor_msgs::Image>("camera/left/image_rect", 2);
+    right_pub_ = nh.advertise<sensor_msgs::Image>("camera/right/image_rect", 2);
     left_info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("camera/left/camera_info", 2);
     right_info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("camera/right/camera_info", 2);
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
@@ -91,12 +143,16 @@ class SimRobot {
                              ros::TransportHints().tcpNoDelay());
   }
 
+  /// Simulated time `t`; published on /clock unless a fault stopped the clock.
   void publish_clock(double t) {
+    sim_now_ = t;
+    if (clock_stopped_) return;
     rosgraph_msgs::Clock c;
     c.clock = ros::Time(t);
     clock_ = t;
     clock_pub_.publish(c);
   }
+  void stop_clock(bool stopped) { clock_stopped_ = stopped; }
 
   void publish_static_tf(const Calibration& calib) {
     auto tf = [&](const std::string& child, const SE3& T) {
@@ -129,6 +185,12 @@ class SimRobot {
     if (with_scan) {
       h.frame_id = "laser";
       f.scan = from_scan(sim.laser(), calib.laser, h);
+      if (args_.scan_stamp_lag > 0) {  // as most lidar drivers: stamped at the scan's start
+        f.scan->header.stamp = ros::Time(t - args_.scan_stamp_lag);
+        f.scan->scan_time = static_cast<float>(args_.scan_stamp_lag);
+        f.scan->time_increment =
+            static_cast<float>(args_.scan_stamp_lag / std::max<size_t>(1, f.scan->ranges.size() - 1));
+      }
     }
     h.frame_id = "odom";
     f.odom.header = h;
@@ -143,9 +205,11 @@ class SimRobot {
 
   /// Odometry and scan first, then the images (the node waits briefly for the former anyway).
   void publish(const FrameMsgs& f, bool with_tf) {
-    odom_pub_.publish(f.odom);
+    for (const auto& m : f.odom_burst) odom_pub_.publish(m);
+    for (const auto& m : f.scan_burst) scan_pub_.publish(m);
+    if (f.odom_on) odom_pub_.publish(f.odom);
     gt_pub_.publish(f.ground_truth);
-    if (with_tf) {
+    if (with_tf && f.odom_on) {
       geometry_msgs::TransformStamped t;
       t.header = f.odom.header;
       t.child_frame_id = "base_link";
@@ -155,6 +219,7 @@ class SimRobot {
       tf_.sendTransform(t);
     }
     if (f.scan) scan_pub_.publish(*f.scan);
+    if (!f.images_on) return;
     left_info_pub_.publish(f.left_info);
     right_info_pub_.publish(f.right_info);
     right_pub_.publish(f.right);
@@ -216,6 +281,11 @@ class SimRobot {
     std::lock_guard lock(mutex_);
     return why_time_ >= since ? why_ : "";
   }
+  /// The node's reasons to stop as they changed, with the simulated time of each change.
+  std::vector<std::pair<double, std::string>> why_log() const {
+    std::lock_guard lock(mutex_);
+    return why_log_;
+  }
 
  private:
   void on_cmd(const geometry_msgs::Twist::ConstPtr& msg) {
@@ -223,7 +293,7 @@ class SimRobot {
       std::lock_guard lock(mutex_);
       cmd_ = {msg->linear.x, msg->angular.z};
       ++commands_;
-      cmd_log_.emplace_back(clock_.load(), msg->linear.x, msg->angular.z);
+      cmd_log_.emplace_back(sim_now_.load(), msg->linear.x, msg->angular.z);
     }
     cv_.notify_all();
   }
@@ -241,7 +311,9 @@ class SimRobot {
         if (kv.key == "step_ms") a.step_ms = std::stod(kv.value);
       }
       std::lock_guard lock(mutex_);
-      if (!a.why.empty()) why_ = a.why, why_time_ = clock_;
+      if (!a.why.empty()) why_ = a.why, why_time_ = sim_now_;
+      if (why_log_.empty() || why_log_.back().second != a.why)
+        why_log_.emplace_back(sim_now_.load(), a.why);
       if (a.frame_time >= 0) answer_ = a;
     }
     cv_.notify_all();
@@ -253,7 +325,10 @@ class SimRobot {
   ros::Subscriber cmd_sub_, diag_sub_;
   tf2_ros::TransformBroadcaster tf_;
   tf2_ros::StaticTransformBroadcaster static_tf_;
-  std::atomic<double> clock_{0};
+  std::atomic<double> clock_{0};    ///< newest time published on /clock
+  std::atomic<double> sim_now_{0};  ///< the simulation's time (goes on when /clock stops)
+  std::atomic<bool> clock_stopped_{false};
+  std::vector<std::pair<double, std::string>> why_log_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   NodeAnswer answer_;
@@ -330,6 +405,86 @@ TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args&
   return r;
 }
 
+/// Changes one frame's messages as the fault `kind` would; `first` is the fault's first frame.
+/// Returns whether /clock stops.
+bool inject(const std::string& kind, FrameMsgs& f, bool first) {
+  constexpr double kHour = 3600;
+  if (kind == "scan-silence") f.scan.reset();
+  if (kind == "odom-silence") f.odom_on = false;
+  if (kind == "image-silence") f.images_on = false;
+  if (kind == "scan-future") {
+    if (first && f.scan)
+      for (int k = 0; k < 5; ++k) {
+        sensor_msgs::LaserScan m = *f.scan;
+        m.header.stamp += ros::Duration(kHour + 0.1 * k);
+        f.scan_burst.push_back(m);
+      }
+    f.scan.reset();
+  }
+  if (kind == "odom-future") {
+    if (first)
+      for (int k = 0; k < 5; ++k) {
+        nav_msgs::Odometry m = f.odom;
+        m.header.stamp += ros::Duration(kHour + 0.02 * k);
+        f.odom_burst.push_back(m);
+      }
+    f.odom_on = false;
+  }
+  if (kind == "scan-bad-limits" && f.scan) std::swap(f.scan->range_min, f.scan->range_max);
+  if (kind == "scan-nan" && f.scan)
+    std::fill(f.scan->ranges.begin(), f.scan->ranges.end(), std::numeric_limits<float>::quiet_NaN());
+  if (kind == "image-encoding") f.left.encoding = "yuv422";
+  if (kind == "image-short") f.left.data.resize(f.left.data.size() / 2);
+  if (kind == "camera-info-zero-p") f.left_info.P.fill(0);
+  return kind == "clock-stop";
+}
+
+/// For each fault: when a zero command came that held until the fault ended, how far the robot
+/// went after it, and what the node said. Outside the faults: stops for staleness.
+void measure_faults(const std::vector<FaultSpec>& faults, double base, const SimRobot& robot,
+                    const std::vector<std::pair<double, Vec2>>& gt_log, SimRobotReport& r) {
+  const auto log = robot.command_log();
+  const auto whys = robot.why_log();
+  auto position_at = [&](double t) {
+    Vec2 p = gt_log.empty() ? Vec2::Zero() : gt_log.front().second;
+    for (const auto& [time, q] : gt_log)
+      if (time <= t + 1e-9) p = q;
+    return p;
+  };
+  auto in_a_window = [&](double t) {
+    for (const FaultSpec& f : faults)  // a second after the fault for the node to resume
+      if (t >= base + f.at - 1e-9 && t < base + f.at + f.duration + 1.0) return true;
+    return false;
+  };
+  for (const FaultSpec& f : faults) {
+    SimRobotReport::Fault m;
+    m.kind = f.kind, m.at_s = f.at, m.duration_s = f.duration;
+    const double begin = base + f.at, end = begin + f.duration;
+    double last_moving = begin, zero = -1;
+    for (const auto& [time, v, w] : log) {
+      if (time < begin - 1e-9 || time >= end) continue;
+      if (v != 0 || w != 0) last_moving = time, zero = -1;
+      else if (zero < 0 && time >= last_moving) zero = time;
+    }
+    if (zero >= 0) {
+      m.zero_after_s = zero - begin;
+      const double settle = std::min(zero + 0.3, end);
+      m.moved_after_zero_m = (position_at(end) - position_at(settle)).norm();
+    }
+    for (const auto& [time, why] : whys)
+      if (time >= begin && time < end + 0.2 && !why.empty()) m.why = why;
+    r.faults.push_back(m);
+  }
+  for (const auto& [time, why] : whys)
+    if (why.find("stale") != std::string::npos && !in_a_window(time)) ++r.stale_stops;
+  bool moving = false;
+  for (const auto& [time, v, w] : log) {
+    const bool now_moving = v != 0 || w != 0;
+    if (moving && !now_moving && !in_a_window(time)) ++r.zero_switches;
+    moving = now_moving;
+  }
+}
+
 SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const Args& a,
                       SimRobot& robot, const TeachResult& taught) {
   sim::Simulator sim(s, sim::Phase::Repeat, cfg, a.seed * 7919 + 17);
@@ -359,6 +514,10 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   std::optional<Pose2> pose_in_pause;  ///< one second into the pause
   Pose2 pose_at_resume;
   bool after_resume = false;  ///< between the resume and the scan dropout
+  std::vector<FaultSpec> faults;
+  for (const std::string& text : a.faults) faults.push_back(parse_fault(text));
+  std::vector<bool> burst_sent(faults.size(), false);
+  std::vector<std::pair<double, Vec2>> gt_log;  ///< (simulated time, position) per frame
   while (sim.time() < timeout) {
     pacer.wait(sim.time());
     const Pose2 gt = sim.ground_truth();
@@ -391,7 +550,13 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
       r.scan_dropped_at_s = t;
       after_resume = false;
     }
-    const FrameMsgs f = is_first ? first : robot.make_frame(sim, t, scan_on);
+    FrameMsgs f = is_first ? first : robot.make_frame(sim, t, scan_on);
+    gt_log.emplace_back(t, Vec2(gt.x, gt.y));
+    bool clock_stopped = false;
+    for (size_t i = 0; i < faults.size(); ++i)
+      if (faults[i].active(sim.time()))
+        clock_stopped |= inject(faults[i].kind, f, !burst_sent[i]), burst_sent[i] = true;
+    robot.stop_clock(clock_stopped);
     const int before = robot.commands();
     robot.publish_clock(t);
     robot.publish(f, !is_first);
@@ -439,6 +604,7 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
     }
     r.why_after_drop = robot.why_since(r.scan_dropped_at_s);
   }
+  measure_faults(faults, base, robot, gt_log, r);
   if (!a.out.empty()) {
     std::filesystem::create_directories(a.out);
     write_text_file(std::filesystem::path(a.out) / "report.json", r.to_json().dump(2) + "\n");
@@ -457,12 +623,34 @@ int run(const Args& a) {
   ros::NodeHandle nh;
   // The node must run on our clock: set before it starts (after our own start, so that this
   // process keeps wall time). Tools wait for the message below before starting the node.
-  ros::param::set("/use_sim_time", true);
+  // The previous /use_sim_time comes back when this process ends, however it ends.
+  struct SimTimeParam {
+    bool had = false, value = false;
+    SimTimeParam() {
+      had = ros::param::get("/use_sim_time", value);
+      ros::param::set("/use_sim_time", true);
+    }
+    ~SimTimeParam() {
+      if (had)
+        ros::param::set("/use_sim_time", value);
+      else
+        ros::param::del("/use_sim_time");
+    }
+  } sim_time_param;
   SimRobot robot(nh, a);
   ROS_INFO("publishing /clock (/use_sim_time set)");
   ros::AsyncSpinner spinner(2);
   spinner.start();
-  const TeachResult taught = teach(s, cfg, a, robot);
+  TeachResult taught;
+  if (a.skip_teach) {  // the route as the scenario gives it stands for the taught one
+    taught.path = s.teach_route;
+    const Vec2 end = s.teach_route.back();
+    const Vec2 before = s.teach_route[s.teach_route.size() - 2];
+    taught.end = {end.x(), end.y(), std::atan2(end.y() - before.y(), end.x() - before.x())};
+    taught.message = "teach skipped: the node's map";
+  } else {
+    taught = teach(s, cfg, a, robot);
+  }
   const SimRobotReport r = repeat(s, cfg, a, robot, taught);
   std::printf(
       "%s: %s over ROS / seed %llu\n  end-point error %.3f m, path RMS %.3f m, %s, %d contacts, "
@@ -480,6 +668,12 @@ int run(const Args& a) {
   if (r.scan_dropped_at_s >= 0)
     std::printf("  scans stopped at %.2f s: zero velocity after %.3f s (%s)\n", r.scan_dropped_at_s,
                 r.zero_after_drop_s, r.why_after_drop.c_str());
+  for (const auto& f : r.faults)
+    std::printf("  fault %s at %.1f s for %.1f s: zero after %.3f s, moved %.3f m after it (%s)\n",
+                f.kind.c_str(), f.at_s, f.duration_s, f.zero_after_s, f.moved_after_zero_m,
+                f.why.c_str());
+  std::printf("  %d staleness stops and %d stops in all outside the faults\n", r.stale_stops,
+              r.zero_switches);
   spinner.stop();
   return r.scan_dropped_at_s >= 0 || r.success ? 0 : 1;
 }
@@ -512,6 +706,18 @@ int main(int argc, char** argv) {
                "Do not wait for the node's answer to each frame (as a real robot; with --rate, "
                "default 1)");
   app.add_flag("--teach-scans", a.teach_scans, "Publish scans during the teach drive too");
+  app.add_flag("--skip-teach", a.skip_teach,
+               "Repeat on the map the node already has (its map_path), without teaching");
+  std::string kinds;
+  for (const auto& [k, what] : retrace::ros1::kFaultKinds) kinds += "\n  " + k + ": " + what;
+  app.add_option("--fault", a.faults,
+                 "KIND@AT[+FOR]: inject a fault AT seconds into the repeat for FOR seconds "
+                 "(default 1.5); repeatable. Kinds:" +
+                     kinds);
+  app.add_option("--scan-stamp-lag", a.scan_stamp_lag,
+                 "Stamp scans this many seconds before their frame, with that scan_time (a "
+                 "lidar that stamps scans at their start)")
+      ->check(CLI::Range(0.0, 1.0));
   CLI11_PARSE(app, argc, argv);
   if (a.free_run && a.rate <= 0) a.rate = 1;
   try {

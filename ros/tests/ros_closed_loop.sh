@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Teaches and repeats the hallway through ROS only (private rosmaster, retrace_sim_robot,
 # retrace_node) and compares with the in-process `retrace sim` run of the same seed: both arrive,
-# no contact, end-point errors within 3 cm of each other.
+# no contact, end-point errors within 1 cm of each other.
 # Usage: ros_closed_loop.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
@@ -28,5 +28,5 @@ echo "end-point error: in-process $a m, over ROS $b m"
 echo "node step: $(json "$out/ros/report.json" '"%.1f ms median, %.1f ms p99" % (r["step_ms_median"], r["step_ms_p99"])')"
 [ "$(json "$out/ros/report.json" 'r["arrived"] and r["collisions"] == 0')" = True ] || { echo "FAIL: did not arrive without contact"; exit 1; }
 [ "$(json "$out/in-process/report.json" 'r["arrived"]')" = True ] || { echo "FAIL: the in-process run did not arrive"; exit 1; }
-python3 -c "import sys; sys.exit(0 if abs($a - $b) <= 0.03 else 1)" || { echo "FAIL: end errors differ by more than 0.03 m"; exit 1; }
+python3 -c "import sys; sys.exit(0 if abs($a - $b) <= 0.01 else 1)" || { echo "FAIL: end errors differ by more than 0.01 m"; exit 1; }
 echo "PASS"

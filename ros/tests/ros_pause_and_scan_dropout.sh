@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Mid-repeat safety: repeat/pause gives zero commands and the robot stands (repeat/start resumes);
-# later the laser topic stops: within 0.2 s (simulated time) retrace_node commands zero velocity,
+# later the laser topic stops: within 0.5 s (simulated time; the scan timeout is 3 periods of the
+# 10 Hz laser, never below 0.3 s) retrace_node commands zero velocity,
 # keeps it, and its diagnostics say the scan went stale.
 # Usage: ros_pause_and_scan_dropout.sh BUILD_DIR OUT_DIR
 set -euo pipefail
@@ -23,6 +24,6 @@ echo "paused: largest command $(json "$r" 'r["pause"]["max_command"]'), moved $(
 [ "$(json "$r" 'r["pause"]["max_command"] == 0 and 0 <= r["pause"]["moved_after_first_second_m"] < 0.005')" = True ] || { echo "FAIL: the robot moved while paused"; exit 1; }
 [ "$(json "$r" 'r["pause"]["moved_after_resume_m"] > 0.3')" = True ] || { echo "FAIL: the repeat did not resume"; exit 1; }
 echo "zero velocity $(json "$r" 'r["scan_dropout"]["zero_velocity_after_s"]') s after the scans stopped: $(json "$r" 'r["scan_dropout"]["why"]')"
-[ "$(json "$r" '0 <= r["scan_dropout"]["zero_velocity_after_s"] <= 0.2')" = True ] || { echo "FAIL: no zero velocity within 0.2 s"; exit 1; }
+[ "$(json "$r" '0 <= r["scan_dropout"]["zero_velocity_after_s"] <= 0.5')" = True ] || { echo "FAIL: no zero velocity within 0.5 s"; exit 1; }
 [ "$(json "$r" '"laser scan stale" in r["scan_dropout"]["why"]')" = True ] || { echo "FAIL: diagnostics do not say why"; exit 1; }
 echo "PASS"

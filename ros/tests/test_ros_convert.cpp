@@ -79,24 +79,104 @@ TEST(RosConvert, CameraInfoRoundTripAndBaseline) {
   EXPECT_FALSE(to_pinhole(bad));
 }
 
-TEST(RosConvert, ScanNoReturnsAndOutOfRangeBecomeZero) {
+TEST(RosConvert, ScanBeamsBeyondRangeAreNoReturnAndNonFiniteOnesUnknown) {
   LaserGeometry g;
-  g.count = 4;
+  g.count = 5;
   g.range_min = 0.1, g.range_max = 10;
   LaserScan s;
-  s.ranges = {0.f, 2.5f, 9.f, 0.f};
+  s.ranges = {0.f, 2.5f, 9.f, 0.f, 3.f};
   sensor_msgs::LaserScan msg = from_scan(s, g, {});
-  EXPECT_TRUE(std::isinf(msg.ranges[0]));  // ROS: inf = no return
-  msg.ranges[2] = 12.f;                    // beyond range_max
+  // No return goes out as a finite range beyond range_max (non-finite beams are unknown here).
+  EXPECT_TRUE(std::isfinite(msg.ranges[0]));
+  EXPECT_GT(msg.ranges[0], msg.range_max);
+  msg.ranges[2] = 12.f;  // beyond range_max: no return
   msg.ranges[3] = std::nanf("");
+  msg.ranges[4] = std::numeric_limits<float>::infinity();
   const LaserScan back = to_scan(msg);
-  EXPECT_EQ(back.ranges, (std::vector<float>{0.f, 2.5f, 0.f, 0.f}));
+  EXPECT_EQ(back.ranges[0], 0.f);
+  EXPECT_EQ(back.ranges[1], 2.5f);
+  EXPECT_EQ(back.ranges[2], 0.f);
+  EXPECT_TRUE(std::isnan(back.ranges[3]));  // NaN: unknown, never free
+  EXPECT_TRUE(std::isnan(back.ranges[4]));  // inf too
   const auto geometry = to_laser_geometry(msg);
   ASSERT_TRUE(geometry);
-  EXPECT_EQ(geometry->count, 4);
+  EXPECT_EQ(geometry->count, 5);
   EXPECT_NEAR(geometry->angle_increment, g.angle_increment, 1e-7);
   msg.ranges.clear();
   EXPECT_FALSE(to_laser_geometry(msg));
+}
+
+TEST(RosConvert, ScansWithSenselessLimitsOrTooFewValidBeamsAreRefused) {
+  LaserGeometry g;
+  g.count = 100;
+  LaserScan s;
+  s.ranges.assign(100, 2.0f);
+  const sensor_msgs::LaserScan good = from_scan(s, g, {});
+  EXPECT_EQ(scan_problem(good, 0.1), "");
+  auto broken = [&](auto change) {
+    sensor_msgs::LaserScan m = good;
+    change(m);
+    return scan_problem(m, 0.1);
+  };
+  EXPECT_NE(broken([](auto& m) { std::swap(m.range_min, m.range_max); }).find("range_min"),
+            std::string::npos);
+  EXPECT_NE(broken([](auto& m) { m.range_max = m.range_min; }), "");
+  EXPECT_NE(broken([](auto& m) { m.range_max = std::nanf(""); }), "");
+  EXPECT_NE(broken([](auto& m) { m.range_max = -10; }), "");
+  EXPECT_NE(broken([](auto& m) { m.angle_increment = 0; }), "");
+  EXPECT_NE(broken([](auto& m) { m.angle_min = std::numeric_limits<float>::infinity(); }), "");
+  EXPECT_NE(broken([](auto& m) { m.ranges.clear(); }), "");
+  const std::string all_nan = broken([](auto& m) {
+    std::fill(m.ranges.begin(), m.ranges.end(), std::nanf(""));
+  });
+  EXPECT_NE(all_nan.find("0 of 100 beams valid"), std::string::npos) << all_nan;
+  // 9 valid beams of 100 are too few at 10 %, 10 are enough.
+  EXPECT_NE(broken([](auto& m) {
+              std::fill(m.ranges.begin() + 9, m.ranges.end(), std::nanf(""));
+            }),
+            "");
+  EXPECT_EQ(broken([](auto& m) {
+              std::fill(m.ranges.begin() + 10, m.ranges.end(), std::nanf(""));
+            }),
+            "");
+  // Geometry alone (a scan of only no-returns is still a scan).
+  EXPECT_EQ(scan_geometry_problem(good), "");
+}
+
+TEST(RosConvert, ScansStampedAtTheirStartAreTakenAtTheirEnd) {
+  LaserGeometry g;
+  LaserScan s;
+  s.ranges.assign(static_cast<size_t>(g.count), 2.0f);
+  std_msgs::Header h;
+  h.stamp = ros::Time(100.0);
+  sensor_msgs::LaserScan msg = from_scan(s, g, h);
+  EXPECT_DOUBLE_EQ(to_scan(msg).time_s, 100.0);  // no duration given
+  msg.scan_time = 0.1f;
+  EXPECT_NEAR(to_scan(msg).time_s, 100.1, 1e-6);
+  msg.scan_time = 0;
+  msg.time_increment = 0.1f / static_cast<float>(g.count - 1);
+  EXPECT_NEAR(to_scan(msg).time_s, 100.1, 1e-6);
+  msg.scan_time = 50;  // not a scan's duration: ignored
+  EXPECT_DOUBLE_EQ(scan_duration(msg), 0);
+}
+
+TEST(RosConvert, CameraInfoForRectifiedImagesMustHaveProjectionAndNoDistortion) {
+  PinholeCamera cam;
+  cam.width = 320, cam.height = 240, cam.fx = 230.5, cam.fy = 231, cam.cx = 159.5, cam.cy = 119.5;
+  const sensor_msgs::CameraInfo good = from_pinhole(cam, 0, {});
+  EXPECT_EQ(camera_info_problem(good), "");
+  sensor_msgs::CameraInfo zero = good;
+  zero.P.fill(0);
+  EXPECT_NE(camera_info_problem(zero).find("all zero"), std::string::npos);
+  sensor_msgs::CameraInfo distorted = good;
+  distorted.D = {-0.3, 0.1, 0, 0, 0};
+  EXPECT_NE(camera_info_problem(distorted).find("distortion"), std::string::npos);
+  sensor_msgs::CameraInfo no_size = good;
+  no_size.width = 0;
+  EXPECT_NE(camera_info_problem(no_size), "");
+  sensor_msgs::CameraInfo bad_fx = good;
+  bad_fx.P[0] = std::nan("");
+  EXPECT_NE(camera_info_problem(bad_fx), "");
 }
 
 TEST(RosConvert, PlanarPoseRoundTripKeepsYawAcrossPi) {
@@ -146,7 +226,11 @@ TEST(RosParams, NestedKeysLoadAndUnknownOnesAreNamed) {
 
 TEST(RosParams, ValuesOutOfRangeAreRefusedNamingTheParameter) {
   const std::pair<const char*, const char*> cases[] = {
-      {"{scan_timeout_s: -1}", "'scan_timeout_s' must be in [0.001, 1000], not -1"},
+      {"{scan_timeout_s: -1}", "'scan_timeout_s' must be in [0.3, 10], not -1"},
+      // A floor under 0.3 s stop-and-goes a healthy 10 Hz laser.
+      {"{odom_timeout_s: 0.15}", "'odom_timeout_s' must be in [0.3, 10], not 0.15"},
+      {"{scan_min_valid_fraction: 2}", "'scan_min_valid_fraction' must be in [0, 1]"},
+      {"{map_frame: odom}", "'map_frame' ('odom') must differ from odom_frame"},
       {"{watchdog_rate_hz: 0}", "'watchdog_rate_hz' must be in [1, 10000], not 0"},
       {"{max_linear: .nan}", "'max_linear' must be finite"},
       {"{repeat: {planner: {max_accel: -1}}}", "'repeat.planner.max_accel' must be in"},

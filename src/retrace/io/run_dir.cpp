@@ -257,7 +257,10 @@ RunDir::RunDir(const fs::path& dir) : dir_(dir) {
           throw InputError("bad number '" + c[k] + "' for range " + std::to_string(k - 2) + " in " +
                            where);
         }
-        s.ranges.push_back(std::isfinite(r) && r > 0 ? static_cast<float>(r) : 0.f);
+        // nan/inf are unknown beams (never free space), 0 or less no return.
+        s.ranges.push_back(!std::isfinite(r) ? std::numeric_limits<float>::quiet_NaN()
+                           : r > 0           ? static_cast<float>(r)
+                                             : 0.f);
       }
       scans_.push_back(std::move(s));
     }

@@ -18,7 +18,9 @@ struct LaserGeometry {
 
 struct LaserScan {
   double time_s = 0;
-  std::vector<float> ranges;  ///< metres; 0 or non-finite = no return
+  /// Metres; 0 = no return within range_max (free along the beam); non-finite = unknown (an
+  /// invalid measurement: neither an obstacle nor free space).
+  std::vector<float> ranges;
 };
 
 }  // namespace retrace

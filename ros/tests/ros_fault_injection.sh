@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# Faults of a robot's drivers and clock, one at a time, during one free-running repeat (the
+# simulated robot publishes in real time and never waits for the node, as a robot): each sensor
+# silenced, bursts stamped an hour ahead then silence, /clock stopped, scans with senseless limits
+# or only NaN, unusable images, a zero camera projection. For each: a zero command within
+# 0.5 s (0.8 s for the stopped clock, whose timeout is 0.5 s) held until the fault ends, the robot
+# still after it, the reason on diagnostics and on /rosout; the repeat resumes and arrives. The
+# laser stamps its scans at their start (0.1 s before the frame, as most lidar drivers do): over
+# the whole repeat no stop for staleness outside the faults.
+# Then sim time without any /clock: repeat/start is refused, naming the clock.
+# Usage: ros_fault_injection.sh BUILD_DIR OUT_DIR
+set -euo pipefail
+source "$(dirname "$0")/ros_env.sh" "$1" "$2"
+here=$(cd "$(dirname "$0")" && pwd)
+fail() { echo "FAIL: $1"; exit 1; }
+start_master
+size=(--width 320 --height 240)
+
+"$build/retrace_sim_robot" hallway --seed 6 "${size[@]}" --drop-scan-at 0.5 --out "$out/teach" \
+  >"$out/teach.log" 2>&1 &
+sim=$!
+pids+=($sim)
+wait_for_line "$out/teach.log" "publishing /clock" 60
+"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/teach-node.log" 2>&1 &
+node=$!
+pids+=($node)
+wait $sim || fail "the teach run failed: $(tail -5 "$out/teach.log")"
+kill -INT $node
+wait $node || true
+
+/usr/bin/python3 "$here/cmd_listener.py" "$out/listener.log" >"$out/listener.out" 2>&1 &
+pids+=($!)
+wait_for_line "$out/listener.log" "^ready" 30
+"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
+pids+=($!)
+faults=(scan-silence@3 odom-silence@6 image-silence@9 scan-future@12 odom-future@15 clock-stop@18
+        scan-bad-limits@21 scan-nan@24 image-encoding@27 image-short@30 camera-info-zero-p@33)
+args=()
+for f in "${faults[@]}"; do args+=(--fault "$f"); done
+status=0
+"$build/retrace_sim_robot" hallway --seed 6 "${size[@]}" --skip-teach --free-run \
+  --scan-stamp-lag 0.1 "${args[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 || status=$?
+grep -E "SUCCESS|FAILURE|end-point|fault|staleness" "$out/sim_robot.log" || true
+[ $status -eq 0 ] || { tail -20 "$out/node.log"; fail "the repeat with faults did not arrive (exit $status)"; }
+
+/usr/bin/python3 - "$out/ros/report.json" "$out/listener.log" <<'PY' || fail "see above"
+import json, sys
+r = json.load(open(sys.argv[1]))
+rosout = [l for l in open(sys.argv[2]) if l.startswith("rosout")]
+expected = {  # fault -> what the node must say (diagnostics and /rosout)
+    "scan-silence": "laser scan stale", "odom-silence": "odometry stale",
+    "image-silence": "camera images stale", "scan-future": "in the future",
+    "odom-future": "in the future", "clock-stop": "has not advanced",
+    "scan-bad-limits": "range limits", "scan-nan": "beams valid",
+    "image-encoding": "degraded", "image-short": "degraded", "camera-info-zero-p": "all zero"}
+ok = True
+for f in r["faults"]:
+    bound = 0.8 if f["kind"] == "clock-stop" else 0.5
+    said = expected[f["kind"]]
+    on_rosout = any(said in l for l in rosout)
+    good = (0 <= f["zero_after_s"] <= bound and f["moved_after_zero_m"] < 0.02
+            and said in f["why"] and on_rosout)
+    ok &= good
+    print("%s %-19s zero after %.3f s (<= %.1f), moved %.3f m after, rosout %s, diagnostics: %s"
+          % ("ok  " if good else "FAIL", f["kind"], f["zero_after_s"], bound,
+             f["moved_after_zero_m"], on_rosout, f["why"]))
+print("staleness stops outside the faults: %d (stops in all: %d)" % (r["stale_stops"], r["zero_switches"]))
+ok &= r["stale_stops"] == 0 and r["arrived"] and r["collisions"] == 0
+print("arrived %s, %d contacts, end-point error %.3f m" % (r["arrived"], r["collisions"], r["endpoint_error_m"]))
+sys.exit(0 if ok else 1)
+PY
+
+# Sim time with nothing publishing /clock: the repeat must not start.
+kill -INT "${pids[@]:1}" 2>/dev/null || true
+sleep 1
+rosparam set /use_sim_time true
+"$build/retrace_node" __name:=no_clock _map_path:="$out/map.rmap" >"$out/no-clock.log" 2>&1 &
+pids+=($!)
+wait_for_line "$out/no-clock.log" "ready: services" 30
+reply=$(rosservice call /no_clock/repeat/start 2>&1 || true)
+echo "repeat/start without /clock: $(echo "$reply" | tr '\n' ' ')"
+echo "$reply" | grep -q "success: False" || fail "repeat/start was accepted without /clock"
+echo "$reply" | grep -q "/clock" || fail "the refusal does not name the clock"
+echo "PASS"

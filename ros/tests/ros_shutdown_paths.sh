@@ -1,0 +1,115 @@
+#!/usr/bin/env bash
+# Every way retrace_node can be stopped mid-repeat leaves the robot commanded to zero: SIGINT,
+# SIGTERM, Ctrl-C on roslaunch, `rosnode kill`, and a new node of the same name (the master shuts
+# the old one down). The simulated robot runs free (real time) and holds its last command, as
+# many bases do; an independent listener records cmd_vel with wall arrival times. For each path:
+# a zero arrives at most 0.1 s after the signal, nothing non-zero after it, the last is zero.
+# Usage: ros_shutdown_paths.sh BUILD_DIR OUT_DIR
+set -euo pipefail
+source "$(dirname "$0")/ros_env.sh" "$1" "$2"
+here=$(cd "$(dirname "$0")" && pwd)
+fail() { echo "FAIL: $1"; exit 1; }
+start_master
+size=(--width 320 --height 240)
+
+# One teach (lock step) gives the map every case repeats on; the repeat ends a second after the
+# scans are dropped.
+"$build/retrace_sim_robot" hallway --seed 2 "${size[@]}" --drop-scan-at 0.5 --out "$out/teach" \
+  >"$out/teach.log" 2>&1 &
+sim=$!
+pids+=($sim)
+wait_for_line "$out/teach.log" "publishing /clock" 60
+"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/teach-node.log" 2>&1 &
+node=$!
+pids+=($node)
+wait $sim || fail "the teach run failed: $(tail -5 "$out/teach.log")"
+kill -INT $node
+wait $node || true
+[ -s "$out/map.rmap" ] || fail "no map taught"
+
+# moving LOG: waits until the listener saw 10 non-zero commands (the robot drives).
+moving() {
+  for _ in $(seq 600); do
+    [ "$(awk '$1 == "cmd" && ($3 != 0 || $4 != 0)' "$1" 2>/dev/null | wc -l)" -ge 10 ] && return 0
+    sleep 0.1
+  done
+  fail "the robot never moved (see $1)"
+}
+
+# check NAME LOG SIGNAL_TIME
+check() {
+  /usr/bin/python3 - "$1" "$2" "$3" <<'PY'
+import sys
+name, log, t_signal = sys.argv[1], sys.argv[2], float(sys.argv[3])
+cmds = []
+for line in open(log):
+    f = line.split()
+    if f[0] == "cmd":
+        cmds.append((float(f[1]), float(f[2]), float(f[3])))
+moving_before = [c for c in cmds if c[0] < t_signal and (c[1] or c[2])]
+after = [c for c in cmds if c[0] >= t_signal]
+zeros = [c for c in after if not c[1] and not c[2]]
+ok = bool(moving_before) and bool(zeros)
+if ok:
+    first_zero = zeros[0][0]
+    later_motion = [c for c in cmds if c[0] >= first_zero and (c[1] or c[2])]
+    delay = first_zero - t_signal
+    ok = delay <= 0.1 and not later_motion and not cmds[-1][1] and not cmds[-1][2]
+    print("%-18s first zero %.3f s after the signal, %d zeros after it, %d non-zero, last (%.2f, %.2f)"
+          % (name, delay, len(zeros), len(later_motion), cmds[-1][1], cmds[-1][2]))
+else:
+    print("%-18s moving before: %d, zeros after: %d" % (name, len(moving_before), len(zeros)))
+sys.exit(0 if ok else 1)
+PY
+}
+
+run_case() {
+  local name=$1
+  local dir="$out/$name"
+  mkdir -p "$dir"
+  /usr/bin/python3 "$here/cmd_listener.py" "$dir/listener.log" >"$dir/listener.out" 2>&1 &
+  local listener=$!
+  pids+=($listener)
+  wait_for_line "$dir/listener.log" "^ready" 30
+  local target
+  if [ "$name" = roslaunch ]; then
+    # A job of its own (set -m): background jobs of a script otherwise ignore SIGINT, and Python
+    # then never sees Ctrl-C.
+    set -m
+    ROS_PACKAGE_PATH="$build" roslaunch "$here/../launch/retrace.launch" map_path:="$out/map.rmap" \
+      sim:=true >"$dir/node.log" 2>&1 &
+    target=$!
+    set +m
+  else
+    "$build/retrace_node" _map_path:="$out/map.rmap" >"$dir/node.log" 2>&1 &
+    target=$!
+  fi
+  pids+=($target)
+  "$build/retrace_sim_robot" hallway --seed 2 "${size[@]}" --skip-teach --free-run \
+    >"$dir/sim_robot.log" 2>&1 &
+  local robot=$!
+  pids+=($robot)
+  moving "$dir/listener.log"
+  local t_signal
+  t_signal=$(date +%s.%N)
+  case $name in
+    sigint) kill -INT $target ;;
+    sigterm) kill -TERM $target ;;
+    roslaunch) kill -INT $target ;;
+    rosnode-kill) rosnode kill /retrace_node >"$dir/rosnode.log" 2>&1 ;;
+    same-name)
+      "$build/retrace_node" _map_path:="$out/map.rmap" >"$dir/replacement.log" 2>&1 &
+      replacement=$!
+      pids+=($replacement) ;;
+  esac
+  sleep 2
+  check "$name" "$dir/listener.log" "$t_signal" || { tail -5 "$dir/node.log"; fail "$name"; }
+  grep -q "stopping the robot" "$dir/node.log" || fail "$name: the node did not say it stopped the robot"
+  kill -INT $robot $listener 2>/dev/null || true
+  [ "$name" = same-name ] && { kill -INT "$replacement" 2>/dev/null || true; }
+  wait $target 2>/dev/null || true
+  wait $robot $listener 2>/dev/null || true
+}
+
+for c in sigint sigterm rosnode-kill same-name roslaunch; do run_case $c; done
+echo "PASS"
