@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstring>
+#include <limits>
 
 namespace retrace::ros1 {
 namespace enc = sensor_msgs::image_encodings;
@@ -105,8 +105,9 @@ std::string camera_info_problem(const sensor_msgs::CameraInfo& info) {
     return "camera info P is all zero (an uncalibrated camera: calibrate it and publish the "
            "rectified projection)";
   if (!to_pinhole(info))
-    return fmt::format("camera info P gives no usable intrinsics (fx {} fy {} cx {} cy {} for {}x{})",
-                       info.P[0], info.P[5], info.P[2], info.P[6], info.width, info.height);
+    return fmt::format(
+        "camera info P gives no usable intrinsics (fx {} fy {} cx {} cy {} for {}x{})", info.P[0],
+        info.P[5], info.P[2], info.P[6], info.width, info.height);
   for (double d : info.D)
     if (d != 0)
       return "camera info has non-zero distortion D on a rectified topic (image_rect): subscribe "
@@ -214,8 +215,8 @@ sensor_msgs::LaserScan from_scan(const LaserScan& scan, const LaserGeometry& g,
   const float no_return = msg.range_max + 1.0f;
   for (size_t i = 0; i < scan.ranges.size(); ++i)
     msg.ranges[i] = !std::isfinite(scan.ranges[i]) ? std::numeric_limits<float>::quiet_NaN()
-                    : scan.ranges[i] > 0            ? scan.ranges[i]
-                                                    : no_return;
+                    : scan.ranges[i] > 0           ? scan.ranges[i]
+                                                   : no_return;
   return msg;
 }
 

@@ -60,9 +60,10 @@ void NodeSettings::validate(const ConfigCheck& c) const {
   c.in_range("future_stamp_tolerance_s", future_stamp_tolerance_s, 0.01, 60);
   c.in_range("clock_timeout_s", clock_timeout_s, 0.1, 60);
   c.in_range("scan_min_valid_fraction", scan_min_valid_fraction, 0, 1);
-  for (const auto& [key, frame] : {std::pair<const char*, const std::string&>{"base_frame", base_frame},
-                                   {"odom_frame", odom_frame},
-                                   {"map_frame", map_frame}})
+  for (const auto& [key, frame] :
+       {std::pair<const char*, const std::string&>{"base_frame", base_frame},
+        {"odom_frame", odom_frame},
+        {"map_frame", map_frame}})
     if (frame.empty()) throw InputError(std::string("parameter '") + key + "' is empty");
   if (map_frame == odom_frame || map_frame == base_frame)
     throw InputError("parameter 'map_frame' ('" + map_frame +

@@ -36,7 +36,7 @@ struct NodeSettings {
   // period, and never sooner than its floor below. Arrival times, not header stamps, count.
   double scan_timeout_s = 0.3;
   double odom_timeout_s = 0.3;
-  double image_timeout_s = 0.5;  ///< also the longest drive on odometry alone (unusable images)
+  double image_timeout_s = 0.4;  ///< also the longest drive on odometry alone (unusable images)
   double timeout_periods = 3;
   double future_stamp_tolerance_s = 0.5;  ///< stamps further ahead of the ROS clock are faults
   double clock_timeout_s = 0.5;  ///< sim time: a ROS clock standing still this long is a fault

@@ -62,13 +62,14 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
       proc_nh_(nh),
       proc_pnh_(pnh),
       tf_listener_(tf_buffer_),
-      gate_([this](double v, double w) {
-              geometry_msgs::Twist t;
-              t.linear.x = v;
-              t.angular.z = w;
-              cmd_pub_.publish(t);
-            },
-            cfg_.max_linear, cfg_.max_angular),
+      gate_(
+          [this](double v, double w) {
+            geometry_msgs::Twist t;
+            t.linear.x = v;
+            t.angular.z = w;
+            cmd_pub_.publish(t);
+          },
+          cfg_.max_linear, cfg_.max_angular),
       scan_live_("laser scan", cfg_.scan_timeout_s, cfg_.timeout_periods),
       odom_live_("odometry", cfg_.odom_timeout_s, cfg_.timeout_periods),
       image_live_("camera images", cfg_.image_timeout_s, cfg_.timeout_periods),
@@ -83,7 +84,7 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
       nh_.subscribe("scan", 5, &RetraceNode::on_scan, this, ros::TransportHints().tcpNoDelay());
   right_info_sub_ = nh_.subscribe("camera/right/camera_info", 2, &RetraceNode::on_right_info, this);
   watchdog_ = nh_.createWallTimer(ros::WallDuration(1.0 / std::max(1.0, cfg_.watchdog_rate_hz)),
-                              &RetraceNode::on_watchdog, this);
+                                  &RetraceNode::on_watchdog, this);
   // Processing path: images and services.
   left_sub_.subscribe(proc_nh_, "camera/left/image_rect", 2);
   second_sub_.subscribe(
@@ -119,9 +120,10 @@ std::string RetraceNode::future_stamp(const char* sensor, const ros::Time& stamp
   if (now.isZero() || stamp.isZero()) return {};
   const double ahead = (stamp - now).toSec();
   if (ahead <= cfg_.future_stamp_tolerance_s) return {};
-  return fmt::format("{} stamped {:.2f} s in the future (more than future_stamp_tolerance_s {:.2f} s "
-                     "ahead of the ROS clock): clocks out of sync",
-                     sensor, ahead, cfg_.future_stamp_tolerance_s);
+  return fmt::format(
+      "{} stamped {:.2f} s in the future (more than future_stamp_tolerance_s {:.2f} s "
+      "ahead of the ROS clock): clocks out of sync",
+      sensor, ahead, cfg_.future_stamp_tolerance_s);
 }
 
 void RetraceNode::on_odom(const nav_msgs::Odometry::ConstPtr& msg) {
@@ -174,27 +176,30 @@ void RetraceNode::on_right_info(const Info::ConstPtr& msg) {
 
 RetraceNode::Fault RetraceNode::fault_locked() const {
   constexpr int kError = diagnostic_msgs::DiagnosticStatus::ERROR;
-  if (!fatal_.empty()) return {fatal_, kError};
+  if (!fatal_.empty()) return {fatal_, kError, "fatal"};
   if (sim_time_)
-    if (auto why = clock_.fault(steady_s()); !why.empty()) return {why + ": stopped", kError};
-  for (const std::string* f : {&scan_fault_, &odom_fault_, &camera_fault_})
-    if (!f->empty()) return {*f + ": stopped", kError};
+    if (auto why = clock_.fault(steady_s(), processing_since_); !why.empty())
+      return {why + ": stopped", kError, "clock"};
+  for (const auto& [fault, key] : {std::pair<const std::string*, const char*>{&scan_fault_, "scan"},
+                                   {&odom_fault_, "odom"},
+                                   {&camera_fault_, "camera"}})
+    if (!fault->empty()) return {*fault + ": stopped", kError, key};
   const double now = live_now();
   for (const SensorLiveness* s : {&scan_live_, &odom_live_}) {
     if (!s->stale(now)) continue;
     return {s->seen() ? fmt::format("{} stale (nothing for {:.2f} s > {:.2f} s): stopped",
                                     s->name(), s->age(now), s->timeout_s())
                       : s->name() + " never received: stopped",
-            kError};
+            kError, "stale " + s->name()};
   }
   if (image_live_.stale(now)) {
     if (!image_unusable_.empty())
       return {fmt::format("degraded: no usable camera image for {:.2f} s ({}): stopped",
                           image_live_.age(now), image_unusable_),
-              diagnostic_msgs::DiagnosticStatus::WARN};
+              diagnostic_msgs::DiagnosticStatus::WARN, "degraded"};
     return {fmt::format("camera images stale (nothing for {:.2f} s > {:.2f} s): stopped",
                         image_live_.age(now), image_live_.timeout_s()),
-            kError};
+            kError, "stale images"};
   }
   return {};
 }
@@ -204,18 +209,19 @@ void RetraceNode::on_watchdog(const ros::WallTimerEvent&) {
   Fault f;
   {
     std::lock_guard lock(mutex_);
-    if (sim_time_) clock_.observe(steady_s(), ros::Time::now().toSec(), processing_);
+    if (sim_time_) clock_.observe(steady_s(), ros::Time::now().toSec());
     if (mode_ != Mode::Repeating) return;
     f = fault_locked();
     if (f.why.empty() && !watchdog_reason_.empty())
       ROS_INFO("sensors healthy again (was: %s): resuming", watchdog_reason_.c_str());
-    if (!f.why.empty() && f.why.substr(0, 40) != watchdog_reason_.substr(0, 40)) {
+    if (!f.why.empty() && f.key != watchdog_key_) {
       if (f.level == diagnostic_msgs::DiagnosticStatus::ERROR)
         ROS_ERROR("%s", f.why.c_str());
       else
         ROS_WARN("%s", f.why.c_str());
     }
     watchdog_reason_ = f.why;
+    watchdog_key_ = f.key;
   }
   if (f.why.empty()) {
     if (gate_.held().rfind("watchdog: ", 0) == 0) gate_.release();
@@ -318,11 +324,12 @@ void RetraceNode::on_frame(const Image::ConstPtr& left, const Image::ConstPtr& s
     RetraceNode& n;
     explicit Busy(RetraceNode& node) : n(node) {
       std::lock_guard lock(n.mutex_);
-      n.processing_ = true;
+      n.processing_since_ = steady_s();
     }
     ~Busy() {
       std::lock_guard lock(n.mutex_);
-      n.processing_ = false;
+      n.clock_.busy(n.processing_since_, steady_s());
+      n.processing_since_ = -1;
     }
   } busy(*this);
   try {
@@ -372,8 +379,8 @@ void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstP
   } else if (grey.empty()) {
     why = "left image: " + why;
   }
-  const bool usable = !grey.empty() && (!need_other || !other.empty()) && info_problem.empty() &&
-                      future.empty();
+  const bool usable =
+      !grey.empty() && (!need_other || !other.empty()) && info_problem.empty() && future.empty();
   if (!usable && mode != Mode::Idle && mode != Mode::Finished)
     ROS_WARN_THROTTLE(2, "camera image unusable: %s", why.c_str());
   {
@@ -554,6 +561,7 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   {
     std::lock_guard lock(mutex_);
     watchdog_reason_.clear();
+    watchdog_key_.clear();
     clock_.restart(steady_s());  // the map took its time to load
     repeat_laser_frame_ = laser_frame_from_msg_;
     mode_ = Mode::Repeating;
@@ -607,9 +615,10 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
     watchdog = watchdog_reason_;
     fault = fault_locked();
     const double now = live_now();
-    for (const auto& [name, live] : {std::pair<const char*, const SensorLiveness*>{"scan", &scan_live_},
-                                     {"odom", &odom_live_},
-                                     {"image", &image_live_}})
+    for (const auto& [name, live] :
+         {std::pair<const char*, const SensorLiveness*>{"scan", &scan_live_},
+          {"odom", &odom_live_},
+          {"image", &image_live_}})
       sensors.push_back({name, live->age(now), live->rate_hz(), live->timeout_s()});
   }
   auto kv = [&](const char* key, std::string value) {
@@ -684,10 +693,10 @@ void RetraceNode::publish_match(const EngineOutput& out, const ros::Time& stamp)
   std::string parent;
   if (tf_buffer_._getParent(cfg_.map_frame, ros::Time(0), parent) && parent != cfg_.odom_frame) {
     tf_refused_ = true;
-    ROS_ERROR("map_frame '%s' already has the parent '%s' from another node: not publishing "
-              "%s -> %s (set map_frame to a free name, or publish_tf false)",
-              cfg_.map_frame.c_str(), parent.c_str(), cfg_.odom_frame.c_str(),
-              cfg_.map_frame.c_str());
+    ROS_ERROR(
+        "map_frame '%s' already has the parent '%s' from another node: not publishing "
+        "%s -> %s (set map_frame to a free name, or publish_tf false)",
+        cfg_.map_frame.c_str(), parent.c_str(), cfg_.odom_frame.c_str(), cfg_.map_frame.c_str());
     return;
   }
   tf_broadcaster_.sendTransform(t);

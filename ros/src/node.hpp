@@ -56,7 +56,8 @@ class RetraceNode {
   /// with mutex_ held.
   struct Fault {
     std::string why;
-    int level = 0;  ///< diagnostic level: WARN for degraded images, ERROR for the rest
+    int level = 0;    ///< diagnostic level: WARN for degraded images, ERROR for the rest
+    std::string key;  ///< which fault (the text has changing numbers): logged once per key
   };
   Fault fault_locked() const;
   double live_now() const;  ///< the liveness clock: steady, or the ROS clock under sim time
@@ -103,7 +104,7 @@ class RetraceNode {
   ros::Publisher cmd_pub_, diag_pub_, goals_pub_, route_pub_, map_pub_, matched_pub_;
   std::vector<ros::ServiceServer> services_;
   ros::WallTimer watchdog_;  ///< wall time: it runs when a simulated clock stops
-  CommandGate gate_;  ///< the only way to cmd_vel
+  CommandGate gate_;         ///< the only way to cmd_vel
   std::atomic<bool> shutting_down_{false};
 
   // Shared between the two threads (guarded by mutex_).
@@ -114,7 +115,7 @@ class RetraceNode {
   SensorLiveness scan_live_, odom_live_, image_live_;
   ClockMonitor clock_;
   bool sim_time_ = false;
-  bool processing_ = false;  ///< the processing thread is inside a frame
+  double processing_since_ = -1;  ///< steady time the current frame started; -1: none
   // Faults a message itself showed; each holds until a good message of that sensor arrives.
   std::string scan_fault_, odom_fault_, camera_fault_;
   std::string image_unusable_;  ///< why the newest image could not be used (empty: it could)
@@ -126,7 +127,8 @@ class RetraceNode {
   std::optional<double> baseline_;
   Mode mode_ = Mode::Idle;
   std::string watchdog_reason_;  ///< set while the watchdog holds the robot
-  bool tf_refused_ = false;      ///< map_frame belongs to someone else: not published
+  std::string watchdog_key_;
+  bool tf_refused_ = false;  ///< map_frame belongs to someone else: not published
 
   // Processing thread only.
   std::optional<PinholeCamera> camera_;

@@ -55,21 +55,31 @@ void SensorLiveness::reset() {
   intervals_.clear();
 }
 
-void ClockMonitor::observe(double wall_s, double ros_s, bool processing) {
+void ClockMonitor::observe(double wall_s, double ros_s) {
   zero_ = ros_s == 0;
-  if (!started_ || ros_s != last_ros_ || processing) last_change_wall_ = wall_s;
+  if (!started_ || ros_s != last_ros_) restart(wall_s);
   started_ = true;
   last_ros_ = ros_s;
 }
 
-std::string ClockMonitor::fault(double wall_s) const {
+void ClockMonitor::busy(double start_s, double end_s) {
+  busy_s_ += std::max(0.0, end_s - std::max(start_s, last_change_wall_));
+}
+
+void ClockMonitor::restart(double wall_s) {
+  last_change_wall_ = wall_s;
+  busy_s_ = 0;
+}
+
+std::string ClockMonitor::fault(double wall_s, double processing_since_s) const {
   if (!started_) return {};
   if (zero_) return "the ROS clock is zero: /use_sim_time is true but nothing publishes /clock";
-  const double still = wall_s - last_change_wall_;
+  double still = wall_s - last_change_wall_ - busy_s_;
+  if (processing_since_s >= 0) still -= wall_s - std::max(processing_since_s, last_change_wall_);
   if (still > timeout_s_) {
     char buf[160];
     std::snprintf(buf, sizeof buf, "the ROS clock has not advanced for %.2f s (/clock stopped)",
-                  still);
+                  wall_s - last_change_wall_);
     return buf;
   }
   return {};

@@ -40,23 +40,26 @@ class SensorLiveness {
   std::deque<double> intervals_;
 };
 
-/// The ROS clock under simulated time, watched on the steady clock.
+/// The ROS clock under simulated time, watched on the steady clock. The time the node spends
+/// inside its own frames does not count: a lock-step simulation holds its clock while it waits
+/// for the node's answer, and that is no fault.
 class ClockMonitor {
  public:
   explicit ClockMonitor(double timeout_s) : timeout_s_(timeout_s) {}
-  /// `processing`: the node is inside a frame (a lock-step simulation waits for it: the clock
-  /// standing still then is the node's doing, not a fault).
-  void observe(double wall_s, double ros_s, bool processing);
+  void observe(double wall_s, double ros_s);
+  /// The node was inside a frame from `start_s` to `end_s` (steady seconds).
+  void busy(double start_s, double end_s);
   /// Counts the clock's standing still from now (a repeat starts: before it, a simulation that
   /// waits for the node's service answer rightly holds its clock).
-  void restart(double wall_s) { last_change_wall_ = wall_s; }
-  /// Empty while healthy; else why the clock cannot be trusted.
-  std::string fault(double wall_s) const;
+  void restart(double wall_s);
+  /// Empty while healthy; else why the clock cannot be trusted. `processing_since_s`: when the
+  /// frame the node is inside now started (negative: none).
+  std::string fault(double wall_s, double processing_since_s = -1) const;
 
  private:
   double timeout_s_;
   bool started_ = false;
-  double last_ros_ = 0, last_change_wall_ = 0;
+  double last_ros_ = 0, last_change_wall_ = 0, busy_s_ = 0;
   bool zero_ = true;
 };
 

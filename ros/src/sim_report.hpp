@@ -30,12 +30,12 @@ struct SimRobotReport {
   struct Fault {
     std::string kind;
     double at_s = 0, duration_s = 0;  ///< repeat-phase seconds
-    double zero_after_s = -1;   ///< from the fault to the zero that held until it ended; -1: none
-    double moved_after_zero_m = -1;  ///< from 0.3 s after that zero to the fault's end
-    std::string why;  ///< the node's newest reason to stop during the fault
+    double zero_after_s = -1;  ///< from the fault to the zero that held until it ended; -1: none
+    double moved_after_zero_m = -1;  ///< from 0.8 s after that zero (braked) to the fault's end
+    std::string why;                 ///< the node's newest reason to stop during the fault
   };
   std::vector<Fault> faults;
-  int stale_stops = 0;   ///< staleness stops outside the faults' windows (a healthy robot: 0)
+  int stale_stops = 0;    ///< staleness stops outside the faults' windows (a healthy robot: 0)
   int zero_switches = 0;  ///< non-zero -> zero command changes outside the faults' windows
   nlohmann::json to_json() const;
 };

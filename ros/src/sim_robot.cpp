@@ -43,10 +43,10 @@ struct Args {
   double ack_timeout = 30;   ///< wall seconds to wait for the node's answer to a frame
   bool teach_scans = false;
   double rate = 0;  ///< simulated seconds per wall second at most (0: as fast as the node answers)
-  bool free_run = false;  ///< never wait for the node (as a real robot); needs a rate
+  bool free_run = false;            ///< never wait for the node (as a real robot); needs a rate
   std::vector<std::string> faults;  ///< KIND@AT[+FOR] (repeat-phase seconds), see kFaultKinds
-  double scan_stamp_lag = 0;  ///< stamp scans this much before the frame (a scan's start)
-  bool skip_teach = false;    ///< repeat on the node's existing map (its map_path)
+  double scan_stamp_lag = 0;        ///< stamp scans this much before the frame (a scan's start)
+  bool skip_teach = false;          ///< repeat on the node's existing map (its map_path)
 };
 
 /// Faults a robot's drivers and clock can have, injected into what this robot publishes.
@@ -114,7 +114,7 @@ struct FrameMsgs {
   sensor_msgs::CameraInfo left_info, right_info;
   nav_msgs::Odometry odom, ground_truth;
   std::optional<sensor_msgs::LaserScan> scan;
-  bool odom_on = true, images_on = true;          ///< faults switch these off
+  bool odom_on = true, images_on = true;           ///< faults switch these off
   std::vector<sensor_msgs::LaserScan> scan_burst;  ///< published before the frame (faults)
   std::vector<nav_msgs::Odometry> odom_burst;
 };
@@ -188,8 +188,8 @@ class SimRobot {
       if (args_.scan_stamp_lag > 0) {  // as most lidar drivers: stamped at the scan's start
         f.scan->header.stamp = ros::Time(t - args_.scan_stamp_lag);
         f.scan->scan_time = static_cast<float>(args_.scan_stamp_lag);
-        f.scan->time_increment =
-            static_cast<float>(args_.scan_stamp_lag / std::max<size_t>(1, f.scan->ranges.size() - 1));
+        f.scan->time_increment = static_cast<float>(args_.scan_stamp_lag /
+                                                    std::max<size_t>(1, f.scan->ranges.size() - 1));
       }
     }
     h.frame_id = "odom";
@@ -378,6 +378,7 @@ TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args&
   bool is_first = true;
   const Pacer pacer(a.rate);
   while (sim.time() < timeout) {
+    if (!ros::ok()) throw std::runtime_error("interrupted");
     pacer.wait(sim.time());
     const Pose2 gt = sim.ground_truth();
     r.path.emplace_back(gt.x, gt.y);
@@ -432,7 +433,8 @@ bool inject(const std::string& kind, FrameMsgs& f, bool first) {
   }
   if (kind == "scan-bad-limits" && f.scan) std::swap(f.scan->range_min, f.scan->range_max);
   if (kind == "scan-nan" && f.scan)
-    std::fill(f.scan->ranges.begin(), f.scan->ranges.end(), std::numeric_limits<float>::quiet_NaN());
+    std::fill(f.scan->ranges.begin(), f.scan->ranges.end(),
+              std::numeric_limits<float>::quiet_NaN());
   if (kind == "image-encoding") f.left.encoding = "yuv422";
   if (kind == "image-short") f.left.data.resize(f.left.data.size() / 2);
   if (kind == "camera-info-zero-p") f.left_info.P.fill(0);
@@ -463,12 +465,15 @@ void measure_faults(const std::vector<FaultSpec>& faults, double base, const Sim
     double last_moving = begin, zero = -1;
     for (const auto& [time, v, w] : log) {
       if (time < begin - 1e-9 || time >= end) continue;
-      if (v != 0 || w != 0) last_moving = time, zero = -1;
-      else if (zero < 0 && time >= last_moving) zero = time;
+      if (v != 0 || w != 0)
+        last_moving = time, zero = -1;
+      else if (zero < 0 && time >= last_moving)
+        zero = time;
     }
     if (zero >= 0) {
       m.zero_after_s = zero - begin;
-      const double settle = std::min(zero + 0.3, end);
+      // The base takes a moment to brake; from then on it must stand.
+      const double settle = std::min(zero + 0.8, end);
       m.moved_after_zero_m = (position_at(end) - position_at(settle)).norm();
     }
     for (const auto& [time, why] : whys)
@@ -490,6 +495,7 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   sim::Simulator sim(s, sim::Phase::Repeat, cfg, a.seed * 7919 + 17);
   const double base = std::ceil(taught.end_clock) + 10, period = 1.0 / cfg.camera_rate_hz;
   robot.publish_clock(base);
+  if (a.skip_teach) robot.publish_static_tf(sim.calibration());  // the teach drive gave it
   const FrameMsgs first = robot.make_frame(sim, base, true);
   robot.publish(first, true);
   auto [ok, msg] = robot.call("repeat/start", [&] {
@@ -519,6 +525,7 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   std::vector<bool> burst_sent(faults.size(), false);
   std::vector<std::pair<double, Vec2>> gt_log;  ///< (simulated time, position) per frame
   while (sim.time() < timeout) {
+    if (!ros::ok()) throw std::runtime_error("interrupted");
     pacer.wait(sim.time());
     const Pose2 gt = sim.ground_truth();
     path.emplace_back(gt.x, gt.y);

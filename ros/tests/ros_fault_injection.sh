@@ -2,9 +2,11 @@
 # Faults of a robot's drivers and clock, one at a time, during one free-running repeat (the
 # simulated robot publishes in real time and never waits for the node, as a robot): each sensor
 # silenced, bursts stamped an hour ahead then silence, /clock stopped, scans with senseless limits
-# or only NaN, unusable images, a zero camera projection. For each: a zero command within
-# 0.5 s (0.8 s for the stopped clock, whose timeout is 0.5 s) held until the fault ends, the robot
-# still after it, the reason on diagnostics and on /rosout; the repeat resumes and arrives. The
+# or only NaN, unusable images, a zero camera projection, each for 2 s. For each: a zero command
+# within 0.5 s of the sensor's last good message (0.8 s for the stopped clock, whose timeout is
+# 0.5 s) held until the fault ends,
+# the robot still once braked (under 1 cm from 0.8 s after the zero to the fault's end), the
+# reason on diagnostics and on /rosout; the repeat resumes and arrives. The
 # laser stamps its scans at their start (0.1 s before the frame, as most lidar drivers do): over
 # the whole repeat no stop for staleness outside the faults.
 # Then sim time without any /clock: repeat/start is refused, naming the clock.
@@ -31,15 +33,25 @@ wait $node || true
 /usr/bin/python3 "$here/cmd_listener.py" "$out/listener.log" >"$out/listener.out" 2>&1 &
 pids+=($!)
 wait_for_line "$out/listener.log" "^ready" 30
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
-pids+=($!)
-faults=(scan-silence@3 odom-silence@6 image-silence@9 scan-future@12 odom-future@15 clock-stop@18
-        scan-bad-limits@21 scan-nan@24 image-encoding@27 image-short@30 camera-info-zero-p@33)
+faults=()
+at=3
+for kind in scan-silence odom-silence image-silence scan-future odom-future clock-stop \
+            scan-bad-limits scan-nan image-encoding image-short camera-info-zero-p; do
+  faults+=("$kind@$at+2")
+  at=$(python3 -c "print($at + 3.5)")
+done
 args=()
 for f in "${faults[@]}"; do args+=(--fault "$f"); done
-status=0
 "$build/retrace_sim_robot" hallway --seed 6 "${size[@]}" --skip-teach --free-run \
-  --scan-stamp-lag 0.1 "${args[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 || status=$?
+  --scan-stamp-lag 0.1 "${args[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
+sim=$!
+pids+=($sim)
+# The node starts once the robot has set /use_sim_time (it restores the old value at its exit).
+wait_for_line "$out/sim_robot.log" "publishing /clock" 60
+"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
+pids+=($!)
+status=0
+wait $sim || status=$?
 grep -E "SUCCESS|FAILURE|end-point|fault|staleness" "$out/sim_robot.log" || true
 [ $status -eq 0 ] || { tail -20 "$out/node.log"; fail "the repeat with faults did not arrive (exit $status)"; }
 
@@ -50,16 +62,22 @@ rosout = [l for l in open(sys.argv[2]) if l.startswith("rosout")]
 expected = {  # fault -> what the node must say (diagnostics and /rosout)
     "scan-silence": "laser scan stale", "odom-silence": "odometry stale",
     "image-silence": "camera images stale", "scan-future": "in the future",
-    "odom-future": "in the future", "clock-stop": "has not advanced",
+    "odom-future": "in the future",
+    # the sensors go on stamping simulated time: also ahead of the stopped clock
+    "clock-stop": ("has not advanced", "in the future"),
     "scan-bad-limits": "range limits", "scan-nan": "beams valid",
     "image-encoding": "degraded", "image-short": "degraded", "camera-info-zero-p": "all zero"}
 ok = True
 for f in r["faults"]:
-    bound = 0.8 if f["kind"] == "clock-stop" else 0.5
+    # Faults are timed from the first message that did not come; the last real one came a frame
+    # (0.1 s) before: a silenced sensor must be stopped for within 0.5 s of its last message.
+    silence = f["kind"].endswith("-silence") or f["kind"].endswith("-future")
+    bound = 0.8 if f["kind"] == "clock-stop" else 0.4 if silence else 0.5
     said = expected[f["kind"]]
-    on_rosout = any(said in l for l in rosout)
-    good = (0 <= f["zero_after_s"] <= bound and f["moved_after_zero_m"] < 0.02
-            and said in f["why"] and on_rosout)
+    said = said if isinstance(said, tuple) else (said,)
+    on_rosout = any(x in l for x in said for l in rosout)
+    good = (0 <= f["zero_after_s"] <= bound and 0 <= f["moved_after_zero_m"] < 0.01
+            and any(x in f["why"] for x in said) and on_rosout)
     ok &= good
     print("%s %-19s zero after %.3f s (<= %.1f), moved %.3f m after, rosout %s, diagnostics: %s"
           % ("ok  " if good else "FAIL", f["kind"], f["zero_after_s"], bound,

@@ -71,6 +71,12 @@ run_case() {
   local listener=$!
   pids+=($listener)
   wait_for_line "$dir/listener.log" "^ready" 30
+  "$build/retrace_sim_robot" hallway --seed 2 "${size[@]}" --skip-teach --free-run \
+    >"$dir/sim_robot.log" 2>&1 &
+  local robot=$!
+  pids+=($robot)
+  # The node starts once the robot has set /use_sim_time (it restores the old value at its exit).
+  wait_for_line "$dir/sim_robot.log" "publishing /clock" 60
   local target
   if [ "$name" = roslaunch ]; then
     # A job of its own (set -m): background jobs of a script otherwise ignore SIGINT, and Python
@@ -85,10 +91,6 @@ run_case() {
     target=$!
   fi
   pids+=($target)
-  "$build/retrace_sim_robot" hallway --seed 2 "${size[@]}" --skip-teach --free-run \
-    >"$dir/sim_robot.log" 2>&1 &
-  local robot=$!
-  pids+=($robot)
   moving "$dir/listener.log"
   local t_signal
   t_signal=$(date +%s.%N)
@@ -96,17 +98,25 @@ run_case() {
     sigint) kill -INT $target ;;
     sigterm) kill -TERM $target ;;
     roslaunch) kill -INT $target ;;
-    rosnode-kill) rosnode kill /retrace_node >"$dir/rosnode.log" 2>&1 ;;
-    same-name)
-      "$build/retrace_node" _map_path:="$out/map.rmap" >"$dir/replacement.log" 2>&1 &
-      replacement=$!
-      pids+=($replacement) ;;
+    # The master's request, as `rosnode kill` sends it, and a new node under the same name (its
+    # helper prints when it acts, after Python's start-up).
+    rosnode-kill | same-name)
+      /usr/bin/python3 "$here/stop_node.py" "$([ $name = same-name ] && echo replace || echo kill)" \
+        /retrace_node >"$dir/stop_node.log" 2>&1 &
+      local stopper=$!
+      wait_for_line "$dir/stop_node.log" "^signal" 30
+      t_signal=$(awk '/^signal/ {print $2}' "$dir/stop_node.log") ;;
   esac
-  sleep 2
+  sleep 2.5
+  if [ $name = same-name ]; then
+    # The signal is the master's request reaching the old node (the new node's registration
+    # before it is the master's and rospy's time): its wall stamp in the node's log.
+    t_signal=$(sed -nE 's/.*\[([0-9]+\.[0-9]+)(, [0-9.]+)?\]: shutdown requested.*/\1/p' "$dir/node.log" | head -1)
+    [ -n "$t_signal" ] || fail "same-name: the node never got the master's shutdown request"
+  fi
   check "$name" "$dir/listener.log" "$t_signal" || { tail -5 "$dir/node.log"; fail "$name"; }
   grep -q "stopping the robot" "$dir/node.log" || fail "$name: the node did not say it stopped the robot"
-  kill -INT $robot $listener 2>/dev/null || true
-  [ "$name" = same-name ] && { kill -INT "$replacement" 2>/dev/null || true; }
+  kill -INT $robot $listener ${stopper:-} 2>/dev/null || true
   wait $target 2>/dev/null || true
   wait $robot $listener 2>/dev/null || true
 }

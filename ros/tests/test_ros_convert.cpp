@@ -126,19 +126,14 @@ TEST(RosConvert, ScansWithSenselessLimitsOrTooFewValidBeamsAreRefused) {
   EXPECT_NE(broken([](auto& m) { m.angle_increment = 0; }), "");
   EXPECT_NE(broken([](auto& m) { m.angle_min = std::numeric_limits<float>::infinity(); }), "");
   EXPECT_NE(broken([](auto& m) { m.ranges.clear(); }), "");
-  const std::string all_nan = broken([](auto& m) {
-    std::fill(m.ranges.begin(), m.ranges.end(), std::nanf(""));
-  });
+  const std::string all_nan =
+      broken([](auto& m) { std::fill(m.ranges.begin(), m.ranges.end(), std::nanf("")); });
   EXPECT_NE(all_nan.find("0 of 100 beams valid"), std::string::npos) << all_nan;
   // 9 valid beams of 100 are too few at 10 %, 10 are enough.
-  EXPECT_NE(broken([](auto& m) {
-              std::fill(m.ranges.begin() + 9, m.ranges.end(), std::nanf(""));
-            }),
+  EXPECT_NE(broken([](auto& m) { std::fill(m.ranges.begin() + 9, m.ranges.end(), std::nanf("")); }),
             "");
-  EXPECT_EQ(broken([](auto& m) {
-              std::fill(m.ranges.begin() + 10, m.ranges.end(), std::nanf(""));
-            }),
-            "");
+  EXPECT_EQ(
+      broken([](auto& m) { std::fill(m.ranges.begin() + 10, m.ranges.end(), std::nanf("")); }), "");
   // Geometry alone (a scan of only no-returns is still a scan).
   EXPECT_EQ(scan_geometry_problem(good), "");
 }

@@ -47,24 +47,36 @@ TEST(SensorLiveness, AClockGoingBackMakesTheOldArrivalWorthless) {
   EXPECT_EQ(s.period_s(), 0);  // intervals across the jump are not periods
 }
 
-TEST(ClockMonitor, ZeroOrStandingClockIsAFaultUnlessTheNodeIsProcessing) {
+TEST(ClockMonitor, ZeroOrStandingClockIsAFaultNotCountingTheNodesOwnFrames) {
   ClockMonitor c(0.5);
   EXPECT_EQ(c.fault(0), "");  // not observed yet
-  c.observe(0.0, 0.0, false);
+  c.observe(0.0, 0.0);
   EXPECT_NE(c.fault(0.0).find("nothing publishes /clock"), std::string::npos);
   // Advancing clock: fine.
-  for (int k = 1; k <= 10; ++k) c.observe(0.1 * k, 100 + 0.1 * k, false);
+  for (int k = 1; k <= 10; ++k) c.observe(0.1 * k, 100 + 0.1 * k);
   EXPECT_EQ(c.fault(1.0), "");
   // Standing still for 0.6 s of wall time: a fault.
-  for (int k = 11; k <= 16; ++k) c.observe(0.1 * k, 101.0, false);
+  for (int k = 11; k <= 16; ++k) c.observe(0.1 * k, 101.0);
   EXPECT_EQ(c.fault(1.4), "");
   EXPECT_NE(c.fault(1.6).find("has not advanced"), std::string::npos);
   // It advances again: healthy at once.
-  c.observe(1.7, 101.1, false);
+  c.observe(1.7, 101.1);
   EXPECT_EQ(c.fault(1.7), "");
-  // A lock-step simulation waits while the node processes a frame: not a fault.
-  for (int k = 18; k <= 40; ++k) c.observe(0.1 * k, 101.1, true);
-  EXPECT_EQ(c.fault(4.0), "");
+  // A lock-step simulation waits while the node processes a frame: that time does not count,
+  // whether the frame is over (busy) or still going on (processing_since).
+  c.busy(1.75, 2.45);
+  EXPECT_EQ(c.fault(2.5), "");
+  EXPECT_EQ(c.fault(3.0, 2.5), "");
+  EXPECT_NE(c.fault(3.0), "");  // 0.6 s standing outside any frame
+  // Frames of a few milliseconds while the clock stands (a free-running robot whose /clock
+  // died) excuse only those milliseconds.
+  c.restart(10.0);
+  for (int k = 0; k < 10; ++k) c.busy(10.0 + 0.1 * k, 10.0 + 0.1 * k + 0.003);
+  EXPECT_NE(c.fault(10.6), "");
+  // A frame that began before the clock last moved is excused only from that moment on.
+  c.restart(20.0);
+  c.busy(19.0, 20.1);
+  EXPECT_NE(c.fault(20.65), "");
 }
 
 namespace {
