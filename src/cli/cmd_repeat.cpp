@@ -5,6 +5,7 @@
 #include "cli/defaults.hpp"
 #include "cli/progress.hpp"
 #include "retrace/common/binary_io.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/io/canvas.hpp"
@@ -69,6 +70,7 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
   std::optional<std::pair<KeyframeId, SE3>> last;  // keyframe, T_k_c at the last match
   SE3 T_o_r_last = SE3::Identity();
   std::vector<FrameResult> out;
+  LimitedWarnings warnings("unreadable images");
   const auto& frames = run.frames();
   for (size_t i = 0; i < frames.size(); ++i) {
     FrameResult r;
@@ -86,8 +88,10 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
       r.localize_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tl).count();
       r.status = r.loc ? "localised" : "lost";
+    } catch (const ImageSizeError&) {
+      throw;
     } catch (const InputError& e) {
-      log().warn("{}", e.what());
+      warnings.warn(e.what());
       r.status = "no image";
     }
     r.step_ms =
@@ -100,6 +104,7 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
     out.push_back(std::move(r));
     bar.update(static_cast<double>(i + 1) / frames.size());
   }
+  warnings.summary();
   return out;
 }
 
@@ -108,6 +113,7 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
                                            const RepeatConfig& cfg, ProgressBar& bar) {
   Repeater repeater(map, voc, run.calibration().stereo, run.calibration().laser, cfg);
   std::vector<FrameResult> out;
+  LimitedWarnings warnings("unreadable images");
   const auto& frames = run.frames();
   for (size_t i = 0; i < frames.size(); ++i) {
     FrameResult r;
@@ -120,8 +126,10 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
     RepeatInput in;
     try {
       in.left = run.left(static_cast<int>(i));
+    } catch (const ImageSizeError&) {
+      throw;
     } catch (const InputError& e) {
-      log().warn("{}", e.what());  // the repeater sees a missing camera frame
+      warnings.warn(e.what());  // the repeater sees a missing camera frame
     }
     in.odom = frames[i].odom;
     in.scan = &run.laser(static_cast<int>(i));
@@ -136,6 +144,7 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
     out.push_back(std::move(r));
     bar.update(static_cast<double>(i + 1) / frames.size());
   }
+  warnings.summary();
   return out;
 }
 
@@ -262,6 +271,7 @@ int run_repeat(const RepeatArgs& a) {
                          {a.config, "input config"}},
                         a.force);
   const RunDir run(a.run_dir);
+  check_run_images(run);
   Map map = Map::load(a.map);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   const RepeatConfig cfg = load_config_file<RepeatConfig>(a.config);

@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/io/images.hpp"
 
 #include <nlohmann/json.hpp>
@@ -9,11 +10,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <string_view>
 
 namespace retrace {
 namespace fs = std::filesystem;
@@ -50,61 +55,130 @@ void save_calibration(const fs::path& file, const Calibration& c) {
 }
 
 namespace {
-/// An integer field read as a number first: a cast of an out-of-range float would be undefined.
-int json_int(const json& j, const char* key, const fs::path& file) {
-  const double v = j.at(key).get<double>();
-  if (!(v >= -1e9 && v <= 1e9) || v != std::floor(v))
-    throw InputError("calibration " + file.string() + ": '" + key + "' must be an integer");
-  return static_cast<int>(v);
-}
+
+/// The fields of one JSON object of a file: unknown keys are errors with the closest known key,
+/// and every value is checked for its type, naming the file and the field.
+class JsonObject {
+ public:
+  JsonObject(const json& j, const std::string& file, std::string prefix,
+             const std::vector<std::string>& known)
+      : j_(j), file_(file), prefix_(std::move(prefix)) {
+    if (!j.is_object())
+      throw InputError(file_ + ": " + (prefix_.empty() ? "the file" : "'" + path() + "'") +
+                       " must be a JSON object of keys and values, not " + j.type_name());
+    for (const auto& [key, v] : j.items()) {
+      if (std::find(known.begin(), known.end(), key) != known.end()) continue;
+      const std::string hint = closest_key(key, known);
+      throw InputError(file_ + ": unknown key '" + prefix_ + key + "'" +
+                       (hint.empty() ? "" : " (did you mean '" + prefix_ + hint + "'?)"));
+    }
+  }
+  bool has(const char* key) const { return j_.contains(key); }
+  const json& at(const char* key) const {
+    if (!j_.contains(key)) throw InputError(file_ + ": '" + prefix_ + key + "' is missing");
+    return j_.at(key);
+  }
+  double number(const char* key) const { return as_number(at(key), prefix_ + key); }
+  double number(const char* key, double def) const { return has(key) ? number(key) : def; }
+  /// An integer read as a number first: a cast of an out-of-range float would be undefined.
+  int integer(const char* key, double lo, double hi) const {
+    const double v = number(key);
+    if (!(v >= lo && v <= hi) || v != std::floor(v))
+      throw InputError(file_ + ": '" + prefix_ + key + "' must be an integer in [" +
+                       std::to_string(static_cast<long long>(lo)) + ", " +
+                       std::to_string(static_cast<long long>(hi)) + "], not " + text(at(key)));
+    return static_cast<int>(v);
+  }
+  std::vector<double> numbers(const char* key, size_t n) const {
+    const json& a = at(key);
+    if (!a.is_array() || a.size() != n)
+      throw InputError(file_ + ": '" + prefix_ + key + "' must be a list of " + std::to_string(n) +
+                       " numbers, not " + text(a));
+    std::vector<double> v;
+    for (size_t i = 0; i < n; ++i)
+      v.push_back(as_number(a[i], prefix_ + key + "[" + std::to_string(i) + "]"));
+    return v;
+  }
+
+ private:
+  std::string path() const { return prefix_.substr(0, prefix_.size() - 1); }
+  static std::string text(const json& v) {
+    std::string s = v.dump();
+    if (s.size() > 40) s = s.substr(0, 37) + "...";
+    return std::string(v.type_name()) + " " + s;
+  }
+  double as_number(const json& v, const std::string& name) const {
+    if (!v.is_number())
+      throw InputError(file_ + ": '" + name + "' must be a number, not " + text(v));
+    return v.get<double>();
+  }
+  const json& j_;
+  const std::string& file_;
+  std::string prefix_;
+};
+
 }  // namespace
 
-Calibration load_calibration(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError("missing calibration file " + file.string());
-  Calibration c;
+void validate_camera(const PinholeCamera& cam, const ConfigCheck& c) {
+  c.in_range("width", cam.width, 1, kMaxImageSide);
+  c.in_range("height", cam.height, 1, kMaxImageSide);
+  check_image_dimensions(cam.width, cam.height,
+                         c.context() + ": '" + c.name("width") + "' x '" + c.name("height") + "'");
+  // The field of view these give: 2 atan(w / 2 fx) between 2.9 and 157 degrees.
+  const double side = std::max(cam.width, cam.height);
+  c.in_range("fx", cam.fx, 0.1 * side, 20 * side);
+  c.in_range("fy", cam.fy, 0.1 * side, 20 * side);
+  if (!(cam.fy <= 2 * cam.fx && cam.fx <= 2 * cam.fy))
+    c.fail("fy", "(" + std::to_string(cam.fy) + ") must be within a factor of 2 of 'fx' (" +
+                     std::to_string(cam.fx) + "): pixels are close to square");
+  c.in_range("cx", cam.cx, -0.5 * cam.width, 1.5 * cam.width);
+  c.in_range("cy", cam.cy, -0.5 * cam.height, 1.5 * cam.height);
+}
+
+Calibration load_calibration(const fs::path& path) {
+  const std::string file = path.string();
+  const std::string text = read_text_file(path, "calibration file", kMaxCalibrationBytes);
+  json j;
   try {
-    json j = json::parse(in);
-    auto& cam = j.at("camera");
-    c.stereo.left.width = json_int(cam, "width", file);
-    c.stereo.left.height = json_int(cam, "height", file);
-    c.stereo.left.fx = cam.at("fx");
-    c.stereo.left.fy = cam.at("fy");
-    c.stereo.left.cx = cam.at("cx");
-    c.stereo.left.cy = cam.at("cy");
-    c.stereo.baseline = cam.value("baseline", 0.0);
-    auto T = j.at("T_robot_camera").get<std::vector<double>>();
-    if (T.size() != 16) throw InputError("T_robot_camera must have 16 entries");
-    for (int r = 0; r < 4; ++r)
-      for (int k = 0; k < 4; ++k) c.T_robot_camera.matrix()(r, k) = T[r * 4 + k];
-    if (j.contains("laser")) {
-      auto& l = j["laser"];
-      c.laser.angle_min = l.at("angle_min");
-      c.laser.angle_increment = l.at("angle_increment");
-      c.laser.count = json_int(l, "count", file);
-      c.laser.range_min = l.at("range_min");
-      c.laser.range_max = l.at("range_max");
-      auto p = l.at("T_robot_laser").get<std::vector<double>>();
-      if (p.size() == 3) c.laser.T_robot_laser = {p[0], p[1], p[2]};
-    }
-  } catch (const json::exception& e) {
-    throw InputError("bad calibration file " + file.string() + ": " + e.what());
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw InputError(file + ": not valid JSON (at byte " + std::to_string(e.byte) + ")");
   }
-  if (!c.stereo.left.valid() || !is_finite(c.T_robot_camera))
-    throw InputError("calibration " + file.string() +
-                     ": camera width, height, fx, fy must be positive and finite, cx, cy and "
-                     "T_robot_camera finite");
-  if (c.stereo.left.width > 100000 || c.stereo.left.height > 100000)
-    throw InputError("calibration " + file.string() + ": camera width or height beyond 100000");
-  if (!std::isfinite(c.stereo.baseline) || c.stereo.baseline < 0)
-    throw InputError("calibration " + file.string() + ": camera.baseline must be finite and >= 0");
-  const auto& l = c.laser;
-  if (l.count < 0 || l.count > 100000)
-    throw InputError("calibration " + file.string() + ": laser count must be in [0, 100000]");
-  for (double v : {l.angle_min, l.angle_increment, l.range_min, l.range_max, l.T_robot_laser.x,
-                   l.T_robot_laser.y, l.T_robot_laser.yaw})
-    if (!std::isfinite(v))
-      throw InputError("calibration " + file.string() + ": laser geometry must be finite");
+  Calibration c;
+  const JsonObject root(j, file, "", {"camera", "T_robot_camera", "laser"});
+  const JsonObject cam(root.at("camera"), file, "camera.",
+                       {"width", "height", "fx", "fy", "cx", "cy", "baseline"});
+  auto& K = c.stereo.left;
+  K.width = cam.integer("width", 1, kMaxImageSide);
+  K.height = cam.integer("height", 1, kMaxImageSide);
+  K.fx = cam.number("fx"), K.fy = cam.number("fy");
+  K.cx = cam.number("cx"), K.cy = cam.number("cy");
+  c.stereo.baseline = cam.number("baseline", 0.0);
+  const ConfigCheck cam_check(file, "camera.");
+  validate_camera(K, cam_check);
+  cam_check.in_range("baseline", c.stereo.baseline, 0, 10);
+  const auto T = root.numbers("T_robot_camera", 16);
+  for (size_t i = 0; i < T.size(); ++i)
+    ConfigCheck(file).finite(("T_robot_camera[" + std::to_string(i) + "]").c_str(), T[i]);
+  for (int r = 0; r < 4; ++r)
+    for (int k = 0; k < 4; ++k) c.T_robot_camera.matrix()(r, k) = T[r * 4 + k];
+  for (int r = 0; r < 3; ++r)
+    ConfigCheck(file).in_range(("T_robot_camera[" + std::to_string(r * 4 + 3) + "]").c_str(),
+                               T[r * 4 + 3], -100, 100);
+  if (root.has("laser")) {
+    const JsonObject l(
+        root.at("laser"), file, "laser.",
+        {"angle_min", "angle_increment", "count", "range_min", "range_max", "T_robot_laser"});
+    auto& g = c.laser;
+    g.angle_min = l.number("angle_min");
+    g.angle_increment = l.number("angle_increment");
+    g.count = l.integer("count", 1, 100000);
+    g.range_min = l.number("range_min");
+    g.range_max = l.number("range_max");
+    const auto p = l.numbers("T_robot_laser", 3);
+    g.T_robot_laser = {p[0], p[1], p[2]};
+    validate_laser_geometry(g, ConfigCheck(file, "laser."));
+  }
   return c;
 }
 
@@ -176,105 +250,293 @@ void RunDirWriter::close() {
 }
 
 namespace {
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string cell;
-  while (std::getline(ss, cell, ',')) out.push_back(cell);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
+
+/// Cells of a CSV line, split in place (no copy of a long line into a vector of strings); a
+/// trailing '\r' dropped, spaces around cells trimmed.
+class CsvCells {
+ public:
+  explicit CsvCells(std::string_view line) : rest_(line) {
+    if (!rest_.empty() && rest_.back() == '\r') rest_.remove_suffix(1);
+    done_ = rest_.empty();
+  }
+  /// The next cell, or false at the end of the line.
+  bool next(std::string_view& cell) {
+    if (done_) return false;
+    const size_t comma = rest_.find(',');
+    cell = rest_.substr(0, comma);
+    if (comma == std::string_view::npos)
+      done_ = true;
+    else
+      rest_.remove_prefix(comma + 1);
+    while (!cell.empty() && (cell.front() == ' ' || cell.front() == '\t')) cell.remove_prefix(1);
+    while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t')) cell.remove_suffix(1);
+    return true;
+  }
+
+ private:
+  std::string_view rest_;
+  bool done_ = false;
+};
+
+/// A number of a cell: strtod over the whole cell (inf and nan spelt out are numbers).
+bool parse_number(std::string_view s, double& v) {
+  if (s.empty() || s.size() > 64) return false;
+  char buf[72];
+  std::memcpy(buf, s.data(), s.size());
+  buf[s.size()] = 0;
+  char* end = nullptr;
+  errno = 0;
+  v = std::strtod(buf, &end);
+  if (end != buf + s.size()) return false;
+  if (errno == ERANGE && std::abs(v) > 1) v = v > 0 ? HUGE_VAL : -HUGE_VAL;  // overflow: inf
+  return true;
 }
+
+std::string cell_text(std::string_view s) {
+  return s.size() > 40 ? std::string(s.substr(0, 37)) + "..." : std::string(s);
+}
+
 /// A finite number, or InputError naming the file, line and column.
-double to_double(const std::string& s, const std::string& where, const char* column,
+double to_double(std::string_view s, const std::string& where, const std::string& column,
                  bool allow_non_finite = false) {
   double v = 0;
-  size_t n = 0;
-  try {
-    v = std::stod(s, &n);
-  } catch (...) {
-    n = 0;
-  }
-  if (n == 0 || (!allow_non_finite && !std::isfinite(v)))
-    throw InputError("bad number '" + s + "' for " + column + " in " + where);
+  if (!parse_number(s, v) || (!allow_non_finite && !std::isfinite(v)))
+    throw InputError(where + ": bad number '" + cell_text(s) + "' for column " + column +
+                     (allow_non_finite ? "" : " (a finite number)"));
   return v;
 }
 
 constexpr double kMaxFrameIndex = 99999999;  // image names have (at least) six digits
+
+/// The column names of a CSV header line; unknown, repeated or missing names are errors.
+std::vector<std::string> header_columns(const std::string& line, const std::string& file,
+                                        const std::vector<std::string>& known,
+                                        const std::vector<std::string>& required) {
+  std::vector<std::string> cols;
+  CsvCells cells(line);
+  std::string_view cell;
+  while (cells.next(cell)) {
+    if (cols.size() > known.size())
+      throw InputError(file + " line 1: more columns than the " + std::to_string(known.size()) +
+                       " known ones");
+    const std::string name(cell);
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      const std::string hint = closest_key(name, known);
+      std::string all;
+      for (const auto& k : known) all += (all.empty() ? "" : ",") + k;
+      throw InputError(file + " line 1: unknown column '" + cell_text(cell) + "'" +
+                       (hint.empty() ? "" : " (did you mean '" + hint + "'?)") +
+                       "; the header names the columns, of " + all);
+    }
+    if (std::find(cols.begin(), cols.end(), name) != cols.end())
+      throw InputError(file + " line 1: column '" + name + "' named twice");
+    cols.push_back(name);
+  }
+  for (const auto& r : required)
+    if (std::find(cols.begin(), cols.end(), r) == cols.end())
+      throw InputError(file + " line 1: the header has no column '" + r +
+                       "' (the first line names the columns: index,time_s,...)");
+  return cols;
+}
+
+/// Opens a run directory's CSV file, refusing a folder, device, FIFO or symbolic-link loop.
+std::ifstream open_csv(const fs::path& file, const std::string& what) {
+  check_input_file(file, what, std::numeric_limits<uintmax_t>::max());
+  std::ifstream in(file);
+  if (!in) throw InputError("cannot read " + what + " " + file.string());
+  return in;
+}
+
 }  // namespace
 
 RunDir::RunDir(const fs::path& dir) : dir_(dir) {
-  if (!fs::is_directory(dir)) throw InputError("run directory " + dir.string() + " does not exist");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw InputError("run directory " + dir.string() +
+                     (ec && ec.value() == ELOOP ? " is a loop of symbolic links"
+                      : fs::exists(dir, ec)     ? " is not a folder"
+                                                : " does not exist"));
   calib_ = load_calibration(dir / "calibration.json");
-  std::ifstream in(dir / "frames.csv");
-  if (!in) throw InputError("missing " + (dir / "frames.csv").string());
+  read_frames();
+  has_right_ = fs::exists(dir / "right" / image_name(frames_.front().index), ec);
+  has_depth_ = fs::exists(dir / "depth" / image_name(frames_.front().index), ec);
+  if (fs::exists(fs::symlink_status(dir / "laser.csv", ec))) read_laser();
+}
+
+void RunDir::read_frames() {
+  const fs::path path = dir_ / "frames.csv";
+  const std::string file = path.string();
+  std::ifstream in = open_csv(path, "frames file");
+  static const std::vector<std::string> known{"index",    "time_s", "odom_x", "odom_y",
+                                              "odom_yaw", "gt_x",   "gt_y",   "gt_yaw"};
   std::string line;
-  std::getline(in, line);
+  if (!std::getline(in, line)) throw InputError(file + " is empty (no header, no frames)");
+  const auto cols =
+      header_columns(line, file, known, {"index", "time_s", "odom_x", "odom_y", "odom_yaw"});
+  const auto has = [&](const char* c) {
+    return std::find(cols.begin(), cols.end(), c) != cols.end();
+  };
+  const int gt_columns = has("gt_x") + has("gt_y") + has("gt_yaw");
+  if (gt_columns != 0 && gt_columns != 3)
+    throw InputError(file + " line 1: ground truth needs all of gt_x, gt_y, gt_yaw, or none");
+  int lineno = 1;
+  std::vector<std::string_view> cells(cols.size());
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty() || line == "\r") continue;
+    const std::string where = file + " line " + std::to_string(lineno);
+    if (frames_.size() >= kMaxRunFrames)
+      throw InputError(where + ": more than " + std::to_string(kMaxRunFrames) +
+                       " frames; split the run into pieces");
+    CsvCells split(line);
+    size_t n = 0;
+    std::string_view cell;
+    while (split.next(cell)) {
+      if (n == cols.size())
+        throw InputError(where + ": more cells than the header's " + std::to_string(cols.size()) +
+                         " columns");
+      cells[n++] = cell;
+    }
+    // Cells missing at the end of a row are empty (allowed for the optional ground truth).
+    for (size_t k = n; k < cols.size(); ++k) {
+      if (cols[k].rfind("gt_", 0) != 0)
+        throw InputError(where + ": " + std::to_string(n) + " cells, the header names " +
+                         std::to_string(cols.size()) + " columns (no " + cols[k] + ")");
+      cells[k] = {};
+    }
+    FrameRecord r;
+    double gt[3] = {0, 0, 0};
+    int gt_given = 0;
+    double odom[3] = {0, 0, 0};
+    for (size_t k = 0; k < cols.size(); ++k) {
+      const std::string& c = cols[k];
+      if (c == "index") {
+        const double index = to_double(cells[k], where, c);
+        if (index < 0 || index > kMaxFrameIndex || index != std::floor(index))
+          throw InputError(where + ": index must be an integer in [0, 99999999], not '" +
+                           cell_text(cells[k]) + "'");
+        r.index = static_cast<int>(index);
+      } else if (c == "time_s") {
+        r.time_s = to_double(cells[k], where, c);
+      } else if (c.rfind("odom_", 0) == 0) {
+        // Non-finite odometry (a dropout of the source) is read, then skipped by teach, counted.
+        const double v = to_double(cells[k], where, c, true);
+        if (std::isfinite(v) && std::abs(v) > kMaxCoordinate)
+          throw InputError(where + ": " + c + " " + cell_text(cells[k]) + " is beyond +-" +
+                           std::to_string(static_cast<int>(kMaxCoordinate)) + " m");
+        odom[c == "odom_x" ? 0 : c == "odom_y" ? 1 : 2] = v;
+      } else if (!cells[k].empty()) {
+        const double v = to_double(cells[k], where, c);
+        if (std::abs(v) > kMaxCoordinate)
+          throw InputError(where + ": " + c + " " + cell_text(cells[k]) + " is beyond +-" +
+                           std::to_string(static_cast<int>(kMaxCoordinate)) + " m");
+        gt[c == "gt_x" ? 0 : c == "gt_y" ? 1 : 2] = v;
+        ++gt_given;
+      }
+    }
+    if (gt_given != 0 && gt_given != 3)
+      throw InputError(where + ": gt_x, gt_y, gt_yaw must be all given or all empty");
+    r.odom = {odom[0], odom[1], odom[2]};
+    if (gt_given == 3) r.ground_truth = Pose2{gt[0], gt[1], gt[2]};
+    if (!frames_.empty() && r.index <= frames_.back().index)
+      throw InputError(where + ": index " + std::to_string(r.index) +
+                       " does not follow the previous frame's " +
+                       std::to_string(frames_.back().index) + " (indices increase)");
+    if (!r.odom.finite()) ++non_finite_odometry_;  // skipped by teach, counted
+    frames_.push_back(r);
+  }
+  if (in.bad()) throw InputError("cannot read " + file + ": read error");
+  if (frames_.empty()) throw InputError("run directory " + dir_.string() + " has no frames");
+}
+
+void RunDir::read_laser() {
+  const fs::path path = dir_ / "laser.csv";
+  const std::string file = path.string();
+  std::ifstream in = open_csv(path, "laser file");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(file + " is empty (no header, no scans)");
+  // The header: index and time_s by name, then the ranges ("ranges..." or range_0, range_1, ...).
+  int index_col = -1, time_col = -1, col = 0;
+  {
+    CsvCells cells(line);
+    std::string_view cell;
+    while (cells.next(cell) && col < 2) {
+      if (cell == "index")
+        index_col = col;
+      else if (cell == "time_s")
+        time_col = col;
+      else
+        throw InputError(file + " line 1: column " + std::to_string(col + 1) + " is '" +
+                         cell_text(cell) + "'; the header starts with index and time_s");
+      ++col;
+    }
+    if (index_col < 0 || time_col < 0)
+      throw InputError(file + " line 1: the header must name index and time_s, then the ranges");
+  }
+  const size_t count = static_cast<size_t>(calib_.laser.count);
+  const std::string count_field = (dir_ / "calibration.json").string() + " laser.count";
   int lineno = 1;
   while (std::getline(in, line)) {
     ++lineno;
-    if (line.empty()) continue;
-    auto c = split_csv(line);
-    const std::string where = (dir / "frames.csv").string() + " line " + std::to_string(lineno);
-    if (c.size() < 5) throw InputError("too few columns in " + where);
-    FrameRecord r;
-    const double index = to_double(c[0], where, "index");
-    if (index < 0 || index > kMaxFrameIndex || index != std::floor(index))
-      throw InputError("index must be an integer in [0, 99999999] in " + where);
-    r.index = static_cast<int>(index);
-    r.time_s = to_double(c[1], where, "time_s");
-    // Non-finite odometry (a dropout of the source) is read, then skipped by teach and counted.
-    r.odom = {to_double(c[2], where, "odom_x", true), to_double(c[3], where, "odom_y", true),
-              to_double(c[4], where, "odom_yaw", true)};
-    if (!r.odom.finite()) ++non_finite_odometry_;  // skipped by teach, counted
-    if (c.size() >= 8 && !c[5].empty())
-      r.ground_truth = Pose2{to_double(c[5], where, "gt_x"), to_double(c[6], where, "gt_y"),
-                             to_double(c[7], where, "gt_yaw")};
-    frames_.push_back(r);
-  }
-  if (frames_.empty()) throw InputError("run directory " + dir.string() + " has no frames");
-  has_right_ = fs::exists(dir / "right" / image_name(frames_.front().index));
-  has_depth_ = fs::exists(dir / "depth" / image_name(frames_.front().index));
-  std::ifstream lin(dir / "laser.csv");
-  if (lin) {
-    std::getline(lin, line);
-    int laser_line = 1;
-    while (std::getline(lin, line)) {
-      ++laser_line;
-      if (line.empty()) continue;
-      const std::string where =
-          (dir / "laser.csv").string() + " line " + std::to_string(laser_line);
-      auto c = split_csv(line);
-      LaserScan s;
-      if (c.size() >= 2) s.time_s = to_double(c[1], where, "time_s");
-      for (size_t k = 2; k < c.size(); ++k) {
-        // "inf" is how many drivers say "no return"; this format says 0.
+    if (line.empty() || line == "\r") continue;
+    const std::string where = file + " line " + std::to_string(lineno);
+    if (scans_.size() >= frames_.size())
+      throw InputError(where + ": more scans than frames.csv's " + std::to_string(frames_.size()) +
+                       " frames");
+    CsvCells cells(line);
+    std::string_view cell;
+    LaserScan s;
+    s.ranges.reserve(count);
+    int k = 0;
+    while (cells.next(cell)) {
+      if (k == index_col) {
+        const double index = to_double(cell, where, "index");
+        if (index != frames_[scans_.size()].index)
+          throw InputError(where + ": index " + cell_text(cell) + ", but frames.csv row " +
+                           std::to_string(scans_.size() + 1) + " is frame " +
+                           std::to_string(frames_[scans_.size()].index) +
+                           " (one scan per frame, in the same order)");
+      } else if (k == time_col) {
+        s.time_s = to_double(cell, where, "time_s");
+      } else {
+        if (s.ranges.size() == count)
+          throw InputError(where + ": more than the " + std::to_string(count) + " ranges of " +
+                           count_field);
         double r = 0;
-        try {
-          r = std::stod(c[k]);
-        } catch (const std::out_of_range&) {
-          r = 0;
-        } catch (...) {
-          throw InputError("bad number '" + c[k] + "' for range " + std::to_string(k - 2) + " in " +
-                           where);
-        }
+        if (!parse_number(cell, r))
+          throw InputError(where + ": bad number '" + cell_text(cell) + "' for range " +
+                           std::to_string(s.ranges.size()));
         // nan/inf are unknown beams (never free space), 0 or less no return.
         s.ranges.push_back(!std::isfinite(r) ? std::numeric_limits<float>::quiet_NaN()
-                           : r > 0           ? static_cast<float>(r)
+                           : r > 0           ? static_cast<float>(std::min(r, 1e30))
                                              : 0.f);
       }
-      scans_.push_back(std::move(s));
+      ++k;
     }
-    if (!scans_.empty() && scans_.size() != frames_.size())
-      throw InputError("laser.csv has " + std::to_string(scans_.size()) + " scans for " +
-                       std::to_string(frames_.size()) + " frames");
+    if (s.ranges.size() != count)
+      throw InputError(where + ": " + std::to_string(s.ranges.size()) + " ranges, " + count_field +
+                       " is " + std::to_string(count));
+    scans_.push_back(std::move(s));
   }
+  if (in.bad()) throw InputError("cannot read " + file + ": read error");
+  if (!scans_.empty() && scans_.size() != frames_.size())
+    throw InputError(file + " has " + std::to_string(scans_.size()) + " scans for " +
+                     std::to_string(frames_.size()) + " frames");
 }
 
-static cv::Mat load_grey(const fs::path& p) {
-  cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
-  if (img.empty()) throw InputError("cannot read image " + p.string());
-  return img;
+namespace {
+/// Image `i` of a run with its header checked against the calibration before decoding.
+cv::Mat load_checked(const RunDir& run, const fs::path& p, int flags, int i) {
+  const auto& cam = run.calibration().stereo.left;
+  try {
+    return read_image(p, flags, cv::Size(cam.width, cam.height),
+                      (run.path() / "calibration.json").string() + " camera.width x camera.height");
+  } catch (const ImageSizeError& e) {
+    throw ImageSizeError(std::string(e.what()) + " (frame " +
+                         std::to_string(run.frames().at(i).index) + ")");
+  }
 }
+}  // namespace
 
 fs::path RunDir::left_path(int i) const {
   return dir_ / "left" / image_name(frames_.at(i).index);
@@ -283,19 +545,24 @@ fs::path RunDir::right_path(int i) const {
   return dir_ / "right" / image_name(frames_.at(i).index);
 }
 cv::Mat RunDir::left(int i) const {
-  return load_grey(left_path(i));
+  return load_checked(*this, left_path(i), cv::IMREAD_GRAYSCALE, i);
+}
+fs::path RunDir::depth_path(int i) const {
+  return dir_ / "depth" / image_name(frames_.at(i).index);
 }
 cv::Mat RunDir::depth(int i) const {
-  const fs::path p = dir_ / "depth" / image_name(frames_.at(i).index);
-  cv::Mat d = cv::imread(p.string(), cv::IMREAD_ANYDEPTH);
-  if (d.empty() || d.type() != CV_16U) throw InputError("cannot read depth image " + p.string());
+  const fs::path p = depth_path(i);
+  const cv::Mat d = load_checked(*this, p, cv::IMREAD_ANYDEPTH, i);
+  if (d.type() != CV_16U)
+    throw InputError("depth image " + p.string() +
+                     " is not a 16-bit PNG of millimetres (one channel)");
   cv::Mat m;
   d.convertTo(m, CV_32F, 1e-3);
   return m;
 }
 
 cv::Mat RunDir::right(int i) const {
-  return load_grey(right_path(i));
+  return load_checked(*this, right_path(i), cv::IMREAD_GRAYSCALE, i);
 }
 
 namespace {
@@ -363,20 +630,32 @@ void check_odometry_jumps(const RunDir& run, const TeachInputLimits& lim) {
 
 }  // namespace
 
+void check_run_images(const RunDir& run) {
+  const auto& f = run.frames();
+  size_t missing = 0;
+  fs::path first;
+  const char* folder = run.has_right() ? "right" : run.has_depth() ? "depth" : nullptr;
+  for (size_t i = 0; i < f.size(); ++i) {
+    std::error_code ec;
+    const fs::path l = run.left_path(static_cast<int>(i));
+    const fs::path o = folder ? run.path() / folder / image_name(f[i].index) : fs::path();
+    const bool has = fs::is_regular_file(l, ec) && (o.empty() || fs::is_regular_file(o, ec));
+    if (has) continue;
+    if (missing++ == 0) first = fs::is_regular_file(l, ec) ? o : l;
+  }
+  if (missing * 2 > f.size())
+    throw InputError("run directory " + run.path().string() + ": " + std::to_string(missing) +
+                     " of " + std::to_string(f.size()) +
+                     " frames have no image file (first missing: " + first.string() +
+                     "); frames.csv does not describe these images");
+}
+
 void check_run_for_teach(const RunDir& run, const TeachInputLimits& limits) {
   check_extrinsics(run);
   check_baseline(run);
   check_times(run);
   check_odometry_jumps(run, limits);
-}
-
-void check_image_size(const cv::Mat& img, const RunDir& run, int i, const fs::path& file) {
-  const auto& cam = run.calibration().stereo.left;
-  if (img.cols == cam.width && img.rows == cam.height) return;
-  throw InputError(file.string() + " (frame " + std::to_string(run.frames().at(i).index) +
-                   "): image is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-                   ", calibration.json camera.width x camera.height is " +
-                   std::to_string(cam.width) + "x" + std::to_string(cam.height));
+  check_run_images(run);
 }
 
 }  // namespace retrace

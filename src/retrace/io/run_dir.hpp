@@ -6,6 +6,7 @@
 //   unknown) left/NNNNNN.png   rectified left images (8-bit grey or colour) right/NNNNNN.png
 //   rectified right images (optional) laser.csv         index,time_s,range_0,...,range_{n-1}
 //   (metres; 0 = no return) summary.json      what the recorder measured
+#include "retrace/common/config.hpp"
 #include "retrace/geometry/camera.hpp"
 #include "retrace/geometry/se3.hpp"
 #include "retrace/sensors/laser.hpp"
@@ -54,7 +55,15 @@ class RunDirWriter {
   std::unique_ptr<Files> files_;
 };
 
-/// Reads a run directory; images are loaded on demand.
+/// Most frames a run directory may have (28 hours at 10 Hz): frames.csv is refused beyond.
+inline constexpr size_t kMaxRunFrames = 1000000;
+/// Bound on odometry and ground-truth coordinates (metres) in frames.csv.
+inline constexpr double kMaxCoordinate = 1e6;
+
+/// Reads a run directory; images are loaded on demand. frames.csv and laser.csv are read by the
+/// names in their header line (any order of frames.csv's columns; gt_* optional); laser.csv
+/// rows must follow frames.csv's, with calibration.json's laser.count ranges each. Images are
+/// checked by their header against calibration.json's size before they are decoded.
 class RunDir {
  public:
   explicit RunDir(const std::filesystem::path& dir);  ///< throws InputError on bad layout
@@ -72,6 +81,7 @@ class RunDir {
   int non_finite_odometry() const { return non_finite_odometry_; }
   std::filesystem::path left_path(int i) const;
   std::filesystem::path right_path(int i) const;
+  std::filesystem::path depth_path(int i) const;
 
  private:
   std::filesystem::path dir_;
@@ -81,6 +91,8 @@ class RunDir {
   bool has_right_ = false;
   bool has_depth_ = false;
   int non_finite_odometry_ = 0;
+  void read_frames();
+  void read_laser();
 };
 
 /// Refuses a run directory that cannot make a correct map, with an InputError naming the file,
@@ -94,10 +106,20 @@ struct TeachInputLimits {
 };
 void check_run_for_teach(const RunDir& run, const TeachInputLimits& limits = {});
 
-/// Throws InputError when an image's size differs from the calibration (file, frame, field).
-void check_image_size(const cv::Mat& img, const RunDir& run, int i,
-                      const std::filesystem::path& file);
+/// Refuses a run in which more than half the frames have no image file (left, and right or
+/// depth when the run has them): a frames.csv that does not describe its images. Only looks the
+/// files up; part of check_run_for_teach, and run by repeat.
+void check_run_images(const RunDir& run);
 
+/// Plausible intrinsics for the image size: width and height within the image caps, fx and fy
+/// between 0.1 and 20 times the longer side (a field of view of 157 to 2.9 degrees) and within a
+/// factor of 2 of each other, the principal point within half an image of the image. Errors name
+/// `c`'s file and section ("camera.fx").
+void validate_camera(const PinholeCamera& cam, const ConfigCheck& c);
+
+/// Reads calibration.json (at most kMaxCalibrationBytes): unknown keys are errors with the
+/// closest known key, every value is type- and range-checked (validate_camera, the baseline in
+/// [0, 10] m, T_robot_camera finite, validate_laser_geometry), errors naming the file and field.
 void save_calibration(const std::filesystem::path& file, const Calibration& c);
 Calibration load_calibration(const std::filesystem::path& file);
 std::string image_name(int index);

@@ -1,6 +1,7 @@
 #pragma once
 // The 2D laser: its geometry on the robot and one scan. Shared by the planner, the repeater, the
 // run-directory format, the simulator and middleware nodes.
+#include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
 
 #include <cmath>
@@ -15,6 +16,13 @@ struct LaserGeometry {
   double range_min = 0.1, range_max = 10.0;
   Pose2 T_robot_laser{0.22, 0, 0};  ///< laser pose in the robot base frame (planar)
 };
+
+/// Refuses a geometry no laser has, errors naming `c`'s file and section ("laser.range_max"):
+/// count in [1, 100000], angle_increment in (0, pi/2] spanning at most a full turn, angle_min
+/// within +-2 pi, 0 <= range_min < range_max <= 1000 m, the laser within 10 m of the base. A
+/// planner given range_min > range_max, a negative range_max or a zero increment would read
+/// every return as free space.
+void validate_laser_geometry(const LaserGeometry& g, const ConfigCheck& c);
 
 struct LaserScan {
   double time_s = 0;

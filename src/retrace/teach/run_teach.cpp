@@ -1,5 +1,6 @@
 #include "retrace/teach/run_teach.hpp"
 
+#include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/teach/teach_drive.hpp"
 
@@ -11,7 +12,9 @@ namespace {
 /// counted (the teacher skips the frame), a readable image of the wrong size is refused.
 class RunDirDrive : public TeachDrive {
  public:
-  RunDirDrive(const RunDir& run, RunTeachReport& report) : run_(run), report_(report) {}
+  RunDirDrive(const RunDir& run, RunTeachReport& report)
+      : run_(run), report_(report), warnings_("unreadable images") {}
+  ~RunDirDrive() override { warnings_.summary(); }
 
   std::optional<DriveFrame> next() override {
     const auto& frames = run_.frames();
@@ -29,14 +32,14 @@ class RunDirDrive : public TeachDrive {
         f.right = run_.right(i);
       else
         f.depth = run_.depth(i);
+    } catch (const ImageSizeError&) {
+      throw;  // a readable image of the wrong size: the calibration or the run is wrong
     } catch (const InputError& e) {
-      log().warn("{}", e.what());
+      warnings_.warn(e.what());
       ++report_.unreadable_images;
       f.left = cv::Mat(), f.right = cv::Mat(), f.depth = cv::Mat();
       return;
     }
-    check_image_size(f.left, run_, i, run_.left_path(i));
-    if (!f.right.empty()) check_image_size(f.right, run_, i, run_.right_path(i));
   }
 
   double progress() const override {
@@ -47,6 +50,7 @@ class RunDirDrive : public TeachDrive {
   const RunDir& run_;
   RunTeachReport& report_;
   size_t next_ = 0, current_ = 0;
+  LimitedWarnings warnings_;
 };
 
 }  // namespace
@@ -69,6 +73,11 @@ Map teach_run(const RunDir& run, const Vocabulary& voc, const TeachConfig& cfg,
   if (teacher.stats().keyframes_raw == 0)
     throw InputError("teach: no frame of " + run.path().string() + " could become a keyframe");
   Map map = teacher.finish();
+  if (map.stats().points == 0)
+    throw InputError("teach: the map of " + run.path().string() + " has no 3D points (" +
+                     (run.has_right() ? "no stereo match between the left and right images"
+                                      : "the depth images hold no valid depth") +
+                     "): check camera.fx, camera.baseline in calibration.json and the images");
   report.stats = teacher.stats();
   report.clustering = teacher.cluster_report();
   report.edges = teacher.edge_report();

@@ -1,0 +1,322 @@
+#include "retrace/common/input_file.hpp"
+
+#include <yaml-cpp/eventhandler.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
+
+namespace retrace {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string bytes_text(uintmax_t n) {
+  if (n >= (uintmax_t{1} << 20)) return std::to_string(n >> 20) + " MiB";
+  if (n >= (uintmax_t{1} << 10)) return std::to_string(n >> 10) + " KiB";
+  return std::to_string(n) + " bytes";
+}
+
+}  // namespace
+
+uintmax_t check_input_file(const fs::path& file, const std::string& what, uintmax_t max_bytes) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(file, ec);
+  if (ec && ec.value() == ELOOP)
+    throw InputError(what + " " + file.string() + ": a loop of symbolic links");
+  if (ec || !fs::exists(st)) {
+    if (fs::is_symlink(fs::symlink_status(file, ec)))
+      throw InputError(what + " " + file.string() + ": a symbolic link to nothing");
+    throw InputError("missing " + what + " " + file.string());
+  }
+  if (fs::is_directory(st))
+    throw InputError(what + " " + file.string() + " is a folder, not a file");
+  if (!fs::is_regular_file(st))
+    throw InputError(what + " " + file.string() +
+                     " is not a regular file (device, FIFO or socket)");
+  const uintmax_t size = fs::file_size(file, ec);
+  if (ec) throw InputError("cannot read " + what + " " + file.string() + ": " + ec.message());
+  if (size > max_bytes)
+    throw InputError(what + " " + file.string() + " is " + bytes_text(size) +
+                     ", beyond the limit of " + bytes_text(max_bytes) + " for this file");
+  return size;
+}
+
+std::string read_text_file(const fs::path& file, const std::string& what, size_t max_bytes) {
+  const uintmax_t size = check_input_file(file, what, max_bytes);
+  std::ifstream in(file, std::ios::binary);
+  if (!in)
+    throw InputError("cannot read " + what + " " + file.string() + ": " + std::strerror(errno));
+  std::string text;
+  text.resize(static_cast<size_t>(size));
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  text.resize(static_cast<size_t>(in.gcount()));
+  // A file that grew since: read no more than the cap.
+  if (in && in.peek() != std::char_traits<char>::eof())
+    throw InputError(what + " " + file.string() + " grew beyond the limit of " +
+                     bytes_text(max_bytes) + " while being read");
+  if (in.bad()) throw InputError("cannot read " + what + " " + file.string() + ": read error");
+  return text;
+}
+
+namespace {
+
+/// Walks the parser's events before the document is built: duplicate keys, aliases to a node
+/// still open (a cycle), nesting depth, and the node count with aliases expanded.
+class YamlChecker : public YAML::EventHandler {
+ public:
+  YamlChecker(const std::string& context, size_t max_nodes)
+      : context_(context), max_nodes_(max_nodes) {}
+
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& m, YAML::anchor_t a) override { leaf(m, a, 1, nullptr); }
+  void OnAlias(const YAML::Mark& m, YAML::anchor_t a) override {
+    if (a >= anchor_size_.size() || anchor_size_[a] == 0)
+      fail(m, "an alias refers to the node that holds it (a cycle)");
+    leaf(m, 0, anchor_size_[a], nullptr);
+  }
+  void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
+                const std::string& value) override {
+    leaf(m, a, 1, &value);
+  }
+  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
+                       YAML::EmitterStyle::value) override {
+    open(m, a, false);
+  }
+  void OnSequenceEnd() override { close(); }
+  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
+                  YAML::EmitterStyle::value) override {
+    open(m, a, true);
+  }
+  void OnMapEnd() override { close(); }
+
+ private:
+  struct Frame {
+    bool map = false;
+    YAML::anchor_t anchor = 0;
+    size_t size = 1;
+    bool expect_key = true;
+    std::map<std::string, int> keys;  ///< key -> line (1-based)
+  };
+
+  [[noreturn]] void fail(const YAML::Mark& m, const std::string& what) const {
+    throw InputError(context_ + " line " + std::to_string(m.line + 1) + ": " + what);
+  }
+  void count(const YAML::Mark& m, size_t n) {
+    total_ += n;
+    if (total_ > max_nodes_)
+      fail(m, "the document holds more than " + std::to_string(max_nodes_) +
+                  " values (aliases expanded); this file is far larger than any it should be");
+  }
+  void anchor(YAML::anchor_t a, size_t size) {
+    if (a == 0) return;
+    if (a >= anchor_size_.size()) anchor_size_.resize(a + 1, 0);
+    anchor_size_[a] = size;
+  }
+  /// A node complete in its parent: its size added, and a map's key checked for a duplicate.
+  void add_to_parent(const YAML::Mark& m, size_t size, const std::string* scalar) {
+    if (stack_.empty()) return;
+    Frame& f = stack_.back();
+    f.size += size;
+    if (!f.map) return;
+    if (f.expect_key && scalar) {
+      const auto [it, inserted] = f.keys.emplace(*scalar, m.line + 1);
+      if (!inserted)
+        fail(m, "duplicate key '" + *scalar + "' (first given on line " +
+                    std::to_string(it->second) + ")");
+    }
+    f.expect_key = !f.expect_key;
+  }
+  void leaf(const YAML::Mark& m, YAML::anchor_t a, size_t size, const std::string* scalar) {
+    count(m, size);
+    anchor(a, size);
+    add_to_parent(m, size, scalar);
+  }
+  void open(const YAML::Mark& m, YAML::anchor_t a, bool map) {
+    count(m, 1);
+    if (stack_.size() >= 200) fail(m, "values nested deeper than 200 levels");
+    if (a != 0 && a >= anchor_size_.size()) anchor_size_.resize(a + 1, 0);
+    Frame f;
+    f.map = map;
+    f.anchor = a;
+    stack_.push_back(std::move(f));
+    marks_.push_back(m);
+  }
+  void close() {
+    const Frame f = std::move(stack_.back());
+    const YAML::Mark m = marks_.back();
+    stack_.pop_back();
+    marks_.pop_back();
+    anchor(f.anchor, f.size);
+    add_to_parent(m, f.size, nullptr);
+  }
+
+  const std::string& context_;
+  size_t max_nodes_;
+  size_t total_ = 0;
+  std::vector<Frame> stack_;
+  std::vector<YAML::Mark> marks_;
+  std::vector<size_t> anchor_size_;  ///< anchor -> expanded size; 0 while open
+};
+
+[[noreturn]] void yaml_error(const std::string& context, const YAML::Exception& e) {
+  if (e.mark.is_null()) throw InputError(context + ": not valid YAML: " + e.msg);
+  throw InputError(context + " line " + std::to_string(e.mark.line + 1) + ", column " +
+                   std::to_string(e.mark.column + 1) + ": not valid YAML: " + e.msg);
+}
+
+}  // namespace
+
+YAML::Node parse_yaml(const std::string& text, const std::string& context, size_t max_nodes) {
+  try {
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    YamlChecker checker(context, max_nodes);
+    parser.HandleNextDocument(checker);
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    yaml_error(context, e);
+  }
+}
+
+YAML::Node load_yaml_file(const fs::path& file, const std::string& what, size_t max_bytes) {
+  return parse_yaml(read_text_file(file, what, max_bytes), what + " " + file.string());
+}
+
+namespace {
+
+uint32_t be32(const uint8_t* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3];
+}
+uint16_t be16(const uint8_t* p) {
+  return static_cast<uint16_t>((p[0] << 8) | p[1]);
+}
+int32_t le32(const uint8_t* p) {
+  return static_cast<int32_t>(uint32_t{p[0]} | (uint32_t{p[1]} << 8) | (uint32_t{p[2]} << 16) |
+                              (uint32_t{p[3]} << 24));
+}
+
+/// JPEG: the first start-of-frame marker's height and width, walking the segments.
+std::optional<cv::Size> jpeg_size(std::ifstream& in) {
+  in.seekg(2);
+  for (int segments = 0; segments < 10000; ++segments) {
+    uint8_t m[4];
+    if (!in.read(reinterpret_cast<char*>(m), 2)) return std::nullopt;
+    if (m[0] != 0xFF) return std::nullopt;
+    while (m[1] == 0xFF)  // fill bytes
+      if (!in.read(reinterpret_cast<char*>(m + 1), 1)) return std::nullopt;
+    const uint8_t marker = m[1];
+    if (marker == 0xD8 || (marker >= 0xD0 && marker <= 0xD7) || marker == 0x01) continue;
+    if (marker == 0xD9 || marker == 0xDA) return std::nullopt;  // end, or scan before a frame
+    if (!in.read(reinterpret_cast<char*>(m), 2)) return std::nullopt;
+    const uint16_t len = be16(m);
+    if (len < 2) return std::nullopt;
+    const bool sof =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (sof) {
+      uint8_t f[5];
+      if (len < 7 || !in.read(reinterpret_cast<char*>(f), 5)) return std::nullopt;
+      return cv::Size(be16(f + 3), be16(f + 1));
+    }
+    in.seekg(len - 2, std::ios::cur);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<cv::Size> image_header_size(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::array<uint8_t, 26> h{};
+  in.read(reinterpret_cast<char*>(h.data()), h.size());
+  const auto got = static_cast<size_t>(in.gcount());
+  in.clear();
+  static const uint8_t png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (got >= 24 && std::memcmp(h.data(), png, 8) == 0 && std::memcmp(h.data() + 12, "IHDR", 4) == 0)
+    return cv::Size(static_cast<int>(std::min<uint32_t>(be32(h.data() + 16), 1u << 30)),
+                    static_cast<int>(std::min<uint32_t>(be32(h.data() + 20), 1u << 30)));
+  if (got >= 26 && h[0] == 'B' && h[1] == 'M') {
+    const int64_t w = le32(h.data() + 18), hh = le32(h.data() + 22);
+    return cv::Size(static_cast<int>(std::clamp<int64_t>(w, -1, 1 << 30)),
+                    static_cast<int>(std::min<int64_t>(std::abs(hh), 1 << 30)));
+  }
+  if (got >= 3 && h[0] == 0xFF && h[1] == 0xD8 && h[2] == 0xFF) return jpeg_size(in);
+  return std::nullopt;
+}
+
+void check_image_dimensions(int64_t w, int64_t h, const std::string& what) {
+  if (w < 1 || h < 1 || w > kMaxImageSide || h > kMaxImageSide || w * h > kMaxImagePixels)
+    throw InputError(what + ": " + std::to_string(w) + "x" + std::to_string(h) +
+                     " pixels; images must be at least 1x1, at most " +
+                     std::to_string(kMaxImageSide) + " pixels a side and " +
+                     std::to_string(kMaxImagePixels) + " pixels in all");
+}
+
+cv::Mat read_image(const fs::path& file, int flags, const std::optional<cv::Size>& expected,
+                   const std::string& expected_what) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) {
+    if (ec && ec.value() == ELOOP)
+      throw InputError("cannot read image " + file.string() + ": a loop of symbolic links");
+    throw InputError("cannot read image " + file.string() +
+                     (fs::exists(file, ec) ? ": not a regular file" : ": no such file"));
+  }
+  const std::optional<cv::Size> size = image_header_size(file);
+  if (!size)
+    throw InputError("cannot read image " + file.string() +
+                     ": not a PNG, JPEG or BMP file (or its header is cut short)");
+  try {
+    check_image_dimensions(size->width, size->height, "image " + file.string());
+  } catch (const InputError& e) {
+    throw ImageSizeError(e.what());
+  }
+  if (expected && *size != *expected)
+    throw ImageSizeError("image " + file.string() + " is " + std::to_string(size->width) + "x" +
+                         std::to_string(size->height) + ", " + expected_what + " is " +
+                         std::to_string(expected->width) + "x" + std::to_string(expected->height));
+  cv::Mat img;
+  try {
+    img = cv::imread(file.string(), flags);
+  } catch (const cv::Exception& e) {
+    throw InputError("cannot read image " + file.string() + ": " + e.err);
+  }
+  if (img.empty())
+    throw InputError("cannot read image " + file.string() + ": its data is corrupt or cut short");
+  if (img.size() != *size)
+    throw InputError("image " + file.string() + ": decoded as " + std::to_string(img.cols) + "x" +
+                     std::to_string(img.rows) + ", its header says " + std::to_string(size->width) +
+                     "x" + std::to_string(size->height));
+  return img;
+}
+
+std::string describe_exception(const std::exception& e) {
+  if (const auto* f = dynamic_cast<const fs::filesystem_error*>(&e)) {
+    std::string s = f->path1().string();
+    if (!f->path2().empty()) s += " -> " + f->path2().string();
+    const int code = f->code().value();
+    return (s.empty() ? "" : s + ": ") +
+           (code == ENOSPC ? "no space left on the device" : f->code().message());
+  }
+  if (const auto* c = dynamic_cast<const cv::Exception*>(&e)) return "OpenCV: " + c->err;
+  if (const auto* y = dynamic_cast<const YAML::Exception*>(&e))
+    return y->mark.is_null() ? y->msg : "line " + std::to_string(y->mark.line + 1) + ": " + y->msg;
+  if (dynamic_cast<const nlohmann::json::exception*>(&e)) {
+    std::string s = e.what();
+    const size_t close = s.find("] ");
+    return s.rfind("[json.exception", 0) == 0 && close != std::string::npos ? s.substr(close + 2)
+                                                                            : s;
+  }
+  if (dynamic_cast<const std::bad_alloc*>(&e)) return "out of memory";
+  return e.what();
+}
+
+}  // namespace retrace
