@@ -33,6 +33,7 @@ struct Drive {
   RepeatStatus final_status = RepeatStatus::Localising;
   double end_time = 0;
   double min_clearance = 1e9;  ///< robot centre to the nearest box or wall point, over the run
+  double min_at = 0;           ///< when
   bool saw(RepeatStatus s) const { return std::find(modes.begin(), modes.end(), s) != modes.end(); }
 };
 
@@ -76,6 +77,7 @@ Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg =
     d.poses.push_back(p);
     d.final_status = out.status;
     d.end_time = t;
+    if (clearance(w, {p.x, p.y}, t) < d.min_clearance) d.min_at = t;
     d.min_clearance = std::min(d.min_clearance, clearance(w, {p.x, p.y}, t));
     if (is_final(out.status)) break;
     const double mid = p.yaw + out.w * dt / 2;
@@ -216,4 +218,36 @@ TEST(RepeatModes, MatchesAreBoundedByRouteProgress) {
   // second half.
   EXPECT_GE(hi, 30u);
   EXPECT_LE(hi, 40u);
+}
+
+TEST(RepeatModes, GivesWayToACartThatComesDownTheMiddleAndDoesNotStop) {
+  // A 2.6 m corridor; a 0.6 x 0.5 m cart pushed blind down its middle at 0.5 m/s, towards the
+  // robot, through wherever the robot stands. Standing or backing away ends in a collision; the
+  // robot must pull aside out of its path, let it pass, and go on to the end.
+  for (const double width : {2.6, 3.2}) {
+    ScriptedWorld w;
+    w.walls = retrace::test::corridor(-3, 14, width);
+    w.boxes.push_back({{11, 0}, {0.4, 0.4}, [](double t) { return Vec2(11 - 0.5 * t, 0.0); }});
+    const Map map = straight_map(10);
+    const Drive d = drive(w, map, 120);
+    EXPECT_TRUE(d.saw(RepeatStatus::GivingWay)) << width;
+    ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << width << ": " << d.messages.back();
+    EXPECT_NEAR(d.poses.back().x, 10.0, 0.05);
+    EXPECT_GT(d.min_clearance, kInscribed) << width << " at " << d.min_at << " s";  // no contact
+    for (const auto& p : d.poses)  // within the corridor's bound
+      EXPECT_LT(std::abs(p.y), RepeatConfig{}.detour.max_route_distance_m);
+  }
+}
+
+TEST(RepeatModes, WithoutGivingWayTheSameCartPushesTheRobotBack) {
+  // The control case of the test above: with give_way off the robot waits and backs away, and
+  // the cart reaches it (what the give-way behaviour exists for).
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-3, 14, 2.6);
+  w.boxes.push_back({{11, 0}, {0.4, 0.4}, [](double t) { return Vec2(11 - 0.5 * t, 0.0); }});
+  RepeatConfig cfg;
+  cfg.give_way = false;
+  const Drive d = drive(w, straight_map(10), 40, cfg);
+  EXPECT_FALSE(d.saw(RepeatStatus::GivingWay));
+  EXPECT_LT(d.min_clearance, kInscribed);
 }

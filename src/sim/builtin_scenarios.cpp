@@ -225,6 +225,19 @@ repeat:
     - {name: walker, size: [0.4, 0.4, 1.7], from: [7.5, 0.45], to: [3.0, 0.45], speed: 0.35, pause_s: 4, phase_s: 6}
 )";
 
+// A mover that does not yield: a cart pushed without looking down the middle of the office's
+// second corridor (x = 11, 3 m wide), towards the robot as it comes round the first corner. The
+// robot must pull aside, let it pass and go on (backing away round the corner ends in a wall).
+const char* kOfficeCart = R"(
+extends: office
+name: office-cart
+description: Office with a cart pushed blind down the middle of the second corridor at the robot.
+repeat:
+  movers:
+    # It stands at the far end until about 36 s into the repeat (phase_s), then comes.
+    - {name: cart, size: [0.8, 0.6, 1.0], from: [11, 8.3], to: [11, 0.8], speed: 0.5, pause_s: 60, phase_s: 113.6, attentive: false}
+)";
+
 // Laps: a small office loop driven twice, the second lap 0.3 m beside the first; the repeat must
 // drive both laps in order (route progress never jumps to the later pass).
 const char* kOfficeLaps = R"(
@@ -284,6 +297,7 @@ const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts()
       {"office-slalom", kOfficeSlalom},
       {"office-blocked", kOfficeBlocked},
       {"corridor-people", kCorridorPeople},
+      {"office-cart", kOfficeCart},
       {"office-laps", kOfficeLaps}};
   return texts;
 }

@@ -16,6 +16,8 @@ const char* to_string(RepeatStatus s) {
       return "detouring";
     case RepeatStatus::Waiting:
       return "waiting";
+    case RepeatStatus::GivingWay:
+      return "giving-way";
     case RepeatStatus::Recovering:
       return "recovering";
     case RepeatStatus::Arrived:
@@ -124,6 +126,9 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
     case RepeatStatus::Waiting:
       command_waiting(facts, out);
       break;
+    case RepeatStatus::GivingWay:
+      command_giving_way(T_o_r, time_s, out);
+      break;
     case RepeatStatus::Recovering:
       command_recovering(time_s, out);
       break;
@@ -205,7 +210,7 @@ double RepeatController::worst_ttc(double v, double w, const Pose2& T_o_r) const
 RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
   PruneRules rules;
   // A detour points away from the goals on purpose, also while it waits for a person to pass.
-  rules.scope = mode_ != RepeatStatus::Detouring && !detour_;
+  rules.scope = mode_ != RepeatStatus::Detouring && !detour_ && !aside_;
   rules.unreachable = [this](const Vec2& g) { return planner_.goal_unreachable(g); };
   goals_.prune(T_o_r, rules);
   Facts f;
@@ -271,6 +276,7 @@ void RepeatController::clear_no_path(const Pose2& T_o_r) {
 }
 
 void RepeatController::enter(RepeatStatus m, double now, std::string why) {
+  if (m != RepeatStatus::GivingWay) aside_.reset(), passing_.clear(), frozen_lines_.clear();
   if (m != mode_) {
     log().debug("repeat t={:.1f}s: {} -> {}: {}", now, to_string(mode_), to_string(m), why);
     mode_ = m;
@@ -293,7 +299,9 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
   }
   no_goals_since_ = -1;
 
-  // Moving obstacles first: never drive into one; stop, wait while it crosses, go when clear.
+  // Moving obstacles first: out of the way of one that comes at us; never drive into one; stop,
+  // wait while it crosses, go when clear.
+  if (cfg_.give_way && decide_give_way(T_o_r, now)) return;
   if (f.ttc_go >= 0 && f.ttc_go < cfg_.stop_ttc_s) {
     clear_since_ = -1;
     if (!waiting_for_people_) {
@@ -365,6 +373,205 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
         f.follow.branch == PlanBranch::NearGoal ? "near goal" : "following the goal list");
 }
 
+void RepeatController::record_movers(double now) {
+  constexpr double kKeep = 3.0;  // seconds of positions the line is fitted to
+  for (const auto& m : movers_) {
+    auto& h = mover_history_[m.id];
+    h.emplace_back(now, m.position_o);
+    while (!h.empty() && now - h.front().first > kKeep) h.pop_front();
+  }
+  for (auto it = mover_history_.begin(); it != mover_history_.end();)
+    it = it->second.empty() || now - it->second.back().first > kKeep ? mover_history_.erase(it)
+                                                                     : std::next(it);
+}
+
+MovingObstacle RepeatController::fitted(const MovingObstacle& m) const {
+  const auto it = mover_history_.find(m.id);
+  if (it == mover_history_.end() || it->second.size() < 5) return m;
+  const auto& h = it->second;
+  if (h.back().first - h.front().first < 0.5) return m;
+  // Least squares p(t) = a + v t over the recent positions.
+  double mt = 0;
+  Vec2 mp = Vec2::Zero();
+  for (const auto& [t, p] : h) mt += t, mp += p;
+  mt /= h.size(), mp /= h.size();
+  double var = 0;
+  Vec2 cov = Vec2::Zero();
+  for (const auto& [t, p] : h) var += (t - mt) * (t - mt), cov += (t - mt) * (p - mp);
+  MovingObstacle out = m;
+  out.velocity_o = cov / var;
+  out.position_o = mp + out.velocity_o * (h.back().first - mt);
+  return out;
+}
+
+std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double now,
+                                                     const Vec2& robot) const {
+  std::vector<SweptPath> out;
+  const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  auto add = [&](const MovingObstacle& m, const Vec2& v, double dt) {
+    const Vec2 p = m.position_o + v * dt;
+    const double speed = v.norm(), half_width = m.radius + robot_r;
+    // Up to a metre past us: a heading error grows with the distance it is carried over.
+    double length = speed * horizon_s;
+    if (speed > 1e-3) {
+      const double along = (robot - p).dot(v) / speed;
+      if (along > 0) length = std::min(length, along + half_width + 1.0);
+    }
+    const Vec2 dir = speed > 1e-3 ? Vec2(v / speed) : Vec2(Vec2::Zero());
+    out.push_back({p, p + dir * length, half_width});
+  };
+  for (const auto& m : movers_) {
+    MovingObstacle f = fitted(m);
+    if (const auto line = frozen_lines_.find(m.id); line != frozen_lines_.end()) {
+      // Along the line it was on when we decided, at its current progress and speed.
+      const auto& [p0, dir] = line->second;
+      const double speed = std::max(0.0, f.velocity_o.dot(dir));
+      f.position_o = p0 + dir * (f.position_o - p0).dot(dir);
+      f.velocity_o = dir * speed;
+    }
+    add(f, f.velocity_o, 0);
+  }
+  for (const auto& [m, seen] : passing_)
+    if (seen < now) add(m, m.velocity_o, now - seen);  // seen this cycle: already among movers_
+  return out;
+}
+
+void RepeatController::track_passing(const Vec2& robot, double now) {
+  for (const auto& m : movers_) {
+    if (frozen_lines_.count(m.id)) continue;
+    // A new track (the tracker lost and found it again as it came near): on the line of the
+    // mover it is close to, else on its own line as first seen.
+    const MovingObstacle f = fitted(m);
+    for (const auto& [id, line] : std::map<int, std::pair<Vec2, Vec2>>(frozen_lines_)) {
+      const Vec2 off = f.position_o - line.first;
+      if ((off - line.second * off.dot(line.second)).norm() < 0.5) {
+        frozen_lines_[m.id] = line;
+        break;
+      }
+    }
+    if (!frozen_lines_.count(m.id) && f.velocity_o.norm() >= cfg_.movers.min_speed)
+      frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
+  }
+  for (const auto& m : movers_) {
+    auto it = std::find_if(passing_.begin(), passing_.end(),
+                           [&](const auto& p) { return p.first.id == m.id; });
+    MovingObstacle smoothed = fitted(m);
+    if (const auto line = frozen_lines_.find(m.id); line != frozen_lines_.end()) {
+      const auto& [p0, dir] = line->second;
+      smoothed.position_o = p0 + dir * (smoothed.position_o - p0).dot(dir);
+      smoothed.velocity_o = dir * std::max(0.0, smoothed.velocity_o.dot(dir));
+    }
+    if (it != passing_.end())
+      *it = {smoothed, now};
+    else if (smoothed.velocity_o.norm() >= cfg_.movers.min_speed)
+      passing_.emplace_back(smoothed, now);
+  }
+  // Gone once its centre is past us by its radius and ours (or unseen for long).
+  const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  passing_.erase(std::remove_if(passing_.begin(), passing_.end(),
+                                [&](const auto& p) {
+                                  const auto& [m, seen] = p;
+                                  const double speed = m.velocity_o.norm();
+                                  if (now - seen > 8.0 || speed < 1e-3) return true;
+                                  const Vec2 at = m.position_o + m.velocity_o * (now - seen);
+                                  const double along = (robot - at).dot(m.velocity_o) / speed;
+                                  return along < -(m.radius + robot_r);
+                                }),
+                 passing_.end());
+}
+
+bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
+  using S = RepeatStatus;
+  const Vec2 robot(T_o_r.x, T_o_r.y);
+  // A little beyond the warning time: the place aside must stay out of the way while it passes.
+  record_movers(now);
+  if (mode_ == S::GivingWay) track_passing(robot, now);
+  const std::vector<SweptPath> swept = swept_paths(cfg_.give_way_ttc_s + 2.0, now, robot);
+  auto swept_at = [&](const Vec2& p) {
+    return std::any_of(swept.begin(), swept.end(),
+                       [&](const SweptPath& s) { return s.contains(p); });
+  };
+  auto plan_aside = [&]() -> std::optional<DetourPath> {
+    std::vector<Vec2> route_o;
+    if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
+    for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
+    if (route_o.empty()) route_o.push_back(robot);
+    const auto obstacles = memory_.points_odom(robot, cfg_.give_way_max_path_m + 1.5);
+    last_plan_s_ = now;
+    return detour_planner_.pull_aside(obstacles, robot, route_o, swept, cfg_.give_way_max_path_m);
+  };
+  if (mode_ == S::GivingWay && aside_) {
+    for (const auto& sw : swept)
+      log().trace(
+          "repeat t={:.1f}s: giving way at ({:.2f}, {:.2f}), place ({:.2f}, {:.2f}); swept "
+          "({:.2f}, {:.2f}) -> ({:.2f}, {:.2f}) +-{:.2f}: {:.2f} from us",
+          now, robot.x(), robot.y(), aside_->points_o.back().x(), aside_->points_o.back().y(),
+          sw.from_o.x(), sw.from_o.y(), sw.to_o.x(), sw.to_o.y(), sw.half_width,
+          sw.distance(robot));
+    if (swept_at(robot) || swept_at(aside_->points_o.back())) {
+      clear_since_ = -1;
+      if (now - mode_since_ > cfg_.max_wait_s) {
+        aside_.reset();
+        enter(S::Blocked, now, "moving obstacles kept the way blocked: stopped");
+        return true;
+      }
+      // The place is kept: estimates of where the mover will pass wander, and a robot that
+      // changes sides as they do ends up in the middle (the place was chosen with a margin).
+      enter(S::GivingWay, now, "giving way to a moving obstacle");
+      return true;
+    }
+    if (clear_since_ < 0) clear_since_ = now;
+    if (!passing_.empty() || now - clear_since_ < cfg_.wait_clear_s) {
+      enter(S::GivingWay, now, "giving way: waiting for it to pass");
+      return true;
+    }
+    aside_.reset();  // it has passed: back to the route
+    passing_.clear();
+    frozen_lines_.clear();
+    clear_since_ = -1;
+    return false;
+  }
+  // Someone comes at us, and where we stand is in its way within the warning time.
+  double soonest = -1;
+  for (size_t i = 0; i < movers_.size(); ++i) {
+    const MovingObstacle m = fitted(movers_[i]);
+    const Vec2 v = m.velocity_o;
+    const double speed = v.norm();
+    if (speed < cfg_.movers.min_speed || !swept[i].contains(robot)) continue;
+    const double along = (robot - m.position_o).dot(v) / speed;
+    if (along <= 0) continue;  // going away from us
+    const double t = std::max(0.0, along - swept[i].half_width) / speed;
+    if (t < cfg_.give_way_ttc_s && (soonest < 0 || t < soonest)) soonest = t;
+  }
+  if (soonest < 0) return false;
+  auto path = plan_aside();
+  log().trace("repeat t={:.1f}s: a mover comes at us in {:.1f} s; place aside: {}", now, soonest,
+              path ? fmt::format("{:.1f} m", path->length_m) : std::string("none"));
+  // No room aside, or not in time (turning towards the place, driving there, a second for the
+  // ramps): standing and backing away (Waiting) is all that is left.
+  if (!path) return false;
+  const Vec2 first = to_robot_frame(T_o_r, path->points_o.back());
+  const double need = std::abs(std::atan2(first.y(), first.x())) / cfg_.planner.max_w +
+                      path->length_m / cfg_.planner.max_v + 1.0;
+  if (need > soonest) return false;
+  aside_ = std::move(path);
+  aside_changed_s_ = now;
+  detour_.reset();
+  passing_.clear();
+  frozen_lines_.clear();
+  for (const auto& m : movers_) {
+    const MovingObstacle f = fitted(m);
+    if (f.velocity_o.norm() >= cfg_.movers.min_speed)
+      frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
+  }
+  track_passing(robot, now);
+  ++stats_.give_ways;
+  log().debug("repeat t={:.1f}s: giving way: {:.1f} m aside, the mover {:.1f} s away", now,
+              aside_->length_m, soonest);
+  enter(S::GivingWay, now, "a moving obstacle comes at us: pulling aside");
+  return true;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Commands, one function per mode.
 
@@ -399,6 +606,53 @@ void RepeatController::command_waiting(const Facts& f, ControlOutput& out) {
   const bool stand_unsafe = f.ttc_stand >= 0 && f.ttc_stand < cfg_.backoff_ttc_s;
   const bool back_better = f.ttc_back < 0 || f.ttc_back > f.ttc_stand;
   if (stand_unsafe && back_better && rear_free()) out.v = -cfg_.backoff_speed;
+}
+
+void RepeatController::command_giving_way(const Pose2& T_o_r, double now, ControlOutput& out) {
+  out.v = out.w = 0;
+  const Vec2 robot(T_o_r.x, T_o_r.y);
+  const auto swept = swept_paths(cfg_.give_way_ttc_s + 2.0, now, robot);
+  // At the place, or well out of every swept path already: stand there.
+  const bool out_of_the_way = std::all_of(swept.begin(), swept.end(), [&](const SweptPath& s) {
+    return s.distance(robot) > s.half_width + 0.3;
+  });
+  const double turn = cfg_.recovery_turn_rate;
+  const Vec2 place = aside_->points_o.back();
+  if (!out_of_the_way && (place - robot).norm() > 0.08) {
+    // A short, sharp move: pursue a point 0.3 m along the path, turning in place first when it
+    // lies well to the side (the arc planner's arcs are made for going along, not aside).
+    const std::vector<Vec2>& path = aside_->points_o;
+    size_t nearest = 0;
+    for (size_t k = 1; k < path.size(); ++k)
+      if ((path[k] - robot).squaredNorm() < (path[nearest] - robot).squaredNorm()) nearest = k;
+    Vec2 target = place;
+    for (size_t k = nearest + 1; k < path.size(); ++k)
+      if ((path[k] - robot).norm() >= 0.3) {
+        target = path[k];
+        break;
+      }
+    const Vec2 t = to_robot_frame(T_o_r, target);
+    const double angle = std::atan2(t.y(), t.x());
+    // Out of the way fast: the limits of the base, not the repeat's cruising speed.
+    const double max_w = cfg_.planner.max_w;
+    if (std::abs(angle) > 1.0) {
+      if (planner_.can_rotate()) out.w = angle > 0 ? max_w : -max_w;
+      return;
+    }
+    out.v = cfg_.planner.max_v * std::cos(angle);
+    out.w = std::clamp(2.0 * angle, -max_w, max_w);
+    return;
+  }
+  // Aside: face along the route (towards the next goal from the last one passed), so that the
+  // cameras see the route again when it has passed.
+  const auto& goals = goals_.goals();
+  if (goals.empty() || !planner_.can_rotate()) return;
+  const Vec2 from = goals_.last_passed() ? *goals_.last_passed() : robot;
+  Vec2 dir = goals.front().position_o - from;
+  if (dir.norm() < 0.05 && goals.size() > 1) dir = goals[1].position_o - goals.front().position_o;
+  if (dir.norm() < 0.05) return;
+  const double err = std::remainder(std::atan2(dir.y(), dir.x()) - T_o_r.yaw, 2 * M_PI);
+  if (std::abs(err) > 0.1) out.w = std::clamp(1.5 * err, -turn, turn);
 }
 
 void RepeatController::command_recovering(double now, ControlOutput& out) {
@@ -458,6 +712,9 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("wait_clear_s", wait_clear_s, 0, 1e6);
   c.in_range("max_wait_s", max_wait_s, 0.1, 1e6);
   c.in_range("people_margin_m", people_margin_m, 0, 100);
+  c.in_range("give_way_ttc_s", give_way_ttc_s, 0, 100);
+  c.in_range("give_way_margin_m", give_way_margin_m, 0, 10);
+  c.in_range("give_way_max_path_m", give_way_max_path_m, 0.1, 20);
   c.in_range("arrival_overshoot_m", arrival_overshoot_m, 0, 100);
   c.in_range("safety_lookahead_s", safety_lookahead_s, 0, 100);
   c.in_range("first_step_dt_s", first_step_dt_s, 0.001, 10);

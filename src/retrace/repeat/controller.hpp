@@ -9,6 +9,10 @@
 //   Detouring   the route ahead is blocked by something new: follow a path around it (detour.hpp)
 //   Waiting     stopped: a moving obstacle is about to cross our way (backing away when it comes
 //               at us), or no path to any goal exists yet (watching whether one opens)
+//   GivingWay   a moving obstacle comes at us and we stand in its path (it may not stop: a cart
+//               pushed blind): pull aside out of its swept path, within the route's band, stop
+//               there facing along the route, and rejoin once it has passed (backing away, as in
+//               Waiting, only when there is no room aside)
 //   Recovering  no arc is free (too close to something): rotate in place or back off briefly
 //   Arrived     at the route's end                                                (final)
 //   Blocked     no path to any goal within the detour bounds for blocked_timeout_s (final)
@@ -24,6 +28,8 @@
 #include "retrace/repeat/obstacle_memory.hpp"
 #include "retrace/repeat/planner.hpp"
 
+#include <deque>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -53,6 +59,10 @@ struct RepeatConfig {
   double wait_clear_s = 1.0;             ///< the way must stay clear this long before going on
   double max_wait_s = 90;                ///< waiting for moving obstacles longer than this: Blocked
   double people_margin_m = 0.25;         ///< clearance kept from moving obstacles
+  bool give_way = true;                  ///< pull aside out of the way of what comes at us...
+  double give_way_ttc_s = 8.0;           ///< ...when standing still would meet it sooner
+  double give_way_margin_m = 0.05;       ///< beside its swept path (beyond both radii)
+  double give_way_max_path_m = 2.5;      ///< the place aside is at most this far to drive
   double arrival_overshoot_m = 0.15;     ///< final goal behind the robot and this close: arrived
   double safety_lookahead_s = 0.3;       ///< forward commands must keep this much time free
   double first_step_dt_s = 0.1;          ///< time step assumed before the second input
@@ -72,6 +82,8 @@ struct RepeatConfig {
         v("backoff_ttc_s", backoff_ttc_s), v("backoff_speed", backoff_speed);
     v("wait_clear_s", wait_clear_s), v("max_wait_s", max_wait_s),
         v("people_margin_m", people_margin_m);
+    v("give_way", give_way), v("give_way_ttc_s", give_way_ttc_s),
+        v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
         v("first_step_dt_s", first_step_dt_s);
   }
@@ -85,6 +97,7 @@ enum class RepeatStatus {
   Following,
   Detouring,
   Waiting,
+  GivingWay,
   Recovering,
   Arrived,
   Blocked,
@@ -102,7 +115,7 @@ struct ControlOutput {
 };
 
 struct ControlStats {
-  int detours = 0, waits = 0;
+  int detours = 0, waits = 0, give_ways = 0;
   double driven_m = 0;  ///< odometry distance while repeating
 };
 
@@ -120,6 +133,8 @@ class RepeatController {
   const GoalList& goal_list() const { return goals_; }
   const LocalPlanner& planner() const { return planner_; }
   const std::optional<DetourPath>& detour() const { return detour_; }
+  /// While giving way: the path to the place aside (odometry frame).
+  const std::optional<DetourPath>& aside() const { return aside_; }
   const std::vector<MovingObstacle>& moving_obstacles() const { return movers_; }
   /// Fraction of the taught chain passed so far (0..1).
   double route_progress() const;
@@ -140,6 +155,16 @@ class RepeatController {
   double worst_ttc(double v, double w, const Pose2& T_o_r) const;
   bool plan_detour(const Pose2& T_o_r, double now);
   void decide(const Facts& f, const Pose2& T_o_r, double now);
+  /// Where each moving obstacle will sweep over `horizon_s` (constant velocity); while giving
+  /// way, also those passing unseen.
+  std::vector<SweptPath> swept_paths(double horizon_s, double now, const Vec2& robot) const;
+  void record_movers(double now);
+  /// The mover with its position and velocity from the line fitted to its recent positions.
+  MovingObstacle fitted(const MovingObstacle& m) const;
+  /// Updates passing_ with this cycle's movers and drops those past the robot.
+  void track_passing(const Vec2& robot, double now);
+  /// GivingWay's transitions; true when it decided this cycle's mode.
+  bool decide_give_way(const Pose2& T_o_r, double now);
   void enter(RepeatStatus m, double now, std::string why);
   void start_no_path(const Pose2& T_o_r, double now);
   void clear_no_path(const Pose2& T_o_r);
@@ -148,6 +173,7 @@ class RepeatController {
   void command_following(const Facts& f, ControlOutput& out);
   void command_detouring(const Pose2& T_o_r, ControlOutput& out);
   void command_waiting(const Facts& f, ControlOutput& out);
+  void command_giving_way(const Pose2& T_o_r, double now, ControlOutput& out);
   void command_recovering(double now, ControlOutput& out);
   bool rear_free() const;
   ControlOutput limit(ControlOutput out, double dt);
@@ -172,6 +198,19 @@ class RepeatController {
   std::pair<Vec2, size_t> no_path_anchor_{Vec2::Zero(), 0};  ///< where, at which progress
   double recovery_dir_ = 1;
   std::optional<DetourPath> detour_;
+  std::optional<DetourPath> aside_;  ///< GivingWay: the path to the place out of the way
+  /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
+  /// longer sees them (beside and behind the robot) until they are past.
+  std::vector<std::pair<MovingObstacle, double>> passing_;
+  /// Each mover's recent positions (id -> (time, position)): its line of motion is fitted to
+  /// the last seconds, since a cart's heading from one scan to the next is too noisy to say on
+  /// which side it will pass.
+  std::map<int, std::deque<std::pair<double, Vec2>>> mover_history_;
+  double aside_changed_s_ = -1;  ///< when the place aside was last chosen
+  /// While giving way, each mover's line of motion as it was when the robot decided (id ->
+  /// point, unit direction): seen from aside, a mover's visible points shift towards the robot
+  /// and its fitted line with them, which would chase the robot across the corridor.
+  std::map<int, std::pair<Vec2, Vec2>> frozen_lines_;
   std::vector<MovingObstacle> movers_;  ///< this cycle's moving obstacles, odometry frame
   int matches_ = 0;
   std::optional<Pose2> last_odom_;

@@ -43,7 +43,59 @@ std::vector<Vec2> sample_polyline(const std::vector<Vec2>& line, double step) {
   return out;
 }
 
+/// Dijkstra over the grid's 8-neighbourhood from `start`; stops early at the first settled cell
+/// for which `stop` holds and returns it (else -1 after the whole reachable set).
+template <class Traversable, class StepCost, class Stop>
+int dijkstra(const Grid& g, int start, Traversable traversable, StepCost step_cost, Stop stop,
+             std::vector<double>& cost, std::vector<int>& parent) {
+  const int n = g.n;
+  cost.assign(static_cast<size_t>(n) * n, 1e18);
+  parent.assign(cost.size(), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  cost[start] = 0;
+  open.push({0, start});
+  const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1}, dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  while (!open.empty()) {
+    const auto [c0, c] = open.top();
+    open.pop();
+    if (c0 > cost[c]) continue;
+    if (stop(c)) return c;
+    const int x = c % n, y = c / n;
+    for (int k = 0; k < 8; ++k) {
+      const int nx = x + dx[k], ny = y + dy[k];
+      if (nx < 0 || ny < 0 || nx >= n || ny >= n) continue;
+      const int nc = ny * n + nx;
+      if (!traversable(nc)) continue;
+      const double nc0 = c0 + step_cost(nc, (k < 4 ? 1.0 : M_SQRT2) * g.res);
+      if (nc0 < cost[nc]) cost[nc] = nc0, parent[nc] = c, open.push({nc0, nc});
+    }
+  }
+  return -1;
+}
+
+DetourPath path_to(const Grid& g, const std::vector<int>& parent, int target, const Vec2& start_o) {
+  DetourPath p;
+  for (int c = target; c >= 0; c = parent[c]) p.points_o.push_back(g.centre_of(c));
+  std::reverse(p.points_o.begin(), p.points_o.end());
+  p.points_o.front() = start_o;
+  return p;
+}
+
+void measure(DetourPath& p) {
+  p.length_m = 0;
+  for (size_t k = 1; k < p.points_o.size(); ++k)
+    p.length_m += (p.points_o[k] - p.points_o[k - 1]).norm();
+}
+
 }  // namespace
+
+double SweptPath::distance(const Vec2& p) const {
+  const Vec2 d = to_o - from_o;
+  const double len2 = d.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - from_o).dot(d) / len2, 0.0, 1.0) : 0.0;
+  return (p - (from_o + t * d)).norm();
+}
 
 DetourPlanner::DetourPlanner(DetourConfig cfg, double min_clearance, double turn_clearance)
     : cfg_(cfg), min_clearance_(min_clearance), turn_clearance_(turn_clearance) {}
@@ -72,44 +124,76 @@ std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles
     return len * (1 + cfg_.comfort_weight * lack);
   };
   // Dijkstra over the reachable band (one search serves every candidate target).
-  std::vector<double> cost(clear.size(), 1e18);
-  std::vector<int> parent(clear.size(), -1);
-  using Item = std::pair<double, int>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
-  cost[start] = 0;
-  open.push({0, start});
-  const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1}, dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
-  while (!open.empty()) {
-    const auto [c0, c] = open.top();
-    open.pop();
-    if (c0 > cost[c]) continue;
-    const int x = c % n, y = c / n;
-    for (int k = 0; k < 8; ++k) {
-      const int nx = x + dx[k], ny = y + dy[k];
-      if (nx < 0 || ny < 0 || nx >= n || ny >= n) continue;
-      const int nc = ny * n + nx;
-      if (!traversable(nc)) continue;
-      const double nc0 = c0 + step_cost(nc, (k < 4 ? 1.0 : M_SQRT2) * g.res);
-      if (nc0 < cost[nc]) cost[nc] = nc0, parent[nc] = c, open.push({nc0, nc});
-    }
-  }
+  std::vector<double> cost;
+  std::vector<int> parent;
+  dijkstra(
+      g, start, traversable, step_cost, [](int) { return false; }, cost, parent);
   const size_t last = std::min(goals_o.size(), first + static_cast<size_t>(cfg_.max_targets));
   for (size_t i = first; i < last; ++i) {
     const int t = g.cell(goals_o[i]);
     // A target hard by an obstacle would leave the robot unable to turn on towards the next one.
     if (t < 0 || cost[t] >= 1e18 || clear[t] < turn_clearance_) continue;
-    DetourPath p;
+    DetourPath p = path_to(g, parent, t, start_o);
     p.target = i;
-    for (int c = t; c >= 0; c = parent[c]) p.points_o.push_back(g.centre_of(c));
-    std::reverse(p.points_o.begin(), p.points_o.end());
-    p.points_o.front() = start_o;
     p.points_o.back() = goals_o[i];
-    for (size_t k = 1; k < p.points_o.size(); ++k)
-      p.length_m += (p.points_o[k] - p.points_o[k - 1]).norm();
+    measure(p);
     if (p.length_m > cfg_.max_length_factor * (goals_o[i] - start_o).norm() + 2.0) continue;
     return p;
   }
   return std::nullopt;
+}
+
+std::optional<DetourPath> DetourPlanner::pull_aside(const std::vector<Vec2>& obstacles_o,
+                                                    const Vec2& start_o,
+                                                    const std::vector<Vec2>& route_o,
+                                                    const std::vector<SweptPath>& swept,
+                                                    double max_length_m) const {
+  // A small grid: a place aside is near, and this runs while something comes at the robot.
+  const double extent = std::min(cfg_.extent_m, max_length_m + 0.5);
+  const int n = static_cast<int>(std::ceil(2 * extent / cfg_.resolution_m));
+  const Grid g{start_o - Vec2::Constant(extent), cfg_.resolution_m, n};
+  const std::vector<float> clear = distances_to(g, obstacles_o);
+  const std::vector<float> off_route = distances_to(g, sample_polyline(route_o, g.res / 2));
+  const int start = g.cell(start_o);
+  if (start < 0) return std::nullopt;
+  const double start_clear = std::min<double>(clear[start], min_clearance_) - 0.02;
+  auto in_swept = [&](const Vec2& p) {
+    return std::any_of(swept.begin(), swept.end(),
+                       [&](const SweptPath& s) { return s.contains(p); });
+  };
+  auto traversable = [&](int c) {
+    if (off_route[c] > cfg_.max_route_distance_m) return false;
+    if ((g.centre_of(c) - start_o).norm() > max_length_m) return false;
+    if (clear[c] >= min_clearance_) return true;
+    return (g.centre_of(c) - start_o).norm() < 0.4 && clear[c] >= start_clear;
+  };
+  // Inside a swept path each metre counts thrice: the robot leaves it the shortest way.
+  auto step_cost = [&](int c, double len) { return len * (in_swept(g.centre_of(c)) ? 3.0 : 1.0); };
+  // Out by a few centimetres more than needed, and the further out the better (up to 0.4 m,
+  // worth 2 m of driving): estimates of where a mover will pass wander by tenths of a metre.
+  auto margin = [&](const Vec2& p) {
+    double m = 1e9;
+    for (const SweptPath& s : swept) m = std::min(m, s.distance(p) - s.half_width);
+    return m;
+  };
+  std::vector<double> cost;
+  std::vector<int> parent;
+  dijkstra(
+      g, start, traversable, step_cost, [](int) { return false; }, cost, parent);
+  int t = -1;
+  double best = 1e18;
+  for (int c = 0; c < n * n; ++c) {
+    if (cost[c] >= 1e18 || clear[c] < turn_clearance_) continue;
+    const double m = margin(g.centre_of(c));
+    if (m < 0.05) continue;
+    const double score = cost[c] - 2.0 * std::min(m, 0.4);
+    if (score < best) best = score, t = c;
+  }
+  if (t < 0) return std::nullopt;
+  DetourPath p = path_to(g, parent, t, start_o);
+  measure(p);
+  if (p.length_m > max_length_m) return std::nullopt;
+  return p;
 }
 
 std::vector<Vec2> DetourPlanner::carrots(const DetourPath& path, const Vec2& robot_o,

@@ -38,6 +38,15 @@ struct DetourConfig {
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
 
+/// Where a moving obstacle that does not yield will sweep: the segment its centre covers, widened
+/// by `half_width` (its radius, the robot's and a margin) on both sides.
+struct SweptPath {
+  Vec2 from_o{0, 0}, to_o{0, 0};
+  double half_width = 0.5;
+  double distance(const Vec2& p) const;  ///< from p to the segment
+  bool contains(const Vec2& p) const { return distance(p) < half_width; }
+};
+
 struct DetourPath {
   std::vector<Vec2> points_o;  ///< from the robot to the target goal, odometry frame
   size_t target = 0;           ///< index into the goals given to plan()
@@ -55,6 +64,14 @@ class DetourPlanner {
   std::optional<DetourPath> plan(const std::vector<Vec2>& obstacles_o, const Vec2& start_o,
                                  const std::vector<Vec2>& route_o, const std::vector<Vec2>& goals_o,
                                  size_t first = 0) const;
+  /// Giving way: the shortest path from `start_o` to a place outside every swept path, no longer
+  /// than `max_length_m`, within the band around `route_o`, where the robot can turn (to face
+  /// along the route while it waits). The path may cross the swept paths (the robot stands in
+  /// one) but prefers not to. Nothing when there is no such place.
+  std::optional<DetourPath> pull_aside(const std::vector<Vec2>& obstacles_o, const Vec2& start_o,
+                                       const std::vector<Vec2>& route_o,
+                                       const std::vector<SweptPath>& swept,
+                                       double max_length_m) const;
   /// Carrots for the arc planner: up to `n` points spaced `carrot_m` along `path` after the point
   /// nearest to `robot_o`.
   std::vector<Vec2> carrots(const DetourPath& path, const Vec2& robot_o, size_t n = 3) const;

@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""Blind movers study: generated corridor worlds (2.4-3.4 m wide) with one mover that never
+yields (a cart pushed without looking, 0.3-0.8 m/s), head-on, overtaken (slower, ahead, going the
+same way; it turns back at the far end) and crossing; each world taught and repeated once in
+closed loop with `retrace bench`; then per kind: arrivals, contacts, how runs ended.
+
+Usage: scripts/blind_movers.py [--per-kind N] [--first-seed S] [--jobs J] [--out DIR] [--retrace BIN]
+Writes DIR/worlds/*.yaml, DIR/bench/ (bench's results), DIR/summary.md. Seeded: the same
+arguments give the same worlds.
+"""
+import argparse
+import json
+import pathlib
+import random
+import subprocess
+import sys
+
+KINDS = ("head-on", "overtaken", "crossing")
+
+
+def world(kind, seed):
+    r = random.Random(seed * 1000 + KINDS.index(kind))
+    width = round(r.uniform(2.4, 3.4), 2)
+    length = round(r.uniform(12, 16), 1)
+    speed = round(r.uniform(0.3, 0.8), 2)
+    cart = [round(r.uniform(0.5, 0.8), 2), round(r.uniform(0.45, 0.6), 2), 1.0]
+    off = round(r.uniform(-0.15, 0.15), 2)  # about the middle, as a cart pushed down a corridor
+    if kind == "head-on":
+        mover = {"from": [length - 1.0, off], "to": [0.3, off], "pause_s": 60}
+    elif kind == "overtaken":
+        speed = round(r.uniform(0.12, 0.25), 2)  # slower than the robot: it catches up
+        mover = {"from": [2.5, off], "to": [length - 0.8, off], "pause_s": 3}
+    else:
+        x = round(r.uniform(4, length - 4), 1)
+        half = width / 2 - cart[1] / 2 - 0.1
+        mover = {"from": [x, -half], "to": [x, half], "pause_s": round(r.uniform(1, 4), 1),
+                 "phase_s": round(r.uniform(0, 6), 1)}
+    mover.update({"name": "cart", "size": cart, "speed": speed, "attentive": False})
+    name = f"blind-{kind}-{seed}"
+    text = f"""name: {name}
+description: Generated ({kind}), {width} m corridor, a blind cart at {speed} m/s.
+seed: {seed}
+corridor:
+  start: [0, 0, 0]
+  width: {width}
+  style: office
+  segments:
+    - {{straight: {length}}}
+  door_every: 4
+  poster_every: 2.5
+  poster_variants: 6
+  light_every: 3
+teach:
+  speed: 0.3
+repeat:
+  start_offset: [0.0, {round(r.uniform(-0.1, 0.1), 2)}, {round(r.uniform(-3, 3), 1)}]
+  movers:
+    - {json.dumps(mover)}
+"""
+    return name, text
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--per-kind", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default="out/blind-movers")
+    ap.add_argument("--retrace", default="build/retrace")
+    ap.add_argument("--kinds", default=",".join(KINDS))
+    a = ap.parse_args()
+    out = pathlib.Path(a.out)
+    (out / "worlds").mkdir(parents=True, exist_ok=True)
+    files = []
+    for kind in a.kinds.split(","):
+        for seed in range(a.first_seed, a.first_seed + a.per_kind):
+            name, text = world(kind, seed)
+            f = out / "worlds" / f"{name}.yaml"
+            f.write_text(text)
+            files.append(str(f))
+    cmd = [a.retrace, "-q", "bench", "--scenarios", *files, "--methods", "ours", "--seeds", "1",
+           "--jobs", str(a.jobs), "--width", "320", "--height", "240", "--out", str(out / "bench"),
+           "--force"]
+    print(" ".join(cmd[:4]), f"... {len(files)} worlds", flush=True)
+    subprocess.run(cmd, check=False)
+    rows = []
+    for f in sorted((out / "bench").rglob("report.json")):
+        r = json.loads(f.read_text())
+        rows.append(r)
+    lines = ["| kind | worlds | arrived within 0.10 m | contacts | ended |", "| --- | --- | --- | --- | --- |"]
+    ok = True
+    for kind in a.kinds.split(","):
+        rs = [r for r in rows if r["scenario"].startswith(f"blind-{kind}-")]
+        arrived = sum(1 for r in rs if r["status"] == "arrived" and r["endpoint_error_m"] <= 0.10)
+        contacts = sum(len(r.get("contacts", [])) for r in rs)
+        ended = {}
+        for r in rs:
+            ended[r["status"]] = ended.get(r["status"], 0) + 1
+        lines.append(f"| {kind} | {len(rs)} | {arrived} | {contacts} | "
+                     + ", ".join(f"{k} {v}" for k, v in sorted(ended.items())) + " |")
+        ok &= contacts == 0 and arrived >= 0.9 * len(rs) and len(rs) > 0
+    for r in rows:
+        if r.get("contacts") or r["status"] != "arrived":
+            lines.append(f"- {r['scenario']}: {r['status']}, {len(r.get('contacts', []))} contacts, "
+                         f"end error {r['endpoint_error_m']:.3f} m")
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
