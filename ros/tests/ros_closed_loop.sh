@@ -2,16 +2,17 @@
 # Teaches and repeats the hallway through ROS only (private rosmaster, retrace_sim_robot,
 # retrace_node) and compares with the in-process `retrace sim` run of the same seed: both arrive,
 # no contact, end-point errors within 1 cm of each other.
-# Usage: ros_closed_loop.sh BUILD_DIR OUT_DIR
+# Usage: ros_closed_loop.sh BUILD_DIR OUT_DIR [SCENARIO (hallway)]
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
+scenario=${3:-hallway}
 seed=3
 size=(--width 320 --height 240)
 
-"$build/retrace" -q sim hallway --seed $seed "${size[@]}" --out "$out/in-process" >"$out/in-process.log" 2>&1 || true
+"$build/retrace" -q sim "$scenario" --seed $seed "${size[@]}" --out "$out/in-process" >"$out/in-process.log" 2>&1 || true
 
 start_master
-"$build/retrace_sim_robot" hallway --seed $seed "${size[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
+"$build/retrace_sim_robot" "$scenario" --seed $seed "${size[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
 sim=$!
 pids+=($sim)
 wait_for_line "$out/sim_robot.log" "publishing /clock" 60
