@@ -12,12 +12,8 @@ size=(--width 320 --height 240)
 "$build/retrace" -q sim "$scenario" --seed $seed "${size[@]}" --out "$out/in-process" >"$out/in-process.log" 2>&1 || true
 
 start_master
-"$build/retrace_sim_robot" "$scenario" --seed $seed "${size[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
-sim=$!
-pids+=($sim)
-wait_for_line "$out/sim_robot.log" "publishing /clock" 60
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
-pids+=($!)
+start_robot "$out/sim_robot.log" "$scenario" --seed $seed "${size[@]}" --out "$out/ros"
+start_node "$out/node.log" _map_path:="$out/map.rmap"
 status=0
 wait $sim || status=$?
 grep -E "SUCCESS|FAILURE|end-point|localisations|scans stopped" "$out/sim_robot.log" || true

@@ -43,3 +43,35 @@ wait_for_line() {
 json() {
   python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print($2)" "$1"
 }
+
+# start_robot LOG ARGS...: retrace_sim_robot ARGS in the background (its pid in $sim), once it has
+# set /use_sim_time (a node started later runs on its clock; it restores the old value at exit).
+start_robot() {
+  local log=$1
+  shift
+  "$build/retrace_sim_robot" "$@" >"$log" 2>&1 &
+  sim=$!
+  pids+=($sim)
+  wait_for_line "$log" "publishing /clock" 60
+}
+
+# start_node LOG ARGS...: retrace_node ARGS in the background (its pid in $node).
+start_node() {
+  local log=$1
+  shift
+  "$build/retrace_node" "$@" >"$log" 2>&1 &
+  node=$!
+  pids+=($node)
+}
+
+# teach_map SEED MAP: teaches the hallway (320x240, lock step) into MAP; the repeat after it
+# ends a second after its scans are dropped.
+teach_map() {
+  start_robot "$out/teach.log" hallway --seed "$1" --width 320 --height 240 --drop-scan-at 0.5 \
+    --out "$out/teach"
+  start_node "$out/teach-node.log" _map_path:="$2"
+  wait $sim || { echo "FAIL: the teach run failed: $(tail -5 "$out/teach.log")"; exit 1; }
+  kill -INT $node
+  wait $node || true
+  [ -s "$2" ] || { echo "FAIL: no map taught"; exit 1; }
+}

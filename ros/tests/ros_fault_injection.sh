@@ -18,17 +18,7 @@ fail() { echo "FAIL: $1"; exit 1; }
 start_master
 size=(--width 320 --height 240)
 
-"$build/retrace_sim_robot" hallway --seed 6 "${size[@]}" --drop-scan-at 0.5 --out "$out/teach" \
-  >"$out/teach.log" 2>&1 &
-sim=$!
-pids+=($sim)
-wait_for_line "$out/teach.log" "publishing /clock" 60
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/teach-node.log" 2>&1 &
-node=$!
-pids+=($node)
-wait $sim || fail "the teach run failed: $(tail -5 "$out/teach.log")"
-kill -INT $node
-wait $node || true
+teach_map 6 "$out/map.rmap"
 
 /usr/bin/python3 "$here/cmd_listener.py" "$out/listener.log" >"$out/listener.out" 2>&1 &
 pids+=($!)
@@ -42,14 +32,9 @@ for kind in scan-silence odom-silence image-silence scan-future odom-future cloc
 done
 args=()
 for f in "${faults[@]}"; do args+=(--fault "$f"); done
-"$build/retrace_sim_robot" hallway --seed 6 "${size[@]}" --skip-teach --free-run \
-  --scan-stamp-lag 0.1 "${args[@]}" --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
-sim=$!
-pids+=($sim)
-# The node starts once the robot has set /use_sim_time (it restores the old value at its exit).
-wait_for_line "$out/sim_robot.log" "publishing /clock" 60
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
-pids+=($!)
+start_robot "$out/sim_robot.log" hallway --seed 6 "${size[@]}" --skip-teach --free-run \
+  --scan-stamp-lag 0.1 "${args[@]}" --out "$out/ros"
+start_node "$out/node.log" _map_path:="$out/map.rmap"
 status=0
 wait $sim || status=$?
 grep -E "SUCCESS|FAILURE|end-point|fault|staleness" "$out/sim_robot.log" || true

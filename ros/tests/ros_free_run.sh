@@ -6,13 +6,8 @@
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
 start_master
-"$build/retrace_sim_robot" hallway --seed 3 --width 320 --height 240 --free-run \
-  --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
-sim=$!
-pids+=($sim)
-wait_for_line "$out/sim_robot.log" "publishing /clock" 60
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
-pids+=($!)
+start_robot "$out/sim_robot.log" hallway --seed 3 --width 320 --height 240 --free-run --out "$out/ros"
+start_node "$out/node.log" _map_path:="$out/map.rmap"
 status=0
 wait $sim || status=$?
 grep -E "SUCCESS|FAILURE|end-point|localisations" "$out/sim_robot.log" || true

@@ -8,13 +8,8 @@ set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
 
 start_master
-"$build/retrace_sim_robot" hallway --seed 5 --width 320 --height 240 --pause-at 3 --pause-for 2 --drop-scan-at 8 \
-  --out "$out/ros" >"$out/sim_robot.log" 2>&1 &
-sim=$!
-pids+=($sim)
-wait_for_line "$out/sim_robot.log" "publishing /clock" 60
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/node.log" 2>&1 &
-pids+=($!)
+start_robot "$out/sim_robot.log" hallway --seed 5 --width 320 --height 240 --pause-at 3 --pause-for 2 --drop-scan-at 8 --out "$out/ros"
+start_node "$out/node.log" _map_path:="$out/map.rmap"
 status=0
 wait $sim || status=$?
 grep -E "SUCCESS|FAILURE|end-point|localisations|scans stopped|paused at" "$out/sim_robot.log" || true

@@ -12,20 +12,8 @@ fail() { echo "FAIL: $1"; exit 1; }
 start_master
 size=(--width 320 --height 240)
 
-# One teach (lock step) gives the map every case repeats on; the repeat ends a second after the
-# scans are dropped.
-"$build/retrace_sim_robot" hallway --seed 2 "${size[@]}" --drop-scan-at 0.5 --out "$out/teach" \
-  >"$out/teach.log" 2>&1 &
-sim=$!
-pids+=($sim)
-wait_for_line "$out/teach.log" "publishing /clock" 60
-"$build/retrace_node" _map_path:="$out/map.rmap" >"$out/teach-node.log" 2>&1 &
-node=$!
-pids+=($node)
-wait $sim || fail "the teach run failed: $(tail -5 "$out/teach.log")"
-kill -INT $node
-wait $node || true
-[ -s "$out/map.rmap" ] || fail "no map taught"
+# One teach (lock step) gives the map every case repeats on.
+teach_map 2 "$out/map.rmap"
 
 # moving LOG: waits until the listener saw 10 non-zero commands (the robot drives).
 moving() {
@@ -71,12 +59,8 @@ run_case() {
   local listener=$!
   pids+=($listener)
   wait_for_line "$dir/listener.log" "^ready" 30
-  "$build/retrace_sim_robot" hallway --seed 2 "${size[@]}" --skip-teach --free-run \
-    >"$dir/sim_robot.log" 2>&1 &
-  local robot=$!
-  pids+=($robot)
-  # The node starts once the robot has set /use_sim_time (it restores the old value at its exit).
-  wait_for_line "$dir/sim_robot.log" "publishing /clock" 60
+  start_robot "$dir/sim_robot.log" hallway --seed 2 "${size[@]}" --skip-teach --free-run
+  local robot=$sim
   local target
   if [ "$name" = roslaunch ]; then
     # A job of its own (set -m): background jobs of a script otherwise ignore SIGINT, and Python
