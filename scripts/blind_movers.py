@@ -83,10 +83,11 @@ def main():
            "--force"]
     print(" ".join(cmd[:4]), f"... {len(files)} worlds", flush=True)
     subprocess.run(cmd, check=False)
-    rows = []
+    by_world = {}  # bench keeps a run's report in more than one place: one row per world
     for f in sorted((out / "bench").rglob("report.json")):
         r = json.loads(f.read_text())
-        rows.append(r)
+        by_world[r["scenario"]] = r
+    rows = [by_world[k] for k in sorted(by_world)]
     lines = ["| kind | worlds | arrived within 0.10 m | contacts | ended |", "| --- | --- | --- | --- | --- |"]
     ok = True
     for kind in a.kinds.split(","):
