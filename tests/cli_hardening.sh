@@ -41,7 +41,7 @@ expect 1 "did you mean 'teach.keyframe_distance'" "$bin" sim hallway --config lo
 [ -e "$work/r" ] && fail "a refused recording left a run directory"
 
 # Endless or huge drives are refused before driving.
-printf 'teach:\n  route: [[0, 0], [1e9, 0]]\n' > far.yaml
+printf 'teach:\n  route: [[0, 0], [9000, 0], [-9000, 0]]\n' > far.yaml
 expect 1 "max_route_m" "$bin" sim record far.yaml --out "$work/far"
 [ -e "$work/far" ] && fail "a refused recording left a run directory"
 printf 'extends: self.yaml\n' > self.yaml

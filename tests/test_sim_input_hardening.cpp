@@ -199,7 +199,13 @@ TEST(SimInputHardening, EveryNumericSimConfigValueIsRangeChecked) {
 
 TEST(SimInputHardening, RouteBeyondTheBoundsIsRefusedBeforeDriving) {
   const auto dir = scratch("bounds");
-  const Scenario far = parse_scenario("teach:\n  route: [[0, 0], [1e9, 0]]\n", "far.yaml");
+  // Within the world's coordinate bound, but 27 km long.
+  const Scenario far =
+      parse_scenario("teach:\n  route: [[0, 0], [9000, 0], [-9000, 0]]\n", "far.yaml");
+  EXPECT_NE(input_error([&] {
+              parse_scenario("teach:\n  route: [[0, 0], [1e9, 0]]\n", "f");
+            }).find("teach.route[1] (1e+09) is beyond"),
+            std::string::npos);
   SimConfig cfg;
   EXPECT_NE(input_error([&] { Simulator::check_drive_bounds(far, cfg); }).find("max_route_m"),
             std::string::npos);

@@ -370,6 +370,14 @@ TEST(TumImport, AssociatesByTimeConvertsDepthAndMakesPlanarGroundTruth) {
   rgb.close(), depth.close(), gt.close();
   TumImportOptions opt;
   opt.odometry = ImportOdometry::GroundTruth;
+  // freiburg3's intrinsics are for 640x480: for these 64x48 images they are refused.
+  try {
+    import_tum(src.path, out.path, opt);
+    ADD_FAILURE() << "implausible intrinsics accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'--cx'"), std::string::npos) << e.what();
+  }
+  opt.camera.fx = opt.camera.fy = 53.5, opt.camera.cx = 32, opt.camera.cy = 24;
   const auto rep = import_tum(src.path, out.path, opt);
   EXPECT_EQ(rep.frames, 5);
   const RunDir run(out.path);

@@ -359,13 +359,13 @@ void register_bench(CLI::App& app) {
                 "Methods: ours, single-goal, no-clustering, bvtr, bvtr-planner")
       ->delimiter(',')
       ->check(CLI::IsMember(sim::closed_loop_methods()));
-  b->add_option("--seeds", a->seeds, "Seeds per scenario and method")->check(CLI::PositiveNumber);
+  b->add_option("--seeds", a->seeds, "Seeds per scenario and method")->check(int_range(1, 1000000));
   b->add_option("--first-seed", a->first_seed, "First seed (of the worlds, with --random)")
       ->check(seed_validator());
   b->add_option("--random", a->random,
                 "Run this many generated worlds (seeds first-seed, first-seed + 1, ...)")
-      ->check(CLI::PositiveNumber);
-  b->add_option("--jobs", a->jobs, "Runs in parallel (processes)")->check(CLI::Range(1, 64));
+      ->check(int_range(1, 1000000));
+  b->add_option("--jobs", a->jobs, "Runs in parallel (processes)")->check(int_range(1, 64));
   b->add_option("--out", a->out,
                 "Output folder (default out/bench); finished runs of the same settings are kept");
   b->add_flag("--force", a->force,
@@ -373,9 +373,9 @@ void register_bench(CLI::App& app) {
               "bench is complete");
   b->add_option("--vocab", a->vocab, "Vocabulary file");
   b->add_option("--width", a->width, "Image width (default 640)")
-      ->check(CLI::Range(16, sim::kMaxImageSide));
+      ->check(int_range(16, sim::kMaxImageSide));
   b->add_option("--height", a->height, "Image height (default 480)")
-      ->check(CLI::Range(16, sim::kMaxImageSide));
+      ->check(int_range(16, sim::kMaxImageSide));
   b->add_flag("--quick", a->quick,
               "A subset in minutes: office, office-obstacle, office-detour x ours, single-goal, "
               "bvtr-planner, 1 seed, 320x240, 2 jobs, out/bench-quick (explicit options win)");

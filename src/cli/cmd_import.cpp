@@ -1,5 +1,6 @@
 // `retrace import kitti|tum|euroc SRC --out RUN_DIR`: a recorded data set as a run directory.
 #include "cli/commands.hpp"
+#include "cli/defaults.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/io/euroc_import.hpp"
@@ -73,9 +74,15 @@ void add_common(CLI::App* app, CommonArgs& a, OdometryDrift& d, int& stride, int
       ->capture_default_str();
   app->add_option("--drift-yaw-noise", d.yaw_noise_deg, "degrees per sqrt(metre)")
       ->capture_default_str();
-  app->add_option("--seed", d.seed, "Seed of the drift model")->capture_default_str();
-  app->add_option("--stride", stride, "Import every N-th frame")->capture_default_str();
-  app->add_option("--offset", offset, "First frame imported")->capture_default_str();
+  app->add_option("--seed", d.seed, "Seed of the drift model")
+      ->capture_default_str()
+      ->check(int_range(0, 4294967295LL));
+  app->add_option("--stride", stride, "Import every N-th frame")
+      ->capture_default_str()
+      ->check(int_range(1, 1000000));
+  app->add_option("--offset", offset, "First frame imported")
+      ->capture_default_str()
+      ->check(int_range(0, 100000000));
 }
 
 constexpr const char* kStereoOdometryHelp =

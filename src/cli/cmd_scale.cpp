@@ -282,7 +282,7 @@ void register_scale(CLI::App& app) {
       ->check(CLI::ExistingDirectory);
   s->add_option("--out", a->out, "Output folder: scale.json, long.rmap, the plot")->required();
   s->add_option("--vocab", a->vocab, "Vocabulary file (default: data/vocab/default.rvoc)");
-  s->add_option("--frames", a->frames, "Frames localised per place")->check(CLI::Range(1, 10000));
+  s->add_option("--frames", a->frames, "Frames localised per place")->check(int_range(1, 10000));
   s->add_flag("--force", a->force, "Replace an existing non-empty output folder");
   commands().push_back({s, [a] { return run_scale(*a); }});
 }

@@ -189,9 +189,9 @@ void register_sim(CLI::App& app) {
   sim->add_option("--map", loop->map_in,
                   "Repeat on this map (e.g. an expanded one) instead of the fresh teach");
   sim->add_option("--width", loop->width, "Image width (default 640)")
-      ->check(CLI::Range(16, sim::kMaxImageSide));
+      ->check(int_range(16, sim::kMaxImageSide));
   sim->add_option("--height", loop->height, "Image height (default 480)")
-      ->check(CLI::Range(16, sim::kMaxImageSide));
+      ->check(int_range(16, sim::kMaxImageSide));
   sim->add_flag("--save-expanded", loop->save_expanded,
                 "Write the expanded map to OUT/map-expanded.rmap");
   sim->add_flag("--force", loop->force, "Replace an existing non-empty output folder");
@@ -211,9 +211,9 @@ void register_sim(CLI::App& app) {
       ->check(seed_validator());
   rec->add_option("--config", args->config, "Simulator config YAML (fields of SimConfig)");
   rec->add_option("--width", args->width, "Image width (default 640)")
-      ->check(CLI::Range(16, sim::kMaxImageSide));
+      ->check(int_range(16, sim::kMaxImageSide));
   rec->add_option("--height", args->height, "Image height (default 480)")
-      ->check(CLI::Range(16, sim::kMaxImageSide));
+      ->check(int_range(16, sim::kMaxImageSide));
   rec->add_flag("--no-right", args->no_right, "Do not render or store the right camera");
   rec->add_option("--world", args->world,
                   "teach (default) or repeat: drive the taught route through the world as the "

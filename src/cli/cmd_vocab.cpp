@@ -78,10 +78,10 @@ void register_vocab(CLI::App& app) {
   auto a = std::make_shared<VocabArgs>();
   train->add_option("images", a->inputs, "Image files or folders of images")->required();
   train->add_option("--out", a->out, "Output vocabulary file")->required();
-  train->add_option("-k,--branching", a->k, "Branching factor k")->check(CLI::Range(2, 64));
-  train->add_option("-L,--depth", a->L, "Depth L")->check(CLI::Range(1, 8));
-  train->add_option("--every", a->every, "Use every n-th image")->check(CLI::PositiveNumber);
-  train->add_option("--features", a->features, "Features per image")->check(CLI::PositiveNumber);
+  train->add_option("-k,--branching", a->k, "Branching factor k")->check(int_range(2, 64));
+  train->add_option("-L,--depth", a->L, "Depth L")->check(int_range(1, 8));
+  train->add_option("--every", a->every, "Use every n-th image")->check(int_range(1, 1000000));
+  train->add_option("--features", a->features, "Features per image")->check(int_range(1, 1000000));
   train->add_option("--seed", a->seed, "Clustering seed")->check(seed_validator());
   train->add_option("--descriptor", a->descriptor, "brief or orb")
       ->check(CLI::IsMember({"brief", "orb"}));

@@ -39,4 +39,18 @@ CLI::Validator seed_validator() {
       "UINT64");
 }
 
+CLI::Validator int_range(long long lo, long long hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& s) -> std::string {
+        long long v = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+        const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+        if (s.empty() || ec == std::errc::invalid_argument || end != s.data() + s.size())
+          return "must be a whole number in " + range + ", not '" + s + "'";
+        if (ec != std::errc() || v < lo || v > hi) return "must be in " + range + ", not " + s;
+        return {};
+      },
+      "INT in [" + std::to_string(lo) + " - " + std::to_string(hi) + "]");
+}
+
 }  // namespace retrace::cli

@@ -2,6 +2,7 @@
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 
@@ -71,7 +72,9 @@ int main(int argc, char** argv) {
     retrace::log().error("{}", retrace::name_outputs_in(e.what()));
     return 1;
   } catch (const std::exception& e) {
-    retrace::log().error("failed: {}", retrace::name_outputs_in(e.what()));
+    // A library's exception that no boundary turned into an InputError: its gist, without the
+    // library's internals (source lines, exception ids).
+    retrace::log().error("failed: {}", retrace::name_outputs_in(retrace::describe_exception(e)));
     return 1;
   }
 }

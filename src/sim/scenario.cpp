@@ -3,6 +3,7 @@
 #include "sim/generator.hpp"
 
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "sim/builtin_scenarios.hpp"
 
 #include <fmt/format.h>
@@ -26,18 +27,42 @@ struct Ctx {
   [[noreturn]] void fail(const std::string& what) const { throw InputError(where + ": " + what); }
 };
 
+/// A value of the wrong type: the key, what it must be and the line, completed with the file by
+/// parse_scenario_in (the readers below do not carry it).
+struct BadField : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::string shown(const YAML::Node& n) {
+  if (n.IsScalar()) {
+    const std::string& v = n.Scalar();
+    return "'" + (v.size() > 40 ? v.substr(0, 37) + "..." : v) + "'";
+  }
+  return n.IsSequence() ? "a list" : n.IsMap() ? "a map" : "nothing";
+}
+
+template <class T>
+T as(const YAML::Node& n, const std::string& key) {
+  try {
+    return n.as<T>();
+  } catch (const YAML::Exception& e) {
+    throw BadField((e.mark.is_null() ? "" : "line " + std::to_string(e.mark.line + 1) + ": ") +
+                   "'" + key + "' must be " + expected_type<T>() + ", not " + shown(n));
+  }
+}
+
 Vec2 vec2(const YAML::Node& n, const Ctx& c, const char* key) {
   if (!n || !n.IsSequence() || n.size() != 2) c.fail(std::string("'") + key + "' must be [x, y]");
-  return {n[0].as<double>(), n[1].as<double>()};
+  return {as<double>(n[0], key), as<double>(n[1], key)};
 }
 Vec3 vec3(const YAML::Node& n, const Ctx& c, const char* key) {
   if (!n || !n.IsSequence() || n.size() != 3)
     c.fail(std::string("'") + key + "' must be [a, b, c]");
-  return {n[0].as<double>(), n[1].as<double>(), n[2].as<double>()};
+  return {as<double>(n[0], key), as<double>(n[1], key), as<double>(n[2], key)};
 }
 template <class T>
 T get(const YAML::Node& n, const char* key, T def) {
-  return n[key] ? n[key].as<T>() : def;
+  return n[key] ? as<T>(n[key], key) : def;
 }
 
 Vec2 point_along(const std::vector<Vec2>& route, double fraction) {
@@ -57,7 +82,7 @@ Box parse_box(const YAML::Node& n, const Ctx& c, const std::string& default_name
   Box b;
   b.name = get<std::string>(n, "name", default_name);
   if (n["at_route"] && route && route->size() >= 2)
-    b.center = point_along(*route, n["at_route"].as<double>());
+    b.center = point_along(*route, as<double>(n["at_route"], "at_route"));
   else
     b.center = vec2(n["center"], c, "center");
   b.yaw = get<double>(n, "yaw_deg", 0) * kDeg;
@@ -127,10 +152,10 @@ void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
   for (const auto& seg : n["segments"]) {
     double len = 0, curvature = 0;
     if (seg["straight"]) {
-      len = seg["straight"].as<double>();
+      len = as<double>(seg["straight"], "straight");
     } else if (seg["arc_deg"]) {
       const double r = get<double>(seg, "radius", 4.0);
-      const double ang = seg["arc_deg"].as<double>() * kDeg;
+      const double ang = as<double>(seg["arc_deg"], "arc_deg") * kDeg;
       if (r < width) c.fail("corridor arc radius must exceed the width");
       len = std::abs(ang) * r;
       curvature = (ang > 0 ? 1.0 : -1.0) / r;
@@ -225,7 +250,7 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
       "name",    "description", "extends", "seed",     "floor", "walls", "boxes",
       "pillars", "posters",     "lights",  "corridor", "teach", "repeat"};
   for (const auto& kv : root) {
-    const auto key = kv.first.as<std::string>();
+    const auto key = as<std::string>(kv.first, "key");
     if (std::find(known.begin(), known.end(), key) == known.end())
       c.fail("unknown key '" + key + "'");
   }
@@ -297,15 +322,15 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
       mo.yaw = get<double>(m, "yaw_deg", 0) * kDeg;
       rc.moved.push_back(mo);
     }
-    for (const auto& n : r["removed"]) rc.removed.push_back(n.as<std::string>());
-    for (const auto& n : r["swapped"]) rc.swapped.push_back(n.as<std::string>());
-    for (const auto& n : r["repainted"]) rc.repainted.push_back(n.as<int>());
+    for (const auto& n : r["removed"]) rc.removed.push_back(as<std::string>(n, "repeat.removed"));
+    for (const auto& n : r["swapped"]) rc.swapped.push_back(as<std::string>(n, "repeat.swapped"));
+    for (const auto& n : r["repainted"]) rc.repainted.push_back(as<int>(n, "repeat.repainted"));
     rc.new_floor = get<bool>(r, "new_floor", rc.new_floor);
     rc.light_scale = get<double>(r, "light_scale", rc.light_scale);
     for (const auto& m : r["movers"])
       rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
     if (r["expect"]) {
-      const auto e = r["expect"].as<std::string>();
+      const auto e = as<std::string>(r["expect"], "repeat.expect");
       if (e != "arrive" && e != "blocked") c.fail("repeat.expect must be 'arrive' or 'blocked'");
       rc.expect_blocked = e == "blocked";
     }
@@ -328,7 +353,7 @@ void check_keys(const YAML::Node& n, const KeySchema& schema, const std::string&
   for (const auto& kv : n) {
     if (!kv.first.IsScalar())
       c.fail("keys must be plain names" + (where.empty() ? "" : " in '" + where + "'"));
-    const auto key = kv.first.as<std::string>();
+    const auto key = as<std::string>(kv.first, "key");
     const std::string at = where.empty() ? key : where + "." + key;
     if (std::find(schema.keys.begin(), schema.keys.end(), key) == schema.keys.end()) {
       const std::string hint = closest_key(key, schema.keys);
@@ -381,13 +406,13 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
 }
 
 /// Longest corridor the generator builds (it samples the centreline every 0.5 m).
-constexpr double kMaxCorridorLength = 20000;
+constexpr double kMaxCorridorLength = 1000;
 
 /// The corridor generator's numbers, before it runs (it would build walls from any of them).
 void check_corridor(const YAML::Node& n, const Ctx& c) {
   if (!n || !n.IsMap()) return;
   const auto number = [&](const YAML::Node& v, const std::string& key) {
-    const double x = v.as<double>();
+    const double x = as<double>(v, "corridor." + key);
     if (!std::isfinite(x)) c.fail("'corridor." + key + "' must be finite");
     return x;
   };
@@ -399,7 +424,7 @@ void check_corridor(const YAML::Node& n, const Ctx& c) {
     if (n[key] && number(n[key], key) < 0)
       c.fail(std::string("'corridor.") + key + "' must be >= 0");
   if (n["poster_variants"]) {
-    const int v = n["poster_variants"].as<int>();
+    const int v = as<int>(n["poster_variants"], "corridor.poster_variants");
     if (v < 1 || v > 1000) c.fail("'corridor.poster_variants' must be in [1, 1000]");
   }
   if (n["start"] && n["start"].IsSequence())
@@ -552,28 +577,132 @@ namespace {
 using ExtendsChain = std::vector<std::string>;
 constexpr size_t kMaxExtendsDepth = 16;
 
-Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain);
+Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain,
+                          const std::filesystem::path& base_dir);
+
+/// Elements a scenario may hold: MuJoCo builds its world from each (walls include those a
+/// corridor generates). The textures they need are bounded where the world is built.
+constexpr size_t kMaxWalls = 8000, kMaxElements = 1000, kMaxWaypoints = 10000, kMaxSegments = 2000,
+                 kMaxMovers = 100, kMaxNames = 1000;
+/// Every coordinate of a world lies within +-kMaxWorldCoordinate metres of its origin.
+constexpr double kMaxWorldCoordinate = 10000;
+
+void check_list_size(const YAML::Node& n, const std::string& key, size_t max, const Ctx& c) {
+  if (n && n.IsSequence() && n.size() > max)
+    c.fail("'" + key + "' has " + std::to_string(n.size()) + " entries, at most " +
+           std::to_string(max) + " are allowed");
+}
+
+/// List lengths before anything is built from them.
+void check_list_sizes(const YAML::Node& root, const Ctx& c) {
+  if (!root.IsMap()) return;
+  check_list_size(root["walls"], "walls", kMaxWalls, c);
+  for (const char* k : {"boxes", "pillars", "posters", "lights"})
+    check_list_size(root[k], k, kMaxElements, c);
+  if (const auto t = root["teach"]; t && t.IsMap())
+    check_list_size(t["route"], "teach.route", kMaxWaypoints, c);
+  if (const auto co = root["corridor"]; co && co.IsMap())
+    check_list_size(co["segments"], "corridor.segments", kMaxSegments, c);
+  if (const auto r = root["repeat"]; r && r.IsMap()) {
+    check_list_size(r["obstacles"], "repeat.obstacles", kMaxElements, c);
+    check_list_size(r["movers"], "repeat.movers", kMaxMovers, c);
+    for (const char* k : {"moved", "removed", "swapped", "repainted"})
+      check_list_size(r[k], std::string("repeat.") + k, kMaxNames, c);
+  }
+}
+
+/// Totals once parsed (with `extends` the lists append, and a corridor adds walls).
+void check_totals(const Scenario& s, const Ctx& c) {
+  const auto total = [&](size_t n, const char* what, size_t max) {
+    if (n > max)
+      c.fail(std::string("the world has ") + std::to_string(n) + " " + what + " (with 'extends' " +
+             "and the corridor's), at most " + std::to_string(max) + " are allowed");
+  };
+  total(s.walls.size(), "walls", kMaxWalls);
+  total(s.boxes.size(), "boxes", kMaxElements);
+  total(s.pillars.size(), "pillars", kMaxElements);
+  total(s.posters.size(), "posters", kMaxElements);
+  total(s.lights.size(), "lights", kMaxElements);
+  total(s.teach_route.size(), "route waypoints", kMaxWaypoints);
+  total(s.repeat.obstacles.size(), "obstacles", kMaxElements);
+  total(s.repeat.movers.size(), "movers", kMaxMovers);
+}
+
+/// Coordinates within the world's bound (a wall at 1e300 m renders nothing and breaks no check).
+void check_coordinates(const Scenario& s, const Ctx& c) {
+  const auto within = [&](const std::string& what, std::initializer_list<double> values) {
+    for (double v : values)
+      if (std::isfinite(v) && std::abs(v) > kMaxWorldCoordinate)
+        c.fail(what + " (" + fmt::format("{:g}", v) + ") is beyond +-" +
+               fmt::format("{:g}", kMaxWorldCoordinate) + " m of the origin");
+  };
+  const auto size = [&](const std::string& what, std::initializer_list<double> values) {
+    for (double v : values)
+      if (std::isfinite(v) && v > 1000)
+        c.fail(what + " (" + fmt::format("{:g}", v) + " m) is beyond 1000 m");
+  };
+  for (size_t i = 0; i < s.walls.size(); ++i) {
+    const Wall& w = s.walls[i];
+    const std::string at = "walls[" + std::to_string(i) + "]";
+    within(at + " end point", {w.a.x(), w.a.y(), w.b.x(), w.b.y()});
+    size(at + ".thickness / height", {w.thickness, w.height});
+  }
+  for (const auto* list : {&s.boxes, &s.repeat.obstacles})
+    for (const Box& b : *list) {
+      within("box '" + b.name + "' center", {b.center.x(), b.center.y()});
+      size("box '" + b.name + "' size", {b.size.x(), b.size.y(), b.size.z()});
+    }
+  for (const auto& p : s.pillars) {
+    within("pillar '" + p.name + "' center", {p.center.x(), p.center.y()});
+    size("pillar '" + p.name + "' radius / height", {p.radius, p.height});
+  }
+  for (const auto& p : s.posters) {
+    within("poster '" + p.name + "' center / z", {p.center.x(), p.center.y(), p.z});
+    size("poster '" + p.name + "' width / height", {p.width, p.height});
+  }
+  for (size_t i = 0; i < s.lights.size(); ++i)
+    within("lights[" + std::to_string(i) + "].pos",
+           {s.lights[i].pos.x(), s.lights[i].pos.y(), s.lights[i].pos.z()});
+  for (size_t i = 0; i < s.teach_route.size(); ++i)
+    within("teach.route[" + std::to_string(i) + "]", {s.teach_route[i].x(), s.teach_route[i].y()});
+  const auto& r = s.repeat;
+  within("repeat.start_offset", {r.start_offset.x, r.start_offset.y});
+  for (const auto& m : r.moved)
+    within("moved '" + m.name + "' center", {m.center.x(), m.center.y()});
+  for (const auto& m : r.movers) {
+    within("mover '" + m.name + "' from / to", {m.from.x(), m.from.y(), m.to.x(), m.to.y()});
+    size("mover '" + m.name + "' size", {m.size.x(), m.size.y(), m.size.z()});
+  }
+}
+
+/// Where a scenario file's relative `extends` is resolved: the folder of the file itself.
+std::filesystem::path folder_of(const std::string& context) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(context, ec)) return {};
+  return std::filesystem::path(context).parent_path();
+}
 
 Scenario parse_scenario_in(const std::string& yaml_text, const std::string& context,
-                           ExtendsChain& chain) {
+                           ExtendsChain& chain, const std::filesystem::path& base_dir) {
   Ctx c{context};
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    c.fail(std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = parse_yaml(yaml_text, context);
   Scenario s;
   try {
     check_scenario_keys(root, c);
+    check_list_sizes(root, c);
     check_corridor(root["corridor"], c);
     if (root.IsMap() && root["extends"])
-      s = load_scenario_in(root["extends"].as<std::string>(), chain);
+      s = load_scenario_in(as<std::string>(root["extends"], "extends"), chain, base_dir);
     parse_into(root, s, c);
+  } catch (const BadField& e) {
+    c.fail(e.what());
   } catch (const YAML::Exception& e) {
-    c.fail(std::string("bad value: ") + e.what());
+    c.fail((e.mark.is_null() ? "" : "line " + std::to_string(e.mark.line + 1) + ": ") +
+           "bad value: " + e.msg);
   }
   if (s.name.empty()) s.name = std::filesystem::path(context).stem().string();
+  check_totals(s, c);
+  check_coordinates(s, c);
   validate(s, c);
   return s;
 }
@@ -598,29 +727,30 @@ void enter_chain(ExtendsChain& chain, const std::string& id) {
   chain.push_back(id);
 }
 
-Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain) {
+Scenario load_scenario_in(const std::string& name_or_path, ExtendsChain& chain,
+                          const std::filesystem::path& base_dir) {
   for (const auto& [name, text] : builtin_scenario_texts())
     if (name == name_or_path) {
       enter_chain(chain, chain_identity(name, true));
-      Scenario s = parse_scenario_in(text, "built-in scenario '" + name + "'", chain);
+      Scenario s = parse_scenario_in(text, "built-in scenario '" + name + "'", chain, {});
       chain.pop_back();
       return s;
     }
+  // A relative path in `extends` is relative to the file that names it.
+  const std::filesystem::path given(name_or_path);
+  const std::string path =
+      given.is_relative() && !base_dir.empty() ? (base_dir / given).string() : name_or_path;
   std::error_code ec;  // a name the file system refuses (too long, ...) is no file either
-  if (!std::filesystem::exists(name_or_path, ec)) {
+  if (!std::filesystem::exists(std::filesystem::symlink_status(path, ec))) {
     std::string names;
     for (const auto& n : builtin_scenarios()) names += (names.empty() ? "" : ", ") + n;
-    throw InputError("unknown scenario '" + name_or_path + "': not a built-in (" + names +
-                     ") and no such file");
+    throw InputError(
+        "unknown scenario '" + path + "': not a built-in (" + names + ") and no such file" +
+        (path != name_or_path ? " ('extends' is relative to the file naming it)" : ""));
   }
-  if (!std::filesystem::is_regular_file(name_or_path, ec))
-    throw InputError("scenario " + name_or_path + " is not a regular file");
-  enter_chain(chain, chain_identity(name_or_path, false));
-  std::ifstream in(name_or_path);
-  if (!in) throw InputError("cannot read scenario " + name_or_path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  Scenario s = parse_scenario_in(ss.str(), name_or_path, chain);
+  enter_chain(chain, chain_identity(path, false));
+  const std::string text = read_text_file(path, "scenario", kMaxConfigBytes);
+  Scenario s = parse_scenario_in(text, path, chain, folder_of(path));
   chain.pop_back();
   return s;
 }
@@ -631,7 +761,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& context
   std::error_code ec;
   ExtendsChain chain{std::filesystem::is_regular_file(context, ec) ? chain_identity(context, false)
                                                                    : context};
-  return parse_scenario_in(yaml_text, context, chain);
+  return parse_scenario_in(yaml_text, context, chain, folder_of(context));
 }
 
 Scenario load_scenario(const std::string& name_or_path) {
@@ -642,7 +772,7 @@ Scenario load_scenario(const std::string& name_or_path) {
     return generate_scenario(std::stoull(n));
   }
   ExtendsChain chain;
-  return load_scenario_in(name_or_path, chain);
+  return load_scenario_in(name_or_path, chain, {});
 }
 
 }  // namespace retrace::sim

@@ -2,6 +2,9 @@
 
 #include "sim/textures.hpp"
 
+#include "retrace/common/config.hpp"
+#include "retrace/common/log.hpp"
+
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,7 +26,13 @@ constexpr uint64_t kRenewedSeed = uint64_t{1} << 40;
 
 class Builder {
  public:
-  Builder(const WorldOptions& opt) : opt_(opt) {}
+  Builder(const WorldOptions& opt, std::string scenario)
+      : opt_(opt), scenario_(std::move(scenario)) {}
+  /// Bounds on what the world's textures may take (MuJoCo's own limit is 1000 textures).
+  static constexpr int64_t kMaxTextureBytes = int64_t{800} << 20;
+  static constexpr size_t kMaxTextures = 900;
+  int64_t texture_bytes() const { return texture_bytes_; }
+  size_t texture_count() const { return done_.size(); }
 
   /// Registers a texture + material and returns the material name. `tiled` textures repeat every
   /// `extent` metres (planes); otherwise the picture covers each face of a box once, so the image
@@ -34,6 +43,16 @@ class Builder {
     const std::string name = fmt::format("{}_{}_{}x{}", style, seed, w, h);
     if (done_.count(name)) return name;
     done_.insert({name, true});
+    // MuJoCo keeps every texture decoded (a cube's single image six times over): a world of
+    // many long walls needs gigabytes, refused here before any is drawn.
+    const int64_t side = tiled ? 0 : std::max(w, h);
+    texture_bytes_ += tiled ? int64_t{w} * h * 3 : side * side * 3 * 6;
+    if (texture_bytes_ > kMaxTextureBytes || done_.size() > kMaxTextures)
+      throw InputError(fmt::format(
+          "scenario {}: its walls, boxes and posters need more than {} textures or {} MB of "
+          "texture memory (each wall and poster has its own texture, 128 pixels a metre): "
+          "fewer or shorter walls, or a shared 'texture'",
+          scenario_, kMaxTextures, kMaxTextureBytes >> 20));
     cv::Mat img = make_texture(style, seed, w, h);
     cv::flip(img, img, 0);  // image rows run top-down, texture rows bottom-up
     // A single-image cube texture must be square; drawing at the face's aspect and squeezing here
@@ -61,7 +80,9 @@ class Builder {
 
  private:
   WorldOptions opt_;
+  std::string scenario_;
   std::map<std::string, bool> done_;
+  int64_t texture_bytes_ = 0;
 };
 
 std::string box_geom(const std::string& name, Vec2 c, double z, double yaw, Vec3 half,
@@ -77,7 +98,7 @@ std::string box_geom(const std::string& name, Vec2 c, double z, double yaw, Vec3
 
 WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
                        const WorldOptions& opt, const Pose2& start) {
-  Builder b(opt);
+  Builder b(opt, s.name);
   const bool repeat = phase == Phase::Repeat;
   const RepeatChanges& rc = s.repeat;
   double minx = 1e9, miny = 1e9, maxx = -1e9, maxy = -1e9;
@@ -242,6 +263,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
                   fmt::arg("name", s.name), fmt::arg("w", opt.image_width),
                   fmt::arg("h", opt.image_height), fmt::arg("assets", b.assets_),
                   fmt::arg("body", b.body_), fmt::arg("movers", movers), fmt::arg("robot", robot));
+  log().debug("world {}: {} textures, {} MB decoded", s.name, b.texture_count(),
+              b.texture_bytes() >> 20);
   return b.world_;
 }
 

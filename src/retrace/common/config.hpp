@@ -105,6 +105,23 @@ class KeyLister {
   std::vector<std::string> keys;
 };
 
+/// What a YAML value of type T must be, for messages.
+template <class T>
+std::string expected_type() {
+  if constexpr (std::is_same_v<T, bool>)
+    return "true or false";
+  else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>)
+    return "a whole number >= 0";
+  else if constexpr (std::is_integral_v<T>)
+    return "a whole number";
+  else if constexpr (std::is_floating_point_v<T>)
+    return "a number";
+  else if constexpr (std::is_same_v<T, std::string>)
+    return "a string";
+  else
+    return "a value of another type";
+}
+
 /// Reads fields from a YAML map. Keys the struct does not list are errors (with the closest known
 /// key suggested), so that a typo never passes silently; each struct is validated once read.
 class YamlReader {
@@ -119,7 +136,12 @@ class YamlReader {
     try {
       value = child.template as<T>();
     } catch (const YAML::Exception& e) {
-      throw InputError(context_ + ": bad value for '" + prefix_ + key + "': " + e.what());
+      throw InputError(context_ +
+                       (e.mark.is_null() ? "" : " line " + std::to_string(e.mark.line + 1)) +
+                       ": '" + prefix_ + key + "' must be " + expected_type<T>() + ", not " +
+                       (child.IsScalar()     ? "'" + child.Scalar() + "'"
+                        : child.IsSequence() ? std::string("a list")
+                                             : std::string("a map")));
     }
   }
   template <class Sub>
@@ -183,18 +205,16 @@ void load_config(const YAML::Node& node, Config& cfg, const std::string& context
   YamlReader::read(node, cfg, context);
 }
 
+/// A config file's YAML: at most 1 MiB, no duplicate keys, a bounded node count with aliases
+/// expanded (load_yaml_file in common/input_file.hpp); errors name the file and line.
+YAML::Node load_config_yaml(const std::filesystem::path& path);
+
 /// Load a config from a YAML file, or return defaults when `path` is empty.
 template <class Config>
 Config load_config_file(const std::filesystem::path& path) {
   Config cfg;
   if (path.empty()) return cfg;
-  YAML::Node node;
-  try {
-    node = YAML::LoadFile(path.string());
-  } catch (const YAML::Exception& e) {
-    throw InputError("cannot read config " + path.string() + ": " + e.what());
-  }
-  load_config(node, cfg, path.string());
+  load_config(load_config_yaml(path), cfg, path.string());
   return cfg;
 }
 

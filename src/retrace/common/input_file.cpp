@@ -191,6 +191,10 @@ YAML::Node load_yaml_file(const fs::path& file, const std::string& what, size_t 
   return parse_yaml(read_text_file(file, what, max_bytes), what + " " + file.string());
 }
 
+YAML::Node load_config_yaml(const fs::path& path) {
+  return parse_yaml(read_text_file(path, "config", kMaxConfigBytes), path.string());
+}
+
 namespace {
 
 uint32_t be32(const uint8_t* p) {

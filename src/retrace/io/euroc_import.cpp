@@ -2,7 +2,9 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/io/images.hpp"
+#include "retrace/io/run_dir.hpp"
 
 #include <yaml-cpp/yaml.h>
 #include <opencv2/calib3d.hpp>
@@ -24,6 +26,8 @@ SE3 euroc_T_robot_body() {
 }
 
 namespace {
+
+constexpr size_t kMaxGroundTruthSamples = 2000000;  // 2.8 hours at 200 Hz
 
 [[noreturn]] void fail(const fs::path& file, const std::string& what) {
   throw InputError("import euroc: " + file.string() + ": " + what);
@@ -88,6 +92,9 @@ std::map<uint64_t, std::string> read_image_list(const fs::path& file) {
     if (f.size() < 2)
       fail(file, "line " + std::to_string(lineno) + ": expected 'timestamp,filename'");
     const uint64_t t = timestamp(f[0], file, lineno);
+    if (out.size() >= kMaxRunFrames)
+      fail(file, "line " + std::to_string(lineno) + ": more than " + std::to_string(kMaxRunFrames) +
+                     " images");
     if (!out.emplace(t, f[1]).second)
       fail(file, "line " + std::to_string(lineno) + ": duplicate timestamp " + f[0]);
   });
@@ -110,6 +117,8 @@ std::vector<GtSample> read_ground_truth(const fs::path& file) {
     if (f.size() < 8) fail(file, where + "expected timestamp, position (3) and quaternion (4)");
     GtSample s;
     s.t = timestamp(f[0], file, lineno);
+    if (out.size() >= kMaxGroundTruthSamples)
+      fail(file, where + "more than " + std::to_string(kMaxGroundTruthSamples) + " poses");
     double v[7];
     for (int k = 0; k < 7; ++k) {
       try {
@@ -158,46 +167,64 @@ cv::Mat intrinsics(const EurocCamera& c) {
 }
 
 cv::Mat read_grey(const fs::path& file, const EurocCamera& cam, const fs::path& yaml) {
-  const cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-  if (img.empty()) throw InputError("import euroc: cannot read " + file.string());
-  if (img.cols != cam.width || img.rows != cam.height)
-    throw InputError("import euroc: " + file.string() + " is " + std::to_string(img.cols) + "x" +
-                     std::to_string(img.rows) + ", " + yaml.string() + " says resolution " +
-                     std::to_string(cam.width) + "x" + std::to_string(cam.height));
-  return img;
+  try {
+    return read_image(file, cv::IMREAD_GRAYSCALE, cv::Size(cam.width, cam.height),
+                      yaml.string() + " resolution");
+  } catch (const InputError& e) {
+    throw InputError(std::string("import euroc: ") + e.what());
+  }
+}
+
+/// A string value of the YAML, naming the key when it is not one.
+std::string scalar(const YAML::Node& n, const fs::path& file, const std::string& key) {
+  if (!n.IsScalar()) fail(file, "'" + key + "' must be a string");
+  return n.Scalar();
 }
 
 }  // namespace
 
 EurocCamera read_euroc_camera(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError("import euroc: missing " + file.string());
+  std::istringstream in(read_text_file(file, "import euroc: camera file", kMaxCalibrationBytes));
   // OpenCV-style files start with a "%YAML:1.0" directive that yaml-cpp does not accept.
   std::stringstream text;
   std::string line;
   while (std::getline(in, line))
     if (line.rfind("%YAML", 0) != 0) text << line << '\n';
-  YAML::Node y;
-  try {
-    y = YAML::Load(text.str());
-  } catch (const YAML::Exception& e) {
-    fail(file, std::string("not YAML: ") + e.what());
-  }
+  const YAML::Node y = parse_yaml(text.str(), "import euroc: " + file.string());
   if (!y.IsMap()) fail(file, "not a YAML map");
   EurocCamera c;
-  if (y["camera_model"] && y["camera_model"].as<std::string>() != "pinhole")
-    fail(file, "camera_model '" + y["camera_model"].as<std::string>() +
-                   "' is not supported (pinhole only)");
+  if (y["camera_model"] && scalar(y["camera_model"], file, "camera_model") != "pinhole")
+    fail(file, "camera_model '" + y["camera_model"].Scalar() + "' is not supported (pinhole only)");
   const auto res = numbers(y["resolution"], file, "resolution");
-  if (res.size() != 2 || !(res[0] >= 1 && res[1] >= 1) || res[0] > 100000 || res[1] > 100000)
-    fail(file, "'resolution' must be [width, height]");
+  if (res.size() != 2 || res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]))
+    fail(file, "'resolution' must be [width, height] in whole pixels");
+  check_image_dimensions(static_cast<int64_t>(std::clamp(res[0], -1.0, 1e9)),
+                         static_cast<int64_t>(std::clamp(res[1], -1.0, 1e9)),
+                         "import euroc: " + file.string() + ": 'resolution'");
   c.width = static_cast<int>(res[0]), c.height = static_cast<int>(res[1]);
   const auto k = numbers(y["intrinsics"], file, "intrinsics");
-  if (k.size() != 4 || !(k[0] > 0) || !(k[1] > 0))
-    fail(file, "'intrinsics' must be [fu, fv, cu, cv] with positive focal lengths");
+  if (k.size() != 4) fail(file, "'intrinsics' must be [fu, fv, cu, cv]");
   c.fu = k[0], c.fv = k[1], c.cu = k[2], c.cv = k[3];
-  const std::string model =
-      y["distortion_model"] ? y["distortion_model"].as<std::string>() : "radial-tangential";
+  {
+    PinholeCamera K;
+    K.width = c.width, K.height = c.height, K.fx = c.fu, K.fy = c.fv, K.cx = c.cu, K.cy = c.cv;
+    try {
+      validate_camera(K, ConfigCheck("import euroc: " + file.string(), "intrinsics."));
+    } catch (const InputError& e) {
+      std::string m = e.what();
+      for (const auto& [from, to] :
+           {std::pair<std::string, std::string>{"intrinsics.fx'", "intrinsics' fu"},
+            {"intrinsics.fy'", "intrinsics' fv"},
+            {"intrinsics.cx'", "intrinsics' cu"},
+            {"intrinsics.cy'", "intrinsics' cv"},
+            {"'fx'", "fu"}})
+        if (const size_t at = m.find(from); at != std::string::npos) m.replace(at, from.size(), to);
+      throw InputError(m);
+    }
+  }
+  const std::string model = y["distortion_model"]
+                                ? scalar(y["distortion_model"], file, "distortion_model")
+                                : "radial-tangential";
   if (model != "radial-tangential" && model != "radtan")
     fail(file, "distortion_model '" + model + "' is not supported (radial-tangential only)");
   c.distortion = numbers(y["distortion_coefficients"], file, "distortion_coefficients");
@@ -223,6 +250,7 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
     throw InputError("import euroc: stride must be >= 1 and offset >= 0");
   if (!(opt.alpha >= 0 && opt.alpha <= 1))
     throw InputError("import euroc: --alpha must be between 0 and 1");
+  check_import_options(opt.drift, "import euroc");
   check_writable_dir(out, "import output folder");
   const fs::path mav = fs::is_directory(src / "mav0") ? src / "mav0" : src;
   if (!fs::is_directory(mav / "cam0") || !fs::is_directory(mav / "cam1"))
@@ -248,8 +276,19 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
   const cv::Mat K0 = intrinsics(c0), K1 = intrinsics(c1);
   const cv::Mat D0(c0.distortion, true), D1(c1.distortion, true);
   cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(K0, D0, K1, D1, size, R, Tv, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY,
-                    opt.alpha, size);
+  try {
+    cv::stereoRectify(K0, D0, K1, D1, size, R, Tv, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY,
+                      opt.alpha, size);
+  } catch (const cv::Exception&) {
+    throw InputError("import euroc: " + y0.string() + ", " + y1.string() +
+                     ": the two cameras cannot be rectified (check T_BS, intrinsics and "
+                     "distortion_coefficients)");
+  }
+  for (const cv::Mat* m : {&R1, &R2, &P1, &P2})
+    if (!cv::checkRange(*m))
+      throw InputError("import euroc: " + y0.string() + ", " + y1.string() +
+                       ": rectifying the two cameras gives non-finite values (check T_BS, "
+                       "intrinsics and distortion_coefficients)");
   if (std::abs(P2.at<double>(1, 3)) > std::abs(P2.at<double>(0, 3)))
     throw InputError("import euroc: " + y1.string() +
                      ": cam1 is above or below cam0; only side-by-side stereo is supported");
@@ -261,6 +300,11 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
   if (!(calib.stereo.baseline > 0))
     throw InputError("import euroc: " + y1.string() +
                      ": cam1 must be to the right of cam0 (T_BS gives a negative baseline)");
+  validate_camera(calib.stereo.left, ConfigCheck("import euroc: the rectified camera of " +
+                                                     y0.string() + " and " + y1.string(),
+                                                 "rectified."));
+  ConfigCheck("import euroc: " + y0.string() + ", " + y1.string() + " T_BS")
+      .in_range("baseline", calib.stereo.baseline, 1e-4, 10);
   // p_L = R1 p_cam0, so the rectified left camera in cam0 is (R1^T, 0).
   SE3 T_c0_L = SE3::Identity();
   for (int r = 0; r < 3; ++r)

@@ -22,6 +22,14 @@ ImportOdometry parse_import_odometry(const std::string& s) {
   throw InputError("--odometry must be 'gt', 'drift' or 'vo', not '" + s + "'");
 }
 
+void check_import_options(const OdometryDrift& d, const std::string& what) {
+  const ConfigCheck c(what + ": option", "--drift-");
+  c.in_range("scale-bias", d.scale_bias, -0.5, 0.5);
+  c.in_range("scale-noise", d.scale_noise, 0, 0.5);
+  c.in_range("yaw-bias", d.yaw_bias_deg_per_m, -30, 30);
+  c.in_range("yaw-noise", d.yaw_noise_deg, 0, 30);
+}
+
 const char* describe(ImportOdometry o) {
   switch (o) {
     case ImportOdometry::GroundTruth:
@@ -98,6 +106,26 @@ ImportReport write_imported_run(const fs::path& out, const Calibration& calib,
                                 const ImageWriter& write_images, const ImportSettings& s,
                                 const nlohmann::json& summary) {
   if (frames.empty()) throw InputError("import " + s.format + ": no frame to import");
+  {
+    const SE3& T = calib.T_robot_camera;
+    const Mat3 R = T.linear();
+    if (!is_finite(T) || (R.transpose() * R - Mat3::Identity()).norm() > 1e-3 ||
+        R.determinant() < 0 || T.translation().norm() > 100)
+      throw InputError("import " + s.format +
+                       ": the camera pose in the robot frame is not a rigid transform within "
+                       "100 m (--T-robot-camera / --T-robot-body)");
+    if (T.linear().isIdentity(1e-9))
+      throw InputError("import " + s.format +
+                       ": the camera's axes equal the robot's (an identity rotation in "
+                       "--T-robot-camera / --T-robot-body), which points the camera's optical "
+                       "axis (z) up; the camera is x right, y down, z forward, the robot x "
+                       "forward, y left, z up");
+  }
+  for (const auto& f : frames)
+    if (!f.truth.finite() || std::abs(f.truth.x) > kMaxCoordinate ||
+        std::abs(f.truth.y) > kMaxCoordinate || !std::isfinite(f.time_s))
+      throw InputError("import " + s.format + ": frame " + std::to_string(f.index) +
+                       " has a non-finite time or a pose beyond 1e6 m");
   if (s.odometry == ImportOdometry::Vision && !(s.right && calib.stereo.baseline > 0))
     throw InputError("import " + s.format +
                      ": --odometry vo needs stereo images (this layout has none)");
@@ -125,6 +153,12 @@ ImportReport write_imported_run(const fs::path& out, const Calibration& calib,
       odom = visual_odometry(out, frames, calib, s, rep);
       break;
   }
+  for (size_t k = 0; k < odom.size(); ++k)
+    if (!odom[k].finite() || std::abs(odom[k].x) > kMaxCoordinate ||
+        std::abs(odom[k].y) > kMaxCoordinate)
+      throw InputError("import " + s.format + ": the odometry of frame " +
+                       std::to_string(frames[k].index) +
+                       " is not finite or beyond 1e6 m (check the --drift-* options)");
   std::ostringstream csv;
   csv.precision(16);
   csv << "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";

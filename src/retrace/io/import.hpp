@@ -41,6 +41,10 @@ enum class ImportOdometry {
   Vision        ///< stereo visual odometry (src/retrace/vo) over the imported frames
 };
 
+/// The drift model's options checked (finite, within ranges a wheel odometry could have),
+/// errors naming the option (--drift-scale-noise ...); `what` is "import kitti" or the like.
+void check_import_options(const OdometryDrift& d, const std::string& what);
+
 /// "gt", "drift" or "vo"; throws InputError naming the option otherwise.
 ImportOdometry parse_import_odometry(const std::string& s);
 const char* describe(ImportOdometry o);  ///< "ground truth", ...

@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/io/run_dir.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -97,9 +98,12 @@ std::vector<SE3> read_poses(const fs::path& file) {
       if (!(ss >> T.matrix()(k / 4, k % 4)))
         throw InputError("import kitti: " + file.string() + " line " + std::to_string(lineno) +
                          ": expected 12 numbers (a row-major 3x4 pose)");
-    if (!is_finite(T))
+    if (!is_finite(T) || T.translation().cwiseAbs().maxCoeff() > kMaxCoordinate)
       throw InputError("import kitti: " + file.string() + " line " + std::to_string(lineno) +
-                       ": non-finite pose");
+                       ": non-finite pose, or a position beyond 1e6 m");
+    if (out.size() >= kMaxRunFrames)
+      throw InputError("import kitti: " + file.string() + " line " + std::to_string(lineno) +
+                       ": more than " + std::to_string(kMaxRunFrames) + " poses");
     out.push_back(T);
   }
   return out;
@@ -112,8 +116,23 @@ std::vector<double> read_times(const fs::path& file, size_t n, double rate_hz) {
     for (size_t i = 0; i < n; ++i) t.push_back(static_cast<double>(i) / rate_hz);
     return t;
   }
-  double v;
-  while (in >> v) t.push_back(v);
+  std::string tok;
+  while (in >> tok) {
+    double v = 0;
+    try {
+      size_t used = 0;
+      v = std::stod(tok, &used);
+      if (used != tok.size()) throw std::invalid_argument(tok);
+    } catch (const std::exception&) {
+      throw InputError("import kitti: " + file.string() + ": bad time '" + tok.substr(0, 40) +
+                       "' (time " + std::to_string(t.size() + 1) + ", seconds)");
+    }
+    if (!std::isfinite(v))
+      throw InputError("import kitti: " + file.string() + ": time " + std::to_string(t.size() + 1) +
+                       " is not finite");
+    if (t.size() > n) break;  // more times than images: reported below
+    t.push_back(v);
+  }
   if (t.size() != n)
     throw InputError("import kitti: " + file.string() + " has " + std::to_string(t.size()) +
                      " times for " + std::to_string(n) + " images");
@@ -125,6 +144,8 @@ std::vector<double> read_times(const fs::path& file, size_t n, double rate_hz) {
 ImportReport import_kitti(const fs::path& src, const fs::path& out, const KittiImportOptions& opt) {
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import kitti: stride must be >= 1 and offset >= 0");
+  check_import_options(opt.drift, "import kitti");
+  ConfigCheck("import kitti: option", "--").in_range("rate", opt.rate_hz, 0.01, 10000);
   check_writable_dir(out, "import output folder");
   const Source s = find_images(src);
   Calibration calib;
@@ -136,9 +157,18 @@ ImportReport import_kitti(const fs::path& src, const fs::path& out, const KittiI
                      std::to_string(poses.size()) + " poses for " + std::to_string(s.names.size()) +
                      " images");
   const std::vector<double> times = read_times(src / "times.txt", s.names.size(), opt.rate_hz);
-  const cv::Mat first = cv::imread((s.left_dir / s.names.front()).string(), cv::IMREAD_GRAYSCALE);
-  if (first.empty()) throw InputError("import kitti: cannot read " + s.names.front());
-  calib.stereo.left.width = first.cols, calib.stereo.left.height = first.rows;
+  const fs::path first = s.left_dir / s.names.front();
+  const std::optional<cv::Size> size = image_header_size(first);
+  if (!size) throw InputError("import kitti: cannot read " + first.string() + " (not a PNG)");
+  check_image_dimensions(size->width, size->height, "import kitti: " + first.string());
+  calib.stereo.left.width = size->width, calib.stereo.left.height = size->height;
+  validate_camera(
+      calib.stereo.left,
+      ConfigCheck("import kitti: " + (src / "calib.txt").string() + " (P0, for images of " +
+                      std::to_string(size->width) + "x" + std::to_string(size->height) + ")",
+                  "P0."));
+  ConfigCheck("import kitti: " + (src / "calib.txt").string() + " P1")
+      .in_range("baseline", calib.stereo.baseline, 1e-4, 10);
 
   // Ground truth of every source frame (world = robot frame at source frame 0), odometry over
   // the imported frames only: what a robot driving just those frames would have measured.
@@ -160,6 +190,11 @@ ImportReport import_kitti(const fs::path& src, const fs::path& out, const KittiI
   // Copied byte for byte: KITTI images are already rectified 8-bit PNGs.
   const auto copy = [&](size_t k, const std::string& name) {
     const size_t i = picked[k];
+    for (const fs::path& p : {s.left_dir / s.names[i], s.right_dir / s.names[i]})
+      if (image_header_size(p) != size)
+        throw InputError("import kitti: " + p.string() + " is not a PNG of " +
+                         std::to_string(size->width) + "x" + std::to_string(size->height) +
+                         " like " + first.string());
     fs::copy_file(s.left_dir / s.names[i], out / "left" / name,
                   fs::copy_options::overwrite_existing);
     fs::copy_file(s.right_dir / s.names[i], out / "right" / name,

@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/io/images.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -40,9 +41,12 @@ std::vector<Stamped> read_list(const fs::path& file) {
     if (line.empty() || line[0] == '#') continue;
     std::stringstream ss(line);
     Stamped s;
-    if (!(ss >> s.t >> s.file))
+    if (!(ss >> s.t >> s.file) || !std::isfinite(s.t))
       throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
                        ": expected 'timestamp filename'");
+    if (out.size() >= kMaxRunFrames)
+      throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
+                       ": more than " + std::to_string(kMaxRunFrames) + " images");
     out.push_back(s);
   }
   if (out.empty()) throw InputError("import tum: " + file.string() + " lists no images");
@@ -69,6 +73,13 @@ std::vector<StampedPose> read_ground_truth(const fs::path& file) {
     if (!(ss >> t >> x >> y >> z >> qx >> qy >> qz >> qw))
       throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
                        ": expected 'timestamp tx ty tz qx qy qz qw'");
+    for (double v : {t, x, y, z})
+      if (!std::isfinite(v) || std::abs(v) > 1e10)
+        throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
+                         ": time and position must be finite (and within 1e10)");
+    if (out.size() >= kMaxRunFrames)
+      throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
+                       ": more than " + std::to_string(kMaxRunFrames) + " poses");
     const Eigen::Quaterniond q(qw, qx, qy, qz);
     if (!(std::abs(q.norm() - 1) < 1e-3))
       throw InputError("import tum: " + file.string() + " line " + std::to_string(lineno) +
@@ -101,7 +112,8 @@ int nearest(const std::vector<T>& v, double t, double max_dt) {
 ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImportOptions& opt) {
   if (opt.stride < 1 || opt.offset < 0)
     throw InputError("import tum: stride must be >= 1 and offset >= 0");
-  if (!(opt.depth_per_metre > 0)) throw InputError("import tum: depth scale must be positive");
+  check_import_options(opt.drift, "import tum");
+  ConfigCheck("import tum: option", "--").in_range("depth-scale", opt.depth_per_metre, 1, 1e6);
   if (opt.odometry == ImportOdometry::Vision)
     throw InputError("import tum: --odometry vo needs stereo images; TUM RGB-D has depth only");
   check_writable_dir(out, "import output folder");
@@ -135,9 +147,15 @@ ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImpor
   calib.stereo.left = opt.camera;
   calib.stereo.baseline = 0;  // depth, not stereo
   calib.T_robot_camera = opt.T_robot_camera;
-  const cv::Mat first = cv::imread((src / picked.front().rgb->file).string(), cv::IMREAD_UNCHANGED);
-  if (first.empty()) throw InputError("import tum: cannot read " + picked.front().rgb->file);
-  calib.stereo.left.width = first.cols, calib.stereo.left.height = first.rows;
+  const fs::path first = src / picked.front().rgb->file;
+  const std::optional<cv::Size> size = image_header_size(first);
+  if (!size) throw InputError("import tum: cannot read " + first.string() + " (not a PNG or JPEG)");
+  check_image_dimensions(size->width, size->height, "import tum: " + first.string());
+  calib.stereo.left.width = size->width, calib.stereo.left.height = size->height;
+  validate_camera(calib.stereo.left,
+                  ConfigCheck("import tum: options for images of " + std::to_string(size->width) +
+                                  "x" + std::to_string(size->height),
+                              "--"));
 
   const SE3 T_c0_w = picked.front().T_w_c.inverse();
   std::vector<ImportedFrame> frames_out;
@@ -150,10 +168,16 @@ ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImpor
   set.drift = opt.drift;
   set.depth = true;
   const auto convert = [&](size_t k, const std::string& name) {
-    const cv::Mat colour = cv::imread((src / picked[k].rgb->file).string(), cv::IMREAD_UNCHANGED);
-    const cv::Mat raw = cv::imread((src / picked[k].depth->file).string(), cv::IMREAD_ANYDEPTH);
-    if (colour.empty()) throw InputError("import tum: cannot read " + picked[k].rgb->file);
-    if (raw.empty() || raw.type() != CV_16U)
+    const auto read = [&](const std::string& f, int flags) {
+      try {
+        return read_image(src / f, flags, size, first.string() + "'s size");
+      } catch (const InputError& e) {
+        throw InputError(std::string("import tum: ") + e.what());
+      }
+    };
+    const cv::Mat colour = read(picked[k].rgb->file, cv::IMREAD_UNCHANGED);
+    const cv::Mat raw = read(picked[k].depth->file, cv::IMREAD_ANYDEPTH);
+    if (raw.type() != CV_16U)
       throw InputError("import tum: " + picked[k].depth->file + " is not a 16-bit depth PNG");
     cv::Mat mm;
     raw.convertTo(mm, CV_16U, 1000.0 / opt.depth_per_metre);
