@@ -54,8 +54,16 @@ template <class Config>
 void load_params(const YAML::Node& params, Config& cfg, const std::string& ns) {
   const auto unknown = unknown_keys<Config>(params);
   if (!unknown.empty()) {
+    Config cfg;
+    KeyCollector c;
+    cfg.visit(c);
+    const std::vector<std::string> known(c.keys().begin(), c.keys().end());
     std::string list;
-    for (const auto& k : unknown) list += (list.empty() ? "" : ", ") + ns + k;
+    for (const auto& k : unknown) {
+      const std::string hint = closest_key(k, known);
+      list += (list.empty() ? "" : ", ") + ns + k +
+              (hint.empty() ? "" : " (did you mean '" + ns + hint + "'?)");
+    }
     throw InputError("unknown parameter(s): " + list +
                      " (the node's parameters are the keys of its config, printed at start)");
   }

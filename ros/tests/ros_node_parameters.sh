@@ -14,6 +14,12 @@ timeout 20 "$build/retrace_node" __name:=unknown_key _repeat/planner/no_such_key
 [ $status -eq 2 ] || fail "unknown parameter: exit $status, expected 2"
 grep -q "unknown parameter(s): /unknown_key/repeat/planner/no_such_key" "$out/node.log" || fail "unknown parameter not named"
 
+# A typo gets the closest key suggested, as the CLI's config files do.
+status=0
+timeout 20 "$build/retrace_node" __name:=typo _repeat/planner/sped:=0.2 >"$out/node.log" 2>&1 || status=$?
+[ $status -eq 2 ] || fail "typo parameter: exit $status, expected 2"
+grep -q "did you mean '/typo/repeat/planner/speed'" "$out/node.log" || fail "no closest key suggested"
+
 status=0
 timeout 20 "$build/retrace_node" __name:=mistyped _scan_timeout_s:=soon >"$out/node.log" 2>&1 || status=$?
 [ $status -eq 2 ] || fail "mistyped parameter: exit $status, expected 2"
