@@ -47,6 +47,18 @@ if(RETRACE_BUILD_SIM)
                        LABELS slow)
 endif()
 
+# The crafted-input suite: hostile run directories, calibrations, images, maps, vocabularies,
+# scenarios, configs, importer sources and options, outputs; exit code, message, peak RSS and
+# nothing changed or left behind for each (crafted/crafted_inputs.cpp).
+find_package(ZLIB REQUIRED)
+add_executable(retrace_crafted crafted/crafted_inputs.cpp)
+target_link_libraries(retrace_crafted PRIVATE retrace_core ZLIB::ZLIB)
+if(RETRACE_BUILD_SIM)
+  add_test(NAME cli.crafted
+    COMMAND retrace_crafted $<TARGET_FILE:retrace> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli.crafted PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 900)
+endif()
+
 # Real-data acceptance of import -> teach -> repeat (skipped when ../shared/data is absent).
 add_test(NAME cli.kitti_repeat
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kitti_repeat.sh $<TARGET_FILE:retrace> ${RETRACE_SHARED_DATA})

@@ -230,6 +230,10 @@ EurocCamera read_euroc_camera(const fs::path& file) {
   c.distortion = numbers(y["distortion_coefficients"], file, "distortion_coefficients");
   if (c.distortion.size() != 4 && c.distortion.size() != 5)
     fail(file, "'distortion_coefficients' must be [k1, k2, p1, p2] (or with k3)");
+  for (size_t i = 0; i < c.distortion.size(); ++i)
+    if (std::abs(c.distortion[i]) > 10)
+      fail(file, "'distortion_coefficients[" + std::to_string(i) + "]' (" +
+                     std::to_string(c.distortion[i]) + ") is beyond +-10, no lens has it");
   const YAML::Node T = y["T_BS"];
   if (!T || !T.IsMap()) fail(file, "'T_BS' (the camera in the body frame) is missing");
   const auto d = numbers(T["data"], file, "T_BS.data");

@@ -131,8 +131,8 @@ void validate_camera(const PinholeCamera& cam, const ConfigCheck& c) {
   if (!(cam.fy <= 2 * cam.fx && cam.fx <= 2 * cam.fy))
     c.fail("fy", "(" + std::to_string(cam.fy) + ") must be within a factor of 2 of 'fx' (" +
                      std::to_string(cam.fx) + "): pixels are close to square");
-  c.in_range("cx", cam.cx, -0.5 * cam.width, 1.5 * cam.width);
-  c.in_range("cy", cam.cy, -0.5 * cam.height, 1.5 * cam.height);
+  c.in_range("cx", cam.cx, 0, cam.width);
+  c.in_range("cy", cam.cy, 0, cam.height);
 }
 
 Calibration load_calibration(const fs::path& path) {
@@ -446,7 +446,7 @@ void RunDir::read_frames() {
     frames_.push_back(r);
   }
   if (in.bad()) throw InputError("cannot read " + file + ": read error");
-  if (frames_.empty()) throw InputError("run directory " + dir_.string() + " has no frames");
+  if (frames_.empty()) throw InputError(file + " has no frames (a header only)");
 }
 
 void RunDir::read_laser() {

@@ -113,7 +113,7 @@ void check_run_images(const RunDir& run);
 
 /// Plausible intrinsics for the image size: width and height within the image caps, fx and fy
 /// between 0.1 and 20 times the longer side (a field of view of 157 to 2.9 degrees) and within a
-/// factor of 2 of each other, the principal point within half an image of the image. Errors name
+/// factor of 2 of each other, the principal point inside the image. Errors name
 /// `c`'s file and section ("camera.fx").
 void validate_camera(const PinholeCamera& cam, const ConfigCheck& c);
 
