@@ -155,9 +155,10 @@ refused 1 "$work/map.rmap" "File too large" -- "${full_disk[@]}" 16 "$bin" -q te
   --out "$work/map.rmap"
 refused 1 "$work/imported/left/000000.png" -- "${full_disk[@]}" 4 "$bin" -q import kitti kitti \
   --out "$work/imported" --force
-# An import that fails after writing images (an unreadable right image for visual odometry)
-# leaves no half-written run directory, and the one it was to replace as it was.
-cp -a kitti badkitti && echo "not a PNG" > badkitti/image_1/000010.png
+# An import that fails after writing images (a right image cut short after its header, copied,
+# then unreadable for visual odometry) leaves no half-written run directory, and the one it was
+# to replace as it was.
+cp -a kitti badkitti && head -c 100 kitti/image_1/000000.png > badkitti/image_1/000010.png
 refused 1 "000010.png" "$work/imp" -- "$bin" import kitti badkitti --out "$work/imp" --odometry vo
 refused 1 "000010.png" "$work/imported" -- "$bin" import kitti badkitti --out "$work/imported" \
   --odometry vo --force

@@ -4,6 +4,7 @@
 #include "retrace/bow/vocabulary.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/io/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
@@ -13,6 +14,7 @@
 #include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -487,4 +489,96 @@ TEST(InputHardening, RunDirectoryNumbersAreCheckedNamingFileLineAndColumn) {
       << R"( "T_robot_camera": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})";
   EXPECT_NE(input_error([&] { load_calibration(dir / "calibration.json"); }).find("width"),
             std::string::npos);
+}
+
+// ---- Bounded, checked reads (common/input_file.hpp) ----
+
+TEST(InputHardening, YamlDuplicateKeysAliasBombsAndCyclesAreRefusedNamingTheLine) {
+  const auto msg = [](const std::string& text) {
+    return input_error([&] { parse_yaml(text, "f.yaml"); });
+  };
+  EXPECT_NE(msg("a: 1\nb:\n  c: 2\n  c: 3\n")
+                .find("f.yaml line 4: duplicate key 'c' (first "
+                      "given on line 3)"),
+            std::string::npos);
+  std::string bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 8; ++i) {
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 10; ++k) bomb += (k ? ", *a" : "*a") + std::to_string(i - 1);
+    bomb += "]\n";
+  }
+  EXPECT_NE(msg(bomb).find("more than 200000 values"), std::string::npos);
+  EXPECT_NE(msg("a: [1, 2\n").find("f.yaml line"), std::string::npos);
+  EXPECT_NO_THROW(parse_yaml("a: &x {b: 1}\nc: *x\nd: [*x, *x]\n", "f"));  // small: fine
+  EXPECT_EQ(parse_yaml("a: 1\nb: [1, 2]\n", "f")["b"].size(), 2u);
+}
+
+TEST(InputHardening, ImageHeadersGiveTheSizeWithoutDecoding) {
+  const test::ScratchDir dir("image_header");
+  const cv::Mat img(48, 64, CV_8UC3, cv::Scalar(1, 2, 3));
+  for (const char* ext : {".png", ".jpg", ".bmp"}) {
+    const auto p = dir / (std::string("i") + ext);
+    cv::imwrite(p.string(), img);
+    EXPECT_EQ(image_header_size(p), cv::Size(64, 48)) << ext;
+    EXPECT_EQ(read_image(p, cv::IMREAD_GRAYSCALE, cv::Size(64, 48)).size(), cv::Size(64, 48));
+    EXPECT_NE(input_error([&] {
+                read_image(p, cv::IMREAD_GRAYSCALE, cv::Size(32, 48), "cal");
+              }).find("64x48, cal is 32x48"),
+              std::string::npos);
+  }
+  std::ofstream(dir / "t.png") << "text";
+  EXPECT_FALSE(image_header_size(dir / "t.png"));
+  EXPECT_NE(input_error([&] {
+              read_image(dir / "t.png", cv::IMREAD_GRAYSCALE);
+            }).find("not a PNG, JPEG or BMP"),
+            std::string::npos);
+  EXPECT_NE(input_error([&] { check_image_dimensions(30000, 30000, "x"); }).find("30000x30000"),
+            std::string::npos);
+}
+
+TEST(InputHardening, TextFilesAreReadUnderACapNamingTheFile) {
+  const test::ScratchDir dir("text_cap");
+  std::ofstream(dir / "big.json") << std::string(2000, 'x');
+  EXPECT_EQ(read_text_file(dir / "big.json", "calibration", 4000).size(), 2000u);
+  EXPECT_NE(input_error([&] {
+              read_text_file(dir / "big.json", "calibration", 1000);
+            }).find("big.json is 1 KiB, beyond the limit of 1000 bytes"),
+            std::string::npos);
+  fs::create_symlink("loop", dir / "loop");
+  EXPECT_NE(input_error([&] { read_text_file(dir / "loop", "config", 10); }).find("loop of"),
+            std::string::npos);
+  EXPECT_NE(input_error([&] { read_text_file(dir.path(), "config", 10); }).find("folder"),
+            std::string::npos);
+}
+
+TEST(InputHardening, LaserGeometryThatReadsObstaclesAsFreeIsRefused) {
+  const auto msg = [](auto change) {
+    LaserGeometry g;
+    change(g);
+    return input_error([&] { validate_laser_geometry(g, ConfigCheck("cal", "laser.")); });
+  };
+  EXPECT_NO_THROW(validate_laser_geometry(LaserGeometry{}, ConfigCheck("cal", "laser.")));
+  EXPECT_NE(msg([](LaserGeometry& g) { g.range_max = -10; }).find("laser.range_max"),
+            std::string::npos);
+  EXPECT_NE(msg([](LaserGeometry& g) { g.range_min = 20; }).find("laser.range_min"),
+            std::string::npos);
+  EXPECT_NE(msg([](LaserGeometry& g) { g.angle_increment = 0; }).find("laser.angle_increment"),
+            std::string::npos);
+  EXPECT_NE(msg([](LaserGeometry& g) { g.count = 0; }).find("laser.count"), std::string::npos);
+  EXPECT_NE(msg([](LaserGeometry& g) { g.T_robot_laser.x = NAN; }).find("T_robot_laser.x"),
+            std::string::npos);
+}
+
+TEST(InputHardening, IntrinsicsArePlausibleForTheImageSize) {
+  const auto msg = [](auto change) {
+    PinholeCamera K;
+    change(K);
+    return input_error([&] { validate_camera(K, ConfigCheck("cal", "camera.")); });
+  };
+  EXPECT_NO_THROW(validate_camera(PinholeCamera{}, ConfigCheck("cal", "camera.")));
+  EXPECT_NE(msg([](PinholeCamera& K) { K.fx = 1e300; }).find("camera.fx"), std::string::npos);
+  EXPECT_NE(msg([](PinholeCamera& K) { K.fx = K.fy = 10; }).find("camera.fx"), std::string::npos);
+  EXPECT_NE(msg([](PinholeCamera& K) { K.fy = 2000; }).find("camera.fy"), std::string::npos);
+  EXPECT_NE(msg([](PinholeCamera& K) { K.cx = -1; }).find("camera.cx"), std::string::npos);
+  EXPECT_NE(msg([](PinholeCamera& K) { K.width = 30000; }).find("camera.width"), std::string::npos);
 }
