@@ -54,9 +54,14 @@ find_package(ZLIB REQUIRED)
 add_executable(retrace_crafted crafted/crafted_inputs.cpp)
 target_link_libraries(retrace_crafted PRIVATE retrace_core ZLIB::ZLIB)
 if(RETRACE_BUILD_SIM)
+  # Under the sanitizers peak RSS is reported, not checked (ASan's allocator and shadow).
+  set(RETRACE_CRAFTED_FLAGS "")
+  if(RETRACE_SANITIZE)
+    set(RETRACE_CRAFTED_FLAGS "--sanitized")
+  endif()
   add_test(NAME cli.crafted
-    COMMAND retrace_crafted $<TARGET_FILE:retrace> ${PROJECT_SOURCE_DIR})
-  set_tests_properties(cli.crafted PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 900)
+    COMMAND retrace_crafted ${RETRACE_CRAFTED_FLAGS} $<TARGET_FILE:retrace> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli.crafted PROPERTIES ENVIRONMENT "${RETRACE_TEST_ENV}" TIMEOUT 1800)
 endif()
 
 # Real-data acceptance of import -> teach -> repeat (skipped when ../shared/data is absent).

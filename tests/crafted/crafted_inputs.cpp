@@ -4,7 +4,9 @@
 // peak RSS of the command (wait4), that a pre-existing output is unchanged and that nothing is
 // left behind in the case's folder.
 //
-// Usage: retrace_crafted RETRACE_BIN SOURCE_DIR [NAME_FILTER]   (prints "N passed, M failed")
+// Usage: retrace_crafted [--sanitized] RETRACE_BIN SOURCE_DIR [NAME_FILTER]
+// (prints "N passed, M failed"). --sanitized: the binary is built with ASan, whose allocator and
+// shadow memory make its RSS no measure of ours; peak RSS is then reported, not checked.
 #include "retrace/common/input_file.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -1425,6 +1427,8 @@ bool contains_all(const std::string& out, const std::vector<std::string>& parts,
 }  // namespace
 
 int main(int argc, char** argv) {
+  bool sanitized = false;
+  if (argc > 1 && std::string(argv[1]) == "--sanitized") sanitized = true, ++argv, --argc;
   if (argc < 3) {
     std::cerr << "usage: retrace_crafted RETRACE_BIN SOURCE_DIR [NAME_FILTER]\n";
     return 2;
@@ -1488,7 +1492,7 @@ int main(int argc, char** argv) {
       problems.push_back("no '" + missing + "' in the output");
     for (const auto& w : raw)
       if (r.output.find(w) != std::string::npos) problems.push_back("raw library text '" + w + "'");
-    if (r.rss_kb > c.rss_mb * 1024)
+    if (!sanitized && r.rss_kb > c.rss_mb * 1024)
       problems.push_back("peak RSS " + std::to_string(r.rss_kb / 1024) + " MB > " +
                          std::to_string(c.rss_mb) + " MB");
     if (r.rss_kb / 1024.0 > worst_rss) worst_rss = r.rss_kb / 1024.0, worst = c.name;
