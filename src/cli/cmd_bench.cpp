@@ -7,6 +7,7 @@
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
 #include "retrace/common/binary_io.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "sim/closed_loop.hpp"
@@ -98,11 +99,12 @@ void check_resumable(const fs::path& dir, const std::string& shown,
                      " is not empty and has no bench.json (the settings of the bench results "
                      "in it); choose another --out, or pass --force to replace it");
   nlohmann::json there;
+  const std::string text = read_text_file(file, "bench settings", kMaxConfigBytes);
   try {
-    std::ifstream in(file);
-    in >> there;
+    there = nlohmann::json::parse(text);
   } catch (const std::exception& e) {
-    throw InputError("bench settings " + file.string() + " are not valid JSON (" + e.what() +
+    throw InputError("bench settings " + file.string() + " are not valid JSON (" +
+                     describe_exception(e) +
                      "); choose another --out, or pass --force to replace the folder");
   }
   if (!there.is_object())

@@ -4,6 +4,7 @@
 #include "cli/progress.hpp"
 #include "retrace/bow/vocabulary.hpp"
 #include "retrace/common/binary_io.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/features/frontend.hpp"
@@ -41,16 +42,22 @@ int run_train(const VocabArgs& a) {
   Frontend fe(fc);
   std::vector<std::vector<Descriptor>> images;
   ProgressBar bar("features");
+  LimitedWarnings warnings("unreadable images");
   for (size_t i = 0; i < used.size(); ++i) {
-    cv::Mat img = cv::imread(used[i].string(), cv::IMREAD_GRAYSCALE);
-    if (img.empty()) {
-      log().warn("skipping unreadable image {}", used[i].string());
+    cv::Mat img;
+    try {
+      img = read_image(used[i], cv::IMREAD_GRAYSCALE);  // header checked against the caps first
+    } catch (const ImageSizeError&) {
+      throw;
+    } catch (const InputError& e) {
+      warnings.warn("skipping: " + std::string(e.what()));
       continue;
     }
     images.push_back(fe.extract(img).descriptors);
     bar.update(static_cast<double>(i + 1) / used.size());
   }
   bar.finish();
+  warnings.summary();
   size_t n = 0;
   for (const auto& d : images) n += d.size();
   log().info("training k={} L={} on {} descriptors from {} images", a.k, a.L, n, images.size());

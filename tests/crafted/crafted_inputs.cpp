@@ -269,6 +269,12 @@ Result run(const std::vector<std::string>& args, const fs::path& cwd, double tim
   // fork, not posix_spawn: a vfork-like spawn makes this process's peak RSS the child's
   // starting peak (Linux records the old address space's high-water mark at exec); after fork
   // the child starts from this process's current resident size (~60 MB), an upper bound.
+  {
+    std::ifstream st("/proc/self/status");
+    std::string line;
+    while (std::getline(st, line))
+      if (line.rfind("VmRSS:", 0) == 0) r.parent_kb = std::atol(line.c_str() + 6);
+  }
   const std::string log_s = log.string(), cwd_s = cwd.string();
   const auto t0 = std::chrono::steady_clock::now();
   const pid_t pid = fork();
@@ -1410,6 +1416,50 @@ void option_and_output_cases() {
         fs::create_symlink("nowhere/x", d / "link");
       },
       {"sim", "record", "hallway", "--out", "link"}, 1, {"link"});
+  add("vocab-train/png-30000",
+      [](const fs::path& d) {
+        outputs(d);
+        put(d / "imgs" / "a.png", png(texture()));
+        put(d / "imgs" / "b.png", png_of_size(30000, 30000, 10));
+      },
+      {"vocab", "train", "imgs", "--out", "v.rvoc", "-k", "2", "-L", "1"}, 1,
+      {"imgs/b.png", "30000x30000"});
+  add("vocab-train/text-skipped",
+      [](const fs::path& d) {
+        outputs(d);
+        put(d / "imgs" / "a.png", png(texture()));
+        put(d / "imgs" / "b.png", "not an image");
+        put(d / "imgs" / "c.png", "not an image");
+      },
+      {"vocab", "train", "imgs", "--out", "v.rvoc", "-k", "2", "-L", "2"}, 0,
+      {"skipping", "imgs/b.png"});
+  const auto bench_json = [](const std::string& text) {
+    return [text](const fs::path& d) {
+      outputs(d);
+      put(d / "old-out" / "bench.json", text);
+    };
+  };
+  const std::vector<std::string> bench{"bench",   "--out",   "old-out", "--scenarios",
+                                       "hallway", "--seeds", "1"};
+  add("bench/settings-2MB", bench_json(std::string(2 << 20 | 3, ' ') + "{}"), bench, 1,
+      {"bench.json", "beyond the limit"});
+  add("bench/settings-not-json", bench_json("{\"seeds\": "), bench, 1,
+      {"bench.json", "not valid JSON"});
+  add("bench/settings-list", bench_json("[1, 2]"), bench, 1, {"bench.json", "not a JSON object"});
+  add("run/symlink-loop",
+      [](const fs::path& d) {
+        outputs(d);
+        fs::create_symlink("run", d / "run");
+      },
+      teach(), 1, {"run", "loop of symbolic links"});
+  add("run/a-file",
+      [](const fs::path& d) {
+        outputs(d);
+        put(d / "run", "x");
+      },
+      teach(), 1, {"run directory run", "not a folder"});
+  add("run/missing", [](const fs::path& d) { outputs(d); }, teach(), 1,
+      {"run directory run", "does not exist"});
   add("ok/teach", plain, teach(), 0, {"map old.rmap"});
   add("ok/repeat", plain, repeat(), 0, {"frames localised"});
 }
