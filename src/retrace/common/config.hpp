@@ -136,12 +136,12 @@ class YamlReader {
     try {
       value = child.template as<T>();
     } catch (const YAML::Exception& e) {
-      throw InputError(context_ +
-                       (e.mark.is_null() ? "" : " line " + std::to_string(e.mark.line + 1)) +
-                       ": '" + prefix_ + key + "' must be " + expected_type<T>() + ", not " +
-                       (child.IsScalar()     ? "'" + child.Scalar() + "'"
-                        : child.IsSequence() ? std::string("a list")
-                                             : std::string("a map")));
+      throw InputError(
+          context_ + (e.mark.is_null() ? "" : " line " + std::to_string(e.mark.line + 1)) +
+          ": bad value for '" + prefix_ + key + "': it must be " + expected_type<T>() + ", not " +
+          (child.IsScalar()     ? "'" + child.Scalar() + "'"
+           : child.IsSequence() ? std::string("a list")
+                                : std::string("a map")));
     }
   }
   template <class Sub>
