@@ -542,7 +542,7 @@ TEST(InputHardening, TextFilesAreReadUnderACapNamingTheFile) {
   EXPECT_EQ(read_text_file(dir / "big.json", "calibration", 4000).size(), 2000u);
   EXPECT_NE(input_error([&] {
               read_text_file(dir / "big.json", "calibration", 1000);
-            }).find("big.json is 1 KiB, beyond the limit of 1000 bytes"),
+            }).find("big.json is 2000 bytes (2.0 KiB), beyond the limit of 1000 bytes"),
             std::string::npos);
   fs::create_symlink("loop", dir / "loop");
   EXPECT_NE(input_error([&] { read_text_file(dir / "loop", "config", 10); }).find("loop of"),

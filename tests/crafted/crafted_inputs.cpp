@@ -516,6 +516,16 @@ void calibration_cases() {
             replace(calib_text(), "\"laser\"", "\"bulk\": [1, 2, 3], \"laser\""));
       }),
       teach(), 1, {"calibration.json", "unknown key 'bulk'"});
+  add("calib/nested-500k-arrays", run_with([](const fs::path& r) {
+        put(r / "calibration.json", std::string(500000, '[') + std::string(500000, ']'));
+      }),
+      teach(), 1, {"calibration.json", "JSON object"});
+  add("calib/nested-150k-objects", run_with([](const fs::path& r) {
+        std::string t;
+        for (int i = 0; i < 150000; ++i) t += "{\"a\":";
+        put(r / "calibration.json", t + "1" + std::string(150000, '}'));
+      }),
+      teach(), 1, {"calibration.json", "unknown key 'a'"});
   add("calib/identity-T/teach", run_with([](const fs::path& r) {
         std::string t = calib_text();
         const size_t a = t.find("\"T_robot_camera\"");

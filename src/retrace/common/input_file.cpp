@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -18,10 +19,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// "1572864 bytes (1.5 MiB)": exact, and readable.
 std::string bytes_text(uintmax_t n) {
-  if (n >= (uintmax_t{1} << 20)) return std::to_string(n >> 20) + " MiB";
-  if (n >= (uintmax_t{1} << 10)) return std::to_string(n >> 10) + " KiB";
-  return std::to_string(n) + " bytes";
+  char buf[64];
+  if (n >= (uintmax_t{1} << 20))
+    std::snprintf(buf, sizeof buf, "%ju bytes (%.1f MiB)", n, static_cast<double>(n) / (1 << 20));
+  else if (n >= (uintmax_t{1} << 10))
+    std::snprintf(buf, sizeof buf, "%ju bytes (%.1f KiB)", n, static_cast<double>(n) / (1 << 10));
+  else
+    std::snprintf(buf, sizeof buf, "%ju bytes", n);
+  return buf;
 }
 
 }  // namespace
