@@ -23,7 +23,7 @@ grep -q "did you mean '/typo/repeat/planner/speed'" "$out/node.log" || fail "no 
 status=0
 timeout 20 "$build/retrace_node" __name:=mistyped _scan_timeout_s:=soon >"$out/node.log" 2>&1 || status=$?
 [ $status -eq 2 ] || fail "mistyped parameter: exit $status, expected 2"
-grep -q "bad value for 'scan_timeout_s'" "$out/node.log" || fail "mistyped parameter not named"
+grep -qE "bad value for 'scan_timeout_s'|'scan_timeout_s' must be a number" "$out/node.log" || fail "mistyped parameter not named"
 
 status=0
 timeout 20 "$build/retrace_node" __name:=out_of_range _repeat/planner/max_accel:=-1 >"$out/node.log" 2>&1 || status=$?
