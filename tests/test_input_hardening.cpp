@@ -355,6 +355,14 @@ TEST(InputHardening, ConfigsGivenInCodeAreCheckedBeforeUse) {
             }).find("detour."),
             std::string::npos);
   EXPECT_NO_THROW((RepeatController{map, LaserGeometry{}, RepeatConfig{}}));
+  // A laser geometry built in code (a middleware node, a dataset reader) gets the calibration's
+  // check: with range_min above range_max every return would read as free space.
+  LaserGeometry swapped;
+  std::swap(swapped.range_min, swapped.range_max);
+  EXPECT_NE(input_error([&] {
+              RepeatController{map, swapped, RepeatConfig{}};
+            }).find("repeat laser geometry: 'laser.range_min'"),
+            std::string::npos);
   // validate_tree walks the sections the way loading does.
   TeachConfig t;
   t.edge_sigma.forward_m = -0.1;

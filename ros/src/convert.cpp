@@ -135,18 +135,30 @@ sensor_msgs::CameraInfo from_pinhole(const PinholeCamera& cam, double baseline_t
   return info;
 }
 
+namespace {
+/// The scan's beam geometry, counter-clockwise (a laser mounted upside down, or one that scans
+/// clockwise, gives a negative increment: its beams are read in reverse).
+LaserGeometry geometry_of(const sensor_msgs::LaserScan& msg) {
+  LaserGeometry g;
+  const auto n = static_cast<double>(msg.ranges.size());
+  const bool clockwise = msg.angle_increment < 0;
+  g.angle_min = clockwise ? msg.angle_min + msg.angle_increment * (n - 1) : msg.angle_min;
+  g.angle_increment = clockwise ? -msg.angle_increment : msg.angle_increment;
+  g.count = static_cast<int>(std::min<size_t>(msg.ranges.size(), 1u << 30));
+  g.range_min = msg.range_min;
+  g.range_max = msg.range_max;
+  return g;
+}
+}  // namespace
+
 std::string scan_geometry_problem(const sensor_msgs::LaserScan& msg) {
-  const size_t n = msg.ranges.size();
-  if (n == 0) return "scan has no beams";
-  if (n > 100000) return fmt::format("scan has {} beams (at most 100000)", n);
-  if (!std::isfinite(msg.angle_min) || !std::isfinite(msg.angle_increment) ||
-      msg.angle_increment == 0 || std::abs(msg.angle_increment * (n - 1)) > 2 * M_PI + 1e-3)
-    return fmt::format("scan angles make no sense (angle_min {}, angle_increment {}, {} beams)",
-                       msg.angle_min, msg.angle_increment, n);
-  if (!std::isfinite(msg.range_min) || !std::isfinite(msg.range_max) || msg.range_min < 0 ||
-      msg.range_max <= 0 || msg.range_min >= msg.range_max)
-    return fmt::format("scan range limits make no sense (range_min {}, range_max {})",
-                       msg.range_min, msg.range_max);
+  if (msg.ranges.empty()) return "scan has no beams";
+  // The library's own check of a laser's geometry, the one laser.csv calibrations get.
+  try {
+    validate_laser_geometry(geometry_of(msg), ConfigCheck("scan geometry"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
   return {};
 }
 
@@ -165,13 +177,7 @@ std::string scan_problem(const sensor_msgs::LaserScan& msg, double min_valid_fra
 
 std::optional<LaserGeometry> to_laser_geometry(const sensor_msgs::LaserScan& msg) {
   if (!scan_geometry_problem(msg).empty()) return std::nullopt;
-  LaserGeometry g;
-  g.angle_min = msg.angle_min;
-  g.angle_increment = msg.angle_increment;
-  g.count = static_cast<int>(msg.ranges.size());
-  g.range_min = msg.range_min;
-  g.range_max = msg.range_max;
-  return g;
+  return geometry_of(msg);
 }
 
 double scan_duration(const sensor_msgs::LaserScan& msg) {
@@ -197,6 +203,7 @@ LaserScan to_scan(const sensor_msgs::LaserScan& msg) {
     else
       s.ranges[i] = std::numeric_limits<float>::quiet_NaN();
   }
+  if (msg.angle_increment < 0) std::reverse(s.ranges.begin(), s.ranges.end());  // see geometry_of
   return s;
 }
 

@@ -13,10 +13,7 @@
 # Usage: ros_fault_injection.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
-here=$(cd "$(dirname "$0")" && pwd)
-fail() { echo "FAIL: $1"; exit 1; }
 start_master
-size=(--width 320 --height 240)
 
 teach_map 6 "$out/map.rmap"
 
@@ -50,7 +47,7 @@ expected = {  # fault -> what the node must say (diagnostics and /rosout)
     "odom-future": "in the future",
     # the sensors go on stamping simulated time: also ahead of the stopped clock
     "clock-stop": ("has not advanced", "in the future"),
-    "scan-bad-limits": "range limits", "scan-nan": "beams valid",
+    "scan-bad-limits": "must be below 'range_max'", "scan-nan": "beams valid",
     "image-encoding": "degraded", "image-short": "degraded", "camera-info-zero-p": "all zero"}
 ok = True
 for f in r["faults"]:

@@ -138,6 +138,36 @@ TEST(RosConvert, ScansWithSenselessLimitsOrTooFewValidBeamsAreRefused) {
   EXPECT_EQ(scan_geometry_problem(good), "");
 }
 
+TEST(RosConvert, AClockwiseScanIsReadCounterClockwise) {
+  // A laser mounted upside down gives beams clockwise: the same points as the mirrored order.
+  LaserGeometry g;
+  g.count = 5;
+  g.angle_min = -0.4;
+  g.angle_increment = 0.2;
+  LaserScan s;
+  s.ranges = {1.0f, 2.0f, 3.0f, 4.0f, 5.0f};
+  sensor_msgs::LaserScan msg = from_scan(s, g, {});
+  msg.angle_min = 0.4f;
+  msg.angle_increment = -0.2f;
+  msg.ranges = {5.0f, 4.0f, 3.0f, 2.0f, 1.0f};  // the same beams, clockwise
+  ASSERT_EQ(scan_geometry_problem(msg), "");
+  const auto geometry = to_laser_geometry(msg);
+  ASSERT_TRUE(geometry);
+  EXPECT_NEAR(geometry->angle_min, -0.4, 1e-6);
+  EXPECT_NEAR(geometry->angle_increment, 0.2, 1e-6);
+  const LaserScan back = to_scan(msg);
+  ASSERT_EQ(back.ranges.size(), 5u);
+  for (size_t i = 0; i < 5; ++i) EXPECT_FLOAT_EQ(back.ranges[i], s.ranges[i]) << i;
+  // The library's geometry check names the field.
+  msg.range_max = 0.05f;
+  EXPECT_NE(scan_geometry_problem(msg).find("'range_min'"), std::string::npos)
+      << scan_geometry_problem(msg);
+  msg.range_max = 10;
+  msg.angle_min = 3.0f;
+  msg.angle_increment = -1.7f;  // over pi/2 between beams
+  EXPECT_NE(scan_geometry_problem(msg).find("angle_increment"), std::string::npos);
+}
+
 TEST(RosConvert, ScansStampedAtTheirStartAreTakenAtTheirEnd) {
   LaserGeometry g;
   LaserScan s;
