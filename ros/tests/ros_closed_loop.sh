@@ -7,7 +7,6 @@ set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
 scenario=${3:-hallway}
 seed=3
-size=(--width 320 --height 240)
 
 "$build/retrace" -q sim "$scenario" --seed $seed "${size[@]}" --out "$out/in-process" >"$out/in-process.log" 2>&1 || true
 

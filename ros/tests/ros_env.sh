@@ -1,7 +1,11 @@
-# Sourced by the ROS tests: a private ROS master, process cleanup, a JSON field reader.
+# Sourced by the ROS tests: a private ROS master, process cleanup, a JSON field reader, the
+# robot, node and teach helpers.
 # Usage: source ros_env.sh BUILD_DIR OUT_DIR
 build=$1
 out=$2
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)  # the tests' folder (listener scripts)
+size=(--width 320 --height 240)                      # every ROS test renders at this size
+fail() { echo "FAIL: $1"; exit 1; }
 rm -rf "$out"
 mkdir -p "$out"
 # A private master on a free port, so that tests never meet another ROS graph on this machine.
@@ -67,11 +71,11 @@ start_node() {
 # teach_map SEED MAP: teaches the hallway (320x240, lock step) into MAP; the repeat after it
 # ends a second after its scans are dropped.
 teach_map() {
-  start_robot "$out/teach.log" hallway --seed "$1" --width 320 --height 240 --drop-scan-at 0.5 \
+  start_robot "$out/teach.log" hallway --seed "$1" "${size[@]}" --drop-scan-at 0.5 \
     --out "$out/teach"
   start_node "$out/teach-node.log" _map_path:="$2"
-  wait $sim || { echo "FAIL: the teach run failed: $(tail -5 "$out/teach.log")"; exit 1; }
+  wait $sim || fail "the teach run failed: $(tail -5 "$out/teach.log")"
   kill -INT $node
   wait $node || true
-  [ -s "$2" ] || { echo "FAIL: no map taught"; exit 1; }
+  [ -s "$2" ] || fail "no map taught"
 }

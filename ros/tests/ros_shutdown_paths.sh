@@ -7,10 +7,7 @@
 # Usage: ros_shutdown_paths.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
-here=$(cd "$(dirname "$0")" && pwd)
-fail() { echo "FAIL: $1"; exit 1; }
 start_master
-size=(--width 320 --height 240)
 
 # One teach (lock step) gives the map every case repeats on.
 teach_map 2 "$out/map.rmap"
