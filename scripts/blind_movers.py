@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
 """Blind movers study: generated corridor worlds (2.4-3.4 m wide) with one mover that never
 yields (a cart pushed without looking, 0.3-0.8 m/s), head-on, overtaken (slower, ahead, going the
-same way; it turns back at the far end) and crossing; each world taught and repeated once in
-closed loop with `retrace bench`; then per kind: arrivals, contacts, how runs ended.
+same way; it turns back at the far end), crossing (from wall to wall and back, standing 12-25 s at
+each wall, as a cart taken from room to room) and shuttle (the same with 1-4 s stands: a lane no
+robot can cross safely, since the cart is back before the robot is through; the verdict asked is
+0 contacts and a stop, `blocked`); each world taught and repeated once in closed loop with
+`retrace bench`; then per kind: arrivals, contacts, how runs ended.
 
 Usage: scripts/blind_movers.py [--per-kind N] [--first-seed S] [--jobs J] [--out DIR] [--retrace BIN]
 Writes DIR/worlds/*.yaml, DIR/bench/ (bench's results), DIR/summary.md. Seeded: the same
@@ -15,7 +18,7 @@ import random
 import subprocess
 import sys
 
-KINDS = ("head-on", "overtaken", "crossing")
+KINDS = ("head-on", "overtaken", "crossing", "shuttle")
 
 
 def world(kind, seed):
@@ -33,7 +36,8 @@ def world(kind, seed):
     else:
         x = round(r.uniform(4, length - 4), 1)
         half = width / 2 - cart[1] / 2 - 0.1
-        mover = {"from": [x, -half], "to": [x, half], "pause_s": round(r.uniform(1, 4), 1),
+        pause = round(r.uniform(1, 4) if kind == "shuttle" else r.uniform(12, 25), 1)
+        mover = {"from": [x, -half], "to": [x, half], "pause_s": pause,
                  "phase_s": round(r.uniform(0, 6), 1)}
     mover.update({"name": "cart", "size": cart, "speed": speed, "attentive": False})
     name = f"blind-{kind}-{seed}"
@@ -99,7 +103,10 @@ def main():
             ended[r["status"]] = ended.get(r["status"], 0) + 1
         lines.append(f"| {kind} | {len(rs)} | {arrived} | {contacts} | "
                      + ", ".join(f"{k} {v}" for k, v in sorted(ended.items())) + " |")
-        ok &= contacts == 0 and arrived >= 0.9 * len(rs) and len(rs) > 0
+        if kind == "shuttle":  # no safe crossing: a stop, never a contact
+            ok &= contacts == 0 and all(r["status"] in ("arrived", "blocked") for r in rs)
+        else:
+            ok &= contacts == 0 and arrived >= 0.9 * len(rs) and len(rs) > 0
     for r in rows:
         if r.get("contacts") or r["status"] != "arrived":
             lines.append(f"- {r['scenario']}: {r['status']}, {len(r.get('contacts', []))} contacts, "

@@ -251,3 +251,55 @@ TEST(RepeatModes, WithoutGivingWayTheSameCartPushesTheRobotBack) {
   EXPECT_FALSE(d.saw(RepeatStatus::GivingWay));
   EXPECT_LT(d.min_clearance, kInscribed);
 }
+
+namespace {
+/// A cart shuttling across the corridor at x, from y = -reach to +reach and back, standing
+/// `pause` at each wall (the simulator's movers: back and forth, phase 0 at -reach).
+std::function<Vec2(double)> shuttle(double x, double reach, double speed, double pause) {
+  return [=](double t) {
+    const double leg = 2 * reach / speed, cycle = 2 * (leg + pause);
+    const double u = std::fmod(t, cycle);
+    double y;
+    if (u < leg)
+      y = -reach + speed * u;
+    else if (u < leg + pause)
+      y = reach;
+    else if (u < 2 * leg + pause)
+      y = reach - speed * (u - leg - pause);
+    else
+      y = -reach;
+    return Vec2(x, y);
+  };
+}
+}  // namespace
+
+TEST(RepeatModes, WaitsBeforeTheLaneOfABlindCartThatShuttlesAcrossAndCrossesInItsPause) {
+  // A 2.6 m corridor; a 0.7 x 0.6 m cart pushed blind across it at x = 5, 0.6 m/s, standing 12 s
+  // at each wall. It crosses as the robot sets off, then stands at the far wall while the robot
+  // comes: passing it then is passing a cart that starts again beside the robot. The robot must
+  // wait before its lane (never in it) until it has seen the cart pause, and cross in a pause.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-3, 14, 2.6);
+  w.boxes.push_back({{5, -0.9}, {0.35, 0.3}, shuttle(5, 0.9, 0.6, 12)});
+  const Drive d = drive(w, straight_map(10), 150);
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_TRUE(d.saw(RepeatStatus::Waiting));
+  EXPECT_GT(d.min_clearance, kInscribed) << "at " << d.min_at << " s";  // no contact
+  // Never standing in the lane: the cart's x +- (its half length + the robot's half length).
+  for (size_t i = 0; i < d.poses.size(); ++i) {
+    if (d.modes[i] == RepeatStatus::Waiting)
+      EXPECT_GT(std::abs(d.poses[i].x - 5.0), 0.35 + 0.25) << "waiting in the lane at " << i;
+  }
+}
+
+TEST(RepeatModes, WithoutCrossingLanesTheShuttlingCartHitsTheRobot) {
+  // The control case of the test above: the robot passes the standing cart, which starts again
+  // beside it.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-3, 14, 2.6);
+  w.boxes.push_back({{5, -0.9}, {0.35, 0.3}, shuttle(5, 0.9, 0.6, 12)});
+  RepeatConfig cfg;
+  cfg.crossings.enabled = false;
+  const Drive d = drive(w, straight_map(10), 150, cfg);
+  EXPECT_LT(d.min_clearance, kInscribed);
+}

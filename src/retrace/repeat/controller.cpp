@@ -54,17 +54,25 @@ RepeatConfig checked(RepeatConfig cfg) {
   validate_tree(cfg, "repeat config");
   return cfg;
 }
+
+/// A laser geometry no laser has (range_min above range_max, a zero increment) would read every
+/// return as free space: refused here too, whoever built it.
+const LaserGeometry& checked(const LaserGeometry& laser) {
+  validate_laser_geometry(laser, ConfigCheck("repeat laser geometry", "laser."));
+  return laser;
+}
 }  // namespace
 
 RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, RepeatConfig cfg)
     : map_(map),
-      laser_(laser),
+      laser_(checked(laser)),
       cfg_(checked(std::move(cfg))),
       goals_(cfg_.goals),
       planner_(cfg_.planner),
       memory_(cfg_.obstacles),
       tracker_(cfg_.movers),
-      detour_planner_(cfg_.detour, min_clearance(cfg_.planner), turn_clearance(cfg_.planner)) {}
+      detour_planner_(cfg_.detour, min_clearance(cfg_.planner), turn_clearance(cfg_.planner)),
+      lanes_(cfg_.crossings) {}
 
 double RepeatController::route_progress() const {
   if (mode_ == RepeatStatus::Arrived) return 1.0;
@@ -98,7 +106,7 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   // against the mode's timers: they resume where they were.
   if (!T_o_r.finite() || !scan) {
     for (double* t : {&mode_since_, &no_goals_since_, &no_path_since_, &clear_since_,
-                      &detour_since_, &last_plan_s_, &people_since_})
+                      &detour_since_, &last_plan_s_, &people_since_, &hold_since_})
       if (*t >= 0) *t += dt;
     last_v_ = last_w_ = 0;
     out.message = !scan ? "laser scan missing: stopped" : "non-finite odometry: stopped";
@@ -150,6 +158,7 @@ void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, doubl
     return memory_.known_since(p, now, cfg_.movers.static_age_s);
   });
   movers_ = tracker_.moving();
+  record_movers(now);
   memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
   // What a person left in the map before it was recognised as moving is no obstacle.
   for (const auto& [p, r] : tracker_.moving_trails())
@@ -302,6 +311,7 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
   // Moving obstacles first: out of the way of one that comes at us; never drive into one; stop,
   // wait while it crosses, go when clear.
   if (cfg_.give_way && decide_give_way(T_o_r, now)) return;
+  if (decide_crossing_hold(T_o_r, now)) return;
   if (f.ttc_go >= 0 && f.ttc_go < cfg_.stop_ttc_s) {
     clear_since_ = -1;
     if (!waiting_for_people_) {
@@ -483,9 +493,8 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
 bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   using S = RepeatStatus;
   const Vec2 robot(T_o_r.x, T_o_r.y);
-  // A little beyond the warning time: the place aside must stay out of the way while it passes.
-  record_movers(now);
   if (mode_ == S::GivingWay) track_passing(robot, now);
+  // A little beyond the warning time: the place aside must stay out of the way while it passes.
   const std::vector<SweptPath> swept = swept_paths(cfg_.give_way_ttc_s + 2.0, now, robot);
   auto swept_at = [&](const Vec2& p) {
     return std::any_of(swept.begin(), swept.end(),
@@ -569,6 +578,45 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   log().debug("repeat t={:.1f}s: giving way: {:.1f} m aside, the mover {:.1f} s away", now,
               aside_->length_m, soonest);
   enter(S::GivingWay, now, "a moving obstacle comes at us: pulling aside");
+  return true;
+}
+
+std::vector<Vec2> RepeatController::route_ahead(const Pose2& T_o_r) const {
+  std::vector<Vec2> route{{T_o_r.x, T_o_r.y}};
+  for (const auto& g : goals_.goals()) route.push_back(g.position_o);
+  return route;
+}
+
+bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
+  std::vector<MovingObstacle> fitted_movers;
+  for (const auto& m : movers_) fitted_movers.push_back(fitted(m));
+  const std::vector<Vec2> route = route_ahead(T_o_r);
+  lanes_.update(fitted_movers, route, now);
+  const auto hold =
+      lanes_.check(route, circumscribed_radius(cfg_.planner), cfg_.planner.speed, now);
+  // Held once the lane is as close as the robot needs to stop (a cycle at this speed, braking,
+  // a margin): it never stops inside the lane's band.
+  const double v = std::max(0.0, last_v_);
+  const double stop_m = v * v / (2 * cfg_.planner.max_accel) + v * 0.2 + 0.1;
+  if (!hold || hold->entry_m > stop_m) {
+    hold_since_ = -1;
+    return false;
+  }
+  if (hold_since_ < 0) {
+    hold_since_ = now;
+    const auto& l = lanes_.lanes()[hold->lane];
+    log().debug(
+        "repeat t={:.1f}s: holding {:.2f} m before a crossing lane: its mover could be in our way "
+        "in {:.1f} s, crossing takes {:.1f} s ({}, {:.2f} m/s, shortest pause {:.1f} s, radius "
+        "{:.2f} m, {:.2f} m seen)",
+        now, hold->entry_m, hold->mover_in_s, hold->need_s, l.moving ? "moving" : "standing",
+        l.speed, l.min_pause_s, l.radius, l.seen_radius);
+  }
+  if (now - hold_since_ > cfg_.max_wait_s) {
+    enter(RepeatStatus::Blocked, now, "a mover kept crossing our way: stopped");
+    return true;
+  }
+  enter(RepeatStatus::Waiting, now, "a mover crosses our way ahead: waiting before its lane");
   return true;
 }
 

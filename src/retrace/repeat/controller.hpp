@@ -8,7 +8,9 @@
 //   Following   the paper's Algorithm 1: arcs scored against the first goals of the goal list
 //   Detouring   the route ahead is blocked by something new: follow a path around it (detour.hpp)
 //   Waiting     stopped: a moving obstacle is about to cross our way (backing away when it comes
-//               at us), or no path to any goal exists yet (watching whether one opens)
+//               at us), before the lane of a mover that crosses the route and may be back before
+//               we are through (crossing_lanes.hpp), or no path to any goal exists yet (watching
+//               whether one opens)
 //   GivingWay   a moving obstacle comes at us and we stand in its path (it may not stop: a cart
 //               pushed blind): pull aside out of its swept path, within the route's band, stop
 //               there facing along the route, and rejoin once it has passed (backing away, as in
@@ -21,6 +23,7 @@
 // It knows nothing of images: it is fed the odometry, the scan and, when there was one, the
 // match of the frame against the map (see Repeater), so it can be tested with scripted inputs.
 #include "retrace/features/frontend.hpp"
+#include "retrace/repeat/crossing_lanes.hpp"
 #include "retrace/repeat/detour.hpp"
 #include "retrace/repeat/goal_list.hpp"
 #include "retrace/repeat/localizer.hpp"
@@ -43,6 +46,7 @@ struct RepeatConfig {
   ObstacleMemoryConfig obstacles;
   MovingObstacleConfig movers;
   DetourConfig detour;
+  CrossingConfig crossings;
   bool expand_map = true;
   double expansion_spacing_m = 0.25;  ///< at most one expanded frame per this much travel
   int expansion_min_features = 20;    ///< an unmatched frame with fewer 3D features is not kept
@@ -71,7 +75,7 @@ struct RepeatConfig {
   void visit(V& v) {
     v.section("frontend", frontend), v.section("localizer", localizer), v.section("goals", goals);
     v.section("planner", planner), v.section("obstacles", obstacles), v.section("movers", movers);
-    v.section("detour", detour);
+    v.section("detour", detour), v.section("crossings", crossings);
     v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m),
         v("expansion_min_features", expansion_min_features);
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);
@@ -136,6 +140,7 @@ class RepeatController {
   /// While giving way: the path to the place aside (odometry frame).
   const std::optional<DetourPath>& aside() const { return aside_; }
   const std::vector<MovingObstacle>& moving_obstacles() const { return movers_; }
+  const CrossingLanes& crossing_lanes() const { return lanes_; }
   /// Fraction of the taught chain passed so far (0..1).
   double route_progress() const;
 
@@ -165,6 +170,10 @@ class RepeatController {
   void track_passing(const Vec2& robot, double now);
   /// GivingWay's transitions; true when it decided this cycle's mode.
   bool decide_give_way(const Pose2& T_o_r, double now);
+  /// The route from the robot along the goals (odometry frame).
+  std::vector<Vec2> route_ahead(const Pose2& T_o_r) const;
+  /// Waiting before a crossing lane that is not clear; true when it decided this cycle's mode.
+  bool decide_crossing_hold(const Pose2& T_o_r, double now);
   void enter(RepeatStatus m, double now, std::string why);
   void start_no_path(const Pose2& T_o_r, double now);
   void clear_no_path(const Pose2& T_o_r);
@@ -186,6 +195,7 @@ class RepeatController {
   ObstacleMemory memory_;
   MovingObstacleTracker tracker_;
   DetourPlanner detour_planner_;
+  CrossingLanes lanes_;
   ControlStats stats_;
 
   // Mode and its timers (seconds of repeat time; a sensor dropout shifts them, see step()).
@@ -193,7 +203,7 @@ class RepeatController {
   std::string reason_ = "looking for a first match";
   double mode_since_ = 0;
   double no_goals_since_ = -1, no_path_since_ = -1, clear_since_ = -1;
-  double detour_since_ = -1, last_plan_s_ = -1e9, people_since_ = -1;
+  double detour_since_ = -1, last_plan_s_ = -1e9, people_since_ = -1, hold_since_ = -1;
   bool waiting_for_people_ = false;
   std::pair<Vec2, size_t> no_path_anchor_{Vec2::Zero(), 0};  ///< where, at which progress
   double recovery_dir_ = 1;

@@ -1,0 +1,179 @@
+#include "retrace/repeat/crossing_lanes.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace retrace {
+namespace {
+
+constexpr double kStep = 0.05;         // route sampling (m)
+constexpr double kStopAfter = 0.3;     // a lane mover not seen moving this long has stopped (s)
+constexpr double kMinPause = 0.5;      // shorter stands are the tracker's hesitation, not pauses
+constexpr double kParallelCos = 0.94;  // a track within 20 deg of a lane's line goes along it
+constexpr double kCornerFactor = 1.2;  // the laser sees a face or two, not the far corners
+
+double cross(const Vec2& a, const Vec2& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
+
+/// Calls f(s, point) every kStep along the polyline up to `length` (s from its first point);
+/// stops when f returns false.
+template <class F>
+void walk(const std::vector<Vec2>& line, double length, F&& f) {
+  double along = 0;
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    const Vec2 a = line[i], e = line[i + 1] - line[i];
+    const double len = e.norm();
+    for (double s = 0; s < len; s += kStep) {
+      if (along + s > length || !f(along + s, Vec2(a + e * (s / len)))) return;
+    }
+    along += len;
+  }
+  if (line.size() == 1) f(0.0, line.front());
+}
+
+/// Whether the mover's line (through p along unit d) crosses the route ahead steeply enough.
+bool crosses_route(const Vec2& p, const Vec2& d, const std::vector<Vec2>& route, double length,
+                   double min_sin) {
+  bool found = false;
+  double along = 0;
+  for (size_t i = 0; i + 1 < route.size() && along < length && !found; ++i) {
+    const Vec2 e = route[i + 1] - route[i];
+    const double len = e.norm();
+    if (len > 1e-6) {
+      const double side_a = cross(d, route[i] - p), side_b = cross(d, route[i + 1] - p);
+      found = side_a * side_b <= 0 && std::abs(cross(d, e / len)) >= min_sin;
+    }
+    along += len;
+  }
+  return found;
+}
+}  // namespace
+
+void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
+                           const std::vector<Vec2>& route_o, double now) {
+  if (!cfg_.enabled) return;
+  std::vector<bool> seen(lanes_.size(), false);
+  const double min_sin = std::sin(cfg_.min_angle_deg * M_PI / 180);
+  for (const MovingObstacle& m : movers) {
+    const double speed = m.velocity_o.norm();
+    if (speed < 1e-3) continue;
+    const Vec2 dir = m.velocity_o / speed;
+    // Its lane: the nearest remembered one it moves along.
+    int best = -1;
+    double best_d = cfg_.lane_match_m;
+    for (size_t k = 0; k < lanes_.size(); ++k) {
+      const CrossingLane& l = lanes_[k];
+      const double off = std::abs(cross(l.dir_o, m.position_o - l.point_o));
+      if (std::abs(dir.dot(l.dir_o)) >= kParallelCos && off < best_d) best_d = off, best = int(k);
+    }
+    if (best < 0) {
+      if (!crosses_route(m.position_o, dir, route_o, cfg_.look_ahead_m + 2.0, min_sin)) continue;
+      CrossingLane l;
+      l.point_o = m.position_o;
+      l.dir_o = dir;
+      lanes_.push_back(l);
+      seen.push_back(false);
+      best = static_cast<int>(lanes_.size() - 1);
+    }
+    CrossingLane& l = lanes_[static_cast<size_t>(best)];
+    const double at = (m.position_o - l.point_o).dot(l.dir_o);
+    if (!l.moving && l.stopped_since >= 0 && now - l.stopped_since >= kMinPause) {
+      const double pause = now - l.stopped_since;
+      l.min_pause_s = l.min_pause_s < 0 ? pause : std::min(l.min_pause_s, pause);
+    }
+    l.lo = l.moving || l.stopped_since >= 0 ? std::min(l.lo, at) : at;
+    l.hi = l.moving || l.stopped_since >= 0 ? std::max(l.hi, at) : at;
+    l.position = at;
+    l.velocity = m.velocity_o.dot(l.dir_o);
+    l.speed = std::max(l.speed, std::abs(l.velocity));
+    l.radius = std::max(l.radius, kCornerFactor * m.radius);
+    l.seen_radius = (l.seen_radius * l.sightings + m.radius) / (l.sightings + 1);
+    ++l.sightings;
+    l.moving = true;
+    l.last_moving_s = now;
+    l.stopped_since = -1;
+    seen[static_cast<size_t>(best)] = true;
+  }
+  for (size_t k = 0; k < lanes_.size(); ++k) {
+    CrossingLane& l = lanes_[k];
+    if (seen[k] || !l.moving || now - l.last_moving_s < kStopAfter) continue;
+    // It stopped (or left the view) where it was last seen moving, a little on.
+    l.moving = false;
+    l.stopped_since = l.last_moving_s;
+    l.position = std::clamp(l.position + l.velocity * (now - l.last_moving_s),
+                            std::min(l.lo, l.position), std::max(l.hi, l.position));
+    l.velocity = 0;
+  }
+  lanes_.erase(
+      std::remove_if(lanes_.begin(), lanes_.end(),
+                     [&](const CrossingLane& l) { return now - l.last_moving_s > cfg_.memory_s; }),
+      lanes_.end());
+}
+
+double CrossingLanes::mover_in(const CrossingLane& l, double at, double zone, double now) const {
+  const double speed = std::max(l.speed, 0.05);
+  const double pause = l.min_pause_s > 0 ? cfg_.pause_trust * l.min_pause_s : 0.0;
+  if (!l.moving) {
+    // Standing: it may start towards us once the shortest pause seen has run.
+    const double left = std::max(0.0, pause - (now - l.stopped_since));
+    return left + std::max(0.0, std::abs(at - l.position) - zone) / speed;
+  }
+  const double p = l.position + l.velocity * (now - l.last_moving_s);
+  const double gap = std::abs(at - p) - zone;
+  if (gap <= 0) return 0;
+  const bool towards = (at - p) * l.velocity > 0;
+  if (towards) return gap / speed;
+  // Going away: on to the end it turned at before (or here, if it never turned), then back.
+  const double end = l.velocity > 0 ? std::max(l.hi, p) : std::min(l.lo, p);
+  return (std::abs(end - p) + std::abs(end - at) - zone) / speed + pause;
+}
+
+std::optional<CrossingHold> CrossingLanes::check(const std::vector<Vec2>& route_o,
+                                                 double robot_radius, double speed,
+                                                 double now) const {
+  if (!cfg_.enabled || route_o.empty()) return std::nullopt;
+  std::optional<CrossingHold> nearest;
+  for (size_t k = 0; k < lanes_.size(); ++k) {
+    const CrossingLane& l = lanes_[k];
+    if (l.seen_radius < cfg_.min_radius_m) continue;  // a person's size
+    const double band = l.radius + robot_radius + cfg_.margin_m;
+    // Where the route enters the lane's band and leaves it again.
+    double entry = -1, exit = -1;
+    Vec2 entry_p = Vec2::Zero(), exit_p = Vec2::Zero();
+    walk(route_o, cfg_.look_ahead_m + 2 * band, [&](double s, const Vec2& q) {
+      const bool inside = std::abs(cross(l.dir_o, q - l.point_o)) < band;
+      if (entry < 0 && inside) entry = s, entry_p = q;
+      if (entry >= 0 && !inside) {
+        exit = s, exit_p = q;
+        return false;
+      }
+      return true;
+    });
+    if (entry <= 0 || entry > cfg_.look_ahead_m) continue;  // none ahead, or we are in it
+    if (exit < 0) exit = entry + 2 * band, exit_p = entry_p;
+    const double at = ((entry_p + exit_p) / 2 - l.point_o).dot(l.dir_o);
+    CrossingHold h;
+    h.lane = k;
+    h.entry_m = entry;
+    h.need_s = exit / std::max(speed, 0.05) + cfg_.time_margin_s;
+    h.mover_in_s = mover_in(l, at, band, now);
+    if (h.mover_in_s >= h.need_s) continue;
+    if (!nearest || h.entry_m < nearest->entry_m) nearest = h;
+  }
+  return nearest;
+}
+
+void CrossingConfig::validate(const ConfigCheck& c) const {
+  c.in_range("min_angle_deg", min_angle_deg, 0, 90);
+  c.in_range("lane_match_m", lane_match_m, 0.01, 10);
+  c.in_range("memory_s", memory_s, 0, 1e6);
+  c.in_range("margin_m", margin_m, 0, 10);
+  c.in_range("time_margin_s", time_margin_s, 0, 1000);
+  c.in_range("pause_trust", pause_trust, 0, 1);
+  c.in_range("look_ahead_m", look_ahead_m, 0.1, 100);
+  c.in_range("min_radius_m", min_radius_m, 0, 10);
+}
+
+}  // namespace retrace
