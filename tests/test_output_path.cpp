@@ -1,6 +1,7 @@
 // Output safety (common/output_path.hpp): checks before work, temporary siblings, commit by
 // rename, and the clean-up of what killed processes left.
 #include "retrace/common/binary_io.hpp"
+#include "retrace/common/input_file.hpp"
 #include "retrace/common/output_path.hpp"
 #include "support/scratch.hpp"
 
@@ -9,6 +10,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <fstream>
 #include <regex>
 
@@ -232,4 +234,37 @@ TEST(OutputPath, MessagesNameTheOutputNotItsTemporary) {
   const std::string msg = "cannot write image " + (out.temp() / "left" / "000007.png").string();
   EXPECT_EQ(name_outputs_in(msg), "cannot write image " + (dir / "run/left/000007.png").string());
   EXPECT_EQ(name_outputs_in("unrelated"), "unrelated");
+}
+
+TEST(OutputPath, AFullDiskIsSaidSoNamingTheFile) {
+  // A filesystem_error of a full disk (a copy, a rename, a folder made) reaching main: the file
+  // and "no space left", not the library's "filesystem error: ..." text.
+  const fs::path file = "/data/out/map.rmap";
+  const fs::filesystem_error one("cannot copy", file,
+                                 std::make_error_code(std::errc::no_space_on_device));
+  const std::string m1 = describe_exception(one);
+  EXPECT_TRUE(has(m1, "no space left")) << m1;
+  EXPECT_TRUE(has(m1, file.string())) << m1;
+  EXPECT_FALSE(has(m1, "filesystem error")) << m1;
+  const fs::filesystem_error two("cannot rename", "/data/out/.map.rmap.retrace-tmp-1-0", file,
+                                 std::error_code(ENOSPC, std::system_category()));
+  const std::string m2 = describe_exception(two);
+  EXPECT_TRUE(has(m2, "no space left")) << m2;
+  EXPECT_TRUE(has(m2, "-> " + file.string())) << m2;
+  // Another error keeps its own text.
+  const fs::filesystem_error denied("cannot open", file,
+                                    std::make_error_code(std::errc::permission_denied));
+  const std::string m3 = describe_exception(denied);
+  EXPECT_FALSE(has(m3, "no space left")) << m3;
+  EXPECT_TRUE(has(m3, file.string())) << m3;
+  // A write that meets a full device (/dev/full: every write ENOSPC) is an InputError naming
+  // the file, never a short file taken as written.
+  if (fs::exists("/dev/full")) {
+    const std::string bytes(4096, 'x');
+    const std::string m4 = input_error([&] {
+      write_file("/dev/full", reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    });
+    EXPECT_TRUE(has(m4, "/dev/full")) << m4;
+    EXPECT_TRUE(has(m4, "No space left")) << m4;
+  }
 }

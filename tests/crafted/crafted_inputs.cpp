@@ -5,8 +5,10 @@
 // left behind in the case's folder.
 //
 // Usage: retrace_crafted [--sanitized] RETRACE_BIN SOURCE_DIR [NAME_FILTER]
-// (prints "N passed, M failed"). --sanitized: the binary is built with ASan, whose allocator and
-// shadow memory make its RSS no measure of ours; peak RSS is then reported, not checked.
+// (prints "N passed, M failed"; with RETRACE_CRAFTED_SHOW set in the environment, every case's
+// output as well, not only a failed one's). --sanitized: the binary is built with ASan, whose
+// allocator and shadow memory make its RSS no measure of ours; peak RSS is then reported, not
+// checked.
 #include "retrace/common/input_file.hpp"
 #include "retrace/io/run_dir.hpp"
 
@@ -25,6 +27,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -259,7 +262,10 @@ struct Result {
   std::string output;
 };
 
-Result run(const std::vector<std::string>& args, const fs::path& cwd, double timeout_s) {
+/// `fsize_limit` > 0: the command runs with RLIMIT_FSIZE at that many bytes and SIGXFSZ ignored,
+/// so that a write beyond it fails (EFBIG) as on a full disk.
+Result run(const std::vector<std::string>& args, const fs::path& cwd, double timeout_s,
+           long fsize_limit = 0) {
   Result r;
   const fs::path log = cwd / ".crafted-output";
   std::vector<char*> argv;
@@ -284,6 +290,11 @@ Result run(const std::vector<std::string>& args, const fs::path& cwd, double tim
     const int out = open(log_s.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (in < 0 || out < 0) _exit(126);
     dup2(in, 0), dup2(out, 1), dup2(out, 2);
+    if (fsize_limit > 0) {
+      signal(SIGXFSZ, SIG_IGN);  // kept across execv
+      const rlimit lim{static_cast<rlim_t>(fsize_limit), static_cast<rlim_t>(fsize_limit)};
+      if (setrlimit(RLIMIT_FSIZE, &lim) != 0) _exit(126);
+    }
     execv(argv[0], argv.data());
     _exit(127);
   }
@@ -342,6 +353,7 @@ struct Case {
   std::vector<std::string> expect;  ///< all in the output; the first names the file or option
   long rss_mb = 500;
   double timeout_s = 120;
+  long fsize_limit = 0;  ///< > 0: RLIMIT_FSIZE of the command (bytes), as a disk that fills up
 };
 
 std::vector<Case> g_cases;
@@ -1470,6 +1482,15 @@ void option_and_output_cases() {
       teach(), 1, {"run directory run", "not a folder"});
   add("run/missing", [](const fs::path& d) { outputs(d); }, teach(), 1,
       {"run directory run", "does not exist"});
+  // A disk that fills up while the output is written (the file size limit makes every write
+  // beyond 32 KB fail): refused naming the output, the earlier one as it was, nothing left.
+  add("output/teach-disk-full", plain, teach(), 1, {"old.rmap", "File too large"});
+  g_cases.back().fsize_limit = 32 << 10;
+  add("output/record-disk-full", plain,
+      {"sim", "record", "hallway", "--out", "old-out", "--force", "--width", "64", "--height",
+       "48"},
+      1, {"old-out/laser.csv", "File too large"});
+  g_cases.back().fsize_limit = 16 << 10;
   add("ok/teach", plain, teach(), 0, {"map old.rmap"});
   add("ok/repeat", plain, repeat(), 0, {"frames localised"});
 }
@@ -1497,6 +1518,7 @@ int main(int argc, char** argv) {
   g_bin = fs::absolute(argv[1]).string();
   g_src = fs::absolute(argv[2]).string();
   const std::string filter = argc > 3 ? argv[3] : "";
+  const bool show = std::getenv("RETRACE_CRAFTED_SHOW") != nullptr;
   g_work = fs::temp_directory_path() / ("retrace_crafted_" + std::to_string(getpid()));
   fs::remove_all(g_work);
   g_base = g_work / "base";
@@ -1543,7 +1565,7 @@ int main(int argc, char** argv) {
     c.setup(dir);
     malloc_trim(0);  // a child's peak RSS includes this process's resident size at the spawn
     const auto before = snapshot(dir);
-    const Result r = run(c.args, dir, c.timeout_s);
+    const Result r = run(c.args, dir, c.timeout_s, c.fsize_limit);
     std::vector<std::string> problems;
     if (r.code != c.code)
       problems.push_back("exit " + std::to_string(r.code) + ", want " + std::to_string(c.code));
@@ -1576,6 +1598,7 @@ int main(int argc, char** argv) {
       ++passed;
       std::printf("ok   %-48s exit %d  %5ld MB  %5.2f s  (suite %ld MB)\n", c.name.c_str(), r.code,
                   r.rss_kb / 1024, r.seconds, r.parent_kb / 1024);
+      if (show) std::printf("       output: %s\n", r.output.c_str());
       fs::remove_all(dir);
     } else {
       ++failed;

@@ -225,6 +225,7 @@ void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Ma
     depth.convertTo(mm, CV_16U, 1000.0);  // saturates beyond 65 m
     write_image("depth", mm);
   }
+  errno = 0;  // what a failing write below leaves is the reason given
   auto& f = files_->frames;
   f << rec.index << ',' << rec.time_s << ',' << rec.odom.x << ',' << rec.odom.y << ','
     << rec.odom.yaw;
@@ -238,15 +239,28 @@ void RunDirWriter::add(const FrameRecord& rec, const cv::Mat& left, const cv::Ma
   for (float r : scan.ranges) l << ',' << r;
   l << '\n';
   ++frames_;
+  // A full disk (or a file size limit) shows at the frame it happens, not after the whole drive.
+  check_streams();
+}
+
+void RunDirWriter::check_streams() const {
+  const int err = errno;
+  for (const auto& [stream, name] :
+       {std::pair<const std::ofstream*, const char*>{&files_->frames, "frames.csv"},
+        {&files_->laser, "laser.csv"}})
+    if (!*stream)
+      throw InputError("failed writing " + (dir_ / name).string() + ": " +
+                       (err == ENOSPC ? std::string("no space left on the device")
+                        : err != 0    ? std::string(std::strerror(err))
+                                      : std::string("write error (disk full?)")));
 }
 
 void RunDirWriter::close() {
   if (!files_) return;
+  errno = 0;
   files_->frames.flush();
   files_->laser.flush();
-  if (!files_->frames || !files_->laser)
-    throw InputError("failed writing frames.csv or laser.csv in " + dir_.string() +
-                     " (disk full?)");
+  check_streams();
 }
 
 namespace {

@@ -44,10 +44,13 @@ class RunDirWriter {
   /// `depth`: metres (CV_32F) or empty.
   void add(const FrameRecord& rec, const cv::Mat& left, const cv::Mat& right, const LaserScan& scan,
            const cv::Mat& depth = {});
-  void close();  ///< flushes; throws InputError when the CSV files could not be written
+  /// Flushes; throws InputError naming the CSV file that could not be written (add() throws the
+  /// same at the frame a write fails).
+  void close();
   int frames() const { return frames_; }
 
  private:
+  void check_streams() const;
   std::filesystem::path dir_;
   bool with_right_;
   int frames_ = 0;
