@@ -1356,6 +1356,18 @@ void importer_cases() {
             put(s / "mav0" / "cam1" / "sensor.yaml", y);
           }),
       imp("euroc"), 1, {"sensor.yaml"});
+  // cam1's sensor.yaml a copy of cam0's: the two cameras coincide, no stereo to rectify.
+  add("import/euroc-cameras-coincide",
+      src("euroc",
+          [](const fs::path& s) { put(s / "mav0" / "cam1" / "sensor.yaml", kSensorYaml); }),
+      imp("euroc"), 1, {"cam0/sensor.yaml", "cam1/sensor.yaml", "coincide"});
+  add("import/euroc-cam1-other-resolution",
+      src("euroc",
+          [](const fs::path& s) {
+            put(s / "mav0" / "cam1" / "sensor.yaml",
+                replace(kSensorYaml1, "resolution: [752, 480]", "resolution: [640, 480]"));
+          }),
+      imp("euroc"), 1, {"cam1/sensor.yaml", "640x480", "752x480"});
   add("import/euroc-timestamp-bad",
       src("euroc",
           [](const fs::path& s) { put(s / "mav0" / "cam0" / "data.csv", "#t,f\n12x,a.png\n"); }),

@@ -263,14 +263,22 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
   const fs::path y0 = mav / "cam0" / "sensor.yaml", y1 = mav / "cam1" / "sensor.yaml";
   const EurocCamera c0 = read_euroc_camera(y0), c1 = read_euroc_camera(y1);
   if (c0.width != c1.width || c0.height != c1.height)
-    throw InputError("import euroc: " + y0.string() + " and " + y1.string() +
-                     " give different resolutions");
+    throw InputError("import euroc: " + y1.string() + ": 'resolution' is " +
+                     std::to_string(c1.width) + "x" + std::to_string(c1.height) + ", " +
+                     y0.string() + " gives " + std::to_string(c0.width) + "x" +
+                     std::to_string(c0.height) + " (a stereo pair has one size)");
   const auto list0 = read_image_list(mav / "cam0" / "data.csv");
   const auto list1 = read_image_list(mav / "cam1" / "data.csv");
   const auto gt = read_ground_truth(mav / "state_groundtruth_estimate0" / "data.csv");
 
   // Rectification: cam1 relative to cam0 (p_1 = R p_0 + T), both turned to a common orientation.
   const SE3 T_c1_c0 = c1.T_BS.inverse() * c0.T_BS;
+  // Coinciding cameras (cam1's sensor.yaml a copy of cam0's): no baseline, nothing to rectify
+  // (OpenCV's stereoRectify divides by the translation).
+  if (!(T_c1_c0.translation().norm() >= 1e-4))
+    throw InputError("import euroc: " + y0.string() + ", " + y1.string() +
+                     ": the two cameras coincide (T_BS puts them less than 0.1 mm apart); "
+                     "stereo needs cam1 beside cam0 (is one file a copy of the other?)");
   const cv::Size size(c0.width, c0.height);
   cv::Mat R(3, 3, CV_64F), Tv(3, 1, CV_64F);
   for (int r = 0; r < 3; ++r) {
