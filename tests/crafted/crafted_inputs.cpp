@@ -354,6 +354,7 @@ struct Case {
   long rss_mb = 500;
   double timeout_s = 120;
   long fsize_limit = 0;  ///< > 0: RLIMIT_FSIZE of the command (bytes), as a disk that fills up
+  size_t max_output_bytes = 0;  ///< > 0: a bound on what the command prints (warnings limited)
 };
 
 std::vector<Case> g_cases;
@@ -811,6 +812,32 @@ void image_cases() {
   add("image/one-missing-ok",
       run_with([](const fs::path& r) { fs::remove(r / "left" / image_name(9)); }), teach(), 0,
       {"map old.rmap"});
+  // 300 frames (each of the 30 images ten times, the odometry moving with the images), 120 of
+  // them missing or not images, in blocks: taught (exit 0) with the unreadable images and the
+  // skipped frames warned about ten times each, then counted, the output bounded.
+  add("image/minority-unreadable-ok", run_with([](const fs::path& r) {
+        std::string t = "index,time_s,odom_x,odom_y,odom_yaw,gt_x,gt_y,gt_yaw\n";
+        for (int i = 0; i < 10 * kFrames; ++i) {
+          for (const char* side : {"left", "right"}) {
+            fs::remove(r / side / image_name(i));
+            fs::create_hard_link(g_base / "run" / side / image_name(i / 10),
+                                 r / side / image_name(i));
+          }
+          t += std::to_string(i) + "," + std::to_string(0.01 * i) + ",0," +
+               std::to_string(-0.064 * (i / 10)) + ",0,,,\n";
+          if (i % 25 >= 10 && i % 25 < 20) {
+            fs::remove(r / "left" / image_name(i));
+            if (i % 2) put(r / "left" / image_name(i), "not an image\n");
+          }
+        }
+        put(r / "frames.csv", t);
+        fs::remove(r / "laser.csv");
+      }),
+      teach(), 0,
+      {"map old.rmap", "further unreadable images are counted, not logged",
+       "more unreadable images (not logged)", "more skipped frames (not logged)",
+       "frames 300, skipped"});
+  g_cases.back().max_output_bytes = 8 << 10;
   add("image/folder-as-image", run_with([](const fs::path& r) {
         fs::remove(r / "left" / image_name(0));
         fs::create_directory(r / "left" / image_name(0));
@@ -1584,6 +1611,9 @@ int main(int argc, char** argv) {
     std::string missing;
     if (!contains_all(r.output, c.expect, missing))
       problems.push_back("no '" + missing + "' in the output");
+    if (c.max_output_bytes > 0 && r.output.size() > c.max_output_bytes)
+      problems.push_back("output of " + std::to_string(r.output.size()) + " bytes > " +
+                         std::to_string(c.max_output_bytes));
     for (const auto& w : raw)
       if (r.output.find(w) != std::string::npos) problems.push_back("raw library text '" + w + "'");
     if (!sanitized && r.rss_kb > c.rss_mb * 1024)

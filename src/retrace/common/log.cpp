@@ -31,4 +31,15 @@ void set_logger(std::shared_ptr<spdlog::logger> logger) {
   logger_slot() = std::move(logger);
 }
 
+void LimitedWarnings::warn(const std::string& message) {
+  if (count_++ < limit_)
+    log().warn("{}", message);
+  else if (count_ == limit_ + 1)
+    log().warn("further {} are counted, not logged", what_);
+}
+
+void LimitedWarnings::summary() const {
+  if (count_ > limit_) log().warn("... and {} more {} (not logged)", count_ - limit_, what_);
+}
+
 }  // namespace retrace

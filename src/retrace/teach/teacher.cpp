@@ -47,7 +47,7 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
   ++frames_since_kf_;
   if (!frame.odom.finite()) {
     ++stats_.rejected_frames;
-    log().warn("teach: skipping frame {} (non-finite odometry)", stats_.frames - 1);
+    skipped_.warn(fmt::format("teach: skipping frame {} (non-finite odometry)", stats_.frames - 1));
     return false;
   }
   const bool moved = !last_kf_odom_ ||
@@ -57,7 +57,7 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
   if (!(force && moved) && !wanted) return false;
   if (frame.left.empty()) {
     ++stats_.rejected_frames;
-    log().warn("teach: skipping frame {} (empty image)", stats_.frames - 1);
+    skipped_.warn(fmt::format("teach: skipping frame {} (empty image)", stats_.frames - 1));
     return false;
   }
   cv::Mat grey = frame.left;
@@ -69,7 +69,8 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
     frontend_.triangulate_stereo(f, grey, frame.right, camera_);
   else {
     ++stats_.rejected_frames;
-    log().warn("teach: frame {} has neither a right image nor depth; skipped", stats_.frames - 1);
+    skipped_.warn(fmt::format("teach: frame {} has neither a right image nor depth; skipped",
+                              stats_.frames - 1));
     return false;
   }
   Keyframe kf;
@@ -82,8 +83,8 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
   // The route's end is always a keyframe (it is the final goal), however few features it has.
   if (kf.features.size() < 10 && !force) {
     ++stats_.rejected_frames;
-    log().warn("teach: frame {} has only {} 3D features; not a keyframe", stats_.frames - 1,
-               kf.features.size());
+    weak_.warn(fmt::format("teach: frame {} has only {} 3D features; not a keyframe",
+                           stats_.frames - 1, kf.features.size()));
     return false;
   }
   const SE3 T_o_c = frame.odom.to_se3() * T_robot_camera_;
@@ -188,6 +189,8 @@ void Teacher::detect_loop(Keyframe& kf, const BowVector& bow, const FrameFeature
 }
 
 Map Teacher::finish() {
+  skipped_.summary();
+  weak_.summary();
   map_.raw_keyframes = map_.size();
   if (cfg_.cluster && map_.size() > 1) cluster_report_ = cluster_keyframes(map_, bows_, cfg_);
   stats_.keyframes = static_cast<int>(map_.size());

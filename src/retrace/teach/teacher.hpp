@@ -1,6 +1,7 @@
 #pragma once
 // Teach (paper Sec. III-B): frames + odometry in, topo-metric keyframe map out.
 #include "retrace/bow/database.hpp"
+#include "retrace/common/limited_warnings.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/matching/matcher.hpp"
@@ -124,6 +125,9 @@ class Teacher {
   TeachStats stats_;
   ClusterReport cluster_report_;
   EdgeCheckReport edges_;
+  // Per-frame warnings, rate-limited (a long run of bad frames must not flood the log).
+  LimitedWarnings skipped_{"skipped frames"};
+  LimitedWarnings weak_{"frames with too few 3D features"};
 };
 
 /// Redundancy reduction (paper Sec. III-B.3) on a raw map with one BoW vector per keyframe.
