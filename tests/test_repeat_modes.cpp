@@ -286,10 +286,11 @@ TEST(RepeatModes, WaitsBeforeTheLaneOfABlindCartThatShuttlesAcrossAndCrossesInIt
   EXPECT_TRUE(d.saw(RepeatStatus::Waiting));
   EXPECT_GT(d.min_clearance, kInscribed) << "at " << d.min_at << " s";  // no contact
   // Never standing in the lane: the cart's x +- (its half length + the robot's half length).
-  for (size_t i = 0; i < d.poses.size(); ++i) {
+  double nearest_wait = 1e9;
+  for (size_t i = 0; i < d.poses.size(); ++i)
     if (d.modes[i] == RepeatStatus::Waiting)
-      EXPECT_GT(std::abs(d.poses[i].x - 5.0), 0.35 + 0.25) << "waiting in the lane at " << i;
-  }
+      nearest_wait = std::min(nearest_wait, std::abs(d.poses[i].x - 5.0));
+  EXPECT_GT(nearest_wait, 0.35 + 0.25);
 }
 
 TEST(RepeatModes, WithoutCrossingLanesTheShuttlingCartHitsTheRobot) {

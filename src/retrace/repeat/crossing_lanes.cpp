@@ -9,7 +9,8 @@ namespace {
 
 constexpr double kStep = 0.05;         // route sampling (m)
 constexpr double kStopAfter = 0.3;     // a lane mover not seen moving this long has stopped (s)
-constexpr double kMinPause = 0.5;      // shorter stands are the tracker's hesitation, not pauses
+constexpr double kMinPause = 1.5;      // shorter stands are the tracker's hesitation, not pauses
+constexpr double kEndReach = 0.3;      // a pause counts where it turned: this near a seen end
 constexpr double kParallelCos = 0.94;  // a track within 20 deg of a lane's line goes along it
 constexpr double kCornerFactor = 1.2;  // the laser sees a face or two, not the far corners
 
@@ -79,7 +80,13 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
     }
     CrossingLane& l = lanes_[static_cast<size_t>(best)];
     const double at = (m.position_o - l.point_o).dot(l.dir_o);
-    if (!l.moving && l.stopped_since >= 0 && now - l.stopped_since >= kMinPause) {
+    // A pause is what it stood at an end before turning back; a stop on the way (the tracker
+    // losing it for a moment) says nothing of how long it stands at the walls.
+    const bool at_end =
+        std::min(std::abs(l.position - l.lo), std::abs(l.position - l.hi)) < kEndReach;
+    const bool turned = l.velocity_before_stop * m.velocity_o.dot(l.dir_o) < 0;
+    if (!l.moving && l.stopped_since >= 0 && now - l.stopped_since >= kMinPause && at_end &&
+        turned) {
       const double pause = now - l.stopped_since;
       l.min_pause_s = l.min_pause_s < 0 ? pause : std::min(l.min_pause_s, pause);
     }
@@ -102,6 +109,7 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
     // It stopped (or left the view) where it was last seen moving, a little on.
     l.moving = false;
     l.stopped_since = l.last_moving_s;
+    l.velocity_before_stop = l.velocity;
     l.position = std::clamp(l.position + l.velocity * (now - l.last_moving_s),
                             std::min(l.lo, l.position), std::max(l.hi, l.position));
     l.velocity = 0;

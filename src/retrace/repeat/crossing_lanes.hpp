@@ -53,10 +53,11 @@ struct CrossingLane {
   double radius = 0;                ///< the mover's, to its corners (1.2 x the largest seen)
   double seen_radius = 0;           ///< mean radius seen (its size: a person's or a cart's)
   int sightings = 0;
-  double speed = 0;     ///< the fastest it was seen to move (m/s)
-  double position = 0;  ///< its centre along the line when last seen
-  double velocity = 0;  ///< along the line (signed) while moving
-  bool moving = false;  ///< seen moving in the last moments
+  double speed = 0;                 ///< the fastest it was seen to move (m/s)
+  double position = 0;              ///< its centre along the line when last seen
+  double velocity = 0;              ///< along the line (signed) while moving
+  double velocity_before_stop = 0;  ///< its velocity when it stopped (did it turn back?)
+  bool moving = false;              ///< seen moving in the last moments
   double last_moving_s = 0;
   double stopped_since = -1;  ///< when it stopped, if it was seen to
   double min_pause_s = -1;    ///< shortest pause seen between a stop and the next start (-1: none)
