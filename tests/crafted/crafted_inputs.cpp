@@ -324,8 +324,21 @@ Result run(const std::vector<std::string>& args, const fs::path& cwd, double tim
   return r;
 }
 
-/// Every entry below `dir` with its size and modification time: what a refused command must
-/// leave exactly as it was.
+/// CRC-32 of a file's bytes, read in blocks.
+std::string content_crc(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::vector<char> buf(1 << 20);
+  uLong crc = crc32(0, Z_NULL, 0);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(buf.data()), static_cast<uInt>(in.gcount()));
+  }
+  return std::to_string(crc);
+}
+
+/// Every entry below `dir` with its type; a regular file with its size, modification time and
+/// a checksum of its bytes, a symbolic link with its target: what a refused command must leave
+/// exactly as it was.
 std::map<std::string, std::string> snapshot(const fs::path& dir) {
   std::map<std::string, std::string> s;
   std::error_code ec;
@@ -336,7 +349,10 @@ std::map<std::string, std::string> snapshot(const fs::path& dir) {
     std::string v = std::to_string(static_cast<int>(st.type()));
     if (fs::is_regular_file(st))
       v += " " + std::to_string(fs::file_size(it->path(), ec)) + " " +
-           std::to_string(fs::last_write_time(it->path(), ec).time_since_epoch().count());
+           std::to_string(fs::last_write_time(it->path(), ec).time_since_epoch().count()) + " " +
+           content_crc(it->path());
+    else if (fs::is_symlink(st))
+      v += " -> " + fs::read_symlink(it->path(), ec).string();
     s[it->path().lexically_relative(dir).string()] = v;
     if (fs::is_symlink(st)) it.disable_recursion_pending();
   }
@@ -480,10 +496,12 @@ void calibration_cases() {
            "\"T_robot_camera\": [",
            "\"T_robot_camera\": [\"0\", ",
            {"T_robot_camera", "16 numbers"}},
-          {"T-far", "\"T_robot_camera\": [", "\"T_robot_camera\": [", {"calibration.json"}},
+          {"T-far",
+           "\"T_robot_camera\": [\n    0.0,\n    0.0,\n    1.0,\n    0.1,",
+           "\"T_robot_camera\": [\n    0.0,\n    0.0,\n    1.0,\n    150,",
+           {"T_robot_camera[3]", "[-100, 100]", "150"}},
       };
   for (const auto& [name, from, to, expect] : c) {
-    if (name == "T-far") continue;
     std::vector<std::string> e{"calibration.json"};
     e.insert(e.end(), expect.begin(), expect.end());
     add("calib/" + name + "/teach", calib(from, to), teach(), 1, e);
@@ -769,7 +787,7 @@ void image_cases() {
               put(r / "depth" / image_name(i), png(cv::Mat(kH, kW, CV_8U, 4)));
           },
           "run_depth"),
-      teach(), 1, {"teach", "no readable image"});
+      teach(), 1, {"run/depth/000000.png", "no readable image", "16-bit"});
   add("image/depth-all-zero",
       run_with(
           [](const fs::path& r) {
@@ -777,13 +795,13 @@ void image_cases() {
               put(r / "depth" / image_name(i), png(cv::Mat(kH, kW, CV_16U, cv::Scalar(0))));
           },
           "run_depth"),
-      teach(), 1, {"no 3D points", "depth"});
+      teach(), 1, {"run/depth", "no 3D points", "no valid depth"});
   add("image/depth-ok", run_with({}, "run_depth"), teach(), 0, {"map old.rmap"});
   add("image/stereo-blank-right", run_with([](const fs::path& r) {
         for (int i = 0; i < kFrames; ++i)
           put(r / "right" / image_name(i), png(cv::Mat(kH, kW, CV_8U, cv::Scalar(0))));
       }),
-      teach(), 1, {"no 3D points"});
+      teach(), 1, {"run/right", "no 3D points", "stereo match"});
   add("image/jpeg-huge-sof",
       image("left/000000.png",
             [] {
@@ -802,10 +820,10 @@ void image_cases() {
             }),
       teach(), 1, {"left/000000.png", "50000x50000"});
   add("image/text-not-image", all_left([] { return std::string("not an image\n"); }), teach(), 1,
-      {"no readable image"});
+      {"run/left/000000.png", "no readable image", "not a PNG, JPEG or BMP"});
   const auto frame = [] { return png(texture()(cv::Rect(0, 0, kW, kH)).clone()); };
   add("image/truncated-png", all_left([frame] { return frame().substr(0, 200); }), teach(), 1,
-      {"no readable image"});
+      {"run/left/000000.png", "no readable image", "cut short"});
   add("image/one-truncated-ok",
       image("left/000000.png", [frame] { return frame().substr(0, 300); }), teach(), 0,
       {"map old.rmap"});
@@ -849,9 +867,9 @@ void image_cases() {
           fs::create_symlink(image_name(i), r / "left" / image_name(i));
         }
       }),
-      teach(), 1, {"frames have no image file"});
+      teach(), 1, {"run/left/000000.png", "frames have no image file"});
   add("image/all-missing-repeat", run_with([](const fs::path& r) { fs::remove_all(r / "left"); }),
-      repeat(), 1, {"frames have no image file"});
+      repeat(), 1, {"run/left/000000.png", "frames have no image file"});
 }
 
 void map_vocab_cases() {
@@ -901,7 +919,7 @@ void map_vocab_cases() {
       {"repeat", "map.rmap", "--map", "map.rmap", "--out", "old-out", "--force", "--vocab",
        vocab()},
       1, {"map.rmap"});
-  add("map/no-3d-points-run", with({}), teach(), 0, {"map old.rmap"});
+  add("map/teach-replaces-old-map-ok", with({}), teach(), 0, {"map old.rmap"});
   const auto voc = [with](const std::string& name, std::function<std::string()> b) {
     add("vocab/" + name + "/teach", with([b](const fs::path& d) { put(d / "v.rvoc", b()); }),
         {"teach", "run", "--out", "old.rmap", "--vocab", "v.rvoc"}, 1, {"v.rvoc"});
@@ -1157,10 +1175,14 @@ void importer_cases() {
   // KITTI options and files.
   const std::vector<std::tuple<std::string, std::vector<std::string>, std::vector<std::string>>>
       ko = {
-          {"rate-zero", {"--rate", "0", "--odometry", "gt"}, {"--rate"}},
+          {"rate-zero",
+           {"--rate", "0", "--odometry", "gt"},
+           {"'--rate'", "[0.01, 10000]", "not 0"}},
           {"rate-nan", {"--rate", "nan"}, {"--rate"}},
           {"drift-noise-nan", {"--drift-scale-noise", "nan"}, {"--drift-scale-noise", "finite"}},
-          {"drift-bias-1e308", {"--drift-scale-bias", "1e308"}, {"--drift-scale-bias"}},
+          {"drift-bias-1e308",
+           {"--drift-scale-bias", "1e308"},
+           {"'--drift-scale-bias'", "[-0.5, 0.5]", "1e+308"}},
           {"drift-yaw-inf", {"--drift-yaw-bias", "inf"}, {"--drift-yaw-bias"}},
           {"drift-yaw-noise-negative", {"--drift-yaw-noise", "-1"}, {"--drift-yaw-noise"}},
           {"T-identity",
@@ -1186,7 +1208,7 @@ void importer_cases() {
           {"calib-fx-zero",
            "calib.txt",
            "P0: 0 0 160 0 0 250 120 0 0 0 1 0\nP1: 250 0 160 -32 0 250 120 0 0 0 1 0\n",
-           {"calib.txt"}},
+           {"calib.txt", "P0 fx", "is 0", "positive"}},
           {"calib-fx-1e300",
            "calib.txt",
            "P0: 1e300 0 160 0 0 1e300 120 0 0 0 1 0\nP1: 1e300 0 160 -32e298 0 250 120 0 0 0 1 0\n",
@@ -1194,12 +1216,12 @@ void importer_cases() {
           {"calib-baseline-negative",
            "calib.txt",
            "P0: 250 0 160 0 0 250 120 0 0 0 1 0\nP1: 250 0 160 32 0 250 120 0 0 0 1 0\n",
-           {"calib.txt"}},
+           {"calib.txt", "P1[3]", "is 32", "negative"}},
           {"calib-baseline-1km",
            "calib.txt",
            "P0: 250 0 160 0 0 250 120 0 0 0 1 0\nP1: 250 0 160 -250000 0 250 120 0 0 0 1 0\n",
            {"calib.txt", "baseline"}},
-          {"calib-text", "calib.txt", "P0: a b c\n", {"calib.txt"}},
+          {"calib-text", "calib.txt", "P0: a b c\n", {"calib.txt line 1", "bad number 'a'", "P0"}},
           {"calib-short", "calib.txt", "P0: 250 0 160 0\n", {"calib.txt", "12 numbers"}},
           {"poses-nan",
            "poses.txt",
@@ -1370,19 +1392,14 @@ void importer_cases() {
   add("import/euroc-cam1-above",
       src("euroc",
           [](const fs::path& s) {
-            put(s / "mav0" / "cam1" / "sensor.yaml",
-                replace(kSensorYaml,
-                        "0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768",
-                        "0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768"));
-            put(s / "mav0" / "cam1" / "sensor.yaml",
-                replace(kSensorYaml, "-0.0216401454975", "-0.0216401454975"));
+            // cam1 with cam0's orientation, moved mostly along the image's vertical axis.
             std::string y = kSensorYaml;
             y = replace(y, "0.025715529948, -0.064676986768", "0.025715529948, 0.064676986768");
             y = replace(y, "0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975",
                         "0.0148655429818, -0.999880929698, 0.00414029679422, 0.2");
             put(s / "mav0" / "cam1" / "sensor.yaml", y);
           }),
-      imp("euroc"), 1, {"sensor.yaml"});
+      imp("euroc"), 1, {"cam1/sensor.yaml", "above or below cam0"});
   // cam1's sensor.yaml a copy of cam0's: the two cameras coincide, no stereo to rectify.
   add("import/euroc-cameras-coincide",
       src("euroc",
@@ -1464,7 +1481,7 @@ void option_and_output_cases() {
       {"old-out"});
   add("output/repeat-over-run", plain,
       {"repeat", "run", "--map", "map.rmap", "--out", "run", "--force", "--vocab", vocab()}, 1,
-      {"run"});
+      {"output folder run", "is the input run directory run"});
   add("output/import-into-source",
       [](const fs::path& d) {
         outputs(d);

@@ -55,31 +55,55 @@ StereoCamera read_calib(const fs::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError("import kitti: missing " + file.string());
   std::vector<std::vector<double>> rows;
+  std::vector<std::string> names;  ///< "P0", "P1" from the tags, or "row N"
   std::string line;
+  int lineno = 0;
   while (std::getline(in, line) && rows.size() < 2) {
+    ++lineno;
     std::stringstream ss(line);
-    std::string tok;
+    std::string tok, name = "row " + std::to_string(rows.size() + 1);
     std::vector<double> v;
     while (ss >> tok) {
-      if (tok.back() == ':') continue;  // "P0:" tag
-      try {
-        v.push_back(std::stod(tok));
-      } catch (...) {
-        throw InputError("import kitti: bad number '" + tok + "' in " + file.string());
+      if (tok.back() == ':') {  // "P0:" tag
+        name = tok.substr(0, tok.size() - 1);
+        continue;
       }
+      size_t used = 0;
+      try {
+        v.push_back(std::stod(tok, &used));
+      } catch (...) {
+        used = 0;
+      }
+      if (used != tok.size())
+        throw InputError("import kitti: " + file.string() + " line " + std::to_string(lineno) +
+                         ": bad number '" + tok.substr(0, 40) + "' in " + name +
+                         " (a 3x4 projection matrix, 12 numbers)");
     }
-    if (!v.empty()) rows.push_back(v);
+    if (!v.empty()) rows.push_back(v), names.push_back(name);
   }
   if (rows.size() < 2 || rows[0].size() != 12 || rows[1].size() != 12)
     throw InputError("import kitti: " + file.string() +
                      " needs two 3x4 projection matrices (P0, P1), 12 numbers each");
+  const auto shown = [](double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
   StereoCamera cam;
   cam.left.fx = rows[0][0], cam.left.cx = rows[0][2];
   cam.left.fy = rows[0][5], cam.left.cy = rows[0][6];
+  if (!(cam.left.fx > 0) || !std::isfinite(cam.left.fx))
+    throw InputError("import kitti: " + file.string() + ": " + names[0] +
+                     " fx (its first number) is " + shown(cam.left.fx) + "; it must be positive");
+  if (!(rows[1][0] > 0) || !std::isfinite(rows[1][0]))
+    throw InputError("import kitti: " + file.string() + ": " + names[1] +
+                     " fx (its first number) is " + shown(rows[1][0]) + "; it must be positive");
   cam.baseline = -rows[1][3] / rows[1][0];
-  if (!(cam.left.fx > 0) || !(cam.baseline > 0) || !std::isfinite(cam.baseline))
-    throw InputError("import kitti: " + file.string() +
-                     ": P0 fx must be positive and P1[3] = -fx * baseline negative");
+  if (!(cam.baseline > 0) || !std::isfinite(cam.baseline))
+    throw InputError("import kitti: " + file.string() + ": " + names[1] +
+                     "[3] (its fourth number) is " + shown(rows[1][3]) +
+                     "; it must be -fx * baseline, negative (cam1 to the right "
+                     "of cam0)");
   return cam;
 }
 

@@ -36,7 +36,7 @@ class RunDirDrive : public TeachDrive {
       throw;  // a readable image of the wrong size: the calibration or the run is wrong
     } catch (const InputError& e) {
       warnings_.warn(e.what());
-      ++report_.unreadable_images;
+      if (report_.unreadable_images++ == 0) report_.first_unreadable = e.what();
       f.left = cv::Mat(), f.right = cv::Mat(), f.depth = cv::Mat();
       return;
     }
@@ -68,16 +68,24 @@ Map teach_run(const RunDir& run, const Vocabulary& voc, const TeachConfig& cfg,
   RunDirDrive drive(run, report);
   const TeachDriveResult r = drive_teach(teacher, drive, progress);
   if (r.images == 0)
-    throw InputError("teach: no readable image in " + (run.path() / "left").string() + " (" +
-                     std::to_string(report.unreadable_images) + " tried)");
+    throw InputError("teach: no readable image in " + run.path().string() +
+                     (report.unreadable_images == 0
+                          ? std::string(" (no frame with finite odometry)")
+                          : " (" + std::to_string(report.unreadable_images) +
+                                " frames tried; the first: " + report.first_unreadable + ")"));
   if (teacher.stats().keyframes_raw == 0)
     throw InputError("teach: no frame of " + run.path().string() + " could become a keyframe");
   Map map = teacher.finish();
   if (map.stats().points == 0)
-    throw InputError("teach: the map of " + run.path().string() + " has no 3D points (" +
-                     (run.has_right() ? "no stereo match between the left and right images"
-                                      : "the depth images hold no valid depth") +
-                     "): check camera.fx, camera.baseline in calibration.json and the images");
+    throw InputError(
+        "teach: the map of " + run.path().string() + " has no 3D points (" +
+        (run.has_right()
+             ? "no stereo match between the images of " + (run.path() / "left").string() + " and " +
+                   (run.path() / "right").string() + "): check camera.fx, camera.baseline in " +
+                   (run.path() / "calibration.json").string() + " and the images"
+             : "the depth images of " + (run.path() / "depth").string() +
+                   " hold no valid depth): check that they are 16-bit millimetres "
+                   "of the left images' size"));
   report.stats = teacher.stats();
   report.clustering = teacher.cluster_report();
   report.edges = teacher.edge_report();

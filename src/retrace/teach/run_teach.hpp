@@ -14,8 +14,9 @@ struct RunTeachReport {
   TeachStats stats;
   ClusterReport clustering;
   EdgeCheckReport edges;
-  int non_finite_odometry = 0;  ///< frames skipped for NaN odometry
-  int unreadable_images = 0;    ///< frames skipped for an unreadable image
+  int non_finite_odometry = 0;   ///< frames skipped for NaN odometry
+  int unreadable_images = 0;     ///< frames skipped for an unreadable image
+  std::string first_unreadable;  ///< the first of them: the file and why
 };
 
 /// `progress(fraction, status)` is called now and then (may be empty).
