@@ -702,6 +702,24 @@ void laser_cases() {
   add("laser/header-wrong",
       laser([](const std::string& t) { return replace(t, "index,time_s", "time,index"); }),
       repeat(), 1, {"laser.csv", "line 1"});
+  // index and time_s swapped in the header only: read by name, the times become indices and
+  // the first row that differs is refused naming the line; swapped in the rows as well, the
+  // same scans are read.
+  add("laser/header-columns-swapped",
+      laser([](const std::string& t) { return replace(t, "index,time_s", "time_s,index"); }),
+      repeat(), 1, {"laser.csv", "line 3", "index 0.1", "frame 1"});
+  add("laser/columns-swapped-ok", laser([](const std::string& t) {
+        std::istringstream in(replace(t, "index,time_s", "time_s,index"));
+        std::string l, out;
+        std::getline(in, l);
+        out = l + "\n";
+        while (std::getline(in, l)) {
+          const size_t a = l.find(','), b = l.find(',', a + 1);
+          out += l.substr(a + 1, b - a - 1) + "," + l.substr(0, a) + l.substr(b) + "\n";
+        }
+        return out;
+      }),
+      repeat(), 0, {"frames localised"});
   add("laser/count-short", laser([row](const std::string& t) { return row(t, 3, "1,0.1,5,5,5"); }),
       repeat(), 1, {"laser.csv", "line 3", "3 ranges", "laser.count"});
   add("laser/count-long",
