@@ -327,7 +327,7 @@ Result run(const std::vector<std::string>& args, const fs::path& cwd, double tim
 /// CRC-32 of a file's bytes, read in blocks.
 std::string content_crc(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
-  std::vector<char> buf(1 << 20);
+  static std::vector<char> buf(1 << 20);  // once: a fresh buffer per file costs page faults
   uLong crc = crc32(0, Z_NULL, 0);
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
