@@ -371,6 +371,7 @@ struct Case {
   double timeout_s = 120;
   long fsize_limit = 0;  ///< > 0: RLIMIT_FSIZE of the command (bytes), as a disk that fills up
   size_t max_output_bytes = 0;  ///< > 0: a bound on what the command prints (warnings limited)
+  std::vector<std::string> gone = {};  ///< entries of the case's folder that must not exist after
 };
 
 std::vector<Case> g_cases;
@@ -1506,6 +1507,33 @@ void option_and_output_cases() {
         clone(g_base / "kitti", d / "src");
       },
       {"import", "kitti", "src", "--out", "src/out", "--force"}, 1, {"src/out"});
+  // sim record over a recorded run without --force: refused before any work, the run as it was
+  // (an in-place overwrite would leave the old right images beside the new left ones).
+  add("output/record-over-run",
+      [](const fs::path& d) {
+        outputs(d);
+        clone(g_base / "run", d / "old-run");
+      },
+      {"sim", "record", "hallway", "--out", "old-run", "--width", "64", "--height", "48"}, 1,
+      {"old-run", "not empty", "--force"});
+  add("output/teach-fifo",
+      [plain](const fs::path& d) {
+        plain(d);
+        mkfifo((d / "pipe").c_str(), 0644);
+      },
+      {"teach", "run", "--out", "pipe", "--vocab", vocab()}, 1, {"pipe", "FIFO"});
+  // What killed writers left beside an output (temporaries of a process no longer running, an
+  // earlier version's `.NAME.tmpDIGITS`): gone after the next successful write there.
+  const auto stale = [plain](const fs::path& d) {
+    plain(d);
+    put(d / ".old.rmap.retrace-tmp-999999999-0badf00d", "half a map");
+    put(d / ".old.rmap.tmp4242", "half a map");
+    put(d / ".old-out.retrace-tmp-999999999-0badf00d" / "frames.csv", "half a run");
+  };
+  add("output/teach-stale-temporaries-ok", stale, teach(), 0, {"map old.rmap"});
+  g_cases.back().gone = {".old.rmap.retrace-tmp-999999999-0badf00d", ".old.rmap.tmp4242"};
+  add("output/repeat-stale-temporary-ok", stale, repeat(), 0, {"frames localised"});
+  g_cases.back().gone = {".old-out.retrace-tmp-999999999-0badf00d"};
   add("output/record-dangling-link",
       [](const fs::path& d) {
         outputs(d);
@@ -1665,6 +1693,8 @@ int main(int argc, char** argv) {
       for (const auto& [k, v] : before)
         if (!after.count(k)) problems.push_back("removed: " + k);
     }
+    for (const auto& g : c.gone)
+      if (after.count(g)) problems.push_back("still there: " + g);
     for (const auto& [k, v] : after)
       if (k.find(".retrace-tmp") != std::string::npos ||
           k.find(".retrace-old") != std::string::npos)
