@@ -254,6 +254,13 @@ bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
   route_o.insert(route_o.end(), goals_o.begin(), goals_o.end());
   auto path = detour_planner_.plan(obstacles, robot, route_o, goals_o);
   if (!path) {
+    if (log().should_log(spdlog::level::trace)) {
+      std::string near;
+      for (const Vec2& o : obstacles)
+        if ((o - robot).norm() < 3.0) near += fmt::format(" ({:.2f},{:.2f})", o.x(), o.y());
+      log().trace("repeat t={:.1f}s: no detour from ({:.2f}, {:.2f}); obstacles within 3 m:{}", now,
+                  robot.x(), robot.y(), near);
+    }
     detour_.reset();
     return false;
   }
