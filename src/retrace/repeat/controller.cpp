@@ -599,6 +599,23 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   for (const auto& m : movers_) fitted_movers.push_back(fitted(m));
   const std::vector<Vec2> route = route_ahead(T_o_r);
   lanes_.update(fitted_movers, route, now);
+  escape_v_ = 0;
+  // Caught inside a lane as its mover comes (it was never seen moving before the robot came
+  // beside it): out of the band the shorter way, at the base's limit; standing is the worst.
+  const double robot_r = circumscribed_radius(cfg_.planner);
+  if (const auto x = lanes_.escape(route, T_o_r.yaw, robot_r, 3.0, now)) {
+    const double v = cfg_.planner.max_v;
+    const bool back = x->backward_m < x->forward_m && rear_free();
+    const double out_s = (back ? x->backward_m : x->forward_m) / v;
+    if (out_s < 4.0) {
+      escape_v_ = back ? -v : v;
+      log().debug(
+          "repeat t={:.1f}s: inside a crossing lane, its mover in {:.1f} s: out {} ({:.2f} m)", now,
+          x->mover_in_s, back ? "backwards" : "ahead", back ? x->backward_m : x->forward_m);
+      enter(RepeatStatus::Waiting, now, "a mover comes at us in its lane: getting out of it");
+      return true;
+    }
+  }
   const auto hold =
       lanes_.check(route, circumscribed_radius(cfg_.planner), cfg_.planner.speed, now);
   // Held once the lane is as close as the robot needs to stop (a cycle at this speed, braking,
@@ -656,6 +673,10 @@ void RepeatController::command_detouring(const Pose2& T_o_r, ControlOutput& out)
 
 void RepeatController::command_waiting(const Facts& f, ControlOutput& out) {
   out.v = out.w = 0;
+  if (escape_v_ != 0) {  // out of a crossing lane, straight (limit() keeps it off obstacles)
+    out.v = escape_v_;
+    return;
+  }
   // Something comes at us while we stand: make room if the way back is free and backing away
   // meets it later than standing would.
   const bool stand_unsafe = f.ttc_stand >= 0 && f.ttc_stand < cfg_.backoff_ttc_s;

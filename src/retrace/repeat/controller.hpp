@@ -204,6 +204,9 @@ class RepeatController {
   double mode_since_ = 0;
   double no_goals_since_ = -1, no_path_since_ = -1, clear_since_ = -1;
   double detour_since_ = -1, last_plan_s_ = -1e9, people_since_ = -1, hold_since_ = -1;
+  /// Waiting inside a crossing lane while its mover comes: leave it at this speed (+ ahead,
+  /// - back), 0 otherwise.
+  double escape_v_ = 0;
   bool waiting_for_people_ = false;
   std::pair<Vec2, size_t> no_path_anchor_{Vec2::Zero(), 0};  ///< where, at which progress
   double recovery_dir_ = 1;

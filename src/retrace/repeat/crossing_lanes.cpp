@@ -1,5 +1,7 @@
 #include "retrace/repeat/crossing_lanes.hpp"
 
+#include "retrace/common/log.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -7,11 +9,12 @@
 namespace retrace {
 namespace {
 
-constexpr double kStep = 0.05;         // route sampling (m)
-constexpr double kStopAfter = 0.3;     // a lane mover not seen moving this long has stopped (s)
-constexpr double kMinPause = 1.5;      // shorter stands are the tracker's hesitation, not pauses
-constexpr double kEndReach = 0.3;      // a pause counts where it turned: this near a seen end
-constexpr double kParallelCos = 0.94;  // a track within 20 deg of a lane's line goes along it
+constexpr double kStep = 0.05;        // route sampling (m)
+constexpr double kStopAfter = 0.3;    // a lane mover not seen moving this long has stopped (s)
+constexpr double kMinPause = 1.5;     // shorter stands are the tracker's hesitation, not pauses
+constexpr double kEndReach = 0.3;     // a pause counts where it turned: this near a seen end
+constexpr double kParallelCos = 0.7;  // within 45 deg of a lane's line: its mover (a start from
+                                      // standing gives a heading that is tens of degrees off)
 constexpr double kCornerFactor = 1.2;  // the laser sees a face or two, not the far corners
 
 double cross(const Vec2& a, const Vec2& b) {
@@ -75,6 +78,9 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
       l.point_o = m.position_o;
       l.dir_o = dir;
       lanes_.push_back(l);
+      log().trace(
+          "crossing lanes t={:.1f}s: new lane {} at ({:.2f}, {:.2f}) along ({:.2f}, {:.2f})", now,
+          lanes_.size() - 1, l.point_o.x(), l.point_o.y(), dir.x(), dir.y());
       seen.push_back(false);
       best = static_cast<int>(lanes_.size() - 1);
     }
@@ -89,6 +95,7 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
         turned) {
       const double pause = now - l.stopped_since;
       l.min_pause_s = l.min_pause_s < 0 ? pause : std::min(l.min_pause_s, pause);
+      log().trace("crossing lanes t={:.1f}s: lane {} paused {:.1f} s", now, best, pause);
     }
     l.lo = l.moving || l.stopped_since >= 0 ? std::min(l.lo, at) : at;
     l.hi = l.moving || l.stopped_since >= 0 ? std::max(l.hi, at) : at;
@@ -171,6 +178,32 @@ std::optional<CrossingHold> CrossingLanes::check(const std::vector<Vec2>& route_
     if (!nearest || h.entry_m < nearest->entry_m) nearest = h;
   }
   return nearest;
+}
+
+std::optional<CrossingEscape> CrossingLanes::escape(const std::vector<Vec2>& route_o, double yaw,
+                                                    double robot_radius, double horizon_s,
+                                                    double now) const {
+  if (!cfg_.enabled || route_o.empty()) return std::nullopt;
+  const Vec2 robot = route_o.front(), heading(std::cos(yaw), std::sin(yaw));
+  std::optional<CrossingEscape> worst;
+  for (size_t k = 0; k < lanes_.size(); ++k) {
+    const CrossingLane& l = lanes_[k];
+    if (!l.moving) continue;  // any size: getting out of the way of a person does no harm
+    const double band = l.radius + robot_radius + cfg_.margin_m;
+    const double e = cross(l.dir_o, robot - l.point_o);
+    if (std::abs(e) >= band) continue;
+    const double at = (robot - l.point_o).dot(l.dir_o);
+    const double t = mover_in(l, at, band, now);
+    if (t > horizon_s) continue;
+    // Driving d along the heading changes the offset from the lane's line by d * rate.
+    const double rate = cross(l.dir_o, heading);
+    if (std::abs(rate) < 0.2) continue;  // driving along the lane: no way out by going on
+    const double ahead = (rate > 0 ? band - e : band + e) / std::abs(rate);
+    const double behind = (rate > 0 ? band + e : band - e) / std::abs(rate);
+    CrossingEscape x{k, ahead, behind, t};
+    if (!worst || t < worst->mover_in_s) worst = x;
+  }
+  return worst;
 }
 
 void CrossingConfig::validate(const ConfigCheck& c) const {

@@ -71,6 +71,14 @@ struct CrossingHold {
   double need_s = 0;      ///< what the robot needs to be through (with the margin)
 };
 
+/// The robot inside a lane's band while its mover comes: the way out that takes least time.
+struct CrossingEscape {
+  size_t lane = 0;
+  double forward_m = 0;   ///< along the route to leave the band ahead
+  double backward_m = 0;  ///< straight back to leave it behind
+  double mover_in_s = 0;  ///< the earliest the mover can be in the robot's way
+};
+
 class CrossingLanes {
  public:
   explicit CrossingLanes(CrossingConfig cfg = {}) : cfg_(cfg) {}
@@ -84,6 +92,11 @@ class CrossingLanes {
   /// already inside a lane's band is never held for it (it must get through, not stop there).
   std::optional<CrossingHold> check(const std::vector<Vec2>& route_o, double robot_radius,
                                     double speed, double now) const;
+  /// The robot (at route_o.front(), heading `yaw`) inside the band of a lane whose mover can be in
+  /// its way within `horizon_s`: how far it is out forward and backward. A robot that did not
+  /// see a cart move before it came beside it stops there otherwise, the worst place to be.
+  std::optional<CrossingEscape> escape(const std::vector<Vec2>& route_o, double yaw,
+                                       double robot_radius, double horizon_s, double now) const;
   const std::vector<CrossingLane>& lanes() const { return lanes_; }
   const CrossingConfig& config() const { return cfg_; }
 
