@@ -9,12 +9,12 @@
 namespace retrace {
 namespace {
 
-constexpr double kStep = 0.05;        // route sampling (m)
-constexpr double kStopAfter = 0.3;    // a lane mover not seen moving this long has stopped (s)
-constexpr double kMinPause = 1.5;     // shorter stands are the tracker's hesitation, not pauses
-constexpr double kEndReach = 0.3;     // a pause counts where it turned: this near a seen end
-constexpr double kParallelCos = 0.7;  // within 45 deg of a lane's line: its mover (a start from
-                                      // standing gives a heading that is tens of degrees off)
+constexpr double kStep = 0.05;         // route sampling (m)
+constexpr double kStopAfter = 0.3;     // a lane mover not seen moving this long has stopped (s)
+constexpr double kMinPause = 1.5;      // shorter stands are the tracker's hesitation, not pauses
+constexpr double kEndReach = 0.3;      // a pause counts where it turned: this near a seen end
+constexpr double kParallelCos = 0.7;   // within 45 deg of a lane's line: its mover (a start from
+                                       // standing gives a heading that is tens of degrees off)
 constexpr double kCornerFactor = 1.2;  // the laser sees a face or two, not the far corners
 
 double cross(const Vec2& a, const Vec2& b) {
