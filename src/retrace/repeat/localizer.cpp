@@ -147,15 +147,9 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   if (!T_ref_c_pred && r.inliers < cfg_.unpredicted_min_inliers) return std::nullopt;
   const SE3 T_ref_c = r.T_c_p.inverse();
   // Plausibility: a match far from where odometry puts us is more likely aliasing than truth.
-  // The bound grows with the prediction's uncertainty (odometry since the last match): right
-  // after a match a jump of half a metre is aliasing, and accepting it makes it the base of the
-  // next prediction, so a run of such matches would carry the pose along the corridor.
   if (T_ref_c_pred) {
     const SE3 d = T_ref_c_pred->inverse() * T_ref_c;
-    const double bound_m =
-        std::min(cfg_.max_prediction_error_m,
-                 cfg_.prediction_error_sigmas * std::hypot(sigma.lateral_m, sigma.forward_m));
-    if (d.translation().norm() > bound_m ||
+    if (d.translation().norm() > cfg_.max_prediction_error_m ||
         rotation_angle(d) * 180 / M_PI > cfg_.max_prediction_error_deg)
       return std::nullopt;
   }
@@ -180,7 +174,6 @@ void LocalizerConfig::validate(const ConfigCheck& c) const {
   c.in_range("lost_frames_global", lost_frames_global, 0, 1000000);
   c.in_range("min_matches", min_matches, 4, 100000);
   c.in_range("max_prediction_error_m", max_prediction_error_m, 0.001, 1000);
-  c.in_range("prediction_error_sigmas", prediction_error_sigmas, 0.1, 1000);
   c.in_range("max_prediction_error_deg", max_prediction_error_deg, 0.01, 180);
 }
 

@@ -26,8 +26,7 @@ struct LocalizerConfig {
   int window_back = 2, window_ahead = 6;
   int lost_frames_global = 15;  ///< after this many failures, search the whole map
   int min_matches = 15;
-  double max_prediction_error_m = 0.6;  ///< plausibility: PnP pose vs odometry prediction...
-  double prediction_error_sigmas = 5;   ///< ...and within this many of its translation sigmas
+  double max_prediction_error_m = 0.6;  ///< plausibility: PnP pose vs odometry prediction
   double max_prediction_error_deg = 20;
 
   template <class V>
@@ -39,7 +38,6 @@ struct LocalizerConfig {
     v("candidates", candidates), v("window_back", window_back), v("window_ahead", window_ahead);
     v("lost_frames_global", lost_frames_global), v("min_matches", min_matches);
     v("max_prediction_error_m", max_prediction_error_m),
-        v("prediction_error_sigmas", prediction_error_sigmas),
         v("max_prediction_error_deg", max_prediction_error_deg);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
