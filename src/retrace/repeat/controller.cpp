@@ -1,6 +1,7 @@
 #include "retrace/repeat/controller.hpp"
 
 #include "retrace/common/log.hpp"
+#include "retrace/geometry/polyline.hpp"
 
 #include <algorithm>
 
@@ -184,21 +185,16 @@ bool RepeatController::route_ahead_blocked(const std::vector<Vec2>& goals_r) con
   const std::vector<Vec2> obstacles =
       memory_.points_robot(last_odom_.value_or(Pose2{}), cfg_.route_check_m + need + 0.5);
   if (obstacles.empty()) return false;
-  double along = 0;
-  Vec2 from = Vec2::Zero();
-  for (const Vec2& to : goals_r) {
-    const double len = (to - from).norm();
-    for (double s = 0; s < len && along + s < cfg_.route_check_m; s += 0.05) {
-      if (along + s < 0.2) continue;  // the robot's own place
-      const Vec2 p = from + (to - from) * (s / std::max(len, 1e-9));
-      for (const Vec2& o : obstacles)
-        if ((o - p).squaredNorm() < need * need) return true;
-    }
-    along += len;
-    from = to;
-    if (along >= cfg_.route_check_m) break;
-  }
-  return false;
+  std::vector<Vec2> route{Vec2::Zero()};
+  route.insert(route.end(), goals_r.begin(), goals_r.end());
+  bool blocked = false;
+  walk_polyline(route, 0.05, cfg_.route_check_m, [&](double s, const Vec2& p) {
+    if (s < 0.2) return true;  // the robot's own place
+    for (const Vec2& o : obstacles)
+      if ((o - p).squaredNorm() < need * need) blocked = true;
+    return !blocked;
+  });
+  return blocked;
 }
 
 double RepeatController::worst_ttc(double v, double w, const Pose2& T_o_r) const {
@@ -616,8 +612,7 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
       return true;
     }
   }
-  const auto hold =
-      lanes_.check(route, circumscribed_radius(cfg_.planner), cfg_.planner.speed, now);
+  const auto hold = lanes_.check(route, robot_r, cfg_.planner.speed, now);
   // Held once the lane is as close as the robot needs to stop (a cycle at this speed, braking,
   // a margin): it never stops inside the lane's band.
   const double v = std::max(0.0, last_v_);

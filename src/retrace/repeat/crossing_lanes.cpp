@@ -1,6 +1,7 @@
 #include "retrace/repeat/crossing_lanes.hpp"
 
 #include "retrace/common/log.hpp"
+#include "retrace/geometry/polyline.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -19,22 +20,6 @@ constexpr double kCornerFactor = 1.2;  // the laser sees a face or two, not the 
 
 double cross(const Vec2& a, const Vec2& b) {
   return a.x() * b.y() - a.y() * b.x();
-}
-
-/// Calls f(s, point) every kStep along the polyline up to `length` (s from its first point);
-/// stops when f returns false.
-template <class F>
-void walk(const std::vector<Vec2>& line, double length, F&& f) {
-  double along = 0;
-  for (size_t i = 0; i + 1 < line.size(); ++i) {
-    const Vec2 a = line[i], e = line[i + 1] - line[i];
-    const double len = e.norm();
-    for (double s = 0; s < len; s += kStep) {
-      if (along + s > length || !f(along + s, Vec2(a + e * (s / len)))) return;
-    }
-    along += len;
-  }
-  if (line.size() == 1) f(0.0, line.front());
 }
 
 /// Whether the mover's line (through p along unit d) crosses the route ahead steeply enough.
@@ -97,8 +82,8 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
       l.min_pause_s = l.min_pause_s < 0 ? pause : std::min(l.min_pause_s, pause);
       log().trace("crossing lanes t={:.1f}s: lane {} paused {:.1f} s", now, best, pause);
     }
-    l.lo = l.moving || l.stopped_since >= 0 ? std::min(l.lo, at) : at;
-    l.hi = l.moving || l.stopped_since >= 0 ? std::max(l.hi, at) : at;
+    l.lo = std::min(l.lo, at);  // a new lane starts at its mover (at = lo = hi = 0)
+    l.hi = std::max(l.hi, at);
     l.position = at;
     l.velocity = m.velocity_o.dot(l.dir_o);
     l.speed = std::max(l.speed, std::abs(l.velocity));
@@ -117,8 +102,7 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
     l.moving = false;
     l.stopped_since = l.last_moving_s;
     l.velocity_before_stop = l.velocity;
-    l.position = std::clamp(l.position + l.velocity * (now - l.last_moving_s),
-                            std::min(l.lo, l.position), std::max(l.hi, l.position));
+    l.position = std::clamp(l.position + l.velocity * (now - l.last_moving_s), l.lo, l.hi);
     l.velocity = 0;
   }
   lanes_.erase(
@@ -157,7 +141,7 @@ std::optional<CrossingHold> CrossingLanes::check(const std::vector<Vec2>& route_
     // Where the route enters the lane's band and leaves it again.
     double entry = -1, exit = -1;
     Vec2 entry_p = Vec2::Zero(), exit_p = Vec2::Zero();
-    walk(route_o, cfg_.look_ahead_m + 2 * band, [&](double s, const Vec2& q) {
+    walk_polyline(route_o, kStep, cfg_.look_ahead_m + 2 * band, [&](double s, const Vec2& q) {
       const bool inside = std::abs(cross(l.dir_o, q - l.point_o)) < band;
       if (entry < 0 && inside) entry = s, entry_p = q;
       if (entry >= 0 && !inside) {

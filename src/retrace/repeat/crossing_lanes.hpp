@@ -74,7 +74,7 @@ struct CrossingHold {
 /// The robot inside a lane's band while its mover comes: the way out that takes least time.
 struct CrossingEscape {
   size_t lane = 0;
-  double forward_m = 0;   ///< along the route to leave the band ahead
+  double forward_m = 0;   ///< straight ahead to leave the band
   double backward_m = 0;  ///< straight back to leave it behind
   double mover_in_s = 0;  ///< the earliest the mover can be in the robot's way
 };
