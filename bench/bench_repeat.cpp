@@ -4,6 +4,7 @@
 //   RETRACE_BENCH_RUN=RUN RETRACE_BENCH_MAP=MAP retrace_bench --benchmark_filter=Repeat
 // Skipped when RETRACE_BENCH_RUN is not set. The map defaults to RUN/map.rmap.
 #include "retrace/bow/vocabulary.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/repeat/repeater.hpp"
@@ -21,12 +22,6 @@ using retrace::bench::thread_cpu_ms;
 namespace fs = std::filesystem;
 
 namespace {
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1)))];
-}
 
 struct StageTimes {
   std::vector<double> total, frontend, localise, plan;
@@ -93,13 +88,13 @@ static void BM_RepeatStepRecordedRun(benchmark::State& state) {
     all.append(t);
   }
   state.counters["steps"] = static_cast<double>(all.total.size());
-  state.counters["step_p50_ms"] = percentile(all.total, 0.5);
-  state.counters["step_p99_ms"] = percentile(all.total, 0.99);
-  state.counters["step_cpu_p50_ms"] = percentile(all.cpu, 0.5);
-  state.counters["step_cpu_p99_ms"] = percentile(all.cpu, 0.99);
-  state.counters["frontend_p50_ms"] = percentile(all.frontend, 0.5);
-  state.counters["localise_p50_ms"] = percentile(all.localise, 0.5);
-  state.counters["localise_p99_ms"] = percentile(all.localise, 0.99);
-  state.counters["plan_p50_ms"] = percentile(all.plan, 0.5);
+  state.counters["step_p50_ms"] = stats::median(all.total, 0);
+  state.counters["step_p99_ms"] = stats::quantile(all.total, 0.99, 0);
+  state.counters["step_cpu_p50_ms"] = stats::median(all.cpu, 0);
+  state.counters["step_cpu_p99_ms"] = stats::quantile(all.cpu, 0.99, 0);
+  state.counters["frontend_p50_ms"] = stats::median(all.frontend, 0);
+  state.counters["localise_p50_ms"] = stats::median(all.localise, 0);
+  state.counters["localise_p99_ms"] = stats::quantile(all.localise, 0.99, 0);
+  state.counters["plan_p50_ms"] = stats::median(all.plan, 0);
 }
 BENCHMARK(BM_RepeatStepRecordedRun)->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);

@@ -9,6 +9,7 @@
 // Skipped when the variables are not set.
 #include "baselines/bvtr/bvtr.hpp"
 #include "retrace/bow/vocabulary.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
@@ -29,18 +30,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
 /// Medians of the first, middle and last tenth of per-frame times, as counters.
 void tenths(benchmark::State& state, const std::vector<double>& ms) {
   const size_t n = ms.size(), t = std::max<size_t>(1, n / 10);
   auto part = [&](size_t from) {
-    return median({ms.begin() + static_cast<std::ptrdiff_t>(std::min(from, n)),
-                   ms.begin() + static_cast<std::ptrdiff_t>(std::min(from + t, n))});
+    return stats::median({ms.begin() + static_cast<std::ptrdiff_t>(std::min(from, n)),
+                          ms.begin() + static_cast<std::ptrdiff_t>(std::min(from + t, n))},
+                         0);
   };
   state.counters["start_ms"] = part(0);
   state.counters["middle_ms"] = part(n / 2 - t / 2);

@@ -1,3 +1,4 @@
+#include "retrace/common/stats.hpp"
 #include "retrace/features/frontend.hpp"
 #include "sim/renderer.hpp"
 #include "sim/simulator.hpp"
@@ -135,14 +136,12 @@ TEST(SimWorld, StereoDepthAgreesWithRenderedDepthAtThreeMetres) {
     rel.push_back(std::abs(f.points[i].z() - z) / z);
     signed_err.push_back((f.points[i].z() - z) / z);
   }
-  std::sort(signed_err.begin(), signed_err.end());
   if (!signed_err.empty())
     std::printf("stereo vs rendered depth at 3 m: %zu corners, signed median %+.2f %%\n",
-                signed_err.size(), 100 * signed_err[signed_err.size() / 2]);
+                signed_err.size(), 100 * stats::median(signed_err));
   ASSERT_GT(rel.size(), 20u);
-  std::sort(rel.begin(), rel.end());
-  EXPECT_LT(rel[rel.size() / 2], 0.01);
-  EXPECT_LT(rel[rel.size() * 9 / 10], 0.02);
+  EXPECT_LT(stats::median(rel), 0.01);
+  EXPECT_LT(stats::quantile(rel, 0.9), 0.02);
 }
 
 TEST(SimWorld, RepeatPhaseAppliesChanges) {

@@ -1,5 +1,6 @@
 // Stereo visual odometry on real driving data (KITTI) against ground truth, and the KITTI
 // relative error metric it is judged by.
+#include "retrace/common/stats.hpp"
 #include "retrace/vo/relative_error.hpp"
 #include "retrace/vo/stereo_odometry.hpp"
 #include "test_data.hpp"
@@ -45,11 +46,6 @@ const VoRun& kitti_vo(const std::filesystem::path& dir) {
     return r;
   }();
   return run;
-}
-
-double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace
@@ -116,7 +112,7 @@ TEST(StereoVo, KittiRelativeErrorWithinBenchmarkTargets) {
   print(("frames " + std::to_string(first) + "-50").c_str(), e);
   // The first frame only initialises (no PnP), so its time is left out of the per-frame figure.
   const std::vector<double> ms(r.ms.begin() + 1, r.ms.end());
-  std::printf("per frame %.1f ms median, %.1f ms max (1226x370 stereo)\n", median(ms),
+  std::printf("per frame %.1f ms median, %.1f ms max (1226x370 stereo)\n", stats::median(ms),
               *std::max_element(ms.begin(), ms.end()));
   ASSERT_EQ(e.per_length.size(), 4u);  // every length has segments
   EXPECT_GT(e.segments, 60);

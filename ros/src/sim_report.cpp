@@ -1,5 +1,6 @@
 #include "sim_report.hpp"
 
+#include "retrace/common/stats.hpp"
 #include "retrace/io/canvas.hpp"
 #include "sim/recorder.hpp"
 
@@ -25,8 +26,8 @@ nlohmann::json SimRobotReport::to_json() const {
                       {"localizations", localizations},
                       {"frames", frames},
                       {"teach", teach_message},
-                      {"step_ms_median", percentile(step_ms, 50)},
-                      {"step_ms_p99", percentile(step_ms, 99)},
+                      {"step_ms_median", stats::median(step_ms, 0)},
+                      {"step_ms_p99", stats::quantile(step_ms, 0.99, 0)},
                       {"cmd_vel_messages", commands},
                       {"cmd_vel_rate_hz_sim", duration_s > 0 ? commands / duration_s : 0},
                       {"cmd_vel_rate_hz_wall", wall_s > 0 ? commands / wall_s : 0},

@@ -41,7 +41,6 @@ struct SimRobotReport {
 };
 
 using sim::distance_to_polyline;  // sim/metrics.hpp
-using sim::percentile;
 
 void plot_run(const SimRobotReport& r, const sim::Scenario& s, const std::vector<Vec2>& taught,
               const std::vector<Vec2>& repeat, const std::vector<Vec2>& matched,

@@ -8,6 +8,7 @@
 // match the in-process `retrace sim` run with the same seed.
 #include "convert.hpp"
 #include "retrace/common/binary_io.hpp"
+#include "retrace/common/stats.hpp"
 #include "sim/operator.hpp"
 #include "sim/simulator.hpp"
 #include "sim_report.hpp"
@@ -665,8 +666,8 @@ int run(const Args& a) {
       "%.1f Hz (sim time)\n",
       r.success ? "SUCCESS" : "FAILURE", r.scenario.c_str(),
       static_cast<unsigned long long>(r.seed), r.endpoint_error_m, r.path_rms_m, r.status.c_str(),
-      r.collisions, r.duration_s, r.localizations, r.frames, percentile(r.step_ms, 50),
-      percentile(r.step_ms, 99), r.duration_s > 0 ? r.commands / r.duration_s : 0);
+      r.collisions, r.duration_s, r.localizations, r.frames, stats::median(r.step_ms, 0),
+      stats::quantile(r.step_ms, 0.99, 0), r.duration_s > 0 ? r.commands / r.duration_s : 0);
   if (r.paused_at_s >= 0)
     std::printf(
         "  paused at %.2f s: largest command %.3f, moved %.4f m in its last %.1f s, %.2f m after "

@@ -4,6 +4,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/io/canvas.hpp"
 #include "sim/recorder.hpp"
 #include "sim/scenario.hpp"
@@ -55,12 +56,6 @@ cv::Scalar method_colour(size_t index) {
 
 }  // namespace
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
 std::string suite_table(const std::vector<BenchRun>& runs,
                         const std::vector<std::string>& scenarios,
                         const std::vector<std::string>& methods) {
@@ -95,8 +90,9 @@ std::string suite_table(const std::vector<BenchRun>& runs,
       table << fmt::format(
           "| {} | {} | {} | {}/{} | {:.3f} | {:.3f} | {:.3f} | {:.1f} | {:.1f} | {:.2f} | {} | {} "
           "|\n",
-          name, method, mine.size(), ok, mine.size(), median(err), worst(err), median(rms),
-          median(per_m), median(step), median(loc), contacts, fmt::join(ways, ", "));
+          name, method, mine.size(), ok, mine.size(), stats::median(err, 0), worst(err),
+          stats::median(rms, 0), stats::median(per_m, 0), stats::median(step, 0),
+          stats::median(loc, 0), contacts, fmt::join(ways, ", "));
     }
   return table.str();
 }
@@ -137,8 +133,8 @@ void plot_end_errors(const std::vector<BenchRun>& runs, const std::vector<std::s
                    r->report.value("success", false) ? cv::FILLED : 1, cv::LINE_AA);
       }
       if (!err.empty())
-        cv::line(img, {x - 10, y_of(median(err))}, {x + 10, y_of(median(err))}, method_colour(mi),
-                 2);
+        cv::line(img, {x - 10, y_of(stats::median(err, 0))}, {x + 10, y_of(stats::median(err, 0))},
+                 method_colour(mi), 2);
     }
   }
   for (size_t mi = 0; mi < methods.size(); ++mi) {

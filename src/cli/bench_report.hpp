@@ -16,9 +16,6 @@ struct BenchRun {
   nlohmann::json report;
 };
 
-/// Median of the runs' values (the mean of the middle two for an even count; 0 for none).
-double median(std::vector<double> v);
-
 /// Per scenario and method: success rate, end error median and worst, path RMS, localisations
 /// per metre driven, per-frame step time and its localisation share, contacts.
 std::string suite_table(const std::vector<BenchRun>& runs,

@@ -10,6 +10,7 @@
 #include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
+#include "retrace/common/stats.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
 
@@ -283,7 +284,7 @@ std::string random_table(const std::vector<Run>& runs) {
                 "Arrived %d/%d passable worlds (%.0f %%), blocked correctly %d/%d, %zu contacts; "
                 "end error median %.3f m, worst %.3f m\n\n",
                 arrived, passable, passable ? 100.0 * arrived / passable : 0.0, blocked_ok,
-                blocked_worlds, contacts, median(err),
+                blocked_worlds, contacts, stats::median(err, 0),
                 err.empty() ? 0.0 : *std::max_element(err.begin(), err.end()));
   return head + rows.str();
 }

@@ -8,6 +8,7 @@
 #include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/io/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/repeat/repeater.hpp"
@@ -52,12 +53,6 @@ void planar_error(const Map& map, const FrameRecord& rec, FrameResult& r) {
   const Pose2 est = Pose2::from_se3(T_r_c * r.loc->T_k_c * T_r_c.inverse());
   r.err_m = std::hypot(est.x - truth.x, est.y - truth.y);
   r.err_deg = std::abs(wrap_angle(est.yaw - truth.yaw)) * 180 / M_PI;
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
 }
 
 /// Without a laser: the Localizer alone, predicted like the Repeater does (last match composed
@@ -204,20 +199,20 @@ nlohmann::json summarise(const std::vector<FrameResult>& rs, bool laser, double 
                    {"localisation_rate", rs.empty() ? 0.0 : double(localised) / rs.size()},
                    {"distance_m", distance_m},
                    {"localisations_per_m", distance_m > 0 ? localised / distance_m : 0.0},
-                   {"inliers_median", percentile(inliers, 0.5)},
-                   {"inliers_p10", percentile(inliers, 0.1)},
+                   {"inliers_median", stats::median(inliers)},
+                   {"inliers_p10", stats::quantile(inliers, 0.1)},
                    {"with_planner", laser},
-                   {"step_ms_median", percentile(ms, 0.5)},
-                   {"step_ms_p90", percentile(ms, 0.9)},
-                   {"localize_ms_median", percentile(loc_ms, 0.5)}};
+                   {"step_ms_median", stats::median(ms)},
+                   {"step_ms_p90", stats::quantile(ms, 0.9)},
+                   {"localize_ms_median", stats::median(loc_ms)}};
   if (!em.empty())
     j["error"] = {{"frames", em.size()},
-                  {"translation_m_median", percentile(em, 0.5)},
-                  {"translation_m_p90", percentile(em, 0.9)},
-                  {"translation_m_max", percentile(em, 1.0)},
-                  {"yaw_deg_median", percentile(ed, 0.5)},
-                  {"yaw_deg_p90", percentile(ed, 0.9)},
-                  {"yaw_deg_max", percentile(ed, 1.0)}};
+                  {"translation_m_median", stats::median(em)},
+                  {"translation_m_p90", stats::quantile(em, 0.9)},
+                  {"translation_m_max", stats::quantile(em, 1.0)},
+                  {"yaw_deg_median", stats::median(ed)},
+                  {"yaw_deg_p90", stats::quantile(ed, 0.9)},
+                  {"yaw_deg_max", stats::quantile(ed, 1.0)}};
   return j;
 }
 

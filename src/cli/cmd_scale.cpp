@@ -8,6 +8,7 @@
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
@@ -41,12 +42,6 @@ struct Piece {
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 /// Every subfolder of `dir` holding map.rmap and a run/ directory, in name order.
@@ -150,9 +145,8 @@ ProbeResult run_probe(const Probe& probe, const Map& joined, const Map& piece, s
     r.localised += l.has_value();
   }
   r.frames = static_cast<int>(ms.size());
-  r.median_ms = median(ms);
-  std::sort(ms.begin(), ms.end());
-  r.p90_ms = ms.empty() ? 0 : ms[ms.size() * 9 / 10];
+  r.median_ms = stats::median(ms, 0);
+  r.p90_ms = stats::quantile(ms, 0.9, 0);
   return r;
 }
 
@@ -215,10 +209,13 @@ nlohmann::json measure_map(const Map& full, const fs::path& out) {
     load_s.push_back(seconds_since(t0));
   }
   const auto st = full.stats();
-  return {{"route_length_m", st.route_length_m}, {"keyframes_raw", full.raw_keyframes},
-          {"keyframes_clustered", st.keyframes}, {"points", st.points},
-          {"bytes", fs::file_size(file)},        {"save_s", save_s},
-          {"load_s_median", median(load_s)}};
+  return {{"route_length_m", st.route_length_m},
+          {"keyframes_raw", full.raw_keyframes},
+          {"keyframes_clustered", st.keyframes},
+          {"points", st.points},
+          {"bytes", fs::file_size(file)},
+          {"save_s", save_s},
+          {"load_s_median", stats::median(load_s, 0)}};
 }
 
 int run_scale(const ScaleArgs& a) {

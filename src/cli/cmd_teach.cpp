@@ -5,6 +5,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/teach/run_teach.hpp"
 
@@ -17,19 +18,13 @@
 namespace retrace::cli {
 namespace {
 
-double median_of(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 void print_edge_report(const EdgeCheckReport& e) {
   if (e.checked == 0) return;
   std::printf("odometry edges checked by vision: %d; %d agree, %d disagree, %d unverified",
               e.checked, e.agree, e.disagree, e.unverified);
   if (!e.errors_m.empty())
-    std::printf("; median odometry-vs-vision difference %.3f m, %.2f deg", median_of(e.errors_m),
-                median_of(e.errors_deg));
+    std::printf("; median odometry-vs-vision difference %.3f m, %.2f deg",
+                stats::median(e.errors_m), stats::median(e.errors_deg));
   std::printf("\n");
   for (const auto& d : e.disagreements)
     std::printf(

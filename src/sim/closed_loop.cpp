@@ -3,6 +3,7 @@
 #include "baselines/bvtr/bvtr.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/io/canvas.hpp"
 #include "sim/metrics.hpp"
 #include "sim/sim_teach_drive.hpp"
@@ -321,13 +322,13 @@ void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOut
                      : 1.0;
   r.localizations = localizations;
   r.frames = frames;
-  r.step_ms_median = median(step_ms);
+  r.step_ms_median = stats::median(step_ms, 0);
   r.frontend_ms_median = 0;  // the image preparation is part of the comparison below
-  r.localize_ms_median = median(loc_ms);
-  r.plan_ms_median = median(plan_ms);
-  r.step_ms_p99 = percentile(step_ms, 99);
-  r.localize_ms_p99 = percentile(loc_ms, 99);
-  r.plan_ms_p99 = percentile(plan_ms, 99);
+  r.localize_ms_median = stats::median(loc_ms, 0);
+  r.plan_ms_median = stats::median(plan_ms, 0);
+  r.step_ms_p99 = stats::quantile(step_ms, 0.99, 0);
+  r.localize_ms_p99 = stats::quantile(loc_ms, 0.99, 0);
+  r.plan_ms_p99 = stats::quantile(plan_ms, 0.99, 0);
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, {}, opt.out / "plot.png");
@@ -478,14 +479,14 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.localizations = rep.stats().localizations;
   r.frames = rep.stats().frames;
   r.expanded_frames = rep.stats().expanded_frames;
-  r.step_ms_median = median(step_ms);
-  r.frontend_ms_median = median(fe_ms);
-  r.localize_ms_median = median(loc_ms);
-  r.plan_ms_median = median(plan_ms);
-  r.step_ms_p99 = percentile(step_ms, 99);
-  r.frontend_ms_p99 = percentile(fe_ms, 99);
-  r.localize_ms_p99 = percentile(loc_ms, 99);
-  r.plan_ms_p99 = percentile(plan_ms, 99);
+  r.step_ms_median = stats::median(step_ms, 0);
+  r.frontend_ms_median = stats::median(fe_ms, 0);
+  r.localize_ms_median = stats::median(loc_ms, 0);
+  r.plan_ms_median = stats::median(plan_ms, 0);
+  r.step_ms_p99 = stats::quantile(step_ms, 0.99, 0);
+  r.frontend_ms_p99 = stats::quantile(fe_ms, 0.99, 0);
+  r.localize_ms_p99 = stats::quantile(loc_ms, 0.99, 0);
+  r.plan_ms_p99 = stats::quantile(plan_ms, 0.99, 0);
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");

@@ -4,13 +4,6 @@
 
 namespace retrace::sim {
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * v.size()));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
-
 double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line) {
   if (line.size() == 1) return (p - line[0]).norm();
   double best = 1e18;

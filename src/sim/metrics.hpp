@@ -6,11 +6,6 @@
 
 namespace retrace::sim {
 
-/// The p-th percentile (0..100, nearest rank below) of `v`; 0 when empty.
-double percentile(std::vector<double> v, double p);
-inline double median(std::vector<double> v) {
-  return percentile(std::move(v), 50);
-}
 /// Distance from p to the nearest point of the polyline (a single point is a polyline too).
 double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line);
 

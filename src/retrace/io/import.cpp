@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
+#include "retrace/common/stats.hpp"
 #include "retrace/vo/stereo_odometry.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -93,8 +94,7 @@ std::vector<Pose2> visual_odometry(const fs::path& out, const std::vector<Import
   rep.vo_failures = vo.failures();
   if (ms.size() > 1) {
     ms.erase(ms.begin());  // the first frame only initialises
-    std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
-    rep.vo_ms_per_frame = ms[ms.size() / 2];
+    rep.vo_ms_per_frame = stats::median(std::move(ms));
   }
   return odom;
 }
