@@ -12,6 +12,15 @@ option(RETRACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(RETRACE_BUILD_ROS "Build the ROS 1 node (ros/) when the ROS 1 Debian packages are found" ON)
 option(RETRACE_BUILD_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
 option(RETRACE_POPCNT "Use the CPU's popcount instruction (binary descriptor distances)" ON)
+# A unity build compiles each target's sources in batches, so the heavy headers (Eigen, OpenCV,
+# fmt, nlohmann-json, GoogleTest) are parsed and their templates instantiated once per batch
+# rather than once per file: a clean build takes a fraction of the time (docs/development.md).
+# Turn it off for quick rebuilds of a single file while editing.
+option(RETRACE_UNITY_BUILD "Compile each target's sources in batches (faster clean builds)" ON)
+if(RETRACE_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)

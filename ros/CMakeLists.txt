@@ -24,7 +24,7 @@ else()
 endif()
 if(_retrace_ros_missing)
   message(STATUS "ROS 1 not found (missing ${_retrace_ros_missing}): skipping ros/ "
-                 "(scripts/setup.sh installs the packages)")
+                 "(scripts/setup.sh --all installs the packages)")
   return()
 endif()
 message(STATUS "ROS 1 found (roscpp ${RETRACE_ROS_roscpp_VERSION}): building ros/")

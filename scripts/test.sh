@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=build
-setup_args=()
+setup_args=(--all)
 while [ $# -gt 0 ]; do
   case "$1" in
     --sanitize) build_dir=build-asan; setup_args+=(--sanitize) ;;

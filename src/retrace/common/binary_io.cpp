@@ -66,13 +66,6 @@ void write_all(int fd, const uint8_t* data, size_t size) {
   }
 }
 
-void fsync_dir(const std::filesystem::path& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (fd < 0) return;  // best effort: some file systems do not allow it
-  ::fsync(fd);
-  ::close(fd);
-}
-
 /// The file that writing `file` replaces: `file`, or the file a symbolic link points to. Throws
 /// InputError for a folder, a device, a FIFO, a socket or a dangling link.
 std::filesystem::path replaced_file(const std::filesystem::path& file) {

@@ -152,13 +152,6 @@ void check_parent(const fs::path& dir, const std::string& what, const std::strin
   fs::remove(probe, ec);
 }
 
-void fsync_dir(const fs::path& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;  // best effort: some file systems do not allow it
-  ::fsync(fd);
-  ::close(fd);
-}
-
 /// Everything written into `p` (a file, or a folder with all inside it) reaches the disk.
 void flush_to_disk(const fs::path& p, bool folder) {
   const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC | (folder ? O_DIRECTORY : 0));
@@ -182,6 +175,13 @@ std::vector<std::pair<std::string, std::string>>& temp_names() {  // temporary, 
 
 fs::path temporary_sibling(const fs::path& target) {
   return tagged_sibling(target, kTempTag);
+}
+
+void fsync_dir(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;  // best effort: some file systems do not allow it
+  ::fsync(fd);
+  ::close(fd);
 }
 
 void remove_stale_temporaries(const fs::path& dir) {

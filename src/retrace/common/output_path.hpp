@@ -27,6 +27,9 @@ struct InputPath {
 /// X random hex digits). Creates nothing.
 std::filesystem::path temporary_sibling(const std::filesystem::path& target);
 
+/// Flushes a folder's entries (a rename or a new file in it) to disk; best effort, never throws.
+void fsync_dir(const std::filesystem::path& dir);
+
 /// Removes from `dir` the temporaries of processes that no longer run; an output set aside while
 /// being replaced (`.NAME.retrace-old-PID-...`) is put back when NAME is missing, else removed.
 /// Never throws (best effort).

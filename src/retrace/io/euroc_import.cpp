@@ -109,7 +109,7 @@ struct GtSample {
 };
 
 /// state_groundtruth_estimate0/data.csv: timestamp, p_RS_R (x, y, z), q_RS (w, x, y, z), ...
-std::vector<GtSample> read_ground_truth(const fs::path& file) {
+std::vector<GtSample> read_euroc_ground_truth(const fs::path& file) {
   std::vector<GtSample> out;
   const std::string missing = "import euroc: missing " + file.string() + " (odometry needs it)";
   for_each_csv_row(file, missing, [&](const auto& f, int lineno) {
@@ -269,7 +269,7 @@ ImportReport import_euroc(const fs::path& src, const fs::path& out, const EurocI
                      std::to_string(c0.height) + " (a stereo pair has one size)");
   const auto list0 = read_image_list(mav / "cam0" / "data.csv");
   const auto list1 = read_image_list(mav / "cam1" / "data.csv");
-  const auto gt = read_ground_truth(mav / "state_groundtruth_estimate0" / "data.csv");
+  const auto gt = read_euroc_ground_truth(mav / "state_groundtruth_estimate0" / "data.csv");
 
   // Rectification: cam1 relative to cam0 (p_1 = R p_0 + T), both turned to a common orientation.
   const SE3 T_c1_c0 = c1.T_BS.inverse() * c0.T_BS;

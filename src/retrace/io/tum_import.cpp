@@ -59,7 +59,7 @@ struct StampedPose {
 };
 
 /// "timestamp tx ty tz qx qy qz qw" lines.
-std::vector<StampedPose> read_ground_truth(const fs::path& file) {
+std::vector<StampedPose> read_tum_ground_truth(const fs::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError("import tum: missing " + file.string() + " (odometry needs it)");
   std::vector<StampedPose> out;
@@ -121,7 +121,7 @@ ImportReport import_tum(const fs::path& src, const fs::path& out, const TumImpor
   auto depth = read_list(src / "depth.txt");
   std::sort(depth.begin(), depth.end(),
             [](const Stamped& a, const Stamped& b) { return a.t < b.t; });
-  const auto gt = read_ground_truth(src / "groundtruth.txt");
+  const auto gt = read_tum_ground_truth(src / "groundtruth.txt");
   // Associate each colour image with the nearest depth image and ground-truth pose.
   struct Frame {
     const Stamped* rgb;
