@@ -160,6 +160,20 @@ void fill_outcome(ClosedLoopReport& r, const Simulator& sim, const Scenario& s,
       100 * (odom_end - Vec2(end.x, end.y)).norm() / std::max(1e-6, sim.distance());
 }
 
+/// At trace level: how far a match puts the camera from where it truly is (the keyframe's
+/// teach-time ground truth against the robot's now), along the camera's axis and beside it.
+void trace_match_error(const Map& map, const Localization& loc, const Pose2& gt, double now) {
+  const auto& kf_truth = map.at(loc.keyframe).teach_ground_truth;
+  if (!kf_truth || !log().should_log(spdlog::level::trace)) return;
+  const SE3& T_r_c = map.T_robot_camera();
+  const SE3 T_k_c_true = (kf_truth->to_se3() * T_r_c).inverse() * gt.to_se3() * T_r_c;
+  const Vec3 e = (T_k_c_true.inverse() * loc.T_k_c).translation();
+  log().trace(
+      "sim t={:.1f}s: the match to keyframe {} is {:.2f} m ahead of the truth, {:.2f} m "
+      "beside it",
+      now, loc.keyframe.value, e.z(), e.x());
+}
+
 }  // namespace
 
 nlohmann::json contacts_json(const std::vector<Contact>& contacts) {
@@ -452,7 +466,10 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
     fe_ms.push_back(out.timings.frontend_ms);
     loc_ms.push_back(out.timings.localize_ms);
     plan_ms.push_back(out.timings.plan_ms);
-    if (out.localization) matched.emplace_back(gt.x, gt.y);
+    if (out.localization) {
+      matched.emplace_back(gt.x, gt.y);
+      trace_match_error(map, *out.localization, gt, sim.time());
+    }
     if (want_right && !out.localization) pending.emplace_back(gt.x, gt.y);
     if (rep.stats().expanded_frames > last_expanded) {
       expanded.insert(expanded.end(),

@@ -86,10 +86,13 @@ std::optional<Localization> Localizer::localize(
     }
   }
   MotionSigma sigma = cfg_.unpredicted_sigma;
+  double since_match = 0;
+  Budget budget;
   if (prediction && !global) {
-    const double d = distance_since_match(*prediction);
-    sigma = cfg_.prediction_sigma.scaled_translation(cfg_.odometry_drift * d,
-                                                     cfg_.odometry_drift_deg_per_m * d);
+    since_match = distance_since_match(*prediction);
+    sigma = cfg_.prediction_sigma.scaled_translation(cfg_.odometry_drift * since_match,
+                                                     cfg_.odometry_drift_deg_per_m * since_match);
+    budget = budget_at(travel_m_ + since_match, since_match);
   }
   for (const auto& c : cands) {
     const Entry& e = entries_[c.entry];
@@ -100,14 +103,28 @@ std::optional<Localization> Localizer::localize(
       pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
-    if (auto loc = try_candidate(frame, e, pred, sigma, c.score)) {
+    Vec3 correction = Vec3::Zero();
+    if (auto loc = try_candidate(frame, e, pred, sigma, c.score, budget, &correction)) {
       failures_ = 0;
       last_match_ = std::make_pair(loc->keyframe, loc->T_k_c);
+      travel_m_ += since_match;
+      if (!pred) corrections_.clear();  // a match without prediction is a new start
+      corrections_.emplace_back(travel_m_, correction);
       return loc;
     }
   }
   ++failures_;
   return std::nullopt;
+}
+
+Localizer::Budget Localizer::budget_at(double travel_m, double since_match_m) {
+  while (!corrections_.empty() && travel_m - corrections_.front().first > cfg_.correction_window_m)
+    corrections_.pop_front();
+  Budget b;
+  if (cfg_.max_correction_m <= 0) return b;
+  for (const auto& [at, t] : corrections_) b.used += t;
+  b.allowed = cfg_.max_correction_m + cfg_.odometry_drift * since_match_m;
+  return b;
 }
 
 double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const {
@@ -119,7 +136,8 @@ double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& predict
 
 std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const Entry& e,
                                                      const std::optional<SE3>& T_ref_c_pred,
-                                                     const MotionSigma& sigma, double score) {
+                                                     const MotionSigma& sigma, double score,
+                                                     const Budget& budget, Vec3* correction) {
   const Keyframe& kf = map_.at(e.keyframe);
   const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
   const PinholeCamera& K = map_.camera();
@@ -152,6 +170,15 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
     if (d.translation().norm() > cfg_.max_prediction_error_m ||
         rotation_angle(d) * 180 / M_PI > cfg_.max_prediction_error_deg)
       return std::nullopt;
+    const Vec3 moved = budget.used + d.translation();
+    if (budget.allowed > 0 && moved.norm() > budget.allowed) {
+      log().trace(
+          "localise: keyframe {} {:.2f} m from the prediction, with the window's "
+          "matches {:.2f} m: over the {:.2f} m allowed",
+          e.keyframe.value, d.translation().norm(), moved.norm(), budget.allowed);
+      return std::nullopt;
+    }
+    *correction = d.translation();
   }
   Localization loc;
   loc.keyframe = e.keyframe;
@@ -175,6 +202,8 @@ void LocalizerConfig::validate(const ConfigCheck& c) const {
   c.in_range("min_matches", min_matches, 4, 100000);
   c.in_range("max_prediction_error_m", max_prediction_error_m, 0.001, 1000);
   c.in_range("max_prediction_error_deg", max_prediction_error_deg, 0.01, 180);
+  c.in_range("max_correction_m", max_correction_m, 0, 1000);
+  c.in_range("correction_window_m", correction_window_m, 0, 1000);
 }
 
 }  // namespace retrace

@@ -8,6 +8,7 @@
 #include "retrace/matching/matcher.hpp"
 #include "retrace/pnp/pnp.hpp"
 
+#include <deque>
 #include <optional>
 
 namespace retrace {
@@ -28,6 +29,14 @@ struct LocalizerConfig {
   int min_matches = 15;
   double max_prediction_error_m = 0.6;  ///< plausibility: PnP pose vs odometry prediction
   double max_prediction_error_deg = 20;
+  /// Plausibility over several matches: together, the matches of the last `correction_window_m`
+  /// of driving may move the pose away from odometry by at most this much (plus odometry_drift
+  /// per metre driven since the last match). Aliased matches that each land a little ahead of
+  /// the prediction (behind a cart that fills the view) would otherwise carry the pose along the
+  /// route, one plausible step at a time, while the robot barely moves; true corrections are
+  /// small or cancel out. 0 = off.
+  double max_correction_m = 0.5;
+  double correction_window_m = 1.0;
 
   template <class V>
   void visit(V& v) {
@@ -39,6 +48,7 @@ struct LocalizerConfig {
     v("lost_frames_global", lost_frames_global), v("min_matches", min_matches);
     v("max_prediction_error_m", max_prediction_error_m),
         v("max_prediction_error_deg", max_prediction_error_deg);
+    v("max_correction_m", max_correction_m), v("correction_window_m", correction_window_m);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
@@ -71,9 +81,18 @@ class Localizer {
     KeyframeId keyframe;
     int expanded = -1;  ///< index into the keyframe's expanded frames, -1 = the keyframe itself
   };
+  /// The correction budget of a predicted match: how far the window's matches have moved the
+  /// pose together, and how far they may.
+  struct Budget {
+    Vec3 used = Vec3::Zero();  ///< sum of the window's corrections (prediction camera frame)
+    double allowed = 0;        ///< <= 0: no budget check
+  };
   std::optional<Localization> try_candidate(const FrameFeatures& frame, const Entry& e,
                                             const std::optional<SE3>& T_k_c_pred,
-                                            const MotionSigma& sigma, double score);
+                                            const MotionSigma& sigma, double score,
+                                            const Budget& budget, Vec3* correction);
+  /// The budget left at `travel_m` of driving; drops the corrections that fell out of the window.
+  Budget budget_at(double travel_m, double since_match_m);
   /// Distance from the last match to the predicted pose: how far odometry alone has carried us.
   double distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const;
   /// BoW candidates among the entries of chain positions [lo, hi], best first.
@@ -89,6 +108,11 @@ class Localizer {
   std::vector<EntryId> first_entry_;
   int failures_ = 0;
   std::optional<std::pair<KeyframeId, SE3>> last_match_;  ///< keyframe and T_k_c
+  /// Odometry distance driven up to the last match (summed from match to match), and the
+  /// corrections (match minus prediction, in the predicted camera frame) of recent matches with
+  /// the distance at which each was made.
+  double travel_m_ = 0;
+  std::deque<std::pair<double, Vec3>> corrections_;
 };
 
 }  // namespace retrace

@@ -76,11 +76,17 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
     return std::nullopt;
   }
   ++stats_.localizations;
+  // How far the match moved us from the prediction, in the predicted camera's frame (z ahead).
+  Vec3 moved = Vec3::Zero();
+  if (pred)
+    moved = ((map_.relative(loc->keyframe, pred->first) * pred->second).inverse() * loc->T_k_c)
+                .translation();
   log().trace(
       "repeat t={:.1f}s: matched keyframe {} ({}/{} inliers, rms {:.2f} px), T_k_c t = "
-      "({:.2f}, {:.2f}, {:.2f})",
+      "({:.2f}, {:.2f}, {:.2f}), {:.2f} m ahead of and {:.2f} m beside the prediction",
       in.time_s, loc->keyframe.value, loc->inliers, loc->matches, loc->rms_px,
-      loc->T_k_c.translation().x(), loc->T_k_c.translation().y(), loc->T_k_c.translation().z());
+      loc->T_k_c.translation().x(), loc->T_k_c.translation().y(), loc->T_k_c.translation().z(),
+      moved.z(), moved.x());
   if (cfg_.expand_map) attach_pending(*loc);
   last_match_ = loc;
   T_o_c_last_match_ = T_o_c;
