@@ -14,7 +14,7 @@ option(RETRACE_BUILD_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz.sh)"
 option(RETRACE_POPCNT "Use the CPU's popcount instruction (binary descriptor distances)" ON)
 # A unity build compiles each target's sources in batches, so the heavy headers (Eigen, OpenCV,
 # fmt, nlohmann-json, GoogleTest) are parsed and their templates instantiated once per batch
-# rather than once per file: a clean build takes a fraction of the time (docs/development.md).
+# rather than once per file: a clean build takes about half the time (README, Development).
 # Turn it off for quick rebuilds of a single file while editing.
 option(RETRACE_UNITY_BUILD "Compile each target's sources in batches (faster clean builds)" ON)
 if(RETRACE_UNITY_BUILD)
