@@ -94,7 +94,9 @@ TEST(Localizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) {
   ASSERT_EQ(free.size(), 8u);
   EXPECT_NEAR(free.back(), 3.0 + 0.4 * 7, 0.05);
   // With it, the matches of the last metre of driving together move the pose at most 0.5 m.
-  const std::vector<double> gated = run_away(c, LocalizerConfig{});
+  LocalizerConfig on;
+  on.max_correction_m = 0.5;
+  const std::vector<double> gated = run_away(c, on);
   ASSERT_GE(gated.size(), 1u);
   EXPECT_NEAR(gated.front(), 3.0, 0.05);
   for (double z : gated) EXPECT_LT(z, 3.0 + 0.5 + 0.05);
@@ -105,7 +107,9 @@ TEST(Localizer, OdometryThatFallsShortIsCorrectedAsTheRobotDrives) {
   // The robot drives 0.1 m per frame; odometry says 0.095 (5 % short) and once slips 0.4 m.
   // Every frame is localised where it truly is: the corrections are small, or one at a time.
   const Corridor c;
-  Localizer loc(c.map, c.voc);
+  LocalizerConfig on;
+  on.max_correction_m = 0.5;
+  Localizer loc(c.map, c.voc, on);
   std::optional<std::pair<KeyframeId, SE3>> last = std::make_pair(c.keyframe(1), Corridor::at(0));
   int localised = 0;
   for (int i = 0; i < 50; ++i) {

@@ -94,6 +94,7 @@ std::optional<Localization> Localizer::localize(
                                                      cfg_.odometry_drift_deg_per_m * since_match);
     budget = budget_at(travel_m_ + since_match, since_match);
   }
+  bool over_budget = false;
   for (const auto& c : cands) {
     const Entry& e = entries_[c.entry];
     std::optional<SE3> pred;
@@ -104,7 +105,8 @@ std::optional<Localization> Localizer::localize(
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
     Vec3 correction = Vec3::Zero();
-    if (auto loc = try_candidate(frame, e, pred, sigma, c.score, budget, &correction)) {
+    if (auto loc =
+            try_candidate(frame, e, pred, sigma, c.score, budget, &correction, &over_budget)) {
       failures_ = 0;
       last_match_ = std::make_pair(loc->keyframe, loc->T_k_c);
       travel_m_ += since_match;
@@ -113,7 +115,9 @@ std::optional<Localization> Localizer::localize(
       return loc;
     }
   }
-  ++failures_;
+  // A match refused by the budget sees the map where odometry says (nearly): not lost, so it does
+  // not count towards the global search, whose matches are checked by their support alone.
+  if (!over_budget) ++failures_;
   return std::nullopt;
 }
 
@@ -137,7 +141,8 @@ double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& predict
 std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const Entry& e,
                                                      const std::optional<SE3>& T_ref_c_pred,
                                                      const MotionSigma& sigma, double score,
-                                                     const Budget& budget, Vec3* correction) {
+                                                     const Budget& budget, Vec3* correction,
+                                                     bool* over_budget) {
   const Keyframe& kf = map_.at(e.keyframe);
   const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
   const PinholeCamera& K = map_.camera();
@@ -176,6 +181,7 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
           "localise: keyframe {} {:.2f} m from the prediction, with the window's "
           "matches {:.2f} m: over the {:.2f} m allowed",
           e.keyframe.value, d.translation().norm(), moved.norm(), budget.allowed);
+      *over_budget = true;
       return std::nullopt;
     }
     *correction = d.translation();

@@ -34,8 +34,10 @@ struct LocalizerConfig {
   /// per metre driven since the last match). Aliased matches that each land a little ahead of
   /// the prediction (behind a cart that fills the view) would otherwise carry the pose along the
   /// route, one plausible step at a time, while the robot barely moves; true corrections are
-  /// small or cancel out. 0 = off.
-  double max_correction_m = 0.5;
+  /// small or cancel out. 0 = off, the default: with it on (0.5), more frames go unmatched
+  /// behind people, and the global search that follows can take an aliased keyframe far ahead
+  /// (docs/evaluation.md, "Overtaken"); it waits for a global match that several frames confirm.
+  double max_correction_m = 0;
   double correction_window_m = 1.0;
 
   template <class V>
@@ -90,7 +92,8 @@ class Localizer {
   std::optional<Localization> try_candidate(const FrameFeatures& frame, const Entry& e,
                                             const std::optional<SE3>& T_k_c_pred,
                                             const MotionSigma& sigma, double score,
-                                            const Budget& budget, Vec3* correction);
+                                            const Budget& budget, Vec3* correction,
+                                            bool* over_budget);
   /// The budget left at `travel_m` of driving; drops the corrections that fell out of the window.
   Budget budget_at(double travel_m, double since_match_m);
   /// Distance from the last match to the predicted pose: how far odometry alone has carried us.
