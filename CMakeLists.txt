@@ -56,18 +56,21 @@ if(RETRACE_BUILD_SIM)
   add_subdirectory(src/sim)
   add_subdirectory(fuzz)
 endif()
-add_subdirectory(src/cli)
-
 if(RETRACE_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
+endif()
+# Before the CLI, which links ros/'s bag library when ros/ builds one (no directory changes
+# another's targets); ros/ adds its own (ROS master) tests when the simulator is built too.
+if(RETRACE_BUILD_ROS)
+  add_subdirectory(ros)
+endif()
+add_subdirectory(src/cli)
+
+if(RETRACE_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 if(RETRACE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
-endif()
-# After the tests: ros/ adds its own (ROS master) tests when the simulator is built too.
-if(RETRACE_BUILD_ROS)
-  add_subdirectory(ros)
 endif()

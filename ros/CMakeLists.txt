@@ -72,7 +72,7 @@ add_executable(retrace_node src/node_main.cpp)
 target_link_libraries(retrace_node PRIVATE retrace_ros)
 set_target_properties(retrace_node PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
-# Bags in the CLI: `retrace bag import`, `retrace sim record --bag`.
+# Bags for the CLI: `retrace bag import`, `retrace sim record --bag`.
 if(RETRACE_ROSBAG_STORAGE AND RETRACE_ROSBAG_INCLUDE)
   add_library(retrace_ros_bag STATIC src/bag.cpp)
   target_include_directories(retrace_ros_bag SYSTEM PRIVATE ${RETRACE_ROSBAG_EXTRA_INCLUDES})
@@ -80,8 +80,7 @@ if(RETRACE_ROSBAG_STORAGE AND RETRACE_ROSBAG_INCLUDE)
                         PRIVATE retrace_ros ${RETRACE_ROSBAG_STORAGE})
   # Run directories come from the library: linked by the consumer, not compiled with its C++20.
   target_link_libraries(retrace_ros_bag INTERFACE retrace_core)
-  target_link_libraries(retrace PRIVATE retrace_ros_bag)
-  target_compile_definitions(retrace PRIVATE RETRACE_WITH_ROSBAG=1)
+  # The CLI links it (src/cli/CMakeLists.txt): `retrace bag import`, `retrace sim record --bag`.
 else()
   message(STATUS "rosbag_storage not found: no bag commands")
 endif()

@@ -3,6 +3,11 @@ file(GLOB RETRACE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 list(REMOVE_ITEM RETRACE_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/bench_report.cpp)
 add_executable(retrace ${RETRACE_CLI_SOURCES})
 target_link_libraries(retrace PRIVATE retrace_core CLI11::CLI11)
+# Bags (`retrace bag import`, `sim record --bag`) when ros/ found rosbag_storage and built them.
+if(TARGET retrace_ros_bag)
+  target_link_libraries(retrace PRIVATE retrace_ros_bag)
+  target_compile_definitions(retrace PRIVATE RETRACE_WITH_ROSBAG=1)
+endif()
 if(RETRACE_BUILD_SIM)
   # The scoreboard's table and plots: a library of their own so that the tests reach them.
   add_library(retrace_bench_report STATIC bench_report.cpp)
