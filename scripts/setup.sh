@@ -10,13 +10,14 @@ cd "$(dirname "$0")/.."
 
 build_dir=build
 all=false
+bench=ON
 cmake_extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --all) all=true ;;
     # -O1 -g1 (line tables): what ASan recommends, and it compiles 2-3x faster than -O2 -g.
     --sanitize) all=true; build_dir=build-asan; cmake_extra+=(-DRETRACE_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
-                  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" -DRETRACE_BUILD_BENCH=OFF) ;;
+                  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"); bench=OFF ;;
     --build-dir) build_dir="$2"; shift ;;
     -h|--help) sed -n 2,7p "$0"; exit 0 ;;
     *) echo "setup.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
@@ -60,8 +61,7 @@ command -v ccache >/dev/null && cmake_extra+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccac
 jobs=$(nproc 2>/dev/null || echo 2)
 targets=()
 if $all; then
-  cmake_extra+=(-DRETRACE_BUILD_TESTS=ON -DRETRACE_BUILD_ROS=ON)
-  [[ " ${cmake_extra[*]} " == *" -DRETRACE_BUILD_BENCH=OFF "* ]] || cmake_extra+=(-DRETRACE_BUILD_BENCH=ON)
+  cmake_extra+=(-DRETRACE_BUILD_TESTS=ON -DRETRACE_BUILD_ROS=ON -DRETRACE_BUILD_BENCH=$bench)
 else
   # A new build folder gets only what the main job needs; one set up with --all keeps the rest.
   [ -f "$build_dir/CMakeCache.txt" ] ||

@@ -87,12 +87,10 @@ std::optional<Localization> Localizer::localize(
   }
   MotionSigma sigma = cfg_.unpredicted_sigma;
   double since_match = 0;
-  Budget budget;
   if (prediction && !global) {
     since_match = distance_since_match(*prediction);
     sigma = cfg_.prediction_sigma.scaled_translation(cfg_.odometry_drift * since_match,
                                                      cfg_.odometry_drift_deg_per_m * since_match);
-    budget = budget_at(travel_m_ + since_match, since_match);
   }
   bool over_budget = false;
   for (const auto& c : cands) {
@@ -104,16 +102,18 @@ std::optional<Localization> Localizer::localize(
       pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
-    Vec3 correction = Vec3::Zero();
-    if (auto loc =
-            try_candidate(frame, e, pred, sigma, c.score, budget, &correction, &over_budget)) {
-      failures_ = 0;
-      last_match_ = std::make_pair(loc->keyframe, loc->T_k_c);
-      travel_m_ += since_match;
-      if (!pred) corrections_.clear();  // a match without prediction is a new start
-      corrections_.emplace_back(travel_m_, correction);
-      return loc;
+    auto loc = try_candidate(frame, e, pred, sigma, c.score);
+    if (!loc) continue;
+    if (loc->correction && !within_budget(*loc->correction, travel_m_ + since_match, since_match)) {
+      over_budget = true;
+      continue;
     }
+    failures_ = 0;
+    last_match_ = std::make_pair(loc->keyframe, loc->T_k_c);
+    travel_m_ += since_match;
+    if (!loc->correction) corrections_.clear();  // a match without prediction is a new start
+    corrections_.emplace_back(travel_m_, loc->correction.value_or(Vec3::Zero()));
+    return loc;
   }
   // A match refused by the budget sees the map where odometry says (nearly): not lost, so it does
   // not count towards the global search, whose matches are checked by their support alone.
@@ -121,14 +121,19 @@ std::optional<Localization> Localizer::localize(
   return std::nullopt;
 }
 
-Localizer::Budget Localizer::budget_at(double travel_m, double since_match_m) {
+bool Localizer::within_budget(const Vec3& correction, double travel_m, double since_match_m) {
   while (!corrections_.empty() && travel_m - corrections_.front().first > cfg_.correction_window_m)
     corrections_.pop_front();
-  Budget b;
-  if (cfg_.max_correction_m <= 0) return b;
-  for (const auto& [at, t] : corrections_) b.used += t;
-  b.allowed = cfg_.max_correction_m + cfg_.odometry_drift * since_match_m;
-  return b;
+  if (cfg_.max_correction_m <= 0) return true;
+  Vec3 moved = correction;
+  for (const auto& [at, t] : corrections_) moved += t;
+  const double allowed = cfg_.max_correction_m + cfg_.odometry_drift * since_match_m;
+  if (moved.norm() <= allowed) return true;
+  log().trace(
+      "localise: a match {:.2f} m from the prediction, with the window's matches {:.2f} m: "
+      "over the {:.2f} m allowed",
+      correction.norm(), moved.norm(), allowed);
+  return false;
 }
 
 double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const {
@@ -140,9 +145,7 @@ double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& predict
 
 std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const Entry& e,
                                                      const std::optional<SE3>& T_ref_c_pred,
-                                                     const MotionSigma& sigma, double score,
-                                                     const Budget& budget, Vec3* correction,
-                                                     bool* over_budget) {
+                                                     const MotionSigma& sigma, double score) {
   const Keyframe& kf = map_.at(e.keyframe);
   const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
   const PinholeCamera& K = map_.camera();
@@ -170,23 +173,14 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   if (!T_ref_c_pred && r.inliers < cfg_.unpredicted_min_inliers) return std::nullopt;
   const SE3 T_ref_c = r.T_c_p.inverse();
   // Plausibility: a match far from where odometry puts us is more likely aliasing than truth.
+  Localization loc;
   if (T_ref_c_pred) {
     const SE3 d = T_ref_c_pred->inverse() * T_ref_c;
     if (d.translation().norm() > cfg_.max_prediction_error_m ||
         rotation_angle(d) * 180 / M_PI > cfg_.max_prediction_error_deg)
       return std::nullopt;
-    const Vec3 moved = budget.used + d.translation();
-    if (budget.allowed > 0 && moved.norm() > budget.allowed) {
-      log().trace(
-          "localise: keyframe {} {:.2f} m from the prediction, with the window's "
-          "matches {:.2f} m: over the {:.2f} m allowed",
-          e.keyframe.value, d.translation().norm(), moved.norm(), budget.allowed);
-      *over_budget = true;
-      return std::nullopt;
-    }
-    *correction = d.translation();
+    loc.correction = d.translation();  // the same in the keyframe's and an expanded frame's
   }
-  Localization loc;
   loc.keyframe = e.keyframe;
   loc.T_k_c = e.expanded < 0 ? T_ref_c : kf.expanded[e.expanded].T_keyframe_frame * T_ref_c;
   if (e.expanded >= 0) loc.expanded = kf.expanded[e.expanded].id;

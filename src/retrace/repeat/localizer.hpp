@@ -63,6 +63,9 @@ struct Localization {
   int matches = 0;
   double rms_px = 0;
   double bow_score = 0;
+  /// How far the match moved the pose from the prediction, in the predicted camera's frame
+  /// (z ahead, x to the right); nothing for a match without prediction.
+  std::optional<Vec3> correction;
 };
 
 class Localizer {
@@ -83,19 +86,13 @@ class Localizer {
     KeyframeId keyframe;
     int expanded = -1;  ///< index into the keyframe's expanded frames, -1 = the keyframe itself
   };
-  /// The correction budget of a predicted match: how far the window's matches have moved the
-  /// pose together, and how far they may.
-  struct Budget {
-    Vec3 used = Vec3::Zero();  ///< sum of the window's corrections (prediction camera frame)
-    double allowed = 0;        ///< <= 0: no budget check
-  };
   std::optional<Localization> try_candidate(const FrameFeatures& frame, const Entry& e,
                                             const std::optional<SE3>& T_k_c_pred,
-                                            const MotionSigma& sigma, double score,
-                                            const Budget& budget, Vec3* correction,
-                                            bool* over_budget);
-  /// The budget left at `travel_m` of driving; drops the corrections that fell out of the window.
-  Budget budget_at(double travel_m, double since_match_m);
+                                            const MotionSigma& sigma, double score);
+  /// Whether `correction`, with the corrections of the matches of the last
+  /// correction_window_m before `travel_m` of driving, stays within max_correction_m (plus
+  /// odometry_drift per metre `since_match_m`). Drops the corrections that left the window.
+  bool within_budget(const Vec3& correction, double travel_m, double since_match_m);
   /// Distance from the last match to the predicted pose: how far odometry alone has carried us.
   double distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const;
   /// BoW candidates among the entries of chain positions [lo, hi], best first.

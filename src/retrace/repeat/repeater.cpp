@@ -76,11 +76,7 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
     return std::nullopt;
   }
   ++stats_.localizations;
-  // How far the match moved us from the prediction, in the predicted camera's frame (z ahead).
-  Vec3 moved = Vec3::Zero();
-  if (pred)
-    moved = ((map_.relative(loc->keyframe, pred->first) * pred->second).inverse() * loc->T_k_c)
-                .translation();
+  const Vec3 moved = loc->correction.value_or(Vec3::Zero());  // 0: matched without prediction
   log().trace(
       "repeat t={:.1f}s: matched keyframe {} ({}/{} inliers, rms {:.2f} px), T_k_c t = "
       "({:.2f}, {:.2f}, {:.2f}), {:.2f} m ahead of and {:.2f} m beside the prediction",
