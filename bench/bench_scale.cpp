@@ -13,7 +13,7 @@
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
-#include "retrace/repeat/localizer.hpp"
+#include "retrace/repeat/route_localizer.hpp"
 #include "thread_cpu.hpp"
 
 #include <benchmark/benchmark.h>
@@ -70,21 +70,14 @@ static void BM_OursAlongRoute(benchmark::State& state) {
   std::vector<double> ms;
   int localised = 0;
   for (auto _ : state) {
-    Localizer loc(map, voc);
-    std::optional<std::pair<KeyframeId, SE3>> last;
-    SE3 T_o_r_last = SE3::Identity();
+    RouteLocalizer route(map, voc);
     for (size_t i = 0; i < run.frames().size(); ++i) {
-      const auto& fr = run.frames()[i];
       const FrameFeatures f = frontend.extract(run.left(static_cast<int>(i)));
-      const SE3 T_o_r = fr.odom.to_se3();
-      std::optional<std::pair<KeyframeId, SE3>> pred;
-      if (last)
-        pred = std::make_pair(
-            last->first, last->second * T_r_c.inverse() * T_o_r_last.inverse() * T_o_r * T_r_c);
+      const SE3 T_o_c = run.frames()[i].odom.to_se3() * T_r_c;
       const double c0 = thread_cpu_ms();
-      const auto l = loc.localize(f, pred);
+      const auto l = route.localize(f, T_o_c);
       ms.push_back(thread_cpu_ms() - c0);
-      if (l) ++localised, last = std::make_pair(l->keyframe, l->T_k_c), T_o_r_last = T_o_r;
+      localised += l.has_value();
     }
   }
   tenths(state, ms);

@@ -1,6 +1,6 @@
-// The localiser on a synthetic corridor: keyframes every metre along a straight route, frames
-// made by projecting the same textured walls from a known camera pose.
-#include "retrace/repeat/localizer.hpp"
+// The route localiser on a synthetic corridor: keyframes every metre along a straight route,
+// frames made by projecting the same textured walls from a known camera pose.
+#include "retrace/repeat/route_localizer.hpp"
 
 #include <gtest/gtest.h>
 
@@ -68,23 +68,31 @@ struct Corridor {
   }
 };
 
-/// Frames whose content runs 0.4 m ahead each time while odometry says the robot stands (the
-/// prediction is the last match): the positions the localiser accepts, in order.
-std::vector<double> run_away(const Corridor& c, const LocalizerConfig& cfg) {
-  Localizer loc(c.map, c.voc, cfg);
-  std::optional<std::pair<KeyframeId, SE3>> prediction =
-      std::make_pair(c.keyframe(3), Corridor::at(0));
-  std::vector<double> accepted;
-  for (int i = 0; i < 8; ++i) {
-    const auto m = loc.localize(c.frame(3.0 + 0.4 * i), prediction);
-    if (!m) continue;
-    accepted.push_back(c.z_of(*m));
-    prediction = std::make_pair(m->keyframe, m->T_k_c);
+/// Feeds the frames seen at `z[i]` with odometry `odom[i]` (metres along the route); the
+/// positions of the matches returned, NaN for frames without one.
+std::vector<double> drive(RouteLocalizer& route, const Corridor& c, const std::vector<double>& z,
+                          const std::vector<double>& odom) {
+  std::vector<double> out;
+  for (size_t i = 0; i < z.size(); ++i) {
+    const auto m = route.localize(c.frame(z[i]), Corridor::at(odom[i]));
+    out.push_back(m ? c.z_of(*m) : std::nan(""));
   }
+  return out;
+}
+
+/// Frames whose content runs 0.4 m ahead each time while odometry says the robot stands, after
+/// three frames standing at 3 m that start the route: the positions accepted, in order.
+std::vector<double> run_away(const Corridor& c, const LocalizerConfig& cfg) {
+  RouteLocalizer route(c.map, c.voc, cfg);
+  std::vector<double> z = {3.0, 3.0, 3.0};
+  for (int i = 1; i < 8; ++i) z.push_back(3.0 + 0.4 * i);
+  std::vector<double> accepted;
+  for (double p : drive(route, c, z, std::vector<double>(z.size(), 0.0)))
+    if (!std::isnan(p)) accepted.push_back(p);
   return accepted;
 }
 
-TEST(Localizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) {
+TEST(RouteLocalizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) {
   const Corridor c;
   // Without the budget each step is within the single-match bound (0.6 m), and the pose runs
   // along the route with the frames: the control case.
@@ -92,6 +100,7 @@ TEST(Localizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) {
   off.max_correction_m = 0;
   const std::vector<double> free = run_away(c, off);
   ASSERT_EQ(free.size(), 8u);
+  EXPECT_NEAR(free.front(), 3.0, 0.05);
   EXPECT_NEAR(free.back(), 3.0 + 0.4 * 7, 0.05);
   // With it, the matches of the last metre of driving together move the pose at most 0.5 m.
   LocalizerConfig on;
@@ -103,27 +112,59 @@ TEST(Localizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) {
   EXPECT_LE(gated.size(), 2u);
 }
 
-TEST(Localizer, OdometryThatFallsShortIsCorrectedAsTheRobotDrives) {
+TEST(RouteLocalizer, OdometryThatFallsShortIsCorrectedAsTheRobotDrives) {
   // The robot drives 0.1 m per frame; odometry says 0.095 (5 % short) and once slips 0.4 m.
-  // Every frame is localised where it truly is: the corrections are small, or one at a time.
+  // Every frame from the third (the start's confirmation) is localised where it truly is: the
+  // corrections are small, or one at a time.
   const Corridor c;
   LocalizerConfig on;
   on.max_correction_m = 0.5;
-  Localizer loc(c.map, c.voc, on);
-  std::optional<std::pair<KeyframeId, SE3>> last = std::make_pair(c.keyframe(1), Corridor::at(0));
-  int localised = 0;
+  RouteLocalizer route(c.map, c.voc, on);
+  std::vector<double> z, odom;
+  double o = 0;
   for (int i = 0; i < 50; ++i) {
-    const double z = 1.0 + 0.1 * i;
-    const double odom_step = i == 0 ? 0 : i == 20 ? 0.095 - 0.4 : 0.095;
-    const auto prediction =
-        std::make_pair(last->first, SE3(last->second * Corridor::at(odom_step)));
-    const auto m = loc.localize(c.frame(z), prediction);
-    if (!m) continue;
-    ++localised;
-    EXPECT_NEAR(c.z_of(*m), z, 0.05) << "frame " << i;
-    last = std::make_pair(m->keyframe, m->T_k_c);
+    z.push_back(1.0 + 0.1 * i);
+    o += i == 0 ? 0 : i == 20 ? 0.095 - 0.4 : 0.095;
+    odom.push_back(o);
   }
-  EXPECT_EQ(localised, 50);
+  const std::vector<double> got = drive(route, c, z, odom);
+  EXPECT_TRUE(std::isnan(got[0]) && std::isnan(got[1]));
+  for (size_t i = 2; i < got.size(); ++i) EXPECT_NEAR(got[i], z[i], 0.05) << "frame " << i;
+}
+
+TEST(RouteLocalizer, AMatchWithoutPredictionIsTrustedOnlyOnceTheNextFramesConfirmIt) {
+  // The first frame looks like the corridor 6 m along (an aliased place); the robot is at 2 m and
+  // drives on 0.1 m per frame, as odometry says.
+  const Corridor c;
+  const std::vector<double> z = {6.0, 2.1, 2.2, 2.3, 2.4, 2.5};
+  const std::vector<double> odom = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5};
+  LocalizerConfig cfg;  // confirm_frames = 3 by default
+  RouteLocalizer route(c.map, c.voc, cfg);
+  const std::vector<double> got = drive(route, c, z, odom);
+  // 6 m is not confirmed by the view at 2.1 m; 2.2 m is, by 2.3 and 2.4 m.
+  for (size_t i = 0; i < 4; ++i) EXPECT_TRUE(std::isnan(got[i])) << "frame " << i;
+  EXPECT_NEAR(got[4], 2.4, 0.05);
+  EXPECT_NEAR(got[5], 2.5, 0.05);
+  EXPECT_EQ(route.failures_in_a_row(), 0);
+  // Control: trusted at once, the aliased frame puts the robot 6 m along.
+  LocalizerConfig at_once;
+  at_once.confirm_frames = 1;
+  RouteLocalizer eager(c.map, c.voc, at_once);
+  EXPECT_NEAR(drive(eager, c, z, odom)[0], 6.0, 0.05);
+}
+
+TEST(RouteLocalizer, PredictsFromTheLastTrustedMatchAndForgetsWhenOdometryBreaks) {
+  const Corridor c;
+  RouteLocalizer route(c.map, c.voc);
+  EXPECT_FALSE(route.predict(Corridor::at(0)));
+  drive(route, c, {4.0, 4.1, 4.2}, {10.0, 10.1, 10.2});  // odometry starts anywhere
+  ASSERT_TRUE(route.last_match());
+  const auto p = route.predict(Corridor::at(10.7));
+  ASSERT_TRUE(p);
+  EXPECT_NEAR((c.map.relative(c.keyframe(0), p->first) * p->second).translation().z(), 4.7, 0.05);
+  route.forget();
+  EXPECT_FALSE(route.predict(Corridor::at(10.7)));
+  EXPECT_FALSE(route.last_match());
 }
 
 }  // namespace

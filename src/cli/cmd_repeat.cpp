@@ -55,34 +55,43 @@ void planar_error(const Map& map, const FrameRecord& rec, FrameResult& r) {
   r.err_deg = std::abs(wrap_angle(est.yaw - truth.yaw)) * 180 / M_PI;
 }
 
-/// Without a laser: the Localizer alone, predicted like the Repeater does (last match composed
-/// with the odometry since), recovering without a prediction when lost.
+/// Without a laser: the RouteLocalizer alone (predicted as the Repeater's is), starting anew
+/// after a frame without odometry.
 std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const Vocabulary& voc,
                                        const RepeatConfig& cfg, ProgressBar& bar) {
-  Localizer localizer(map, voc, cfg.localizer);
+  RouteLocalizer route(map, voc, cfg.localizer);
   const Frontend frontend(cfg.frontend);
   const SE3& T_r_c = map.T_robot_camera();
-  std::optional<std::pair<KeyframeId, SE3>> last;  // keyframe, T_k_c at the last match
-  SE3 T_o_r_last = SE3::Identity();
   std::vector<FrameResult> out;
   LimitedWarnings warnings("unreadable images");
   const auto& frames = run.frames();
+  std::vector<size_t> unconfirmed;  // frames matched without prediction, awaiting confirmation
   for (size_t i = 0; i < frames.size(); ++i) {
     FrameResult r;
     r.index = frames[i].index, r.time_s = frames[i].time_s;
-    const SE3 T_o_r = frames[i].odom.to_se3();
     const auto t0 = std::chrono::steady_clock::now();
     try {
       const FrameFeatures f = frontend.extract(run.left(static_cast<int>(i)));
-      std::optional<std::pair<KeyframeId, SE3>> pred;
-      if (last && frames[i].odom.finite())
-        pred = std::make_pair(
-            last->first, last->second * T_r_c.inverse() * T_o_r_last.inverse() * T_o_r * T_r_c);
-      const auto tl = std::chrono::steady_clock::now();
-      r.loc = localizer.localize(f, pred);
-      r.localize_ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tl).count();
-      r.status = r.loc ? "localised" : "lost";
+      if (!frames[i].odom.finite()) {
+        route.forget();  // the next prediction would compose unknown odometry
+        r.status = "no odometry";
+      } else {
+        const auto tl = std::chrono::steady_clock::now();
+        r.loc = route.localize(f, frames[i].odom.to_se3() * T_r_c);
+        r.localize_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tl)
+                .count();
+        r.status = r.loc ? "localised" : "lost";
+        // The frames a match confirmed were localised too (offline, nothing waits for them).
+        const auto& earlier = route.confirmed_earlier();
+        for (size_t j = 0; j < earlier.size() && j < unconfirmed.size(); ++j) {
+          const size_t k = unconfirmed[unconfirmed.size() - earlier.size() + j];
+          out[k].loc = earlier[j], out[k].status = "localised";
+          planar_error(map, frames[k], out[k]);
+        }
+        if (!route.confirming()) unconfirmed.clear();
+        if (route.confirming()) unconfirmed.push_back(i);
+      }
     } catch (const ImageSizeError&) {
       throw;
     } catch (const InputError& e) {
@@ -91,10 +100,6 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
     }
     r.step_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!frames[i].odom.finite())
-      last.reset();  // the next prediction would compose unknown odometry
-    else if (r.loc)
-      last = std::make_pair(r.loc->keyframe, r.loc->T_k_c), T_o_r_last = T_o_r;
     planar_error(map, frames[i], r);
     out.push_back(std::move(r));
     bar.update(static_cast<double>(i + 1) / frames.size());

@@ -133,14 +133,16 @@ ProbeResult run_probe(const Probe& probe, const Map& joined, const Map& piece, s
   const SE3 T_rc = joined.T_robot_camera();
   std::vector<double> ms;
   ProbeResult r;
+  const Localizer loc(joined, voc);  // one frame at a time: no frame's failures carry over
   for (size_t i = 0; i < probe.records.size(); ++i) {
-    Localizer loc(joined, voc);  // fresh: no frame's failures carry over to the next
     const SE3 T_o_c = probe.records[i].odom.to_se3() * T_rc;
     const KeyframeId k = nearest_keyframe(joined, piece, offset, probe.records[i].odom);
     const std::pair<KeyframeId, SE3> pred{
         k, (joined.at(k).teach_odom.to_se3() * T_rc).inverse() * T_o_c};
     const auto t0 = std::chrono::steady_clock::now();
-    const auto l = loc.localize(probe.features[i], pred);
+    LocalizeQuery q;
+    q.prediction = pred;
+    const auto l = loc.localize(probe.features[i], q);
     ms.push_back(1e3 * seconds_since(t0));
     r.localised += l.has_value();
   }

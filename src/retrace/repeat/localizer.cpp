@@ -1,7 +1,5 @@
 #include "retrace/repeat/localizer.hpp"
 
-#include "retrace/common/log.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -56,23 +54,22 @@ std::vector<QueryResult> Localizer::candidates(const BowVector& bow, size_t lo, 
   return merged;
 }
 
-std::optional<Localization> Localizer::localize(
-    const FrameFeatures& frame, const std::optional<std::pair<KeyframeId, SE3>>& prediction,
-    const std::optional<std::pair<size_t, size_t>>& bounds) {
+std::optional<Localization> Localizer::localize(const FrameFeatures& frame,
+                                                const LocalizeQuery& q) const {
   const BowVector bow = voc_.transform(frame.descriptors);
-  // Candidate entries: a window of keyframes around the predicted one, unless lost for a while.
-  const bool global = !prediction || failures_ >= cfg_.lost_frames_global;
+  // Candidate entries: a window of keyframes around the predicted one, or the whole map.
+  const auto& prediction = q.prediction;
   size_t lo = 0, hi = map_.size() - 1;
-  if (!global) {
+  if (prediction) {
     const size_t p = map_.position(prediction->first);
     lo = p >= static_cast<size_t>(cfg_.window_back) ? p - cfg_.window_back : 0;
     hi = std::min(map_.size() - 1, p + cfg_.window_ahead);
   }
-  if (bounds) lo = std::max(lo, bounds->first), hi = std::min(hi, bounds->second);
+  if (q.bounds) lo = std::max(lo, q.bounds->first), hi = std::min(hi, q.bounds->second);
   std::vector<QueryResult> cands = candidates(bow, lo, hi);
   // The predicted keyframe and its successor are always tried: BoW alone can miss in
   // texture-poor places where geometry still works.
-  if (!global) {
+  if (prediction) {
     for (KeyframeId k :
          {prediction->first, map_.next(prediction->first).value_or(prediction->first)}) {
       if (const size_t p = map_.position(k); p < lo || p > hi) continue;
@@ -86,66 +83,24 @@ std::optional<Localization> Localizer::localize(
     }
   }
   MotionSigma sigma = cfg_.unpredicted_sigma;
-  double since_match = 0;
-  if (prediction && !global) {
-    since_match = distance_since_match(*prediction);
-    sigma = cfg_.prediction_sigma.scaled_translation(cfg_.odometry_drift * since_match,
-                                                     cfg_.odometry_drift_deg_per_m * since_match);
-  }
-  bool over_budget = false;
+  if (prediction)
+    sigma = cfg_.prediction_sigma.scaled_translation(
+        cfg_.odometry_drift * q.since_match_m, cfg_.odometry_drift_deg_per_m * q.since_match_m);
   for (const auto& c : cands) {
     const Entry& e = entries_[c.entry];
     std::optional<SE3> pred;
-    // Lost for a while: the prediction itself may be what is wrong (a bad match, a long detour),
-    // so search without it: wide windows, no plausibility test against it.
-    if (prediction && !global)
-      pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
+    if (prediction) pred = map_.relative(e.keyframe, prediction->first) * prediction->second;
     if (pred && e.expanded >= 0)
       pred = map_.at(e.keyframe).expanded[e.expanded].T_keyframe_frame.inverse() * *pred;
     auto loc = try_candidate(frame, e, pred, sigma, c.score);
-    if (!loc) continue;
-    if (loc->correction && !within_budget(*loc->correction, travel_m_ + since_match, since_match)) {
-      over_budget = true;
-      continue;
-    }
-    failures_ = 0;
-    last_match_ = std::make_pair(loc->keyframe, loc->T_k_c);
-    travel_m_ += since_match;
-    if (!loc->correction) corrections_.clear();  // a match without prediction is a new start
-    corrections_.emplace_back(travel_m_, loc->correction.value_or(Vec3::Zero()));
-    return loc;
+    if (loc && (!q.accept || q.accept(*loc))) return loc;
   }
-  // A match refused by the budget sees the map where odometry says (nearly): not lost, so it does
-  // not count towards the global search, whose matches are checked by their support alone.
-  if (!over_budget) ++failures_;
   return std::nullopt;
-}
-
-bool Localizer::within_budget(const Vec3& correction, double travel_m, double since_match_m) {
-  while (!corrections_.empty() && travel_m - corrections_.front().first > cfg_.correction_window_m)
-    corrections_.pop_front();
-  if (cfg_.max_correction_m <= 0) return true;
-  Vec3 moved = correction;
-  for (const auto& [at, t] : corrections_) moved += t;
-  const double allowed = cfg_.max_correction_m + cfg_.odometry_drift * since_match_m;
-  if (moved.norm() <= allowed) return true;
-  log().trace(
-      "localise: a match {:.2f} m from the prediction, with the window's matches {:.2f} m: "
-      "over the {:.2f} m allowed",
-      correction.norm(), moved.norm(), allowed);
-  return false;
-}
-
-double Localizer::distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const {
-  if (!last_match_) return 0;
-  const SE3 T_last_c = map_.relative(last_match_->first, prediction.first) * prediction.second;
-  const double d = (last_match_->second.inverse() * T_last_c).translation().norm();
-  return std::isfinite(d) ? d : 0;
 }
 
 std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame, const Entry& e,
                                                      const std::optional<SE3>& T_ref_c_pred,
-                                                     const MotionSigma& sigma, double score) {
+                                                     const MotionSigma& sigma, double score) const {
   const Keyframe& kf = map_.at(e.keyframe);
   const FeatureSet& fs = e.expanded < 0 ? kf.features : kf.expanded[e.expanded].features;
   const PinholeCamera& K = map_.camera();
@@ -204,6 +159,7 @@ void LocalizerConfig::validate(const ConfigCheck& c) const {
   c.in_range("max_prediction_error_deg", max_prediction_error_deg, 0.01, 180);
   c.in_range("max_correction_m", max_correction_m, 0, 1000);
   c.in_range("correction_window_m", correction_window_m, 0, 1000);
+  c.in_range("confirm_frames", confirm_frames, 1, 1000);
 }
 
 }  // namespace retrace

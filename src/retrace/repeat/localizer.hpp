@@ -8,7 +8,7 @@
 #include "retrace/matching/matcher.hpp"
 #include "retrace/pnp/pnp.hpp"
 
-#include <deque>
+#include <functional>
 #include <optional>
 
 namespace retrace {
@@ -39,6 +39,10 @@ struct LocalizerConfig {
   /// (docs/evaluation.md, "Overtaken"); it waits for a global match that several frames confirm.
   double max_correction_m = 0;
   double correction_window_m = 1.0;
+  /// A match without prediction (the start, the global search when lost) is trusted only once
+  /// this many consecutive frames, each predicted from the one before through odometry, match
+  /// where it says: one frame that aliases a look-alike place cannot move the robot's pose.
+  int confirm_frames = 3;
 
   template <class V>
   void visit(V& v) {
@@ -51,6 +55,7 @@ struct LocalizerConfig {
     v("max_prediction_error_m", max_prediction_error_m),
         v("max_prediction_error_deg", max_prediction_error_deg);
     v("max_correction_m", max_correction_m), v("correction_window_m", correction_window_m);
+    v("confirm_frames", confirm_frames);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
@@ -68,18 +73,27 @@ struct Localization {
   std::optional<Vec3> correction;
 };
 
+/// One frame's search. The route's state (the last match, odometry since, what was corrected
+/// lately) is the RouteLocalizer's; the Localizer sees one frame at a time.
+struct LocalizeQuery {
+  /// T_k_c of the frame relative to keyframe `k`, from the last match and odometry; nothing:
+  /// search the whole map without one (lost, start), every match judged by its support alone.
+  std::optional<std::pair<KeyframeId, SE3>> prediction;
+  double since_match_m = 0;  ///< odometry driven since that match: widens the windows
+  /// Chain positions [lo, hi] outside of which no keyframe is accepted, even without prediction.
+  std::optional<std::pair<size_t, size_t>> bounds;
+  /// A further verdict on each match that passed the others; refused, the next candidate is tried.
+  std::function<bool(const Localization&)> accept;
+};
+
 class Localizer {
  public:
   Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg = {});
-  /// `prediction`: T_k_c of the current frame relative to keyframe `k`, from the last match and
-  /// odometry; nothing when lost or at the start. `bounds`: chain positions [lo, hi] outside of
-  /// which no keyframe is accepted, even by the global search (route progress).
-  std::optional<Localization> localize(
-      const FrameFeatures& frame, const std::optional<std::pair<KeyframeId, SE3>>& prediction,
-      const std::optional<std::pair<size_t, size_t>>& bounds = std::nullopt);
+  /// The best candidate keyframe (or expanded frame) that the frame matches, verified by PnP.
+  std::optional<Localization> localize(const FrameFeatures& frame, const LocalizeQuery& q) const;
   /// Registers an expanded frame for later queries.
   void add_expanded(KeyframeId k, size_t expanded_index);
-  int failures_in_a_row() const { return failures_; }
+  const LocalizerConfig& config() const { return cfg_; }
 
  private:
   struct Entry {
@@ -88,13 +102,7 @@ class Localizer {
   };
   std::optional<Localization> try_candidate(const FrameFeatures& frame, const Entry& e,
                                             const std::optional<SE3>& T_k_c_pred,
-                                            const MotionSigma& sigma, double score);
-  /// Whether `correction`, with the corrections of the matches of the last
-  /// correction_window_m before `travel_m` of driving, stays within max_correction_m (plus
-  /// odometry_drift per metre `since_match_m`). Drops the corrections that left the window.
-  bool within_budget(const Vec3& correction, double travel_m, double since_match_m);
-  /// Distance from the last match to the predicted pose: how far odometry alone has carried us.
-  double distance_since_match(const std::pair<KeyframeId, SE3>& prediction) const;
+                                            const MotionSigma& sigma, double score) const;
   /// BoW candidates among the entries of chain positions [lo, hi], best first.
   std::vector<QueryResult> candidates(const BowVector& bow, size_t lo, size_t hi) const;
 
@@ -106,13 +114,6 @@ class Localizer {
   /// Entries of the map as loaded come in chain order: position p owns the ids
   /// [first_entry_[p], first_entry_[p + 1]); frames expanded later follow from the last element.
   std::vector<EntryId> first_entry_;
-  int failures_ = 0;
-  std::optional<std::pair<KeyframeId, SE3>> last_match_;  ///< keyframe and T_k_c
-  /// Odometry distance driven up to the last match (summed from match to match), and the
-  /// corrections (match minus prediction, in the predicted camera frame) of recent matches with
-  /// the distance at which each was made.
-  double travel_m_ = 0;
-  std::deque<std::pair<double, Vec3>> corrections_;
 };
 
 }  // namespace retrace

@@ -19,7 +19,7 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
       camera_(camera),
       cfg_(std::move(cfg)),
       frontend_(cfg_.frontend),
-      localizer_(map, voc, cfg_.localizer),
+      route_(map, voc, cfg_.localizer),
       control_(map, laser, cfg_) {
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
     log().warn("repeat: the map was taught with another vocabulary; place recognition may suffer");
@@ -63,16 +63,14 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
   FrameFeatures f = frontend_.extract(in.left);
   timings.frontend_ms = ms_since(tf);
   const auto tl = std::chrono::steady_clock::now();
-  std::optional<std::pair<KeyframeId, SE3>> pred;
-  if (last_match_)
-    pred = std::make_pair(last_match_->keyframe,
-                          last_match_->T_k_c * T_o_c_last_match_.inverse() * T_o_c);
+  const std::optional<Localization> prev = route_.last_match();
+  const SE3 T_o_c_prev = route_.T_o_c_at_last_match();
   // Route progress bounds where we can be: never behind the passed goals, never a later pass of
   // the same place (laps).
-  auto loc = localizer_.localize(f, pred, control_.match_bounds());
+  auto loc = route_.localize(f, T_o_c, control_.match_bounds());
   timings.localize_ms = ms_since(tl);
   if (!loc) {
-    if (cfg_.expand_map && last_match_ && !in.right.empty()) keep_unmatched(f, in, T_o_c);
+    if (cfg_.expand_map && prev && !in.right.empty()) keep_unmatched(f, in, T_o_c);
     return std::nullopt;
   }
   ++stats_.localizations;
@@ -83,9 +81,12 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
       in.time_s, loc->keyframe.value, loc->inliers, loc->matches, loc->rms_px,
       loc->T_k_c.translation().x(), loc->T_k_c.translation().y(), loc->T_k_c.translation().z(),
       moved.z(), moved.x());
-  if (cfg_.expand_map) attach_pending(*loc);
-  last_match_ = loc;
-  T_o_c_last_match_ = T_o_c;
+  if (cfg_.expand_map) {
+    if (prev)
+      attach_pending(*prev, T_o_c_prev, *loc);
+    else
+      pending_.clear();
+  }
   return loc;
 }
 
@@ -107,17 +108,13 @@ void Repeater::keep_unmatched(const FrameFeatures& f0, const RepeatInput& in, co
   last_pending_pos_ = pos;
 }
 
-void Repeater::attach_pending(const Localization& now) {
-  if (pending_.empty() || !last_match_) {
-    pending_.clear();
-    return;
-  }
+void Repeater::attach_pending(const Localization& prev, const SE3& T_o_c_prev,
+                              const Localization& now) {
   // Keyframes between the two matched ones, with their odometry-frame poses from the earlier
   // match; each pending frame joins the nearest (paper Sec. III-C.2).
-  const Localization& prev = *last_match_;
   const size_t a = map_.position(prev.keyframe), b = map_.position(now.keyframe);
   const size_t lo = std::min(a, b), hi = std::max(a, b);
-  const SE3 T_o_ka = T_o_c_last_match_ * prev.T_k_c.inverse();
+  const SE3 T_o_ka = T_o_c_prev * prev.T_k_c.inverse();
   for (auto& p : pending_) {
     size_t best = lo;
     double bd = 1e18;
@@ -130,7 +127,7 @@ void Repeater::attach_pending(const Localization& now) {
     }
     const KeyframeId kf = map_.keyframes()[best].id;
     const size_t e = map_.attach_expanded(kf, T_o_best.inverse() * p.T_o_c, std::move(p.features));
-    localizer_.add_expanded(kf, e);
+    route_.add_expanded(kf, e);
     ++stats_.expanded_frames;
   }
   pending_.clear();

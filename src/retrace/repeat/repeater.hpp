@@ -1,10 +1,10 @@
 #pragma once
 // Repeat (paper Sec. III-C): frames, odometry and laser scans in, velocity commands out. Each
-// frame is localised against the map (Localizer), unmatched frames are kept to expand the map,
+// frame is localised against the map (RouteLocalizer), unmatched frames are kept to expand the map,
 // and the decisions are the RepeatController's (controller.hpp: the repeat's modes).
 #include "retrace/features/frontend.hpp"
 #include "retrace/repeat/controller.hpp"
-#include "retrace/repeat/localizer.hpp"
+#include "retrace/repeat/route_localizer.hpp"
 
 #include <chrono>
 #include <optional>
@@ -58,19 +58,18 @@ class Repeater {
   std::optional<Localization> localise(const RepeatInput& in, const SE3& T_o_c,
                                        StepTimings& timings);
   void keep_unmatched(const FrameFeatures& f, const RepeatInput& in, const SE3& T_o_c);
-  void attach_pending(const Localization& now);
+  /// Attaches the frames kept since `prev` (the camera then at `T_o_c_prev`) to the keyframes
+  /// between it and `now`.
+  void attach_pending(const Localization& prev, const SE3& T_o_c_prev, const Localization& now);
 
   Map& map_;
   const Vocabulary& voc_;
   StereoCamera camera_;
   RepeatConfig cfg_;
   Frontend frontend_;
-  Localizer localizer_;
+  RouteLocalizer route_;
   RepeatController control_;
   RepeatStats stats_;
-  // The last match: keyframe, T_k_c, and T_o_c then (predicts the next match).
-  std::optional<Localization> last_match_;
-  SE3 T_o_c_last_match_ = SE3::Identity();
   std::vector<Pending> pending_;
   std::optional<Vec2> last_pending_pos_;
   std::string last_logged_;

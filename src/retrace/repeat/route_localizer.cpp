@@ -1,0 +1,137 @@
+#include "retrace/repeat/route_localizer.hpp"
+
+#include "retrace/common/log.hpp"
+
+#include <cmath>
+
+namespace retrace {
+namespace {
+/// How far odometry carried the camera from `a` to `b`; 0 when either is not finite.
+double odometry_distance(const SE3& a, const SE3& b) {
+  const double d = (a.inverse() * b).translation().norm();
+  return std::isfinite(d) ? d : 0;
+}
+}  // namespace
+
+RouteLocalizer::RouteLocalizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
+    : cfg_(cfg), localizer_(map, voc, std::move(cfg)) {}
+
+void RouteLocalizer::add_expanded(KeyframeId k, size_t expanded_index) {
+  localizer_.add_expanded(k, expanded_index);
+}
+
+std::optional<std::pair<KeyframeId, SE3>> RouteLocalizer::predict(const SE3& T_o_c) const {
+  if (!last_) return std::nullopt;
+  return std::make_pair(last_->keyframe, last_->T_k_c * T_o_c_last_.inverse() * T_o_c);
+}
+
+void RouteLocalizer::forget() {
+  last_.reset();
+  confirmed_earlier_.clear();
+  hypothesis_.reset();
+  corrections_.clear();
+  failures_ = 0;
+}
+
+std::optional<Localization> RouteLocalizer::localize(
+    const FrameFeatures& frame, const SE3& T_o_c,
+    const std::optional<std::pair<size_t, size_t>>& bounds) {
+  confirmed_earlier_.clear();
+  return hypothesis_ ? confirm(frame, T_o_c, bounds) : track(frame, T_o_c, bounds);
+}
+
+std::optional<Localization> RouteLocalizer::track(
+    const FrameFeatures& frame, const SE3& T_o_c,
+    const std::optional<std::pair<size_t, size_t>>& bounds) {
+  // Lost for a while, the prediction itself may be what is wrong (a bad match, a long detour),
+  // so the search goes without it: the whole map, wide windows, no plausibility test.
+  const bool global = !last_ || failures_ >= cfg_.lost_frames_global;
+  LocalizeQuery q;
+  q.bounds = bounds;
+  double since_match = 0;
+  bool over_budget = false;
+  if (!global) {
+    q.prediction = predict(T_o_c);
+    since_match = odometry_distance(T_o_c_last_, T_o_c);
+    q.since_match_m = since_match;
+    q.accept = [&](const Localization& l) {
+      if (!l.correction || within_budget(*l.correction, travel_m_ + since_match, since_match))
+        return true;
+      over_budget = true;
+      return false;
+    };
+  }
+  std::optional<Localization> loc = localizer_.localize(frame, q);
+  if (!loc) {
+    // A match refused by the budget sees the map where odometry says (nearly): not lost, so it
+    // does not count towards the global search, whose matches are checked by their support alone.
+    if (!over_budget) ++failures_;
+    return std::nullopt;
+  }
+  if (!loc->correction && cfg_.confirm_frames > 1) {
+    log().debug("localise: keyframe {} matched without prediction ({} inliers); confirming",
+                loc->keyframe.value, loc->inliers);
+    hypothesis_ = Hypothesis{{*loc}, T_o_c};
+    ++failures_;  // not trusted yet: still lost
+    return std::nullopt;
+  }
+  return trust(std::move(*loc), T_o_c, since_match);
+}
+
+std::optional<Localization> RouteLocalizer::confirm(
+    const FrameFeatures& frame, const SE3& T_o_c,
+    const std::optional<std::pair<size_t, size_t>>& bounds) {
+  Hypothesis& h = *hypothesis_;
+  const Localization& last = h.matches.back();
+  // Predicted from the unconfirmed match through odometry, judged as any predicted match is.
+  LocalizeQuery q;
+  q.bounds = bounds;
+  q.prediction = std::make_pair(last.keyframe, last.T_k_c * h.T_o_c.inverse() * T_o_c);
+  q.since_match_m = odometry_distance(h.T_o_c, T_o_c);
+  std::optional<Localization> loc = localizer_.localize(frame, q);
+  ++failures_;
+  if (!loc) {
+    log().debug(
+        "localise: keyframe {} (matched without prediction) not confirmed by frame {} of {}",
+        h.matches.front().keyframe.value, h.matches.size() + 1, cfg_.confirm_frames);
+    hypothesis_.reset();
+    return std::nullopt;
+  }
+  h.matches.push_back(*loc);
+  h.T_o_c = T_o_c;
+  if (static_cast<int>(h.matches.size()) < cfg_.confirm_frames) return std::nullopt;
+  log().debug("localise: keyframe {} confirmed by {} consecutive frames",
+              h.matches.front().keyframe.value, h.matches.size());
+  h.matches.pop_back();
+  confirmed_earlier_ = std::move(h.matches);
+  hypothesis_.reset();
+  loc->correction.reset();  // for the route, a new start: nothing trusted predicted it
+  return trust(std::move(*loc), T_o_c, 0);
+}
+
+Localization RouteLocalizer::trust(Localization loc, const SE3& T_o_c, double since_match_m) {
+  failures_ = 0;
+  travel_m_ += since_match_m;
+  if (!loc.correction) corrections_.clear();  // a match without prediction is a new start
+  corrections_.emplace_back(travel_m_, loc.correction.value_or(Vec3::Zero()));
+  last_ = loc;
+  T_o_c_last_ = T_o_c;
+  return loc;
+}
+
+bool RouteLocalizer::within_budget(const Vec3& correction, double travel_m, double since_match_m) {
+  while (!corrections_.empty() && travel_m - corrections_.front().first > cfg_.correction_window_m)
+    corrections_.pop_front();
+  if (cfg_.max_correction_m <= 0) return true;
+  Vec3 moved = correction;
+  for (const auto& [at, t] : corrections_) moved += t;
+  const double allowed = cfg_.max_correction_m + cfg_.odometry_drift * since_match_m;
+  if (moved.norm() <= allowed) return true;
+  log().trace(
+      "localise: a match {:.2f} m from the prediction, with the window's matches {:.2f} m: "
+      "over the {:.2f} m allowed",
+      correction.norm(), moved.norm(), allowed);
+  return false;
+}
+
+}  // namespace retrace
