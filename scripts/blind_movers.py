@@ -72,6 +72,7 @@ def main():
     ap.add_argument("--out", default="out/blind-movers")
     ap.add_argument("--retrace", default="build/retrace")
     ap.add_argument("--kinds", default=",".join(KINDS))
+    ap.add_argument("--config", help="YAML given to every run (retrace bench --config)")
     a = ap.parse_args()
     out = pathlib.Path(a.out)
     (out / "worlds").mkdir(parents=True, exist_ok=True)
@@ -84,7 +85,7 @@ def main():
             files.append(str(f))
     cmd = [a.retrace, "-q", "bench", "--scenarios", *files, "--methods", "ours", "--seeds", "1",
            "--jobs", str(a.jobs), "--width", "320", "--height", "240", "--out", str(out / "bench"),
-           "--force"]
+           "--force"] + (["--config", a.config] if a.config else [])
     print(" ".join(cmd[:4]), f"... {len(files)} worlds", flush=True)
     subprocess.run(cmd, check=False)
     by_world = {}  # bench keeps a run's report in more than one place: one row per world

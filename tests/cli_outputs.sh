@@ -179,6 +179,18 @@ refused 1 "--methods ours,single-goal here, ours there" -- "$bin" bench --scenar
 refused 1 "--seeds 2 here, 1 there" -- "$bin" bench --scenarios tiny.yaml --methods ours \
   --seeds 2 --width 160 --height 120 --out "$work/bench"
 refused 1 "$work/rep" "has no bench.json" -- "$bin" bench --scenarios tiny.yaml --out "$work/rep"
+# --config goes to every run and is one of the settings; a bad one fails before the first run.
+printf 'repeat:\n  localizer:\n    max_correction_m: 0.5\n' > budget.yaml
+printf 'repeat:\n  localizer:\n    max_corection_m: 0.5\n' > typo.yaml
+refused 1 "--config: a config here, none there" -- "$bin" bench --scenarios tiny.yaml \
+  --methods ours --seeds 1 --width 160 --height 120 --config budget.yaml --out "$work/bench"
+refused 1 "did you mean 'repeat.localizer.max_correction_m'" -- "$bin" bench \
+  --scenarios tiny.yaml --config typo.yaml --out "$work/typo"
+[ ! -e "$work/typo" ] || fail "a bench with a bad config left $work/typo"
+EGL_PLATFORM=x11 DISPLAY= "$bin" bench --scenarios tiny.yaml --methods ours --seeds 1 \
+  --width 160 --height 120 --config budget.yaml --out with-config >/dev/null 2>&1 ||
+  fail "bench --config"
+grep -q 'max_correction_m: 0.5' with-config/bench.json || fail "bench.json lacks the config"
 EGL_PLATFORM=x11 DISPLAY= "$bin" -q bench --scenarios tiny.yaml --methods ours --seeds 1 \
   --out bench --force >/dev/null || fail "bench --force"
 grep -q '"width": 640' bench/bench.json || fail "bench --force did not start afresh"

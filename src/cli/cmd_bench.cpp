@@ -6,6 +6,7 @@
 #include "cli/bench_report.hpp"
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
+#include "cli/loop_config.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"
@@ -45,6 +46,7 @@ struct BenchArgs {
   int random = 0;  ///< > 0: that many generated worlds instead of the scenarios
   int jobs = 1;
   std::string out = "out/bench", vocab;
+  std::string config;  ///< YAML given to every run (`retrace sim --config`)
   int width = 0, height = 0;
   bool quick = false;
   bool force = false;
@@ -66,6 +68,8 @@ nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg)
   j["width"] = sim_cfg.width;
   j["height"] = sim_cfg.height;
   j["vocab"] = a.vocab;
+  // The config's effect, not its file name: resuming with other contents is refused.
+  if (!a.config.empty()) j["config"] = to_yaml_string(load_config_file<LoopConfig>(a.config));
   return j;
 }
 
@@ -74,7 +78,8 @@ std::string settings_mismatch(const nlohmann::json& here, const nlohmann::json& 
   static const std::pair<const char*, const char*> keys[] = {
       {"format", "format"},     {"random", "--random"}, {"scenarios", "--scenarios"},
       {"methods", "--methods"}, {"seeds", "--seeds"},   {"first_seed", "--first-seed"},
-      {"width", "--width"},     {"height", "--height"}, {"vocab", "--vocab"}};
+      {"width", "--width"},     {"height", "--height"}, {"vocab", "--vocab"},
+      {"config", "--config"}};
   const auto show = [](const nlohmann::json& j, const char* key) -> std::string {
     if (!j.contains(key)) return "none";
     const auto& v = j[key];
@@ -86,8 +91,12 @@ std::string settings_mismatch(const nlohmann::json& here, const nlohmann::json& 
     return out;
   };
   for (const auto& [key, option] : keys)
-    if (here.value(key, nlohmann::json()) != there.value(key, nlohmann::json()))
+    if (here.value(key, nlohmann::json()) != there.value(key, nlohmann::json())) {
+      if (std::string_view(key) == "config")  // a whole YAML: say which side has what
+        return std::string("--config: ") + (here.contains(key) ? "a config" : "none") + " here, " +
+               (there.contains(key) ? "another config" : "none") + " there";
       return std::string(option) + " " + show(here, key) + " here, " + show(there, key) + " there";
+    }
   return {};
 }
 
@@ -193,6 +202,7 @@ void execute(Run& r, const BenchArgs& a) {
                                     "--out",
                                     out.temp().string()};
       if (!a.vocab.empty()) args.insert(args.end(), {"--vocab", a.vocab});
+      if (!a.config.empty()) args.insert(args.end(), {"--config", fs::absolute(a.config).string()});
       if (a.width > 0) args.insert(args.end(), {"--width", std::to_string(a.width)});
       if (a.height > 0) args.insert(args.end(), {"--height", std::to_string(a.height)});
       const fs::path log =
@@ -291,10 +301,12 @@ std::string random_table(const std::vector<Run>& runs) {
 
 int run_bench(BenchArgs a) {
   if (!a.vocab.empty()) Vocabulary::load(a.vocab);  // a bad vocabulary fails now, not per run
-  sim::SimConfig sim_cfg;
+  // A bad config fails now, not per run; its sim section sizes the images unless --width says.
+  sim::SimConfig sim_cfg =
+      a.config.empty() ? sim::SimConfig{} : load_config_file<LoopConfig>(a.config).sim;
   if (a.width > 0) sim_cfg.width = a.width;
   if (a.height > 0) sim_cfg.height = a.height;
-  std::vector<InputPath> inputs{{a.vocab, "input vocabulary"}};
+  std::vector<InputPath> inputs{{a.vocab, "input vocabulary"}, {a.config, "input config"}};
   std::vector<Run> runs;  // folders relative to the bench folder until it is known
   if (a.random > 0) {
     for (int k = 0; k < a.random; ++k) {
@@ -375,6 +387,8 @@ void register_bench(CLI::App& app) {
               "Start afresh: replace the output folder (also one of other settings) once the new "
               "bench is complete");
   b->add_option("--vocab", a->vocab, "Vocabulary file");
+  b->add_option("--config", a->config,
+                "YAML with optional sections sim, teach, repeat, given to every run");
   b->add_option("--width", a->width, "Image width (default 640)")
       ->check(int_range(16, sim::kMaxImageSide));
   b->add_option("--height", a->height, "Image height (default 480)")

@@ -2,6 +2,7 @@
 #ifdef RETRACE_WITH_SIM
 #include "cli/commands.hpp"
 #include "cli/defaults.hpp"
+#include "cli/loop_config.hpp"
 #include "cli/progress.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
@@ -104,17 +105,6 @@ struct LoopArgs {
   int width = 0, height = 0;
   bool save_expanded = false;
   bool force = false;
-};
-
-/// Config file for the closed loop: sections sim, teach, repeat (all optional).
-struct LoopConfig {
-  sim::SimConfig sim;
-  TeachConfig teach;
-  RepeatConfig repeat;
-  template <class V>
-  void visit(V& v) {
-    v.section("sim", sim), v.section("teach", teach), v.section("repeat", repeat);
-  }
 };
 
 int run_loop(const LoopArgs& a) {
