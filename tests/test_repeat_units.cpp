@@ -186,7 +186,7 @@ TEST(Planner, GoalScoreIsThePapersFormula) {
 
 TEST(Planner, PicksTheAnalyticallyBestArcInFreeSpace) {
   PlannerConfig cfg;
-  cfg.clearance_weight = 0;  // the paper's critic alone
+  cfg.critics.clearance = 0;  // the paper's critic alone
   LocalPlanner p(cfg);
   const auto g = laser();
   for (const std::vector<Vec2>& goals : std::vector<std::vector<Vec2>>{
@@ -228,6 +228,84 @@ TEST(Planner, RejectsArcsThroughObstaclesAndAvoids) {
     for (const auto& pose : cand.samples) EXPECT_FALSE(p.pose_blocked(pose));
   }
   EXPECT_NE(p.dump().find("infeasible"), std::string::npos);
+}
+
+TEST(Planner, CriticsAreSummedWithTheirWeightsAndDumpedByName) {
+  // The defaults: the paper's goal angle (weight 1) and clearance (0.15), in that order.
+  LocalPlanner p;
+  const auto g = laser();
+  const std::vector<Vec2> goals{{3, 1}, {4, 2}, {5, 3}};
+  p.plan(scan_with_points(g, box_points({1.5, -0.6}, 0.2, 0.2)), g, goals, false);
+  int scored = 0;
+  for (const auto& c : p.candidates()) {
+    if (!c.feasible) continue;
+    ASSERT_EQ(c.scores.size(), 2u);
+    EXPECT_DOUBLE_EQ(c.scores[0], LocalPlanner::goal_score(c.end, goals));
+    EXPECT_DOUBLE_EQ(c.scores[1], std::min(p.grid().clearance(c.end), 0.8) / 0.8);
+    EXPECT_DOUBLE_EQ(c.total, c.scores[0] + 0.15 * c.scores[1]);
+    ++scored;
+  }
+  EXPECT_GT(scored, 10);
+  EXPECT_NE(p.dump().find(" goal_angle "), std::string::npos);
+  EXPECT_NE(p.dump().find(" clearance "), std::string::npos);
+}
+
+TEST(Planner, AwayFromPeopleCriticTakesTheSideAwayFromAPersonComingDownTheCorridor) {
+  // Goals straight ahead; a person 1.5 m ahead and 0.4 m to the left walks at the robot.
+  const auto g = laser();
+  const std::vector<Vec2> goals{{3, 0}, {4, 0}, {5, 0}};
+  const MovingObstacle person{0, {1.5, 0.4}, {-0.6, 0}, 0.25};
+  PlannerConfig cfg;
+  LocalPlanner control(cfg);  // weight 0 (the default): the person makes no difference
+  control.set_movers({person});
+  const PlanResult straight = control.plan(scan_with_points(g, {}), g, goals, false);
+  EXPECT_NEAR(straight.w, 0, 1e-9);
+  // Arcs a second long differ by centimetres at their ends where the goal angle differs by
+  // tenths: this critic needs a weight well above the goal angle's to steer.
+  cfg.critics.away_from_people = 10;
+  LocalPlanner p(cfg);
+  p.set_movers({person});
+  const PlanResult r = p.plan(scan_with_points(g, {}), g, goals, false);
+  EXPECT_LT(r.w, -0.05);  // to the right, away from the person
+  const Vec2 there = person.position_o + person.velocity_o * cfg.horizon_s;
+  EXPECT_GT((p.candidates()[r.best].end - there).norm(),
+            (control.candidates()[straight.best].end - there).norm() + 0.05);
+  EXPECT_NE(p.dump().find(" away_from_people "), std::string::npos);
+}
+
+TEST(Planner, ACriticCanRejectCandidatesWithAReason) {
+  // An application's critic, added to the configured ones: no arc that turns left.
+  struct NoLeftTurns : Critic {
+    std::string_view name() const override { return "no_left_turns"; }
+    CriticVerdict score(const Candidate& c, const CriticContext&) const override {
+      return c.omega > 1e-9 ? CriticVerdict{0, "turns left"} : CriticVerdict{1, {}};
+    }
+  };
+  LocalPlanner p;
+  p.add_critic(std::make_unique<NoLeftTurns>(), 1.0);
+  const auto g = laser();
+  const PlanResult r = p.plan(scan_with_points(g, {}), g, {{2, 1.5}, {3, 2}}, false);
+  ASSERT_EQ(r.branch, PlanBranch::Candidates);
+  EXPECT_LE(p.candidates()[r.best].omega, 1e-9);  // the goals are to the left: straight on
+  EXPECT_NE(p.dump().find("rejected by no_left_turns: turns left"), std::string::npos);
+  // Without it the planner turns towards the goals.
+  LocalPlanner free;
+  EXPECT_GT(free.plan(scan_with_points(g, {}), g, {{2, 1.5}, {3, 2}}, false).w, 0.05);
+}
+
+TEST(Planner, CriticWeightsAreConfigKeysWithClosestKeySuggestions) {
+  PlannerConfig cfg;
+  load_config(YAML::Load("critics: {away_from_people: 0.5, goal_angle: 2}"), cfg);
+  EXPECT_EQ(cfg.critics.away_from_people, 0.5);
+  EXPECT_EQ(cfg.critics.goal_angle, 2);
+  EXPECT_EQ(cfg.critics.clearance, 0.15);  // not given: the default
+  try {
+    load_config(YAML::Load("critics: {clearence: 1}"), cfg);
+    FAIL() << "a misspelt critic was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'critics.clearance'"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Planner, NearGoalBranchDrivesStraightAtTheGoalOrStops) {

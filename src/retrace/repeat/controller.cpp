@@ -228,6 +228,13 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
       f.arrived = g.norm() < cfg_.planner.arrival_tolerance ||
                   (g.x() < 0 && g.norm() < cfg_.arrival_overshoot_m);
     }
+    std::vector<MovingObstacle> movers_r;
+    for (MovingObstacle m : movers_) {
+      m.position_o = to_robot_frame(T_o_r, m.position_o);
+      m.velocity_o = Eigen::Rotation2Dd(-T_o_r.yaw) * m.velocity_o;
+      movers_r.push_back(m);
+    }
+    planner_.set_movers(std::move(movers_r));
     f.follow = planner_.select(goals_r, goals_.goals().front().final);
     f.route_blocked = route_ahead_blocked(goals_.in_robot_frame(T_o_r, 64));
   }
@@ -421,6 +428,9 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
                                                      const Vec2& robot) const {
   std::vector<SweptPath> out;
   const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  // The heading a track gives is a few degrees off (its visible face shifts as it turns to the
+  // laser), and carried over metres that puts it beside the robot instead of past it.
+  const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
   auto add = [&](const MovingObstacle& m, const Vec2& v, double dt) {
     const Vec2 p = m.position_o + v * dt;
     const double speed = v.norm(), half_width = m.radius + robot_r;
@@ -431,7 +441,7 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
       if (along > 0) length = std::min(length, along + half_width + 1.0);
     }
     const Vec2 dir = speed > 1e-3 ? Vec2(v / speed) : Vec2(Vec2::Zero());
-    out.push_back({p, p + dir * length, half_width});
+    out.push_back({p, p + dir * length, half_width, spread});
   };
   for (const auto& m : movers_) {
     MovingObstacle f = fitted(m);
@@ -684,9 +694,8 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
   const Vec2 robot(T_o_r.x, T_o_r.y);
   const auto swept = swept_paths(cfg_.give_way_ttc_s + 2.0, now, robot);
   // At the place, or well out of every swept path already: stand there.
-  const bool out_of_the_way = std::all_of(swept.begin(), swept.end(), [&](const SweptPath& s) {
-    return s.distance(robot) > s.half_width + 0.3;
-  });
+  const bool out_of_the_way = std::all_of(
+      swept.begin(), swept.end(), [&](const SweptPath& s) { return s.clearance(robot) > 0.3; });
   const double turn = cfg_.recovery_turn_rate;
   const Vec2 place = aside_->points_o.back();
   if (!out_of_the_way && (place - robot).norm() > 0.08) {
@@ -783,6 +792,7 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("wait_clear_s", wait_clear_s, 0, 1e6);
   c.in_range("max_wait_s", max_wait_s, 0.1, 1e6);
   c.in_range("people_margin_m", people_margin_m, 0, 100);
+  c.in_range("give_way_heading_deg", give_way_heading_deg, 0, 45);
   c.in_range("give_way_ttc_s", give_way_ttc_s, 0, 100);
   c.in_range("give_way_margin_m", give_way_margin_m, 0, 10);
   c.in_range("give_way_max_path_m", give_way_max_path_m, 0.1, 20);

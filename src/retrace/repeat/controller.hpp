@@ -65,7 +65,8 @@ struct RepeatConfig {
   double people_margin_m = 0.25;         ///< clearance kept from moving obstacles
   bool give_way = true;                  ///< pull aside out of the way of what comes at us...
   double give_way_ttc_s = 8.0;           ///< ...when standing still would meet it sooner
-  double give_way_margin_m = 0.05;       ///< beside its swept path (beyond both radii)
+  double give_way_margin_m = 0.05;       ///< beside its swept path (beyond both radii)...
+  double give_way_heading_deg = 6;       ///< ...widening by its heading's error as it comes
   double give_way_max_path_m = 2.5;      ///< the place aside is at most this far to drive
   double arrival_overshoot_m = 0.15;     ///< final goal behind the robot and this close: arrived
   double safety_lookahead_s = 0.3;       ///< forward commands must keep this much time free
@@ -88,6 +89,7 @@ struct RepeatConfig {
         v("people_margin_m", people_margin_m);
     v("give_way", give_way), v("give_way_ttc_s", give_way_ttc_s),
         v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
+    v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
         v("first_step_dt_s", first_step_dt_s);
   }

@@ -97,6 +97,13 @@ double SweptPath::distance(const Vec2& p) const {
   return (p - (from_o + t * d)).norm();
 }
 
+double SweptPath::clearance(const Vec2& p) const {
+  const Vec2 d = to_o - from_o;
+  const double len = d.norm();
+  const double along = len > 0 ? std::clamp((p - from_o).dot(d) / len, 0.0, len) : 0.0;
+  return distance(p) - (half_width + spread * along);
+}
+
 DetourPlanner::DetourPlanner(DetourConfig cfg, double min_clearance, double turn_clearance)
     : cfg_(cfg), min_clearance_(min_clearance), turn_clearance_(turn_clearance) {}
 
@@ -169,11 +176,14 @@ std::optional<DetourPath> DetourPlanner::pull_aside(const std::vector<Vec2>& obs
   };
   // Inside a swept path each metre counts thrice: the robot leaves it the shortest way.
   auto step_cost = [&](int c, double len) { return len * (in_swept(g.centre_of(c)) ? 3.0 : 1.0); };
-  // Out by a few centimetres more than needed, and the further out the better (up to 0.4 m,
-  // worth 2 m of driving): estimates of where a mover will pass wander by tenths of a metre.
-  auto margin = [&](const Vec2& p) {
+  // Out of every swept path widened by its heading's error, by a few centimetres more than
+  // needed, and the further out the better (up to 0.4 m, worth 2 m of driving): estimates of
+  // where a mover will pass wander by tenths of a metre. In a corridor the widened paths fill,
+  // out of them at their own width.
+  auto margin = [&](const Vec2& p, bool widened) {
     double m = 1e9;
-    for (const SweptPath& s : swept) m = std::min(m, s.distance(p) - s.half_width);
+    for (const SweptPath& s : swept)
+      m = std::min(m, widened ? s.clearance(p) : s.distance(p) - s.half_width);
     return m;
   };
   std::vector<double> cost;
@@ -181,13 +191,16 @@ std::optional<DetourPath> DetourPlanner::pull_aside(const std::vector<Vec2>& obs
   dijkstra(
       g, start, traversable, step_cost, [](int) { return false; }, cost, parent);
   int t = -1;
-  double best = 1e18;
-  for (int c = 0; c < n * n; ++c) {
-    if (cost[c] >= 1e18 || clear[c] < turn_clearance_) continue;
-    const double m = margin(g.centre_of(c));
-    if (m < 0.05) continue;
-    const double score = cost[c] - 2.0 * std::min(m, 0.4);
-    if (score < best) best = score, t = c;
+  for (const bool widened : {true, false}) {
+    double best = 1e18;
+    for (int c = 0; c < n * n; ++c) {
+      if (cost[c] >= 1e18 || clear[c] < turn_clearance_) continue;
+      const double m = margin(g.centre_of(c), widened);
+      if (m < 0.05) continue;
+      const double score = cost[c] - 2.0 * std::min(m, 0.4);
+      if (score < best) best = score, t = c;
+    }
+    if (t >= 0) break;
   }
   if (t < 0) return std::nullopt;
   DetourPath p = path_to(g, parent, t, start_o);

@@ -42,9 +42,12 @@ struct DetourConfig {
 /// by `half_width` (its radius, the robot's and a margin) on both sides.
 struct SweptPath {
   Vec2 from_o{0, 0}, to_o{0, 0};
-  double half_width = 0.5;
+  double half_width = 0.5;  ///< at `from_o`...
+  double spread = 0;        ///< ...growing by this much per metre along: the heading's error
   double distance(const Vec2& p) const;  ///< from p to the segment
-  bool contains(const Vec2& p) const { return distance(p) < half_width; }
+  /// How far `p` is outside the path (negative inside).
+  double clearance(const Vec2& p) const;
+  bool contains(const Vec2& p) const { return clearance(p) < 0; }
 };
 
 struct DetourPath {

@@ -97,7 +97,7 @@ std::vector<Pose2> arc(const Pose2& start, double v, double w, double t) {
 }  // namespace
 
 LocalPlanner::LocalPlanner(PlannerConfig cfg)
-    : cfg_(cfg), grid_(cfg.grid_extent, cfg.grid_resolution) {
+    : cfg_(cfg), grid_(cfg.grid_extent, cfg.grid_resolution), critics_(make_critics(cfg)) {
   if (cfg_.candidates < 1) throw InputError("planner: need at least one candidate");
   // Pre-cache K arcs: orientation angles evenly over [-60, 60] deg reached within the horizon.
   const double amax = cfg_.max_angle_deg * M_PI / 180;
@@ -211,15 +211,24 @@ PlanResult LocalPlanner::select(const std::vector<Vec2>& goals, bool final_goal)
     }
     return res;
   }
+  const CriticContext ctx{goals, grid_, movers_, cfg_.horizon_s};
+  for (auto& [critic, weight] : critics_) critic->prepare(ctx);
   double best = -1e9;
   for (size_t i = 0; i < cands_.size(); ++i) {
     auto& c = cands_[i];
+    c.scores.clear(), c.rejected.clear();
     if (!c.feasible) continue;
-    c.goal_score = goal_score(c.end, goals);
-    c.clearance_score =
-        std::min(grid_.clearance(c.end), cfg_.clearance_saturation) / cfg_.clearance_saturation;
-    c.total = c.goal_score + cfg_.clearance_weight * c.clearance_score;
-    if (c.total > best) best = c.total, res.best = static_cast<int>(i);
+    c.total = 0;
+    for (auto& [critic, weight] : critics_) {
+      const CriticVerdict v = critic->score(c, ctx);
+      if (!v.rejected.empty()) {
+        c.rejected = fmt::format("{}: {}", critic->name(), v.rejected);
+        break;
+      }
+      c.scores.push_back(v.score);
+      c.total += weight * v.score;
+    }
+    if (c.rejected.empty() && c.total > best) best = c.total, res.best = static_cast<int>(i);
   }
   if (res.best < 0) {
     res.branch = PlanBranch::Blocked;
@@ -233,12 +242,18 @@ PlanResult LocalPlanner::select(const std::vector<Vec2>& goals, bool final_goal)
 
 std::string LocalPlanner::dump() const {
   std::string s;
-  for (const auto& c : cands_)
-    s += fmt::format(
-        "omega {:+.3f} end ({:.2f}, {:+.2f}) {} goal {:.4f} clearance {:.3f} total {:.4f}\n",
-        c.omega, c.end.x(), c.end.y(),
-        c.feasible ? "feasible" : "infeasible: " + c.infeasible_reason, c.goal_score,
-        c.clearance_score, c.total);
+  for (const auto& c : cands_) {
+    s += fmt::format("omega {:+.3f} end ({:.2f}, {:+.2f}) ", c.omega, c.end.x(), c.end.y());
+    if (!c.feasible) {
+      s += "infeasible: " + c.infeasible_reason + "\n";
+      continue;
+    }
+    s += "feasible";
+    for (size_t k = 0; k < c.scores.size(); ++k)
+      s += fmt::format(" {} {:.4f}", critics_[k].first->name(), c.scores[k]);
+    s += c.rejected.empty() ? fmt::format(" total {:.4f}\n", c.total)
+                            : " rejected by " + c.rejected + "\n";
+  }
   return s;
 }
 
@@ -263,7 +278,6 @@ void PlannerConfig::validate(const ConfigCheck& c) const {
   c.in_range("max_accel", max_accel, 0.01, 100);
   c.in_range("max_angular_accel", max_angular_accel, 0.01, 1000);
   c.in_range("arrival_tolerance", arrival_tolerance, 0.001, 10);
-  c.in_range("clearance_weight", clearance_weight, 0, 100);
   c.in_range("clearance_saturation", clearance_saturation, 0.01, 100);
 }
 

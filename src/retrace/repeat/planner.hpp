@@ -1,12 +1,14 @@
 #pragma once
 // Local motion planning and multi-goal tracking (paper Sec. III-C.4, Algorithm 1), structured as a
 // candidate generator plus critics in the style of Nav2 DWB: pre-cached arcs, a robot-centric
-// occupancy grid from the laser with inflation, an obstacle critic (feasibility) and the paper's
-// goal-angle critic. Every candidate's scores can be dumped for debugging.
+// occupancy grid from the laser with inflation, feasibility against it, and the weighted critics
+// of critics.hpp (the paper's goal angle among them). Every candidate's scores can be dumped.
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
+#include "retrace/repeat/critics.hpp"
 #include "retrace/sensors/laser.hpp"
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -28,8 +30,8 @@ struct PlannerConfig {
   double max_v = 0.35, max_w = 0.9;
   double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
   double arrival_tolerance = 0.015;                 ///< final goal: arrived when closer than this
-  double clearance_weight = 0.15;     ///< clearance critic (ours, beside the paper's goal critic)
-  double clearance_saturation = 0.8;  ///< metres of clearance beyond which it scores no better
+  double clearance_saturation = 0.8;  ///< the clearance critic: no better beyond this (m)
+  CriticWeights critics;
 
   template <class V>
   void visit(V& v) {
@@ -41,8 +43,8 @@ struct PlannerConfig {
         v("inflation_margin", inflation_margin);
     v("near_goal_distance", near_goal_distance), v("max_v", max_v), v("max_w", max_w);
     v("max_accel", max_accel), v("max_angular_accel", max_angular_accel);
-    v("arrival_tolerance", arrival_tolerance), v("clearance_weight", clearance_weight);
-    v("clearance_saturation", clearance_saturation);
+    v("arrival_tolerance", arrival_tolerance), v("clearance_saturation", clearance_saturation);
+    v.section("critics", critics);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
@@ -77,9 +79,9 @@ struct Candidate {
   Vec2 end{0, 0};
   bool feasible = true;
   std::string infeasible_reason;
-  double goal_score = 0;  ///< paper's s_i
-  double clearance_score = 0;
-  double total = 0;
+  std::vector<double> scores;  ///< one per critic of the planner, in its order
+  std::string rejected;        ///< by a critic: its name and reason
+  double total = 0;            ///< the weighted sum of the scores
 };
 
 enum class PlanBranch { Candidates, NearGoal, Blocked };
@@ -98,6 +100,13 @@ std::vector<Vec2> scan_points(const LaserScan& scan, const LaserGeometry& geom);
 class LocalPlanner {
  public:
   explicit LocalPlanner(PlannerConfig cfg = {});
+  /// Adds a critic after those of the config (one not in critic_registry(), e.g. an
+  /// application's own).
+  void add_critic(std::unique_ptr<Critic> critic, double weight) {
+    critics_.emplace_back(std::move(critic), weight);
+  }
+  /// Moving obstacles in the robot frame for the critics of the next select().
+  void set_movers(std::vector<MovingObstacle> movers_r) { movers_ = std::move(movers_r); }
   /// Algorithm 1: goals in the robot frame (nearest first, the first three are scored).
   /// `final_goal`: the first goal is the route's end (Algorithm 1 stops before it when blocked;
   /// an intermediate goal behind an obstacle is instead tracked through the candidates).
@@ -116,7 +125,7 @@ class LocalPlanner {
   static double goal_score(const Vec2& end, const std::vector<Vec2>& goals);
   const std::vector<Candidate>& candidates() const { return cands_; }
   const OccupancyGrid& grid() const { return grid_; }
-  /// One line per candidate: omega, feasibility and reason, score (for debugging).
+  /// One line per candidate: omega, feasibility and reason, each critic's score and the total.
   std::string dump() const;
   const PlannerConfig& config() const { return cfg_; }
   /// Straight drive (turning first to face `to`) from the robot to `to` is collision-free.
@@ -131,6 +140,8 @@ class LocalPlanner {
   std::vector<Candidate> cached_;  ///< pre-computed arcs (the paper's InitCandidateTrajectory)
   std::vector<Candidate> cands_;
   OccupancyGrid grid_;
+  std::vector<std::pair<std::unique_ptr<Critic>, double>> critics_;  ///< with their weights
+  std::vector<MovingObstacle> movers_;
 };
 
 }  // namespace retrace
