@@ -74,3 +74,21 @@ if(RETRACE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+
+# Install: the library's layers, their headers and the vocabulary, as a CMake package
+# (find_package(retrace), tests/install_consumer). The programs are run from the build tree.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS retrace_core retrace_vo retrace_io retrace_datasets retrace_viz retrace_all
+  EXPORT retraceTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY src/retrace/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/retrace
+  FILES_MATCHING PATTERN "*.hpp")
+install(FILES data/vocab/default.rvoc DESTINATION ${CMAKE_INSTALL_DATADIR}/retrace/vocab)
+set(RETRACE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/retrace)
+install(EXPORT retraceTargets NAMESPACE retrace:: DESTINATION ${RETRACE_CMAKE_DIR})
+configure_package_config_file(cmake/retraceConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/retraceConfig.cmake INSTALL_DESTINATION ${RETRACE_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/retraceConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/retraceConfig.cmake ${PROJECT_BINARY_DIR}/retraceConfigVersion.cmake
+  DESTINATION ${RETRACE_CMAKE_DIR})

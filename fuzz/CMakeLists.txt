@@ -2,7 +2,7 @@
 # with RETRACE_BUILD_FUZZ=ON and clang, one libFuzzer binary per reader (scripts/fuzz.sh).
 add_library(retrace_fuzz_entries STATIC entries.cpp)
 target_include_directories(retrace_fuzz_entries PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(retrace_fuzz_entries PUBLIC retrace_core retrace_sim)
+target_link_libraries(retrace_fuzz_entries PUBLIC retrace_all retrace_sim)
 
 if(RETRACE_BUILD_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

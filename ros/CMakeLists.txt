@@ -62,7 +62,7 @@ if(RETRACE_SANITIZE)
 endif()
 
 add_library(retrace_ros_engine STATIC src/engine.cpp src/params.cpp)
-target_link_libraries(retrace_ros_engine PUBLIC retrace_ros_flags PRIVATE retrace_core retrace_options)
+target_link_libraries(retrace_ros_engine PUBLIC retrace_ros_flags PRIVATE retrace_all retrace_options)
 target_compile_definitions(retrace_ros_engine PRIVATE RETRACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_library(retrace_ros STATIC src/convert.cpp src/node.cpp src/safety.cpp)
@@ -79,7 +79,7 @@ if(RETRACE_ROSBAG_STORAGE AND RETRACE_ROSBAG_INCLUDE)
   target_link_libraries(retrace_ros_bag PUBLIC retrace_ros_flags
                         PRIVATE retrace_ros ${RETRACE_ROSBAG_STORAGE})
   # Run directories come from the library: linked by the consumer, not compiled with its C++20.
-  target_link_libraries(retrace_ros_bag INTERFACE retrace_core)
+  target_link_libraries(retrace_ros_bag INTERFACE retrace_all)
   # The CLI links it (src/cli/CMakeLists.txt): `retrace bag import`, `retrace sim record --bag`.
 else()
   message(STATUS "rosbag_storage not found: no bag commands")

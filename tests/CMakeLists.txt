@@ -4,7 +4,7 @@ if(NOT RETRACE_BUILD_SIM)
   list(FILTER RETRACE_TEST_SOURCES EXCLUDE REGEX "test_sim_.*")
 endif()
 add_executable(retrace_tests ${RETRACE_TEST_SOURCES})
-target_link_libraries(retrace_tests PRIVATE retrace_core retrace_bvtr GTest::gtest_main)
+target_link_libraries(retrace_tests PRIVATE retrace_all retrace_bvtr GTest::gtest_main)
 if(RETRACE_BUILD_SIM)
   target_link_libraries(retrace_tests PRIVATE retrace_sim retrace_fuzz_entries retrace_bench_report)
 endif()
@@ -52,7 +52,7 @@ endif()
 # nothing changed or left behind for each (crafted/crafted_inputs.cpp).
 find_package(ZLIB REQUIRED)
 add_executable(retrace_crafted crafted/crafted_inputs.cpp)
-target_link_libraries(retrace_crafted PRIVATE retrace_core ZLIB::ZLIB)
+target_link_libraries(retrace_crafted PRIVATE retrace_all ZLIB::ZLIB)
 if(RETRACE_BUILD_SIM)
   # Under the sanitizers peak RSS is reported, not checked (ASan's allocator and shadow).
   set(RETRACE_CRAFTED_FLAGS "")
@@ -69,3 +69,13 @@ add_test(NAME cli.kitti_repeat
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kitti_repeat.sh $<TARGET_FILE:retrace> ${RETRACE_SHARED_DATA})
 set_tests_properties(cli.kitti_repeat PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
                      ENVIRONMENT "TMPDIR=${RETRACE_TEST_TMPDIR}")
+
+# The installed package: install into a temporary prefix, and a program outside the project
+# finds it (find_package(retrace)), builds against it and runs. Not under the sanitizers: the
+# consumer is built without them.
+if(NOT RETRACE_SANITIZE AND NOT RETRACE_BUILD_FUZZ)
+  add_test(NAME install.find_package
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(install.find_package PROPERTIES TIMEOUT 600
+                       ENVIRONMENT "TMPDIR=${RETRACE_TEST_TMPDIR}")
+endif()

@@ -6,7 +6,7 @@
 // its baseline), derive T_robot_camera from T_BS, and turn the body trajectory into planar
 // ground truth, interpolated at the camera times.
 #include "retrace/common/config.hpp"
-#include "retrace/io/euroc_import.hpp"
+#include "retrace/datasets/euroc_import.hpp"
 #include "retrace/io/run_dir.hpp"
 
 #include <gtest/gtest.h>

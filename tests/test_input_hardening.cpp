@@ -5,7 +5,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/input_file.hpp"
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/repeat/controller.hpp"

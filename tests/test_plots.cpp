@@ -1,6 +1,6 @@
 // Plots: start and end marks, grid and scale bar, loop edges drawn apart from the chain, and the
 // ground truth drawn where the map has it. Checked on the pixels of a crafted map's plot.
-#include "retrace/io/map_plot.hpp"
+#include "retrace/viz/map_plot.hpp"
 
 #include <gtest/gtest.h>
 

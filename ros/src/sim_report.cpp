@@ -1,7 +1,7 @@
 #include "sim_report.hpp"
 
 #include "retrace/common/stats.hpp"
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "sim/recorder.hpp"
 
 #include <fmt/format.h>

@@ -5,7 +5,7 @@
 #include "retrace/common/config.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/stats.hpp"
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "sim/recorder.hpp"
 #include "sim/scenario.hpp"
 

@@ -3,9 +3,9 @@
 #include "cli/defaults.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/output_path.hpp"
-#include "retrace/io/euroc_import.hpp"
-#include "retrace/io/kitti_import.hpp"
-#include "retrace/io/tum_import.hpp"
+#include "retrace/datasets/euroc_import.hpp"
+#include "retrace/datasets/kitti_import.hpp"
+#include "retrace/datasets/tum_import.hpp"
 
 #include <memory>
 #include <sstream>

@@ -2,7 +2,7 @@
 #include "cli/commands.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/output_path.hpp"
-#include "retrace/io/map_plot.hpp"
+#include "retrace/viz/map_plot.hpp"
 #include "retrace/map/map.hpp"
 
 #include <filesystem>

@@ -7,7 +7,7 @@
 #include "retrace/common/output_path.hpp"
 #include "retrace/common/stats.hpp"
 #include "retrace/io/run_dir.hpp"
-#include "retrace/teach/run_teach.hpp"
+#include "retrace/io/run_teach.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,8 +1,40 @@
-# The core library: no simulator, CLI or middleware dependency.
-file(GLOB_RECURSE RETRACE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(retrace_core ${RETRACE_CORE_SOURCES})
-add_library(retrace::core ALIAS retrace_core)
-target_include_directories(retrace_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(retrace_core
-  PUBLIC retrace_options Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
-set_target_properties(retrace_core PROPERTIES OUTPUT_NAME retrace)
+# The library, one target per layer; each links only the layers below it, so an include that
+# crosses a layer the wrong way fails to link. None knows the simulator, the CLI or middleware.
+#   core      common geometry features bow matching pnp map sensors teach repeat
+#   vo        stereo visual odometry, the KITTI relative error   (core)
+#   io        run directories, images, teach from a run directory (core)
+#   datasets  KITTI, TUM RGB-D and EuRoC import into run dirs     (io, vo)
+#   viz       canvas and map plots                                (core)
+# retrace::retrace links them all.
+function(retrace_layer name)
+  cmake_parse_arguments(L "" "" "DIRS;PUBLIC;PRIVATE" ${ARGN})
+  set(sources)
+  foreach(dir ${L_DIRS})
+    file(GLOB dir_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+    list(APPEND sources ${dir_sources})
+  endforeach()
+  add_library(retrace_${name} ${sources})
+  add_library(retrace::${name} ALIAS retrace_${name})
+  set_target_properties(retrace_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(retrace_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
+                                                    $<INSTALL_INTERFACE:include>)
+  target_compile_features(retrace_${name} PUBLIC cxx_std_20)
+  # The project's warnings and sanitizers for everything built here, not for installed users.
+  target_link_libraries(retrace_${name} PUBLIC $<BUILD_INTERFACE:retrace_options> ${L_PUBLIC}
+                                        PRIVATE ${L_PRIVATE})
+endfunction()
+
+# yaml-cpp is public while the config structs' header brings it (common/config.hpp).
+retrace_layer(core DIRS common geometry features bow matching pnp map sensors teach repeat
+  PUBLIC Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp spdlog::spdlog fmt::fmt
+  PRIVATE nlohmann_json::nlohmann_json)
+retrace_layer(vo DIRS vo PUBLIC retrace_core)
+retrace_layer(io DIRS io PUBLIC retrace_core PRIVATE nlohmann_json::nlohmann_json)
+retrace_layer(datasets DIRS datasets PUBLIC retrace_io retrace_vo nlohmann_json::nlohmann_json)
+retrace_layer(viz DIRS viz PUBLIC retrace_core)
+
+add_library(retrace_all INTERFACE)
+add_library(retrace::retrace ALIAS retrace_all)
+set_target_properties(retrace_all PROPERTIES EXPORT_NAME retrace)
+target_link_libraries(retrace_all INTERFACE retrace_core retrace_vo retrace_io retrace_datasets
+                                            retrace_viz)

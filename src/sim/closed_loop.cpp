@@ -4,7 +4,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/stats.hpp"
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "sim/metrics.hpp"
 #include "sim/sim_teach_drive.hpp"
 

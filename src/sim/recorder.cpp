@@ -1,7 +1,7 @@
 #include "sim/recorder.hpp"
 
 #include "retrace/common/binary_io.hpp"
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 
 #include <nlohmann/json.hpp>
 

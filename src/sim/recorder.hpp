@@ -1,7 +1,7 @@
 #pragma once
 // `retrace sim record`: drives the teach route with the scripted operator and writes a run
 // directory.
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "sim/operator.hpp"
 #include "sim/simulator.hpp"
 

@@ -1,4 +1,4 @@
-#include "retrace/io/kitti_import.hpp"
+#include "retrace/datasets/kitti_import.hpp"
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"

@@ -4,8 +4,8 @@
 // truth becomes planar robot odometry as for KITTI (kitti_import.hpp): T_c0_ci is the pose of
 // camera i in the first imported camera, from groundtruth.txt's T_w_ci.
 #include "retrace/geometry/camera.hpp"
-#include "retrace/io/import.hpp"
-#include "retrace/io/kitti_import.hpp"
+#include "retrace/datasets/import.hpp"
+#include "retrace/datasets/kitti_import.hpp"
 
 #include <filesystem>
 

@@ -1,4 +1,4 @@
-#include "retrace/io/map_plot.hpp"
+#include "retrace/viz/map_plot.hpp"
 
 namespace retrace {
 

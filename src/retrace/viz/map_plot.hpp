@@ -3,7 +3,7 @@
 // it (relative transforms from the first keyframe, so the map's drift shows), loop edges dashed,
 // expanded frames, start and end marks, a grid and a scale bar, and, when the teach run had
 // ground truth, the keyframes' true path (aligned at the first keyframe) for comparison.
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "retrace/map/map.hpp"
 
 #include <string>

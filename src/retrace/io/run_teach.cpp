@@ -1,4 +1,4 @@
-#include "retrace/teach/run_teach.hpp"
+#include "retrace/io/run_teach.hpp"
 
 #include "retrace/common/input_file.hpp"
 #include "retrace/common/log.hpp"

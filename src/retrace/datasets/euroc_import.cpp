@@ -1,4 +1,4 @@
-#include "retrace/io/euroc_import.hpp"
+#include "retrace/datasets/euroc_import.hpp"
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"

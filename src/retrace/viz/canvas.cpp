@@ -1,4 +1,4 @@
-#include "retrace/io/canvas.hpp"
+#include "retrace/viz/canvas.hpp"
 
 #include "retrace/common/binary_io.hpp"
 

@@ -1,4 +1,4 @@
-#include "retrace/io/import.hpp"
+#include "retrace/datasets/import.hpp"
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"

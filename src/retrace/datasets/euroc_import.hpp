@@ -12,7 +12,7 @@
 // and the planar ground truth of frame i is the (x, y, yaw) of T_R_robot_i = T_RB_i *
 // T_robot_body^-1 in the gravity-aligned world, re-expressed relative to the first frame of the
 // recording that has ground truth (so imports with different --offset share one world frame).
-#include "retrace/io/import.hpp"
+#include "retrace/datasets/import.hpp"
 
 #include <filesystem>
 

@@ -2,7 +2,7 @@
 // Converts a KITTI-odometry-style recording (rectified stereo images, calib.txt, poses.txt,
 // optional times.txt) into a run directory (docs/run-directory.md, docs/real-data.md). KITTI's
 // poses are T_c0_ci, the left camera i in camera 0; import.hpp turns them into planar robot poses.
-#include "retrace/io/import.hpp"
+#include "retrace/datasets/import.hpp"
 
 #include <filesystem>
 
