@@ -5,11 +5,11 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/input_file.hpp"
-#include "retrace/viz/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/repeat/controller.hpp"
 #include "retrace/teach/teacher.hpp"
+#include "retrace/viz/canvas.hpp"
 #include "support/config_sweep.hpp"
 #include "support/scratch.hpp"
 
@@ -511,7 +511,9 @@ TEST(InputHardening, YamlDuplicateKeysAliasBombsAndCyclesAreRefusedNamingTheLine
             std::string::npos);
   std::string bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
   for (int i = 1; i < 8; ++i) {
-    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    // Appended piece by piece: GCC 12 warns (-Wrestrict, falsely) on "a" + std::to_string(i).
+    const std::string n = std::to_string(i);
+    bomb += "a", bomb += n, bomb += ": &a", bomb += n, bomb += " [";
     for (int k = 0; k < 10; ++k) bomb += (k ? ", *a" : "*a") + std::to_string(i - 1);
     bomb += "]\n";
   }

@@ -1,8 +1,8 @@
 // Teach refuses recordings that cannot make a correct map, naming the file, frame and field, and
 // skips (and counts) frames it can do without. Each test crafts its run directory in a temp dir.
 #include "retrace/datasets/kitti_import.hpp"
-#include "retrace/io/run_dir.hpp"
 #include "retrace/datasets/tum_import.hpp"
+#include "retrace/io/run_dir.hpp"
 #include "retrace/io/run_teach.hpp"
 #include "support/scratch.hpp"
 

@@ -10,9 +10,9 @@
 #include <filesystem>
 
 namespace retrace::ros1 {
-namespace {
 
 /// The whole parameter tree: the node's settings at the top, the library's configs in sections.
+/// (Not in the anonymous namespace: Engine::Impl holds one.)
 struct FullConfig {
   NodeSettings node;
   TeachConfig teach;
@@ -24,6 +24,8 @@ struct FullConfig {
   }
   void validate(const ConfigCheck& c) const { node.validate(c); }
 };
+
+namespace {
 
 std::filesystem::path absolute_in(const std::string& dir, const std::string& path) {
   const std::filesystem::path p(path);

@@ -2,8 +2,8 @@
 #include "cli/commands.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/output_path.hpp"
-#include "retrace/viz/map_plot.hpp"
 #include "retrace/map/map.hpp"
+#include "retrace/viz/map_plot.hpp"
 
 #include <filesystem>
 #include <memory>

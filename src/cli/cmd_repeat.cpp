@@ -9,9 +9,9 @@
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/common/stats.hpp"
-#include "retrace/viz/canvas.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/repeat/repeater.hpp"
+#include "retrace/viz/canvas.hpp"
 
 #include <nlohmann/json.hpp>
 

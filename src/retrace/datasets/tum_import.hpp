@@ -3,9 +3,9 @@
 // folders) into a run directory with depth images (docs/real-data.md). The camera pose ground
 // truth becomes planar robot odometry as for KITTI (kitti_import.hpp): T_c0_ci is the pose of
 // camera i in the first imported camera, from groundtruth.txt's T_w_ci.
-#include "retrace/geometry/camera.hpp"
 #include "retrace/datasets/import.hpp"
 #include "retrace/datasets/kitti_import.hpp"
+#include "retrace/geometry/camera.hpp"
 
 #include <filesystem>
 

@@ -3,8 +3,8 @@
 // it (relative transforms from the first keyframe, so the map's drift shows), loop edges dashed,
 // expanded frames, start and end marks, a grid and a scale bar, and, when the teach run had
 // ground truth, the keyframes' true path (aligned at the first keyframe) for comparison.
-#include "retrace/viz/canvas.hpp"
 #include "retrace/map/map.hpp"
+#include "retrace/viz/canvas.hpp"
 
 #include <string>
 #include <vector>
