@@ -1,5 +1,6 @@
 // The route localiser on a synthetic corridor: keyframes every metre along a straight route,
 // frames made by projecting the same textured walls from a known camera pose.
+#include "retrace/repeat/map_expander.hpp"
 #include "retrace/repeat/route_localizer.hpp"
 
 #include <gtest/gtest.h>
@@ -165,6 +166,49 @@ TEST(RouteLocalizer, PredictsFromTheLastTrustedMatchAndForgetsWhenOdometryBreaks
   route.forget();
   EXPECT_FALSE(route.predict(Corridor::at(10.7)));
   EXPECT_FALSE(route.last_match());
+}
+
+/// A depth image (metres) with each feature's true depth at its pixel, NaN elsewhere.
+cv::Mat depth_of(const FrameFeatures& f, const PinholeCamera& K) {
+  cv::Mat d(K.height, K.width, CV_32F, cv::Scalar(std::nanf("")));
+  for (size_t i = 0; i < f.size(); ++i)
+    d.at<float>(static_cast<int>(std::lround(f.keypoints[i].y)),
+                static_cast<int>(std::lround(f.keypoints[i].x))) = f.points[i].z();
+  return d;
+}
+
+TEST(MapExpander, KeepsUnmatchedFramesWithDepthAndAttachesEachToTheNearestKeyframe) {
+  const Corridor c;
+  Map map = c.map;
+  RouteLocalizer route(map, c.voc);
+  MapExpander expander(map, StereoCamera{c.K, 0.12});
+  const Frontend frontend;
+  const cv::Mat left(c.K.height, c.K.width, CV_8UC1, cv::Scalar(0));
+  const FrameFeatures f = c.frame(3.1);
+  // Kept: depth registered to the left image (the size of it).
+  expander.keep(f, frontend, left, {}, depth_of(f, c.K), Corridor::at(3.1));
+  ASSERT_EQ(expander.pending(), 1u);
+  // Not kept: too near the last kept frame; no second image; a depth image of another size.
+  expander.keep(c.frame(3.2), frontend, left, {}, depth_of(c.frame(3.2), c.K), Corridor::at(3.2));
+  expander.keep(c.frame(3.6), frontend, left, {}, {}, Corridor::at(3.6));
+  expander.keep(c.frame(3.9), frontend, left, {}, cv::Mat(120, 160, CV_32F, cv::Scalar(2.0f)),
+                Corridor::at(3.9));
+  EXPECT_EQ(expander.pending(), 1u);
+  // Matches at keyframes 2 and 4 place it: it joins keyframe 3, 0.1 m behind it.
+  Localization prev, now;
+  prev.keyframe = c.keyframe(2), prev.T_k_c = Corridor::at(0);
+  now.keyframe = c.keyframe(4), now.T_k_c = Corridor::at(0);
+  EXPECT_EQ(expander.attach(prev, Corridor::at(2.0), now, route), 1);
+  EXPECT_EQ(expander.pending(), 0u);
+  const Keyframe& k3 = map.at(c.keyframe(3));
+  ASSERT_EQ(k3.expanded.size(), 1u);
+  EXPECT_NEAR(k3.expanded[0].T_keyframe_frame.translation().z(), 0.1, 1e-9);
+  // Its 3D points are the features' own, from the depth image.
+  ASSERT_GT(k3.expanded[0].features.size(), 100u);
+  const Vec3 p = k3.expanded[0].features.points[0].cast<double>();
+  double nearest = 1e9;
+  for (const auto& q : f.points) nearest = std::min(nearest, (q.cast<double>() - p).norm());
+  EXPECT_LT(nearest, 0.02);
 }
 
 }  // namespace

@@ -179,6 +179,7 @@ EngineOutput Engine::repeat_step(const EngineFrame& f) {
   RepeatInput in;
   in.left = f.left;
   in.right = f.right;
+  in.depth = f.depth;  // RGB-D robots expand their maps too
   in.odom = f.odom;
   in.scan = f.scan;
   in.time_s = f.time_s;

@@ -131,6 +131,17 @@ std::vector<FrameResult> repeat_with_laser(const RunDir& run, Map& map, const Vo
     } catch (const InputError& e) {
       warnings.warn(e.what());  // the repeater sees a missing camera frame
     }
+    // The second image gives the frames the repeat keeps to expand the map their 3D points.
+    try {
+      if (run.has_right())
+        in.right = run.right(static_cast<int>(i));
+      else if (run.has_depth())
+        in.depth = run.depth(static_cast<int>(i));
+    } catch (const ImageSizeError&) {
+      throw;
+    } catch (const InputError& e) {
+      warnings.warn(e.what());  // this frame, if unmatched, is not kept
+    }
     in.odom = frames[i].odom;
     in.scan = &run.laser(static_cast<int>(i));
     in.time_s = frames[i].time_s;

@@ -16,10 +16,10 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
                    const LaserGeometry& laser, RepeatConfig cfg)
     : map_(map),
       voc_(voc),
-      camera_(camera),
       cfg_(std::move(cfg)),
       frontend_(cfg_.frontend),
       route_(map, voc, cfg_.localizer),
+      expander_(map, camera, {cfg_.expansion_spacing_m, cfg_.expansion_min_features}),
       control_(map, laser, cfg_) {
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
     log().warn("repeat: the map was taught with another vocabulary; place recognition may suffer");
@@ -70,7 +70,7 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
   auto loc = route_.localize(f, T_o_c, control_.match_bounds());
   timings.localize_ms = ms_since(tl);
   if (!loc) {
-    if (cfg_.expand_map && prev && !in.right.empty()) keep_unmatched(f, in, T_o_c);
+    if (cfg_.expand_map && prev) expander_.keep(f, frontend_, in.left, in.right, in.depth, T_o_c);
     return std::nullopt;
   }
   ++stats_.localizations;
@@ -83,54 +83,11 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
       moved.z(), moved.x());
   if (cfg_.expand_map) {
     if (prev)
-      attach_pending(*prev, T_o_c_prev, *loc);
+      stats_.expanded_frames += expander_.attach(*prev, T_o_c_prev, *loc, route_);
     else
-      pending_.clear();
+      expander_.drop();
   }
   return loc;
-}
-
-void Repeater::keep_unmatched(const FrameFeatures& f0, const RepeatInput& in, const SE3& T_o_c) {
-  // A frame that matched nothing: keep it (with stereo 3D) until the next match places it.
-  const Vec2 pos = T_o_c.translation().head<2>();
-  if (last_pending_pos_ && (pos - *last_pending_pos_).norm() < cfg_.expansion_spacing_m) return;
-  FrameFeatures f = f0;
-  frontend_.triangulate_stereo(f, in.left, in.right, camera_);
-  Pending p{T_o_c, {}};
-  for (size_t i = 0; i < f.size(); ++i)
-    if (f.has_point(i)) {
-      p.features.pixels.emplace_back(f.keypoints[i].x, f.keypoints[i].y);
-      p.features.descriptors.push_back(f.descriptors[i]);
-      p.features.points.push_back(f.points[i]);
-    }
-  if (static_cast<int>(p.features.size()) < cfg_.expansion_min_features) return;
-  pending_.push_back(std::move(p));
-  last_pending_pos_ = pos;
-}
-
-void Repeater::attach_pending(const Localization& prev, const SE3& T_o_c_prev,
-                              const Localization& now) {
-  // Keyframes between the two matched ones, with their odometry-frame poses from the earlier
-  // match; each pending frame joins the nearest (paper Sec. III-C.2).
-  const size_t a = map_.position(prev.keyframe), b = map_.position(now.keyframe);
-  const size_t lo = std::min(a, b), hi = std::max(a, b);
-  const SE3 T_o_ka = T_o_c_prev * prev.T_k_c.inverse();
-  for (auto& p : pending_) {
-    size_t best = lo;
-    double bd = 1e18;
-    SE3 T_o_best = T_o_ka;
-    for (size_t i = lo; i <= hi; ++i) {
-      const KeyframeId k = map_.keyframes()[i].id;
-      const SE3 T_o_k = T_o_ka * map_.relative(prev.keyframe, k);
-      const double d = (T_o_k.translation() - p.T_o_c.translation()).norm();
-      if (d < bd) bd = d, best = i, T_o_best = T_o_k;
-    }
-    const KeyframeId kf = map_.keyframes()[best].id;
-    const size_t e = map_.attach_expanded(kf, T_o_best.inverse() * p.T_o_c, std::move(p.features));
-    route_.add_expanded(kf, e);
-    ++stats_.expanded_frames;
-  }
-  pending_.clear();
 }
 
 }  // namespace retrace

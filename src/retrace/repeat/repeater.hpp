@@ -1,9 +1,10 @@
 #pragma once
 // Repeat (paper Sec. III-C): frames, odometry and laser scans in, velocity commands out. Each
-// frame is localised against the map (RouteLocalizer), unmatched frames are kept to expand the map,
+// frame is localised against the map (RouteLocalizer), unmatched frames expand it (MapExpander),
 // and the decisions are the RepeatController's (controller.hpp: the repeat's modes).
 #include "retrace/features/frontend.hpp"
 #include "retrace/repeat/controller.hpp"
+#include "retrace/repeat/map_expander.hpp"
 #include "retrace/repeat/route_localizer.hpp"
 
 #include <chrono>
@@ -12,9 +13,10 @@
 namespace retrace {
 
 struct RepeatInput {
-  cv::Mat left;                     ///< 8-bit grey; empty = camera missing this cycle
-  cv::Mat right;                    ///< optional; used to give expanded frames 3D points
-  Pose2 odom;                       ///< T_o_r
+  cv::Mat left;   ///< 8-bit grey; empty = camera missing this cycle
+  cv::Mat right;  ///< optional rectified right image...
+  cv::Mat depth;  ///< ...or depth aligned with `left` (CV_32F m, CV_16U mm): expanded frames' 3D
+  Pose2 odom;     ///< T_o_r
   const LaserScan* scan = nullptr;  ///< null = laser missing: safe stop
   double time_s = 0;
 };
@@ -51,27 +53,17 @@ class Repeater {
   double route_progress() const { return control_.route_progress(); }
 
  private:
-  struct Pending {
-    SE3 T_o_c;
-    FeatureSet features;
-  };
   std::optional<Localization> localise(const RepeatInput& in, const SE3& T_o_c,
                                        StepTimings& timings);
-  void keep_unmatched(const FrameFeatures& f, const RepeatInput& in, const SE3& T_o_c);
-  /// Attaches the frames kept since `prev` (the camera then at `T_o_c_prev`) to the keyframes
-  /// between it and `now`.
-  void attach_pending(const Localization& prev, const SE3& T_o_c_prev, const Localization& now);
 
   Map& map_;
   const Vocabulary& voc_;
-  StereoCamera camera_;
   RepeatConfig cfg_;
   Frontend frontend_;
   RouteLocalizer route_;
+  MapExpander expander_;
   RepeatController control_;
   RepeatStats stats_;
-  std::vector<Pending> pending_;
-  std::optional<Vec2> last_pending_pos_;
   std::string last_logged_;
 };
 

@@ -1,0 +1,48 @@
+#pragma once
+// Map expansion (paper Sec. III-C.2): frames the repeat could not match are kept, with 3D points
+// from stereo or a depth image, until the next match places them; each then joins the nearest
+// keyframe between the two matches as an expanded frame, and later queries match it too.
+#include "retrace/features/frontend.hpp"
+#include "retrace/map/map.hpp"
+#include "retrace/repeat/route_localizer.hpp"
+
+#include <optional>
+#include <vector>
+
+namespace retrace {
+
+struct MapExpanderConfig {
+  double spacing_m = 0.25;  ///< at most one kept frame per this much travel
+  int min_features = 20;    ///< a frame with fewer 3D features is not kept
+};
+
+class MapExpander {
+ public:
+  MapExpander(Map& map, const StereoCamera& camera, MapExpanderConfig cfg = {});
+  /// Keeps an unmatched frame (camera at `T_o_c`) when it is far enough from the last one kept
+  /// and has 3D points: from `right` (rectified stereo) or, when that is empty, from `depth`
+  /// (metres, CV_32F, or millimetres, CV_16U, aligned with `left`). Neither: nothing is kept.
+  void keep(const FrameFeatures& f, const Frontend& frontend, const cv::Mat& left,
+            const cv::Mat& right, const cv::Mat& depth, const SE3& T_o_c);
+  /// A match `now` after the match `prev` (the camera then at `T_o_c_prev`): attaches the kept
+  /// frames to the nearest keyframes between the two and registers them with `route`.
+  /// Returns how many were attached.
+  int attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
+             RouteLocalizer& route);
+  /// Drops the kept frames (a match that nothing before it places them against).
+  void drop() { pending_.clear(); }
+  size_t pending() const { return pending_.size(); }
+
+ private:
+  struct Pending {
+    SE3 T_o_c;
+    FeatureSet features;
+  };
+  Map& map_;
+  StereoCamera camera_;
+  MapExpanderConfig cfg_;
+  std::vector<Pending> pending_;
+  std::optional<Vec2> last_pos_;
+};
+
+}  // namespace retrace
