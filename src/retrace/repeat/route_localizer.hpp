@@ -3,6 +3,16 @@
 // the prediction of the next match from both, and the verdicts over several frames (the
 // correction budget, the confirmation of a match made without prediction). The Localizer below
 // it sees one frame at a time.
+//
+// Frames (T_a_b maps b into a; o odometry, c camera, k keyframe camera):
+//
+//        k (last trusted match)                 the prediction of the frame now:
+//        |  T_k_c_last                            T_k_c = T_k_c_last * T_o_c_last^-1 * T_o_c
+//        c_last ---- odometry ----> c (now)
+//        |  T_o_c_last               |  T_o_c     a match moves it by `correction`, in c
+//        o ==========================o
+//
+// A keyframe k' near k is reached through the map: T_k'_c = map.relative(k', k) * T_k_c.
 #include "retrace/repeat/localizer.hpp"
 
 #include <deque>
