@@ -14,13 +14,18 @@
 namespace retrace {
 
 struct LocalizerConfig {
-  MatchConfig match{30, 64, 0.85, 32, 3};  ///< gamma = 30 px: the smallest window
-  WindowConfig windows;                    ///< windows sized from the prediction's uncertainty
-  MotionSigma prediction_sigma;            ///< uncertainty of a prediction right after a match
-  double odometry_drift = 0.05;            ///< ... growing by this many m per m driven since
-  double odometry_drift_deg_per_m = 1.0;   ///< ... and this many degrees per m
+  MatchConfig match{.radius_px = 30,
+                    .max_hamming = 64,
+                    .ratio = 0.85,
+                    .grid_cell_px = 32,
+                    .grid_per_cell = 3};  ///< gamma = 30 px: the smallest window
+  WindowConfig windows;                   ///< windows sized from the prediction's uncertainty
+  MotionSigma prediction_sigma;           ///< uncertainty of a prediction right after a match
+  double odometry_drift = 0.05;           ///< ... growing by this many m per m driven since
+  double odometry_drift_deg_per_m = 1.0;  ///< ... and this many degrees per m
   /// Without a prediction (lost, start): where the camera may be relative to the keyframe.
-  MotionSigma unpredicted_sigma{1.0, 0.3, 2.0, 8.0, 2.0};
+  MotionSigma unpredicted_sigma{
+      .lateral_m = 1.0, .vertical_m = 0.3, .forward_m = 2.0, .yaw_deg = 8.0, .tilt_deg = 2.0};
   int unpredicted_min_inliers = 25;  ///< inliers a match without prediction needs
   PnpConfig pnp;
   int candidates = 3;  ///< keyframes tried per frame, best BoW score first

@@ -17,6 +17,9 @@ struct Cluster {
 /// A point whose surface the beam meets at a grazing angle (or that has no neighbour to tell):
 /// along a wall seen edge-on, successive beams slide along the surface, and the points would
 /// look like small objects on the move.
+/// Sine of the angle below which a beam grazes a surface (20 deg): such returns are unreliable.
+constexpr double kGrazingSine = 0.34;
+
 std::vector<bool> grazing(const std::vector<Vec2>& pts, double gap) {
   std::vector<bool> out(pts.size(), true);
   for (size_t i = 0; i < pts.size(); ++i) {
@@ -27,7 +30,7 @@ std::vector<bool> grazing(const std::vector<Vec2>& pts, double gap) {
     const Vec2 beam = pts[i].normalized();
     const double s =
         std::abs(tangent.normalized().x() * beam.y() - tangent.normalized().y() * beam.x());
-    out[i] = s < 0.34;  // the beam within 20 deg of the surface
+    out[i] = s < kGrazingSine;
   }
   return out;
 }

@@ -30,7 +30,7 @@ bool Teacher::wants_keyframe(const Pose2& odom) const {
   if (d >= cfg_.keyframe_distance || a >= cfg_.keyframe_angle_deg) return true;
   // Every N frames, but only when the robot moved: standing still must not fill the map.
   return frames_since_kf_ + 1 >= cfg_.keyframe_every &&
-         (d >= cfg_.min_motion || a >= cfg_.min_motion * 30);
+         (d >= cfg_.min_motion || a >= cfg_.min_turn_deg);
 }
 
 bool Teacher::add_frame(const TeachFrame& frame) {
@@ -81,7 +81,7 @@ bool Teacher::add(const TeachFrame& frame, bool force) {
     kf.features.points.push_back(f.points[i]);
   }
   // The route's end is always a keyframe (it is the final goal), however few features it has.
-  if (kf.features.size() < 10 && !force) {
+  if (static_cast<int>(kf.features.size()) < cfg_.min_keyframe_features && !force) {
     ++stats_.rejected_frames;
     weak_.warn(fmt::format("teach: frame {} has only {} 3D features; not a keyframe",
                            stats_.frames - 1, kf.features.size()));
@@ -310,6 +310,8 @@ void TeachConfig::validate(const ConfigCheck& c) const {
   c.positive("keyframe_distance", keyframe_distance);
   c.in_range("keyframe_angle_deg", keyframe_angle_deg, 0.01, 360);
   c.non_negative("min_motion", min_motion);
+  c.in_range("min_turn_deg", min_turn_deg, 0, 360);
+  c.in_range("min_keyframe_features", min_keyframe_features, 4, 100000);
   c.in_range("loop_exclude_recent", loop_exclude_recent, 0, 1000000);
   c.in_range("loop_min_score", loop_min_score, 0, 1);
   c.in_range("loop_candidates", loop_candidates, 1, 1000);

@@ -13,12 +13,16 @@ namespace retrace {
 
 struct TeachConfig {
   FrontendConfig frontend;
-  MatchConfig loop_match{80, 60, 0.85, 40, 3};
+  MatchConfig loop_match{
+      .radius_px = 80, .max_hamming = 60, .ratio = 0.85, .grid_cell_px = 40, .grid_per_cell = 3};
   PnpConfig pnp;
   int keyframe_every = 5;          ///< frames between keyframes (paper: 5)
   double keyframe_distance = 0.4;  ///< metres: a keyframe at least this often...
   double keyframe_angle_deg = 12;  ///< ...or on this much rotation
-  double min_motion = 0.03;        ///< metres/degree-equivalent: standing still adds no keyframe
+  /// Every keyframe_every frames only when the robot moved this far (m) or turned this much
+  /// (deg) since the last keyframe: standing still adds none.
+  double min_motion = 0.03, min_turn_deg = 0.9;
+  int min_keyframe_features = 10;  ///< a frame with fewer 3D features is not a keyframe
   bool detect_loops = true;
   int loop_exclude_recent = 30;  ///< keyframes just before the current one are not loop candidates
   double loop_min_score = 0.04;
@@ -33,7 +37,11 @@ struct TeachConfig {
   int thumbnail_width = 80;  ///< 0: no thumbnails
   // Visual check of every odometry edge: PnP between consecutive keyframes against odometry.
   bool check_edges = true;
-  MotionSigma edge_sigma{0.05, 0.05, 0.05, 2.0, 1.0};  ///< odometry edge uncertainty (+ 10 %/m)
+  MotionSigma edge_sigma{.lateral_m = 0.05,
+                         .vertical_m = 0.05,
+                         .forward_m = 0.05,
+                         .yaw_deg = 2.0,
+                         .tilt_deg = 1.0};  ///< odometry edge uncertainty (+ 10 %/m)
   double edge_max_error_m = 0.10;     ///< disagreement: beyond this plus edge_max_error_frac ...
   double edge_max_error_frac = 0.10;  ///< ... of the edge length
   double edge_max_error_deg = 3.0;
@@ -43,6 +51,7 @@ struct TeachConfig {
     v.section("frontend", frontend), v.section("loop_match", loop_match), v.section("pnp", pnp);
     v("keyframe_every", keyframe_every), v("keyframe_distance", keyframe_distance);
     v("keyframe_angle_deg", keyframe_angle_deg), v("min_motion", min_motion);
+    v("min_turn_deg", min_turn_deg), v("min_keyframe_features", min_keyframe_features);
     v("detect_loops", detect_loops), v("loop_exclude_recent", loop_exclude_recent);
     v("loop_min_score", loop_min_score), v("loop_candidates", loop_candidates);
     v("loop_min_inliers", loop_min_inliers), v("cluster", cluster),

@@ -31,10 +31,19 @@ inline PnpConfig vo_pnp() {
 
 struct StereoVoConfig {
   FrontendConfig frontend = vo_frontend();
-  MatchConfig match{30, 64, 0.85, 32, 3};
+  MatchConfig match{
+      .radius_px = 30, .max_hamming = 64, .ratio = 0.85, .grid_cell_px = 32, .grid_per_cell = 3};
   WindowConfig windows;
-  MotionSigma sigma{0.3, 0.1, 0.5, 3.0, 1.0};          ///< change of velocity between frames
-  MotionSigma unknown_sigma{1.0, 0.3, 2.0, 8.0, 2.0};  ///< first frame and after a failure
+  MotionSigma sigma{.lateral_m = 0.3,
+                    .vertical_m = 0.1,
+                    .forward_m = 0.5,
+                    .yaw_deg = 3.0,
+                    .tilt_deg = 1.0};  ///< change of velocity between frames
+  MotionSigma unknown_sigma{.lateral_m = 1.0,
+                            .vertical_m = 0.3,
+                            .forward_m = 2.0,
+                            .yaw_deg = 8.0,
+                            .tilt_deg = 2.0};  ///< first frame and after a failure
   PnpConfig pnp = vo_pnp();
 
   template <class V>
