@@ -66,7 +66,9 @@ struct RepeatConfig {
   bool give_way = true;                  ///< pull aside out of the way of what comes at us...
   double give_way_ttc_s = 8.0;           ///< ...when standing still would meet it sooner
   double give_way_margin_m = 0.05;       ///< beside its swept path (beyond both radii)...
-  double give_way_heading_deg = 6;       ///< ...widening by its heading's error as it comes
+  /// ...widening by this heading error as it comes (0 = off: on fresh worlds 6 deg did no
+  /// better than none, docs/evaluation.md)
+  double give_way_heading_deg = 0;
   double give_way_max_path_m = 2.5;      ///< the place aside is at most this far to drive
   double arrival_overshoot_m = 0.15;     ///< final goal behind the robot and this close: arrived
   double safety_lookahead_s = 0.3;       ///< forward commands must keep this much time free
