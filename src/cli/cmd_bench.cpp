@@ -55,7 +55,9 @@ struct BenchArgs {
 namespace fs = std::filesystem;
 
 /// What decides a bench's results (not --jobs), as bench.json records it in the bench folder.
-nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg) {
+/// `config_yaml`: the --config file's effect (to_yaml_string), empty without one.
+nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg,
+                              const std::string& config_yaml) {
   nlohmann::json j{{"format", 1}};
   if (a.random > 0) {
     j["random"] = a.random;
@@ -69,7 +71,7 @@ nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg)
   j["height"] = sim_cfg.height;
   j["vocab"] = a.vocab;
   // The config's effect, not its file name: resuming with other contents is refused.
-  if (!a.config.empty()) j["config"] = to_yaml_string(load_config_file<LoopConfig>(a.config));
+  if (!config_yaml.empty()) j["config"] = config_yaml;
   return j;
 }
 
@@ -302,8 +304,9 @@ std::string random_table(const std::vector<Run>& runs) {
 int run_bench(BenchArgs a) {
   if (!a.vocab.empty()) Vocabulary::load(a.vocab);  // a bad vocabulary fails now, not per run
   // A bad config fails now, not per run; its sim section sizes the images unless --width says.
-  sim::SimConfig sim_cfg =
-      a.config.empty() ? sim::SimConfig{} : load_config_file<LoopConfig>(a.config).sim;
+  std::optional<LoopConfig> loop;
+  if (!a.config.empty()) loop = load_config_file<LoopConfig>(a.config);
+  sim::SimConfig sim_cfg = loop ? loop->sim : sim::SimConfig{};
   if (a.width > 0) sim_cfg.width = a.width;
   if (a.height > 0) sim_cfg.height = a.height;
   std::vector<InputPath> inputs{{a.vocab, "input vocabulary"}, {a.config, "input config"}};
@@ -334,7 +337,7 @@ int run_bench(BenchArgs a) {
   // The bench folder: resumed in place when it holds runs of the same settings (each run is
   // written whole, so a killed bench leaves finished runs and nothing half-made); with --force a
   // fresh bench in a temporary folder that replaces the old one when complete.
-  const nlohmann::json settings = bench_settings(a, sim_cfg);
+  const nlohmann::json settings = bench_settings(a, sim_cfg, loop ? to_yaml_string(*loop) : "");
   std::optional<PendingOutput> fresh;
   fs::path dir;
   if (a.force) {

@@ -89,8 +89,10 @@ std::vector<FrameResult> localize_only(const RunDir& run, const Map& map, const 
           out[k].loc = earlier[j], out[k].status = "localised";
           planar_error(map, frames[k], out[k]);
         }
-        if (!route.confirming()) unconfirmed.clear();
-        if (route.confirming()) unconfirmed.push_back(i);
+        if (route.confirming())
+          unconfirmed.push_back(i);
+        else
+          unconfirmed.clear();
       }
     } catch (const ImageSizeError&) {
       throw;

@@ -197,15 +197,24 @@ bool RepeatController::route_ahead_blocked(const std::vector<Vec2>& goals_r) con
   return blocked;
 }
 
-double RepeatController::worst_ttc(double v, double w, const Pose2& T_o_r) const {
-  double worst = -1;
+std::vector<MovingObstacle> RepeatController::movers_in_robot_frame(const Pose2& T_o_r) const {
+  std::vector<MovingObstacle> out;
   const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);
-  const double clearance = circumscribed_radius(cfg_.planner) + cfg_.people_margin_m;
   for (const auto& m : movers_) {
     MovingObstacle r = m;
     r.position_o = to_robot_frame(T_o_r, m.position_o);
     r.velocity_o = {c * m.velocity_o.x() + s * m.velocity_o.y(),
                     -s * m.velocity_o.x() + c * m.velocity_o.y()};
+    out.push_back(r);
+  }
+  return out;
+}
+
+double RepeatController::worst_ttc(double v, double w,
+                                   const std::vector<MovingObstacle>& movers_r) const {
+  double worst = -1;
+  const double clearance = circumscribed_radius(cfg_.planner) + cfg_.people_margin_m;
+  for (const auto& r : movers_r) {
     const double t = time_to_conflict(r, v, w, clearance, cfg_.stop_ttc_s + 1.0);
     if (t >= 0 && (worst < 0 || t < worst)) worst = t;
   }
@@ -221,6 +230,7 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
   Facts f;
   f.have_goals = !goals_.empty();
   const std::vector<Vec2> goals_r = goals_.in_robot_frame(T_o_r, 3);
+  const std::vector<MovingObstacle> movers_r = movers_in_robot_frame(T_o_r);
   for (const auto& c : planner_.candidates()) f.arcs_free |= c.feasible;
   if (f.have_goals) {
     if (goals_.only_final_left()) {
@@ -228,21 +238,15 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
       f.arrived = g.norm() < cfg_.planner.arrival_tolerance ||
                   (g.x() < 0 && g.norm() < cfg_.arrival_overshoot_m);
     }
-    std::vector<MovingObstacle> movers_r;
-    for (MovingObstacle m : movers_) {
-      m.position_o = to_robot_frame(T_o_r, m.position_o);
-      m.velocity_o = Eigen::Rotation2Dd(-T_o_r.yaw) * m.velocity_o;
-      movers_r.push_back(m);
-    }
-    planner_.set_movers(std::move(movers_r));
+    planner_.set_movers(movers_r);
     f.follow = planner_.select(goals_r, goals_.goals().front().final);
     f.route_blocked = route_ahead_blocked(goals_.in_robot_frame(T_o_r, 64));
   }
   // Against moving obstacles: the motion we would make, and standing still.
   const double v = f.follow.v > 0 ? f.follow.v : cfg_.planner.speed;
-  f.ttc_go = worst_ttc(v, f.follow.v > 0 ? f.follow.w : 0.0, T_o_r);
-  f.ttc_stand = worst_ttc(0, 0, T_o_r);
-  f.ttc_back = worst_ttc(-cfg_.backoff_speed, 0, T_o_r);
+  f.ttc_go = worst_ttc(v, f.follow.v > 0 ? f.follow.w : 0.0, movers_r);
+  f.ttc_stand = worst_ttc(0, 0, movers_r);
+  f.ttc_back = worst_ttc(-cfg_.backoff_speed, 0, movers_r);
   return f;
 }
 

@@ -69,10 +69,10 @@ struct RepeatConfig {
   /// ...widening by this heading error as it comes (0 = off: on fresh worlds 6 deg did no
   /// better than none, docs/evaluation.md)
   double give_way_heading_deg = 0;
-  double give_way_max_path_m = 2.5;      ///< the place aside is at most this far to drive
-  double arrival_overshoot_m = 0.15;     ///< final goal behind the robot and this close: arrived
-  double safety_lookahead_s = 0.3;       ///< forward commands must keep this much time free
-  double first_step_dt_s = 0.1;          ///< time step assumed before the second input
+  double give_way_max_path_m = 2.5;   ///< the place aside is at most this far to drive
+  double arrival_overshoot_m = 0.15;  ///< final goal behind the robot and this close: arrived
+  double safety_lookahead_s = 0.3;    ///< forward commands must keep this much time free
+  double first_step_dt_s = 0.1;       ///< time step assumed before the second input
 
   template <class V>
   void visit(V& v) {
@@ -161,7 +161,10 @@ class RepeatController {
   void perceive(const LaserScan& scan, const Pose2& T_o_r, double now);
   Facts assess(const Pose2& T_o_r);
   bool route_ahead_blocked(const std::vector<Vec2>& goals_r) const;
-  double worst_ttc(double v, double w, const Pose2& T_o_r) const;
+  /// The tracked movers with position and velocity in the robot frame at `T_o_r`.
+  std::vector<MovingObstacle> movers_in_robot_frame(const Pose2& T_o_r) const;
+  /// Soonest time to collision with any of `movers_r` driving (v, w); -1 when none.
+  double worst_ttc(double v, double w, const std::vector<MovingObstacle>& movers_r) const;
   bool plan_detour(const Pose2& T_o_r, double now);
   void decide(const Facts& f, const Pose2& T_o_r, double now);
   /// Where each moving obstacle will sweep over `horizon_s` (constant velocity); while giving

@@ -191,7 +191,10 @@ std::optional<DetourPath> DetourPlanner::pull_aside(const std::vector<Vec2>& obs
   dijkstra(
       g, start, traversable, step_cost, [](int) { return false; }, cost, parent);
   int t = -1;
+  const bool widens =  // else the widened search is the plain one
+      std::any_of(swept.begin(), swept.end(), [](const SweptPath& s) { return s.spread > 0; });
   for (const bool widened : {true, false}) {
+    if (widened && !widens) continue;
     double best = 1e18;
     for (int c = 0; c < n * n; ++c) {
       if (cost[c] >= 1e18 || clear[c] < turn_clearance_) continue;

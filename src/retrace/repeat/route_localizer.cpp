@@ -14,7 +14,7 @@ double odometry_distance(const SE3& a, const SE3& b) {
 }  // namespace
 
 RouteLocalizer::RouteLocalizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
-    : cfg_(cfg), localizer_(map, voc, std::move(cfg)) {}
+    : localizer_(map, voc, std::move(cfg)) {}
 
 void RouteLocalizer::add_expanded(KeyframeId k, size_t expanded_index) {
   localizer_.add_expanded(k, expanded_index);
@@ -45,7 +45,7 @@ std::optional<Localization> RouteLocalizer::track(
     const std::optional<std::pair<size_t, size_t>>& bounds) {
   // Lost for a while, the prediction itself may be what is wrong (a bad match, a long detour),
   // so the search goes without it: the whole map, wide windows, no plausibility test.
-  const bool global = !last_ || failures_ >= cfg_.lost_frames_global;
+  const bool global = !last_ || failures_ >= cfg().lost_frames_global;
   LocalizeQuery q;
   q.bounds = bounds;
   double since_match = 0;
@@ -68,7 +68,7 @@ std::optional<Localization> RouteLocalizer::track(
     if (!over_budget) ++failures_;
     return std::nullopt;
   }
-  if (!loc->correction && cfg_.confirm_frames > 1) {
+  if (!loc->correction && cfg().confirm_frames > 1) {
     log().debug("localise: keyframe {} matched without prediction ({} inliers); confirming",
                 loc->keyframe.value, loc->inliers);
     hypothesis_ = Hypothesis{{*loc}, T_o_c};
@@ -93,13 +93,13 @@ std::optional<Localization> RouteLocalizer::confirm(
   if (!loc) {
     log().debug(
         "localise: keyframe {} (matched without prediction) not confirmed by frame {} of {}",
-        h.matches.front().keyframe.value, h.matches.size() + 1, cfg_.confirm_frames);
+        h.matches.front().keyframe.value, h.matches.size() + 1, cfg().confirm_frames);
     hypothesis_.reset();
     return std::nullopt;
   }
   h.matches.push_back(*loc);
   h.T_o_c = T_o_c;
-  if (static_cast<int>(h.matches.size()) < cfg_.confirm_frames) return std::nullopt;
+  if (static_cast<int>(h.matches.size()) < cfg().confirm_frames) return std::nullopt;
   log().debug("localise: keyframe {} confirmed by {} consecutive frames",
               h.matches.front().keyframe.value, h.matches.size());
   h.matches.pop_back();
@@ -120,12 +120,12 @@ Localization RouteLocalizer::trust(Localization loc, const SE3& T_o_c, double si
 }
 
 bool RouteLocalizer::within_budget(const Vec3& correction, double travel_m, double since_match_m) {
-  while (!corrections_.empty() && travel_m - corrections_.front().first > cfg_.correction_window_m)
+  while (!corrections_.empty() && travel_m - corrections_.front().first > cfg().correction_window_m)
     corrections_.pop_front();
-  if (cfg_.max_correction_m <= 0) return true;
+  if (cfg().max_correction_m <= 0) return true;
   Vec3 moved = correction;
   for (const auto& [at, t] : corrections_) moved += t;
-  const double allowed = cfg_.max_correction_m + cfg_.odometry_drift * since_match_m;
+  const double allowed = cfg().max_correction_m + cfg().odometry_drift * since_match_m;
   if (moved.norm() <= allowed) return true;
   log().trace(
       "localise: a match {:.2f} m from the prediction, with the window's matches {:.2f} m: "

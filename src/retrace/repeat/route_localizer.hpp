@@ -65,9 +65,9 @@ class RouteLocalizer {
   /// odometry_drift per metre `since_match_m`). Drops the corrections that left the window.
   bool within_budget(const Vec3& correction, double travel_m, double since_match_m);
   Localization trust(Localization loc, const SE3& T_o_c, double since_match_m);
+  const LocalizerConfig& cfg() const { return localizer_.config(); }
 
-  LocalizerConfig cfg_;
-  Localizer localizer_;
+  Localizer localizer_;  ///< holds the config (cfg())
   int failures_ = 0;
   std::optional<Localization> last_;
   SE3 T_o_c_last_ = SE3::Identity();
