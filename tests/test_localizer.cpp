@@ -99,6 +99,7 @@ TEST(RouteLocalizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) 
   // along the route with the frames: the control case.
   LocalizerConfig off;
   off.max_correction_m = 0;
+  off.max_prediction_sigmas = 0;
   const std::vector<double> free = run_away(c, off);
   ASSERT_EQ(free.size(), 8u);
   EXPECT_NEAR(free.front(), 3.0, 0.05);
@@ -106,6 +107,7 @@ TEST(RouteLocalizer, MatchesThatCarryThePoseAlongWhileTheRobotStandsAreRefused) 
   // With it, the matches of the last metre of driving together move the pose at most 0.5 m.
   LocalizerConfig on;
   on.max_correction_m = 0.5;
+  on.max_prediction_sigmas = 0;
   const std::vector<double> gated = run_away(c, on);
   ASSERT_GE(gated.size(), 1u);
   EXPECT_NEAR(gated.front(), 3.0, 0.05);
@@ -120,6 +122,7 @@ TEST(RouteLocalizer, OdometryThatFallsShortIsCorrectedAsTheRobotDrives) {
   const Corridor c;
   LocalizerConfig on;
   on.max_correction_m = 0.5;
+  on.max_prediction_sigmas = 0;
   RouteLocalizer route(c.map, c.voc, on);
   std::vector<double> z, odom;
   double o = 0;
@@ -131,6 +134,59 @@ TEST(RouteLocalizer, OdometryThatFallsShortIsCorrectedAsTheRobotDrives) {
   const std::vector<double> got = drive(route, c, z, odom);
   EXPECT_TRUE(std::isnan(got[0]) && std::isnan(got[1]));
   for (size_t i = 2; i < got.size(); ++i) EXPECT_NEAR(got[i], z[i], 0.05) << "frame " << i;
+}
+
+TEST(RouteLocalizer, AMatchFarOutsideThePredictionsUncertaintyIsRefused) {
+  // The same run-away with the defaults: right after a match the prediction is good to
+  // centimetres, and a step of 0.4 m is many standard deviations; no frame moves the pose.
+  const Corridor c;
+  const std::vector<double> gated = run_away(c, LocalizerConfig{});
+  ASSERT_GE(gated.size(), 1u);
+  for (double z : gated) EXPECT_NEAR(z, 3.0, 0.05);
+}
+
+TEST(RouteLocalizer, AfterAnOdometrySlipTheRouteIsFoundAgainNearWhereOdometryPutsIt) {
+  // Odometry loses 0.4 m once (a wheel slip): the matches that follow are refused as
+  // implausible, until the search without prediction, bounded by the driving since the last
+  // match, finds the true place and the next frames confirm it. No frame is placed wrongly.
+  const Corridor c;
+  RouteLocalizer route(c.map, c.voc);
+  std::vector<double> z, odom;
+  for (int i = 0; i < 45; ++i) {
+    z.push_back(1.0 + 0.1 * i);
+    odom.push_back(0.1 * i - (i >= 10 ? 0.4 : 0.0));
+  }
+  const std::vector<double> got = drive(route, c, z, odom);
+  int found_again = -1;
+  for (size_t i = 2; i < got.size(); ++i) {
+    if (!std::isnan(got[i])) {
+      EXPECT_NEAR(got[i], z[i], 0.05) << "frame " << i;
+    }
+    if (i >= 10 && found_again < 0 && !std::isnan(got[i])) found_again = static_cast<int>(i);
+  }
+  ASSERT_GE(found_again, 10);
+  EXPECT_LE(found_again, 10 + LocalizerConfig{}.lost_frames_global + 3);
+  EXPECT_FALSE(std::isnan(got.back()));
+}
+
+TEST(RouteLocalizer, LostWhileStandingTheSearchStaysWhereOdometryCanHaveTakenTheRobot) {
+  // Trusted at 3 m; then, standing, every frame shows the corridor 7 m along (an aliased view,
+  // as behind a cart that hides all but a tiled floor). The search without prediction looks only
+  // as far as odometry can have carried the robot: the alias is never taken.
+  const Corridor c;
+  std::vector<double> z = {3.0, 3.0, 3.0};
+  z.resize(40, 7.0);
+  const std::vector<double> odom(z.size(), 0.0);
+  RouteLocalizer bounded(c.map, c.voc);
+  const std::vector<double> got = drive(bounded, c, z, odom);
+  EXPECT_NEAR(got[2], 3.0, 0.05);
+  for (size_t i = 3; i < got.size(); ++i)
+    EXPECT_TRUE(std::isnan(got[i])) << "frame " << i << " at " << got[i];
+  // Control: searching the whole map, the alias is confirmed by the frames that follow it.
+  LocalizerConfig whole;
+  whole.global_search_margin_m = 0;
+  RouteLocalizer unbounded(c.map, c.voc, whole);
+  EXPECT_NEAR(drive(unbounded, c, z, odom).back(), 7.0, 0.05);
 }
 
 TEST(RouteLocalizer, AMatchWithoutPredictionIsTrustedOnlyOnceTheNextFramesConfirmIt) {

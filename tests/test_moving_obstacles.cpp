@@ -1,6 +1,7 @@
 #include "retrace/repeat/moving_obstacles.hpp"
 #include "retrace/repeat/obstacle_memory.hpp"
 #include "retrace/repeat/planner.hpp"
+#include "retrace/repeat/standing_movers.hpp"
 #include "support/scripted_world.hpp"
 
 #include <gtest/gtest.h>
@@ -100,4 +101,40 @@ TEST(MovingObstacles, TimeToConflictOfACrossingAndAnOncomingObstacle) {
   // Backing away at 0.15 m/s delays it to (3 - 0.8) / 0.35 = 6.3 s.
   EXPECT_NEAR(time_to_conflict(oncoming, -0.15, 0, 0.6, 8, 0.01), 2.2 / 0.35, 0.02);
   EXPECT_LT(time_to_conflict(oncoming, -0.15, 0, 0.6, 6, 0.01), 0);  // beyond the horizon
+}
+
+TEST(StandingMovers, AMoverThatStopsOnTheRouteIsRememberedUntilItSetsOffOrIsSeenGone) {
+  auto cart = [](int id, double x, double y) {
+    MovingObstacle m;
+    m.id = id, m.position_o = {x, y}, m.radius = 0.3, m.velocity_o = {0.2, 0};
+    return m;
+  };
+  const std::vector<Vec2> route = {{0, 0}, {2, 0}, {6, 0}};  // from the robot, along +x
+  StandingMovers s(20);
+  s.update({cart(1, 3.0, 0.05)}, 0.0);
+  EXPECT_FALSE(s.first_on_route(route, 0.3, 5));  // moving: not standing
+  s.update({}, 0.1);                              // it stopped at 3 m
+  const auto at = s.first_on_route(route, 0.3, 5);
+  ASSERT_TRUE(at);
+  EXPECT_NEAR(*at, 3.0 - 0.6, 0.06);  // where the robot, 0.3 m each side, would touch it
+  EXPECT_FALSE(s.first_on_route(route, 0.3, 2.0));  // beyond the reach asked
+  // Beside the route by more than both widths: not in the way.
+  EXPECT_FALSE(s.first_on_route({{0, 0}, {2, 0.8}, {6, 0.8}}, 0.3, 5));
+  // Behind the robot: not in the way either.
+  EXPECT_FALSE(s.first_on_route({{4, 0}, {8, 0}}, 0.3, 5));
+  // A new track where it stood: it set off; forgotten.
+  s.update({cart(7, 2.8, 0.05)}, 2.0);
+  EXPECT_TRUE(s.standing().empty());
+  // Stopped again; the laser then sees through its place: it has gone.
+  s.update({}, 3.0);
+  ASSERT_EQ(s.standing().size(), 1u);
+  s.update({}, 3.1, [](const Vec2&, double) { return true; });
+  EXPECT_TRUE(s.standing().empty());
+  // Stopped and kept standing longer than keep_s: an obstacle as any.
+  s.update({cart(9, 3.0, 0)}, 4.0);
+  s.update({}, 4.1);
+  s.update({}, 24.0);
+  EXPECT_EQ(s.standing().size(), 1u);
+  s.update({}, 24.2);
+  EXPECT_TRUE(s.standing().empty());
 }

@@ -111,6 +111,45 @@ TEST(Pnp, RecoversKnownPoseWithNoiseAndOutliers) {
   EXPECT_GT(r.inliers, 180);
 }
 
+TEST(Pnp, CovarianceMatchesTheScatterOfSolutionsAndGrowsWithDistance) {
+  // 200 solves of the same pose with fresh 1 px pixel noise: the spread of the camera's position
+  // along its axis is what the reported covariance says (within 30 %), and points of the same
+  // spread four times as far away leave the forward distance far less certain.
+  const PinholeCamera K = test_camera();
+  auto forward_spread = [&](double depth, double* predicted) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::normal_distribution<double> noise(0, 1.0);
+    std::vector<Vec3> P;
+    while (P.size() < 60) {
+      const Vec3 p(u(rng) * 1.5, u(rng) * 1.0, depth * (1 + 0.3 * u(rng)));
+      if (auto px = K.project(p); px && K.inside(*px)) P.push_back(p);
+    }
+    std::vector<double> z;
+    double sigma = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+      std::vector<Vec2> U;
+      for (const Vec3& p : P) U.push_back(*K.project(p) + Vec2(noise(rng), noise(rng)));
+      const PnpResult r = solve_pnp(P, U, K, PnpConfig{}, SE3::Identity());
+      if (!r.ok) continue;
+      z.push_back(r.T_c_p.inverse().translation().z());
+      sigma += r.forward_sigma_m();
+    }
+    EXPECT_GE(z.size(), 190u);
+    *predicted = sigma / z.size();
+    double mean = 0, var = 0;
+    for (double v : z) mean += v;
+    mean /= z.size();
+    for (double v : z) var += (v - mean) * (v - mean);
+    return std::sqrt(var / (z.size() - 1));
+  };
+  double near_pred = 0, far_pred = 0;
+  const double near = forward_spread(2.0, &near_pred), far = forward_spread(8.0, &far_pred);
+  EXPECT_NEAR(near_pred / near, 1.0, 0.3) << near_pred << " vs " << near;
+  EXPECT_NEAR(far_pred / far, 1.0, 0.3) << far_pred << " vs " << far;
+  EXPECT_GT(far_pred, 8 * near_pred);
+}
+
 TEST(Pnp, RejectsPureNoise) {
   const PinholeCamera K = test_camera();
   std::mt19937 rng(9);

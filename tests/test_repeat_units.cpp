@@ -1,6 +1,7 @@
 #include "retrace/repeat/distance_transform.hpp"
 #include "retrace/repeat/goal_list.hpp"
 #include "retrace/repeat/planner.hpp"
+#include "retrace/repeat/repeater.hpp"
 
 #include <gtest/gtest.h>
 
@@ -112,6 +113,32 @@ Map chain_map(int keyframes, bool left_turn) {
 }
 
 }  // namespace
+
+TEST(Repeater, ViewHiddenByMoversIsTheWidthTheirLaserCirclesCoverInTheImage) {
+  // A camera at 0.4 m on a robot at the origin facing +x (camera z ahead, x right, y down).
+  const PinholeCamera K{320, 240, 230, 230, 160, 120};
+  SE3 T_o_c = SE3::Identity();
+  T_o_c.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  T_o_c.translation() = Vec3(0, 0, 0.4);
+  auto mover = [](double x, double y, double r) {
+    MovingObstacle m;
+    m.position_o = {x, y}, m.radius = r;
+    return m;
+  };
+  const double expected = 2 * K.fx * std::tan(std::asin(0.3 / 1.0)) / K.width;
+  EXPECT_NEAR(view_hidden_by({mover(1.0, 0, 0.3)}, T_o_c, K), expected, 1e-6);
+  EXPECT_NEAR(view_hidden_by({mover(1.0, 0, 0.3), mover(1.0, 0.01, 0.3)}, T_o_c, K), expected,
+              0.02);                                                // overlapping: counted once
+  EXPECT_EQ(view_hidden_by({mover(-1.0, 0, 0.3)}, T_o_c, K), 0.0);  // behind
+  EXPECT_LT(view_hidden_by({mover(4.0, 0, 0.3)}, T_o_c, K), 0.15);  // far
+  EXPECT_EQ(view_hidden_by({mover(0.1, 0, 0.3)}, T_o_c, K), 1.0);   // at the lens
+  // Half out of the image on the left: only the part inside counts.
+  const double edge = std::atan(K.cx / K.fx);
+  const double part = view_hidden_by({mover(std::cos(edge), std::sin(edge), 0.3)}, T_o_c, K);
+  EXPECT_GT(part, 0.1);
+  EXPECT_LT(part, expected * 0.75);
+  EXPECT_EQ(view_hidden_by({}, T_o_c, K), 0.0);
+}
 
 TEST(GoalList, ComposesGoalsFromTheMatchAndTheChain) {
   // Camera = robot frame here (T_robot_camera = identity) to keep the arithmetic by hand.

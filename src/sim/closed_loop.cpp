@@ -391,6 +391,7 @@ nlohmann::json ClosedLoopReport::to_json() const {
           {"keyframes_raw", keyframes_raw},
           {"keyframes_clustered", keyframes_clustered},
           {"expanded_frames", expanded_frames},
+          {"hidden_frames", hidden_frames},
           {"teach_odometry_drift_percent", teach_odometry_drift_percent},
           {"repeat_odometry_drift_percent", repeat_odometry_drift_percent}};
 }
@@ -496,6 +497,7 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.localizations = rep.stats().localizations;
   r.frames = rep.stats().frames;
   r.expanded_frames = rep.stats().expanded_frames;
+  r.hidden_frames = rep.stats().hidden_frames;
   r.step_ms_median = stats::median(step_ms, 0);
   r.frontend_ms_median = stats::median(fe_ms, 0);
   r.localize_ms_median = stats::median(loc_ms, 0);

@@ -40,6 +40,7 @@ struct ClosedLoopReport {
   double endpoint_error_m = 0, path_rms_m = 0, duration_s = 0;
   double repeat_distance_m = 0;  ///< driven during the repeat (odometry-free ground truth)
   int collisions = 0, localizations = 0, frames = 0, expanded_frames = 0;
+  int hidden_frames = 0;  ///< frames not localised because movers hid the view
   int keyframes_raw = 0, keyframes_clustered = 0;
   double step_ms_median = 0, frontend_ms_median = 0, localize_ms_median = 0, plan_ms_median = 0;
   double step_ms_p99 = 0, frontend_ms_p99 = 0, localize_ms_p99 = 0, plan_ms_p99 = 0;

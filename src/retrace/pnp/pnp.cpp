@@ -272,6 +272,24 @@ int occupied_cells(const std::vector<Vec2>& U, const Mask& use, const PinholeCam
   return static_cast<int>(cells.size());
 }
 
+/// sigma^2 (J^T J)^-1 over the inliers, sigma^2 the residual variance per coordinate (at least
+/// (0.5 px)^2: a perfect fit does not make a pose certain). Zero when the system is degenerate.
+Eigen::Matrix<double, 6, 6> pose_covariance(const std::vector<Vec3>& P, const std::vector<Vec2>& U,
+                                            const Mask& use, const PinholeCamera& K, const SE3& T,
+                                            double sum_sq, int inliers) {
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 2, 6> J;
+  Vec2 e;
+  for (size_t i = 0; i < P.size(); ++i)
+    if (use[i] && reprojection_jacobian(T, P[i], U[i], K, e, J)) H.noalias() += J.transpose() * J;
+  const int dof = 2 * inliers - 6;
+  if (dof <= 0) return Eigen::Matrix<double, 6, 6>::Zero();
+  const double var = std::max(sum_sq / dof, 0.25);
+  const Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(H);
+  if (!lu.isInvertible()) return Eigen::Matrix<double, 6, 6>::Zero();
+  return var * lu.inverse();
+}
+
 /// Fills the statistics and the verdict. Each check guards against a failure seen in practice:
 /// few or clustered inliers (a wrong pose fitted to a local cluster), a low ratio (aliasing),
 /// a large residual (a wrong minimum), and disagreement with the prior.
@@ -286,6 +304,7 @@ void judge(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const Pinhole
     sum += e2, ++res.inliers;
   }
   res.rms_px = res.inliers ? std::sqrt(sum / res.inliers) : 0;
+  res.covariance = pose_covariance(P, U, res.inlier_mask, K, res.T_c_p, sum, res.inliers);
   res.spread_cells = occupied_cells(U, res.inlier_mask, K, cfg.spread_grid);
   auto verdict = [&] {
     if (!res.converged || !is_finite(res.T_c_p)) return PnpVerdict::NotConverged;
@@ -307,6 +326,10 @@ void judge(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const Pinhole
 }
 
 }  // namespace
+
+double PnpResult::forward_sigma_m() const {
+  return std::sqrt(std::max(0.0, covariance(2, 2)));
+}
 
 PnpResult solve_pnp(const std::vector<Vec3>& P, const std::vector<Vec2>& U, const PinholeCamera& K,
                     const PnpConfig& cfg, const std::optional<SE3>& prior) {

@@ -85,6 +85,13 @@ struct PnpResult {
   bool prior_trusted = false;
   int spread_cells = 0;
   std::vector<uint8_t> inlier_mask;
+  /// Covariance of the left perturbation [dt, dtheta] of T_c_p at the solution, from the inliers'
+  /// Jacobians and their residual variance: sigma^2 (J^T J)^-1. Its top-left 3x3 block is the
+  /// camera centre's covariance in the camera's own axes (z ahead): points all far ahead leave
+  /// the forward distance weakly observed even when the pose reprojects well. Zero when unsolved.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  /// Standard deviation of the camera's position along its optical axis, from `covariance`.
+  double forward_sigma_m() const;
 };
 
 /// Reprojection residual e = pi(T p) - u and its Jacobian with respect to a left perturbation

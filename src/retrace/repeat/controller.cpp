@@ -73,7 +73,8 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       memory_(cfg_.obstacles),
       tracker_(cfg_.movers),
       detour_planner_(cfg_.detour, min_clearance(cfg_.planner), turn_clearance(cfg_.planner)),
-      lanes_(cfg_.crossings) {}
+      lanes_(cfg_.crossings),
+      standing_(cfg_.standing_mover_s) {}
 
 double RepeatController::route_progress() const {
   if (mode_ == RepeatStatus::Arrived) return 1.0;
@@ -160,6 +161,18 @@ void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, doubl
   });
   movers_ = tracker_.moving();
   record_movers(now);
+  // Free where a mover stood: the beam towards its place reaches well beyond it.
+  standing_.update(movers_, now, [&](const Vec2& p_o, double r) {
+    const Pose2 T_r_l = laser_.T_robot_laser;
+    const Vec2 p_r = to_robot_frame(T_o_r, p_o);
+    const Vec2 p_l = to_robot_frame(T_r_l, p_r);
+    const double a = std::atan2(p_l.y(), p_l.x()) - laser_.angle_min;
+    const long i = std::lround(a / laser_.angle_increment);
+    if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
+    const double range = scan.ranges[static_cast<size_t>(i)];
+    if (!std::isfinite(range)) return false;  // unknown
+    return range == 0 || range > p_l.norm() + r + 0.2;
+  });
   memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
   // What a person left in the map before it was recognised as moving is no obstacle.
   for (const auto& [p, r] : tracker_.moving_trails())
@@ -326,6 +339,8 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
   // wait while it crosses, go when clear.
   if (cfg_.give_way && decide_give_way(T_o_r, now)) return;
   if (decide_crossing_hold(T_o_r, now)) return;
+  bool standing_ahead = false;
+  if (decide_keep_back(T_o_r, now, &standing_ahead)) return;
   if (f.ttc_go >= 0 && f.ttc_go < cfg_.stop_ttc_s) {
     clear_since_ = -1;
     if (!waiting_for_people_) {
@@ -353,7 +368,9 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
     return enter(
         S::Blocked, now,
         fmt::format("the detour took longer than {:.0f} s: stopped", cfg_.detour.max_duration_s));
-  if (f.route_blocked) {
+  // Blocked by a mover that stopped: no detour close beside it (it may set off); the planner
+  // takes the robot up to the gap, and decide_keep_back() holds it there.
+  if (f.route_blocked && !standing_ahead) {
     const bool replan = !detour_ || now - last_plan_s_ >= cfg_.detour.replan_period_s ||
                         !f.arcs_free || mode_ != S::Detouring;
     if (replan) plan_detour(T_o_r, now);
@@ -604,6 +621,33 @@ std::vector<Vec2> RepeatController::route_ahead(const Pose2& T_o_r) const {
   return route;
 }
 
+bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* standing_ahead) {
+  const double gap = cfg_.standing_mover_gap_m;
+  if (gap <= 0) return false;
+  const std::vector<Vec2> route = route_ahead(T_o_r);
+  const double clearance = min_clearance(cfg_.planner), reach = std::max(cfg_.route_check_m, gap);
+  // Trailing one that goes our way: as far back, since it may stop and turn at any moment.
+  std::vector<MovingObstacle> going_our_way;
+  if (route.size() > 1)
+    for (const auto& m : movers_) {
+      const MovingObstacle f = fitted(m);
+      if (f.velocity_o.dot(route[1] - route[0]) > 0) going_our_way.push_back(f);
+    }
+  if (first_contact_on_route(route, going_our_way, clearance, gap)) {
+    enter(RepeatStatus::Waiting, now, "a mover ahead goes our way: keeping back");
+    return true;
+  }
+  const auto at = standing_.first_on_route(route, clearance, reach + 0.5);
+  if (!at) return false;
+  *standing_ahead = true;
+  if (*at >= gap) return false;
+  // Nearer than the gap: back away along the way we came (limit() keeps the rear free).
+  // After standing_mover_s it is forgotten, and detoured or waited for as any obstacle.
+  if (*at < gap - 0.2) escape_v_ = -cfg_.backoff_speed;
+  enter(RepeatStatus::Waiting, now, "a mover stopped on the route ahead: keeping back");
+  return true;
+}
+
 bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   std::vector<MovingObstacle> fitted_movers;
   for (const auto& m : movers_) fitted_movers.push_back(fitted(m));
@@ -783,6 +827,7 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
 void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("expansion_spacing_m", expansion_spacing_m, 0, 1000);
   c.in_range("expansion_min_features", expansion_min_features, 0, 100000);
+  c.in_range("hidden_view_fraction", hidden_view_fraction, 0, 1);
   c.in_range("recovery_timeout_s", recovery_timeout_s, 0.1, 1e6);
   c.in_range("recovery_turn_rate", recovery_turn_rate, 0.01, 20);
   c.in_range("recovery_backoff_s", recovery_backoff_s, 0, 1000);
@@ -800,6 +845,8 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("give_way_ttc_s", give_way_ttc_s, 0, 100);
   c.in_range("give_way_margin_m", give_way_margin_m, 0, 10);
   c.in_range("give_way_max_path_m", give_way_max_path_m, 0.1, 20);
+  c.in_range("standing_mover_gap_m", standing_mover_gap_m, 0, 20);
+  c.in_range("standing_mover_s", standing_mover_s, 0, 1e6);
   c.in_range("arrival_overshoot_m", arrival_overshoot_m, 0, 100);
   c.in_range("safety_lookahead_s", safety_lookahead_s, 0, 100);
   c.in_range("first_step_dt_s", first_step_dt_s, 0.001, 10);

@@ -30,6 +30,7 @@
 #include "retrace/repeat/moving_obstacles.hpp"
 #include "retrace/repeat/obstacle_memory.hpp"
 #include "retrace/repeat/planner.hpp"
+#include "retrace/repeat/standing_movers.hpp"
 
 #include <deque>
 #include <map>
@@ -50,7 +51,12 @@ struct RepeatConfig {
   bool expand_map = true;
   double expansion_spacing_m = 0.25;  ///< at most one expanded frame per this much travel
   int expansion_min_features = 20;    ///< an unmatched frame with fewer 3D features is not kept
-  double recovery_timeout_s = 25;     ///< Recovering at most this long, then Blocked
+  /// Tracked movers hiding at least this fraction of the image's width: the frame is neither
+  /// localised nor kept for the map, and the pose goes on odometry. Behind a cart all the camera
+  /// sees of the map is floor and near walls, whose tiles and panels alias by one period; a
+  /// frame kept would bring the cart into the map. 0 = off.
+  double hidden_view_fraction = 0.3;
+  double recovery_timeout_s = 25;  ///< Recovering at most this long, then Blocked
   double recovery_turn_rate = 0.4;
   double recovery_backoff_s = 2.0;       ///< too close to rotate: back off at most this long...
   double recovery_backoff_speed = 0.05;  ///< ...this slowly
@@ -69,7 +75,13 @@ struct RepeatConfig {
   /// ...widening by this heading error as it comes (0 = off: on fresh worlds 6 deg did no
   /// better than none, docs/evaluation.md)
   double give_way_heading_deg = 0;
-  double give_way_max_path_m = 2.5;   ///< the place aside is at most this far to drive
+  double give_way_max_path_m = 2.5;  ///< the place aside is at most this far to drive
+  /// A mover that stopped on the route ahead may set off again towards the robot: wait this far
+  /// before it (along the route, to where the robot would first come too close), backing away
+  /// when nearer, instead of detouring close beside it; 0 = off (it is an obstacle as any).
+  /// Far enough that, when it comes back at a cart's pace, there is time to pull aside.
+  double standing_mover_gap_m = 2.0;
+  double standing_mover_s = 20;       ///< ... for at most this long; then it is an obstacle as any
   double arrival_overshoot_m = 0.15;  ///< final goal behind the robot and this close: arrived
   double safety_lookahead_s = 0.3;    ///< forward commands must keep this much time free
   double first_step_dt_s = 0.1;       ///< time step assumed before the second input
@@ -81,6 +93,7 @@ struct RepeatConfig {
     v.section("detour", detour), v.section("crossings", crossings);
     v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m),
         v("expansion_min_features", expansion_min_features);
+    v("hidden_view_fraction", hidden_view_fraction);
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);
     v("recovery_backoff_s", recovery_backoff_s),
         v("recovery_backoff_speed", recovery_backoff_speed);
@@ -91,6 +104,7 @@ struct RepeatConfig {
         v("people_margin_m", people_margin_m);
     v("give_way", give_way), v("give_way_ttc_s", give_way_ttc_s),
         v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
+    v("standing_mover_gap_m", standing_mover_gap_m), v("standing_mover_s", standing_mover_s);
     v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
         v("first_step_dt_s", first_step_dt_s);
@@ -181,6 +195,9 @@ class RepeatController {
   std::vector<Vec2> route_ahead(const Pose2& T_o_r) const;
   /// Waiting before a crossing lane that is not clear; true when it decided this cycle's mode.
   bool decide_crossing_hold(const Pose2& T_o_r, double now);
+  /// Keeping back from a mover standing on the route ahead; true when it decided the mode.
+  /// `*standing_ahead`: one stands on the route ahead within the checked distance.
+  bool decide_keep_back(const Pose2& T_o_r, double now, bool* standing_ahead);
   void enter(RepeatStatus m, double now, std::string why);
   void start_no_path(const Pose2& T_o_r, double now);
   void clear_no_path(const Pose2& T_o_r);
@@ -203,6 +220,7 @@ class RepeatController {
   MovingObstacleTracker tracker_;
   DetourPlanner detour_planner_;
   CrossingLanes lanes_;
+  StandingMovers standing_;
   ControlStats stats_;
 
   // Mode and its timers (seconds of repeat time; a sensor dropout shifts them, see step()).

@@ -6,6 +6,23 @@
 
 namespace retrace {
 
+namespace {
+
+/// True when each axis of `correction` (the predicted camera's frame: x right, y down, z ahead)
+/// lies within n standard deviations of the prediction's and the PnP solution's uncertainty.
+bool within_sigmas(const Vec3& correction, const MotionSigma& prediction, const PnpResult& r,
+                   double n) {
+  if (n <= 0) return true;
+  const Vec3 pred{prediction.lateral_m, prediction.vertical_m, prediction.forward_m};
+  for (int i = 0; i < 3; ++i) {
+    const double var = pred[i] * pred[i] + std::max(0.0, r.covariance(i, i));
+    if (correction[i] * correction[i] > n * n * var) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 Localizer::Localizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
     : map_(map), voc_(voc), cfg_(std::move(cfg)), db_(&voc) {
   if (map.empty()) throw InputError("repeat: the map has no keyframes");
@@ -132,7 +149,8 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   if (T_ref_c_pred) {
     const SE3 d = T_ref_c_pred->inverse() * T_ref_c;
     if (d.translation().norm() > cfg_.max_prediction_error_m ||
-        rotation_angle(d) * 180 / M_PI > cfg_.max_prediction_error_deg)
+        rotation_angle(d) * 180 / M_PI > cfg_.max_prediction_error_deg ||
+        !within_sigmas(d.translation(), sigma, r, cfg_.max_prediction_sigmas))
       return std::nullopt;
     loc.correction = d.translation();  // the same in the keyframe's and an expanded frame's
   }
@@ -142,6 +160,7 @@ std::optional<Localization> Localizer::try_candidate(const FrameFeatures& frame,
   loc.inliers = r.inliers;
   loc.matches = static_cast<int>(matches.size());
   loc.rms_px = r.rms_px;
+  loc.forward_sigma_m = r.forward_sigma_m();
   loc.bow_score = score;
   return loc;
 }
@@ -155,8 +174,10 @@ void LocalizerConfig::validate(const ConfigCheck& c) const {
   c.in_range("window_ahead", window_ahead, 0, 100000);
   c.in_range("lost_frames_global", lost_frames_global, 0, 1000000);
   c.in_range("min_matches", min_matches, 4, 100000);
+  c.in_range("global_search_margin_m", global_search_margin_m, 0, 1e6);
   c.in_range("max_prediction_error_m", max_prediction_error_m, 0.001, 1000);
   c.in_range("max_prediction_error_deg", max_prediction_error_deg, 0.01, 180);
+  c.in_range("max_prediction_sigmas", max_prediction_sigmas, 0, 1000);
   c.in_range("max_correction_m", max_correction_m, 0, 1000);
   c.in_range("correction_window_m", correction_window_m, 0, 1000);
   c.in_range("confirm_frames", confirm_frames, 1, 1000);

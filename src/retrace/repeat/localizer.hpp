@@ -30,10 +30,25 @@ struct LocalizerConfig {
   PnpConfig pnp;
   int candidates = 3;  ///< keyframes tried per frame, best BoW score first
   int window_back = 2, window_ahead = 6;
-  int lost_frames_global = 15;  ///< after this many failures, search the whole map
+  int lost_frames_global = 15;  ///< after this many failures, search the whole map ...
+  /// ... or, after a trusted match, the part of it odometry can have carried the robot to since:
+  /// the keyframes within (1 + odometry_drift) x the distance driven plus this margin along the
+  /// chain. Lost behind a cart that hides all but a tiled floor, a robot that barely moved would
+  /// otherwise take a look-alike place metres ahead, and the frames that follow confirm it (they
+  /// see the same). 0: the whole map.
+  double global_search_margin_m = 1.5;
   int min_matches = 15;
   double max_prediction_error_m = 0.6;  ///< plausibility: PnP pose vs odometry prediction
   double max_prediction_error_deg = 20;
+  /// Plausibility by uncertainty: each axis of a match's correction (lateral, vertical, ahead)
+  /// must lie within this many standard deviations of the prediction's uncertainty (the
+  /// prediction sigma grown by odometry drift since the last match) and PnP's own, combined.
+  /// Repeating structure (floor tiles, a row of lights) aliases by one period: seen from behind a
+  /// cart that hides everything else, each frame matches one tile ahead, every step under
+  /// max_prediction_error_m, and the pose walks along the route while the robot stands. Right
+  /// after a match the prediction is good to centimetres; a jump of one tile is tens of sigmas.
+  /// 0 = off (only max_prediction_error_m/deg).
+  double max_prediction_sigmas = 5;
   /// Plausibility over several matches: together, the matches of the last `correction_window_m`
   /// of driving may move the pose away from odometry by at most this much (plus odometry_drift
   /// per metre driven since the last match). Aliased matches that each land a little ahead of
@@ -57,8 +72,10 @@ struct LocalizerConfig {
     v.section("unpredicted_sigma", unpredicted_sigma), v.section("pnp", pnp);
     v("candidates", candidates), v("window_back", window_back), v("window_ahead", window_ahead);
     v("lost_frames_global", lost_frames_global), v("min_matches", min_matches);
+    v("global_search_margin_m", global_search_margin_m);
     v("max_prediction_error_m", max_prediction_error_m),
         v("max_prediction_error_deg", max_prediction_error_deg);
+    v("max_prediction_sigmas", max_prediction_sigmas);
     v("max_correction_m", max_correction_m), v("correction_window_m", correction_window_m);
     v("confirm_frames", confirm_frames);
   }
@@ -73,6 +90,7 @@ struct Localization {
   int matches = 0;
   double rms_px = 0;
   double bow_score = 0;
+  double forward_sigma_m = 0;  ///< PnP's uncertainty of the distance along the camera's axis
   /// How far the match moved the pose from the prediction, in the predicted camera's frame
   /// (z ahead, x to the right); nothing for a match without prediction.
   std::optional<Vec3> correction;
@@ -99,6 +117,7 @@ class Localizer {
   /// Registers an expanded frame for later queries.
   void add_expanded(KeyframeId k, size_t expanded_index);
   const LocalizerConfig& config() const { return cfg_; }
+  const Map& map() const { return map_; }
 
  private:
   struct Entry {

@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 namespace retrace {
 namespace {
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
+
 }  // namespace
 
 Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
@@ -23,6 +25,34 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
       control_(map, laser, cfg_) {
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
     log().warn("repeat: the map was taught with another vocabulary; place recognition may suffer");
+}
+
+double view_hidden_by(const std::vector<MovingObstacle>& movers, const SE3& T_o_c,
+                      const PinholeCamera& K) {
+  if (movers.empty() || K.width <= 0) return 0;
+  const SE3 T_c_o = T_o_c.inverse();
+  std::vector<std::pair<double, double>> spans;  // covered columns [from, to]
+  for (const auto& m : movers) {
+    const Vec3 p = T_c_o * Vec3(m.position_o.x(), m.position_o.y(), T_o_c.translation().z());
+    const double range = std::hypot(p.x(), p.z());
+    if (range <= m.radius) return 1;  // at the lens
+    const double bearing = std::atan2(p.x(), p.z()), half = std::asin(m.radius / range);
+    auto column = [&](double a) {
+      if (a <= -M_PI / 2) return -1e9;
+      if (a >= M_PI / 2) return 1e9;
+      return K.cx + K.fx * std::tan(a);
+    };
+    const double from = std::max(0.0, column(bearing - half));
+    const double to = std::min(static_cast<double>(K.width), column(bearing + half));
+    if (to > from && p.z() > 0) spans.emplace_back(from, to);
+  }
+  std::sort(spans.begin(), spans.end());
+  double covered = 0, end = 0;
+  for (const auto& [from, to] : spans) {
+    covered += std::max(0.0, to - std::max(from, end));
+    end = std::max(end, to);
+  }
+  return covered / K.width;
 }
 
 RepeatStats Repeater::stats() const {
@@ -63,6 +93,16 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
   FrameFeatures f = frontend_.extract(in.left);
   timings.frontend_ms = ms_since(tf);
   const auto tl = std::chrono::steady_clock::now();
+  // Movers hiding much of the view: what is left of the map is floor and near walls, which
+  // alias; odometry carries the pose until the view clears. Not a failure: no global search.
+  const double hidden = view_hidden_by(control_.moving_obstacles(), T_o_c, map_.camera());
+  if (cfg_.hidden_view_fraction > 0 && hidden >= cfg_.hidden_view_fraction) {
+    log().trace("repeat t={:.1f}s: movers hide {:.0f}% of the view: not localised", in.time_s,
+                100 * hidden);
+    ++stats_.hidden_frames;
+    timings.localize_ms = ms_since(tl);
+    return std::nullopt;
+  }
   const std::optional<Localization> prev = route_.last_match();
   const SE3 T_o_c_prev = route_.T_o_c_at_last_match();
   // Route progress bounds where we can be: never behind the passed goals, never a later pass of
@@ -76,11 +116,13 @@ std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3&
   ++stats_.localizations;
   const Vec3 moved = loc->correction.value_or(Vec3::Zero());  // 0: matched without prediction
   log().trace(
-      "repeat t={:.1f}s: matched keyframe {} ({}/{} inliers, rms {:.2f} px), T_k_c t = "
-      "({:.2f}, {:.2f}, {:.2f}), {:.2f} m ahead of and {:.2f} m beside the prediction",
-      in.time_s, loc->keyframe.value, loc->inliers, loc->matches, loc->rms_px,
-      loc->T_k_c.translation().x(), loc->T_k_c.translation().y(), loc->T_k_c.translation().z(),
-      moved.z(), moved.x());
+      "repeat t={:.1f}s: matched keyframe {}{} ({}/{} inliers, rms {:.2f} px, forward sigma {:.2f} "
+      "m), "
+      "T_k_c t = ({:.2f}, {:.2f}, {:.2f}), {:.2f} m ahead of and {:.2f} m beside the prediction",
+      in.time_s, loc->keyframe.value,
+      loc->expanded ? fmt::format(" (expanded frame {})", loc->expanded->value) : "", loc->inliers,
+      loc->matches, loc->rms_px, loc->forward_sigma_m, loc->T_k_c.translation().x(),
+      loc->T_k_c.translation().y(), loc->T_k_c.translation().z(), moved.z(), moved.x());
   if (cfg_.expand_map) {
     if (prev)
       stats_.expanded_frames += expander_.attach(*prev, T_o_c_prev, *loc, route_);

@@ -36,8 +36,14 @@ struct RepeatOutput {
 
 struct RepeatStats {
   int frames = 0, localizations = 0, expanded_frames = 0, detours = 0, waits = 0;
-  double driven_m = 0;  ///< odometry distance while repeating
+  int hidden_frames = 0;  ///< not localised: movers hid the view (hidden_view_fraction)
+  double driven_m = 0;    ///< odometry distance while repeating
 };
+
+/// Fraction of the image's width that the movers (circles in the odometry frame's ground plane,
+/// as the laser sees them) hide from a camera at T_o_c: 0 none, 1 the whole width.
+double view_hidden_by(const std::vector<MovingObstacle>& movers_o, const SE3& T_o_c,
+                      const PinholeCamera& K);
 
 class Repeater {
  public:

@@ -11,6 +11,24 @@ double odometry_distance(const SE3& a, const SE3& b) {
   const double d = (a.inverse() * b).translation().norm();
   return std::isfinite(d) ? d : 0;
 }
+
+/// Chain positions [lo, hi] of the keyframes within `reach` metres along the chain of `k`.
+std::pair<size_t, size_t> chain_within(const Map& map, KeyframeId k, double reach) {
+  const auto& kfs = map.keyframes();
+  const size_t p = map.position(k);
+  size_t lo = p, hi = p;
+  for (double along = 0; lo > 0; --lo)
+    if ((along += kfs[lo].T_prev_this.translation().norm()) > reach) break;
+  for (double along = 0; hi + 1 < kfs.size(); ++hi)
+    if ((along += kfs[hi + 1].T_prev_this.translation().norm()) > reach) break;
+  return {lo, hi};
+}
+
+std::pair<size_t, size_t> intersect(const std::optional<std::pair<size_t, size_t>>& a,
+                                    const std::pair<size_t, size_t>& b) {
+  if (!a) return b;
+  return {std::max(a->first, b.first), std::min(a->second, b.second)};
+}
 }  // namespace
 
 RouteLocalizer::RouteLocalizer(const Map& map, const Vocabulary& voc, LocalizerConfig cfg)
@@ -48,6 +66,18 @@ std::optional<Localization> RouteLocalizer::track(
   const bool global = !last_ || failures_ >= cfg().lost_frames_global;
   LocalizeQuery q;
   q.bounds = bounds;
+  if (global && last_ && cfg().global_search_margin_m > 0) {
+    // Keyframes beyond reach are not searched, and a match must put the camera within reach of
+    // where odometry does (the map's relative transforms, no global frame).
+    const double reach = (1 + cfg().odometry_drift) * odometry_distance(T_o_c_last_, T_o_c) +
+                         cfg().global_search_margin_m;
+    q.bounds = intersect(bounds, chain_within(map(), last_->keyframe, reach));
+    const auto [k, T_k_c] = *predict(T_o_c);
+    q.accept = [&, k = k, T_k_c = T_k_c](const Localization& l) {
+      const SE3 T_k_match = map().relative(k, l.keyframe) * l.T_k_c;
+      return (T_k_c.inverse() * T_k_match).translation().norm() <= reach;
+    };
+  }
   double since_match = 0;
   bool over_budget = false;
   if (!global) {

@@ -66,6 +66,7 @@ class RouteLocalizer {
   bool within_budget(const Vec3& correction, double travel_m, double since_match_m);
   Localization trust(Localization loc, const SE3& T_o_c, double since_match_m);
   const LocalizerConfig& cfg() const { return localizer_.config(); }
+  const Map& map() const { return localizer_.map(); }
 
   Localizer localizer_;  ///< holds the config (cfg())
   int failures_ = 0;
