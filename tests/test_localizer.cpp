@@ -137,20 +137,25 @@ TEST(RouteLocalizer, OdometryThatFallsShortIsCorrectedAsTheRobotDrives) {
 }
 
 TEST(RouteLocalizer, AMatchFarOutsideThePredictionsUncertaintyIsRefused) {
-  // The same run-away with the defaults: right after a match the prediction is good to
+  // The same run-away with the uncertainty gate on: right after a match the prediction is good to
   // centimetres, and a step of 0.4 m is many standard deviations; no frame moves the pose.
   const Corridor c;
-  const std::vector<double> gated = run_away(c, LocalizerConfig{});
+  LocalizerConfig sigmas;
+  sigmas.max_prediction_sigmas = 5;
+  const std::vector<double> gated = run_away(c, sigmas);
   ASSERT_GE(gated.size(), 1u);
   for (double z : gated) EXPECT_NEAR(z, 3.0, 0.05);
 }
 
 TEST(RouteLocalizer, AfterAnOdometrySlipTheRouteIsFoundAgainNearWhereOdometryPutsIt) {
-  // Odometry loses 0.4 m once (a wheel slip): the matches that follow are refused as
-  // implausible, until the search without prediction, bounded by the driving since the last
-  // match, finds the true place and the next frames confirm it. No frame is placed wrongly.
+  // Odometry loses 0.4 m once (a wheel slip); with the uncertainty gate on, the matches that
+  // follow are refused as implausible, until the search without prediction, bounded by the
+  // driving since the last match, finds the true place and the next frames confirm it. No frame
+  // is placed wrongly.
   const Corridor c;
-  RouteLocalizer route(c.map, c.voc);
+  LocalizerConfig sigmas;
+  sigmas.max_prediction_sigmas = 5;
+  RouteLocalizer route(c.map, c.voc, sigmas);
   std::vector<double> z, odom;
   for (int i = 0; i < 45; ++i) {
     z.push_back(1.0 + 0.1 * i);

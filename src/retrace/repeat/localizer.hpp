@@ -47,8 +47,10 @@ struct LocalizerConfig {
   /// cart that hides everything else, each frame matches one tile ahead, every step under
   /// max_prediction_error_m, and the pose walks along the route while the robot stands. Right
   /// after a match the prediction is good to centimetres; a jump of one tile is tens of sigmas.
-  /// 0 = off (only max_prediction_error_m/deg).
-  double max_prediction_sigmas = 5;
+  /// 0 = off (only max_prediction_error_m/deg), the default: with hidden_view_fraction the cart
+  /// no longer leaves the tiles to alias, and at 5 the paper's corridor, seed 7, refused the
+  /// corrections near the route's end and stopped 1.8 m short (docs/evaluation.md).
+  double max_prediction_sigmas = 0;
   /// Plausibility over several matches: together, the matches of the last `correction_window_m`
   /// of driving may move the pose away from odometry by at most this much (plus odometry_drift
   /// per metre driven since the last match). Aliased matches that each land a little ahead of
