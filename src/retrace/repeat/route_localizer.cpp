@@ -73,7 +73,8 @@ std::optional<Localization> RouteLocalizer::track(
                          cfg().global_search_margin_m;
     q.bounds = intersect(bounds, chain_within(map(), last_->keyframe, reach));
     const auto [k, T_k_c] = *predict(T_o_c);
-    q.accept = [&, k = k, T_k_c = T_k_c](const Localization& l) {
+    // By value: the query outlives this block.
+    q.accept = [this, reach, k = k, T_k_c = T_k_c](const Localization& l) {
       const SE3 T_k_match = map().relative(k, l.keyframe) * l.T_k_c;
       return (T_k_c.inverse() * T_k_match).translation().norm() <= reach;
     };
