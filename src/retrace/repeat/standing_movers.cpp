@@ -1,5 +1,7 @@
 #include "retrace/repeat/standing_movers.hpp"
 
+#include "retrace/geometry/polyline.hpp"
+
 #include <algorithm>
 
 namespace retrace {
@@ -31,24 +33,20 @@ std::optional<double> first_contact_on_route(const std::vector<Vec2>& route_o,
                                              const std::vector<MovingObstacle>& obstacles_o,
                                              double clearance, double reach_m) {
   if (obstacles_o.empty() || route_o.empty()) return std::nullopt;
-  constexpr double kStep = 0.05;
   // Only those ahead: one beside or behind the robot (it passed, or left the laser's view
   // there) is not in its way.
   const Vec2 ahead = route_o.size() > 1 ? Vec2(route_o[1] - route_o[0]) : Vec2(Vec2::Zero());
-  double along = 0;
-  for (size_t i = 0; i + 1 < route_o.size() && along <= reach_m; ++i) {
-    const Vec2 a = route_o[i], d = route_o[i + 1] - a;
-    const double len = d.norm();
-    for (double s = 0; s < len && along + s <= reach_m; s += kStep) {
-      const Vec2 p = a + d * (s / std::max(len, 1e-9));
-      for (const auto& o : obstacles_o)
-        if ((o.position_o - route_o[0]).dot(ahead) > 0 &&
-            (p - o.position_o).norm() < o.radius + clearance)
-          return along + s;
-    }
-    along += len;
-  }
-  return std::nullopt;
+  std::optional<double> at;
+  walk_polyline(route_o, 0.05, reach_m, [&](double s, const Vec2& p) {
+    for (const auto& o : obstacles_o)
+      if ((o.position_o - route_o[0]).dot(ahead) > 0 &&
+          (p - o.position_o).norm() < o.radius + clearance) {
+        at = s;
+        return false;
+      }
+    return true;
+  });
+  return at;
 }
 
 std::optional<double> StandingMovers::first_on_route(const std::vector<Vec2>& route_o,

@@ -40,7 +40,6 @@ class StandingMovers {
   /// first_contact_on_route() with the standing movers.
   std::optional<double> first_on_route(const std::vector<Vec2>& route_o, double clearance,
                                        double reach_m) const;
-  void clear() { standing_.clear(), last_.clear(); }
 
  private:
   double keep_s_;
