@@ -238,7 +238,8 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
   PruneRules rules;
   // A detour points away from the goals on purpose, also while it waits for a person to pass.
   rules.scope = mode_ != RepeatStatus::Detouring && !detour_ && !aside_;
-  rules.unreachable = [this](const Vec2& g) { return planner_.goal_unreachable(g); };
+  // Aside, what covers the goals is the mover we let pass: they are free again once it has.
+  if (!aside_) rules.unreachable = [this](const Vec2& g) { return planner_.goal_unreachable(g); };
   goals_.prune(T_o_r, rules);
   Facts f;
   f.have_goals = !goals_.empty();
@@ -312,7 +313,8 @@ void RepeatController::clear_no_path(const Pose2& T_o_r) {
 }
 
 void RepeatController::enter(RepeatStatus m, double now, std::string why) {
-  if (m != RepeatStatus::GivingWay) aside_.reset(), passing_.clear(), frozen_lines_.clear();
+  if (m != RepeatStatus::GivingWay)
+    aside_.reset(), passing_.clear(), frozen_lines_.clear(), frozen_radius_.clear();
   if (m != mode_) {
     log().debug("repeat t={:.1f}s: {} -> {}: {}", now, to_string(mode_), to_string(m), why);
     mode_ = m;
@@ -445,6 +447,53 @@ MovingObstacle RepeatController::fitted(const MovingObstacle& m) const {
   return out;
 }
 
+namespace {
+
+/// The band a mover at `m` moving at `v` sweeps, `dt` after it was seen: over `horizon_s` when
+/// it goes away from the robot; when it comes towards it, however slowly, the whole way to it
+/// and a metre past (not more: a heading error grows with the distance it is carried over).
+SweptPath swept_by(const MovingObstacle& m, const Vec2& v, double dt, double horizon_s,
+                   const Vec2& robot, double robot_r, double spread) {
+  const Vec2 p = m.position_o + v * dt;
+  const double speed = v.norm(), half_width = m.radius + robot_r;
+  double length = speed * horizon_s;
+  if (speed > 1e-3) {
+    const double along = (robot - p).dot(v) / speed;
+    if (along > 0) length = along + half_width + 1.0;
+  }
+  const Vec2 dir = speed > 1e-3 ? Vec2(v / speed) : Vec2(Vec2::Zero());
+  return {p, p + dir * length, half_width, spread};
+}
+
+}  // namespace
+
+std::vector<SweptPath> RepeatController::live_swept_paths(double horizon_s,
+                                                          const Vec2& robot) const {
+  std::vector<SweptPath> out;
+  const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
+  for (const auto& m : movers_) {
+    const auto line = frozen_lines_.find(m.id);
+    if (line == frozen_lines_.end()) continue;
+    MovingObstacle f = fitted(m);
+    // Its radius as when we decided: seen near, a box shows two faces and its extent grows to
+    // the diagonal, while what it sweeps does not.
+    if (const auto r = frozen_radius_.find(m.id); r != frozen_radius_.end()) f.radius = r->second;
+    const Vec2& dir = line->second.second;
+    out.push_back(swept_by(f, dir * std::max(0.0, f.velocity_o.dot(dir)), 0, horizon_s, robot,
+                           robot_r, spread));
+  }
+  return out;
+}
+
+std::vector<SweptPath> RepeatController::give_way_paths(double now, const Vec2& robot) const {
+  const double horizon = cfg_.give_way_ttc_s + 2.0;
+  std::vector<SweptPath> out = swept_paths(horizon, now, robot);
+  if (mode_ != RepeatStatus::GivingWay) return out;
+  for (const SweptPath& s : live_swept_paths(horizon, robot)) out.push_back(s);
+  return out;
+}
+
 std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double now,
                                                      const Vec2& robot) const {
   std::vector<SweptPath> out;
@@ -453,16 +502,7 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
   // laser), and carried over metres that puts it beside the robot instead of past it.
   const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
   auto add = [&](const MovingObstacle& m, const Vec2& v, double dt) {
-    const Vec2 p = m.position_o + v * dt;
-    const double speed = v.norm(), half_width = m.radius + robot_r;
-    // Up to a metre past us: a heading error grows with the distance it is carried over.
-    double length = speed * horizon_s;
-    if (speed > 1e-3) {
-      const double along = (robot - p).dot(v) / speed;
-      if (along > 0) length = std::min(length, along + half_width + 1.0);
-    }
-    const Vec2 dir = speed > 1e-3 ? Vec2(v / speed) : Vec2(Vec2::Zero());
-    out.push_back({p, p + dir * length, half_width, spread});
+    out.push_back(swept_by(m, v, dt, horizon_s, robot, robot_r, spread));
   };
   for (const auto& m : movers_) {
     MovingObstacle f = fitted(m);
@@ -490,11 +530,14 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
       const Vec2 off = f.position_o - line.first;
       if ((off - line.second * off.dot(line.second)).norm() < 0.5) {
         frozen_lines_[m.id] = line;
+        if (frozen_radius_.count(id)) frozen_radius_[m.id] = frozen_radius_[id];
         break;
       }
     }
-    if (!frozen_lines_.count(m.id) && f.velocity_o.norm() >= cfg_.movers.min_speed)
+    if (!frozen_lines_.count(m.id) && f.velocity_o.norm() >= m.min_speed) {
       frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
+      frozen_radius_[m.id] = f.radius;
+    }
   }
   for (const auto& m : movers_) {
     auto it = std::find_if(passing_.begin(), passing_.end(),
@@ -507,7 +550,7 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
     }
     if (it != passing_.end())
       *it = {smoothed, now};
-    else if (smoothed.velocity_o.norm() >= cfg_.movers.min_speed)
+    else if (smoothed.velocity_o.norm() >= m.min_speed)
       passing_.emplace_back(smoothed, now);
   }
   // Gone once its centre is past us by its radius and ours (or unseen for long).
@@ -525,6 +568,8 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
 }
 
 bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
+  // How often the place aside may move while the mover comes: each move turns the robot.
+  constexpr double kReplaceAsideS = 0.5;
   using S = RepeatStatus;
   const Vec2 robot(T_o_r.x, T_o_r.y);
   if (mode_ == S::GivingWay) track_passing(robot, now);
@@ -534,14 +579,15 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     return std::any_of(swept.begin(), swept.end(),
                        [&](const SweptPath& s) { return s.contains(p); });
   };
-  auto plan_aside = [&]() -> std::optional<DetourPath> {
+  auto plan_aside = [&](const std::vector<SweptPath>& away_from) -> std::optional<DetourPath> {
     std::vector<Vec2> route_o;
     if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
     for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
     if (route_o.empty()) route_o.push_back(robot);
     const auto obstacles = memory_.points_odom(robot, cfg_.give_way_max_path_m + 1.5);
     last_plan_s_ = now;
-    return detour_planner_.pull_aside(obstacles, robot, route_o, swept, cfg_.give_way_max_path_m);
+    return detour_planner_.pull_aside(obstacles, robot, route_o, away_from,
+                                      cfg_.give_way_max_path_m);
   };
   if (mode_ == S::GivingWay && aside_) {
     for (const auto& sw : swept)
@@ -551,7 +597,58 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
           now, robot.x(), robot.y(), aside_->points_o.back().x(), aside_->points_o.back().y(),
           sw.from_o.x(), sw.from_o.y(), sw.to_o.x(), sw.to_o.y(), sw.half_width,
           sw.distance(robot));
-    if (swept_at(robot) || swept_at(aside_->points_o.back())) {
+    // Seen nearer, a mover often comes closer to the place than the line frozen from afar said:
+    // further aside then, the same side (the way out of its band is the short one).
+    const std::vector<SweptPath> live = live_swept_paths(cfg_.give_way_ttc_s + 2.0, robot);
+    for (const auto& sw : live)
+      log().trace(
+          "repeat t={:.1f}s: giving way; seen now ({:.2f}, {:.2f}) -> ({:.2f}, {:.2f}) "
+          "+-{:.2f}: {:.2f} from the place",
+          now, sw.from_o.x(), sw.from_o.y(), sw.to_o.x(), sw.to_o.y(), sw.half_width,
+          sw.distance(aside_->points_o.back()));
+    const bool live_hits = std::any_of(live.begin(), live.end(), [&](const SweptPath& s) {
+      return s.contains(robot) || s.contains(aside_->points_o.back());
+    });
+    if (live_hits && now - aside_changed_s_ >= kReplaceAsideS) {
+      std::vector<SweptPath> both = swept;
+      both.insert(both.end(), live.begin(), live.end());
+      // Never across its path: the robot would meet it in the middle.
+      auto same_side = [&](const DetourPath& path) {
+        return std::all_of(live.begin(), live.end(), [&](const SweptPath& s) {
+          const Vec2 dir = s.to_o - s.from_o;
+          auto side = [&](const Vec2& p) {
+            const Vec2 d = p - s.from_o;
+            return dir.x() * d.y() - dir.y() * d.x();
+          };
+          return side(robot) * side(path.points_o.back()) > 0;
+        });
+      };
+      auto path = plan_aside(both);
+      if (!path || !same_side(*path)) {
+        // No room for a robot that could turn as it passes: room for one that stands facing
+        // along the route (as it does at the place), out of its band by half its width.
+        std::vector<SweptPath> narrow = live;
+        const double less = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m -
+                            (cfg_.planner.robot_width / 2 + cfg_.planner.inflation_margin);
+        for (SweptPath& n : narrow) n.half_width -= std::max(0.0, less);
+        path = plan_aside(narrow);
+      }
+      if (path && same_side(*path)) {
+        log().debug(
+            "repeat t={:.1f}s: giving way: it comes nearer than seen from afar: a place "
+            "further aside, {:.1f} m away",
+            now, path->length_m);
+        aside_ = std::move(path);
+      } else {
+        log().trace("repeat t={:.1f}s: giving way: it comes nearer than seen; {}", now,
+                    path ? fmt::format("the place further aside, ({:.2f}, {:.2f}), is across its "
+                                       "path: kept where we are",
+                                       path->points_o.back().x(), path->points_o.back().y())
+                         : std::string("no place further aside"));
+      }
+      aside_changed_s_ = now;
+    }
+    if (live_hits || swept_at(robot) || swept_at(aside_->points_o.back())) {
       clear_since_ = -1;
       if (now - mode_since_ > cfg_.max_wait_s) {
         aside_.reset();
@@ -571,6 +668,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     aside_.reset();  // it has passed: back to the route
     passing_.clear();
     frozen_lines_.clear();
+    frozen_radius_.clear();
     clear_since_ = -1;
     return false;
   }
@@ -580,14 +678,14 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     const MovingObstacle m = fitted(movers_[i]);
     const Vec2 v = m.velocity_o;
     const double speed = v.norm();
-    if (speed < cfg_.movers.min_speed || !swept[i].contains(robot)) continue;
+    if (speed < m.min_speed || !swept[i].contains(robot)) continue;
     const double along = (robot - m.position_o).dot(v) / speed;
     if (along <= 0) continue;  // going away from us
     const double t = std::max(0.0, along - swept[i].half_width) / speed;
     if (t < cfg_.give_way_ttc_s && (soonest < 0 || t < soonest)) soonest = t;
   }
   if (soonest < 0) return false;
-  auto path = plan_aside();
+  auto path = plan_aside(swept);
   log().trace("repeat t={:.1f}s: a mover comes at us in {:.1f} s; place aside: {}", now, soonest,
               path ? fmt::format("{:.1f} m", path->length_m) : std::string("none"));
   // No room aside, or not in time (turning towards the place, driving there, a second for the
@@ -602,10 +700,13 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   detour_.reset();
   passing_.clear();
   frozen_lines_.clear();
+  frozen_radius_.clear();
   for (const auto& m : movers_) {
     const MovingObstacle f = fitted(m);
-    if (f.velocity_o.norm() >= cfg_.movers.min_speed)
+    if (f.velocity_o.norm() >= m.min_speed) {
       frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
+      frozen_radius_[m.id] = f.radius;
+    }
   }
   track_passing(robot, now);
   ++stats_.give_ways;
@@ -740,7 +841,7 @@ void RepeatController::command_waiting(const Facts& f, ControlOutput& out) {
 void RepeatController::command_giving_way(const Pose2& T_o_r, double now, ControlOutput& out) {
   out.v = out.w = 0;
   const Vec2 robot(T_o_r.x, T_o_r.y);
-  const auto swept = swept_paths(cfg_.give_way_ttc_s + 2.0, now, robot);
+  const auto swept = give_way_paths(now, robot);
   // At the place, or well out of every swept path already: stand there.
   const bool out_of_the_way = std::all_of(
       swept.begin(), swept.end(), [&](const SweptPath& s) { return s.clearance(robot) > 0.3; });

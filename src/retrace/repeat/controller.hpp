@@ -182,8 +182,13 @@ class RepeatController {
   bool plan_detour(const Pose2& T_o_r, double now);
   void decide(const Facts& f, const Pose2& T_o_r, double now);
   /// Where each moving obstacle will sweep over `horizon_s` (constant velocity); while giving
-  /// way, also those passing unseen.
+  /// way, also those passing unseen, each on the line frozen when we decided.
   std::vector<SweptPath> swept_paths(double horizon_s, double now, const Vec2& robot) const;
+  /// While giving way, the movers seen now on their frozen heading but where they are now: a
+  /// line frozen from far away can be tenths of a metre beside where the mover comes.
+  std::vector<SweptPath> live_swept_paths(double horizon_s, const Vec2& robot) const;
+  /// Both of the above: what the place aside must stay out of.
+  std::vector<SweptPath> give_way_paths(double now, const Vec2& robot) const;
   void record_movers(double now);
   /// The mover with its position and velocity from the line fitted to its recent positions.
   MovingObstacle fitted(const MovingObstacle& m) const;
@@ -249,7 +254,8 @@ class RepeatController {
   /// point, unit direction): seen from aside, a mover's visible points shift towards the robot
   /// and its fitted line with them, which would chase the robot across the corridor.
   std::map<int, std::pair<Vec2, Vec2>> frozen_lines_;
-  std::vector<MovingObstacle> movers_;  ///< this cycle's moving obstacles, odometry frame
+  std::map<int, double> frozen_radius_;  ///< and its radius then (id -> m)
+  std::vector<MovingObstacle> movers_;   ///< this cycle's moving obstacles, odometry frame
   int matches_ = 0;
   std::optional<Pose2> last_odom_;
   double last_time_ = -1, last_v_ = 0, last_w_ = 0;

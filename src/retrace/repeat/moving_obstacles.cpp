@@ -60,13 +60,34 @@ std::vector<Cluster> clusters_of(const std::vector<Vec2>& pts_r, const Pose2& T_
 
 }  // namespace
 
+double MovingObstacleTracker::speed_over_window(const Track& t) const {
+  if (t.history.size() < 2) return -1;
+  const auto& [t0, p0] = t.history.front();
+  const double span = t.last_s - t0;
+  return span >= 0.8 * cfg_.window_s ? (t.position_o - p0).norm() / span : -1;
+}
+
+double MovingObstacleTracker::min_speed(const Track& t) const {
+  return t.seen_moving_still ? std::min(cfg_.min_speed, cfg_.min_speed_still) : cfg_.min_speed;
+}
+
 bool MovingObstacleTracker::is_moving(const Track& t) const {
   // Moving: displaced consistently over the window (centroid jitter of a static object seen
   // from a moving robot stays below that), and not lying on long-known structure.
-  if (t.on_structure || t.history.size() < 2) return false;
-  const auto& [t0, p0] = t.history.front();
-  const double span = t.last_s - t0;
-  return span >= 0.8 * cfg_.window_s && (t.position_o - p0).norm() / span > cfg_.min_speed;
+  return !t.on_structure && speed_over_window(t) > min_speed(t);
+}
+
+bool MovingObstacleTracker::robot_still() const {
+  // Odometry's own noise at a standstill is far below these.
+  constexpr double kStillM = 0.02, kStillRad = 0.02;
+  if (robot_poses_.size() < 2) return false;
+  const auto& [t0, first] = robot_poses_.front();
+  if (robot_poses_.back().first - t0 < 0.8 * cfg_.window_s) return false;
+  return std::all_of(robot_poses_.begin(), robot_poses_.end(), [&](const auto& tp) {
+    const Pose2& p = tp.second;
+    return std::hypot(p.x - first.x, p.y - first.y) < kStillM &&
+           std::abs(std::remainder(p.yaw - first.yaw, 2 * M_PI)) < kStillRad;
+  });
 }
 
 std::vector<bool> MovingObstacleTracker::update(
@@ -76,6 +97,10 @@ std::vector<bool> MovingObstacleTracker::update(
   tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
                                [&](const Track& t) { return time_s - t.last_s > cfg_.forget_s; }),
                 tracks_.end());
+  robot_poses_.push_back({time_s, T_o_r});
+  while (robot_poses_.size() > 2 && time_s - robot_poses_[1].first >= cfg_.window_s)
+    robot_poses_.pop_front();
+  const bool still = robot_still();
   const auto clusters = clusters_of(points_r, T_o_r, cfg_);
   std::vector<bool> used(tracks_.size(), false);
   std::vector<Track> born;
@@ -120,6 +145,9 @@ std::vector<bool> MovingObstacleTracker::update(
         known += on_structure(to_odom_frame(T_o_r, points_r[i]));
       t.on_structure = known >= cfg_.min_static_share * static_cast<double>(c.last - c.first + 1);
     }
+    // Kept for the track's life: once the robot drives again, ego-motion hides slow motion.
+    if (still && !t.on_structure && speed_over_window(t) > cfg_.min_speed_still)
+      t.seen_moving_still = true;
     if (is_moving(t))
       for (size_t i = c.first; i <= c.last; ++i) on_moving[i] = true;
   }
@@ -130,7 +158,7 @@ std::vector<bool> MovingObstacleTracker::update(
 std::vector<MovingObstacle> MovingObstacleTracker::moving() const {
   std::vector<MovingObstacle> out;
   for (const Track& t : tracks_)
-    if (is_moving(t)) out.push_back({t.id, t.position_o, t.velocity_o, t.radius});
+    if (is_moving(t)) out.push_back({t.id, t.position_o, t.velocity_o, t.radius, min_speed(t)});
   return out;
 }
 
@@ -159,6 +187,7 @@ void MovingObstacleConfig::validate(const ConfigCheck& c) const {
   c.in_range("min_points", min_points, 1, 100000);
   c.in_range("associate_m", associate_m, 0.001, 100);
   c.in_range("min_speed", min_speed, 0, 100);
+  c.in_range("min_speed_still", min_speed_still, 0, 100);
   c.in_range("window_s", window_s, 0.01, 1000);
   c.in_range("min_static_share", min_static_share, 0, 1);
   c.in_range("static_age_s", static_age_s, 0, 1e6);

@@ -13,11 +13,15 @@
 namespace retrace {
 
 struct MovingObstacleConfig {
-  double cluster_gap_m = 0.15;    ///< neighbouring scan points closer than this form one object
-  double max_size_m = 0.9;        ///< larger clusters are structure (walls), never tracked
-  int min_points = 4;             ///< an object shows at least this many points facing the laser
-  double associate_m = 0.45;      ///< a track continues to the nearest cluster within this
-  double min_speed = 0.2;         ///< m/s; slower tracks count as static
+  double cluster_gap_m = 0.15;  ///< neighbouring scan points closer than this form one object
+  double max_size_m = 0.9;      ///< larger clusters are structure (walls), never tracked
+  int min_points = 4;           ///< an object shows at least this many points facing the laser
+  double associate_m = 0.45;    ///< a track continues to the nearest cluster within this
+  double min_speed = 0.2;       ///< m/s; slower tracks count as static...
+  /// ...unless seen moving faster than this while the robot stood still (m/s): without the
+  /// robot's own motion a static object's centroid does not wander, and a cart pushed slowly
+  /// at a waiting robot is a mover all the same.
+  double min_speed_still = 0.08;
   double window_s = 1.0;          ///< speed is judged from the displacement over this long...
   double min_static_share = 0.4;  ///< ...and a cluster this much on old structure is static
   double static_age_s = 0.7;      ///< structure: obstacle cells first seen this long ago
@@ -28,6 +32,7 @@ struct MovingObstacleConfig {
   void visit(V& v) {
     v("cluster_gap_m", cluster_gap_m), v("max_size_m", max_size_m), v("min_points", min_points),
         v("associate_m", associate_m), v("min_speed", min_speed);
+    v("min_speed_still", min_speed_still);
     v("window_s", window_s), v("min_static_share", min_static_share),
         v("static_age_s", static_age_s);
     v("smoothing", smoothing), v("forget_s", forget_s);
@@ -40,6 +45,9 @@ struct MovingObstacle {
   Vec2 position_o{0, 0};  ///< centre, odometry frame
   Vec2 velocity_o{0, 0};  ///< m/s, odometry frame
   double radius = 0.2;    ///< half the cluster's extent
+  /// Slower than this it counts as static: MovingObstacleConfig::min_speed, or min_speed_still
+  /// for a track seen moving while the robot stood still.
+  double min_speed = 0.2;
 };
 
 class MovingObstacleTracker {
@@ -62,11 +70,17 @@ class MovingObstacleTracker {
     double radius = 0.2, last_s = 0;
     int updates = 0;
     bool on_structure = false;
+    bool seen_moving_still = false;  ///< moved faster than min_speed_still while we stood
     std::deque<std::pair<double, Vec2>> history;  ///< (time, centre) over the last window
   };
   bool is_moving(const Track& t) const;
+  double speed_over_window(const Track& t) const;  ///< -1 while the window is not yet full
+  double min_speed(const Track& t) const;
+  /// Whether the robot stood still (within the odometry's noise) over the last window.
+  bool robot_still() const;
   MovingObstacleConfig cfg_;
   std::vector<Track> tracks_;
+  std::deque<std::pair<double, Pose2>> robot_poses_;  ///< (time, pose) over the last window
   int next_id_ = 0;
 };
 
