@@ -138,3 +138,51 @@ TEST(StandingMovers, AMoverThatStopsOnTheRouteIsRememberedUntilItSetsOffOrIsSeen
   s.update({}, 24.2);
   EXPECT_TRUE(s.standing().empty());
 }
+
+TEST(MovingObstacles, ASlowCartComingAtAStandingRobotIsAMover) {
+  // A cart pushed at 0.12 m/s, below min_speed (0.2): from a robot that stands still there is
+  // no ego-motion to blur it, and it is judged moving; a static box beside it never is.
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 12, 2.6);
+  w.boxes.push_back({{4, 0}, {0.3, 0.25}, [](double t) { return Vec2(4 - 0.12 * t, 0.0); }});
+  w.boxes.push_back({{3, -1.0}, {0.2, 0.2}, {}});
+  const TrackerRun r = run(w, 0.0, 12);
+  size_t moving_steps = 0;
+  for (size_t k = 0; k < r.seen.size(); ++k) {
+    for (const MovingObstacle& m : r.seen[k]) {
+      ASSERT_GT(m.position_o.y(), -0.6) << "the static box judged moving at t = " << k * 0.1;
+      EXPECT_LT(m.min_speed, MovingObstacleConfig{}.min_speed);
+    }
+    moving_steps += !r.seen[k].empty();
+  }
+  // Judged moving within the first few seconds, and from then on.
+  EXPECT_GT(moving_steps, r.seen.size() * 3 / 4);
+  const MovingObstacle& last = r.seen.back().at(0);
+  EXPECT_NEAR(last.velocity_o.x(), -0.12, 0.05);
+}
+
+TEST(MovingObstacles, TheSlowCartSeenFromADrivingRobotIsNotAMover) {
+  // The control case: the same cart, the robot driving at 0.3 m/s: its speed is below
+  // min_speed and the lower threshold needs a robot standing still.
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 30, 2.6);
+  w.boxes.push_back({{8, 0}, {0.3, 0.25}, [](double t) { return Vec2(8 + 0.12 * t, 0.0); }});
+  const TrackerRun r = run(w, 0.3, 12);
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    ASSERT_TRUE(r.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s";
+}
+
+TEST(MovingObstacles, AStandingRobotSeesNoMoversInANoisyStaticWorld) {
+  // The lower threshold must not make laser noise into movers.
+  ScriptedWorld w;
+  w.noise_m = 0.02;
+  w.walls = retrace::test::corridor(-2, 12, 2.6);
+  w.boxes.push_back({{2, -0.8}, {0.2, 0.2}, {}});
+  w.boxes.push_back({{4, 0.3}, {0.3, 0.25}, {}});
+  w.boxes.push_back({{6, 0.9}, {0.1, 0.1}, {}});
+  const TrackerRun r = run(w, 0.0, 30);
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s";
+}

@@ -239,6 +239,33 @@ TEST(RepeatModes, GivesWayToACartThatComesDownTheMiddleAndDoesNotStop) {
   }
 }
 
+TEST(RepeatModes, GivingWayFollowsACartThatComesNearerThanItsLineFromAfarSaid) {
+  // Seen from afar the cart comes down the right half (y = -0.35); from 7 m on it drifts to
+  // y = +0.25 (as a line estimated at 5 m can be tenths of a metre off). A place chosen for the
+  // first line alone is in the cart's way: the robot must move further aside, on the same side.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-3, 16, 2.8);
+  w.boxes.push_back({{13, -0.35}, {0.3, 0.25}, [](double t) {
+                       const double x = 13 - 0.5 * t;
+                       const double y = -0.35 + 0.6 * std::clamp((7 - x) / 3, 0.0, 1.0);
+                       return Vec2(x, y);
+                     }});
+  const Drive d = drive(w, straight_map(10), 120);
+  EXPECT_TRUE(d.saw(RepeatStatus::GivingWay));
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_GT(d.min_clearance, kInscribed) << "at " << d.min_at << " s";  // no contact
+  for (const auto& p : d.poses)
+    EXPECT_LT(std::abs(p.y), RepeatConfig{}.detour.max_route_distance_m);
+  // It stood on the side it first chose (left): never crossed the cart's path.
+  double lowest_while_near = 1e9;
+  for (size_t k = 0; k < d.poses.size(); ++k) {
+    const double cart_x = 13 - 0.5 * (static_cast<double>(k) * 0.1);
+    if (std::abs(cart_x - d.poses[k].x) < 1.0)
+      lowest_while_near = std::min(lowest_while_near, d.poses[k].y);
+  }
+  EXPECT_GT(lowest_while_near, 0.25 + 0.25 + kInscribed);
+}
+
 TEST(RepeatModes, WithoutGivingWayTheSameCartPushesTheRobotBack) {
   // The control case of the test above: with give_way off the robot waits and backs away, and
   // the cart reaches it (what the give-way behaviour exists for).

@@ -612,7 +612,9 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     if (live_hits && now - aside_changed_s_ >= kReplaceAsideS) {
       std::vector<SweptPath> both = swept;
       both.insert(both.end(), live.begin(), live.end());
-      // Never across its path: the robot would meet it in the middle.
+      // Never across its path: the robot would meet it in the middle. The side is the one
+      // chosen (the robot may still stand on the line, on its way there).
+      const Vec2 chosen = aside_->points_o.back();
       auto same_side = [&](const DetourPath& path) {
         return std::all_of(live.begin(), live.end(), [&](const SweptPath& s) {
           const Vec2 dir = s.to_o - s.from_o;
@@ -620,7 +622,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
             const Vec2 d = p - s.from_o;
             return dir.x() * d.y() - dir.y() * d.x();
           };
-          return side(robot) * side(path.points_o.back()) > 0;
+          return side(chosen) * side(path.points_o.back()) > 0;
         });
       };
       auto path = plan_aside(both);
