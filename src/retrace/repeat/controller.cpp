@@ -162,17 +162,27 @@ void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, doubl
   movers_ = tracker_.moving();
   record_movers(now);
   // Free where a mover stood: the beam towards its place reaches well beyond it.
-  standing_.update(movers_, now, [&](const Vec2& p_o, double r) {
-    const Pose2 T_r_l = laser_.T_robot_laser;
-    const Vec2 p_r = to_robot_frame(T_o_r, p_o);
-    const Vec2 p_l = to_robot_frame(T_r_l, p_r);
-    const double a = std::atan2(p_l.y(), p_l.x()) - laser_.angle_min;
-    const long i = std::lround(a / laser_.angle_increment);
-    if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
-    const double range = scan.ranges[static_cast<size_t>(i)];
-    if (!std::isfinite(range)) return false;  // unknown
-    return range == 0 || range > p_l.norm() + r + 0.2;
-  });
+  standing_.update(
+      movers_, now,
+      [&](const Vec2& p_o, double r) {
+        const Pose2 T_r_l = laser_.T_robot_laser;
+        const Vec2 p_r = to_robot_frame(T_o_r, p_o);
+        const Vec2 p_l = to_robot_frame(T_r_l, p_r);
+        const double a = std::atan2(p_l.y(), p_l.x()) - laser_.angle_min;
+        const long i = std::lround(a / laser_.angle_increment);
+        if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
+        const double range = scan.ranges[static_cast<size_t>(i)];
+        if (!std::isfinite(range)) return false;  // unknown
+        return range == 0 || range > p_l.norm() + r + 0.2;
+      },
+      [&](const Vec2& p_o) {
+        // Well inside the laser's field: at its edge a track is lost as its mover passes by.
+        constexpr double kEdgeRad = 20 * M_PI / 180;
+        const Vec2 p_l = to_robot_frame(laser_.T_robot_laser, to_robot_frame(T_o_r, p_o));
+        const double a = std::atan2(p_l.y(), p_l.x());
+        const double last = laser_.angle_min + laser_.angle_increment * (laser_.count - 1);
+        return a > laser_.angle_min + kEdgeRad && a < last - kEdgeRad;
+      });
   memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
   // What a person left in the map before it was recognised as moving is no obstacle.
   for (const auto& [p, r] : tracker_.moving_trails())
@@ -584,6 +594,13 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
     for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
     if (route_o.empty()) route_o.push_back(robot);
+    // Goals passed while a mover covered them leave the robot behind the first point: the
+    // route's bound is then carried back along its first segment to beside the robot.
+    if (route_o.size() > 1 && (route_o[1] - route_o[0]).norm() > 1e-3) {
+      const Vec2 dir = (route_o[1] - route_o[0]).normalized();
+      const double along = (robot - route_o[0]).dot(dir);
+      if (along < 0) route_o.insert(route_o.begin(), route_o[0] + dir * (along - 0.5));
+    }
     const auto obstacles = memory_.points_odom(robot, cfg_.give_way_max_path_m + 1.5);
     last_plan_s_ = now;
     return detour_planner_.pull_aside(obstacles, robot, route_o, away_from,

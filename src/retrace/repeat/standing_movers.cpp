@@ -7,11 +7,12 @@
 namespace retrace {
 
 void StandingMovers::update(const std::vector<MovingObstacle>& movers_o, double now,
-                            const std::function<bool(const Vec2&, double)>& seen_free) {
+                            const std::function<bool(const Vec2&, double)>& seen_free,
+                            const std::function<bool(const Vec2&)>& in_view) {
   std::map<int, MovingObstacle> current;
   for (const auto& m : movers_o) current[m.id] = m;
   for (const auto& [id, m] : last_)
-    if (!current.count(id)) standing_.push_back({m, now});
+    if (!current.count(id) && (!in_view || in_view(m.position_o))) standing_.push_back({m, now});
   // A mover near where one stands is that one setting off (a new track as often as not).
   constexpr double kRestartM = 0.3;  // beyond both radii: the tracker's association distance
   standing_.erase(std::remove_if(standing_.begin(), standing_.end(),

@@ -33,9 +33,11 @@ class StandingMovers {
   /// This cycle's moving tracks. A track that was moving last cycle and is not now has stopped
   /// (or left the laser's view); one is no longer standing once a moving track is near it
   /// again (it set off), once `seen_free(position, radius)` says the laser sees through its
-  /// place, or after keep_s.
+  /// place, or after keep_s. A track lost where `in_view(position)` says the laser hardly sees
+  /// (at the edge of its field, as a mover passing beside the robot) left the view: not a stop.
   void update(const std::vector<MovingObstacle>& movers_o, double now,
-              const std::function<bool(const Vec2&, double)>& seen_free = {});
+              const std::function<bool(const Vec2&, double)>& seen_free = {},
+              const std::function<bool(const Vec2&)>& in_view = {});
   const std::vector<StandingMover>& standing() const { return standing_; }
   /// first_contact_on_route() with the standing movers.
   std::optional<double> first_on_route(const std::vector<Vec2>& route_o, double clearance,
