@@ -79,7 +79,8 @@ endif()
 # (find_package(retrace), tests/install_consumer). The programs are run from the build tree.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS retrace_core retrace_vo retrace_io retrace_datasets retrace_viz retrace_all
+install(TARGETS retrace_core retrace_config retrace_vo retrace_io retrace_datasets retrace_viz
+  retrace_all
   EXPORT retraceTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY src/retrace/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/retrace
   FILES_MATCHING PATTERN "*.hpp")

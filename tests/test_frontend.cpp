@@ -1,3 +1,4 @@
+#include "retrace/config/yaml.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/repeat/repeater.hpp"

@@ -5,6 +5,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/common/input_file.hpp"
+#include "retrace/config/yaml.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/map/map.hpp"
 #include "retrace/repeat/controller.hpp"

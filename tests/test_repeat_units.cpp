@@ -1,3 +1,4 @@
+#include "retrace/config/yaml.hpp"
 #include "retrace/repeat/distance_transform.hpp"
 #include "retrace/repeat/goal_list.hpp"
 #include "retrace/repeat/planner.hpp"

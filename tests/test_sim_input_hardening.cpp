@@ -1,4 +1,5 @@
 // Bad scenarios and simulator configs get a clear InputError before anything is built or driven.
+#include "retrace/config/yaml.hpp"
 #include "sim/mujoco_messages.hpp"
 #include "sim/recorder.hpp"
 #include "sim/scenario.hpp"

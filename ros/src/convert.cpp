@@ -1,4 +1,5 @@
 #include "convert.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include <sensor_msgs/image_encodings.h>
 

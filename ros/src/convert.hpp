@@ -2,6 +2,7 @@
 // Conversions between ROS 1 messages and Retrace's types. Nothing here decides anything: bad
 // messages become empty results with a reason, the caller stops safely.
 #include "engine.hpp"
+#include "retrace/config/yaml.hpp"
 #include "retrace/geometry/camera.hpp"
 #include "retrace/sensors/laser.hpp"
 

@@ -1,4 +1,5 @@
 #include "engine.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include "params.hpp"
 #include "retrace/repeat/repeater.hpp"

@@ -2,6 +2,7 @@
 // The library behind retrace_node, seen through types that ROS code can include: ROS 1's
 // generated messages do not compile as C++20 (std::allocator<void>::rebind is gone), the library
 // needs C++20, so the node's ROS units (C++17) talk to Teacher and Repeater only through this.
+#include "retrace/config/yaml.hpp"
 #include "retrace/geometry/camera.hpp"
 #include "retrace/sensors/laser.hpp"
 

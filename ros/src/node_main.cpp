@@ -2,6 +2,7 @@
 #include "convert.hpp"
 #include "node.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include <ros/xmlrpc_manager.h>
 #include <spdlog/sinks/base_sink.h>

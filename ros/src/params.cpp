@@ -1,4 +1,5 @@
 #include "params.hpp"
+#include "retrace/config/yaml.hpp"
 
 namespace retrace::ros1 {
 

@@ -3,6 +3,7 @@
 // as a `--config` YAML file (e.g. ~repeat/planner/max_v is repeat.planner.max_v), loaded by the
 // structs' visit(). Parameters no struct knows are rejected by name.
 #include "retrace/common/config.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include <yaml-cpp/yaml.h>
 

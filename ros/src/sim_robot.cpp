@@ -9,6 +9,7 @@
 #include "convert.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/stats.hpp"
+#include "retrace/config/yaml.hpp"
 #include "sim/operator.hpp"
 #include "sim/simulator.hpp"
 #include "sim_report.hpp"

@@ -2,6 +2,7 @@
 #include "convert.hpp"
 #include "engine.hpp"
 #include "params.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>

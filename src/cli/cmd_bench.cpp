@@ -12,6 +12,7 @@
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/common/stats.hpp"
+#include "retrace/config/yaml.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
 

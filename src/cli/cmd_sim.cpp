@@ -7,6 +7,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
+#include "retrace/config/yaml.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
 #include "sim/recorder.hpp"

@@ -6,6 +6,7 @@
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/common/stats.hpp"
+#include "retrace/config/yaml.hpp"
 #include "retrace/io/run_dir.hpp"
 #include "retrace/io/run_teach.hpp"
 

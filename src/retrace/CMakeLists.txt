@@ -1,6 +1,7 @@
 # The library, one target per layer; each links only the layers below it, so an include that
 # crosses a layer the wrong way fails to link. None knows the simulator, the CLI or middleware.
 #   core      common geometry features bow matching pnp map sensors teach repeat
+#   config    config structs from and to YAML, YAML files checked  (core, yaml-cpp)
 #   vo        stereo visual odometry, the KITTI relative error   (core)
 #   io        run directories, images, teach from a run directory (core)
 #   datasets  KITTI, TUM RGB-D and EuRoC import into run dirs     (io, vo)
@@ -24,17 +25,20 @@ function(retrace_layer name)
                                         PRIVATE ${L_PRIVATE})
 endfunction()
 
-# yaml-cpp is public while the config structs' header brings it (common/config.hpp).
+# yaml-cpp is private to the core (its exception type is told apart in error messages): an
+# algorithm header that includes it fails to build; reading configs is the config layer's.
 retrace_layer(core DIRS common geometry features bow matching pnp map sensors teach repeat
-  PUBLIC Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp spdlog::spdlog fmt::fmt
-  PRIVATE nlohmann_json::nlohmann_json)
+  PUBLIC Eigen3::Eigen ${OpenCV_LIBS} spdlog::spdlog fmt::fmt
+  PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
+retrace_layer(config DIRS config PUBLIC retrace_core yaml-cpp)
 retrace_layer(vo DIRS vo PUBLIC retrace_core)
 retrace_layer(io DIRS io PUBLIC retrace_core PRIVATE nlohmann_json::nlohmann_json)
-retrace_layer(datasets DIRS datasets PUBLIC retrace_io retrace_vo nlohmann_json::nlohmann_json)
+retrace_layer(datasets DIRS datasets PUBLIC retrace_io retrace_vo retrace_config
+  nlohmann_json::nlohmann_json)
 retrace_layer(viz DIRS viz PUBLIC retrace_core)
 
 add_library(retrace_all INTERFACE)
 add_library(retrace::retrace ALIAS retrace_all)
 set_target_properties(retrace_all PROPERTIES EXPORT_NAME retrace)
-target_link_libraries(retrace_all INTERFACE retrace_core retrace_vo retrace_io retrace_datasets
-                                            retrace_viz)
+target_link_libraries(retrace_all INTERFACE retrace_core retrace_config retrace_vo retrace_io
+                                            retrace_datasets retrace_viz)

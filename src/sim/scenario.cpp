@@ -1,4 +1,5 @@
 #include "sim/scenario.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include "sim/generator.hpp"
 

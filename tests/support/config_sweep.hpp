@@ -2,6 +2,7 @@
 // A sweep over every numeric value of a config struct: each one set alone to values no range
 // admits must be refused on loading, with a message naming its key.
 #include "retrace/common/config.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include <gtest/gtest.h>
 

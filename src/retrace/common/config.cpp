@@ -87,23 +87,4 @@ void ConfigCheck::one_of(const char* key, const std::string& v,
   fail(key, "must be one of " + list + ", not '" + v + "'");
 }
 
-YamlReader::YamlReader(const YAML::Node& node, std::string context, std::string prefix)
-    : node_(node), context_(std::move(context)), prefix_(std::move(prefix)) {
-  if (node_ && !node_.IsNull() && !node_.IsMap())
-    throw InputError(context_ + ": " + (prefix_.empty() ? "the file" : "'" + prefix_ + "'") +
-                     " must be a map of keys and values");
-}
-
-void YamlReader::check_unknown(const std::vector<std::string>& known) const {
-  if (!is_map()) return;
-  for (const auto& kv : node_) {
-    if (!kv.first.IsScalar()) throw InputError(context_ + ": keys must be plain names");
-    const auto key = kv.first.as<std::string>();
-    if (std::find(known.begin(), known.end(), key) != known.end()) continue;
-    const std::string hint = closest_key(key, known);
-    throw InputError(context_ + ": unknown key '" + prefix_ + key + "'" +
-                     (hint.empty() ? "" : " (did you mean '" + prefix_ + hint + "'?)"));
-  }
-}
-
 }  // namespace retrace

@@ -1,12 +1,11 @@
 #pragma once
 // Input files read with their memory bounded before anything is allocated: text files (JSON,
-// YAML, CSV) under a size cap, YAML checked for duplicate keys and for the size its aliases
-// expand to, images checked by their header (against the calibration and a pixel cap) before
-// they are decoded. Every error is an InputError naming the file, the field or line, and what
-// was expected; no library exception text reaches the user without the file.
+// YAML, CSV) under a size cap (YAML parsed, its duplicate keys and the size its aliases expand to
+// checked, in retrace/config/yaml.hpp), images checked by their header (against the calibration and
+// a pixel cap) before they are decoded. Every error is an InputError naming the file, the field or
+// line, and what was expected; no library exception text reaches the user without the file.
 #include "retrace/common/config.hpp"
 
-#include <yaml-cpp/yaml.h>
 #include <opencv2/core.hpp>
 
 #include <cstddef>
@@ -44,15 +43,6 @@ std::string read_text_file(const std::filesystem::path& file, const std::string&
 /// Size of `file` checked against `max_bytes` (as read_text_file, without reading it).
 uintmax_t check_input_file(const std::filesystem::path& file, const std::string& what,
                            uintmax_t max_bytes);
-
-/// Parses YAML text: a syntax error, a duplicate key in any map (both lines named) or a document
-/// that expands (aliases included) to more than `max_nodes` nodes is an InputError naming
-/// `context` and the line.
-YAML::Node parse_yaml(const std::string& text, const std::string& context,
-                      size_t max_nodes = kMaxYamlNodes);
-/// read_text_file + parse_yaml.
-YAML::Node load_yaml_file(const std::filesystem::path& file, const std::string& what,
-                          size_t max_bytes = kMaxConfigBytes);
 
 /// Width and height from an image file's header (PNG, JPEG, BMP), without decoding it; nothing
 /// when the file is not one of those formats or its header is cut short.

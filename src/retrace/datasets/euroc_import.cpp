@@ -1,4 +1,5 @@
 #include "retrace/datasets/euroc_import.hpp"
+#include "retrace/config/yaml.hpp"
 
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/config.hpp"

@@ -12,21 +12,6 @@
 #include <string>
 #include <vector>
 
-/// Descriptor types in YAML configs are spelled "brief" and "orb".
-template <>
-struct YAML::convert<retrace::DescriptorType> {
-  static Node encode(retrace::DescriptorType t) { return Node(retrace::descriptor_name(t)); }
-  static bool decode(const Node& node, retrace::DescriptorType& t) {
-    if (!node.IsScalar()) return false;
-    const auto parsed = retrace::parse_descriptor_type(node.Scalar());
-    if (!parsed)
-      throw RepresentationException(node.Mark(),
-                                    "expected brief or orb, not '" + node.Scalar() + "'");
-    t = *parsed;
-    return true;
-  }
-};
-
 namespace retrace {
 
 struct Keypoint {
