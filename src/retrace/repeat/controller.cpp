@@ -577,9 +577,86 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
                  passing_.end());
 }
 
-bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
+std::optional<DetourPath> RepeatController::plan_aside(const Vec2& robot,
+                                                       const std::vector<SweptPath>& away_from,
+                                                       double now) {
+  std::vector<Vec2> route_o;
+  if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
+  for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
+  if (route_o.empty()) route_o.push_back(robot);
+  // Goals passed while a mover covered them leave the robot behind the first point: the
+  // route's bound is then carried back along its first segment to beside the robot.
+  if (route_o.size() > 1 && (route_o[1] - route_o[0]).norm() > 1e-3) {
+    const Vec2 dir = (route_o[1] - route_o[0]).normalized();
+    const double along = (robot - route_o[0]).dot(dir);
+    if (along < 0) route_o.insert(route_o.begin(), route_o[0] + dir * (along - 0.5));
+  }
+  const auto obstacles = memory_.points_odom(robot, cfg_.give_way_max_path_m + 1.5);
+  last_plan_s_ = now;
+  return detour_planner_.pull_aside(obstacles, robot, route_o, away_from, cfg_.give_way_max_path_m);
+}
+
+bool RepeatController::move_further_aside(const Vec2& robot, const std::vector<SweptPath>& swept,
+                                          double now) {
   // How often the place aside may move while the mover comes: each move turns the robot.
   constexpr double kReplaceAsideS = 0.5;
+  // Seen nearer, a mover often comes closer to the place than the line frozen from afar said:
+  // further aside then, the same side (the way out of its band is the short one).
+  const std::vector<SweptPath> live = live_swept_paths(cfg_.give_way_ttc_s + 2.0, robot);
+  for (const auto& sw : live)
+    log().trace(
+        "repeat t={:.1f}s: giving way; seen now ({:.2f}, {:.2f}) -> ({:.2f}, {:.2f}) "
+        "+-{:.2f}: {:.2f} from the place",
+        now, sw.from_o.x(), sw.from_o.y(), sw.to_o.x(), sw.to_o.y(), sw.half_width,
+        sw.distance(aside_->points_o.back()));
+  const bool live_hits = std::any_of(live.begin(), live.end(), [&](const SweptPath& s) {
+    return s.contains(robot) || s.contains(aside_->points_o.back());
+  });
+  if (live_hits && now - aside_changed_s_ >= kReplaceAsideS) {
+    std::vector<SweptPath> both = swept;
+    both.insert(both.end(), live.begin(), live.end());
+    // Never across its path: the robot would meet it in the middle. The side is the one
+    // chosen (the robot may still stand on the line, on its way there).
+    const Vec2 chosen = aside_->points_o.back();
+    auto same_side = [&](const DetourPath& path) {
+      return std::all_of(live.begin(), live.end(), [&](const SweptPath& s) {
+        const Vec2 dir = s.to_o - s.from_o;
+        auto side = [&](const Vec2& p) {
+          const Vec2 d = p - s.from_o;
+          return dir.x() * d.y() - dir.y() * d.x();
+        };
+        return side(chosen) * side(path.points_o.back()) > 0;
+      });
+    };
+    auto path = plan_aside(robot, both, now);
+    if (!path || !same_side(*path)) {
+      // No room for a robot that could turn as it passes: room for one that stands facing
+      // along the route (as it does at the place), out of its band by half its width.
+      std::vector<SweptPath> narrow = live;
+      const double less = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m -
+                          (cfg_.planner.robot_width / 2 + cfg_.planner.inflation_margin);
+      for (SweptPath& n : narrow) n.half_width -= std::max(0.0, less);
+      path = plan_aside(robot, narrow, now);
+    }
+    if (path && same_side(*path)) {
+      log().debug(
+          "repeat t={:.1f}s: giving way: it comes nearer than seen from afar: a place "
+          "further aside, {:.1f} m away",
+          now, path->length_m);
+      aside_ = std::move(path);
+    } else {
+      log().trace("repeat t={:.1f}s: giving way: it comes nearer than seen; {}", now,
+                  path ? fmt::format("the place further aside, ({:.2f}, {:.2f}), is across its "
+                                     "path: kept where we are",
+                                     path->points_o.back().x(), path->points_o.back().y())
+                       : std::string("no place further aside"));
+    }
+    aside_changed_s_ = now;
+  }
+  return live_hits;
+}
+
+bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   using S = RepeatStatus;
   const Vec2 robot(T_o_r.x, T_o_r.y);
   if (mode_ == S::GivingWay) track_passing(robot, now);
@@ -589,23 +666,6 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     return std::any_of(swept.begin(), swept.end(),
                        [&](const SweptPath& s) { return s.contains(p); });
   };
-  auto plan_aside = [&](const std::vector<SweptPath>& away_from) -> std::optional<DetourPath> {
-    std::vector<Vec2> route_o;
-    if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
-    for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
-    if (route_o.empty()) route_o.push_back(robot);
-    // Goals passed while a mover covered them leave the robot behind the first point: the
-    // route's bound is then carried back along its first segment to beside the robot.
-    if (route_o.size() > 1 && (route_o[1] - route_o[0]).norm() > 1e-3) {
-      const Vec2 dir = (route_o[1] - route_o[0]).normalized();
-      const double along = (robot - route_o[0]).dot(dir);
-      if (along < 0) route_o.insert(route_o.begin(), route_o[0] + dir * (along - 0.5));
-    }
-    const auto obstacles = memory_.points_odom(robot, cfg_.give_way_max_path_m + 1.5);
-    last_plan_s_ = now;
-    return detour_planner_.pull_aside(obstacles, robot, route_o, away_from,
-                                      cfg_.give_way_max_path_m);
-  };
   if (mode_ == S::GivingWay && aside_) {
     for (const auto& sw : swept)
       log().trace(
@@ -614,59 +674,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
           now, robot.x(), robot.y(), aside_->points_o.back().x(), aside_->points_o.back().y(),
           sw.from_o.x(), sw.from_o.y(), sw.to_o.x(), sw.to_o.y(), sw.half_width,
           sw.distance(robot));
-    // Seen nearer, a mover often comes closer to the place than the line frozen from afar said:
-    // further aside then, the same side (the way out of its band is the short one).
-    const std::vector<SweptPath> live = live_swept_paths(cfg_.give_way_ttc_s + 2.0, robot);
-    for (const auto& sw : live)
-      log().trace(
-          "repeat t={:.1f}s: giving way; seen now ({:.2f}, {:.2f}) -> ({:.2f}, {:.2f}) "
-          "+-{:.2f}: {:.2f} from the place",
-          now, sw.from_o.x(), sw.from_o.y(), sw.to_o.x(), sw.to_o.y(), sw.half_width,
-          sw.distance(aside_->points_o.back()));
-    const bool live_hits = std::any_of(live.begin(), live.end(), [&](const SweptPath& s) {
-      return s.contains(robot) || s.contains(aside_->points_o.back());
-    });
-    if (live_hits && now - aside_changed_s_ >= kReplaceAsideS) {
-      std::vector<SweptPath> both = swept;
-      both.insert(both.end(), live.begin(), live.end());
-      // Never across its path: the robot would meet it in the middle. The side is the one
-      // chosen (the robot may still stand on the line, on its way there).
-      const Vec2 chosen = aside_->points_o.back();
-      auto same_side = [&](const DetourPath& path) {
-        return std::all_of(live.begin(), live.end(), [&](const SweptPath& s) {
-          const Vec2 dir = s.to_o - s.from_o;
-          auto side = [&](const Vec2& p) {
-            const Vec2 d = p - s.from_o;
-            return dir.x() * d.y() - dir.y() * d.x();
-          };
-          return side(chosen) * side(path.points_o.back()) > 0;
-        });
-      };
-      auto path = plan_aside(both);
-      if (!path || !same_side(*path)) {
-        // No room for a robot that could turn as it passes: room for one that stands facing
-        // along the route (as it does at the place), out of its band by half its width.
-        std::vector<SweptPath> narrow = live;
-        const double less = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m -
-                            (cfg_.planner.robot_width / 2 + cfg_.planner.inflation_margin);
-        for (SweptPath& n : narrow) n.half_width -= std::max(0.0, less);
-        path = plan_aside(narrow);
-      }
-      if (path && same_side(*path)) {
-        log().debug(
-            "repeat t={:.1f}s: giving way: it comes nearer than seen from afar: a place "
-            "further aside, {:.1f} m away",
-            now, path->length_m);
-        aside_ = std::move(path);
-      } else {
-        log().trace("repeat t={:.1f}s: giving way: it comes nearer than seen; {}", now,
-                    path ? fmt::format("the place further aside, ({:.2f}, {:.2f}), is across its "
-                                       "path: kept where we are",
-                                       path->points_o.back().x(), path->points_o.back().y())
-                         : std::string("no place further aside"));
-      }
-      aside_changed_s_ = now;
-    }
+    const bool live_hits = move_further_aside(robot, swept, now);
     if (live_hits || swept_at(robot) || swept_at(aside_->points_o.back())) {
       clear_since_ = -1;
       if (now - mode_since_ > cfg_.max_wait_s) {
@@ -704,7 +712,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     if (t < cfg_.give_way_ttc_s && (soonest < 0 || t < soonest)) soonest = t;
   }
   if (soonest < 0) return false;
-  auto path = plan_aside(swept);
+  auto path = plan_aside(robot, swept, now);
   log().trace("repeat t={:.1f}s: a mover comes at us in {:.1f} s; place aside: {}", now, soonest,
               path ? fmt::format("{:.1f} m", path->length_m) : std::string("none"));
   // No room aside, or not in time (turning towards the place, driving there, a second for the

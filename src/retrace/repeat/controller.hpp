@@ -196,6 +196,13 @@ class RepeatController {
   void track_passing(const Vec2& robot, double now);
   /// GivingWay's transitions; true when it decided this cycle's mode.
   bool decide_give_way(const Pose2& T_o_r, double now);
+  /// A place aside out of `away_from`, within the route's bound (DetourPlanner::pull_aside).
+  std::optional<DetourPath> plan_aside(const Vec2& robot, const std::vector<SweptPath>& away_from,
+                                       double now);
+  /// While giving way: true when a mover, placed where it is now, comes over the robot or its
+  /// place (`swept`: on the lines frozen when we decided); the place then moves further aside,
+  /// the same side, where there is room (at most every 0.5 s).
+  bool move_further_aside(const Vec2& robot, const std::vector<SweptPath>& swept, double now);
   /// The route from the robot along the goals (odometry frame).
   std::vector<Vec2> route_ahead(const Pose2& T_o_r) const;
   /// Waiting before a crossing lane that is not clear; true when it decided this cycle's mode.
