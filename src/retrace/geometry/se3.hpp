@@ -45,6 +45,11 @@ inline double wrap_angle(double a) {
   return a;
 }
 
+/// z of the cross product of two plane vectors: positive when b lies to the left of a.
+inline double cross2d(const Vec2& a, const Vec2& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
+
 /// Planar pose (x, y, yaw) of a ground robot.
 struct Pose2 {
   double x = 0, y = 0, yaw = 0;

@@ -621,11 +621,7 @@ bool RepeatController::move_further_aside(const Vec2& robot, const std::vector<S
     auto same_side = [&](const DetourPath& path) {
       return std::all_of(live.begin(), live.end(), [&](const SweptPath& s) {
         const Vec2 dir = s.to_o - s.from_o;
-        auto side = [&](const Vec2& p) {
-          const Vec2 d = p - s.from_o;
-          return dir.x() * d.y() - dir.y() * d.x();
-        };
-        return side(chosen) * side(path.points_o.back()) > 0;
+        return cross2d(dir, chosen - s.from_o) * cross2d(dir, path.points_o.back() - s.from_o) > 0;
       });
     };
     auto path = plan_aside(robot, both, now);

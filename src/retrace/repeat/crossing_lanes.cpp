@@ -18,10 +18,6 @@ constexpr double kParallelCos = 0.7;   // within 45 deg of a lane's line: its mo
                                        // standing gives a heading that is tens of degrees off)
 constexpr double kCornerFactor = 1.2;  // the laser sees a face or two, not the far corners
 
-double cross(const Vec2& a, const Vec2& b) {
-  return a.x() * b.y() - a.y() * b.x();
-}
-
 /// Whether the mover's line (through p along unit d) crosses the route ahead steeply enough.
 bool crosses_route(const Vec2& p, const Vec2& d, const std::vector<Vec2>& route, double length,
                    double min_sin) {
@@ -31,8 +27,8 @@ bool crosses_route(const Vec2& p, const Vec2& d, const std::vector<Vec2>& route,
     const Vec2 e = route[i + 1] - route[i];
     const double len = e.norm();
     if (len > 1e-6) {
-      const double side_a = cross(d, route[i] - p), side_b = cross(d, route[i + 1] - p);
-      found = side_a * side_b <= 0 && std::abs(cross(d, e / len)) >= min_sin;
+      const double side_a = cross2d(d, route[i] - p), side_b = cross2d(d, route[i + 1] - p);
+      found = side_a * side_b <= 0 && std::abs(cross2d(d, e / len)) >= min_sin;
     }
     along += len;
   }
@@ -54,7 +50,7 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
     double best_d = cfg_.lane_match_m;
     for (size_t k = 0; k < lanes_.size(); ++k) {
       const CrossingLane& l = lanes_[k];
-      const double off = std::abs(cross(l.dir_o, m.position_o - l.point_o));
+      const double off = std::abs(cross2d(l.dir_o, m.position_o - l.point_o));
       if (std::abs(dir.dot(l.dir_o)) >= kParallelCos && off < best_d) best_d = off, best = int(k);
     }
     if (best < 0) {
@@ -142,7 +138,7 @@ std::optional<CrossingHold> CrossingLanes::check(const std::vector<Vec2>& route_
     double entry = -1, exit = -1;
     Vec2 entry_p = Vec2::Zero(), exit_p = Vec2::Zero();
     walk_polyline(route_o, kStep, cfg_.look_ahead_m + 2 * band, [&](double s, const Vec2& q) {
-      const bool inside = std::abs(cross(l.dir_o, q - l.point_o)) < band;
+      const bool inside = std::abs(cross2d(l.dir_o, q - l.point_o)) < band;
       if (entry < 0 && inside) entry = s, entry_p = q;
       if (entry >= 0 && !inside) {
         exit = s, exit_p = q;
@@ -174,13 +170,13 @@ std::optional<CrossingEscape> CrossingLanes::escape(const std::vector<Vec2>& rou
     const CrossingLane& l = lanes_[k];
     if (!l.moving) continue;  // any size: getting out of the way of a person does no harm
     const double band = l.radius + robot_radius + cfg_.margin_m;
-    const double e = cross(l.dir_o, robot - l.point_o);
+    const double e = cross2d(l.dir_o, robot - l.point_o);
     if (std::abs(e) >= band) continue;
     const double at = (robot - l.point_o).dot(l.dir_o);
     const double t = mover_in(l, at, band, now);
     if (t > horizon_s) continue;
     // Driving d along the heading changes the offset from the lane's line by d * rate.
-    const double rate = cross(l.dir_o, heading);
+    const double rate = cross2d(l.dir_o, heading);
     if (std::abs(rate) < 0.2) continue;  // driving along the lane: no way out by going on
     const double ahead = (rate > 0 ? band - e : band + e) / std::abs(rate);
     const double behind = (rate > 0 ? band + e : band - e) / std::abs(rate);
