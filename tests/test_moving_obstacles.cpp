@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 using namespace retrace;
 using retrace::test::ScriptedWorld;
 
@@ -18,8 +20,9 @@ struct TrackerRun {
   std::vector<Pose2> poses;
 };
 
-TrackerRun run(ScriptedWorld& w, double v, double seconds, double w_turn = 0) {
-  MovingObstacleTracker tracker;
+TrackerRun run(ScriptedWorld& w, double v, double seconds, double w_turn = 0,
+               MovingObstacleConfig cfg = {}) {
+  MovingObstacleTracker tracker(cfg);
   ObstacleMemory memory;
   TrackerRun out;
   const LaserGeometry g = w.laser();
@@ -185,4 +188,66 @@ TEST(MovingObstacles, AStandingRobotSeesNoMoversInANoisyStaticWorld) {
   const TrackerRun r = run(w, 0.0, 30);
   for (size_t k = 0; k < r.seen.size(); ++k)
     ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s";
+}
+
+TEST(MovingObstacles, ASlowCartPushedAheadOnTheWayIsAMover) {
+  // A cart pushed at 0.12 m/s straight ahead of a robot driving at 0.3 m/s: its face is seen
+  // square-on, so min_speed_ahead applies and it is a mover (that keeps its lower threshold).
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 30, 2.6);
+  w.boxes.push_back({{3, 0}, {0.3, 0.25}, [](double t) { return Vec2(3 + 0.12 * t, 0.0); }});
+  const TrackerRun r = run(w, 0.3, 8);
+  size_t moving_steps = 0;
+  for (size_t k = 20; k < r.seen.size(); ++k) {
+    moving_steps += !r.seen[k].empty();
+    for (const MovingObstacle& m : r.seen[k])
+      EXPECT_LE(m.min_speed, MovingObstacleConfig{}.min_speed_ahead);
+  }
+  EXPECT_GT(moving_steps, (r.seen.size() - 20) * 9 / 10);
+  ASSERT_FALSE(r.seen.back().empty());
+  EXPECT_NEAR(r.seen.back().at(0).velocity_o.x(), 0.12, 0.05);
+  // The control case: with the cone closed, the same cart is below min_speed.
+  MovingObstacleConfig closed;
+  closed.ahead_cone_deg = 0;
+  const TrackerRun c = run(w, 0.3, 8, 0, closed);
+  for (size_t k = 0; k < c.seen.size(); ++k)
+    ASSERT_TRUE(c.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s";
+}
+
+TEST(MovingObstacles, ASlowCartBesideTheWayIsNotAMover) {
+  // Beside the robot's heading (beyond ahead_cone_deg) ego-motion blurs a slow cart: static.
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 30, 3.0);
+  w.boxes.push_back({{3, 1.2}, {0.3, 0.25}, [](double t) { return Vec2(3 + 0.12 * t, 1.2); }});
+  const TrackerRun r = run(w, 0.3, 8);
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    ASSERT_TRUE(r.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s";
+}
+
+TEST(MovingObstacles, ACartThatSetsOffBesideTheRobotIsAMoverWithinAFifthOfASecond) {
+  // A cart that stood 10 s (long enough to be structure) beside the robot, 0.85 m from it, sets off
+  // across at 0.6 m/s. Judged over the 1 s window it needs 0.3 s before it is a mover; as a
+  // set-off over start_window_s, at most 0.2 s.
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  const double start_s = 10;
+  w.boxes.push_back({{1.0, 1.1}, {0.27, 0.25}, [=](double t) {
+                       return Vec2(1.0, 1.1 - 0.6 * std::clamp(t - start_s, 0.0, 2.0));
+                     }});
+  const auto first_moving = [&](const MovingObstacleConfig& cfg) {
+    const TrackerRun r = run(w, 0.0, 12, 0, cfg);
+    for (size_t k = 0; k < r.seen.size(); ++k)
+      if (!r.seen[k].empty()) return k * 0.1 - start_s;
+    return 1e9;
+  };
+  const double set_off = first_moving({});
+  EXPECT_GT(set_off, 0.0) << "judged moving while it stood";
+  EXPECT_LE(set_off, 0.2 + 1e-6);
+  MovingObstacleConfig window_only;
+  window_only.start_speed = 100;
+  window_only.min_speed_still = 100;  // the standing robot's threshold would hide the gain
+  EXPECT_GE(first_moving(window_only), 0.3 - 1e-6);
 }

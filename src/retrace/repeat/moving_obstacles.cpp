@@ -60,21 +60,50 @@ std::vector<Cluster> clusters_of(const std::vector<Vec2>& pts_r, const Pose2& T_
 
 }  // namespace
 
-double MovingObstacleTracker::speed_over_window(const Track& t) const {
-  if (t.history.size() < 2) return -1;
-  const auto& [t0, p0] = t.history.front();
-  const double span = t.last_s - t0;
-  return span >= 0.8 * cfg_.window_s ? (t.position_o - p0).norm() / span : -1;
+double MovingObstacleTracker::speed_over(const Track& t, double window) const {
+  // The newest position at least `window` old (or the oldest kept).
+  const std::pair<double, Vec2>* from = nullptr;
+  for (auto it = t.history.rbegin(); it != t.history.rend(); ++it)
+    if (t.last_s - it->first >= window || std::next(it) == t.history.rend()) {
+      from = &*it;
+      break;
+    }
+  if (!from || t.history.size() < 2) return -1;
+  const double span = t.last_s - from->first;
+  return span >= 0.8 * window ? (t.position_o - from->second).norm() / span : -1;
+}
+
+bool MovingObstacleTracker::just_set_off(const Track& t) const {
+  return t.left_structure_s >= 0 && t.last_s - t.left_structure_s <= cfg_.window_s &&
+         speed_over(t, cfg_.start_window_s) > cfg_.start_speed;
 }
 
 double MovingObstacleTracker::min_speed(const Track& t) const {
-  return t.seen_moving_still ? std::min(cfg_.min_speed, cfg_.min_speed_still) : cfg_.min_speed;
+  return t.seen_moving_at >= 0 ? std::min(cfg_.min_speed, t.seen_moving_at) : cfg_.min_speed;
+}
+
+double MovingObstacleTracker::low_threshold(const Track& t, const Pose2& T_o_r, bool still) const {
+  if (still) return cfg_.min_speed_still;
+  if (t.history.size() < 2) return -1;
+  const Vec2 p_r = to_robot_frame(T_o_r, t.position_o);
+  const double cone = cfg_.ahead_cone_deg * M_PI / 180;
+  if (p_r.x() <= 0 || p_r.norm() > cfg_.ahead_range_m ||
+      std::abs(std::atan2(p_r.y(), p_r.x())) > cone)
+    return -1;
+  // Along the line of sight (towards or away from the robot): a face seen square-on keeps its
+  // place as the robot nears it, and its points slide sideways, not along the beam, as the
+  // viewpoint turns.
+  const Vec2 moved = t.position_o - t.history.front().second;
+  const Vec2 sight = (t.position_o - Vec2(T_o_r.x, T_o_r.y)).normalized();
+  if (moved.norm() < 1e-6 || std::abs(moved.normalized().dot(sight)) < std::cos(cone)) return -1;
+  return cfg_.min_speed_ahead;
 }
 
 bool MovingObstacleTracker::is_moving(const Track& t) const {
   // Moving: displaced consistently over the window (centroid jitter of a static object seen
-  // from a moving robot stays below that), and not lying on long-known structure.
-  return !t.on_structure && speed_over_window(t) > min_speed(t);
+  // from a moving robot stays below that), or just set off from where it stood; and not lying
+  // on long-known structure, unless it was moving already.
+  return (!t.on_structure || t.moving) && (speed_over_window(t) > min_speed(t) || just_set_off(t));
 }
 
 bool MovingObstacleTracker::robot_still() const {
@@ -143,12 +172,20 @@ std::vector<bool> MovingObstacleTracker::update(
       size_t known = 0;
       for (size_t i = c.first; i <= c.last; ++i)
         known += on_structure(to_odom_frame(T_o_r, points_r[i]));
+      const bool was = t.on_structure;
       t.on_structure = known >= cfg_.min_static_share * static_cast<double>(c.last - c.first + 1);
+      if (was && !t.on_structure) t.left_structure_s = time_s;
     }
-    // Kept for the track's life: once the robot drives again, ego-motion hides slow motion.
-    if (still && !t.on_structure && speed_over_window(t) > cfg_.min_speed_still)
-      t.seen_moving_still = true;
-    if (is_moving(t))
+    // Kept for the track's life: once the robot drives again or the track is beside it,
+    // ego-motion hides slow motion.
+    if (!t.on_structure) {
+      const double low = low_threshold(t, T_o_r, still);
+      const double speed = speed_over_window(t);
+      if (low >= 0 && speed > low && (t.seen_moving_at < 0 || low < t.seen_moving_at))
+        t.seen_moving_at = low;
+    }
+    t.moving = is_moving(t);
+    if (t.moving)
       for (size_t i = c.first; i <= c.last; ++i) on_moving[i] = true;
   }
   tracks_.insert(tracks_.end(), born.begin(), born.end());
@@ -188,6 +225,11 @@ void MovingObstacleConfig::validate(const ConfigCheck& c) const {
   c.in_range("associate_m", associate_m, 0.001, 100);
   c.in_range("min_speed", min_speed, 0, 100);
   c.in_range("min_speed_still", min_speed_still, 0, 100);
+  c.in_range("min_speed_ahead", min_speed_ahead, 0, 100);
+  c.in_range("ahead_cone_deg", ahead_cone_deg, 0, 90);
+  c.in_range("ahead_range_m", ahead_range_m, 0, 1000);
+  c.in_range("start_window_s", start_window_s, 0.01, 1000);
+  c.in_range("start_speed", start_speed, 0, 100);
   c.in_range("window_s", window_s, 0.01, 1000);
   c.in_range("min_static_share", min_static_share, 0, 1);
   c.in_range("static_age_s", static_age_s, 0, 1e6);

@@ -22,6 +22,18 @@ struct MovingObstacleConfig {
   /// robot's own motion a static object's centroid does not wander, and a cart pushed slowly
   /// at a waiting robot is a mover all the same.
   double min_speed_still = 0.08;
+  /// ...or faster than this straight ahead of the robot (within ahead_cone_deg of its heading,
+  /// nearer than ahead_range_m), moving along the line of sight: a face seen square-on does
+  /// not wander as the robot drives up to it, and a slow cart pushed ahead on the route is a
+  /// mover all the same (it may stop and turn back at the robot).
+  double min_speed_ahead = 0.1;
+  double ahead_cone_deg = 20;
+  double ahead_range_m = 5;
+  /// An object that stood long enough to be structure and sets off is judged over this
+  /// shorter window, against start_speed: a cart that starts beside the robot is a mover a
+  /// few scans sooner, when every tenth of a second counts.
+  double start_window_s = 0.3;
+  double start_speed = 0.25;
   double window_s = 1.0;          ///< speed is judged from the displacement over this long...
   double min_static_share = 0.4;  ///< ...and a cluster this much on old structure is static
   double static_age_s = 0.7;      ///< structure: obstacle cells first seen this long ago
@@ -32,7 +44,9 @@ struct MovingObstacleConfig {
   void visit(V& v) {
     v("cluster_gap_m", cluster_gap_m), v("max_size_m", max_size_m), v("min_points", min_points),
         v("associate_m", associate_m), v("min_speed", min_speed);
-    v("min_speed_still", min_speed_still);
+    v("min_speed_still", min_speed_still), v("min_speed_ahead", min_speed_ahead),
+        v("ahead_cone_deg", ahead_cone_deg), v("ahead_range_m", ahead_range_m);
+    v("start_window_s", start_window_s), v("start_speed", start_speed);
     v("window_s", window_s), v("min_static_share", min_static_share),
         v("static_age_s", static_age_s);
     v("smoothing", smoothing), v("forget_s", forget_s);
@@ -45,8 +59,9 @@ struct MovingObstacle {
   Vec2 position_o{0, 0};  ///< centre, odometry frame
   Vec2 velocity_o{0, 0};  ///< m/s, odometry frame
   double radius = 0.2;    ///< half the cluster's extent
-  /// Slower than this it counts as static: MovingObstacleConfig::min_speed, or min_speed_still
-  /// for a track seen moving while the robot stood still.
+  /// Slower than this it counts as static: MovingObstacleConfig::min_speed, or the lower
+  /// min_speed_still / min_speed_ahead for a track seen moving while the robot stood still or
+  /// straight ahead of it.
   double min_speed = 0.2;
 };
 
@@ -70,14 +85,28 @@ class MovingObstacleTracker {
     double radius = 0.2, last_s = 0;
     int updates = 0;
     bool on_structure = false;
-    bool seen_moving_still = false;  ///< moved faster than min_speed_still while we stood
+    double left_structure_s = -1;  ///< when it last stopped lying on structure
+    /// Judged moving at its last update. A slow mover's face lands within a cell of where it
+    /// stood moments ago, which the memory may hold as structure: once moving, only its speed
+    /// decides.
+    bool moving = false;
+    /// Seen moving while the robot stood (faster than min_speed_still) or straight ahead of
+    /// it (faster than min_speed_ahead): its lower threshold, kept for the track's life.
+    double seen_moving_at = -1;
     std::deque<std::pair<double, Vec2>> history;  ///< (time, centre) over the last window
   };
   bool is_moving(const Track& t) const;
-  double speed_over_window(const Track& t) const;  ///< -1 while the window is not yet full
+  /// Speed from the displacement over the last `window` seconds; -1 while not yet seen so long.
+  double speed_over(const Track& t, double window) const;
+  double speed_over_window(const Track& t) const { return speed_over(t, cfg_.window_s); }
+  /// Whether `t` stood as structure until moments ago and now moves off it fast.
+  bool just_set_off(const Track& t) const;
   double min_speed(const Track& t) const;
   /// Whether the robot stood still (within the odometry's noise) over the last window.
   bool robot_still() const;
+  /// The lower threshold that applies to `t` now (straight ahead of the robot at T_o_r, or the
+  /// robot standing still), or -1 when none does.
+  double low_threshold(const Track& t, const Pose2& T_o_r, bool still) const;
   MovingObstacleConfig cfg_;
   std::vector<Track> tracks_;
   std::deque<std::pair<double, Pose2>> robot_poses_;  ///< (time, pose) over the last window
