@@ -36,20 +36,6 @@ bool is_final(RepeatStatus s) {
 }
 
 namespace {
-/// Distance from the robot's centre to an obstacle below which its footprint touches it.
-double min_clearance(const PlannerConfig& p) {
-  return std::min(p.robot_length, p.robot_width) / 2 + p.inflation_margin;
-}
-
-double circumscribed_radius(const PlannerConfig& p) {
-  return std::hypot(p.robot_length / 2, p.robot_width / 2);
-}
-
-/// Distance from the robot's centre to an obstacle beyond which it can turn in place.
-double turn_clearance(const PlannerConfig& p) {
-  return circumscribed_radius(p) + p.inflation_margin;
-}
-
 /// A config given in code is checked like a loaded one, before any grid is sized from it.
 RepeatConfig checked(RepeatConfig cfg) {
   validate_tree(cfg, "repeat config");
@@ -72,7 +58,7 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       planner_(cfg_.planner),
       memory_(cfg_.obstacles),
       tracker_(cfg_.movers),
-      detour_planner_(cfg_.detour, min_clearance(cfg_.planner), turn_clearance(cfg_.planner)),
+      detour_planner_(cfg_.detour, cfg_.planner.footprint()),
       lanes_(cfg_.crossings),
       standing_(cfg_.standing_mover_s) {}
 
@@ -204,7 +190,7 @@ void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, doubl
 bool RepeatController::route_ahead_blocked(const std::vector<Vec2>& goals_r) const {
   // Static obstacles only (moving ones are waited for): the polyline robot -> g0 -> g1 -> ...
   // sampled every 5 cm up to route_check_m, each sample with the robot's minimum clearance.
-  const double need = min_clearance(cfg_.planner);
+  const double need = footprint().touch_clearance();
   const std::vector<Vec2> obstacles =
       memory_.points_robot(last_odom_.value_or(Pose2{}), cfg_.route_check_m + need + 0.5);
   if (obstacles.empty()) return false;
@@ -236,7 +222,7 @@ std::vector<MovingObstacle> RepeatController::movers_in_robot_frame(const Pose2&
 double RepeatController::worst_ttc(double v, double w,
                                    const std::vector<MovingObstacle>& movers_r) const {
   double worst = -1;
-  const double clearance = circumscribed_radius(cfg_.planner) + cfg_.people_margin_m;
+  const double clearance = footprint().circumscribed_radius() + cfg_.people_margin_m;
   for (const auto& r : movers_r) {
     const double t = time_to_conflict(r, v, w, clearance, cfg_.stop_ttc_s + 1.0);
     if (t >= 0 && (worst < 0 || t < worst)) worst = t;
@@ -480,7 +466,7 @@ SweptPath swept_by(const MovingObstacle& m, const Vec2& v, double dt, double hor
 std::vector<SweptPath> RepeatController::live_swept_paths(double horizon_s,
                                                           const Vec2& robot) const {
   std::vector<SweptPath> out;
-  const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  const double robot_r = give_way_radius();
   const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
   for (const auto& m : movers_) {
     const auto line = frozen_lines_.find(m.id);
@@ -507,7 +493,7 @@ std::vector<SweptPath> RepeatController::give_way_paths(double now, const Vec2& 
 std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double now,
                                                      const Vec2& robot) const {
   std::vector<SweptPath> out;
-  const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  const double robot_r = give_way_radius();
   // The heading a track gives is a few degrees off (its visible face shifts as it turns to the
   // laser), and carried over metres that puts it beside the robot instead of past it.
   const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
@@ -564,7 +550,7 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
       passing_.emplace_back(smoothed, now);
   }
   // Gone once its centre is past us by its radius and ours (or unseen for long).
-  const double robot_r = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m;
+  const double robot_r = give_way_radius();
   passing_.erase(std::remove_if(passing_.begin(), passing_.end(),
                                 [&](const auto& p) {
                                   const auto& [m, seen] = p;
@@ -629,8 +615,7 @@ bool RepeatController::move_further_aside(const Vec2& robot, const std::vector<S
       // No room for a robot that could turn as it passes: room for one that stands facing
       // along the route (as it does at the place), out of its band by half its width.
       std::vector<SweptPath> narrow = live;
-      const double less = circumscribed_radius(cfg_.planner) + cfg_.give_way_margin_m -
-                          (cfg_.planner.robot_width / 2 + cfg_.planner.inflation_margin);
+      const double less = give_way_radius() - footprint().side_clearance();
       for (SweptPath& n : narrow) n.half_width -= std::max(0.0, less);
       path = plan_aside(robot, narrow, now);
     }
@@ -749,7 +734,7 @@ bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* st
   const double gap = cfg_.standing_mover_gap_m;
   if (gap <= 0) return false;
   const std::vector<Vec2> route = route_ahead(T_o_r);
-  const double clearance = min_clearance(cfg_.planner), reach = std::max(cfg_.route_check_m, gap);
+  const double clearance = footprint().touch_clearance(), reach = std::max(cfg_.route_check_m, gap);
   // Trailing one that goes our way: as far back, since it may stop and turn at any moment.
   std::vector<MovingObstacle> going_our_way;
   if (route.size() > 1)
@@ -780,7 +765,7 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   escape_v_ = 0;
   // Caught inside a lane as its mover comes (it was never seen moving before the robot came
   // beside it): out of the band the shorter way, at the base's limit; standing is the worst.
-  const double robot_r = circumscribed_radius(cfg_.planner);
+  const double robot_r = footprint().circumscribed_radius();
   if (const auto x = lanes_.escape(route, T_o_r.yaw, robot_r, 3.0, now)) {
     const double v = cfg_.planner.max_v;
     const bool back = x->backward_m < x->forward_m && rear_free();
@@ -921,9 +906,8 @@ void RepeatController::command_recovering(double now, ControlOutput& out) {
 
 bool RepeatController::rear_free() const {
   // The laser looks forward; what is behind is known from the remembered scans.
-  const auto& p = cfg_.planner;
-  const double hl = p.robot_length / 2 + p.inflation_margin,
-               hw = p.robot_width / 2 + p.inflation_margin;
+  const Footprint fp = footprint();
+  const double hl = fp.half_length() + fp.margin, hw = fp.half_width() + fp.margin;
   for (const Vec2& q : memory_.points_robot(last_odom_.value_or(Pose2{}), hl + 0.6))
     if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
   return true;

@@ -221,6 +221,11 @@ class RepeatController {
   void command_giving_way(const Pose2& T_o_r, double now, ControlOutput& out);
   void command_recovering(double now, ControlOutput& out);
   bool rear_free() const;
+  Footprint footprint() const { return cfg_.planner.footprint(); }
+  /// The robot's radius when it keeps out of a mover's swept path.
+  double give_way_radius() const {
+    return footprint().circumscribed_radius() + cfg_.give_way_margin_m;
+  }
   ControlOutput limit(ControlOutput out, double dt);
 
   const Map& map_;

@@ -104,8 +104,10 @@ double SweptPath::clearance(const Vec2& p) const {
   return distance(p) - (half_width + spread * along);
 }
 
-DetourPlanner::DetourPlanner(DetourConfig cfg, double min_clearance, double turn_clearance)
-    : cfg_(cfg), min_clearance_(min_clearance), turn_clearance_(turn_clearance) {}
+DetourPlanner::DetourPlanner(DetourConfig cfg, const Footprint& footprint)
+    : cfg_(cfg),
+      min_clearance_(footprint.touch_clearance()),
+      turn_clearance_(footprint.turn_clearance()) {}
 
 std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles_o,
                                               const Vec2& start_o, const std::vector<Vec2>& route_o,

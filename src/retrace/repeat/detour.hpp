@@ -7,6 +7,7 @@
 // with the same arc critics, through carrots along it, and rejoins the route at its end.
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
+#include "retrace/repeat/footprint.hpp"
 
 #include <optional>
 #include <vector>
@@ -58,10 +59,9 @@ struct DetourPath {
 
 class DetourPlanner {
  public:
-  /// `min_clearance`: the distance from the robot's centre to the nearest obstacle below which it
-  /// cannot be (its inscribed radius plus the safety margin); `turn_clearance`: the clearance a
-  /// target needs so that the robot can turn there (its circumscribed radius plus the margin).
-  DetourPlanner(DetourConfig cfg, double min_clearance, double turn_clearance);
+  /// The robot's centre never comes nearer an obstacle than the footprint's touch_clearance();
+  /// a target needs its turn_clearance() so that the robot can turn there.
+  DetourPlanner(DetourConfig cfg, const Footprint& footprint);
   /// Path from `start_o` to the first of `goals_o` (from index `first`) that can be reached with
   /// the clearance, within the band of `max_route_distance_m` around the polyline `route_o`.
   std::optional<DetourPath> plan(const std::vector<Vec2>& obstacles_o, const Vec2& start_o,

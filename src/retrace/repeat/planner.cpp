@@ -152,13 +152,12 @@ void LocalPlanner::check(Candidate& c) const {
 }
 
 bool LocalPlanner::pose_blocked(const Pose2& p) const {
-  return grid_.footprint_blocked(p, cfg_.robot_length / 2, cfg_.robot_width / 2,
-                                 cfg_.inflation_margin);
+  const Footprint fp = cfg_.footprint();
+  return grid_.footprint_blocked(p, fp.half_length(), fp.half_width(), fp.margin);
 }
 
 bool LocalPlanner::can_rotate() const {
-  return grid_.clearance(Vec2::Zero()) >
-         std::hypot(cfg_.robot_length / 2, cfg_.robot_width / 2) + 0.02;
+  return grid_.clearance(Vec2::Zero()) > cfg_.footprint().rotate_now_clearance();
 }
 
 bool LocalPlanner::path_free(const Vec2& from, const Vec2& to) const {
@@ -173,7 +172,7 @@ bool LocalPlanner::path_free(const Vec2& from, const Vec2& to) const {
 }
 
 bool LocalPlanner::goal_unreachable(const Vec2& g) const {
-  return grid_.clearance(g) < cfg_.robot_width / 2 + cfg_.inflation_margin;
+  return grid_.clearance(g) < cfg_.footprint().side_clearance();
 }
 
 void LocalPlanner::prepare(const LaserScan& scan, const LaserGeometry& geom,

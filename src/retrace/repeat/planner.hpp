@@ -6,6 +6,7 @@
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
 #include "retrace/repeat/critics.hpp"
+#include "retrace/repeat/footprint.hpp"
 #include "retrace/sensors/laser.hpp"
 
 #include <memory>
@@ -47,6 +48,7 @@ struct PlannerConfig {
     v.section("critics", critics);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
+  Footprint footprint() const { return {robot_length, robot_width, inflation_margin}; }
 };
 
 /// Robot-centric occupancy grid (x forward, y left) from one scan, with a distance transform so
