@@ -56,11 +56,9 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       cfg_(checked(std::move(cfg))),
       goals_(cfg_.goals),
       planner_(cfg_.planner),
-      memory_(cfg_.obstacles),
-      tracker_(cfg_.movers),
+      world_(laser_, cfg_.obstacles, cfg_.movers, cfg_.standing_mover_s),
       detour_planner_(cfg_.detour, cfg_.planner.footprint()),
-      lanes_(cfg_.crossings),
-      standing_(cfg_.standing_mover_s) {}
+      lanes_(cfg_.crossings) {}
 
 double RepeatController::route_progress() const {
   if (mode_ == RepeatStatus::Arrived) return 1.0;
@@ -141,82 +139,16 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
 // Perception: moving obstacles, the rolling obstacle map, the planner's grid.
 
 void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, double now) {
-  const std::vector<Vec2> pts = scan_points(scan, laser_);
-  const std::vector<bool> on_moving = tracker_.update(pts, T_o_r, now, [&](const Vec2& p) {
-    return memory_.known_since(p, now, cfg_.movers.static_age_s);
-  });
-  movers_ = tracker_.moving();
-  record_movers(now);
-  // Free where a mover stood: the beam towards its place reaches well beyond it.
-  standing_.update(
-      movers_, now,
-      [&](const Vec2& p_o, double r) {
-        const Pose2 T_r_l = laser_.T_robot_laser;
-        const Vec2 p_r = to_robot_frame(T_o_r, p_o);
-        const Vec2 p_l = to_robot_frame(T_r_l, p_r);
-        const double a = std::atan2(p_l.y(), p_l.x()) - laser_.angle_min;
-        const long i = std::lround(a / laser_.angle_increment);
-        if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
-        const double range = scan.ranges[static_cast<size_t>(i)];
-        if (!std::isfinite(range)) return false;  // unknown
-        return range == 0 || range > p_l.norm() + r + 0.2;
-      },
-      [&](const Vec2& p_o) {
-        // Well inside the laser's field: at its edge a track is lost as its mover passes by.
-        constexpr double kEdgeRad = 20 * M_PI / 180;
-        const Vec2 p_l = to_robot_frame(laser_.T_robot_laser, to_robot_frame(T_o_r, p_o));
-        const double a = std::atan2(p_l.y(), p_l.x());
-        const double last = laser_.angle_min + laser_.angle_increment * (laser_.count - 1);
-        return a > laser_.angle_min + kEdgeRad && a < last - kEdgeRad;
-      });
-  memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
-  // What a person left in the map before it was recognised as moving is no obstacle.
-  for (const auto& [p, r] : tracker_.moving_trails())
-    memory_.forget_recent_near(p, r + 0.15, now, cfg_.movers.window_s + 1.0);
+  world_.update(scan, T_o_r, now);
   // The planner sees the scan, the remembered static obstacles and where each moving obstacle
-  // will be over the next second (so no arc cuts in front of a person).
-  std::vector<Vec2> extra = memory_.points_robot(T_o_r, cfg_.planner.grid_extent * 1.5);
-  for (const auto& m : movers_)
-    for (double t : {0.5, 1.0}) {
-      const Vec2 c = to_robot_frame(T_o_r, m.position_o + m.velocity_o * t);
-      for (int k = 0; k < 12; ++k) {
-        const double a = k * M_PI / 6;
-        extra.push_back(c + m.radius * Vec2(std::cos(a), std::sin(a)));
-      }
-    }
-  planner_.prepare(scan, laser_, extra);
+  // will be over the next second.
+  planner_.prepare(scan, laser_, world_.planner_points(T_o_r, cfg_.planner.grid_extent * 1.5));
 }
 
 bool RepeatController::route_ahead_blocked(const std::vector<Vec2>& goals_r) const {
-  // Static obstacles only (moving ones are waited for): the polyline robot -> g0 -> g1 -> ...
-  // sampled every 5 cm up to route_check_m, each sample with the robot's minimum clearance.
-  const double need = footprint().touch_clearance();
-  const std::vector<Vec2> obstacles =
-      memory_.points_robot(last_odom_.value_or(Pose2{}), cfg_.route_check_m + need + 0.5);
-  if (obstacles.empty()) return false;
-  std::vector<Vec2> route{Vec2::Zero()};
-  route.insert(route.end(), goals_r.begin(), goals_r.end());
-  bool blocked = false;
-  walk_polyline(route, 0.05, cfg_.route_check_m, [&](double s, const Vec2& p) {
-    if (s < 0.2) return true;  // the robot's own place
-    for (const Vec2& o : obstacles)
-      if ((o - p).squaredNorm() < need * need) blocked = true;
-    return !blocked;
-  });
-  return blocked;
-}
-
-std::vector<MovingObstacle> RepeatController::movers_in_robot_frame(const Pose2& T_o_r) const {
-  std::vector<MovingObstacle> out;
-  const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);
-  for (const auto& m : movers_) {
-    MovingObstacle r = m;
-    r.position_o = to_robot_frame(T_o_r, m.position_o);
-    r.velocity_o = {c * m.velocity_o.x() + s * m.velocity_o.y(),
-                    -s * m.velocity_o.x() + c * m.velocity_o.y()};
-    out.push_back(r);
-  }
-  return out;
+  // Static obstacles only (moving ones are waited for), with the robot's minimum clearance.
+  return world_.route_blocked(last_odom_.value_or(Pose2{}), goals_r, footprint().touch_clearance(),
+                              cfg_.route_check_m);
 }
 
 double RepeatController::worst_ttc(double v, double w,
@@ -240,7 +172,7 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
   Facts f;
   f.have_goals = !goals_.empty();
   const std::vector<Vec2> goals_r = goals_.in_robot_frame(T_o_r, 3);
-  const std::vector<MovingObstacle> movers_r = movers_in_robot_frame(T_o_r);
+  const std::vector<MovingObstacle> movers_r = world_.movers_in_robot_frame(T_o_r);
   for (const auto& c : planner_.candidates()) f.arcs_free |= c.feasible;
   if (f.have_goals) {
     if (goals_.only_final_left()) {
@@ -263,7 +195,7 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
 bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
   last_plan_s_ = now;
   const Vec2 robot(T_o_r.x, T_o_r.y);
-  const auto obstacles = memory_.points_odom(robot, cfg_.detour.extent_m * 1.5);
+  const auto obstacles = world_.memory().points_odom(robot, cfg_.detour.extent_m * 1.5);
   std::vector<Vec2> goals_o, route_o;
   if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
   route_o.push_back(robot);
@@ -343,7 +275,7 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
     clear_since_ = -1;
     if (!waiting_for_people_) {
       ++stats_.waits, people_since_ = now;
-      for (const auto& m : movers_)
+      for (const auto& m : world_.movers())
         log().debug(
             "repeat t={:.1f}s: moving obstacle {} at ({:.2f}, {:.2f}) (robot frame), "
             "{:.2f} m/s, radius {:.2f}",
@@ -412,37 +344,6 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
         f.follow.branch == PlanBranch::NearGoal ? "near goal" : "following the goal list");
 }
 
-void RepeatController::record_movers(double now) {
-  constexpr double kKeep = 3.0;  // seconds of positions the line is fitted to
-  for (const auto& m : movers_) {
-    auto& h = mover_history_[m.id];
-    h.emplace_back(now, m.position_o);
-    while (!h.empty() && now - h.front().first > kKeep) h.pop_front();
-  }
-  for (auto it = mover_history_.begin(); it != mover_history_.end();)
-    it = it->second.empty() || now - it->second.back().first > kKeep ? mover_history_.erase(it)
-                                                                     : std::next(it);
-}
-
-MovingObstacle RepeatController::fitted(const MovingObstacle& m) const {
-  const auto it = mover_history_.find(m.id);
-  if (it == mover_history_.end() || it->second.size() < 5) return m;
-  const auto& h = it->second;
-  if (h.back().first - h.front().first < 0.5) return m;
-  // Least squares p(t) = a + v t over the recent positions.
-  double mt = 0;
-  Vec2 mp = Vec2::Zero();
-  for (const auto& [t, p] : h) mt += t, mp += p;
-  mt /= h.size(), mp /= h.size();
-  double var = 0;
-  Vec2 cov = Vec2::Zero();
-  for (const auto& [t, p] : h) var += (t - mt) * (t - mt), cov += (t - mt) * (p - mp);
-  MovingObstacle out = m;
-  out.velocity_o = cov / var;
-  out.position_o = mp + out.velocity_o * (h.back().first - mt);
-  return out;
-}
-
 namespace {
 
 /// The band a mover at `m` moving at `v` sweeps, `dt` after it was seen: over `horizon_s` when
@@ -468,10 +369,10 @@ std::vector<SweptPath> RepeatController::live_swept_paths(double horizon_s,
   std::vector<SweptPath> out;
   const double robot_r = give_way_radius();
   const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
-  for (const auto& m : movers_) {
+  for (const auto& m : world_.movers()) {
     const auto line = frozen_lines_.find(m.id);
     if (line == frozen_lines_.end()) continue;
-    MovingObstacle f = fitted(m);
+    MovingObstacle f = world_.fitted(m);
     // Its radius as when we decided: seen near, a box shows two faces and its extent grows to
     // the diagonal, while what it sweeps does not.
     if (const auto r = frozen_radius_.find(m.id); r != frozen_radius_.end()) f.radius = r->second;
@@ -500,8 +401,8 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
   auto add = [&](const MovingObstacle& m, const Vec2& v, double dt) {
     out.push_back(swept_by(m, v, dt, horizon_s, robot, robot_r, spread));
   };
-  for (const auto& m : movers_) {
-    MovingObstacle f = fitted(m);
+  for (const auto& m : world_.movers()) {
+    MovingObstacle f = world_.fitted(m);
     if (const auto line = frozen_lines_.find(m.id); line != frozen_lines_.end()) {
       // Along the line it was on when we decided, at its current progress and speed.
       const auto& [p0, dir] = line->second;
@@ -512,16 +413,16 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
     add(f, f.velocity_o, 0);
   }
   for (const auto& [m, seen] : passing_)
-    if (seen < now) add(m, m.velocity_o, now - seen);  // seen this cycle: already among movers_
+    if (seen < now) add(m, m.velocity_o, now - seen);  // seen this cycle: already among the movers
   return out;
 }
 
 void RepeatController::track_passing(const Vec2& robot, double now) {
-  for (const auto& m : movers_) {
+  for (const auto& m : world_.movers()) {
     if (frozen_lines_.count(m.id)) continue;
     // A new track (the tracker lost and found it again as it came near): on the line of the
     // mover it is close to, else on its own line as first seen.
-    const MovingObstacle f = fitted(m);
+    const MovingObstacle f = world_.fitted(m);
     for (const auto& [id, line] : std::map<int, std::pair<Vec2, Vec2>>(frozen_lines_)) {
       const Vec2 off = f.position_o - line.first;
       if ((off - line.second * off.dot(line.second)).norm() < 0.5) {
@@ -535,10 +436,10 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
       frozen_radius_[m.id] = f.radius;
     }
   }
-  for (const auto& m : movers_) {
+  for (const auto& m : world_.movers()) {
     auto it = std::find_if(passing_.begin(), passing_.end(),
                            [&](const auto& p) { return p.first.id == m.id; });
-    MovingObstacle smoothed = fitted(m);
+    MovingObstacle smoothed = world_.fitted(m);
     if (const auto line = frozen_lines_.find(m.id); line != frozen_lines_.end()) {
       const auto& [p0, dir] = line->second;
       smoothed.position_o = p0 + dir * (smoothed.position_o - p0).dot(dir);
@@ -577,7 +478,7 @@ std::optional<DetourPath> RepeatController::plan_aside(const Vec2& robot,
     const double along = (robot - route_o[0]).dot(dir);
     if (along < 0) route_o.insert(route_o.begin(), route_o[0] + dir * (along - 0.5));
   }
-  const auto obstacles = memory_.points_odom(robot, cfg_.give_way_max_path_m + 1.5);
+  const auto obstacles = world_.memory().points_odom(robot, cfg_.give_way_max_path_m + 1.5);
   last_plan_s_ = now;
   return detour_planner_.pull_aside(obstacles, robot, route_o, away_from, cfg_.give_way_max_path_m);
 }
@@ -682,8 +583,8 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   }
   // Someone comes at us, and where we stand is in its way within the warning time.
   double soonest = -1;
-  for (size_t i = 0; i < movers_.size(); ++i) {
-    const MovingObstacle m = fitted(movers_[i]);
+  for (size_t i = 0; i < world_.movers().size(); ++i) {
+    const MovingObstacle m = world_.fitted(world_.movers()[i]);
     const Vec2 v = m.velocity_o;
     const double speed = v.norm();
     if (speed < m.min_speed || !swept[i].contains(robot)) continue;
@@ -709,8 +610,8 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   passing_.clear();
   frozen_lines_.clear();
   frozen_radius_.clear();
-  for (const auto& m : movers_) {
-    const MovingObstacle f = fitted(m);
+  for (const auto& m : world_.movers()) {
+    const MovingObstacle f = world_.fitted(m);
     if (f.velocity_o.norm() >= m.min_speed) {
       frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
       frozen_radius_[m.id] = f.radius;
@@ -738,15 +639,15 @@ bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* st
   // Trailing one that goes our way: as far back, since it may stop and turn at any moment.
   std::vector<MovingObstacle> going_our_way;
   if (route.size() > 1)
-    for (const auto& m : movers_) {
-      const MovingObstacle f = fitted(m);
+    for (const auto& m : world_.movers()) {
+      const MovingObstacle f = world_.fitted(m);
       if (f.velocity_o.dot(route[1] - route[0]) > 0) going_our_way.push_back(f);
     }
   if (first_contact_on_route(route, going_our_way, clearance, gap)) {
     enter(RepeatStatus::Waiting, now, "a mover ahead goes our way: keeping back");
     return true;
   }
-  const auto at = standing_.first_on_route(route, clearance, reach + 0.5);
+  const auto at = world_.standing().first_on_route(route, clearance, reach + 0.5);
   if (!at) return false;
   *standing_ahead = true;
   if (*at >= gap) return false;
@@ -759,7 +660,7 @@ bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* st
 
 bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   std::vector<MovingObstacle> fitted_movers;
-  for (const auto& m : movers_) fitted_movers.push_back(fitted(m));
+  for (const auto& m : world_.movers()) fitted_movers.push_back(world_.fitted(m));
   const std::vector<Vec2> route = route_ahead(T_o_r);
   lanes_.update(fitted_movers, route, now);
   escape_v_ = 0;
@@ -905,12 +806,7 @@ void RepeatController::command_recovering(double now, ControlOutput& out) {
 }
 
 bool RepeatController::rear_free() const {
-  // The laser looks forward; what is behind is known from the remembered scans.
-  const Footprint fp = footprint();
-  const double hl = fp.half_length() + fp.margin, hw = fp.half_width() + fp.margin;
-  for (const Vec2& q : memory_.points_robot(last_odom_.value_or(Pose2{}), hl + 0.6))
-    if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
-  return true;
+  return world_.rear_free(last_odom_.value_or(Pose2{}), footprint());
 }
 
 ControlOutput RepeatController::limit(ControlOutput out, double dt) {

@@ -26,11 +26,9 @@
 #include "retrace/repeat/crossing_lanes.hpp"
 #include "retrace/repeat/detour.hpp"
 #include "retrace/repeat/goal_list.hpp"
+#include "retrace/repeat/local_world_model.hpp"
 #include "retrace/repeat/localizer.hpp"
-#include "retrace/repeat/moving_obstacles.hpp"
-#include "retrace/repeat/obstacle_memory.hpp"
 #include "retrace/repeat/planner.hpp"
-#include "retrace/repeat/standing_movers.hpp"
 
 #include <deque>
 #include <map>
@@ -157,7 +155,7 @@ class RepeatController {
   const std::optional<DetourPath>& detour() const { return detour_; }
   /// While giving way: the path to the place aside (odometry frame).
   const std::optional<DetourPath>& aside() const { return aside_; }
-  const std::vector<MovingObstacle>& moving_obstacles() const { return movers_; }
+  const std::vector<MovingObstacle>& moving_obstacles() const { return world_.movers(); }
   const CrossingLanes& crossing_lanes() const { return lanes_; }
   /// Fraction of the taught chain passed so far (0..1).
   double route_progress() const;
@@ -175,8 +173,6 @@ class RepeatController {
   void perceive(const LaserScan& scan, const Pose2& T_o_r, double now);
   Facts assess(const Pose2& T_o_r);
   bool route_ahead_blocked(const std::vector<Vec2>& goals_r) const;
-  /// The tracked movers with position and velocity in the robot frame at `T_o_r`.
-  std::vector<MovingObstacle> movers_in_robot_frame(const Pose2& T_o_r) const;
   /// Soonest time to collision with any of `movers_r` driving (v, w); -1 when none.
   double worst_ttc(double v, double w, const std::vector<MovingObstacle>& movers_r) const;
   bool plan_detour(const Pose2& T_o_r, double now);
@@ -189,9 +185,6 @@ class RepeatController {
   std::vector<SweptPath> live_swept_paths(double horizon_s, const Vec2& robot) const;
   /// Both of the above: what the place aside must stay out of.
   std::vector<SweptPath> give_way_paths(double now, const Vec2& robot) const;
-  void record_movers(double now);
-  /// The mover with its position and velocity from the line fitted to its recent positions.
-  MovingObstacle fitted(const MovingObstacle& m) const;
   /// Updates passing_ with this cycle's movers and drops those past the robot.
   void track_passing(const Vec2& robot, double now);
   /// GivingWay's transitions; true when it decided this cycle's mode.
@@ -233,11 +226,9 @@ class RepeatController {
   RepeatConfig cfg_;
   GoalList goals_;
   LocalPlanner planner_;
-  ObstacleMemory memory_;
-  MovingObstacleTracker tracker_;
+  LocalWorldModel world_;  ///< movers, where they stopped, the remembered static obstacles
   DetourPlanner detour_planner_;
   CrossingLanes lanes_;
-  StandingMovers standing_;
   ControlStats stats_;
 
   // Mode and its timers (seconds of repeat time; a sensor dropout shifts them, see step()).
@@ -257,17 +248,12 @@ class RepeatController {
   /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
   /// longer sees them (beside and behind the robot) until they are past.
   std::vector<std::pair<MovingObstacle, double>> passing_;
-  /// Each mover's recent positions (id -> (time, position)): its line of motion is fitted to
-  /// the last seconds, since a cart's heading from one scan to the next is too noisy to say on
-  /// which side it will pass.
-  std::map<int, std::deque<std::pair<double, Vec2>>> mover_history_;
   double aside_changed_s_ = -1;  ///< when the place aside was last chosen
   /// While giving way, each mover's line of motion as it was when the robot decided (id ->
   /// point, unit direction): seen from aside, a mover's visible points shift towards the robot
   /// and its fitted line with them, which would chase the robot across the corridor.
   std::map<int, std::pair<Vec2, Vec2>> frozen_lines_;
   std::map<int, double> frozen_radius_;  ///< and its radius then (id -> m)
-  std::vector<MovingObstacle> movers_;   ///< this cycle's moving obstacles, odometry frame
   int matches_ = 0;
   std::optional<Pose2> last_odom_;
   double last_time_ = -1, last_v_ = 0, last_w_ = 0;

@@ -1,0 +1,136 @@
+#include "retrace/repeat/local_world_model.hpp"
+
+#include "retrace/geometry/polyline.hpp"
+#include "retrace/repeat/planner.hpp"  // scan_points
+
+#include <cmath>
+
+namespace retrace {
+
+LocalWorldModel::LocalWorldModel(const LaserGeometry& laser, const ObstacleMemoryConfig& obstacles,
+                                 const MovingObstacleConfig& movers, double standing_keep_s)
+    : laser_(laser),
+      memory_(obstacles),
+      tracker_(movers),
+      standing_(standing_keep_s),
+      movers_cfg_(movers) {}
+
+void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double now) {
+  const std::vector<Vec2> pts = scan_points(scan, laser_);
+  const std::vector<bool> on_moving = tracker_.update(pts, T_o_r, now, [&](const Vec2& p) {
+    return memory_.known_since(p, now, movers_cfg_.static_age_s);
+  });
+  movers_ = tracker_.moving();
+  record_movers(now);
+  // Free where a mover stood: the beam towards its place reaches well beyond it.
+  standing_.update(
+      movers_, now,
+      [&](const Vec2& p_o, double r) {
+        const Pose2 T_r_l = laser_.T_robot_laser;
+        const Vec2 p_r = to_robot_frame(T_o_r, p_o);
+        const Vec2 p_l = to_robot_frame(T_r_l, p_r);
+        const double a = std::atan2(p_l.y(), p_l.x()) - laser_.angle_min;
+        const long i = std::lround(a / laser_.angle_increment);
+        if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
+        const double range = scan.ranges[static_cast<size_t>(i)];
+        if (!std::isfinite(range)) return false;  // unknown
+        return range == 0 || range > p_l.norm() + r + 0.2;
+      },
+      [&](const Vec2& p_o) {
+        // Well inside the laser's field: at its edge a track is lost as its mover passes by.
+        constexpr double kEdgeRad = 20 * M_PI / 180;
+        const Vec2 p_l = to_robot_frame(laser_.T_robot_laser, to_robot_frame(T_o_r, p_o));
+        const double a = std::atan2(p_l.y(), p_l.x());
+        const double last = laser_.angle_min + laser_.angle_increment * (laser_.count - 1);
+        return a > laser_.angle_min + kEdgeRad && a < last - kEdgeRad;
+      });
+  memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
+  // What a person left in the map before it was recognised as moving is no obstacle.
+  for (const auto& [p, r] : tracker_.moving_trails())
+    memory_.forget_recent_near(p, r + 0.15, now, movers_cfg_.window_s + 1.0);
+}
+
+std::vector<Vec2> LocalWorldModel::planner_points(const Pose2& T_o_r, double radius) const {
+  std::vector<Vec2> extra = memory_.points_robot(T_o_r, radius);
+  for (const auto& m : movers_)
+    for (double t : {0.5, 1.0}) {
+      const Vec2 c = to_robot_frame(T_o_r, m.position_o + m.velocity_o * t);
+      for (int k = 0; k < 12; ++k) {
+        const double a = k * M_PI / 6;
+        extra.push_back(c + m.radius * Vec2(std::cos(a), std::sin(a)));
+      }
+    }
+  return extra;
+}
+
+bool LocalWorldModel::route_blocked(const Pose2& T_o_r, const std::vector<Vec2>& goals_r,
+                                    double clearance, double check_m) const {
+  // The polyline robot -> g0 -> g1 -> ... sampled every 5 cm up to check_m, each sample with
+  // the clearance.
+  const double need = clearance;
+  const std::vector<Vec2> obstacles = memory_.points_robot(T_o_r, check_m + need + 0.5);
+  if (obstacles.empty()) return false;
+  std::vector<Vec2> route{Vec2::Zero()};
+  route.insert(route.end(), goals_r.begin(), goals_r.end());
+  bool blocked = false;
+  walk_polyline(route, 0.05, check_m, [&](double s, const Vec2& p) {
+    if (s < 0.2) return true;  // the robot's own place
+    for (const Vec2& o : obstacles)
+      if ((o - p).squaredNorm() < need * need) blocked = true;
+    return !blocked;
+  });
+  return blocked;
+}
+
+bool LocalWorldModel::rear_free(const Pose2& T_o_r, const Footprint& fp) const {
+  const double hl = fp.half_length() + fp.margin, hw = fp.half_width() + fp.margin;
+  for (const Vec2& q : memory_.points_robot(T_o_r, hl + 0.6))
+    if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
+  return true;
+}
+
+std::vector<MovingObstacle> LocalWorldModel::movers_in_robot_frame(const Pose2& T_o_r) const {
+  std::vector<MovingObstacle> out;
+  const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);
+  for (const auto& m : movers_) {
+    MovingObstacle r = m;
+    r.position_o = to_robot_frame(T_o_r, m.position_o);
+    r.velocity_o = {c * m.velocity_o.x() + s * m.velocity_o.y(),
+                    -s * m.velocity_o.x() + c * m.velocity_o.y()};
+    out.push_back(r);
+  }
+  return out;
+}
+
+void LocalWorldModel::record_movers(double now) {
+  constexpr double kKeep = 3.0;  // seconds of positions the line is fitted to
+  for (const auto& m : movers_) {
+    auto& h = mover_history_[m.id];
+    h.emplace_back(now, m.position_o);
+    while (!h.empty() && now - h.front().first > kKeep) h.pop_front();
+  }
+  for (auto it = mover_history_.begin(); it != mover_history_.end();)
+    it = it->second.empty() || now - it->second.back().first > kKeep ? mover_history_.erase(it)
+                                                                     : std::next(it);
+}
+
+MovingObstacle LocalWorldModel::fitted(const MovingObstacle& m) const {
+  const auto it = mover_history_.find(m.id);
+  if (it == mover_history_.end() || it->second.size() < 5) return m;
+  const auto& h = it->second;
+  if (h.back().first - h.front().first < 0.5) return m;
+  // Least squares p(t) = a + v t over the recent positions.
+  double mt = 0;
+  Vec2 mp = Vec2::Zero();
+  for (const auto& [t, p] : h) mt += t, mp += p;
+  mt /= h.size(), mp /= h.size();
+  double var = 0;
+  Vec2 cov = Vec2::Zero();
+  for (const auto& [t, p] : h) var += (t - mt) * (t - mt), cov += (t - mt) * (p - mp);
+  MovingObstacle out = m;
+  out.velocity_o = cov / var;
+  out.position_o = mp + out.velocity_o * (h.back().first - mt);
+  return out;
+}
+
+}  // namespace retrace

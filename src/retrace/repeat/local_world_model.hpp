@@ -1,0 +1,61 @@
+#pragma once
+// What the repeat knows of the robot's surroundings from the laser, apart from the route: the
+// moving obstacles (tracked, with the line each moves on), where movers stopped, and the rolling
+// memory of static obstacles (which covers what the forward-looking laser no longer sees).
+// RepeatController decides on it; it decides nothing itself.
+#include "retrace/repeat/footprint.hpp"
+#include "retrace/repeat/moving_obstacles.hpp"
+#include "retrace/repeat/obstacle_memory.hpp"
+#include "retrace/repeat/standing_movers.hpp"
+#include "retrace/sensors/laser.hpp"
+
+#include <deque>
+#include <map>
+#include <vector>
+
+namespace retrace {
+
+class LocalWorldModel {
+ public:
+  /// `standing_keep_s`: how long a mover that stopped is remembered as one (StandingMovers).
+  LocalWorldModel(const LaserGeometry& laser, const ObstacleMemoryConfig& obstacles,
+                  const MovingObstacleConfig& movers, double standing_keep_s);
+  /// One scan at odometry pose T_o_r (time `now`, s).
+  void update(const LaserScan& scan, const Pose2& T_o_r, double now);
+
+  /// This cycle's moving obstacles, odometry frame.
+  const std::vector<MovingObstacle>& movers() const { return movers_; }
+  /// The same with position and velocity in the robot frame at T_o_r.
+  std::vector<MovingObstacle> movers_in_robot_frame(const Pose2& T_o_r) const;
+  /// The mover with its position and velocity from the line fitted to its recent positions
+  /// (a cart's heading from one scan to the next is too noisy to say on which side it passes).
+  MovingObstacle fitted(const MovingObstacle& m) const;
+  const StandingMovers& standing() const { return standing_; }
+  const ObstacleMemory& memory() const { return memory_; }
+
+  /// What the planner's grid gets besides the scan (robot frame): the remembered static
+  /// obstacles within `radius` and where each mover will be over the next second, so that no
+  /// arc cuts in front of a person.
+  std::vector<Vec2> planner_points(const Pose2& T_o_r, double radius) const;
+  /// Whether a remembered static obstacle comes nearer than `clearance` to the polyline robot ->
+  /// goals_r (robot frame) within `check_m` of the robot (moving ones are waited for, not here).
+  bool route_blocked(const Pose2& T_o_r, const std::vector<Vec2>& goals_r, double clearance,
+                     double check_m) const;
+  /// Whether the robot can back up: nothing remembered just behind its footprint (the laser
+  /// looks forward).
+  bool rear_free(const Pose2& T_o_r, const Footprint& footprint) const;
+
+ private:
+  void record_movers(double now);
+
+  LaserGeometry laser_;
+  ObstacleMemory memory_;
+  MovingObstacleTracker tracker_;
+  StandingMovers standing_;
+  MovingObstacleConfig movers_cfg_;
+  std::vector<MovingObstacle> movers_;
+  /// Each mover's recent positions (id -> (time, position)), for fitted().
+  std::map<int, std::deque<std::pair<double, Vec2>>> mover_history_;
+};
+
+}  // namespace retrace
