@@ -60,6 +60,12 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       detour_planner_(cfg_.detour, cfg_.planner.footprint()),
       lanes_(cfg_.crossings) {}
 
+void RepeatController::Timers::shift(double dt) {
+  for (double* t : {&mode_since, &no_goals_since, &no_path_since, &clear_since, &detour_since,
+                    &last_plan, &people_since, &hold_since, &aside_changed})
+    if (*t >= 0) *t += dt;
+}
+
 double RepeatController::route_progress() const {
   if (mode_ == RepeatStatus::Arrived) return 1.0;
   return map_.size() <= 1 ? 0.0
@@ -91,9 +97,7 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   // Missing sensors or a broken pose: safe stop, never a crash. The dropout does not count
   // against the mode's timers: they resume where they were.
   if (!T_o_r.finite() || !scan) {
-    for (double* t : {&mode_since_, &no_goals_since_, &no_path_since_, &clear_since_,
-                      &detour_since_, &last_plan_s_, &people_since_, &hold_since_})
-      if (*t >= 0) *t += dt;
+    timers_.shift(dt);
     last_v_ = last_w_ = 0;
     out.message = !scan ? "laser scan missing: stopped" : "non-finite odometry: stopped";
     return out;
@@ -193,7 +197,7 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
 }
 
 bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
-  last_plan_s_ = now;
+  timers_.last_plan = now;
   const Vec2 robot(T_o_r.x, T_o_r.y);
   const auto obstacles = world_.memory().points_odom(robot, cfg_.detour.extent_m * 1.5);
   std::vector<Vec2> goals_o, route_o;
@@ -227,17 +231,17 @@ bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
 // Transitions: every mode change is decided here.
 
 void RepeatController::start_no_path(const Pose2& T_o_r, double now) {
-  if (no_path_since_ >= 0) return;
-  no_path_since_ = now;
+  if (timers_.no_path_since >= 0) return;
+  timers_.no_path_since = now;
   no_path_anchor_ = {{T_o_r.x, T_o_r.y}, goals_.progress()};
 }
 
 void RepeatController::clear_no_path(const Pose2& T_o_r) {
   // A way that opens for a moment (a gap in the scan, an obstacle not yet fully seen) does not
   // reset the blocked timer: only real progress does, a goal passed or a metre driven.
-  if (no_path_since_ < 0) return;
+  if (timers_.no_path_since < 0) return;
   const bool moved = (Vec2(T_o_r.x, T_o_r.y) - no_path_anchor_.first).norm() > 1.0;
-  if (moved || goals_.progress() > no_path_anchor_.second) no_path_since_ = -1;
+  if (moved || goals_.progress() > no_path_anchor_.second) timers_.no_path_since = -1;
 }
 
 void RepeatController::enter(RepeatStatus m, double now, std::string why) {
@@ -246,7 +250,7 @@ void RepeatController::enter(RepeatStatus m, double now, std::string why) {
   if (m != mode_) {
     log().debug("repeat t={:.1f}s: {} -> {}: {}", now, to_string(mode_), to_string(m), why);
     mode_ = m;
-    mode_since_ = now;
+    timers_.mode_since = now;
   }
   reason_ = std::move(why);
 }
@@ -256,14 +260,15 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
   if (f.arrived) return enter(S::Arrived, now, "arrived at the route's end");
   if (!f.have_goals) {
     detour_.reset();
-    if (no_goals_since_ < 0) no_goals_since_ = now;
-    if (now - no_goals_since_ > cfg_.lost_timeout_s)
-      return enter(S::Lost, now, fmt::format("no goal for {:.0f} s: lost", now - no_goals_since_));
+    if (timers_.no_goals_since < 0) timers_.no_goals_since = now;
+    if (now - timers_.no_goals_since > cfg_.lost_timeout_s)
+      return enter(S::Lost, now,
+                   fmt::format("no goal for {:.0f} s: lost", now - timers_.no_goals_since));
     return enter(
         S::Localising, now,
         matches_ == 0 ? "looking for a first match" : "every goal lost: looking for a match");
   }
-  no_goals_since_ = -1;
+  timers_.no_goals_since = -1;
 
   // Moving obstacles first: out of the way of one that comes at us; never drive into one; stop,
   // wait while it crosses, go when clear.
@@ -272,9 +277,9 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
   bool standing_ahead = false;
   if (decide_keep_back(T_o_r, now, &standing_ahead)) return;
   if (f.ttc_go >= 0 && f.ttc_go < cfg_.stop_ttc_s) {
-    clear_since_ = -1;
+    timers_.clear_since = -1;
     if (!waiting_for_people_) {
-      ++stats_.waits, people_since_ = now;
+      ++stats_.waits, timers_.people_since = now;
       for (const auto& m : world_.movers())
         log().debug(
             "repeat t={:.1f}s: moving obstacle {} at ({:.2f}, {:.2f}) (robot frame), "
@@ -283,38 +288,38 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
             to_robot_frame(T_o_r, m.position_o).y(), m.velocity_o.norm(), m.radius);
     }
     waiting_for_people_ = true;
-    if (now - people_since_ > cfg_.max_wait_s)
+    if (now - timers_.people_since > cfg_.max_wait_s)
       return enter(S::Blocked, now, "moving obstacles kept the way blocked: stopped");
     return enter(S::Waiting, now, "a moving obstacle is crossing our way: waiting");
   }
   if (waiting_for_people_) {
-    if (clear_since_ < 0) clear_since_ = now;
-    if (now - clear_since_ < cfg_.wait_clear_s) return;  // stay until clear for a while
+    if (timers_.clear_since < 0) timers_.clear_since = now;
+    if (now - timers_.clear_since < cfg_.wait_clear_s) return;  // stay until clear for a while
     waiting_for_people_ = false;
   }
 
   // The way along the route: detour around what blocks it, or wait and then give up.
-  if (mode_ == S::Detouring && now - detour_since_ > cfg_.detour.max_duration_s)
+  if (mode_ == S::Detouring && now - timers_.detour_since > cfg_.detour.max_duration_s)
     return enter(
         S::Blocked, now,
         fmt::format("the detour took longer than {:.0f} s: stopped", cfg_.detour.max_duration_s));
   // Blocked by a mover that stopped: no detour close beside it (it may set off); the planner
   // takes the robot up to the gap, and decide_keep_back() holds it there.
   if (f.route_blocked && !standing_ahead) {
-    const bool replan = !detour_ || now - last_plan_s_ >= cfg_.detour.replan_period_s ||
+    const bool replan = !detour_ || now - timers_.last_plan >= cfg_.detour.replan_period_s ||
                         !f.arcs_free || mode_ != S::Detouring;
     if (replan) plan_detour(T_o_r, now);
     if (!detour_) {
       start_no_path(T_o_r, now);
-      if (now - no_path_since_ > cfg_.blocked_timeout_s)
+      if (now - timers_.no_path_since > cfg_.blocked_timeout_s)
         return enter(S::Blocked, now,
                      fmt::format("no path to any goal for {:.0f} s: the route is blocked",
-                                 now - no_path_since_));
+                                 now - timers_.no_path_since));
       return enter(S::Waiting, now, "no path around the obstacle: waiting");
     }
     clear_no_path(T_o_r);
     if (mode_ != S::Detouring) {
-      detour_since_ = now, ++stats_.detours;
+      timers_.detour_since = now, ++stats_.detours;
       log().debug("repeat t={:.1f}s: detour of {:.1f} m planned", now, detour_->length_m);
     }
     return enter(S::Detouring, now, "route blocked: detouring");
@@ -329,13 +334,13 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
       log().debug("repeat: no free arc; clearance {:.2f} m; candidates:\n{}",
                   planner_.grid().clearance(Vec2::Zero()), planner_.dump());
     }
-    if (mode_ == S::Recovering && now - mode_since_ > cfg_.recovery_timeout_s)
+    if (mode_ == S::Recovering && now - timers_.mode_since > cfg_.recovery_timeout_s)
       return enter(S::Blocked, now, "no free arc within the recovery time: stopped");
     return enter(S::Recovering, now, "no free arc: recovering");
   }
   if (f.follow.branch == PlanBranch::NearGoal && !f.follow.way_free) {
     start_no_path(T_o_r, now);
-    if (now - no_path_since_ > cfg_.blocked_timeout_s)
+    if (now - timers_.no_path_since > cfg_.blocked_timeout_s)
       return enter(S::Blocked, now, "the way to the last goal stayed blocked: stopped");
     return enter(S::Waiting, now, "the way to the near goal is blocked: waiting");
   }
@@ -479,7 +484,7 @@ std::optional<DetourPath> RepeatController::plan_aside(const Vec2& robot,
     if (along < 0) route_o.insert(route_o.begin(), route_o[0] + dir * (along - 0.5));
   }
   const auto obstacles = world_.memory().points_odom(robot, cfg_.give_way_max_path_m + 1.5);
-  last_plan_s_ = now;
+  timers_.last_plan = now;
   return detour_planner_.pull_aside(obstacles, robot, route_o, away_from, cfg_.give_way_max_path_m);
 }
 
@@ -499,7 +504,7 @@ bool RepeatController::move_further_aside(const Vec2& robot, const std::vector<S
   const bool live_hits = std::any_of(live.begin(), live.end(), [&](const SweptPath& s) {
     return s.contains(robot) || s.contains(aside_->points_o.back());
   });
-  if (live_hits && now - aside_changed_s_ >= kReplaceAsideS) {
+  if (live_hits && now - timers_.aside_changed >= kReplaceAsideS) {
     std::vector<SweptPath> both = swept;
     both.insert(both.end(), live.begin(), live.end());
     // Never across its path: the robot would meet it in the middle. The side is the one
@@ -533,7 +538,7 @@ bool RepeatController::move_further_aside(const Vec2& robot, const std::vector<S
                                      path->points_o.back().x(), path->points_o.back().y())
                        : std::string("no place further aside"));
     }
-    aside_changed_s_ = now;
+    timers_.aside_changed = now;
   }
   return live_hits;
 }
@@ -558,8 +563,8 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
           sw.distance(robot));
     const bool live_hits = move_further_aside(robot, swept, now);
     if (live_hits || swept_at(robot) || swept_at(aside_->points_o.back())) {
-      clear_since_ = -1;
-      if (now - mode_since_ > cfg_.max_wait_s) {
+      timers_.clear_since = -1;
+      if (now - timers_.mode_since > cfg_.max_wait_s) {
         aside_.reset();
         enter(S::Blocked, now, "moving obstacles kept the way blocked: stopped");
         return true;
@@ -569,8 +574,8 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
       enter(S::GivingWay, now, "giving way to a moving obstacle");
       return true;
     }
-    if (clear_since_ < 0) clear_since_ = now;
-    if (!passing_.empty() || now - clear_since_ < cfg_.wait_clear_s) {
+    if (timers_.clear_since < 0) timers_.clear_since = now;
+    if (!passing_.empty() || now - timers_.clear_since < cfg_.wait_clear_s) {
       enter(S::GivingWay, now, "giving way: waiting for it to pass");
       return true;
     }
@@ -578,7 +583,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     passing_.clear();
     frozen_lines_.clear();
     frozen_radius_.clear();
-    clear_since_ = -1;
+    timers_.clear_since = -1;
     return false;
   }
   // Someone comes at us, and where we stand is in its way within the warning time.
@@ -605,7 +610,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
                       path->length_m / cfg_.planner.max_v + 1.0;
   if (need > soonest) return false;
   aside_ = std::move(path);
-  aside_changed_s_ = now;
+  timers_.aside_changed = now;
   detour_.reset();
   passing_.clear();
   frozen_lines_.clear();
@@ -686,11 +691,11 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   const double v = std::max(0.0, last_v_);
   const double stop_m = v * v / (2 * cfg_.planner.max_accel) + v * 0.2 + 0.1;
   if (!hold || hold->entry_m > stop_m) {
-    hold_since_ = -1;
+    timers_.hold_since = -1;
     return false;
   }
-  if (hold_since_ < 0) {
-    hold_since_ = now;
+  if (timers_.hold_since < 0) {
+    timers_.hold_since = now;
     const auto& l = lanes_.lanes()[hold->lane];
     log().debug(
         "repeat t={:.1f}s: holding {:.2f} m before a crossing lane: its mover could be in our way "
@@ -699,7 +704,7 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
         now, hold->entry_m, hold->mover_in_s, hold->need_s, l.moving ? "moving" : "standing",
         l.speed, l.min_pause_s, l.radius, l.seen_radius);
   }
-  if (now - hold_since_ > cfg_.max_wait_s) {
+  if (now - timers_.hold_since > cfg_.max_wait_s) {
     enter(RepeatStatus::Blocked, now, "a mover kept crossing our way: stopped");
     return true;
   }
@@ -798,7 +803,7 @@ void RepeatController::command_recovering(double now, ControlOutput& out) {
   // would touch something, back off slowly the way we came, briefly.
   out.v = out.w = 0;
   if (!planner_.can_rotate()) {
-    if (now - mode_since_ < cfg_.recovery_backoff_s && rear_free())
+    if (now - timers_.mode_since < cfg_.recovery_backoff_s && rear_free())
       out.v = -cfg_.recovery_backoff_speed;
   } else {
     out.w = recovery_dir_ * cfg_.recovery_turn_rate;

@@ -231,12 +231,24 @@ class RepeatController {
   CrossingLanes lanes_;
   ControlStats stats_;
 
-  // Mode and its timers (seconds of repeat time; a sensor dropout shifts them, see step()).
+  /// The modes' timers: when something began (seconds of repeat time; negative: not running).
+  struct Timers {
+    double mode_since = 0;       ///< the current mode was entered
+    double no_goals_since = -1;  ///< every goal lost
+    double no_path_since = -1;   ///< no path to any goal
+    double clear_since = -1;     ///< the way clear of movers again, after waiting for them
+    double detour_since = -1;    ///< the detour began
+    double last_plan = -1e9;     ///< the detour was last planned
+    double people_since = -1;    ///< waiting for movers
+    double hold_since = -1;      ///< holding before a crossing lane
+    double aside_changed = -1;   ///< the place aside was last chosen
+    /// A sensor dropout of `dt` does not count against them: they resume where they were.
+    void shift(double dt);
+  };
+
   RepeatStatus mode_ = RepeatStatus::Localising;
   std::string reason_ = "looking for a first match";
-  double mode_since_ = 0;
-  double no_goals_since_ = -1, no_path_since_ = -1, clear_since_ = -1;
-  double detour_since_ = -1, last_plan_s_ = -1e9, people_since_ = -1, hold_since_ = -1;
+  Timers timers_;
   /// Waiting inside a crossing lane while its mover comes: leave it at this speed (+ ahead,
   /// - back), 0 otherwise.
   double escape_v_ = 0;
@@ -248,7 +260,6 @@ class RepeatController {
   /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
   /// longer sees them (beside and behind the robot) until they are past.
   std::vector<std::pair<MovingObstacle, double>> passing_;
-  double aside_changed_s_ = -1;  ///< when the place aside was last chosen
   /// While giving way, each mover's line of motion as it was when the robot decided (id ->
   /// point, unit direction): seen from aside, a mover's visible points shift towards the robot
   /// and its fitted line with them, which would chase the robot across the corridor.
