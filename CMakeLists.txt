@@ -51,6 +51,7 @@ endif()
 
 add_subdirectory(src/retrace)
 add_subdirectory(src/baselines)
+add_subdirectory(src/methods)
 if(RETRACE_BUILD_SIM)
   find_package(mujoco 2.2 REQUIRED)
   add_subdirectory(src/sim)

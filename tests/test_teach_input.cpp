@@ -63,7 +63,7 @@ struct TempRun {
   fs::path path;
 };
 
-const Vocabulary& vocabulary() {
+const Vocabulary& teach_vocabulary() {
   static const Vocabulary v =
       Vocabulary::load(fs::path(RETRACE_SOURCE_DIR) / "data/vocab/default.rvoc");
   return v;
@@ -74,7 +74,7 @@ std::string teach_error(const fs::path& dir) {
   try {
     const RunDir run(dir);
     RunTeachReport rep;
-    teach_run(run, vocabulary(), TeachConfig{}, rep);
+    teach_run(run, teach_vocabulary(), TeachConfig{}, rep);
   } catch (const InputError& e) {
     return e.what();
   }
@@ -121,7 +121,7 @@ TEST(TeachInput, AcceptsTheWellFormedRun) {
   const fs::path& dir = tmp.path;
   const RunDir run(dir);
   RunTeachReport rep;
-  const Map map = teach_run(run, vocabulary(), TeachConfig{}, rep);
+  const Map map = teach_run(run, teach_vocabulary(), TeachConfig{}, rep);
   EXPECT_GE(map.size(), 2u);
   EXPECT_EQ(rep.non_finite_odometry, 0);
   EXPECT_GT(rep.edges.checked, 0);
@@ -134,7 +134,7 @@ TEST(TeachInput, ReportsOdometryEdgesThatVisionContradicts) {
   const fs::path& dir = tmp.path;
   const RunDir run(dir);
   RunTeachReport rep;
-  teach_run(run, vocabulary(), TeachConfig{}, rep);
+  teach_run(run, teach_vocabulary(), TeachConfig{}, rep);
   EXPECT_GT(rep.edges.disagree, 0);
   EXPECT_EQ(rep.edges.agree, 0);
   EXPECT_EQ(rep.edges.disagreements.size(), static_cast<size_t>(rep.edges.disagree));
@@ -222,7 +222,7 @@ TEST(TeachInput, SkipsAndCountsNaNOdometry) {
   write_lines(dir / "frames.csv", lines);
   const RunDir run(dir);
   RunTeachReport rep;
-  const Map map = teach_run(run, vocabulary(), TeachConfig{}, rep);
+  const Map map = teach_run(run, teach_vocabulary(), TeachConfig{}, rep);
   EXPECT_EQ(rep.non_finite_odometry, 2);
   EXPECT_EQ(rep.stats.rejected_frames, 2);
   EXPECT_GE(map.size(), 2u);

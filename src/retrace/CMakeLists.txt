@@ -1,6 +1,6 @@
 # The library, one target per layer; each links only the layers below it, so an include that
 # crosses a layer the wrong way fails to link. None knows the simulator, the CLI or middleware.
-#   core      common geometry features bow matching pnp map sensors teach repeat
+#   core      common geometry features bow matching pnp map sensors teach repeat method
 #   config    config structs from and to YAML, YAML files checked  (core, yaml-cpp)
 #   vo        stereo visual odometry, the KITTI relative error   (core)
 #   io        run directories, images, teach from a run directory (core)
@@ -27,7 +27,7 @@ endfunction()
 
 # yaml-cpp is private to the core (its exception type is told apart in error messages): an
 # algorithm header that includes it fails to build; reading configs is the config layer's.
-retrace_layer(core DIRS common geometry features bow matching pnp map sensors teach repeat
+retrace_layer(core DIRS common geometry features bow matching pnp map sensors teach repeat method
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS} spdlog::spdlog fmt::fmt
   PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
 retrace_layer(config DIRS config PUBLIC retrace_core yaml-cpp)

@@ -1,6 +1,6 @@
 #include "sim/closed_loop.hpp"
 
-#include "baselines/bvtr/bvtr.hpp"
+#include "methods/registry.hpp"
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/stats.hpp"
@@ -24,28 +24,20 @@ struct TeachOutcome {
   double drift_percent = 0;
 };
 
-bool is_bvtr(const std::string& method) {
-  return method == "bvtr" || method == "bvtr-planner";
-}
-
-/// The teach drive. `bvtr`: also records BVTR's keyframes (its own spacing, left camera) during
-/// the same drive.
-/// The simulator's teach drive, also recording BVTR's keyframes (when asked) from the same
-/// frames: a frame either method keeps is rendered once.
-class BvtrRecordingDrive : public TeachDrive {
+/// The simulator's teach drive, also giving the method the frames it keeps (a baseline's own
+/// keyframes) from the same drive: a frame either keeps is rendered once.
+class MethodRecordingDrive : public TeachDrive {
  public:
-  BvtrRecordingDrive(SimTeachDrive& inner, bvtr::Teacher* bvtr) : inner_(inner), bvtr_(bvtr) {}
+  MethodRecordingDrive(SimTeachDrive& inner, TeachRepeatMethod& method)
+      : inner_(inner), method_(method) {}
   std::optional<DriveFrame> next() override {
     std::optional<DriveFrame> d = inner_.next();
     cached_ = false;
-    if (d && bvtr_ && d->odom.finite() && (d->last || bvtr_->wants_keyframe(d->odom))) {
+    if (d && d->odom.finite() && method_.wants_teach_frame(d->odom, d->last)) {
       frame_ = TeachFrame{};
       inner_.images(frame_);
       cached_ = true;
-      if (d->last)
-        bvtr_->add_final(frame_.left, d->odom);
-      else
-        bvtr_->add(frame_.left, d->odom);
+      method_.teach_frame(frame_.left, d->odom, d->last);
     }
     return d;
   }
@@ -58,21 +50,19 @@ class BvtrRecordingDrive : public TeachDrive {
 
  private:
   SimTeachDrive& inner_;
-  bvtr::Teacher* bvtr_;
+  TeachRepeatMethod& method_;
   TeachFrame frame_;
   bool cached_ = false;
 };
 
 TeachOutcome teach_in_sim(const Scenario& s, const Vocabulary& voc, const ClosedLoopOptions& opt,
-                          bvtr::Teacher* bvtr = nullptr) {
+                          TeachRepeatMethod& method) {
   Simulator sim(s, Phase::Teach, opt.sim, opt.seed);
   const Calibration calib = sim.calibration();
-  TeachConfig tc = opt.teach;
-  if (opt.method == "no-clustering") tc.cluster = false;
-  Teacher teacher(voc, calib.stereo, calib.T_robot_camera, tc);
+  Teacher teacher(voc, calib.stereo, calib.T_robot_camera, method.teach_config());
   const double timeout = 3.0 * s.route_length() / s.teach_speed + 30;
   SimTeachDrive sim_drive(sim, s.teach_route, s.teach_speed, 1.0 / opt.sim.camera_rate_hz, timeout);
-  BvtrRecordingDrive drive(sim_drive, bvtr);
+  MethodRecordingDrive drive(sim_drive, method);
   drive_teach(teacher, drive, [&](double f, const std::string&) {
     if (opt.progress) opt.progress(0.3 * f, "teach");
   });
@@ -201,159 +191,116 @@ double distance_to_obstacles(const Scenario& s, const Vec2& p) {
   return best;
 }
 
-/// BVTR's repeat: its goal chain and image corrections, driven by its drive-to-pose law (bvtr)
-/// or by our local planner on the laser scan (bvtr-planner). The report's fields mean what they
-/// mean for ours; a frame counts as localised when its best correlation reaches BVTR's
-/// recognition threshold. Without a laser, BVTR pushes against what it meets: the run ends after
-/// 15 s of contact without progress.
 namespace {
 
-void repeat_bvtr(const Scenario& s, const ClosedLoopOptions& opt, const TeachOutcome& taught,
-                 std::vector<bvtr::Keyframe> route, ClosedLoopReport& r) {
-  using Clock = std::chrono::steady_clock;
-  auto ms = [](Clock::time_point a, Clock::time_point b) {
-    return std::chrono::duration<double, std::milli>(b - a).count();
-  };
+/// The repeat drive, one loop for every method: render what the method needs, step it, send its
+/// command, until it ends or the time is up; then the outcome and the files.
+void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachOutcome& taught,
+                   TeachRepeatMethod& method, ClosedLoopReport& r) {
   Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
   const Calibration calib = sim.calibration();
-  const PinholeCamera& cam = calib.stereo.left;
-  const double fov = 2 * std::atan(cam.width / (2 * cam.fx));
-  const bool with_planner = opt.method == "bvtr-planner";
-  const bvtr::BvtrConfig bc;
-  bvtr::Repeater rep(std::move(route), fov, bc);
-  rep.set_pass_by_projection(with_planner);
-  PlannerConfig pc = opt.repeat.planner;
-  pc.robot_length = sim.robot().footprint_length();
-  pc.robot_width = sim.robot().footprint_width();
-  LocalPlanner planner(pc);
-  ObstacleMemory memory(opt.repeat.obstacles);
+  method.start_repeat({.stereo = calib.stereo,
+                       .laser = calib.laser,
+                       .footprint_length = sim.robot().footprint_length(),
+                       .footprint_width = sim.robot().footprint_width()});
   const double period = 1.0 / opt.sim.camera_rate_hz;
   const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;
-  std::vector<Vec2> path, matched;
-  std::vector<double> step_ms, loc_ms, plan_ms;
-  RepeatStatus status = RepeatStatus::Following;
-  std::string message = "following the goal chain";
-  double blocked_since = -1, met_obstacle_s = -1;
+  std::vector<Vec2> path, matched, pending, expanded;
+  std::vector<double> step_ms, fe_ms, loc_ms, plan_ms;
+  RepeatStatus status = RepeatStatus::Localising;
+  std::string message;
+  int last_expanded = 0;
+  double met_obstacle_s = -1;
   Vec2 still_at(sim.ground_truth().x, sim.ground_truth().y);
   double still_since = 0;
   bool pushing = false;
-  int localizations = 0, frames = 0;
   while (sim.time() < timeout) {
     const Pose2 gt = sim.ground_truth();
     const Vec2 p(gt.x, gt.y);
     path.push_back(p);
     if (met_obstacle_s < 0 && distance_to_obstacles(s, p) < 1.5) met_obstacle_s = sim.time();
-    const StereoImages img = sim.render(false);
-    const Pose2 odom = sim.odometry();
-    const auto t0 = Clock::now();
-    const bvtr::StepInfo info = rep.update(img.left, odom);
-    const auto t1 = Clock::now();
-    ++frames;
-    if (info.correlation >= bc.recognition_threshold) ++localizations, matched.push_back(p);
-    double v = 0, w = 0;
-    auto t2 = t1;
-    if (info.finished) {
-      status = RepeatStatus::Arrived;
-      message = "reached the last goal";
-    } else if (!with_planner) {
-      const bvtr::Command c = bvtr::drive_to_pose(odom, info.target, info.stop_at_goal, bc);
-      v = c.v, w = c.w;
-      t2 = Clock::now();
-    } else {
-      const LaserScan scan = sim.laser();
-      const auto tp = Clock::now();
-      // The laser sees the front half only: the rolling obstacle map (ours) keeps what the robot
-      // passes beside, so the planner does not turn into an obstacle it has just driven past.
-      memory.add_scan(scan, calib.laser, odom, sim.time(), scan_points(scan, calib.laser));
-      planner.prepare(scan, calib.laser, memory.points_robot(odom, pc.grid_extent * 1.5));
-      const SE3 T_r_o = odom.to_se3().inverse();
-      auto in_robot = [&](const Pose2& g) -> Vec2 { return (T_r_o * Vec3(g.x, g.y, 0)).head<2>(); };
-      // As our goal list does: an intermediate goal the robot cannot stand on (inside something
-      // new) is passed, so the planner steers for the goals beyond it.
-      for (int k = 0; k < 20 && planner.goal_unreachable(in_robot(rep.goals_ahead(1).front())); ++k)
-        if (!rep.skip_goal()) break;
-      std::vector<Pose2> ahead = rep.goals_ahead(3);
-      if (rep.goal_index() == info.goal_index) ahead.front() = info.target;
-      std::vector<Vec2> goals_r;
-      for (const Pose2& g : ahead) goals_r.push_back(in_robot(g));
-      const PlanResult plan = planner.select(goals_r, rep.goal_index() + 1 == rep.size());
-      t2 = Clock::now();
-      plan_ms.push_back(ms(tp, t2));
-      t2 = t1;
-      v = plan.v, w = plan.w;
-      if (plan.branch == PlanBranch::Blocked ||
-          (plan.branch == PlanBranch::NearGoal && !plan.way_free)) {
-        if (blocked_since < 0) blocked_since = sim.time();
-        status = RepeatStatus::Waiting;
-        message = "no free way towards the goals";
-        // No arc free, as our repeat's recovery does: back off slowly first (the arcs start at
-        // the robot, so standing too close to something blocks them all), then turn on the spot
-        // towards the goal's side where that is safe, until an arc opens.
-        if (plan.branch == PlanBranch::Blocked) {
-          if (sim.time() - blocked_since < opt.repeat.recovery_backoff_s) {
-            v = -opt.repeat.recovery_backoff_speed, w = 0;
-            message = "no free arc: backing off";
-          } else if (planner.can_rotate()) {
-            v = 0;
-            w = (goals_r.empty() || goals_r.front().y() >= 0 ? 1 : -1) *
-                opt.repeat.recovery_turn_rate;
-            message = "no free arc: turning on the spot";
-          }
-        }
-        if (sim.time() - blocked_since > opt.repeat.blocked_timeout_s) {
-          status = RepeatStatus::Blocked;
-          message = "no free way towards the goals for too long";
-        }
-      } else {
-        blocked_since = -1;
-        status = RepeatStatus::Following;
-        message = "following the goal chain";
+    const bool want_right = method.wants_right_image();
+    const StereoImages img = sim.render(want_right);
+    std::optional<LaserScan> scan;
+    if (method.uses_laser()) scan = sim.laser();
+    RepeatInput in;
+    in.left = img.left;
+    in.right = img.right;
+    in.odom = sim.odometry();
+    in.scan = scan ? &*scan : nullptr;
+    in.time_s = sim.time();
+    const MethodStep step = method.repeat_step(in);
+    const RepeatOutput& out = step.out;
+    status = out.status;
+    message = out.message;
+    step_ms.push_back(out.timings.total_ms);
+    fe_ms.push_back(out.timings.frontend_ms);
+    loc_ms.push_back(out.timings.localize_ms);
+    plan_ms.push_back(out.timings.plan_ms);
+    if (step.localised) {
+      matched.push_back(p);
+      if (out.localization && method.map())
+        trace_match_error(*method.map(), *out.localization, gt, sim.time());
+    }
+    if (want_right && !step.localised) pending.push_back(p);
+    const int expanded_now = method.repeat_stats().expanded_frames;
+    if (expanded_now > last_expanded) {
+      expanded.insert(
+          expanded.end(),
+          pending.end() - std::min<size_t>(pending.size(), expanded_now - last_expanded),
+          pending.end());
+      last_expanded = expanded_now;
+      pending.clear();
+    } else if (step.localised) {
+      pending.clear();
+    }
+    if (is_final(status)) break;
+    if (method.blind()) {
+      // Without a laser the method pushes against what it meets: 15 s of contact without
+      // progress ends the run.
+      if ((p - still_at).norm() > 0.1) still_at = p, still_since = sim.time();
+      if (!sim.contacts().empty() && sim.time() - still_since > 15) {
+        pushing = true;
+        message = "in contact and not moving for 15 s: run ended";
+        break;
       }
     }
-    // The step's cost: comparisons and control (the simulator's laser casting not counted).
-    step_ms.push_back(ms(t0, t1) +
-                      (with_planner ? (plan_ms.empty() ? 0.0 : plan_ms.back()) : ms(t1, t2)));
-    loc_ms.push_back(ms(t0, t1));
-    if (is_final(status)) break;
-    if ((p - still_at).norm() > 0.1) still_at = p, still_since = sim.time();
-    if (!sim.contacts().empty() && sim.time() - still_since > 15) {
-      pushing = true;
-      message = "in contact and not moving for 15 s: run ended";
-      break;
-    }
-    sim.set_command(v, w);
+    sim.set_command(out.v, out.w);
     sim.step(period);
     if (opt.progress && path.size() % 20 == 0)
       opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (s.route_length() / s.teach_speed * 1.3)),
-                   fmt::format("repeat, goal {} of {}, {}", rep.goal_index(), rep.size(),
-                               to_string(status)));
+                   fmt::format("repeat, {} goals, {}", out.goals, to_string(status)));
   }
   fill_outcome(r, sim, s, taught, status, !is_final(status) && !pushing, message, met_obstacle_s,
                path);
-  r.route_driven_fraction =
-      rep.size() > 1 ? static_cast<double>(rep.finished() ? rep.size() - 1 : rep.goal_index() - 1) /
-                           static_cast<double>(rep.size() - 1)
-                     : 1.0;
-  r.localizations = localizations;
-  r.frames = frames;
+  const RepeatStats st = method.repeat_stats();
+  r.route_driven_fraction = method.route_progress();
+  r.detours = st.detours;
+  r.waits = st.waits;
+  r.localizations = st.localizations;
+  r.frames = st.frames;
+  r.expanded_frames = st.expanded_frames;
+  r.hidden_frames = st.hidden_frames;
   r.step_ms_median = stats::median(step_ms, 0);
-  r.frontend_ms_median = 0;  // the image preparation is part of the comparison below
+  r.frontend_ms_median = stats::median(fe_ms, 0);
   r.localize_ms_median = stats::median(loc_ms, 0);
   r.plan_ms_median = stats::median(plan_ms, 0);
   r.step_ms_p99 = stats::quantile(step_ms, 0.99, 0);
+  r.frontend_ms_p99 = stats::quantile(fe_ms, 0.99, 0);
   r.localize_ms_p99 = stats::quantile(loc_ms, 0.99, 0);
   r.plan_ms_p99 = stats::quantile(plan_ms, 0.99, 0);
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
-    plot(r, s, taught.path, path, matched, {}, opt.out / "plot.png");
+    plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
     write_paths(opt.out / "path.csv", taught.path, path);
+    if (opt.save_expanded && method.map()) method.map()->save(opt.out / "map-expanded.rmap");
   }
 }
 
 }  // namespace
 
 std::vector<std::string> closed_loop_methods() {
-  return {"ours", "single-goal", "no-clustering", "bvtr", "bvtr-planner"};
+  return method_names();
 }
 
 nlohmann::json ClosedLoopReport::to_json() const {
@@ -397,12 +344,9 @@ nlohmann::json ClosedLoopReport::to_json() const {
 }
 
 ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, ClosedLoopOptions opt) {
-  const auto methods = closed_loop_methods();
-  if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
-    throw InputError("unknown method '" + opt.method +
-                     "' (ours, single-goal, no-clustering, bvtr, bvtr-planner)");
-  if (opt.method == "single-goal") opt.repeat.goals.single_goal = true;
-  if (is_bvtr(opt.method) && !opt.map_in.empty())
+  const std::unique_ptr<TeachRepeatMethod> method = make_method(
+      opt.method, MethodOptions{.vocabulary = &voc, .teach = opt.teach, .repeat = opt.repeat});
+  if (!method->repeats_on_our_map() && !opt.map_in.empty())
     throw InputError("method '" + opt.method + "' repeats on its own teach images; --map is ours");
   ClosedLoopReport r;
   r.scenario = s.name;
@@ -410,108 +354,18 @@ ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, Close
   r.seed = opt.seed;
 
   // Teach (always driven, so that the taught path and end are known), or load a given map.
-  bvtr::Teacher bvtr_teacher;
-  TeachOutcome taught = teach_in_sim(s, voc, opt, is_bvtr(opt.method) ? &bvtr_teacher : nullptr);
-  if (is_bvtr(opt.method)) {
-    // BVTR repeats on its own keyframes (its map), not on ours.
-    std::vector<bvtr::Keyframe> route = bvtr_teacher.finish();
-    r.keyframes_raw = r.keyframes_clustered = static_cast<int>(route.size());
-    r.teach_odometry_drift_percent = taught.drift_percent;
-    if (!opt.out.empty()) std::filesystem::create_directories(opt.out);
-    repeat_bvtr(s, opt, taught, std::move(route), r);
-    return r;
-  }
-  if (!opt.map_in.empty()) taught.map = Map::load(opt.map_in);
-  Map& map = taught.map;
-  r.keyframes_raw = taught.keyframes_raw;
-  r.keyframes_clustered = static_cast<int>(map.size());
+  TeachOutcome taught = teach_in_sim(s, voc, opt, *method);
+  Map ours_taught = std::move(taught.map);
+  if (!opt.map_in.empty()) ours_taught = Map::load(opt.map_in);
+  method->finish_teach(std::move(ours_taught), taught.keyframes_raw);
+  r.keyframes_raw = method->teach_stats().keyframes_raw;
+  r.keyframes_clustered = method->teach_stats().keyframes;
   r.teach_odometry_drift_percent = taught.drift_percent;
   if (!opt.out.empty()) {
     std::filesystem::create_directories(opt.out);
-    map.save(opt.out / "map.rmap");
+    if (Map* map = method->map()) map->save(opt.out / "map.rmap");
   }
-
-  // Repeat.
-  Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
-  const Calibration calib = sim.calibration();
-  // One robot description: the planner's footprint is the simulated robot's.
-  opt.repeat.planner.robot_length = sim.robot().footprint_length();
-  opt.repeat.planner.robot_width = sim.robot().footprint_width();
-  Repeater rep(map, voc, calib.stereo, calib.laser, opt.repeat);
-  const double period = 1.0 / opt.sim.camera_rate_hz;
-  const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;
-  std::vector<Vec2> path, matched, pending, expanded;
-  std::vector<double> step_ms, fe_ms, loc_ms, plan_ms;
-  bool want_right = false;
-  RepeatStatus status = RepeatStatus::Localising;
-  std::string message;
-  int last_expanded = 0;
-  double met_obstacle_s = -1;
-  while (sim.time() < timeout) {
-    const Pose2 gt = sim.ground_truth();
-    path.emplace_back(gt.x, gt.y);
-    if (met_obstacle_s < 0 && distance_to_obstacles(s, {gt.x, gt.y}) < 1.5)
-      met_obstacle_s = sim.time();
-    const StereoImages img = sim.render(want_right);
-    const LaserScan scan = sim.laser();
-    RepeatInput in;
-    in.left = img.left;
-    in.right = img.right;
-    in.odom = sim.odometry();
-    in.scan = &scan;
-    in.time_s = sim.time();
-    const RepeatOutput out = rep.step(in);
-    status = out.status;
-    message = out.message;
-    step_ms.push_back(out.timings.total_ms);
-    fe_ms.push_back(out.timings.frontend_ms);
-    loc_ms.push_back(out.timings.localize_ms);
-    plan_ms.push_back(out.timings.plan_ms);
-    if (out.localization) {
-      matched.emplace_back(gt.x, gt.y);
-      trace_match_error(map, *out.localization, gt, sim.time());
-    }
-    if (want_right && !out.localization) pending.emplace_back(gt.x, gt.y);
-    if (rep.stats().expanded_frames > last_expanded) {
-      expanded.insert(expanded.end(),
-                      pending.end() - std::min<size_t>(pending.size(),
-                                                       rep.stats().expanded_frames - last_expanded),
-                      pending.end());
-      last_expanded = rep.stats().expanded_frames;
-      pending.clear();
-    } else if (out.localization) {
-      pending.clear();
-    }
-    want_right = opt.repeat.expand_map && !out.localization;
-    if (is_final(status)) break;
-    sim.set_command(out.v, out.w);
-    sim.step(period);
-    if (opt.progress && path.size() % 20 == 0)
-      opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (s.route_length() / s.teach_speed * 1.3)),
-                   fmt::format("repeat, {} goals, {}", out.goals, to_string(status)));
-  }
-  fill_outcome(r, sim, s, taught, status, !is_final(status), message, met_obstacle_s, path);
-  r.route_driven_fraction = rep.route_progress();
-  r.detours = rep.stats().detours;
-  r.waits = rep.stats().waits;
-  r.localizations = rep.stats().localizations;
-  r.frames = rep.stats().frames;
-  r.expanded_frames = rep.stats().expanded_frames;
-  r.hidden_frames = rep.stats().hidden_frames;
-  r.step_ms_median = stats::median(step_ms, 0);
-  r.frontend_ms_median = stats::median(fe_ms, 0);
-  r.localize_ms_median = stats::median(loc_ms, 0);
-  r.plan_ms_median = stats::median(plan_ms, 0);
-  r.step_ms_p99 = stats::quantile(step_ms, 0.99, 0);
-  r.frontend_ms_p99 = stats::quantile(fe_ms, 0.99, 0);
-  r.localize_ms_p99 = stats::quantile(loc_ms, 0.99, 0);
-  r.plan_ms_p99 = stats::quantile(plan_ms, 0.99, 0);
-  if (!opt.out.empty()) {
-    write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
-    plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
-    write_paths(opt.out / "path.csv", taught.path, path);
-    if (opt.save_expanded) map.save(opt.out / "map-expanded.rmap");
-  }
+  repeat_in_sim(s, opt, taught, *method, r);
   return r;
 }
 

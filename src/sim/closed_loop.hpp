@@ -11,7 +11,7 @@
 namespace retrace::sim {
 
 struct ClosedLoopOptions {
-  std::string method = "ours";  ///< ours | single-goal | no-clustering
+  std::string method = "ours";  ///< a name of methods/registry.hpp (closed_loop_methods())
   uint64_t seed = 1;
   SimConfig sim;
   TeachConfig teach;
