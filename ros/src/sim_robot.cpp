@@ -10,6 +10,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/stats.hpp"
 #include "retrace/config/yaml.hpp"
+#include "sim/metrics.hpp"
 #include "sim/operator.hpp"
 #include "sim/simulator.hpp"
 #include "sim_report.hpp"
@@ -599,10 +600,9 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
   r.collisions = sim.collisions();
   r.duration_s = sim.time();
-  r.success = r.arrived && r.endpoint_error_m <= 0.5 && r.collisions == 0;
-  double sq = 0;
-  for (const auto& p : path) sq += std::pow(distance_to_polyline(p, taught.path), 2);
-  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  r.success = sim::run_succeeded(r.arrived, last.status == "blocked", r.endpoint_error_m,
+                                 r.collisions, s.repeat.expect_blocked);
+  r.path_rms_m = sim::path_rms(path, taught.path);
   if (r.scan_dropped_at_s >= 0) {
     // The robot is held when a zero command arrived after the drop and nothing else followed.
     const auto log = robot.command_log();

@@ -137,12 +137,9 @@ void fill_outcome(ClosedLoopReport& r, const Simulator& sim, const Scenario& s,
   r.duration_s = sim.time();
   if (status == RepeatStatus::Blocked && met_obstacle_s >= 0)
     r.blocked_after_s = sim.time() - met_obstacle_s;
-  r.success =
-      r.collisions == 0 && (s.repeat.expect_blocked ? status == RepeatStatus::Blocked
-                                                    : r.arrived && r.endpoint_error_m <= 0.5);
-  double sq = 0;
-  for (const auto& q : path) sq += std::pow(distance_to_polyline(q, taught.path), 2);
-  r.path_rms_m = path.empty() ? 0 : std::sqrt(sq / path.size());
+  r.success = run_succeeded(r.arrived, status == RepeatStatus::Blocked, r.endpoint_error_m,
+                            r.collisions, s.repeat.expect_blocked);
+  r.path_rms_m = path_rms(path, taught.path);
   r.repeat_distance_m = sim.distance();
   const Vec2 odom_end =
       (sim.start_pose().to_se3() * sim.odometry().to_se3()).translation().head<2>();

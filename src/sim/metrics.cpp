@@ -1,6 +1,7 @@
 #include "sim/metrics.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace retrace::sim {
 
@@ -14,6 +15,19 @@ double distance_to_polyline(const Vec2& p, const std::vector<Vec2>& line) {
     best = std::min(best, (a + (b - a) * t - p).norm());
   }
   return best;
+}
+
+double path_rms(const std::vector<Vec2>& driven, const std::vector<Vec2>& taught) {
+  if (driven.empty()) return 0;
+  double sq = 0;
+  for (const Vec2& q : driven) sq += std::pow(distance_to_polyline(q, taught), 2);
+  return std::sqrt(sq / static_cast<double>(driven.size()));
+}
+
+bool run_succeeded(bool arrived, bool blocked, double endpoint_error_m, int collisions,
+                   bool expect_blocked) {
+  if (collisions != 0) return false;
+  return expect_blocked ? blocked : arrived && endpoint_error_m <= kSuccessEndErrorM;
 }
 
 }  // namespace retrace::sim
