@@ -9,8 +9,6 @@
 #include "sim/sim_teach_drive.hpp"
 
 #include <algorithm>
-#include <chrono>
-#include <fstream>
 #include <sstream>
 
 namespace retrace::sim {

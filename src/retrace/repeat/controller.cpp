@@ -374,13 +374,12 @@ std::vector<SweptPath> RepeatController::live_swept_paths(double horizon_s,
   std::vector<SweptPath> out;
   const double robot_r = give_way_radius();
   const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
-  for (const auto& m : world_.movers()) {
-    const auto line = frozen_lines_.find(m.id);
+  for (MovingObstacle f : world_.fitted_movers()) {
+    const auto line = frozen_lines_.find(f.id);
     if (line == frozen_lines_.end()) continue;
-    MovingObstacle f = world_.fitted(m);
     // Its radius as when we decided: seen near, a box shows two faces and its extent grows to
     // the diagonal, while what it sweeps does not.
-    if (const auto r = frozen_radius_.find(m.id); r != frozen_radius_.end()) f.radius = r->second;
+    if (const auto r = frozen_radius_.find(f.id); r != frozen_radius_.end()) f.radius = r->second;
     const Vec2& dir = line->second.second;
     out.push_back(swept_by(f, dir * std::max(0.0, f.velocity_o.dot(dir)), 0, horizon_s, robot,
                            robot_r, spread));
@@ -406,9 +405,8 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
   auto add = [&](const MovingObstacle& m, const Vec2& v, double dt) {
     out.push_back(swept_by(m, v, dt, horizon_s, robot, robot_r, spread));
   };
-  for (const auto& m : world_.movers()) {
-    MovingObstacle f = world_.fitted(m);
-    if (const auto line = frozen_lines_.find(m.id); line != frozen_lines_.end()) {
+  for (MovingObstacle f : world_.fitted_movers()) {
+    if (const auto line = frozen_lines_.find(f.id); line != frozen_lines_.end()) {
       // Along the line it was on when we decided, at its current progress and speed.
       const auto& [p0, dir] = line->second;
       const double speed = std::max(0.0, f.velocity_o.dot(dir));
@@ -423,36 +421,34 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
 }
 
 void RepeatController::track_passing(const Vec2& robot, double now) {
-  for (const auto& m : world_.movers()) {
-    if (frozen_lines_.count(m.id)) continue;
+  for (const MovingObstacle& f : world_.fitted_movers()) {
+    if (frozen_lines_.count(f.id)) continue;
     // A new track (the tracker lost and found it again as it came near): on the line of the
     // mover it is close to, else on its own line as first seen.
-    const MovingObstacle f = world_.fitted(m);
     for (const auto& [id, line] : std::map<int, std::pair<Vec2, Vec2>>(frozen_lines_)) {
       const Vec2 off = f.position_o - line.first;
       if ((off - line.second * off.dot(line.second)).norm() < 0.5) {
-        frozen_lines_[m.id] = line;
-        if (frozen_radius_.count(id)) frozen_radius_[m.id] = frozen_radius_[id];
+        frozen_lines_[f.id] = line;
+        if (frozen_radius_.count(id)) frozen_radius_[f.id] = frozen_radius_[id];
         break;
       }
     }
-    if (!frozen_lines_.count(m.id) && f.velocity_o.norm() >= m.min_speed) {
-      frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
-      frozen_radius_[m.id] = f.radius;
+    if (!frozen_lines_.count(f.id) && f.velocity_o.norm() >= f.min_speed) {
+      frozen_lines_[f.id] = {f.position_o, f.velocity_o.normalized()};
+      frozen_radius_[f.id] = f.radius;
     }
   }
-  for (const auto& m : world_.movers()) {
+  for (MovingObstacle smoothed : world_.fitted_movers()) {
     auto it = std::find_if(passing_.begin(), passing_.end(),
-                           [&](const auto& p) { return p.first.id == m.id; });
-    MovingObstacle smoothed = world_.fitted(m);
-    if (const auto line = frozen_lines_.find(m.id); line != frozen_lines_.end()) {
+                           [&](const auto& p) { return p.first.id == smoothed.id; });
+    if (const auto line = frozen_lines_.find(smoothed.id); line != frozen_lines_.end()) {
       const auto& [p0, dir] = line->second;
       smoothed.position_o = p0 + dir * (smoothed.position_o - p0).dot(dir);
       smoothed.velocity_o = dir * std::max(0.0, smoothed.velocity_o.dot(dir));
     }
     if (it != passing_.end())
       *it = {smoothed, now};
-    else if (smoothed.velocity_o.norm() >= m.min_speed)
+    else if (smoothed.velocity_o.norm() >= smoothed.min_speed)
       passing_.emplace_back(smoothed, now);
   }
   // Gone once its centre is past us by its radius and ours (or unseen for long).
@@ -588,8 +584,8 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   }
   // Someone comes at us, and where we stand is in its way within the warning time.
   double soonest = -1;
-  for (size_t i = 0; i < world_.movers().size(); ++i) {
-    const MovingObstacle m = world_.fitted(world_.movers()[i]);
+  for (size_t i = 0; i < world_.fitted_movers().size(); ++i) {
+    const MovingObstacle& m = world_.fitted_movers()[i];
     const Vec2 v = m.velocity_o;
     const double speed = v.norm();
     if (speed < m.min_speed || !swept[i].contains(robot)) continue;
@@ -615,11 +611,10 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   passing_.clear();
   frozen_lines_.clear();
   frozen_radius_.clear();
-  for (const auto& m : world_.movers()) {
-    const MovingObstacle f = world_.fitted(m);
-    if (f.velocity_o.norm() >= m.min_speed) {
-      frozen_lines_[m.id] = {f.position_o, f.velocity_o.normalized()};
-      frozen_radius_[m.id] = f.radius;
+  for (const MovingObstacle& f : world_.fitted_movers()) {
+    if (f.velocity_o.norm() >= f.min_speed) {
+      frozen_lines_[f.id] = {f.position_o, f.velocity_o.normalized()};
+      frozen_radius_[f.id] = f.radius;
     }
   }
   track_passing(robot, now);
@@ -644,10 +639,8 @@ bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* st
   // Trailing one that goes our way: as far back, since it may stop and turn at any moment.
   std::vector<MovingObstacle> going_our_way;
   if (route.size() > 1)
-    for (const auto& m : world_.movers()) {
-      const MovingObstacle f = world_.fitted(m);
+    for (const MovingObstacle& f : world_.fitted_movers())
       if (f.velocity_o.dot(route[1] - route[0]) > 0) going_our_way.push_back(f);
-    }
   if (first_contact_on_route(route, going_our_way, clearance, gap)) {
     enter(RepeatStatus::Waiting, now, "a mover ahead goes our way: keeping back");
     return true;
@@ -664,10 +657,8 @@ bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* st
 }
 
 bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
-  std::vector<MovingObstacle> fitted_movers;
-  for (const auto& m : world_.movers()) fitted_movers.push_back(world_.fitted(m));
   const std::vector<Vec2> route = route_ahead(T_o_r);
-  lanes_.update(fitted_movers, route, now);
+  lanes_.update(world_.fitted_movers(), route, now);
   escape_v_ = 0;
   // Caught inside a lane as its mover comes (it was never seen moving before the robot came
   // beside it): out of the band the shorter way, at the base's limit; standing is the worst.

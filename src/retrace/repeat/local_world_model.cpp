@@ -22,6 +22,8 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
   });
   movers_ = tracker_.moving();
   record_movers(now);
+  fitted_.clear();
+  for (const MovingObstacle& m : movers_) fitted_.push_back(fitted(m));
   // Free where a mover stood: the beam towards its place reaches well beyond it.
   standing_.update(
       movers_, now,
@@ -67,8 +69,7 @@ bool LocalWorldModel::route_blocked(const Pose2& T_o_r, const std::vector<Vec2>&
                                     double clearance, double check_m) const {
   // The polyline robot -> g0 -> g1 -> ... sampled every 5 cm up to check_m, each sample with
   // the clearance.
-  const double need = clearance;
-  const std::vector<Vec2> obstacles = memory_.points_robot(T_o_r, check_m + need + 0.5);
+  const std::vector<Vec2> obstacles = memory_.points_robot(T_o_r, check_m + clearance + 0.5);
   if (obstacles.empty()) return false;
   std::vector<Vec2> route{Vec2::Zero()};
   route.insert(route.end(), goals_r.begin(), goals_r.end());
@@ -76,7 +77,7 @@ bool LocalWorldModel::route_blocked(const Pose2& T_o_r, const std::vector<Vec2>&
   walk_polyline(route, 0.05, check_m, [&](double s, const Vec2& p) {
     if (s < 0.2) return true;  // the robot's own place
     for (const Vec2& o : obstacles)
-      if ((o - p).squaredNorm() < need * need) blocked = true;
+      if ((o - p).squaredNorm() < clearance * clearance) blocked = true;
     return !blocked;
   });
   return blocked;

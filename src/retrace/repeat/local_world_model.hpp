@@ -27,9 +27,10 @@ class LocalWorldModel {
   const std::vector<MovingObstacle>& movers() const { return movers_; }
   /// The same with position and velocity in the robot frame at T_o_r.
   std::vector<MovingObstacle> movers_in_robot_frame(const Pose2& T_o_r) const;
-  /// The mover with its position and velocity from the line fitted to its recent positions
-  /// (a cart's heading from one scan to the next is too noisy to say on which side it passes).
-  MovingObstacle fitted(const MovingObstacle& m) const;
+  /// The movers in the same order, each with its position and velocity from the line fitted
+  /// to its recent positions (a cart's heading from one scan to the next is too noisy to say on
+  /// which side it passes); fitted once per update.
+  const std::vector<MovingObstacle>& fitted_movers() const { return fitted_; }
   const StandingMovers& standing() const { return standing_; }
   const ObstacleMemory& memory() const { return memory_; }
 
@@ -47,13 +48,14 @@ class LocalWorldModel {
 
  private:
   void record_movers(double now);
+  MovingObstacle fitted(const MovingObstacle& m) const;
 
   LaserGeometry laser_;
   ObstacleMemory memory_;
   MovingObstacleTracker tracker_;
   StandingMovers standing_;
   MovingObstacleConfig movers_cfg_;
-  std::vector<MovingObstacle> movers_;
+  std::vector<MovingObstacle> movers_, fitted_;
   /// Each mover's recent positions (id -> (time, position)), for fitted().
   std::map<int, std::deque<std::pair<double, Vec2>>> mover_history_;
 };
