@@ -24,17 +24,17 @@ namespace fs = std::filesystem;
 namespace {
 
 struct StageTimes {
-  std::vector<double> total, frontend, localise, plan;
+  std::vector<double> total, frontend, localize, plan;
   std::vector<double> cpu;  ///< the whole step, thread CPU time
   void add(const StepTimings& t) {
     total.push_back(t.total_ms), frontend.push_back(t.frontend_ms);
-    localise.push_back(t.localize_ms), plan.push_back(t.plan_ms);
+    localize.push_back(t.localize_ms), plan.push_back(t.plan_ms);
   }
   void append(const StageTimes& o) {
     auto cat = [](std::vector<double>& a, const std::vector<double>& b) {
       a.insert(a.end(), b.begin(), b.end());
     };
-    cat(total, o.total), cat(frontend, o.frontend), cat(localise, o.localise), cat(plan, o.plan);
+    cat(total, o.total), cat(frontend, o.frontend), cat(localize, o.localize), cat(plan, o.plan);
     cat(cpu, o.cpu);
   }
 };
@@ -93,8 +93,8 @@ static void BM_RepeatStepRecordedRun(benchmark::State& state) {
   state.counters["step_cpu_p50_ms"] = stats::median(all.cpu, 0);
   state.counters["step_cpu_p99_ms"] = stats::quantile(all.cpu, 0.99, 0);
   state.counters["frontend_p50_ms"] = stats::median(all.frontend, 0);
-  state.counters["localise_p50_ms"] = stats::median(all.localise, 0);
-  state.counters["localise_p99_ms"] = stats::quantile(all.localise, 0.99, 0);
+  state.counters["localise_p50_ms"] = stats::median(all.localize, 0);
+  state.counters["localise_p99_ms"] = stats::quantile(all.localize, 0.99, 0);
   state.counters["plan_p50_ms"] = stats::median(all.plan, 0);
 }
 BENCHMARK(BM_RepeatStepRecordedRun)->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);

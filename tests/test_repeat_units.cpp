@@ -2,6 +2,7 @@
 #include "retrace/repeat/distance_transform.hpp"
 #include "retrace/repeat/goal_list.hpp"
 #include "retrace/repeat/planner.hpp"
+#include "retrace/repeat/recovery.hpp"
 #include "retrace/repeat/repeater.hpp"
 
 #include <gtest/gtest.h>
@@ -349,4 +350,31 @@ TEST(Planner, NearGoalBranchDrivesStraightAtTheGoalOrStops) {
   EXPECT_EQ(b.branch, PlanBranch::NearGoal);
   EXPECT_EQ(b.v, 0.0);
   EXPECT_EQ(b.w, 0.0);
+}
+
+TEST(Recovery, TurnsTowardsTheGoalWhenItCanElseBacksOffBrieflyAndOnlyIntoFreeRoom) {
+  const RecoveryLimits lim{.turn_rate = 0.4, .backoff_s = 2.0, .backoff_speed = 0.05};
+  // Free to turn: in place, towards the goal's side, whatever is behind.
+  for (bool rear : {true, false}) {
+    const RecoveryCommand left = recovery_command(lim, true, rear, 5.0, 1);
+    EXPECT_EQ(left.v, 0);
+    EXPECT_DOUBLE_EQ(left.w, 0.4);
+    EXPECT_DOUBLE_EQ(recovery_command(lim, true, rear, 0.0, -1).w, -0.4);
+  }
+  // Too close to turn: back off slowly, straight, for at most backoff_s...
+  const RecoveryCommand back = recovery_command(lim, false, true, 1.9, 1);
+  EXPECT_DOUBLE_EQ(back.v, -0.05);
+  EXPECT_EQ(back.w, 0);
+  // ...then stand, as when something is remembered behind.
+  for (const RecoveryCommand& c :
+       {recovery_command(lim, false, true, 2.1, 1), recovery_command(lim, false, false, 0.5, 1)}) {
+    EXPECT_EQ(c.v, 0);
+    EXPECT_EQ(c.w, 0);
+  }
+  // Backing off first (bvtr-planner): while it may, even where it could turn; then turning.
+  RecoveryLimits first = lim;
+  first.backoff_first = true;
+  EXPECT_DOUBLE_EQ(recovery_command(first, true, true, 0.5, 1).v, -0.05);
+  EXPECT_DOUBLE_EQ(recovery_command(first, true, true, 2.5, -1).w, -0.4);
+  EXPECT_DOUBLE_EQ(recovery_command(first, true, false, 0.5, 1).w, 0.4) << "nothing behind";
 }

@@ -118,18 +118,16 @@ void BvtrMethod::plan(const RepeatInput& in, const StepInfo& info, RepeatOutput&
   if (blocked_since_ < 0) blocked_since_ = in.time_s;
   out.status = RepeatStatus::Waiting;
   out.message = "no free way towards the goals";
-  // No arc free, as our repeat's recovery does: back off slowly first (the arcs start at the
-  // robot, so standing too close to something blocks them all), then turn on the spot towards
-  // the goal's side where that is safe, until an arc opens.
+  // No arc free: our repeat's recovery, the same code, backing off first (it has no detours:
+  // the arcs start at the robot, so standing too close to something blocks them all).
   if (plan.branch == PlanBranch::Blocked) {
-    if (in.time_s - blocked_since_ < rc.recovery_backoff_s) {
-      out.v = -rc.recovery_backoff_speed, out.w = 0;
-      out.message = "no free arc: backing off";
-    } else if (planner.can_rotate()) {
-      out.v = 0;
-      out.w = (goals_r.empty() || goals_r.front().y() >= 0 ? 1 : -1) * rc.recovery_turn_rate;
-      out.message = "no free arc: turning on the spot";
-    }
+    RecoveryLimits limits = rc.recovery();
+    limits.backoff_first = true;
+    const RecoveryCommand c = recovery_command(
+        limits, planner.can_rotate(), memory_->free_behind(in.odom, planner.config().footprint()),
+        in.time_s - blocked_since_, goals_r.empty() || goals_r.front().y() >= 0 ? 1.0 : -1.0);
+    out.v = c.v, out.w = c.w;
+    out.message = "no free arc: " + std::string(c.what);
   }
   if (in.time_s - blocked_since_ > rc.blocked_timeout_s) {
     out.status = RepeatStatus::Blocked;

@@ -7,6 +7,7 @@
 #include "retrace/method/teach_repeat_method.hpp"
 #include "retrace/repeat/obstacle_memory.hpp"
 #include "retrace/repeat/planner.hpp"
+#include "retrace/repeat/recovery.hpp"
 
 #include <optional>
 

@@ -790,15 +790,9 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
 }
 
 void RepeatController::command_recovering(double now, ControlOutput& out) {
-  // Rotate in place towards the goal's side looking for a free direction; when even rotating
-  // would touch something, back off slowly the way we came, briefly.
-  out.v = out.w = 0;
-  if (!planner_.can_rotate()) {
-    if (now - timers_.mode_since < cfg_.recovery_backoff_s && rear_free())
-      out.v = -cfg_.recovery_backoff_speed;
-  } else {
-    out.w = recovery_dir_ * cfg_.recovery_turn_rate;
-  }
+  const RecoveryCommand c = recovery_command(cfg_.recovery(), planner_.can_rotate(), rear_free(),
+                                             now - timers_.mode_since, recovery_dir_);
+  out.v = c.v, out.w = c.w;
 }
 
 bool RepeatController::rear_free() const {

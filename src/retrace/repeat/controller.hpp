@@ -20,8 +20,9 @@
 //   Blocked     no path to any goal within the detour bounds for blocked_timeout_s (final)
 //   Lost        no goal for lost_timeout_s                                         (final)
 //
-// It knows nothing of images: it is fed the odometry, the scan and, when there was one, the
-// match of the frame against the map (see Repeater), so it can be tested with scripted inputs.
+// It never sees an image: it is fed the odometry, the scan and, when there was one, the match of
+// the frame against the map (see Repeater), so it can be tested with scripted inputs. (Its
+// config holds the frontend's, which the Repeater uses.)
 #include "retrace/features/frontend.hpp"
 #include "retrace/repeat/crossing_lanes.hpp"
 #include "retrace/repeat/detour.hpp"
@@ -29,6 +30,7 @@
 #include "retrace/repeat/local_world_model.hpp"
 #include "retrace/repeat/localizer.hpp"
 #include "retrace/repeat/planner.hpp"
+#include "retrace/repeat/recovery.hpp"
 
 #include <deque>
 #include <map>
@@ -106,6 +108,11 @@ struct RepeatConfig {
     v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
         v("first_step_dt_s", first_step_dt_s);
+  }
+  RecoveryLimits recovery() const {
+    return {.turn_rate = recovery_turn_rate,
+            .backoff_s = recovery_backoff_s,
+            .backoff_speed = recovery_backoff_speed};
   }
   /// The fields of this struct (YAML loading checks the sections as it reads them; validate_tree
   /// checks a whole config built in code).

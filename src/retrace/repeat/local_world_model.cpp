@@ -83,13 +83,6 @@ bool LocalWorldModel::route_blocked(const Pose2& T_o_r, const std::vector<Vec2>&
   return blocked;
 }
 
-bool LocalWorldModel::rear_free(const Pose2& T_o_r, const Footprint& fp) const {
-  const double hl = fp.half_length() + fp.margin, hw = fp.half_width() + fp.margin;
-  for (const Vec2& q : memory_.points_robot(T_o_r, hl + 0.6))
-    if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
-  return true;
-}
-
 std::vector<MovingObstacle> LocalWorldModel::movers_in_robot_frame(const Pose2& T_o_r) const {
   std::vector<MovingObstacle> out;
   const double c = std::cos(T_o_r.yaw), s = std::sin(T_o_r.yaw);

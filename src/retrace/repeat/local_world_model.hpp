@@ -44,7 +44,9 @@ class LocalWorldModel {
                      double check_m) const;
   /// Whether the robot can back up: nothing remembered just behind its footprint (the laser
   /// looks forward).
-  bool rear_free(const Pose2& T_o_r, const Footprint& footprint) const;
+  bool rear_free(const Pose2& T_o_r, const Footprint& footprint) const {
+    return memory_.free_behind(T_o_r, footprint);
+  }
 
  private:
   void record_movers(double now);

@@ -60,6 +60,13 @@ void ObstacleMemory::add_scan(const LaserScan& scan, const LaserGeometry& geom, 
   }
 }
 
+bool ObstacleMemory::free_behind(const Pose2& T_o_r, const Footprint& fp) const {
+  const double hl = fp.half_length() + fp.margin, hw = fp.half_width() + fp.margin;
+  for (const Vec2& q : points_robot(T_o_r, hl + 0.6))
+    if (q.x() < 0 && q.x() > -(hl + 0.4) && std::abs(q.y()) < hw) return false;
+  return true;
+}
+
 bool ObstacleMemory::known_since(const Vec2& p, double time_s, double age_s) const {
   const auto ix = static_cast<int64_t>(std::floor(p.x() / cfg_.cell_m));
   const auto iy = static_cast<int64_t>(std::floor(p.y() / cfg_.cell_m));

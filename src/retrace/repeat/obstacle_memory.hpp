@@ -5,6 +5,7 @@
 // passes through them (a person who walked away leaves no ghost behind).
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
+#include "retrace/repeat/footprint.hpp"
 #include "retrace/sensors/laser.hpp"
 
 #include <cstdint>
@@ -38,6 +39,9 @@ class ObstacleMemory {
   std::vector<Vec2> points_odom(const Vec2& centre_o, double radius) const;
   /// Remembered points in the robot frame of T_o_r, within `radius` of the robot.
   std::vector<Vec2> points_robot(const Pose2& T_o_r, double radius) const;
+  /// Whether a robot at T_o_r can back up: nothing remembered just behind its footprint (the
+  /// laser looks forward, so what is behind is only ever remembered).
+  bool free_behind(const Pose2& T_o_r, const Footprint& footprint) const;
   /// True when an obstacle has been remembered within one cell of `p_o` since before
   /// `time_s - age_s` (static structure, as opposed to something that just arrived there).
   bool known_since(const Vec2& p_o, double time_s, double age_s) const;

@@ -69,7 +69,7 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   RepeatOutput out;
   if (!is_final(control_.status()) && in.odom.finite() && in.scan) {
     const SE3 T_o_c = in.odom.to_se3() * map_.T_robot_camera();
-    out.localization = localise(in, T_o_c, out.timings);
+    out.localization = localize(in, T_o_c, out.timings);
   }
   const auto tp = std::chrono::steady_clock::now();
   const ControlOutput c = control_.step(in.odom, in.scan, out.localization, in.time_s);
@@ -86,7 +86,7 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
 // ---------------------------------------------------------------------------------------------
 // Localisation and map expansion.
 
-std::optional<Localization> Repeater::localise(const RepeatInput& in, const SE3& T_o_c,
+std::optional<Localization> Repeater::localize(const RepeatInput& in, const SE3& T_o_c,
                                                StepTimings& timings) {
   if (in.left.empty() || in.left.type() != CV_8UC1) return std::nullopt;
   const auto tf = std::chrono::steady_clock::now();

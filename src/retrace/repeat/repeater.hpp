@@ -59,7 +59,7 @@ class Repeater {
   double route_progress() const { return control_.route_progress(); }
 
  private:
-  std::optional<Localization> localise(const RepeatInput& in, const SE3& T_o_c,
+  std::optional<Localization> localize(const RepeatInput& in, const SE3& T_o_c,
                                        StepTimings& timings);
 
   Map& map_;
