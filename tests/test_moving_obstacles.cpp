@@ -251,3 +251,30 @@ TEST(MovingObstacles, ACartThatSetsOffBesideTheRobotIsAMoverWithinAFifthOfASecon
   window_only.min_speed_still = 100;  // the standing robot's threshold would hide the gain
   EXPECT_GE(first_moving(window_only), 0.3 - 1e-6);
 }
+
+TEST(MovingObstacles, ACartCrossingBroadsideInFrontOfAStandingRobotIsAMoverAllTheWay) {
+  // A 0.6 x 0.8 m cart pushed across a 3 m corridor 1.3 m in front of a standing robot at
+  // 0.38 m/s, its long side to the robot: its face slides along itself, most of its points
+  // on cells the memory has known for longer than static_age_s. It is a mover all the way
+  // across, once its first second is judged.
+  auto moving_share = [](bool robot_moves) {
+    ScriptedWorld w;
+    w.walls = retrace::test::corridor(-2, 6, 3.0);
+    w.boxes.push_back({{1.3, -1.1}, {0.3, 0.4}, [](double t) {
+                         return Vec2(1.3, std::min(1.1, -1.1 + 0.38 * std::max(0.0, t - 1)));
+                       }});
+    // The control: a robot creeping forwards (3 cm/s, beyond the standstill's 2 cm per
+    // window) keeps the structure test, and the same cart is structure to it.
+    const TrackerRun r = run(w, robot_moves ? 0.03 : 0.0, 7.0);
+    int moving = 0, steps = 0;
+    for (size_t k = 0; k < r.seen.size(); ++k) {
+      const double t = 0.1 * static_cast<double>(k);
+      if (t < 2.5 || t > 6.5) continue;  // under way, its first second judged
+      ++steps;
+      moving += !r.seen[k].empty();
+    }
+    return static_cast<double>(moving) / steps;
+  };
+  EXPECT_GT(moving_share(false), 0.6);
+  EXPECT_LT(moving_share(true), 0.2);
+}

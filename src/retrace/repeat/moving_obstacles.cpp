@@ -102,8 +102,13 @@ double MovingObstacleTracker::low_threshold(const Track& t, const Pose2& T_o_r, 
 bool MovingObstacleTracker::is_moving(const Track& t) const {
   // Moving: displaced consistently over the window (centroid jitter of a static object seen
   // from a moving robot stays below that), or just set off from where it stood; and not lying
-  // on long-known structure, unless it was moving already.
-  return (!t.on_structure || t.moving) && (speed_over_window(t) > min_speed(t) || just_set_off(t));
+  // on long-known structure, unless it was moving already or the robot stands still: a face
+  // that slides along itself (a cart crossing broadside in front of the robot) keeps covering
+  // cells known for long, and without the robot's own motion a static object's centroid does
+  // not wander at all.
+  const double speed = speed_over_window(t);
+  const bool structure = t.on_structure && !t.moving && !(still_ && speed > cfg_.min_speed);
+  return !structure && (speed > min_speed(t) || just_set_off(t));
 }
 
 bool MovingObstacleTracker::robot_still() const {
@@ -130,6 +135,7 @@ std::vector<bool> MovingObstacleTracker::update(
   while (robot_poses_.size() > 2 && time_s - robot_poses_[1].first >= cfg_.window_s)
     robot_poses_.pop_front();
   const bool still = robot_still();
+  still_ = still;
   const auto clusters = clusters_of(points_r, T_o_r, cfg_);
   std::vector<bool> used(tracks_.size(), false);
   std::vector<Track> born;

@@ -110,6 +110,7 @@ class MovingObstacleTracker {
   MovingObstacleConfig cfg_;
   std::vector<Track> tracks_;
   std::deque<std::pair<double, Pose2>> robot_poses_;  ///< (time, pose) over the last window
+  bool still_ = false;  ///< the robot stood still over the window, as of the last update
   int next_id_ = 0;
 };
 
