@@ -134,8 +134,7 @@ std::vector<bool> MovingObstacleTracker::update(
   robot_poses_.push_back({time_s, T_o_r});
   while (robot_poses_.size() > 2 && time_s - robot_poses_[1].first >= cfg_.window_s)
     robot_poses_.pop_front();
-  const bool still = robot_still();
-  still_ = still;
+  still_ = robot_still();
   const auto clusters = clusters_of(points_r, T_o_r, cfg_);
   std::vector<bool> used(tracks_.size(), false);
   std::vector<Track> born;
@@ -185,7 +184,7 @@ std::vector<bool> MovingObstacleTracker::update(
     // Kept for the track's life: once the robot drives again or the track is beside it,
     // ego-motion hides slow motion.
     if (!t.on_structure) {
-      const double low = low_threshold(t, T_o_r, still);
+      const double low = low_threshold(t, T_o_r, still_);
       const double speed = speed_over_window(t);
       if (low >= 0 && speed > low && (t.seen_moving_at < 0 || low < t.seen_moving_at))
         t.seen_moving_at = low;

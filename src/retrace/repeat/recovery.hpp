@@ -11,9 +11,9 @@ struct RecoveryLimits {
   double turn_rate = 0.4;       ///< rad/s, turning in place towards the goal's side
   double backoff_s = 2.0;       ///< back off at most this long...
   double backoff_speed = 0.05;  ///< ...this slowly (m/s)
-  /// Back off first, then turn (a planner with no detours, whose arcs all start in front of
-  /// the obstacle: bvtr-planner passed 2 of 3 seeds of office-detour so, none turning first);
-  /// otherwise turn first and back off only when too close to turn (ours).
+  /// Back off first, then turn: for a planner with no detours, whose arcs all start in front
+  /// of the obstacle (bvtr-planner; docs/evaluation.md has what turning first did to it).
+  /// Otherwise turn first and back off only when too close to turn (ours).
   bool backoff_first = false;
 };
 
