@@ -1,7 +1,7 @@
-// The route localiser on a synthetic corridor: keyframes every metre along a straight route,
-// frames made by projecting the same textured walls from a known camera pose.
+// The route localiser on a synthetic corridor (support/synthetic_corridor.hpp).
 #include "retrace/repeat/map_expander.hpp"
 #include "retrace/repeat/route_localizer.hpp"
+#include "support/synthetic_corridor.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,64 +10,7 @@
 namespace retrace {
 namespace {
 
-struct Corridor {
-  PinholeCamera K{320, 240, 230, 230, 159.5, 119.5};
-  std::vector<Vec3> points;  ///< world frame: x right, y down, z along the route
-  std::vector<Descriptor> descriptors;
-  Map map{K, SE3::Identity()};
-  Vocabulary voc;
-
-  Corridor() {
-    std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> along(0, 16), height(-0.9, 0.9), across(-1.2, 1.2);
-    for (int i = 0; i < 1500; ++i) {
-      const double side = i % 3 == 0 ? -1.3 : i % 3 == 1 ? 1.3 : 0;
-      // Two walls and a ceiling strip.
-      points.push_back(side != 0 ? Vec3(side, height(rng), along(rng))
-                                 : Vec3(across(rng), -1.0, along(rng)));
-      descriptors.push_back({rng(), rng(), rng(), rng()});
-    }
-    std::vector<std::vector<Descriptor>> images;
-    for (int k = 0; k <= 10; ++k) {
-      Keyframe kf;
-      kf.T_prev_this = k == 0 ? SE3::Identity() : at(1.0);
-      const FrameFeatures f = frame(k);
-      for (size_t i = 0; i < f.size(); ++i) {
-        kf.features.pixels.emplace_back(f.keypoints[i].x, f.keypoints[i].y);
-        kf.features.descriptors.push_back(f.descriptors[i]);
-        kf.features.points.push_back(f.points[i]);
-      }
-      images.push_back(kf.features.descriptors);
-      map.add(std::move(kf));
-    }
-    voc = Vocabulary::train(images, VocabularyParams{8, 3, 5, 1});
-  }
-  static SE3 at(double z) {
-    SE3 T = SE3::Identity();
-    T.translation() = Vec3(0, 0, z);
-    return T;
-  }
-  /// What the camera at `z` along the route sees (exact pixels, 3D points in its frame).
-  FrameFeatures frame(double z) const {
-    FrameFeatures f;
-    f.width = K.width, f.height = K.height;
-    for (size_t i = 0; i < points.size(); ++i) {
-      const Vec3 p = points[i] - Vec3(0, 0, z);
-      if (p.z() < 0.5 || p.z() > 8) continue;
-      const auto px = K.project(p);
-      if (!px || px->x() < 0 || px->y() < 0 || px->x() >= K.width || px->y() >= K.height) continue;
-      f.keypoints.push_back({static_cast<float>(px->x()), static_cast<float>(px->y()), 1, 0});
-      f.descriptors.push_back(descriptors[i]);
-      f.points.push_back(p.cast<float>());
-    }
-    return f;
-  }
-  KeyframeId keyframe(int k) const { return map.keyframes()[k].id; }
-  /// Where a match puts the camera along the route.
-  double z_of(const Localization& loc) const {
-    return (map.relative(keyframe(0), loc.keyframe) * loc.T_k_c).translation().z();
-  }
-};
+using Corridor = test::SyntheticCorridor;
 
 /// Feeds the frames seen at `z[i]` with odometry `odom[i]` (metres along the route); the
 /// positions of the matches returned, NaN for frames without one.

@@ -27,7 +27,7 @@ endfunction()
 
 # yaml-cpp is private to the core (its exception type is told apart in error messages): an
 # algorithm header that includes it fails to build; reading configs is the config layer's.
-retrace_layer(core DIRS common geometry features bow matching pnp map sensors teach repeat method
+retrace_layer(core DIRS common geometry features bow matching pnp map network sensors teach repeat method
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS} spdlog::spdlog fmt::fmt
   PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
 retrace_layer(config DIRS config PUBLIC retrace_core yaml-cpp)

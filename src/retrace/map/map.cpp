@@ -2,6 +2,7 @@
 
 #include "retrace/common/binary_io.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace retrace {
@@ -107,6 +108,8 @@ Keyframe read_keyframe(BinaryReader& r, const PinholeCamera& camera) {
 
 KeyframeId Map::add(Keyframe kf) {
   kf.id = KeyframeId{next_id_++};
+  for (const ExpandedFrame& e : kf.expanded)  // ids stay unique when frames come along
+    next_expanded_ = std::max(next_expanded_, e.id.value + 1);
   index_[kf.id.value] = keyframes_.size();
   keyframes_.push_back(std::move(kf));
   return keyframes_.back().id;
@@ -200,6 +203,14 @@ MapStats Map::stats() const {
 }
 
 void Map::save(const std::filesystem::path& file) const {
+  std::vector<uint8_t> bytes = serialize();
+  BinaryWriter w;
+  w.put_bytes(bytes.data(), bytes.size());
+  w.seal();
+  atomic_write(file, w.buffer());
+}
+
+std::vector<uint8_t> Map::serialize() const {
   BinaryWriter w;
   w.put_bytes(kMagic, 8);
   w.put<uint32_t>(kVersion);
@@ -243,12 +254,24 @@ void Map::save(const std::filesystem::path& file) const {
       for (double v : {k.teach_ground_truth->x, k.teach_ground_truth->y, k.teach_ground_truth->yaw})
         w.put<double>(v);
   }
-  w.seal();
-  atomic_write(file, w.buffer());
+  return std::move(w.buffer());
+}
+
+bool Map::is_map_payload(const std::vector<uint8_t>& payload) {
+  return payload.size() >= 8 && std::memcmp(payload.data(), kMagic, 8) == 0;
 }
 
 Map Map::load(const std::filesystem::path& file) {
   const auto bytes = read_checked_file(file, "map");
+  if (!is_map_payload(bytes) && bytes.size() >= 5 && std::memcmp(bytes.data(), "RTNET", 5) == 0)
+    throw InputError(file.string() +
+                     " is a route network (several routes); a mission names where to go "
+                     "(retrace sim --to, retrace map info lists its places)");
+  return deserialize(bytes, file.string());
+}
+
+Map Map::deserialize(const std::vector<uint8_t>& bytes, const std::string& name) {
+  const std::filesystem::path file = name;
   BinaryReader r(bytes.data(), bytes.size(), "map " + file.string());
   char magic[8];
   r.get_bytes(magic, 8);

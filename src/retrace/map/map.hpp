@@ -20,7 +20,9 @@ class Map {
   Map(PinholeCamera camera, SE3 T_robot_camera)
       : camera_(camera), T_robot_camera_(T_robot_camera) {}
 
-  KeyframeId add(Keyframe kf);  ///< assigns the id; appends to the chain
+  /// Assigns the id; appends to the chain. Expanded frames that come with it keep their ids,
+  /// and later ones are numbered after them.
+  KeyframeId add(Keyframe kf);
   const Keyframe& at(KeyframeId id) const;
   Keyframe& at(KeyframeId id);
   bool contains(KeyframeId id) const { return index_.count(id.value) > 0; }
@@ -55,6 +57,11 @@ class Map {
   /// Versioned binary file (magic, version, sizes, checksum), written atomically.
   void save(const std::filesystem::path& file) const;
   static Map load(const std::filesystem::path& file);  ///< throws InputError on bad files
+  /// The file's payload without its checksum (a route network embeds its routes' maps so), and
+  /// back; `name` names the map in errors.
+  std::vector<uint8_t> serialize() const;
+  static Map deserialize(const std::vector<uint8_t>& payload, const std::string& name);
+  static bool is_map_payload(const std::vector<uint8_t>& payload);  ///< starts with the magic
 
  private:
   void reindex();  ///< rebuilds the id -> chain position index

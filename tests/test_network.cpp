@@ -1,0 +1,175 @@
+// Route networks without rendering: junctions found by matching one route's keyframes against
+// another's (synthetic corridor), missions over chain and junction edges, the mission as one
+// chain, the network file, and where on the network a robot stands.
+#include "retrace/network/junctions.hpp"
+#include "retrace/network/mission.hpp"
+#include "retrace/network/network_locator.hpp"
+#include "support/scratch.hpp"
+#include "support/synthetic_corridor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace retrace {
+namespace {
+
+using Corridor = test::SyntheticCorridor;
+
+/// Camera position along the corridor of a network keyframe, composed from route r's start.
+double z_on(const RouteNetwork& net, const NodeRef& n) {
+  const Map& m = net.route(n.route).map;
+  return (m.relative(m.keyframes().front().id, n.keyframe)).translation().z();
+}
+
+/// A main route 0..10 m and a branch from 3 to 12 m through the same corridor (it starts on the
+/// main route and runs along it), with their junctions.
+RouteNetwork main_and_branch(const Corridor& c, int* junctions = nullptr) {
+  RouteNetwork net = RouteNetwork::of(c.route(0, 10), "main");
+  net.add_route("branch", c.route(3, 12));
+  const auto found = find_junctions(net, 1, c.voc);
+  for (const Junction& j : found) net.add_junction(j);
+  if (junctions) *junctions = static_cast<int>(found.size());
+  net.add_place("lobby", net.route_start(0));
+  net.add_place("dock", net.route_end(1));
+  net.add_place("hall-end", net.route_end(0));
+  return net;
+}
+
+TEST(Junctions, ARouteThatRunsAlongAnotherIsLinkedWithTheTransformThatIsTrue) {
+  const Corridor c;
+  int n = 0;
+  const RouteNetwork net = main_and_branch(c, &n);
+  // The branch runs along the main route from 3 to 10 m: one junction every 2 m of it.
+  ASSERT_GE(n, 2);
+  ASSERT_LE(n, 5);
+  for (const Junction& j : net.junctions()) {
+    EXPECT_EQ(j.a.route, 0u);
+    EXPECT_EQ(j.b.route, 1u);
+    // The branch's keyframe at 3 + k metres is where the main route's is: T_a_b is the truth.
+    const double za = z_on(net, j.a), zb = 3 + z_on(net, j.b);
+    const SE3 truth = Corridor::at(za).inverse() * Corridor::at(zb);
+    EXPECT_LT((j.T_a_b.translation() - truth.translation()).norm(), 0.05);
+    EXPECT_GE(j.inliers, 40);
+  }
+}
+
+TEST(Junctions, NoneWhereARouteGoesTheOtherWayOrThroughAnotherPlace) {
+  const Corridor c, elsewhere(99);
+  RouteNetwork net = RouteNetwork::of(c.route(0, 10), "main");
+  net.add_route("back", c.route(10, 0));           // the same corridor, facing the other way
+  net.add_route("other", elsewhere.route(0, 10));  // a corridor with other walls
+  EXPECT_TRUE(find_junctions(net, 1, c.voc).empty());
+  EXPECT_TRUE(find_junctions(net, 2, c.voc).empty());
+}
+
+TEST(Mission, ShortestPathCrossesAJunctionAndItsChainComposesToTheTruth) {
+  const Corridor c;
+  const RouteNetwork net = main_and_branch(c);
+  const NodeRef from = net.resolve("lobby"), to = net.resolve("dock");
+  const MissionPlan plan = plan_mission(net, from, to);
+  ASSERT_TRUE(plan.path) << plan.refusal;
+  EXPECT_EQ(plan.path->junctions, 1);
+  EXPECT_NEAR(plan.path->length_m, 12.0, 0.1);
+  EXPECT_EQ(plan.path->steps.front().node, from);
+  EXPECT_EQ(plan.path->steps.back().node, to);
+  // As one chain, the mission's end is 12 m ahead of its start, composed through the junction.
+  const MissionMap m = linearize(net, *plan.path);
+  ASSERT_EQ(m.map.size(), plan.path->steps.size());
+  const SE3 T = m.map.relative(m.map.keyframes().front().id, m.map.keyframes().back().id);
+  EXPECT_LT((T.translation() - Vec3(0, 0, 12)).norm(), 0.05);
+  for (const Keyframe& k : m.map.keyframes()) EXPECT_FALSE(k.loop);
+  EXPECT_NE(plan.path->describe(net).find("junction"), std::string::npos);
+}
+
+TEST(Mission, RoutesAreDrivenOnlyTheWayTheyWereTaughtAndTheRefusalSaysSo) {
+  const Corridor c;
+  const RouteNetwork net = main_and_branch(c);
+  const MissionPlan back = plan_mission(net, net.resolve("dock"), net.resolve("lobby"));
+  EXPECT_FALSE(back.path);
+  EXPECT_NE(back.refusal.find("direction they were taught"), std::string::npos) << back.refusal;
+  // Along the branch and off it again at a junction: the main route's end is reachable.
+  const MissionPlan on = plan_mission(net, net.resolve("branch:1"), net.resolve("hall-end"));
+  ASSERT_TRUE(on.path) << on.refusal;
+  EXPECT_EQ(on.path->junctions, 1);
+  EXPECT_THROW(net.resolve("nowhere"), InputError);
+  try {
+    net.resolve("nowhere");
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("lobby"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Mission, FramesTheRepeatAttachesGoBackToTheKeyframesTheyWereCopiedFrom) {
+  const Corridor c;
+  RouteNetwork net = main_and_branch(c);
+  const MissionPlan plan = plan_mission(net, net.resolve("lobby"), net.resolve("dock"));
+  ASSERT_TRUE(plan.path);
+  MissionMap m = linearize(net, *plan.path);
+  const size_t last = m.map.size() - 1;
+  m.map.attach_expanded(m.map.keyframes()[last].id, Corridor::at(0.3),
+                        m.map.keyframes()[0].features);
+  EXPECT_EQ(merge_expanded(net, m), 1u);
+  EXPECT_EQ(net.keyframe(net.resolve("dock")).expanded.size(), 1u);
+  EXPECT_EQ(net.route(0).map.stats().expanded_frames, 0u);
+}
+
+TEST(RouteNetworkFile, RoundTripKeepsRoutesJunctionsAndPlacesAndOneRouteIsAPlainMap) {
+  const test::ScratchDir dir("network_test");
+  const Corridor c;
+  const RouteNetwork net = main_and_branch(c);
+  net.save(dir / "net.rmap");
+  const RouteNetwork back = RouteNetwork::load(dir / "net.rmap");
+  ASSERT_EQ(back.routes().size(), 2u);
+  EXPECT_EQ(back.routes()[1].name, "branch");
+  ASSERT_EQ(back.junctions().size(), net.junctions().size());
+  EXPECT_TRUE(back.junctions()[0].T_a_b.isApprox(net.junctions()[0].T_a_b));
+  EXPECT_EQ(back.resolve("dock"), net.resolve("dock"));
+  // Tools that take one route say what the file is instead of misreading it.
+  EXPECT_THROW(Map::load(dir / "net.rmap"), InputError);
+  // A single route is written as the map file every earlier version reads.
+  RouteNetwork::of(c.route(0, 4)).save(dir / "one.rmap");
+  EXPECT_EQ(Map::load(dir / "one.rmap").size(), 5u);
+  EXPECT_EQ(RouteNetwork::load(dir / "one.rmap").routes().size(), 1u);
+  // A corrupt file is refused, naming it.
+  {
+    std::fstream f(dir / "net.rmap", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(40);
+    f.put('\x55');
+  }
+  EXPECT_THROW(RouteNetwork::load(dir / "net.rmap"), InputError);
+}
+
+TEST(RouteNetwork, RefusesRoutesOfAnotherCameraAndPlacesNamedTwice) {
+  const Corridor c;
+  RouteNetwork net = RouteNetwork::of(c.route(0, 4), "main");
+  Map other{PinholeCamera{640, 480, 500, 500, 320, 240}, SE3::Identity()};
+  other.add(Keyframe{});
+  EXPECT_THROW(net.add_route("wide", std::move(other)), InputError);
+  EXPECT_THROW(net.add_route("main", c.route(0, 4)), InputError);
+  net.add_place("a", net.route_start(0));
+  EXPECT_THROW(net.add_place("a", net.route_end(0)), InputError);
+  EXPECT_THROW(net.add_place("", net.route_end(0)), InputError);
+}
+
+TEST(NetworkLocator, FindsTheRouteAndPlaceOnlyOnceFramesAgreeAndNeverOffTheMap) {
+  const Corridor c, elsewhere(99);
+  RouteNetwork net = RouteNetwork::of(c.route(0, 10), "main");
+  net.add_route("other", elsewhere.route(0, 10));
+  // Standing 5.4 m along the second route's corridor.
+  NetworkLocator locate(net, c.voc);
+  std::optional<NetworkFix> fix;
+  int frames = 0;
+  while (!fix && frames < 6) fix = locate.localize(elsewhere.frame(5.4), SE3::Identity()), ++frames;
+  ASSERT_TRUE(fix);
+  EXPECT_GE(frames, 3);  // confirmed by consecutive frames, not trusted from the first
+  EXPECT_EQ(fix->node.route, 1u);
+  EXPECT_NEAR(z_on(net, fix->node) + fix->match.T_k_c.translation().z(), 5.4, 0.05);
+  // In a corridor never taught: no fix, whatever the frames.
+  const Corridor never(1234);
+  NetworkLocator off(net, c.voc);
+  for (int i = 0; i < 10; ++i) EXPECT_FALSE(off.localize(never.frame(5.0), SE3::Identity()));
+}
+
+}  // namespace
+}  // namespace retrace
