@@ -8,6 +8,7 @@
 #include "retrace/common/log.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/config/yaml.hpp"
+#include "retrace/network/route_network.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
 #include "sim/recorder.hpp"
@@ -101,7 +102,7 @@ int run_record(const RecordArgs& a) {
 }
 
 struct LoopArgs {
-  std::string scenario, method = "ours", out, vocab, config, map_in;
+  std::string scenario, method = "ours", out, vocab, config, map_in, from, to;
   uint64_t seed = 1;
   int width = 0, height = 0;
   bool save_expanded = false;
@@ -120,7 +121,14 @@ int run_loop(const LoopArgs& a) {
   // Everything that can be checked is checked before the teach drive.
   validate_config(cfg.sim, "simulator config");
   sim::Simulator::check_drive_bounds(scenario, cfg.sim);
-  if (!a.map_in.empty()) Map::load(a.map_in);  // a bad --map fails now, not after the teach
+  // A bad --map fails now, not after the teach.
+  if (!a.map_in.empty()) {
+    if (scenario.is_network() || !a.to.empty())
+      RouteNetwork::load(a.map_in);
+    else
+      Map::load(a.map_in);
+  }
+  if (!a.from.empty() && a.to.empty()) throw InputError("--from needs --to (where to go)");
   // The report, plot, path and maps go into a temporary folder, moved into place as a whole.
   std::optional<PendingOutput> out;
   if (!a.out.empty())
@@ -142,6 +150,8 @@ int run_loop(const LoopArgs& a) {
   if (out) opt.out = out->temp();
   opt.map_in = a.map_in;
   opt.save_expanded = a.save_expanded;
+  opt.from = a.from;
+  opt.to = a.to;
   ProgressBar bar("sim " + scenario.name);
   opt.progress = [&](double f, const std::string& st) { bar.update(f, st); };
   const sim::ClosedLoopReport r = sim::run_closed_loop(scenario, voc, opt);
@@ -156,6 +166,14 @@ int run_loop(const LoopArgs& a) {
       static_cast<unsigned long long>(r.seed), r.endpoint_error_m, r.path_rms_m, r.status.c_str(),
       r.collisions, r.duration_s, r.keyframes_clustered, r.keyframes_raw, r.localizations, r.frames,
       r.expanded_frames, r.step_ms_median);
+  if (r.mission) {
+    const auto& m = *r.mission;
+    if (m.path.empty())
+      std::printf("  mission to %s: %s\n", m.to.c_str(), r.message.c_str());
+    else
+      std::printf("  mission to %s: localised after %.1f s, path %s\n", m.to.c_str(),
+                  m.located_after_s, m.path.c_str());
+  }
   if (!a.out.empty())
     std::printf("  report %s/report.json, plot %s/plot.png\n", a.out.c_str(), a.out.c_str());
   return r.success ? 0 : 1;
@@ -183,6 +201,11 @@ void register_sim(CLI::App& app) {
       ->check(int_range(16, sim::kMaxImageSide));
   sim->add_option("--height", loop->height, "Image height (default 480)")
       ->check(int_range(16, sim::kMaxImageSide));
+  sim->add_option("--to", loop->to,
+                  "A mission over the scenario's route network: go to this place (map info lists "
+                  "them)");
+  sim->add_option("--from", loop->from,
+                  "Start the mission at this place (default: the scenario's)");
   sim->add_flag("--save-expanded", loop->save_expanded,
                 "Write the expanded map to OUT/map-expanded.rmap");
   sim->add_flag("--force", loop->force, "Replace an existing non-empty output folder");

@@ -225,6 +225,31 @@ repeat:
     - {name: walker, size: [0.4, 0.4, 1.7], from: [7.5, 0.45], to: [3.0, 0.45], speed: 0.35, pause_s: 4, phase_s: 6}
 )";
 
+// The office as a route network: the main route round the inner room; a branch that leaves it in
+// the first corridor and goes through the door into the room; and a route that leaves the room,
+// joins the first corridor and runs along the main route up the second. Five places.
+const char* kOfficeNetwork = R"(
+extends: office
+name: office-network
+description: Office taught as three routes (main loop, a branch into the inner room, a route out of it onto the main one) with five named places.
+posters:
+  - {name: room-poster1, center: [5.5, 6.5], facing_deg: -90, seed: 21}
+  - {name: room-poster2, center: [1.5, 4.5], facing_deg: 0, seed: 22}
+  - {name: room-poster3, center: [9.5, 4.5], facing_deg: 180, seed: 23}
+  - {name: room-poster4, center: [3.5, 1.5], facing_deg: 90, seed: 24}
+  - {name: room-poster5, center: [7.5, 1.5], facing_deg: 90, seed: 25}
+lights:
+  - {pos: [5.5, 4, 2.4]}
+teach:
+  name: main
+  places: {start: lobby, end: north}
+  routes:
+    - {name: into-room, route: [[3, 0], [5.5, 0], [5.5, 4.2]], places: {end: room}}
+    - {name: out-of-room, route: [[5.5, 4.2], [5.5, 0], [11, 0], [11, 5]], places: {start: room-door, end: east}}
+repeat:
+  to: room
+)";
+
 // A mover that does not yield: a cart pushed without looking down the middle of the office's
 // second corridor (x = 11, 3 m wide), towards the robot as it comes round the first corner. The
 // robot must pull aside, let it pass and go on (backing away round the corner ends in a wall).
@@ -298,7 +323,8 @@ const std::vector<std::pair<std::string, std::string>>& builtin_scenario_texts()
       {"office-blocked", kOfficeBlocked},
       {"corridor-people", kCorridorPeople},
       {"office-cart", kOfficeCart},
-      {"office-laps", kOfficeLaps}};
+      {"office-laps", kOfficeLaps},
+      {"office-network", kOfficeNetwork}};
   return texts;
 }
 

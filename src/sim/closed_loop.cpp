@@ -4,6 +4,9 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/stats.hpp"
+#include "retrace/network/junctions.hpp"
+#include "retrace/network/mission.hpp"
+#include "retrace/network/network_locator.hpp"
 #include "retrace/viz/canvas.hpp"
 #include "sim/metrics.hpp"
 #include "sim/sim_teach_drive.hpp"
@@ -292,6 +295,129 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
   }
 }
 
+/// Teaches every route of the scenario, one after another (the robot put at each one's start),
+/// and links each to those before it by junctions. The taught paths come back per route.
+RouteNetwork teach_network(const Scenario& s, const Vocabulary& voc, const ClosedLoopOptions& opt,
+                           ClosedLoopReport& r) {
+  std::vector<TeachRoute> routes{{s.route_name, s.teach_route, s.start_place, s.end_place}};
+  routes.insert(routes.end(), s.more_routes.begin(), s.more_routes.end());
+  RouteNetwork net;
+  for (const TeachRoute& tr : routes) {
+    Scenario sk = s;
+    sk.teach_route = tr.waypoints;
+    const std::unique_ptr<TeachRepeatMethod> teacher = make_method(
+        "ours", MethodOptions{.vocabulary = &voc, .teach = opt.teach, .repeat = opt.repeat});
+    TeachOutcome t = teach_in_sim(sk, voc, opt, *teacher);
+    r.keyframes_raw += t.keyframes_raw;
+    r.keyframes_clustered += static_cast<int>(t.map.size());
+    const uint32_t k = net.add_route(tr.name, std::move(t.map));
+    const auto junctions = find_junctions(net, k, voc);
+    for (const Junction& j : junctions) net.add_junction(j);
+    if (!tr.start_place.empty()) net.add_place(tr.start_place, net.route_start(k));
+    if (!tr.end_place.empty()) net.add_place(tr.end_place, net.route_end(k));
+    log().info("network: route {} taught, {} keyframes, {} junctions to the routes before it",
+               tr.name, net.route(k).map.size(), junctions.size());
+  }
+  return net;
+}
+
+/// The robot's taught pose at a network keyframe (world frame).
+Pose2 taught_pose(const RouteNetwork& net, const NodeRef& n) {
+  const auto& g = net.keyframe(n).teach_ground_truth;
+  if (!g) throw InputError("keyframe " + net.describe(n) + " has no taught ground truth");
+  return *g;
+}
+
+/// Frames until the network locator trusts where the robot stands, the robot held still; the
+/// fix and the time it took, or nothing within the bound.
+std::optional<std::pair<NetworkFix, double>> locate_on_network(const Scenario& s,
+                                                               const ClosedLoopOptions& opt,
+                                                               const RouteNetwork& net,
+                                                               const Vocabulary& voc) {
+  Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
+  const Calibration calib = sim.calibration();
+  const Frontend frontend(opt.repeat.frontend);
+  NetworkLocator locator(net, voc, opt.repeat.localizer);
+  const double period = 1.0 / opt.sim.camera_rate_hz;
+  while (sim.time() < opt.locate_timeout_s) {
+    const StereoImages img = sim.render(false);
+    const SE3 T_o_c = sim.odometry().to_se3() * calib.T_robot_camera;
+    if (auto fix = locator.localize(frontend.extract(img.left), T_o_c))
+      return std::make_pair(*fix, sim.time());
+    sim.set_command(0, 0);
+    sim.step(period);
+  }
+  return std::nullopt;
+}
+
+/// A mission over the scenario's route network: teach its routes, localise the robot on the
+/// network where it stands, plan to the goal place, and repeat along the path as one chain.
+ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoopOptions opt) {
+  const std::unique_ptr<TeachRepeatMethod> method = make_method(
+      opt.method, MethodOptions{.vocabulary = &voc, .teach = opt.teach, .repeat = opt.repeat});
+  if (!method->repeats_on_our_map())
+    throw InputError("method '" + opt.method + "' has no route network: missions are ours");
+  ClosedLoopReport r;
+  r.scenario = s.name, r.method = opt.method, r.seed = opt.seed;
+  r.mission = ClosedLoopReport::Mission{};
+  r.mission->from = opt.from.empty() ? s.repeat.from : opt.from;
+  r.mission->to = opt.to.empty() ? s.repeat.to : opt.to;
+  if (r.mission->to.empty()) throw InputError("a mission needs a place to go to (--to PLACE)");
+  RouteNetwork net = teach_network(s, voc, opt, r);
+  if (!opt.map_in.empty()) net = RouteNetwork::load(opt.map_in);
+  const NodeRef goal = net.resolve(r.mission->to);
+  if (!opt.out.empty()) {
+    std::filesystem::create_directories(opt.out);
+    net.save(opt.out / "map.rmap");
+  }
+  // The robot starts at the `from` place's taught pose (or the first route's start), offset.
+  const Pose2 start =
+      r.mission->from.empty() ? s.start_pose() : taught_pose(net, net.resolve(r.mission->from));
+  Scenario ms = s;
+  const Vec2 at(start.x, start.y), ahead(std::cos(start.yaw), std::sin(start.yaw));
+  ms.teach_route = {at, at + 0.05 * ahead};
+  const auto fix = locate_on_network(ms, opt, net, voc);
+  auto stop_before_moving = [&](const std::string& status, const std::string& why) {
+    r.status = r.repeat_status = status;
+    r.message = why;
+    r.stopped_x = start.x, r.stopped_y = start.y;
+    log().warn("mission: {}", why);
+    if (!opt.out.empty()) write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
+    return r;
+  };
+  if (!fix)
+    return stop_before_moving(
+        "lost", fmt::format("not localised on the map within {:.0f} s: the robot did not move",
+                            opt.locate_timeout_s));
+  r.mission->located_after_s = fix->second;
+  const MissionPlan plan = plan_mission(net, fix->first.node, goal);
+  if (!plan.path) {
+    r.mission->refusal = plan.refusal;
+    return stop_before_moving("refused", "refused: " + plan.refusal);
+  }
+  r.mission->path = plan.path->describe(net);
+  r.mission->length_m = plan.path->length_m;
+  r.mission->junctions = plan.path->junctions;
+  log().info("mission: localised at {} after {:.1f} s; path {}", net.describe(fix->first.node),
+             fix->second, r.mission->path);
+  MissionMap mission = linearize(net, *plan.path);
+  // The taught path along the mission (for the path error), and the goal's taught pose.
+  TeachOutcome taught{Map(), {}, taught_pose(net, goal), 0, 0};
+  for (const NodeRef& n : mission.origin) {
+    const Pose2 p = taught_pose(net, n);
+    taught.path.emplace_back(p.x, p.y);
+  }
+  ms.teach_route.insert(ms.teach_route.end(), taught.path.begin(), taught.path.end());
+  method->finish_teach(mission.map, static_cast<int>(mission.map.size()));
+  repeat_in_sim(ms, opt, taught, *method, r);
+  if (opt.save_expanded && method->map() && !opt.out.empty()) {
+    mission.map = *method->map();
+    log().info("mission: {} expanded frames back into the network", merge_expanded(net, mission));
+    net.save(opt.out / "map-expanded.rmap");
+  }
+  return r;
+}
+
 }  // namespace
 
 std::vector<std::string> closed_loop_methods() {
@@ -335,10 +461,19 @@ nlohmann::json ClosedLoopReport::to_json() const {
           {"expanded_frames", expanded_frames},
           {"hidden_frames", hidden_frames},
           {"teach_odometry_drift_percent", teach_odometry_drift_percent},
-          {"repeat_odometry_drift_percent", repeat_odometry_drift_percent}};
+          {"repeat_odometry_drift_percent", repeat_odometry_drift_percent},
+          {"mission", mission ? nlohmann::json{{"from", mission->from},
+                                               {"to", mission->to},
+                                               {"path", mission->path},
+                                               {"refusal", mission->refusal},
+                                               {"length_m", mission->length_m},
+                                               {"junctions", mission->junctions},
+                                               {"located_after_s", mission->located_after_s}}
+                              : nlohmann::json()}};
 }
 
 ClosedLoopReport run_closed_loop(const Scenario& s, const Vocabulary& voc, ClosedLoopOptions opt) {
+  if (s.is_network() || !opt.to.empty()) return run_mission(s, voc, std::move(opt));
   const std::unique_ptr<TeachRepeatMethod> method = make_method(
       opt.method, MethodOptions{.vocabulary = &voc, .teach = opt.teach, .repeat = opt.repeat});
   if (!method->repeats_on_our_map() && !opt.map_in.empty())

@@ -20,6 +20,10 @@ struct ClosedLoopOptions {
   std::filesystem::path map_in;  ///< repeat on this map instead of teaching (e.g. an expanded one)
   bool save_expanded = false;    ///< write the expanded map to out/map-expanded.rmap
   double timeout_factor = 3.0;   ///< repeat timeout = factor * route / teach speed + 60 s
+  /// A mission over the scenario's route network (overriding its repeat.from / repeat.to):
+  /// start at place `from` (empty: the scenario's), go to place `to`.
+  std::string from, to;
+  double locate_timeout_s = 15;  ///< a mission's start: not localised on the map by then = lost
   Progress progress;
 };
 
@@ -45,6 +49,14 @@ struct ClosedLoopReport {
   double step_ms_median = 0, frontend_ms_median = 0, localize_ms_median = 0, plan_ms_median = 0;
   double step_ms_p99 = 0, frontend_ms_p99 = 0, localize_ms_p99 = 0, plan_ms_p99 = 0;
   double teach_odometry_drift_percent = 0, repeat_odometry_drift_percent = 0;
+  /// A mission over a route network: where it went, the path (or why there was none), and how
+  /// long the start took to localise on the map (-1: never).
+  struct Mission {
+    std::string from, to, path, refusal;
+    double length_m = 0, located_after_s = -1;
+    int junctions = 0;
+  };
+  std::optional<Mission> mission;
   nlohmann::json to_json() const;
 };
 

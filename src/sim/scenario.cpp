@@ -304,6 +304,21 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
       for (const auto& p : t["route"]) s.teach_route.push_back(vec2(p, c, "route"));
     }
     s.teach_speed = get<double>(t, "speed", s.teach_speed);
+    s.route_name = get<std::string>(t, "name", s.route_name);
+    if (const auto pl = t["places"]) {
+      s.start_place = get<std::string>(pl, "start", s.start_place);
+      s.end_place = get<std::string>(pl, "end", s.end_place);
+    }
+    for (const auto& rt : t["routes"]) {
+      TeachRoute tr;
+      tr.name = get<std::string>(rt, "name", "route-" + std::to_string(s.more_routes.size() + 1));
+      for (const auto& p : rt["route"]) tr.waypoints.push_back(vec2(p, c, "route"));
+      if (const auto pl = rt["places"]) {
+        tr.start_place = get<std::string>(pl, "start", "");
+        tr.end_place = get<std::string>(pl, "end", "");
+      }
+      s.more_routes.push_back(std::move(tr));
+    }
   }
   if (const auto r = root["repeat"]) {
     auto& rc = s.repeat;
@@ -313,6 +328,8 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     }
     rc.odometry_noise = get<double>(r, "odometry_noise", rc.odometry_noise);
     rc.seed = get<uint64_t>(r, "seed", rc.seed);
+    rc.from = get<std::string>(r, "from", rc.from);
+    rc.to = get<std::string>(r, "to", rc.to);
     for (const auto& b : r["obstacles"])
       rc.obstacles.push_back(
           parse_box(b, c, "obstacle" + std::to_string(rc.obstacles.size()), &s.teach_route));
@@ -384,13 +401,17 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
                                    "poster_every", "poster_variants", "light_every"},
                                   {},
                                   {{"segments", &segment}}};
-  static const KeySchema teach{{"route", "speed"}, {}, {}};
+  static const KeySchema places{{"start", "end"}, {}, {}};
+  static const KeySchema teach_route{{"name", "route", "places"}, {{"places", &places}}, {}};
+  static const KeySchema teach{{"route", "speed", "name", "places", "routes"},
+                               {{"places", &places}},
+                               {{"routes", &teach_route}}};
   static const KeySchema moved{{"name", "center", "yaw_deg"}, {}, {}};
   static const KeySchema mover{
       {"name", "size", "from", "to", "speed", "pause_s", "phase_s", "attentive"}, {}, {}};
   static const KeySchema repeat{
       {"start_offset", "odometry_noise", "seed", "obstacles", "moved", "removed", "swapped",
-       "repainted", "new_floor", "light_scale", "movers", "expect"},
+       "repainted", "new_floor", "light_scale", "movers", "expect", "from", "to"},
       {},
       {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
   static const KeySchema scenario{
@@ -529,6 +550,31 @@ bool has_name(const std::vector<T>& elements, const std::string& name) {
   return std::any_of(elements.begin(), elements.end(), [&](const T& e) { return e.name == name; });
 }
 
+/// Further routes need waypoints of their own and names of their own; places are named once, and
+/// a mission's ends must be places.
+void validate_network(const Scenario& s, const Ctx& c) {
+  std::set<std::string> routes{s.route_name}, places;
+  auto place = [&](const std::string& name) {
+    if (!name.empty() && !places.insert(name).second)
+      c.fail("two route ends are named place '" + name + "'");
+  };
+  place(s.start_place), place(s.end_place);
+  for (const TeachRoute& r : s.more_routes) {
+    if (!routes.insert(r.name).second) c.fail("two teach routes are named '" + r.name + "'");
+    const std::string at = "teach.routes '" + r.name + "'";
+    if (r.waypoints.size() < 2) c.fail(at + " needs at least two waypoints");
+    for (const Vec2& p : r.waypoints) check_finite(c, at + " waypoint", {p.x(), p.y()});
+    if (r.waypoints.size() >= 2 && (r.waypoints[1] - r.waypoints[0]).norm() < 1e-6)
+      c.fail("the first two waypoints of " + at + " coincide (no start heading)");
+    place(r.start_place), place(r.end_place);
+  }
+  for (const std::string* end : {&s.repeat.from, &s.repeat.to})
+    if (!end->empty() && !places.count(*end))
+      c.fail("repeat names place '" + *end + "', but no route end is named so");
+  if (!s.repeat.from.empty() && s.repeat.to.empty())
+    c.fail("repeat.from needs repeat.to (where the mission goes)");
+}
+
 void validate(const Scenario& s, const Ctx& c) {
   validate_elements(s, c);
   check_unique_names(s.boxes, c, "boxes");
@@ -537,6 +583,7 @@ void validate(const Scenario& s, const Ctx& c) {
   check_unique_names(s.repeat.obstacles, c, "obstacles");
   check_unique_names(s.repeat.movers, c, "movers");
   if (s.teach_route.size() < 2) c.fail("the teach route needs at least two waypoints");
+  validate_network(s, c);
   if (!(s.teach_speed > 0 && s.teach_speed < 2)) c.fail("teach speed must be in (0, 2) m/s");
   // A misspelt name would otherwise change nothing, silently.
   for (const auto& m : s.repeat.moved)
@@ -600,8 +647,13 @@ void check_list_sizes(const YAML::Node& root, const Ctx& c) {
   check_list_size(root["walls"], "walls", kMaxWalls, c);
   for (const char* k : {"boxes", "pillars", "posters", "lights"})
     check_list_size(root[k], k, kMaxElements, c);
-  if (const auto t = root["teach"]; t && t.IsMap())
+  if (const auto t = root["teach"]; t && t.IsMap()) {
     check_list_size(t["route"], "teach.route", kMaxWaypoints, c);
+    check_list_size(t["routes"], "teach.routes", kMaxElements, c);
+    if (t["routes"] && t["routes"].IsSequence())
+      for (const auto& r : t["routes"])
+        if (r.IsMap()) check_list_size(r["route"], "teach.routes[].route", kMaxWaypoints, c);
+  }
   if (const auto co = root["corridor"]; co && co.IsMap())
     check_list_size(co["segments"], "corridor.segments", kMaxSegments, c);
   if (const auto r = root["repeat"]; r && r.IsMap()) {
@@ -666,6 +718,9 @@ void check_coordinates(const Scenario& s, const Ctx& c) {
            {s.lights[i].pos.x(), s.lights[i].pos.y(), s.lights[i].pos.z()});
   for (size_t i = 0; i < s.teach_route.size(); ++i)
     within("teach.route[" + std::to_string(i) + "]", {s.teach_route[i].x(), s.teach_route[i].y()});
+  for (const TeachRoute& t : s.more_routes)
+    for (const Vec2& p : t.waypoints)
+      within("teach.routes '" + t.name + "' waypoint", {p.x(), p.y()});
   const auto& r = s.repeat;
   within("repeat.start_offset", {r.start_offset.x, r.start_offset.y});
   for (const auto& m : r.moved)

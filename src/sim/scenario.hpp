@@ -79,6 +79,17 @@ struct RepeatChanges {
   double light_scale = 1.0;
   std::vector<Mover> movers;
   bool expect_blocked = false;  ///< the changes block the route wholly: a stop is the success
+  /// A mission over the route network: start at place `from` (its taught pose, then
+  /// start_offset; empty: the first route's start) and go to place `to`.
+  std::string from, to;
+};
+
+/// A further route of a route network, taught after the first (teach.routes): the robot is put
+/// at its first waypoint, facing the second, and driven along it.
+struct TeachRoute {
+  std::string name;
+  std::vector<Vec2> waypoints;
+  std::string start_place, end_place;  ///< names given to its first and last keyframe
 };
 
 struct Scenario {
@@ -93,7 +104,12 @@ struct Scenario {
   std::vector<Light> lights;
   std::vector<Vec2> teach_route;  ///< waypoints, the first is the start
   double teach_speed = 0.3;
+  /// The first route's name and places, and the routes taught after it (a route network).
+  std::string route_name = "route-0";
+  std::string start_place, end_place;
+  std::vector<TeachRoute> more_routes;
   RepeatChanges repeat;
+  bool is_network() const { return !more_routes.empty() || !repeat.to.empty(); }
 
   double route_length() const;
   /// Start pose: first waypoint, facing the second.
