@@ -3,6 +3,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/output_path.hpp"
 #include "retrace/map/map.hpp"
+#include "retrace/network/route_network.hpp"
 #include "retrace/viz/map_plot.hpp"
 
 #include <filesystem>
@@ -11,8 +12,33 @@
 namespace retrace::cli {
 namespace {
 
+/// Routes, junctions and places of a network of several routes.
+void print_network(const RouteNetwork& net) {
+  std::printf("  routes           %zu\n", net.routes().size());
+  for (const Route& r : net.routes()) {
+    const auto s = r.map.stats();
+    std::printf("    %-14s %zu keyframes, %.2f m, %zu expanded frames\n", r.name.c_str(),
+                s.keyframes, s.route_length_m, s.expanded_frames);
+  }
+  std::printf("  junctions        %zu\n", net.junctions().size());
+  for (const Junction& j : net.junctions())
+    std::printf("    %s <-> %s (%.2f m apart, %d inliers)\n", net.describe(j.a).c_str(),
+                net.describe(j.b).c_str(), j.T_a_b.translation().norm(), j.inliers);
+  std::printf("  places           %zu\n", net.places().size());
+  for (const Place& p : net.places())
+    std::printf("    %-14s %s\n", p.name.c_str(), net.describe(p.at).c_str());
+}
+
 int run_info(const std::string& file) {
-  const Map map = Map::load(file);
+  const RouteNetwork net = RouteNetwork::load(file);
+  if (net.routes().size() > 1 || !net.places().empty()) {
+    std::printf("route network %s\n", file.c_str());
+    print_network(net);
+    std::printf("  size on disk     %.1f KB\n",
+                static_cast<double>(std::filesystem::file_size(file)) / 1024);
+    return 0;
+  }
+  const Map& map = net.route(0).map;
   const auto s = map.stats();
   const double bytes = static_cast<double>(std::filesystem::file_size(file));
   size_t thumb_bytes = 0;
@@ -37,8 +63,8 @@ int run_info(const std::string& file) {
 
 int run_plot(const std::string& file, const std::string& out) {
   PendingOutput png(out, OutputKind::File, "output plot", {{file, "input map"}});
-  const Map map = Map::load(file);
-  plot_map(map, std::filesystem::path(file).filename().string()).save(png.temp());
+  const RouteNetwork net = RouteNetwork::load(file);
+  plot_network(net, std::filesystem::path(file).filename().string()).save(png.temp());
   png.commit();
   std::printf("wrote %s\n", out.c_str());
   return 0;
@@ -51,11 +77,15 @@ void register_map(CLI::App& app) {
   m->require_subcommand(1);
   auto file = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
-  auto* info = m->add_subcommand("info", "Keyframes, points, loops, route length, size on disk");
+  auto* info = m->add_subcommand("info",
+                                 "Keyframes, points, loops, route length, size on disk; a "
+                                 "network's routes, junctions and places");
   info->add_option("map", *file, "Map file")->required()->check(CLI::ExistingFile);
   commands().push_back({info, [file] { return run_info(*file); }});
   auto* plot = m->add_subcommand(
-      "plot", "Top-down PNG of the keyframe graph, loop edges, cluster spans and ground truth");
+      "plot",
+      "Top-down PNG of the keyframe graph, loop edges, cluster spans and ground truth (a network: "
+      "its routes, junctions and places)");
   plot->add_option("map", *file, "Map file")->required()->check(CLI::ExistingFile);
   plot->add_option("--out", *out, "Output PNG")->required();
   commands().push_back({plot, [file, out] { return run_plot(*file, *out); }});

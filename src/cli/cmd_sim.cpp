@@ -129,6 +129,7 @@ int run_loop(const LoopArgs& a) {
       Map::load(a.map_in);
   }
   if (!a.from.empty() && a.to.empty()) throw InputError("--from needs --to (where to go)");
+  sim::mission_start_pose(scenario, a.from);  // a bad --from fails now, not after the teach
   // The report, plot, path and maps go into a temporary folder, moved into place as a whole.
   std::optional<PendingOutput> out;
   if (!a.out.empty())

@@ -295,6 +295,52 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
   }
 }
 
+}  // namespace
+
+std::optional<Pose2> mission_start_pose(const Scenario& s, const std::string& from) {
+  if (from.rfind("pose:", 0) == 0) {
+    double x = 0, y = 0, yaw = 0;
+    char tail = 0;
+    if (std::sscanf(from.c_str() + 5, "%lf,%lf,%lf%c", &x, &y, &yaw, &tail) != 3 ||
+        !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(yaw))
+      throw InputError("start " + from + ": expected pose:X,Y,YAW_DEG");
+    return Pose2{x, y, yaw * M_PI / 180};
+  }
+  const auto at = from.find('@');
+  if (at == std::string::npos) {
+    if (!from.empty() && s.start_place != from && s.end_place != from &&
+        std::none_of(s.more_routes.begin(), s.more_routes.end(), [&](const TeachRoute& t) {
+          return t.start_place == from || t.end_place == from;
+        }))
+      throw InputError("start " + from +
+                       ": no route end of the scenario is named so (or give "
+                       "ROUTE@METRES[,LEFT_M,YAW_DEG] or pose:X,Y,YAW_DEG)");
+    return std::nullopt;
+  }
+  const std::string name = from.substr(0, at);
+  const std::vector<Vec2>* line = name == s.route_name ? &s.teach_route : nullptr;
+  for (const TeachRoute& t : s.more_routes)
+    if (t.name == name) line = &t.waypoints;
+  double along = 0, left = 0, yaw_deg = 0;
+  char tail = 0;
+  const int n = std::sscanf(from.c_str() + at + 1, "%lf,%lf,%lf%c", &along, &left, &yaw_deg, &tail);
+  if (!line) throw InputError("start " + from + ": the scenario has no route " + name);
+  if ((n != 1 && n != 3) || !(along >= 0) || !std::isfinite(left) || !std::isfinite(yaw_deg))
+    throw InputError("start " + from + ": expected ROUTE@METRES or ROUTE@METRES,LEFT_M,YAW_DEG");
+  for (size_t i = 0; i + 1 < line->size(); ++i) {
+    const Vec2 d = (*line)[i + 1] - (*line)[i];
+    if (along <= d.norm() || i + 2 == line->size()) {
+      const Vec2 u = d.normalized(), p = (*line)[i] + std::min(along, d.norm()) * u;
+      const Vec2 q = p + left * Vec2(-u.y(), u.x());
+      return Pose2{q.x(), q.y(), std::atan2(u.y(), u.x()) + yaw_deg * M_PI / 180};
+    }
+    along -= d.norm();
+  }
+  throw InputError("start " + from + ": route " + name + " has no length");
+}
+
+namespace {
+
 /// Teaches every route of the scenario, one after another (the robot put at each one's start),
 /// and links each to those before it by junctions. The taught paths come back per route.
 RouteNetwork teach_network(const Scenario& s, const Vocabulary& voc, const ClosedLoopOptions& opt,
@@ -328,26 +374,41 @@ Pose2 taught_pose(const RouteNetwork& net, const NodeRef& n) {
   return *g;
 }
 
-/// Frames until the network locator trusts where the robot stands, the robot held still; the
-/// fix and the time it took, or nothing within the bound.
-std::optional<std::pair<NetworkFix, double>> locate_on_network(const Scenario& s,
-                                                               const ClosedLoopOptions& opt,
-                                                               const RouteNetwork& net,
-                                                               const Vocabulary& voc) {
+struct NetworkStart {
+  std::optional<NetworkFix> fix;
+  double after_s = 0;  ///< when the fix came (or the bound, without one)
+  Pose2 truth;         ///< where the robot stood
+};
+
+/// Frames until the network locator trusts where the robot stands, the robot held still.
+NetworkStart locate_on_network(const Scenario& s, const ClosedLoopOptions& opt,
+                               const RouteNetwork& net, const Vocabulary& voc) {
   Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
   const Calibration calib = sim.calibration();
   const Frontend frontend(opt.repeat.frontend);
   NetworkLocator locator(net, voc, opt.repeat.localizer);
   const double period = 1.0 / opt.sim.camera_rate_hz;
+  NetworkStart out;
+  out.truth = sim.ground_truth();
   while (sim.time() < opt.locate_timeout_s) {
     const StereoImages img = sim.render(false);
     const SE3 T_o_c = sim.odometry().to_se3() * calib.T_robot_camera;
-    if (auto fix = locator.localize(frontend.extract(img.left), T_o_c))
-      return std::make_pair(*fix, sim.time());
+    out.fix = locator.localize(frontend.extract(img.left), T_o_c);
+    out.after_s = sim.time();
+    out.truth = sim.ground_truth();
+    if (out.fix) break;
     sim.set_command(0, 0);
     sim.step(period);
   }
-  return std::nullopt;
+  return out;
+}
+
+/// How far from the truth a fix puts the robot (world frame, metres).
+double fix_error_m(const RouteNetwork& net, const NetworkFix& fix, const Pose2& truth,
+                   const SE3& T_robot_camera) {
+  const SE3 T_w_r = taught_pose(net, fix.node).to_se3() * T_robot_camera * fix.match.T_k_c *
+                    T_robot_camera.inverse();
+  return (T_w_r.translation().head<2>() - Vec2(truth.x, truth.y)).norm();
 }
 
 /// A mission over the scenario's route network: teach its routes, localise the robot on the
@@ -363,24 +424,33 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
   r.mission->from = opt.from.empty() ? s.repeat.from : opt.from;
   r.mission->to = opt.to.empty() ? s.repeat.to : opt.to;
   if (r.mission->to.empty()) throw InputError("a mission needs a place to go to (--to PLACE)");
-  RouteNetwork net = teach_network(s, voc, opt, r);
-  if (!opt.map_in.empty()) net = RouteNetwork::load(opt.map_in);
+  // A given network needs no teach: its keyframes keep their taught ground truth.
+  RouteNetwork net =
+      opt.map_in.empty() ? teach_network(s, voc, opt, r) : RouteNetwork::load(opt.map_in);
   const NodeRef goal = net.resolve(r.mission->to);
   if (!opt.out.empty()) {
     std::filesystem::create_directories(opt.out);
     net.save(opt.out / "map.rmap");
   }
   // The robot starts at the `from` place's taught pose (or the first route's start), offset.
-  const Pose2 start =
-      r.mission->from.empty() ? s.start_pose() : taught_pose(net, net.resolve(r.mission->from));
+  // A place starts at its taught pose; a point along a route or a pose as given.
+  const std::optional<Pose2> given = mission_start_pose(s, r.mission->from);
+  const Pose2 start = given                     ? *given
+                      : r.mission->from.empty() ? s.start_pose()
+                                                : taught_pose(net, net.resolve(r.mission->from));
   Scenario ms = s;
   const Vec2 at(start.x, start.y), ahead(std::cos(start.yaw), std::sin(start.yaw));
   ms.teach_route = {at, at + 0.05 * ahead};
-  const auto fix = locate_on_network(ms, opt, net, voc);
+  if (given) ms.repeat.start_offset = {};  // given whole: no offset on top
+  const NetworkStart located = locate_on_network(ms, opt, net, voc);
+  const auto& fix = located.fix;
   auto stop_before_moving = [&](const std::string& status, const std::string& why) {
     r.status = r.repeat_status = status;
     r.message = why;
-    r.stopped_x = start.x, r.stopped_y = start.y;
+    r.stopped_x = located.truth.x, r.stopped_y = located.truth.y;
+    r.duration_s = located.after_s;
+    const Pose2 g = taught_pose(net, goal);
+    r.endpoint_error_m = std::hypot(g.x - located.truth.x, g.y - located.truth.y);
     log().warn("mission: {}", why);
     if (!opt.out.empty()) write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     return r;
@@ -389,8 +459,10 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
     return stop_before_moving(
         "lost", fmt::format("not localised on the map within {:.0f} s: the robot did not move",
                             opt.locate_timeout_s));
-  r.mission->located_after_s = fix->second;
-  const MissionPlan plan = plan_mission(net, fix->first.node, goal);
+  r.mission->located_after_s = located.after_s;
+  r.mission->located_error_m =
+      fix_error_m(net, *fix, located.truth, net.route(0).map.T_robot_camera());
+  const MissionPlan plan = plan_mission(net, fix->node, goal);
   if (!plan.path) {
     r.mission->refusal = plan.refusal;
     return stop_before_moving("refused", "refused: " + plan.refusal);
@@ -398,8 +470,8 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
   r.mission->path = plan.path->describe(net);
   r.mission->length_m = plan.path->length_m;
   r.mission->junctions = plan.path->junctions;
-  log().info("mission: localised at {} after {:.1f} s; path {}", net.describe(fix->first.node),
-             fix->second, r.mission->path);
+  log().info("mission: localised at {} after {:.1f} s ({:.2f} m from the truth); path {}",
+             net.describe(fix->node), located.after_s, r.mission->located_error_m, r.mission->path);
   MissionMap mission = linearize(net, *plan.path);
   // The taught path along the mission (for the path error), and the goal's taught pose.
   TeachOutcome taught{Map(), {}, taught_pose(net, goal), 0, 0};
@@ -468,7 +540,8 @@ nlohmann::json ClosedLoopReport::to_json() const {
                                                {"refusal", mission->refusal},
                                                {"length_m", mission->length_m},
                                                {"junctions", mission->junctions},
-                                               {"located_after_s", mission->located_after_s}}
+                                               {"located_after_s", mission->located_after_s},
+                                               {"located_error_m", mission->located_error_m}}
                               : nlohmann::json()}};
 }
 

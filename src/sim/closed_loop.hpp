@@ -54,6 +54,7 @@ struct ClosedLoopReport {
   struct Mission {
     std::string from, to, path, refusal;
     double length_m = 0, located_after_s = -1;
+    double located_error_m = -1;  ///< how far the trusted fix was from the truth
     int junctions = 0;
   };
   std::optional<Mission> mission;
@@ -62,6 +63,12 @@ struct ClosedLoopReport {
 
 /// The method names `--method` accepts.
 std::vector<std::string> closed_loop_methods();
+
+/// A mission's start that is not a place: `ROUTE@METRES[,LEFT_M,YAW_DEG]` (along a route's
+/// taught waypoints, offset to the left and turned) or `pose:X,Y,YAW_DEG` (world frame).
+/// Nothing for a place name or an empty one (the network resolves those); throws InputError for
+/// a malformed start, an unknown route or a name that no route end has.
+std::optional<Pose2> mission_start_pose(const Scenario& s, const std::string& from);
 
 ClosedLoopReport run_closed_loop(const Scenario& scenario, const Vocabulary& voc,
                                  ClosedLoopOptions opt);
