@@ -82,3 +82,38 @@ TEST(ClosedLoop, OfficeClusteringKeepsAThirdAndRepresentsDroppedPoints) {
   // The per-keyframe point cap may drop a few; nearly all must be there.
   EXPECT_GE(static_cast<double>(represented) / checked, 0.9) << represented << " of " << checked;
 }
+
+// A mission over a route network: the office taught as three routes. From the lobby to the room
+// the path leaves the main route at a junction and arrives; from the room nothing taught leads
+// on (refused before moving); from a place never taught the robot is lost without moving.
+TEST(ClosedLoop, MissionAcrossAJunctionArrivesAndImpossibleOnesNeverMove) {
+  const Scenario s = load_scenario("office-network");
+  const auto dir = std::filesystem::temp_directory_path() / "retrace_mission_test";
+  std::filesystem::remove_all(dir);
+  ClosedLoopOptions opt;
+  opt.sim.width = 320, opt.sim.height = 240;
+  opt.out = dir / "room";
+  opt.from = "lobby", opt.to = "room";
+  const ClosedLoopReport r = run_closed_loop(s, vocabulary(), opt);
+  ASSERT_TRUE(r.mission);
+  EXPECT_TRUE(r.success) << r.status << ": " << r.message;
+  EXPECT_LT(r.endpoint_error_m, 0.10);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.mission->junctions, 1) << r.mission->path;
+  EXPECT_LT(r.mission->located_error_m, 0.2);
+  // The same network, given: no teach.
+  ClosedLoopOptions again = opt;
+  again.map_in = dir / "room" / "map.rmap";
+  again.out.clear();
+  again.from = "room", again.to = "north";
+  const ClosedLoopReport refused = run_closed_loop(s, vocabulary(), again);
+  EXPECT_EQ(refused.status, "refused") << refused.message;
+  EXPECT_EQ(refused.repeat_distance_m, 0);
+  EXPECT_NE(refused.mission->refusal.find("direction they were taught"), std::string::npos);
+  again.from = "pose:-0.25,4,90";  // the left corridor, never driven
+  again.locate_timeout_s = 8;
+  const ClosedLoopReport lost = run_closed_loop(s, vocabulary(), again);
+  EXPECT_EQ(lost.status, "lost") << lost.message;
+  EXPECT_LT(std::hypot(lost.stopped_x + 0.25, lost.stopped_y - 4), 0.05);
+  std::filesystem::remove_all(dir);
+}
