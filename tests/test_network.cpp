@@ -171,5 +171,36 @@ TEST(NetworkLocator, FindsTheRouteAndPlaceOnlyOnceFramesAgreeAndNeverOffTheMap) 
   for (int i = 0; i < 10; ++i) EXPECT_FALSE(off.localize(never.frame(5.0), SE3::Identity()));
 }
 
+TEST(LookAround, TurnsLeftThenRightThenBackAndNeverFurtherThanTheSweep) {
+  LookAround look({.wait_s = 1.0, .sweep_deg = 45, .turn_rate = 0.35});
+  double yaw = 0.3, lo = yaw, hi = yaw, t = 0;
+  bool moved_early = false;
+  for (; t < 60 && !look.done(); t += 0.1) {
+    const double w = look.turn_rate(t, yaw);
+    moved_early = moved_early || (t < 1.0 && w != 0);
+    yaw += 0.1 * w;
+    lo = std::min(lo, yaw), hi = std::max(hi, yaw);
+  }
+  EXPECT_FALSE(moved_early);
+  ASSERT_TRUE(look.done());
+  EXPECT_NEAR(hi - 0.3, M_PI / 4, 0.04);
+  EXPECT_NEAR(lo - 0.3, -M_PI / 4, 0.04);
+  EXPECT_NEAR(yaw, 0.3, 0.04);  // back where it started, then it stands
+  EXPECT_EQ(look.turn_rate(t + 1, yaw), 0);
+}
+
+TEST(LookAround, RoomToTurnOnlyWhenNothingTheLaserSeesIsWithinTheRadius) {
+  LaserGeometry g;  // 181 deg ahead, 0.22 m ahead of the base
+  LaserScan scan;
+  scan.ranges.assign(static_cast<size_t>(g.count), 0.0f);  // no returns: free
+  EXPECT_TRUE(room_to_turn(scan, g, 0.45));
+  scan.ranges[0] = 0.3f;  // to the right of the laser: 0.37 m from the base
+  EXPECT_FALSE(room_to_turn(scan, g, 0.45));
+  EXPECT_TRUE(room_to_turn(scan, g, 0.3));
+  scan.ranges[0] = std::nanf("");  // unknown is not free
+  EXPECT_FALSE(room_to_turn(scan, g, 0.3));
+  EXPECT_FALSE(room_to_turn(LaserScan{}, g, 0.3));
+}
+
 }  // namespace
 }  // namespace retrace

@@ -2,6 +2,9 @@
 #include "retrace/config/yaml.hpp"
 
 #include "params.hpp"
+#include "retrace/common/log.hpp"
+#include "retrace/network/mission.hpp"
+#include "retrace/network/network_locator.hpp"
 #include "retrace/repeat/repeater.hpp"
 #include "retrace/teach/teacher.hpp"
 
@@ -87,7 +90,76 @@ struct Engine::Impl {
   std::unique_ptr<Map> map;
   std::unique_ptr<Repeater> repeater;
   std::vector<SE3> chain;  ///< keyframe cameras in the first keyframe's camera, along the chain
+  /// A mission over a route network: until the locator trusts where the robot stands, no
+  /// repeater exists and every command is zero; then the path is planned and driven as a chain.
+  struct Mission {
+    RouteNetwork net;
+    NodeRef goal;
+    std::string goal_name;
+    std::unique_ptr<NetworkLocator> locator;
+    StereoCamera camera;
+    LaserGeometry laser;
+    double started_s = -1;
+    std::string path;
+    LookAround look;  ///< turning in place, never driving, while nothing matches
+  };
+  std::unique_ptr<Mission> mission;
+  /// Starts the repeat on `map` (the route, or a mission's path as one chain).
+  void repeat_on(Map m, const StereoCamera& camera, const LaserGeometry& laser) {
+    repeater.reset();
+    map = std::make_unique<Map>(std::move(m));
+    repeater = std::make_unique<Repeater>(*map, *voc, camera, laser, cfg.repeat);
+    chain.clear();
+    SE3 T = SE3::Identity();
+    for (size_t i = 0; i < map->size(); ++i)
+      chain.push_back(T = i ? T * map->keyframes()[i].T_prev_this : T);
+  }
+  EngineOutput locate(const EngineFrame& f);
 };
+
+namespace {
+constexpr double kLocateTimeoutS = 15;  // as the simulator's missions (sim/closed_loop.hpp)
+}
+
+EngineOutput Engine::Impl::locate(const EngineFrame& f) {
+  Mission& m = *mission;
+  EngineOutput out;
+  out.status = "localising";
+  out.message = "localising on the route network (mission to " + m.goal_name + ")";
+  if (m.started_s < 0) m.started_s = f.time_s;
+  std::optional<NetworkFix> fix;
+  if (!f.left.empty() && f.odom.finite()) {
+    const Frontend frontend(cfg.repeat.frontend);
+    const SE3 T_o_c = f.odom.to_se3() * m.net.route(0).map.T_robot_camera();
+    fix = m.locator->localize(frontend.extract(f.left), T_o_c);
+  }
+  if (!fix) {
+    const double radius = cfg.repeat.planner.footprint().turn_clearance();
+    if (f.scan && f.odom.finite() && room_to_turn(*f.scan, m.laser, radius))
+      out.w = m.look.turn_rate(f.time_s - m.started_s, f.odom.yaw);
+    if (f.time_s - m.started_s > kLocateTimeoutS) {
+      out.w = 0;
+      out.status = "lost";
+      out.failed = out.finished = true;
+      out.message =
+          fmt::format("not localised on the route network within {:.0f} s", kLocateTimeoutS);
+    }
+    return out;
+  }
+  const MissionPlan plan = plan_mission(m.net, fix->node, m.goal);
+  if (!plan.path) {
+    out.status = "refused";
+    out.failed = out.finished = true;
+    out.message = "mission refused: " + plan.refusal;
+    log().warn("{}", out.message);
+    return out;
+  }
+  m.path = plan.path->describe(m.net);
+  repeat_on(linearize(m.net, *plan.path).map, m.camera, m.laser);
+  out.message = "localised at " + m.net.describe(fix->node) + "; path " + m.path;
+  log().info("mission to {}: {}", m.goal_name, out.message);
+  return out;
+}
 
 Engine::Engine(const YAML::Node& params, const std::string& ns) : impl_(std::make_unique<Impl>()) {
   load_params(params, impl_->cfg, ns);
@@ -156,27 +228,46 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry)
 }
 
 std::string Engine::repeat_start(const std::string& map_path, const StereoCamera& camera,
-                                 const LaserGeometry& laser, MapGeometry& geometry) {
-  auto map = std::make_unique<Map>(Map::load(map_path));
-  if (map->empty()) throw InputError("map " + map_path + " has no keyframes");
-  const auto& mc = map->camera();
+                                 const LaserGeometry& laser, MapGeometry& geometry,
+                                 const std::string& goal) {
+  RouteNetwork net = RouteNetwork::load(map_path);
+  const auto& mc = net.route(0).map.camera();
   if (mc.width != camera.left.width || mc.height != camera.left.height)
     throw InputError(fmt::format("map {} was taught with {}x{} images, the camera gives {}x{}",
                                  map_path, mc.width, mc.height, camera.left.width,
                                  camera.left.height));
+  impl_->mission.reset();
+  if (goal.empty()) {
+    if (net.routes().size() > 1)
+      throw InputError(fmt::format(
+          "map {} is a route network of {} routes: set the goal parameter to a place to go to",
+          map_path, net.routes().size()));
+    impl_->repeat_on(std::move(net.route(0).map), camera, laser);
+    geometry = geometry_of(*impl_->map, impl_->chain);
+    return fmt::format("repeating on {} ({} keyframes)", map_path, impl_->map->size());
+  }
+  auto m = std::make_unique<Impl::Mission>();
+  m->goal = net.resolve(goal);  // throws, naming the places there are
+  m->goal_name = goal;
+  m->net = std::move(net);
+  m->locator = std::make_unique<NetworkLocator>(m->net, *impl_->voc, impl_->cfg.repeat.localizer);
+  m->camera = camera, m->laser = laser;
   impl_->repeater.reset();
-  impl_->map = std::move(map);
-  impl_->repeater =
-      std::make_unique<Repeater>(*impl_->map, *impl_->voc, camera, laser, impl_->cfg.repeat);
+  impl_->map.reset();
   impl_->chain.clear();
+  impl_->mission = std::move(m);
+  const Map& first = impl_->mission->net.route(0).map;
+  std::vector<SE3> chain;
   SE3 T = SE3::Identity();
-  for (size_t i = 0; i < impl_->map->size(); ++i)
-    impl_->chain.push_back(T = i ? T * impl_->map->keyframes()[i].T_prev_this : T);
-  geometry = geometry_of(*impl_->map, impl_->chain);
-  return fmt::format("repeating on {} ({} keyframes)", map_path, impl_->map->size());
+  for (size_t i = 0; i < first.size(); ++i)
+    chain.push_back(T = i ? T * first.keyframes()[i].T_prev_this : T);
+  geometry = geometry_of(first, chain);
+  return fmt::format("mission to {} on {} ({} routes): localising before moving", goal, map_path,
+                     impl_->mission->net.routes().size());
 }
 
 EngineOutput Engine::repeat_step(const EngineFrame& f) {
+  if (!impl_->repeater) return impl_->locate(f);
   RepeatInput in;
   in.left = f.left;
   in.right = f.right;
@@ -213,10 +304,11 @@ EngineOutput Engine::repeat_step(const EngineFrame& f) {
 void Engine::repeat_stop() {
   impl_->repeater.reset();
   impl_->map.reset();
+  impl_->mission.reset();
 }
 
 bool Engine::repeating() const {
-  return impl_->repeater != nullptr;
+  return impl_->repeater != nullptr || impl_->mission != nullptr;
 }
 
 }  // namespace retrace::ros1

@@ -29,6 +29,9 @@ struct NodeSettings {
   std::string laser_frame;                ///< empty = the scan's frame_id
   std::string vocabulary;  ///< empty = $RETRACE_VOCAB, else the shipped data/vocab/default.rvoc
   std::string map_path = "route.rmap";  ///< written by teach/stop, read by repeat/start
+  /// A place of a route network: repeat/start makes a mission to it (empty: drive the route
+  /// to its end). Read again from the parameter server at every repeat/start.
+  std::string goal;
   /// Relative map_path and vocabulary are resolved against this folder (the launch file passes
   /// the directory roslaunch was started in); empty = the node's working directory.
   std::string working_dir;
@@ -53,7 +56,8 @@ struct NodeSettings {
   void visit(V& v) {
     v("base_frame", base_frame), v("odom_frame", odom_frame), v("map_frame", map_frame);
     v("camera_frame", camera_frame), v("laser_frame", laser_frame);
-    v("vocabulary", vocabulary), v("map_path", map_path), v("working_dir", working_dir);
+    v("vocabulary", vocabulary), v("map_path", map_path), v("goal", goal);
+    v("working_dir", working_dir);
     v("use_depth", use_depth);
     v("scan_timeout_s", scan_timeout_s), v("odom_timeout_s", odom_timeout_s);
     v("image_timeout_s", image_timeout_s), v("timeout_periods", timeout_periods);
@@ -118,9 +122,13 @@ class Engine {
   std::string teach_finish(const std::string& path, MapGeometry& geometry);
   bool teaching() const;
 
-  /// Loads the map and starts a repeat; throws InputError (bad map, camera mismatch).
+  /// Loads the map and starts a repeat; throws InputError (bad map, camera mismatch, an unknown
+  /// goal). `goal` names a place of a route network: a mission (the robot is localised on the
+  /// whole network standing still, then drives the shortest path there); empty: the route to its
+  /// end (a map of one route).
   std::string repeat_start(const std::string& map_path, const StereoCamera& camera,
-                           const LaserGeometry& laser, MapGeometry& geometry);
+                           const LaserGeometry& laser, MapGeometry& geometry,
+                           const std::string& goal = {});
   EngineOutput repeat_step(const EngineFrame& frame);
   void repeat_stop();
   bool repeating() const;

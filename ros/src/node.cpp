@@ -551,7 +551,11 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   MapGeometry geometry;
   std::string message;
   try {
-    message = engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, laser, geometry);
+    // A mission's goal is read when the repeat starts (set it, then call repeat/start): Debian's
+    // ROS 1 has no message generation for a service or action of our own.
+    std::string goal;
+    pnh_.param<std::string>("goal", goal, cfg_.goal);
+    message = engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, laser, geometry, goal);
   } catch (const std::exception& e) {
     return reply(res, false, std::string("cannot repeat: ") + e.what());
   }

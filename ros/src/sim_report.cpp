@@ -23,6 +23,7 @@ nlohmann::json SimRobotReport::to_json() const {
                       {"collisions", collisions},
                       {"duration_s", duration_s},
                       {"path_rms_m", path_rms_m},
+                      {"repeat_distance_m", repeat_distance_m},
                       {"localizations", localizations},
                       {"frames", frames},
                       {"teach", teach_message},

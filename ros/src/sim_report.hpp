@@ -17,6 +17,7 @@ struct SimRobotReport {
   bool success = false, arrived = false, timeout = false;
   std::string status, teach_message;
   double endpoint_error_m = 0, path_rms_m = 0, duration_s = 0;
+  double repeat_distance_m = 0;  ///< driven during the repeat (ground truth)
   int collisions = 0, frames = 0, localizations = 0;
   std::vector<double> step_ms;  ///< the node's step time per frame (from its diagnostics)
   int commands = 0;             ///< cmd_vel messages received during the repeat

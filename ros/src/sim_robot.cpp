@@ -600,6 +600,7 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   r.endpoint_error_m = std::hypot(end.x - taught.end.x, end.y - taught.end.y);
   r.collisions = sim.collisions();
   r.duration_s = sim.time();
+  r.repeat_distance_m = sim.distance();
   r.success = sim::run_succeeded(r.arrived, last.status == "blocked", r.endpoint_error_m,
                                  r.collisions, s.repeat.expect_blocked);
   r.path_rms_m = sim::path_rms(path, taught.path);

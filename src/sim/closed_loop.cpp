@@ -388,6 +388,9 @@ NetworkStart locate_on_network(const Scenario& s, const ClosedLoopOptions& opt,
   const Frontend frontend(opt.repeat.frontend);
   NetworkLocator locator(net, voc, opt.repeat.localizer);
   const double period = 1.0 / opt.sim.camera_rate_hz;
+  // Turning in place to look around (never driving) where the laser leaves room for it.
+  LookAround look;
+  const double turn_radius = opt.repeat.planner.footprint().turn_clearance();
   NetworkStart out;
   out.truth = sim.ground_truth();
   while (sim.time() < opt.locate_timeout_s) {
@@ -397,9 +400,11 @@ NetworkStart locate_on_network(const Scenario& s, const ClosedLoopOptions& opt,
     out.after_s = sim.time();
     out.truth = sim.ground_truth();
     if (out.fix) break;
-    sim.set_command(0, 0);
+    const bool room = room_to_turn(sim.laser(), calib.laser, turn_radius);
+    sim.set_command(0, room ? look.turn_rate(sim.time(), sim.odometry().yaw) : 0.0);
     sim.step(period);
   }
+  sim.set_command(0, 0);
   return out;
 }
 
@@ -427,6 +432,11 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
   // A given network needs no teach: its keyframes keep their taught ground truth.
   RouteNetwork net =
       opt.map_in.empty() ? teach_network(s, voc, opt, r) : RouteNetwork::load(opt.map_in);
+  if (!opt.map_in.empty()) {
+    r.keyframes_clustered = static_cast<int>(net.keyframes());
+    for (const Route& route : net.routes())
+      r.keyframes_raw += static_cast<int>(route.map.raw_keyframes);
+  }
   const NodeRef goal = net.resolve(r.mission->to);
   if (!opt.out.empty()) {
     std::filesystem::create_directories(opt.out);
@@ -479,6 +489,11 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
     const Pose2 p = taught_pose(net, n);
     taught.path.emplace_back(p.x, p.y);
   }
+  // The repeat starts where the locate phase left the robot (it may have turned to look round).
+  const Vec2 here(located.truth.x, located.truth.y);
+  ms.teach_route = {here,
+                    here + 0.05 * Vec2(std::cos(located.truth.yaw), std::sin(located.truth.yaw))};
+  ms.repeat.start_offset = {};
   ms.teach_route.insert(ms.teach_route.end(), taught.path.begin(), taught.path.end());
   method->finish_teach(mission.map, static_cast<int>(mission.map.size()));
   repeat_in_sim(ms, opt, taught, *method, r);

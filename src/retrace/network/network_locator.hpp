@@ -7,6 +7,7 @@
 // time bound reports `lost`.
 #include "retrace/network/route_network.hpp"
 #include "retrace/repeat/route_localizer.hpp"
+#include "retrace/sensors/laser.hpp"
 
 #include <memory>
 #include <optional>
@@ -18,6 +19,35 @@ struct NetworkFix {
   NodeRef node;        ///< the keyframe matched
   Localization match;  ///< its T_k_c (camera in that keyframe's camera)
 };
+
+/// Turning in place to look around while the start is not localised (a robot placed facing a
+/// wall or a corner sees little it was taught): after `wait_s` standing, to the left by
+/// `sweep_deg`, to the right by as much, back to the heading it started at, then it stands.
+/// It never drives: only the heading changes.
+struct LookAroundConfig {
+  double wait_s = 2.0;
+  double sweep_deg = 45;
+  double turn_rate = 0.35;  ///< rad/s
+};
+
+class LookAround {
+ public:
+  explicit LookAround(LookAroundConfig cfg = {}) : cfg_(cfg) {}
+  /// The turn rate for now: `t` seconds since the start, `yaw` the odometry heading (rad).
+  double turn_rate(double t, double yaw);
+  bool done() const { return phase_ == 3; }
+
+ private:
+  LookAroundConfig cfg_;
+  int phase_ = 0;  ///< 0 left, 1 right, 2 back, 3 done
+  std::optional<double> yaw0_;
+};
+
+/// Whether nothing the laser sees lies within `radius` of the robot's base: room to turn in
+/// place (the footprint's circumscribed circle and a margin). Beams without a return are free,
+/// invalid ones unknown and refuse; what lies behind a laser that does not see all round is not
+/// known.
+bool room_to_turn(const LaserScan& scan, const LaserGeometry& laser, double radius);
 
 class NetworkLocator {
  public:
