@@ -3,6 +3,7 @@
 
 #include "params.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/network/junctions.hpp"
 #include "retrace/network/mission.hpp"
 #include "retrace/network/network_locator.hpp"
 #include "retrace/repeat/repeater.hpp"
@@ -212,19 +213,56 @@ bool Engine::teaching() const {
   return impl_->teacher != nullptr;
 }
 
-std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry) {
+std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
+                                 const TeachSave& save) {
   const int raw = impl_->teacher->stats().keyframes_raw;
   const Map map = impl_->teacher->finish();
   impl_->teacher.reset();
   if (map.empty()) throw InputError("teach produced no keyframe: nothing saved");
-  map.save(path);  // to a temporary file, then renamed
   std::vector<SE3> chain;
   SE3 T = SE3::Identity();
   for (size_t i = 0; i < map.size(); ++i)
     chain.push_back(T = i ? T * map.keyframes()[i].T_prev_this : T);
   geometry = geometry_of(map, chain);
-  return fmt::format("map {}: {} keyframes ({} raw), {} loop edges", path, map.size(), raw,
-                     geometry.loops.size());
+  std::string added;
+  if (save.into || !save.start_place.empty() || !save.end_place.empty()) {
+    RouteNetwork net =
+        save.into && std::filesystem::exists(path) ? RouteNetwork::load(path) : RouteNetwork();
+    // A name taken already (parameters outlive a node on the master) must not lose the drive:
+    // the route is saved under a free name, the place left out, and both said.
+    std::string name = save.route_name.empty() ? "route" : save.route_name;
+    auto taken = [&](const std::string& n) {
+      for (const Route& r : net.routes())
+        if (r.name == n) return true;
+      return false;
+    };
+    if (save.route_name.empty() || taken(name)) {
+      const std::string base = name;
+      for (size_t k = net.routes().size(); taken(name = base + "-" + std::to_string(k));) ++k;
+      if (!save.route_name.empty())
+        log().warn("the map has a route named {} already: this one is {}", base, name);
+    }
+    std::vector<Junction> junctions;
+    const uint32_t r = add_taught_route(net, name, map, *impl_->voc, &junctions);
+    for (const auto& [place, at] : {std::pair{save.start_place, net.route_start(r)},
+                                    std::pair{save.end_place, net.route_end(r)}}) {
+      if (place.empty()) continue;
+      if (const Place* p = net.place(place))
+        log().warn("place {} names {} already: not given to route {}", place, net.describe(p->at),
+                   name);
+      else
+        net.add_place(place, at);
+    }
+    net.save(path);  // to a temporary file, then renamed
+    added = fmt::format("; route {} of {}, {} junctions to the routes before it", name,
+                        net.routes().size(), junctions.size());
+    if (r > 0 && junctions.empty())
+      log().warn("route {} meets no taught route: no mission can reach it or leave it", name);
+  } else {
+    map.save(path);  // to a temporary file, then renamed
+  }
+  return fmt::format("map {}: {} keyframes ({} raw), {} loop edges{}", path, map.size(), raw,
+                     geometry.loops.size(), added);
 }
 
 std::string Engine::repeat_start(const std::string& map_path, const StereoCamera& camera,

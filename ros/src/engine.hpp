@@ -32,6 +32,11 @@ struct NodeSettings {
   /// A place of a route network: repeat/start makes a mission to it (empty: drive the route
   /// to its end). Read again from the parameter server at every repeat/start.
   std::string goal;
+  /// teach/stop adds the new route to the map at map_path (a route network, linked by
+  /// junctions where the route starts on, meets or runs along a taught one) instead of
+  /// replacing it; with its name and places. Read again at every teach/stop.
+  bool teach_into = false;
+  std::string route_name, start_place, end_place;
   /// Relative map_path and vocabulary are resolved against this folder (the launch file passes
   /// the directory roslaunch was started in); empty = the node's working directory.
   std::string working_dir;
@@ -57,6 +62,8 @@ struct NodeSettings {
     v("base_frame", base_frame), v("odom_frame", odom_frame), v("map_frame", map_frame);
     v("camera_frame", camera_frame), v("laser_frame", laser_frame);
     v("vocabulary", vocabulary), v("map_path", map_path), v("goal", goal);
+    v("teach_into", teach_into), v("route_name", route_name);
+    v("start_place", start_place), v("end_place", end_place);
     v("working_dir", working_dir);
     v("use_depth", use_depth);
     v("scan_timeout_s", scan_timeout_s), v("odom_timeout_s", odom_timeout_s);
@@ -101,6 +108,12 @@ struct MapGeometry {
   std::vector<std::pair<size_t, size_t>> loops;
 };
 
+/// How teach/stop saves: a new map, or a route added to the map there.
+struct TeachSave {
+  bool into = false;
+  std::string route_name, start_place, end_place;
+};
+
 class Engine {
  public:
   /// `params`: the node's private parameter tree; throws InputError naming unknown or mistyped
@@ -119,7 +132,8 @@ class Engine {
   int teach_frames() const;
   int teach_keyframes() const;
   /// Clusters, saves the map (atomically) and describes it; throws on failure.
-  std::string teach_finish(const std::string& path, MapGeometry& geometry);
+  std::string teach_finish(const std::string& path, MapGeometry& geometry,
+                           const TeachSave& save = TeachSave());
   bool teaching() const;
 
   /// Loads the map and starts a repeat; throws InputError (bad map, camera mismatch, an unknown

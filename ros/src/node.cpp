@@ -515,7 +515,12 @@ bool RetraceNode::teach_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
   try {
     if (pending_teach_frame_) engine_.teach_add(*pending_teach_frame_, true);
     pending_teach_frame_.reset();
-    message = engine_.teach_finish(engine_.resolve(cfg_.map_path), geometry);
+    TeachSave save;  // read now, as the goal is at repeat/start
+    pnh_.param<bool>("teach_into", save.into, cfg_.teach_into);
+    pnh_.param<std::string>("route_name", save.route_name, cfg_.route_name);
+    pnh_.param<std::string>("start_place", save.start_place, cfg_.start_place);
+    pnh_.param<std::string>("end_place", save.end_place, cfg_.end_place);
+    message = engine_.teach_finish(engine_.resolve(cfg_.map_path), geometry, save);
   } catch (const std::exception& e) {
     return reply(res, false, std::string("teach failed: ") + e.what());
   }

@@ -1,42 +1,59 @@
 #!/usr/bin/env bash
-# A mission over ROS: the office-network taught in process (three routes, junctions, places),
-# then retrace_node given that map and `_goal:=room`, the robot at the lobby: the node localises
-# on the whole network standing still, plans across the junction and drives there. The robot
-# (skipping its own teach) scores the end against the route lobby -> room. Then a goal that
-# cannot be reached from where the robot stands is refused at once, and the robot never moves.
+# Route networks over ROS, as an integrator would build one. Two teaches through retrace_node:
+# the first corridor of office-network as route `main` (place `lobby` at its start), then, with
+# `_teach_into:=true`, the branch into the room (place `room` at its end), which must be linked
+# to `main` by a junction. Then missions on that map (`_goal:=...`, the robot skipping its own
+# teach): from the lobby to the room, across the junction; and to a place no taught way leads to
+# from the lobby, refused before the robot moves.
 # Usage: ros_mission.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
 seed=3
-"$build/retrace" -q sim office-network --seed $seed "${size[@]}" --out "$out/taught" \
-  >"$out/taught.log" 2>&1 || fail "the in-process mission failed: $(tail -3 "$out/taught.log")"
-# What the robot scores against: the lobby's start, the way to the room.
-cat >"$out/lobby-to-room.yaml" <<'YAML'
-extends: office-network
-name: lobby-to-room
-teach:
-  route: [[0, 0], [5.5, 0], [5.5, 4.2]]
-YAML
+map="$out/network.rmap"
+world() {  # world NAME ROUTE: office-network with that teach route
+  printf 'extends: office-network\nname: %s\nteach:\n  route: %s\n' "$1" "$2" >"$out/$1.yaml"
+}
+world main '[[0, 0], [8, 0]]'
+world branch '[[3, 0], [5.5, 0], [5.5, 4.2]]'
+world lobby-to-room '[[0, 0], [5.5, 0], [5.5, 4.2]]'
+world back-to-lobby '[[5.5, 4.2], [5.5, 0.5]]'
 
 start_master
-start_robot "$out/sim_robot.log" "$out/lobby-to-room.yaml" --seed $seed "${size[@]}" \
-  --skip-teach --out "$out/ros"
-start_node "$out/node.log" _map_path:="$out/taught/map.rmap" _goal:=room
-status=0
-wait $sim || status=$?
-grep -E "SUCCESS|FAILURE|end-point|mission|localised at" "$out/sim_robot.log" "$out/node.log" || true
-[ $status -eq 0 ] || fail "the mission over ROS did not succeed (status $status)"
-grep -q "junction" "$out/node.log" || fail "the node's path did not cross a junction"
+start_robot "$out/main.log" "$out/main.yaml" --seed $seed "${size[@]}" --out "$out/main"
+start_node "$out/main-node.log" _map_path:="$map" _route_name:=main _start_place:=lobby
+wait $sim || fail "teach and repeat of main failed: $(tail -3 "$out/main.log")"
 kill -INT $node
 wait $node || true
 
-# From the lobby no taught way leads to the start of the route out of the room (it starts
-# inside the room, facing the door): refused before the robot moves.
-start_robot "$out/sim_robot2.log" "$out/lobby-to-room.yaml" --seed $seed "${size[@]}" \
-  --skip-teach --out "$out/ros-refused"
-start_node "$out/node2.log" _map_path:="$out/taught/map.rmap" _goal:=room-door
+start_robot "$out/branch.log" "$out/branch.yaml" --seed $seed "${size[@]}" --out "$out/branch"
+start_node "$out/branch-node.log" _map_path:="$map" _teach_into:=true _route_name:=into-room \
+  _end_place:=room _goal:=room
+wait $sim || fail "teach into the map and the mission after it failed: $(tail -3 "$out/branch.log")"
+grep -o "route into-room of 2, [0-9]* junctions" "$out/branch-node.log" | head -1
+grep -q "route into-room of 2, [1-9][0-9]* junctions" "$out/branch-node.log" ||
+  fail "the branch was not linked to main by a junction"
+kill -INT $node
+wait $node || true
+
+start_robot "$out/mission.log" "$out/lobby-to-room.yaml" --seed $seed "${size[@]}" \
+  --skip-teach --out "$out/mission"
+start_node "$out/mission-node.log" _map_path:="$map" _goal:=room
+status=0
+wait $sim || status=$?
+grep -E "SUCCESS|FAILURE|end-point" "$out/mission.log" || true
+grep "localised at" "$out/mission-node.log" | sed 's/.*mission/mission/' || true
+[ $status -eq 0 ] || fail "the mission over ROS did not succeed (status $status)"
+grep -q "junction" "$out/mission-node.log" || fail "the node's path did not cross a junction"
+kill -INT $node
+wait $node || true
+
+# In the room, facing the door: nothing taught leads from here to the lobby. Refused, unmoved.
+start_robot "$out/refused.log" "$out/back-to-lobby.yaml" --seed $seed "${size[@]}" \
+  --skip-teach --out "$out/refused"
+start_node "$out/refused-node.log" _map_path:="$map" _goal:=lobby
 wait $sim || true
-grep -q "mission refused" "$out/node2.log" || fail "no refusal in the node's log"
-moved=$(json "$out/ros-refused/report.json" 'r["repeat_distance_m"]')
+grep -q "mission refused\|not localised on the route network" "$out/refused-node.log" ||
+  fail "no refusal in the node's log: $(tail -3 "$out/refused-node.log")"
+moved=$(json "$out/refused/report.json" 'r["repeat_distance_m"]')
 python3 -c "import sys; sys.exit(0 if $moved < 0.05 else 1)" || fail "the refused mission moved $moved m"
 echo "PASS"

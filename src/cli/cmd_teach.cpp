@@ -47,10 +47,9 @@ RouteNetwork into_network(const TeachArgs& a, Map map, const Vocabulary& voc) {
   RouteNetwork net = a.into.empty() ? RouteNetwork() : RouteNetwork::load(a.into);
   const std::string name =
       a.route_name.empty() ? "route-" + std::to_string(net.routes().size()) : a.route_name;
-  const uint32_t r = net.add_route(name, std::move(map));
-  const auto junctions = find_junctions(net, r, voc);
+  std::vector<Junction> junctions;
+  const uint32_t r = add_taught_route(net, name, std::move(map), voc, &junctions);
   for (const Junction& j : junctions) {
-    net.add_junction(j);
     std::printf("junction %s <-> %s (%.2f m apart, %d inliers)\n", net.describe(j.a).c_str(),
                 net.describe(j.b).c_str(), j.T_a_b.translation().norm(), j.inliers);
   }
@@ -74,7 +73,13 @@ int run_teach(const TeachArgs& a) {
                                 {vocab_path, "input vocabulary"},
                                 {a.config, "input config"}};
   if (!a.out.empty()) inputs.push_back({a.into, "input map"});
-  if (!a.into.empty()) RouteNetwork::load(a.into);  // a bad map fails now
+  if (!a.into.empty()) {  // a bad map, or names it has already, fail now
+    const RouteNetwork net = RouteNetwork::load(a.into);
+    for (const Route& r : net.routes())
+      if (r.name == a.route_name) throw InputError(a.into + " has a route named " + r.name);
+    for (const std::string& p : {a.start_place, a.end_place})
+      if (!p.empty() && net.place(p)) throw InputError(a.into + " has a place named " + p);
+  }
   PendingOutput out(out_path, OutputKind::File, "output map", inputs);
   const RunDir run(a.run_dir);
   const Vocabulary voc = Vocabulary::load(vocab_path);

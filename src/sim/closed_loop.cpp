@@ -356,9 +356,8 @@ RouteNetwork teach_network(const Scenario& s, const Vocabulary& voc, const Close
     TeachOutcome t = teach_in_sim(sk, voc, opt, *teacher);
     r.keyframes_raw += t.keyframes_raw;
     r.keyframes_clustered += static_cast<int>(t.map.size());
-    const uint32_t k = net.add_route(tr.name, std::move(t.map));
-    const auto junctions = find_junctions(net, k, voc);
-    for (const Junction& j : junctions) net.add_junction(j);
+    std::vector<Junction> junctions;
+    const uint32_t k = add_taught_route(net, tr.name, std::move(t.map), voc, &junctions);
     if (!tr.start_place.empty()) net.add_place(tr.start_place, net.route_start(k));
     if (!tr.end_place.empty()) net.add_place(tr.end_place, net.route_end(k));
     log().info("network: route {} taught, {} keyframes, {} junctions to the routes before it",

@@ -83,6 +83,16 @@ std::vector<Junction> find_junctions(const RouteNetwork& net, uint32_t route, co
   return out;
 }
 
+uint32_t add_taught_route(RouteNetwork& net, std::string name, Map map, const Vocabulary& voc,
+                          std::vector<Junction>* added, const JunctionConfig& cfg) {
+  const uint32_t r = net.add_route(std::move(name), std::move(map));
+  for (const Junction& j : find_junctions(net, r, voc, cfg)) {
+    net.add_junction(j);
+    if (added) added->push_back(j);
+  }
+  return r;
+}
+
 void JunctionConfig::validate(const ConfigCheck& c) const {
   c.in_range("min_inliers", min_inliers, 4, 100000);
   c.in_range("max_angle_deg", max_angle_deg, 0, 90);

@@ -37,6 +37,13 @@ struct JunctionConfig {
 std::vector<Junction> find_junctions(const RouteNetwork& net, uint32_t route, const Vocabulary& voc,
                                      const JunctionConfig& cfg = {});
 
+/// Adds a newly taught route to the network and links it by the junctions found to the routes
+/// before it (teach --into, a scenario's routes, the ROS node's teach into a map). Returns the
+/// route's index; the junctions added are appended to `added` when given. Throws InputError as
+/// RouteNetwork::add_route does.
+uint32_t add_taught_route(RouteNetwork& net, std::string name, Map map, const Vocabulary& voc,
+                          std::vector<Junction>* added = nullptr, const JunctionConfig& cfg = {});
+
 /// A keyframe's own features as a frame to localise (pixels and descriptors).
 FrameFeatures keyframe_as_frame(const Keyframe& k, const PinholeCamera& camera);
 
