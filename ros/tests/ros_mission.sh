@@ -3,8 +3,8 @@
 # the first corridor of office-network as route `main` (place `lobby` at its start), then, with
 # `_teach_into:=true`, the branch into the room (place `room` at its end), which must be linked
 # to `main` by a junction. Then missions on that map (`_goal:=...`, the robot skipping its own
-# teach): from the lobby to the room, across the junction; and to a place no taught way leads to
-# from the lobby, refused before the robot moves.
+# teach): from the lobby to the room, across the junction; and from the room back to the
+# lobby, which no taught way leads to: refused before the robot moves.
 # Usage: ros_mission.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
@@ -16,7 +16,7 @@ world() {  # world NAME ROUTE: office-network with that teach route
 world main '[[0, 0], [8, 0]]'
 world branch '[[3, 0], [5.5, 0], [5.5, 4.2]]'
 world lobby-to-room '[[0, 0], [5.5, 0], [5.5, 4.2]]'
-world back-to-lobby '[[5.5, 4.2], [5.5, 0.5]]'
+world room-to-lobby '[[5.5, 3.6], [5.5, 4.2]]'
 
 start_master
 start_robot "$out/main.log" "$out/main.yaml" --seed $seed "${size[@]}" --out "$out/main"
@@ -47,12 +47,13 @@ grep -q "junction" "$out/mission-node.log" || fail "the node's path did not cros
 kill -INT $node
 wait $node || true
 
-# In the room, facing the door: nothing taught leads from here to the lobby. Refused, unmoved.
-start_robot "$out/refused.log" "$out/back-to-lobby.yaml" --seed $seed "${size[@]}" \
+# In the room, facing into it at the branch's end: no taught way leads from here back to the
+# lobby. Refused, unmoved.
+start_robot "$out/refused.log" "$out/room-to-lobby.yaml" --seed $seed "${size[@]}" \
   --skip-teach --out "$out/refused"
 start_node "$out/refused-node.log" _map_path:="$map" _goal:=lobby
 wait $sim || true
-grep -q "mission refused\|not localised on the route network" "$out/refused-node.log" ||
+grep -q "mission refused" "$out/refused-node.log" ||
   fail "no refusal in the node's log: $(tail -3 "$out/refused-node.log")"
 moved=$(json "$out/refused/report.json" 'r["repeat_distance_m"]')
 python3 -c "import sys; sys.exit(0 if $moved < 0.05 else 1)" || fail "the refused mission moved $moved m"
