@@ -1,6 +1,7 @@
 // Route networks without rendering: junctions found by matching one route's keyframes against
 // another's (synthetic corridor), missions over chain and junction edges, the mission as one
 // chain, the network file, and where on the network a robot stands.
+#include "retrace/common/binary_io.hpp"
 #include "retrace/network/junctions.hpp"
 #include "retrace/network/mission.hpp"
 #include "retrace/network/network_locator.hpp"
@@ -138,6 +139,49 @@ TEST(RouteNetworkFile, RoundTripKeepsRoutesJunctionsAndPlacesAndOneRouteIsAPlain
     f.put('\x55');
   }
   EXPECT_THROW(RouteNetwork::load(dir / "net.rmap"), InputError);
+}
+
+/// A network file as the format lays it out, with a valid checksum: what a crafted or buggy
+/// writer could make. `junction_to` is the keyframe id the one junction points at.
+void write_network(const std::filesystem::path& file, const Map& a, const Map& b,
+                   uint32_t junction_to, uint64_t routes) {
+  BinaryWriter w;
+  w.put_bytes("RTNET\0\0\0", 8);
+  w.put<uint32_t>(1);
+  w.put<uint64_t>(routes);
+  for (const auto& [name, m] : {std::pair{std::string("a"), &a}, std::pair{std::string("b"), &b}}) {
+    w.put<uint64_t>(name.size());
+    w.put_bytes(name.data(), name.size());
+    w.put_vector(m->serialize());
+  }
+  w.put<uint64_t>(1);
+  w.put<uint32_t>(0), w.put<uint32_t>(0);            // route a, keyframe 0
+  w.put<uint32_t>(1), w.put<uint32_t>(junction_to);  // route b
+  for (int i = 0; i < 12; ++i) w.put<double>(i % 5 == 0 ? 1.0 : 0.0);
+  w.put<int32_t>(50);
+  w.put<uint64_t>(0);  // no places
+  w.seal();
+  atomic_write(file, w.buffer());
+}
+
+TEST(RouteNetworkFile, CraftedFilesWithAValidChecksumAreRefusedNamingWhatIsWrong) {
+  const test::ScratchDir dir("network_crafted");
+  const Corridor c;
+  const Map a = c.route(0, 3), b = c.route(1, 4);
+  write_network(dir / "good.rmap", a, b, 0, 2);
+  EXPECT_EQ(RouteNetwork::load(dir / "good.rmap").junctions().size(), 1u);
+  auto message = [&](uint32_t to, uint64_t routes) {
+    write_network(dir / "bad.rmap", a, b, to, routes);
+    try {
+      RouteNetwork::load(dir / "bad.rmap");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("loaded");
+  };
+  EXPECT_NE(message(999, 2).find("junction 0"), std::string::npos) << message(999, 2);
+  EXPECT_NE(message(0, 1u << 30).find("route count"), std::string::npos);
+  EXPECT_NE(message(0, 3).find("bad.rmap"), std::string::npos);  // fewer routes than it says
 }
 
 TEST(RouteNetwork, RefusesRoutesOfAnotherCameraAndPlacesNamedTwice) {
