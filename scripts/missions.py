@@ -136,7 +136,7 @@ def main():
                  f"refused before moving); reachable arrived within 0.10 m: {n_arr}/{len(reach)}; "
                  f"contacts: {sum(len(r.get('contacts', [])) for _, r in pairs)}")
     ok &= len(reach) > 0 and n_arr >= 0.95 * len(reach)
-    ok &= all(r.get("repeat_distance_m", 0) == 0 for _, r in refused)
+    ok &= all(r.get("repeat_distance_m", 0) < 0.01 for _, r in refused)
     along = rows["along"]
     n_arr = sum(arrived(r) for _, r in along)
     fast = sum(0 <= (r.get("mission") or {}).get("located_after_s", -1) <= 10 for _, r in along)

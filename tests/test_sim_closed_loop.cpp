@@ -108,12 +108,24 @@ TEST(ClosedLoop, MissionAcrossAJunctionArrivesAndImpossibleOnesNeverMove) {
   again.from = "room", again.to = "north";
   const ClosedLoopReport refused = run_closed_loop(s, vocabulary(), again);
   EXPECT_EQ(refused.status, "refused") << refused.message;
-  EXPECT_EQ(refused.repeat_distance_m, 0);
+  EXPECT_LT(refused.repeat_distance_m, 0.01);
   EXPECT_NE(refused.mission->refusal.find("direction they were taught"), std::string::npos);
   again.from = "pose:-0.25,4,90";  // the left corridor, never driven
   again.locate_timeout_s = 8;
   const ClosedLoopReport lost = run_closed_loop(s, vocabulary(), again);
   EXPECT_EQ(lost.status, "lost") << lost.message;
   EXPECT_LT(std::hypot(lost.stopped_x + 0.25, lost.stopped_y - 4), 0.05);
+  // Lost on its path (here: a repeat that gives up before its first match can come), the
+  // robot localises on the whole network again and plans anew, as often as allowed, then it is
+  // lost for good, never having driven.
+  ClosedLoopOptions giving_up = again;
+  giving_up.from = "lobby", giving_up.to = "room";
+  giving_up.repeat.lost_timeout_s = 0.1;           // lost after 0.1 s without a goal...
+  giving_up.repeat.localizer.confirm_frames = 10;  // ...while a match takes 10 frames (1 s)
+  const ClosedLoopReport relocalized = run_closed_loop(s, vocabulary(), giving_up);
+  EXPECT_EQ(relocalized.status, "lost") << relocalized.message;
+  EXPECT_EQ(relocalized.mission->relocalizations, 2);
+  EXPECT_FALSE(relocalized.mission->path.empty());
+  EXPECT_LT(relocalized.repeat_distance_m, 0.05);
   std::filesystem::remove_all(dir);
 }

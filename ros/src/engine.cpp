@@ -5,7 +5,7 @@
 #include "retrace/common/log.hpp"
 #include "retrace/network/junctions.hpp"
 #include "retrace/network/mission.hpp"
-#include "retrace/network/network_locator.hpp"
+#include "retrace/network/mission_runner.hpp"
 #include "retrace/repeat/repeater.hpp"
 #include "retrace/teach/teacher.hpp"
 
@@ -91,76 +91,20 @@ struct Engine::Impl {
   std::unique_ptr<Map> map;
   std::unique_ptr<Repeater> repeater;
   std::vector<SE3> chain;  ///< keyframe cameras in the first keyframe's camera, along the chain
-  /// A mission over a route network: until the locator trusts where the robot stands, no
-  /// repeater exists and every command is zero; then the path is planned and driven as a chain.
-  struct Mission {
-    RouteNetwork net;
-    NodeRef goal;
-    std::string goal_name;
-    std::unique_ptr<NetworkLocator> locator;
-    StereoCamera camera;
-    LaserGeometry laser;
-    double started_s = -1;
-    std::string path;
-    LookAround look;  ///< turning in place, never driving, while nothing matches
-  };
-  std::unique_ptr<Mission> mission;
-  /// Starts the repeat on `map` (the route, or a mission's path as one chain).
-  void repeat_on(Map m, const StereoCamera& camera, const LaserGeometry& laser) {
-    repeater.reset();
-    map = std::make_unique<Map>(std::move(m));
-    repeater = std::make_unique<Repeater>(*map, *voc, camera, laser, cfg.repeat);
+  /// A mission over a route network (network/mission_runner.hpp): locating, then the path as
+  /// a chain; `chain` follows the chain it drives.
+  std::unique_ptr<RouteNetwork> net;
+  std::unique_ptr<MissionRunner> runner;
+  const Map* chain_of = nullptr;  ///< the map `chain` was composed from
+  /// Keyframe cameras of `m` in its first keyframe's camera, along the chain.
+  void compose_chain(const Map& m) {
     chain.clear();
     SE3 T = SE3::Identity();
-    for (size_t i = 0; i < map->size(); ++i)
-      chain.push_back(T = i ? T * map->keyframes()[i].T_prev_this : T);
+    for (size_t i = 0; i < m.size(); ++i)
+      chain.push_back(T = i ? T * m.keyframes()[i].T_prev_this : T);
+    chain_of = &m;
   }
-  EngineOutput locate(const EngineFrame& f);
 };
-
-namespace {
-constexpr double kLocateTimeoutS = 15;  // as the simulator's missions (sim/closed_loop.hpp)
-}
-
-EngineOutput Engine::Impl::locate(const EngineFrame& f) {
-  Mission& m = *mission;
-  EngineOutput out;
-  out.status = "localising";
-  out.message = "localising on the route network (mission to " + m.goal_name + ")";
-  if (m.started_s < 0) m.started_s = f.time_s;
-  std::optional<NetworkFix> fix;
-  if (!f.left.empty() && f.odom.finite()) {
-    const Frontend frontend(cfg.repeat.frontend);
-    const SE3 T_o_c = f.odom.to_se3() * m.net.route(0).map.T_robot_camera();
-    fix = m.locator->localize(frontend.extract(f.left), T_o_c);
-  }
-  if (!fix) {
-    const double radius = cfg.repeat.planner.footprint().turn_clearance();
-    if (f.scan && f.odom.finite() && room_to_turn(*f.scan, m.laser, radius))
-      out.w = m.look.turn_rate(f.time_s - m.started_s, f.odom.yaw);
-    if (f.time_s - m.started_s > kLocateTimeoutS) {
-      out.w = 0;
-      out.status = "lost";
-      out.failed = out.finished = true;
-      out.message =
-          fmt::format("not localised on the route network within {:.0f} s", kLocateTimeoutS);
-    }
-    return out;
-  }
-  const MissionPlan plan = plan_mission(m.net, fix->node, m.goal);
-  if (!plan.path) {
-    out.status = "refused";
-    out.failed = out.finished = true;
-    out.message = "mission refused: " + plan.refusal;
-    log().warn("{}", out.message);
-    return out;
-  }
-  m.path = plan.path->describe(m.net);
-  repeat_on(linearize(m.net, *plan.path).map, m.camera, m.laser);
-  out.message = "localised at " + m.net.describe(fix->node) + "; path " + m.path;
-  log().info("mission to {}: {}", m.goal_name, out.message);
-  return out;
-}
 
 Engine::Engine(const YAML::Node& params, const std::string& ns) : impl_(std::make_unique<Impl>()) {
   load_params(params, impl_->cfg, ns);
@@ -274,38 +218,33 @@ std::string Engine::repeat_start(const std::string& map_path, const StereoCamera
     throw InputError(fmt::format("map {} was taught with {}x{} images, the camera gives {}x{}",
                                  map_path, mc.width, mc.height, camera.left.width,
                                  camera.left.height));
-  impl_->mission.reset();
+  impl_->runner.reset();
+  impl_->repeater.reset();
+  impl_->map.reset();
   if (goal.empty()) {
     if (net.routes().size() > 1)
       throw InputError(fmt::format(
           "map {} is a route network of {} routes: set the goal parameter to a place to go to",
           map_path, net.routes().size()));
-    impl_->repeat_on(std::move(net.route(0).map), camera, laser);
+    impl_->map = std::make_unique<Map>(std::move(net.route(0).map));
+    impl_->repeater =
+        std::make_unique<Repeater>(*impl_->map, *impl_->voc, camera, laser, impl_->cfg.repeat);
+    impl_->compose_chain(*impl_->map);
     geometry = geometry_of(*impl_->map, impl_->chain);
     return fmt::format("repeating on {} ({} keyframes)", map_path, impl_->map->size());
   }
-  auto m = std::make_unique<Impl::Mission>();
-  m->goal = net.resolve(goal);  // throws, naming the places there are
-  m->goal_name = goal;
-  m->net = std::move(net);
-  m->locator = std::make_unique<NetworkLocator>(m->net, *impl_->voc, impl_->cfg.repeat.localizer);
-  m->camera = camera, m->laser = laser;
-  impl_->repeater.reset();
-  impl_->map.reset();
-  impl_->chain.clear();
-  impl_->mission = std::move(m);
-  const Map& first = impl_->mission->net.route(0).map;
-  std::vector<SE3> chain;
-  SE3 T = SE3::Identity();
-  for (size_t i = 0; i < first.size(); ++i)
-    chain.push_back(T = i ? T * first.keyframes()[i].T_prev_this : T);
-  geometry = geometry_of(first, chain);
+  const NodeRef to = net.resolve(goal);  // throws, naming the places there are
+  impl_->net = std::make_unique<RouteNetwork>(std::move(net));
+  impl_->runner = std::make_unique<MissionRunner>(*impl_->net, to, *impl_->voc, camera, laser,
+                                                  impl_->cfg.repeat);
+  impl_->compose_chain(impl_->net->route(0).map);
+  geometry = geometry_of(impl_->net->route(0).map, impl_->chain);
+  impl_->chain_of = nullptr;  // drawn: the first route; composed again for the path
   return fmt::format("mission to {} on {} ({} routes): localising before moving", goal, map_path,
-                     impl_->mission->net.routes().size());
+                     impl_->net->routes().size());
 }
 
 EngineOutput Engine::repeat_step(const EngineFrame& f) {
-  if (!impl_->repeater) return impl_->locate(f);
   RepeatInput in;
   in.left = f.left;
   in.right = f.right;
@@ -313,19 +252,25 @@ EngineOutput Engine::repeat_step(const EngineFrame& f) {
   in.odom = f.odom;
   in.scan = f.scan;
   in.time_s = f.time_s;
-  const RepeatOutput r = impl_->repeater->step(in);
+  MissionRunner* run = impl_->runner.get();
+  const RepeatOutput r = run ? run->step(in) : impl_->repeater->step(in);
+  const Repeater* repeater = run ? run->repeater() : impl_->repeater.get();
+  const Map* map_now = run ? run->chain() : impl_->map.get();
+  if (map_now && map_now != impl_->chain_of) impl_->compose_chain(*map_now);
   EngineOutput out;
   out.v = r.v, out.w = r.w;
-  out.status = to_string(r.status);
+  out.status = run && run->refused() ? "refused" : to_string(r.status);
   out.arrived = r.status == RepeatStatus::Arrived;
   out.failed = is_final(r.status) && !out.arrived;  // blocked or lost
   out.finished = out.arrived || out.failed;
   out.message = r.message;
   out.goals = r.goals;
   out.step_ms = r.timings.total_ms;
-  for (const Goal& g : impl_->repeater->goal_list().goals())
-    out.goal_positions_o.push_back(g.position_o);
-  const Map& map = *impl_->map;
+  if (repeater)
+    for (const Goal& g : repeater->goal_list().goals())
+      out.goal_positions_o.push_back(g.position_o);
+  if (!map_now) return out;
+  const Map& map = *map_now;
   if (r.localization && f.odom.finite() && map.contains(r.localization->keyframe)) {
     out.matched_keyframe = r.localization->keyframe.value;
     out.inliers = r.localization->inliers;
@@ -342,11 +287,13 @@ EngineOutput Engine::repeat_step(const EngineFrame& f) {
 void Engine::repeat_stop() {
   impl_->repeater.reset();
   impl_->map.reset();
-  impl_->mission.reset();
+  impl_->runner.reset();
+  impl_->net.reset();
+  impl_->chain_of = nullptr;
 }
 
 bool Engine::repeating() const {
-  return impl_->repeater != nullptr || impl_->mission != nullptr;
+  return impl_->repeater != nullptr || impl_->runner != nullptr;
 }
 
 }  // namespace retrace::ros1

@@ -4,14 +4,15 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/log.hpp"
 #include "retrace/common/stats.hpp"
+#include "retrace/method/mission_method.hpp"
 #include "retrace/network/junctions.hpp"
 #include "retrace/network/mission.hpp"
-#include "retrace/network/network_locator.hpp"
 #include "retrace/viz/canvas.hpp"
 #include "sim/metrics.hpp"
 #include "sim/sim_teach_drive.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <sstream>
 
 namespace retrace::sim {
@@ -193,8 +194,16 @@ namespace {
 
 /// The repeat drive, one loop for every method: render what the method needs, step it, send its
 /// command, until it ends or the time is up; then the outcome and the files.
-void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachOutcome& taught,
-                   TeachRepeatMethod& method, ClosedLoopReport& r) {
+/// Called once a run is scored, before its files are written: a mission knows its taught path
+/// (the one it planned) only then, and says what became of the mission.
+using ScoreHook = std::function<void(ClosedLoopReport&, std::vector<Vec2>& taught_path,
+                                     const std::vector<Vec2>& path)>;
+
+void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachOutcome& taught_in,
+                   TeachRepeatMethod& method, ClosedLoopReport& r, const ScoreHook& hook = {},
+                   double route_length_m = -1) {
+  TeachOutcome taught = taught_in;
+  const double route_m = route_length_m >= 0 ? route_length_m : s.route_length();
   Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
   const Calibration calib = sim.calibration();
   method.start_repeat({.stereo = calib.stereo,
@@ -202,7 +211,7 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
                        .footprint_length = sim.robot().footprint_length(),
                        .footprint_width = sim.robot().footprint_width()});
   const double period = 1.0 / opt.sim.camera_rate_hz;
-  const double timeout = opt.timeout_factor * s.route_length() / s.teach_speed + 60;
+  const double timeout = opt.timeout_factor * route_m / s.teach_speed + 60;
   std::vector<Vec2> path, matched, pending, expanded;
   std::vector<double> step_ms, fe_ms, loc_ms, plan_ms;
   RepeatStatus status = RepeatStatus::Localising;
@@ -266,7 +275,7 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
     sim.set_command(out.v, out.w);
     sim.step(period);
     if (opt.progress && path.size() % 20 == 0)
-      opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (s.route_length() / s.teach_speed * 1.3)),
+      opt.progress(0.3 + 0.7 * std::min(1.0, sim.time() / (route_m / s.teach_speed * 1.3)),
                    fmt::format("repeat, {} goals, {}", out.goals, to_string(status)));
   }
   fill_outcome(r, sim, s, taught, status, !is_final(status) && !pushing, message, met_obstacle_s,
@@ -287,6 +296,7 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
   r.frontend_ms_p99 = stats::quantile(fe_ms, 0.99, 0);
   r.localize_ms_p99 = stats::quantile(loc_ms, 0.99, 0);
   r.plan_ms_p99 = stats::quantile(plan_ms, 0.99, 0);
+  if (hook) hook(r, taught.path, path);
   if (!opt.out.empty()) {
     write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
     plot(r, s, taught.path, path, matched, expanded, opt.out / "plot.png");
@@ -373,40 +383,6 @@ Pose2 taught_pose(const RouteNetwork& net, const NodeRef& n) {
   return *g;
 }
 
-struct NetworkStart {
-  std::optional<NetworkFix> fix;
-  double after_s = 0;  ///< when the fix came (or the bound, without one)
-  Pose2 truth;         ///< where the robot stood
-};
-
-/// Frames until the network locator trusts where the robot stands, the robot held still.
-NetworkStart locate_on_network(const Scenario& s, const ClosedLoopOptions& opt,
-                               const RouteNetwork& net, const Vocabulary& voc) {
-  Simulator sim(s, Phase::Repeat, opt.sim, opt.seed * 7919 + 17);
-  const Calibration calib = sim.calibration();
-  const Frontend frontend(opt.repeat.frontend);
-  NetworkLocator locator(net, voc, opt.repeat.localizer);
-  const double period = 1.0 / opt.sim.camera_rate_hz;
-  // Turning in place to look around (never driving) where the laser leaves room for it.
-  LookAround look;
-  const double turn_radius = opt.repeat.planner.footprint().turn_clearance();
-  NetworkStart out;
-  out.truth = sim.ground_truth();
-  while (sim.time() < opt.locate_timeout_s) {
-    const StereoImages img = sim.render(false);
-    const SE3 T_o_c = sim.odometry().to_se3() * calib.T_robot_camera;
-    out.fix = locator.localize(frontend.extract(img.left), T_o_c);
-    out.after_s = sim.time();
-    out.truth = sim.ground_truth();
-    if (out.fix) break;
-    const bool room = room_to_turn(sim.laser(), calib.laser, turn_radius);
-    sim.set_command(0, room ? look.turn_rate(sim.time(), sim.odometry().yaw) : 0.0);
-    sim.step(period);
-  }
-  sim.set_command(0, 0);
-  return out;
-}
-
 /// How far from the truth a fix puts the robot (world frame, metres).
 double fix_error_m(const RouteNetwork& net, const NetworkFix& fix, const Pose2& truth,
                    const SE3& T_robot_camera) {
@@ -418,16 +394,15 @@ double fix_error_m(const RouteNetwork& net, const NetworkFix& fix, const Pose2& 
 /// A mission over the scenario's route network: teach its routes, localise the robot on the
 /// network where it stands, plan to the goal place, and repeat along the path as one chain.
 ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoopOptions opt) {
-  const std::unique_ptr<TeachRepeatMethod> method = make_method(
-      opt.method, MethodOptions{.vocabulary = &voc, .teach = opt.teach, .repeat = opt.repeat});
-  if (!method->repeats_on_our_map())
+  if (opt.method != "ours")
     throw InputError("method '" + opt.method + "' has no route network: missions are ours");
   ClosedLoopReport r;
   r.scenario = s.name, r.method = opt.method, r.seed = opt.seed;
   r.mission = ClosedLoopReport::Mission{};
-  r.mission->from = opt.from.empty() ? s.repeat.from : opt.from;
-  r.mission->to = opt.to.empty() ? s.repeat.to : opt.to;
-  if (r.mission->to.empty()) throw InputError("a mission needs a place to go to (--to PLACE)");
+  ClosedLoopReport::Mission& m = *r.mission;
+  m.from = opt.from.empty() ? s.repeat.from : opt.from;
+  m.to = opt.to.empty() ? s.repeat.to : opt.to;
+  if (m.to.empty()) throw InputError("a mission needs a place to go to (--to PLACE)");
   // A given network needs no teach: its keyframes keep their taught ground truth.
   RouteNetwork net =
       opt.map_in.empty() ? teach_network(s, voc, opt, r) : RouteNetwork::load(opt.map_in);
@@ -436,69 +411,60 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
     for (const Route& route : net.routes())
       r.keyframes_raw += static_cast<int>(route.map.raw_keyframes);
   }
-  const NodeRef goal = net.resolve(r.mission->to);
+  const NodeRef goal = net.resolve(m.to);
   if (!opt.out.empty()) {
     std::filesystem::create_directories(opt.out);
     net.save(opt.out / "map.rmap");
   }
-  // The robot starts at the `from` place's taught pose (or the first route's start), offset.
-  // A place starts at its taught pose; a point along a route or a pose as given.
-  const std::optional<Pose2> given = mission_start_pose(s, r.mission->from);
-  const Pose2 start = given                     ? *given
-                      : r.mission->from.empty() ? s.start_pose()
-                                                : taught_pose(net, net.resolve(r.mission->from));
+  // A place starts at its taught pose (then the scenario's start offset); a point along a
+  // route or a pose as given.
+  const std::optional<Pose2> given = mission_start_pose(s, m.from);
+  const Pose2 start = given            ? *given
+                      : m.from.empty() ? s.start_pose()
+                                       : taught_pose(net, net.resolve(m.from));
   Scenario ms = s;
   const Vec2 at(start.x, start.y), ahead(std::cos(start.yaw), std::sin(start.yaw));
   ms.teach_route = {at, at + 0.05 * ahead};
   if (given) ms.repeat.start_offset = {};  // given whole: no offset on top
-  const NetworkStart located = locate_on_network(ms, opt, net, voc);
-  const auto& fix = located.fix;
-  auto stop_before_moving = [&](const std::string& status, const std::string& why) {
-    r.status = r.repeat_status = status;
-    r.message = why;
-    r.stopped_x = located.truth.x, r.stopped_y = located.truth.y;
-    r.duration_s = located.after_s;
-    const Pose2 g = taught_pose(net, goal);
-    r.endpoint_error_m = std::hypot(g.x - located.truth.x, g.y - located.truth.y);
-    log().warn("mission: {}", why);
-    if (!opt.out.empty()) write_text_file(opt.out / "report.json", r.to_json().dump(2) + "\n");
-    return r;
+  MissionRunnerConfig mcfg;
+  mcfg.locate_timeout_s = opt.locate_timeout_s;
+  MissionMethod method(MethodOptions{.vocabulary = &voc, .teach = opt.teach, .repeat = opt.repeat},
+                       net, goal, mcfg);
+  const TeachOutcome taught{Map(), {}, taught_pose(net, goal), 0, 0};
+  double longest = 0;  // the timeout's route: no path is longer than every route together
+  for (const Route& route : net.routes()) longest += route.map.stats().route_length_m;
+  const double period = 1.0 / opt.sim.camera_rate_hz;
+  auto score = [&](ClosedLoopReport& rep, std::vector<Vec2>& taught_path,
+                   const std::vector<Vec2>& path) {
+    const MissionRunner& run = *method.runner();
+    m.refusal = run.refusal();
+    if (run.refused()) rep.status = rep.repeat_status = "refused";
+    m.relocalizations = run.relocalizations_used();
+    if (run.fix()) {
+      m.located_after_s = run.first_fix_s();
+      // The truth when the fix came: the cycle's ground truth (one position per cycle).
+      const size_t i =
+          std::min(path.size() - 1, static_cast<size_t>(std::lround(run.fix_s() / period)));
+      m.located_error_m = fix_error_m(net, *run.fix(), Pose2{path[i].x(), path[i].y(), 0},
+                                      net.route(0).map.T_robot_camera());
+    }
+    rep.path_rms_m = 0;  // no path planned: none to be off
+    if (run.path()) {
+      m.path = run.path()->describe(net);
+      m.length_m = run.path()->length_m;
+      m.junctions = run.path()->junctions;
+      taught_path.clear();
+      for (const MissionStep& st : run.path()->steps) {
+        const Pose2 p = taught_pose(net, st.node);
+        taught_path.emplace_back(p.x, p.y);
+      }
+      rep.path_rms_m = path_rms(path, taught_path);
+    }
   };
-  if (!fix)
-    return stop_before_moving(
-        "lost", fmt::format("not localised on the map within {:.0f} s: the robot did not move",
-                            opt.locate_timeout_s));
-  r.mission->located_after_s = located.after_s;
-  r.mission->located_error_m =
-      fix_error_m(net, *fix, located.truth, net.route(0).map.T_robot_camera());
-  const MissionPlan plan = plan_mission(net, fix->node, goal);
-  if (!plan.path) {
-    r.mission->refusal = plan.refusal;
-    return stop_before_moving("refused", "refused: " + plan.refusal);
-  }
-  r.mission->path = plan.path->describe(net);
-  r.mission->length_m = plan.path->length_m;
-  r.mission->junctions = plan.path->junctions;
-  log().info("mission: localised at {} after {:.1f} s ({:.2f} m from the truth); path {}",
-             net.describe(fix->node), located.after_s, r.mission->located_error_m, r.mission->path);
-  MissionMap mission = linearize(net, *plan.path);
-  // The taught path along the mission (for the path error), and the goal's taught pose.
-  TeachOutcome taught{Map(), {}, taught_pose(net, goal), 0, 0};
-  for (const NodeRef& n : mission.origin) {
-    const Pose2 p = taught_pose(net, n);
-    taught.path.emplace_back(p.x, p.y);
-  }
-  // The repeat starts where the locate phase left the robot (it may have turned to look round).
-  const Vec2 here(located.truth.x, located.truth.y);
-  ms.teach_route = {here,
-                    here + 0.05 * Vec2(std::cos(located.truth.yaw), std::sin(located.truth.yaw))};
-  ms.repeat.start_offset = {};
-  ms.teach_route.insert(ms.teach_route.end(), taught.path.begin(), taught.path.end());
-  method->finish_teach(mission.map, static_cast<int>(mission.map.size()));
-  repeat_in_sim(ms, opt, taught, *method, r);
-  if (opt.save_expanded && method->map() && !opt.out.empty()) {
-    mission.map = *method->map();
-    log().info("mission: {} expanded frames back into the network", merge_expanded(net, mission));
+  repeat_in_sim(ms, opt, taught, method, r, score, longest);
+  if (opt.save_expanded && !opt.out.empty()) {
+    log().info("mission: {} expanded frames back into the network",
+               method.runner()->merge_expanded());
     net.save(opt.out / "map-expanded.rmap");
   }
   return r;
@@ -555,7 +521,8 @@ nlohmann::json ClosedLoopReport::to_json() const {
                                                {"length_m", mission->length_m},
                                                {"junctions", mission->junctions},
                                                {"located_after_s", mission->located_after_s},
-                                               {"located_error_m", mission->located_error_m}}
+                                               {"located_error_m", mission->located_error_m},
+                                               {"relocalizations", mission->relocalizations}}
                               : nlohmann::json()}};
 }
 

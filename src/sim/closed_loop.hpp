@@ -55,6 +55,7 @@ struct ClosedLoopReport {
     std::string from, to, path, refusal;
     double length_m = 0, located_after_s = -1;
     double located_error_m = -1;  ///< how far the trusted fix was from the truth
+    int relocalizations = 0;      ///< lost on its path, localised on the whole network again
     int junctions = 0;
   };
   std::optional<Mission> mission;
