@@ -209,6 +209,16 @@ TEST(NetworkLocator, FindsTheRouteAndPlaceOnlyOnceFramesAgreeAndNeverOffTheMap) 
   EXPECT_GE(frames, 3);  // confirmed by consecutive frames, not trusted from the first
   EXPECT_EQ(fix->node.route, 1u);
   EXPECT_NEAR(z_on(net, fix->node) + fix->match.T_k_c.translation().z(), 5.4, 0.05);
+  // Further along than the taught route reaches: its last keyframe sees what the robot sees, 3 m
+  // ahead of it, but a mission would first drive 3 m where nothing was taught. No fix.
+  RouteNetwork short_net = RouteNetwork::of(c.route(0, 3), "short");
+  NetworkLocator beyond(short_net, c.voc);
+  for (int i = 0; i < 6; ++i) EXPECT_FALSE(beyond.localize(c.frame(6.0), SE3::Identity()));
+  NetworkLocator loose(short_net, c.voc, {}, {.lateral_m = 1.0, .along_m = 10.0});
+  std::optional<NetworkFix> far;
+  for (int i = 0; i < 6 && !far; ++i) far = loose.localize(c.frame(6.0), SE3::Identity());
+  ASSERT_TRUE(far);  // the control: without the bound it is trusted
+  EXPECT_NEAR(far->match.T_k_c.translation().z(), 3.0, 0.1);
   // In a corridor never taught: no fix, whatever the frames.
   const Corridor never(1234);
   NetworkLocator off(net, c.voc);

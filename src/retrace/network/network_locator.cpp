@@ -4,8 +4,9 @@
 
 namespace retrace {
 
-NetworkLocator::NetworkLocator(const RouteNetwork& net, const Vocabulary& voc,
-                               LocalizerConfig cfg) {
+NetworkLocator::NetworkLocator(const RouteNetwork& net, const Vocabulary& voc, LocalizerConfig cfg,
+                               StartBounds bounds)
+    : bounds_(bounds) {
   for (const Route& r : net.routes())
     routes_.push_back(std::make_unique<RouteLocalizer>(r.map, voc, cfg));
 }
@@ -15,8 +16,10 @@ std::optional<NetworkFix> NetworkLocator::localize(const FrameFeatures& frame, c
   for (uint32_t r = 0; r < routes_.size(); ++r) {
     // Every route sees every frame, so that each keeps its own run of agreeing frames.
     const auto m = routes_[r]->localize(frame, T_o_c);
-    if (m && (!best || m->inliers > best->match.inliers))
-      best = NetworkFix{NodeRef{r, m->keyframe}, *m};
+    if (!m) continue;
+    const Vec3 t = m->T_k_c.translation();
+    if (std::abs(t.x()) > bounds_.lateral_m || std::abs(t.z()) > bounds_.along_m) continue;
+    if (!best || m->inliers > best->match.inliers) best = NetworkFix{NodeRef{r, m->keyframe}, *m};
   }
   return best;
 }

@@ -49,16 +49,28 @@ class LookAround {
 /// known.
 bool room_to_turn(const LaserScan& scan, const LaserGeometry& laser, double radius);
 
+/// How near a taught keyframe the robot must stand for a fix: a mission joins its path at the
+/// matched keyframe, and a robot that sees a taught place from further off would first drive
+/// through what was never taught. The camera's offset in the keyframe's camera: beside it (x)
+/// and along its view (z).
+struct StartBounds {
+  double lateral_m = 1.0;
+  double along_m = 2.0;
+};
+
 class NetworkLocator {
  public:
   /// The network must outlive the locator and keep its routes.
-  NetworkLocator(const RouteNetwork& net, const Vocabulary& voc, LocalizerConfig cfg = {});
-  /// A frame with the camera's odometry pose; a fix once a route's match is confirmed. When
-  /// several routes confirm on one frame (where they run together), the most inliers win.
+  NetworkLocator(const RouteNetwork& net, const Vocabulary& voc, LocalizerConfig cfg = {},
+                 StartBounds bounds = {});
+  /// A frame with the camera's odometry pose; a fix once a route's match is confirmed and lies
+  /// within the bounds. When several routes confirm on one frame (where they run together), the
+  /// most inliers win.
   std::optional<NetworkFix> localize(const FrameFeatures& frame, const SE3& T_o_c);
 
  private:
   std::vector<std::unique_ptr<RouteLocalizer>> routes_;
+  StartBounds bounds_;
 };
 
 }  // namespace retrace
