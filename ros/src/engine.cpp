@@ -44,6 +44,15 @@ std::filesystem::path vocabulary_path(const std::string& configured, const std::
   return std::filesystem::path(RETRACE_SOURCE_DIR) / "data/vocab/default.rvoc";
 }
 
+/// Keyframe cameras of `m` in its first keyframe's camera, along the chain.
+std::vector<SE3> camera_chain(const Map& m) {
+  std::vector<SE3> chain;
+  SE3 T = SE3::Identity();
+  for (size_t i = 0; i < m.size(); ++i)
+    chain.push_back(T = i ? T * m.keyframes()[i].T_prev_this : T);
+  return chain;
+}
+
 MapGeometry geometry_of(const Map& map, const std::vector<SE3>& chain) {
   // Keyframe robot bases in the first one's: T_r0_ri = T_r_c T_c0_ci T_c_r.
   const SE3 T_r_c = map.T_robot_camera(), T_c_r = T_r_c.inverse();
@@ -96,12 +105,8 @@ struct Engine::Impl {
   std::unique_ptr<RouteNetwork> net;
   std::unique_ptr<MissionRunner> runner;
   const Map* chain_of = nullptr;  ///< the map `chain` was composed from
-  /// Keyframe cameras of `m` in its first keyframe's camera, along the chain.
   void compose_chain(const Map& m) {
-    chain.clear();
-    SE3 T = SE3::Identity();
-    for (size_t i = 0; i < m.size(); ++i)
-      chain.push_back(T = i ? T * m.keyframes()[i].T_prev_this : T);
+    chain = camera_chain(m);
     chain_of = &m;
   }
 };
@@ -163,11 +168,7 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
   const Map map = impl_->teacher->finish();
   impl_->teacher.reset();
   if (map.empty()) throw InputError("teach produced no keyframe: nothing saved");
-  std::vector<SE3> chain;
-  SE3 T = SE3::Identity();
-  for (size_t i = 0; i < map.size(); ++i)
-    chain.push_back(T = i ? T * map.keyframes()[i].T_prev_this : T);
-  geometry = geometry_of(map, chain);
+  geometry = geometry_of(map, camera_chain(map));
   std::string added;
   if (save.into || !save.start_place.empty() || !save.end_place.empty()) {
     RouteNetwork net =
@@ -175,11 +176,7 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
     // A name taken already (parameters outlive a node on the master) must not lose the drive:
     // the route is saved under a free name, the place left out, and both said.
     std::string name = save.route_name.empty() ? "route" : save.route_name;
-    auto taken = [&](const std::string& n) {
-      for (const Route& r : net.routes())
-        if (r.name == n) return true;
-      return false;
-    };
+    auto taken = [&](const std::string& n) { return net.find_route(n).has_value(); };
     if (save.route_name.empty() || taken(name)) {
       const std::string base = name;
       for (size_t k = net.routes().size(); taken(name = base + "-" + std::to_string(k));) ++k;
@@ -221,6 +218,7 @@ std::string Engine::repeat_start(const std::string& map_path, const StereoCamera
   impl_->runner.reset();
   impl_->repeater.reset();
   impl_->map.reset();
+  impl_->chain_of = nullptr;  // a new map may come where the old one was
   if (goal.empty()) {
     if (net.routes().size() > 1)
       throw InputError(fmt::format(
@@ -237,9 +235,8 @@ std::string Engine::repeat_start(const std::string& map_path, const StereoCamera
   impl_->net = std::make_unique<RouteNetwork>(std::move(net));
   impl_->runner = std::make_unique<MissionRunner>(*impl_->net, to, *impl_->voc, camera, laser,
                                                   impl_->cfg.repeat);
-  impl_->compose_chain(impl_->net->route(0).map);
-  geometry = geometry_of(impl_->net->route(0).map, impl_->chain);
-  impl_->chain_of = nullptr;  // drawn: the first route; composed again for the path
+  const Map& first = impl_->net->route(0).map;  // drawn; the path's chain is composed once planned
+  geometry = geometry_of(first, camera_chain(first));
   return fmt::format("mission to {} on {} ({} routes): localising before moving", goal, map_path,
                      impl_->net->routes().size());
 }

@@ -75,8 +75,8 @@ int run_teach(const TeachArgs& a) {
   if (!a.out.empty()) inputs.push_back({a.into, "input map"});
   if (!a.into.empty()) {  // a bad map, or names it has already, fail now
     const RouteNetwork net = RouteNetwork::load(a.into);
-    for (const Route& r : net.routes())
-      if (r.name == a.route_name) throw InputError(a.into + " has a route named " + r.name);
+    if (net.find_route(a.route_name))
+      throw InputError(a.into + " has a route named " + a.route_name);
     for (const std::string& p : {a.start_place, a.end_place})
       if (!p.empty() && net.place(p)) throw InputError(a.into + " has a place named " + p);
   }

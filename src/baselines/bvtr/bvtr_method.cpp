@@ -39,10 +39,7 @@ void BvtrMethod::start_repeat(const MethodRobot& robot) {
   const double fov = 2 * std::atan(cam.width / (2 * cam.fx));
   repeater_.emplace(std::move(route_), fov, cfg_);
   repeater_->set_pass_by_projection(with_planner_);
-  PlannerConfig pc = opt_.repeat.planner;
-  pc.robot_length = robot.footprint_length;
-  pc.robot_width = robot.footprint_width;
-  planner_.emplace(pc);
+  planner_.emplace(robot.fitted(opt_.repeat.planner));
   memory_.emplace(opt_.repeat.obstacles);
   laser_ = robot.laser;
 }

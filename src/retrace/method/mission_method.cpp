@@ -17,8 +17,7 @@ MethodTeachStats MissionMethod::teach_stats() const {
 
 void MissionMethod::start_repeat(const MethodRobot& robot) {
   RepeatConfig cfg = opt_.repeat;
-  cfg.planner.robot_length = robot.footprint_length;  // as OursMethod: one robot description
-  cfg.planner.robot_width = robot.footprint_width;
+  cfg.planner = robot.fitted(cfg.planner);
   runner_ = std::make_unique<MissionRunner>(net_, goal_, *opt_.vocabulary, robot.stereo,
                                             robot.laser, cfg, mcfg_);
 }

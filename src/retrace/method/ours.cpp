@@ -22,9 +22,7 @@ MethodTeachStats OursMethod::teach_stats() const {
 
 void OursMethod::start_repeat(const MethodRobot& robot) {
   RepeatConfig cfg = opt_.repeat;
-  // One robot description: the planner's footprint is the robot's.
-  cfg.planner.robot_length = robot.footprint_length;
-  cfg.planner.robot_width = robot.footprint_width;
+  cfg.planner = robot.fitted(cfg.planner);
   repeater_.emplace(map_, *opt_.vocabulary, robot.stereo, robot.laser, cfg);
 }
 

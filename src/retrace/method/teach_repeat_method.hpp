@@ -26,6 +26,12 @@ struct MethodRobot {
   StereoCamera stereo;
   LaserGeometry laser;
   double footprint_length = 0.5, footprint_width = 0.44;  ///< m (PlannerConfig's footprint)
+  /// `planner` with this robot's footprint: one robot description for every method.
+  PlannerConfig fitted(PlannerConfig planner) const {
+    planner.robot_length = footprint_length;
+    planner.robot_width = footprint_width;
+    return planner;
+  }
 };
 
 struct MethodTeachStats {

@@ -13,6 +13,7 @@ struct Edge {
   NodeRef to;
   double cost = 0;
   bool junction = false;
+  SE3 T_from_to = SE3::Identity();
 };
 
 /// Outgoing edges of every keyframe: the next one along its route, and the junctions at it.
@@ -21,13 +22,15 @@ std::map<NodeRef, std::vector<Edge>> edges_of(const RouteNetwork& net, const Mis
   for (uint32_t r = 0; r < net.routes().size(); ++r) {
     const auto& kfs = net.route(r).map.keyframes();
     for (size_t i = 0; i + 1 < kfs.size(); ++i)
-      out[{r, kfs[i].id}].push_back(
-          {{r, kfs[i + 1].id}, kfs[i + 1].T_prev_this.translation().norm(), false});
+      out[{r, kfs[i].id}].push_back({{r, kfs[i + 1].id},
+                                     kfs[i + 1].T_prev_this.translation().norm(),
+                                     false,
+                                     kfs[i + 1].T_prev_this});
   }
   for (const Junction& j : net.junctions()) {
     const double cost = j.T_a_b.translation().norm() + cfg.junction_cost_m;
-    out[j.a].push_back({j.b, cost, true});
-    out[j.b].push_back({j.a, cost, true});
+    out[j.a].push_back({j.b, cost, true, j.T_a_b});
+    out[j.b].push_back({j.a, cost, true, j.T_a_b.inverse()});
   }
   return out;
 }
@@ -50,6 +53,7 @@ MissionPlan plan_mission(const RouteNetwork& net, const NodeRef& from, const Nod
     double cost = std::numeric_limits<double>::infinity();
     std::optional<NodeRef> before;
     bool via_junction = false;
+    SE3 T_before_this = SE3::Identity();
   };
   std::map<NodeRef, Reached> best;
   using Item = std::pair<double, NodeRef>;
@@ -66,7 +70,7 @@ MissionPlan plan_mission(const RouteNetwork& net, const NodeRef& from, const Nod
     for (const Edge& e : it->second) {
       Reached& r = best[e.to];
       if (cost + e.cost < r.cost) {
-        r = Reached{cost + e.cost, node, e.junction};
+        r = Reached{cost + e.cost, node, e.junction, e.T_from_to};
         open.push({r.cost, e.to});
       }
     }
@@ -80,7 +84,7 @@ MissionPlan plan_mission(const RouteNetwork& net, const NodeRef& from, const Nod
   }
   MissionPath path;
   for (std::optional<NodeRef> n = to; n; n = best[*n].before)
-    path.steps.push_back({*n, best[*n].via_junction});
+    path.steps.push_back({*n, best[*n].via_junction, best[*n].T_before_this});
   std::reverse(path.steps.begin(), path.steps.end());
   for (size_t i = 1; i < path.steps.size(); ++i) {
     if (path.steps[i].via_junction) ++path.junctions;
@@ -115,23 +119,13 @@ MissionMap linearize(const RouteNetwork& net, const MissionPath& path) {
   MissionMap out{Map(first.camera(), first.T_robot_camera()), {}, {}};
   out.map.vocabulary_checksum = first.vocabulary_checksum;
   out.map.clustered = first.clustered;
-  std::optional<NodeRef> before;
   for (const MissionStep& step : path.steps) {
     Keyframe k = net.keyframe(step.node);
     k.loop.reset();
-    if (!before) {
-      k.T_prev_this = SE3::Identity();
-    } else if (step.via_junction) {
-      k.T_prev_this = SE3::Identity();
-      for (const Junction& j : net.junctions()) {
-        if (j.a == *before && j.b == step.node) k.T_prev_this = j.T_a_b;
-        if (j.b == *before && j.a == step.node) k.T_prev_this = j.T_a_b.inverse();
-      }
-    }  // along a route: the keyframe's own T_prev_this is the edge from `before`
+    k.T_prev_this = step.T_before_this;  // identity for the first: the chain starts there
     out.expanded_before.push_back(k.expanded.size());
     out.map.add(std::move(k));
     out.origin.push_back(step.node);
-    before = step.node;
   }
   out.map.raw_keyframes = out.map.size();
   return out;

@@ -17,6 +17,9 @@ namespace retrace {
 struct MissionStep {
   NodeRef node;
   bool via_junction = false;  ///< reached from the step before over a junction edge
+  /// This keyframe's camera in the step before's (the chain's or the junction's transform);
+  /// identity for the first step.
+  SE3 T_before_this = SE3::Identity();
 };
 
 struct MissionPath {

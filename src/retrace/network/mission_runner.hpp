@@ -34,7 +34,6 @@ class MissionRunner {
                 const LaserGeometry& laser, RepeatConfig cfg, MissionRunnerConfig mcfg = {});
   RepeatOutput step(const RepeatInput& in);
 
-  bool locating() const { return !repeater_ && !done_; }
   bool refused() const { return !refusal_.empty(); }
   const std::string& refusal() const { return refusal_; }
   /// The path planned last, the fix it was planned from, and when that fix came (input time).
@@ -45,10 +44,8 @@ class MissionRunner {
   int relocalizations_used() const { return relocalized_; }
   /// The chain being driven (null while locating) and the network keyframe of each of its
   /// keyframes.
-  const Map* chain() const { return mission_ ? &mission_->map : nullptr; }
   Map* chain() { return mission_ ? &mission_->map : nullptr; }
   const Repeater* repeater() const { return repeater_.get(); }
-  const RouteNetwork& network() const { return net_; }
   RepeatStats stats() const;      ///< over every path driven, and the frames spent locating
   double route_progress() const;  ///< of the path being driven
   /// Frames the repeats attached go back to the network's keyframes; returns how many.

@@ -50,8 +50,8 @@ RouteNetwork RouteNetwork::of(Map map, std::string route_name) {
 
 uint32_t RouteNetwork::add_route(std::string name, Map map) {
   if (map.empty()) throw InputError("route " + name + " has no keyframes");
+  if (find_route(name)) throw InputError("the network has a route named " + name + " already");
   for (const Route& r : routes_) {
-    if (r.name == name) throw InputError("the network has a route named " + name + " already");
     if (!same_camera(r.map.camera(), map.camera()))
       throw InputError("route " + name + " was taught with another camera than route " + r.name);
     if (!r.map.T_robot_camera().isApprox(map.T_robot_camera(), 1e-9))
@@ -90,6 +90,12 @@ Route& RouteNetwork::route(uint32_t r) {
 }
 const Route& RouteNetwork::route(uint32_t r) const {
   return const_cast<RouteNetwork&>(*this).route(r);
+}
+
+std::optional<uint32_t> RouteNetwork::find_route(const std::string& name) const {
+  for (uint32_t i = 0; i < routes_.size(); ++i)
+    if (routes_[i].name == name) return i;
+  return std::nullopt;
 }
 
 const Place* RouteNetwork::place(const std::string& name) const {

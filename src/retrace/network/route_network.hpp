@@ -63,6 +63,7 @@ class RouteNetwork {
   const std::vector<Junction>& junctions() const { return junctions_; }
   const std::vector<Place>& places() const { return places_; }
   const Place* place(const std::string& name) const;  ///< nullptr when there is none
+  std::optional<uint32_t> find_route(const std::string& name) const;  ///< its index, by name
   const Keyframe& keyframe(const NodeRef& n) const;
   bool contains(const NodeRef& n) const;
   /// The first and the last keyframe of route r.
