@@ -56,7 +56,7 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       cfg_(checked(std::move(cfg))),
       goals_(cfg_.goals),
       planner_(cfg_.planner),
-      world_(laser_, cfg_.obstacles, cfg_.movers, cfg_.standing_mover_s),
+      world_(laser_, cfg_.obstacles, cfg_.movers, cfg_.standing_mover_s, cfg_.parked),
       detour_planner_(cfg_.detour, cfg_.planner.footprint()),
       lanes_(cfg_.crossings) {}
 
@@ -186,7 +186,12 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
     }
     planner_.set_movers(movers_r);
     f.follow = planner_.select(goals_r, goals_.goals().front().final);
-    f.route_blocked = route_ahead_blocked(goals_.in_robot_frame(T_o_r, 64));
+    const std::vector<Vec2> ahead_r = goals_.in_robot_frame(T_o_r, 64);
+    f.route_blocked = route_ahead_blocked(ahead_r);
+    if (cfg_.parked.berth_m > 0)
+      f.parked_near = world_.parked_on_route(T_o_r, ahead_r,
+                                             footprint().touch_clearance() + cfg_.parked.berth_m,
+                                             cfg_.route_check_m) >= 0;
   }
   // Against moving obstacles: the motion we would make, and standing still.
   const double v = f.follow.v > 0 ? f.follow.v : cfg_.planner.speed;
@@ -196,7 +201,51 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
   return f;
 }
 
-bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
+Berth RepeatController::parked_berth() const {
+  Berth b{{}, cfg_.parked.berth_m, cfg_.parked.berth_weight};
+  for (const ParkedObject& o : world_.parked()) {
+    b.points_o.push_back(o.position_o);
+    for (int k = 0; k < 16; ++k) {
+      const double a = k * M_PI / 8;
+      b.points_o.push_back(o.position_o + o.radius * Vec2(std::cos(a), std::sin(a)));
+    }
+  }
+  return b;
+}
+
+size_t RepeatController::first_goal_past_parked() const {
+  const double reach = footprint().touch_clearance() + cfg_.parked.berth_m;
+  size_t first = 0;
+  const auto& goals = goals_.goals();
+  for (size_t i = 0; i < goals.size(); ++i)
+    for (const ParkedObject& o : world_.parked())
+      if ((goals[i].position_o - o.position_o).norm() < o.radius + reach) first = i + 1;
+  return first;
+}
+
+bool RepeatController::decide_pass_wide(const Pose2& T_o_r, double now) {
+  using S = RepeatStatus;
+  const bool replan =
+      !detour_ || now - timers_.last_plan >= cfg_.detour.replan_period_s || mode_ != S::Detouring;
+  if (replan) {
+    const size_t first = first_goal_past_parked();
+    if (first >= goals_.goals().size() || !plan_detour(T_o_r, now, first)) return false;
+  }
+  if (!detour_) return false;
+  if (mode_ != S::Detouring) {
+    timers_.detour_since = now, ++stats_.detours;
+    std::string objects;
+    for (const ParkedObject& o : world_.parked())
+      objects +=
+          fmt::format(" ({:.2f}, {:.2f}) r {:.2f}", o.position_o.x(), o.position_o.y(), o.radius);
+    log().debug("repeat t={:.1f}s: passing a parked object wide, {:.1f} m; parked:{}", now,
+                detour_->length_m, objects);
+  }
+  enter(S::Detouring, now, "passing a parked object wide");
+  return true;
+}
+
+bool RepeatController::plan_detour(const Pose2& T_o_r, double now, size_t first) {
   timers_.last_plan = now;
   const Vec2 robot(T_o_r.x, T_o_r.y);
   const auto obstacles = world_.memory().points_odom(robot, cfg_.detour.extent_m * 1.5);
@@ -205,7 +254,7 @@ bool RepeatController::plan_detour(const Pose2& T_o_r, double now) {
   route_o.push_back(robot);
   for (const auto& g : goals_.goals()) goals_o.push_back(g.position_o);
   route_o.insert(route_o.end(), goals_o.begin(), goals_o.end());
-  auto path = detour_planner_.plan(obstacles, robot, route_o, goals_o);
+  auto path = detour_planner_.plan(obstacles, robot, route_o, goals_o, first, parked_berth());
   if (!path) {
     if (log().should_log(spdlog::level::trace)) {
       std::string near;
@@ -324,6 +373,7 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
     }
     return enter(S::Detouring, now, "route blocked: detouring");
   }
+  if (f.parked_near && !standing_ahead && decide_pass_wide(T_o_r, now)) return;
   detour_.reset();  // the way ahead is free again: back on the route
 
   // Following, unless no arc is free (too close to something) or the near goal is walled off.

@@ -48,6 +48,7 @@ struct RepeatConfig {
   MovingObstacleConfig movers;
   DetourConfig detour;
   CrossingConfig crossings;
+  ParkedConfig parked;
   bool expand_map = true;
   double expansion_spacing_m = 0.25;  ///< at most one expanded frame per this much travel
   int expansion_min_features = 20;    ///< an unmatched frame with fewer 3D features is not kept
@@ -90,7 +91,7 @@ struct RepeatConfig {
   void visit(V& v) {
     v.section("frontend", frontend), v.section("localizer", localizer), v.section("goals", goals);
     v.section("planner", planner), v.section("obstacles", obstacles), v.section("movers", movers);
-    v.section("detour", detour), v.section("crossings", crossings);
+    v.section("detour", detour), v.section("crossings", crossings), v.section("parked", parked);
     v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m),
         v("expansion_min_features", expansion_min_features);
     v("hidden_view_fraction", hidden_view_fraction);
@@ -171,6 +172,7 @@ class RepeatController {
   /// What one cycle found out, the input of decide().
   struct Facts {
     bool have_goals = false, arrived = false, route_blocked = false, arcs_free = false;
+    bool parked_near = false;  ///< the route ahead passes within the berth of a parked object
     // Time to collision with moving obstacles (-1 = none within the horizon) if we...
     double ttc_go = -1;     ///< ...drive the motion we would drive
     double ttc_stand = -1;  ///< ...stand still
@@ -182,7 +184,15 @@ class RepeatController {
   bool route_ahead_blocked(const std::vector<Vec2>& goals_r) const;
   /// Soonest time to collision with any of `movers_r` driving (v, w); -1 when none.
   double worst_ttc(double v, double w, const std::vector<MovingObstacle>& movers_r) const;
-  bool plan_detour(const Pose2& T_o_r, double now);
+  /// `first`: the first goal the detour may end at; `reason` for the log.
+  bool plan_detour(const Pose2& T_o_r, double now, size_t first = 0);
+  /// The parked objects' berth for the detour planner (their edges, odometry frame).
+  Berth parked_berth() const;
+  /// The first goal beyond the berth of every parked object the route passes.
+  size_t first_goal_past_parked() const;
+  /// Not blocked, but the route passes a parked object within its berth: a detour that keeps
+  /// further from it, when there is one; true when it decided this cycle's mode.
+  bool decide_pass_wide(const Pose2& T_o_r, double now);
   void decide(const Facts& f, const Pose2& T_o_r, double now);
   /// Where each moving obstacle will sweep over `horizon_s` (constant velocity); while giving
   /// way, also those passing unseen, each on the line frozen when we decided.

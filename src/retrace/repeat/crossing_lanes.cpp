@@ -83,8 +83,8 @@ void CrossingLanes::update(const std::vector<MovingObstacle>& movers,
     l.position = at;
     l.velocity = m.velocity_o.dot(l.dir_o);
     l.speed = std::max(l.speed, std::abs(l.velocity));
-    l.radius = std::max(l.radius, kCornerFactor * m.radius);
-    l.seen_radius = (l.seen_radius * l.sightings + m.radius) / (l.sightings + 1);
+    l.radius = std::max(l.radius, kCornerFactor * m.size_radius());
+    l.seen_radius = (l.seen_radius * l.sightings + m.size_radius()) / (l.sightings + 1);
     ++l.sightings;
     l.moving = true;
     l.last_moving_s = now;

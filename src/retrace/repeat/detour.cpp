@@ -111,8 +111,8 @@ DetourPlanner::DetourPlanner(DetourConfig cfg, const Footprint& footprint)
 
 std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles_o,
                                               const Vec2& start_o, const std::vector<Vec2>& route_o,
-                                              const std::vector<Vec2>& goals_o,
-                                              size_t first) const {
+                                              const std::vector<Vec2>& goals_o, size_t first,
+                                              const Berth& berth) const {
   const int n = static_cast<int>(std::ceil(2 * cfg_.extent_m / cfg_.resolution_m));
   const Grid g{start_o - Vec2::Constant(cfg_.extent_m), cfg_.resolution_m, n};
   const std::vector<float> clear = distances_to(g, obstacles_o);
@@ -127,10 +127,17 @@ std::optional<DetourPath> DetourPlanner::plan(const std::vector<Vec2>& obstacles
     if (clear[c] >= min_clearance_) return true;
     return (g.centre_of(c) - start_o).norm() < 0.4 && clear[c] >= start_clear;
   };
+  const bool berthed = berth.margin_m > 0 && berth.weight > 0 && !berth.points_o.empty();
+  const std::vector<float> berth_clear =
+      berthed ? distances_to(g, berth.points_o) : std::vector<float>{};
   auto step_cost = [&](int c, double len) {
     const double lack =
         std::clamp((min_clearance_ + cfg_.comfort_m - clear[c]) / cfg_.comfort_m, 0.0, 1.0);
-    return len * (1 + cfg_.comfort_weight * lack);
+    const double near_berth =
+        berthed ? std::clamp((min_clearance_ + berth.margin_m - berth_clear[c]) / berth.margin_m,
+                             0.0, 1.0)
+                : 0.0;
+    return len * (1 + cfg_.comfort_weight * lack + berth.weight * near_berth);
   };
   // Dijkstra over the reachable band (one search serves every candidate target).
   std::vector<double> cost;

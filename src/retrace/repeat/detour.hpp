@@ -51,6 +51,15 @@ struct SweptPath {
   bool contains(const Vec2& p) const { return clearance(p) < 0; }
 };
 
+/// Things to keep further from than the minimum clearance where there is room (parked objects,
+/// parked_objects.hpp): a path cell within `margin_m` beyond the minimum clearance of one of
+/// `points_o` costs up to `weight` times more, the nearer the more.
+struct Berth {
+  std::vector<Vec2> points_o;
+  double margin_m = 0;
+  double weight = 0;
+};
+
 struct DetourPath {
   std::vector<Vec2> points_o;  ///< from the robot to the target goal, odometry frame
   size_t target = 0;           ///< index into the goals given to plan()
@@ -63,10 +72,11 @@ class DetourPlanner {
   /// a target needs its turn_clearance() so that the robot can turn there.
   DetourPlanner(DetourConfig cfg, const Footprint& footprint);
   /// Path from `start_o` to the first of `goals_o` (from index `first`) that can be reached with
-  /// the clearance, within the band of `max_route_distance_m` around the polyline `route_o`.
+  /// the clearance, within the band of `max_route_distance_m` around the polyline `route_o`,
+  /// keeping the `berth` where it can.
   std::optional<DetourPath> plan(const std::vector<Vec2>& obstacles_o, const Vec2& start_o,
                                  const std::vector<Vec2>& route_o, const std::vector<Vec2>& goals_o,
-                                 size_t first = 0) const;
+                                 size_t first = 0, const Berth& berth = {}) const;
   /// Giving way: the shortest path from `start_o` to a place outside every swept path, no longer
   /// than `max_length_m`, within the band around `route_o`, where the robot can turn (to face
   /// along the route while it waits). The path may cross the swept paths (the robot stands in

@@ -8,11 +8,13 @@
 namespace retrace {
 
 LocalWorldModel::LocalWorldModel(const LaserGeometry& laser, const ObstacleMemoryConfig& obstacles,
-                                 const MovingObstacleConfig& movers, double standing_keep_s)
+                                 const MovingObstacleConfig& movers, double standing_keep_s,
+                                 const ParkedConfig& parked)
     : laser_(laser),
       memory_(obstacles),
       tracker_(movers),
       standing_(standing_keep_s),
+      parked_(parked),
       movers_cfg_(movers) {}
 
 void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double now) {
@@ -21,6 +23,7 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
     return memory_.known_since(p, now, movers_cfg_.static_age_s);
   });
   movers_ = tracker_.moving();
+  inherit_parked_size();
   record_movers(now);
   fitted_.clear();
   for (const MovingObstacle& m : movers_) fitted_.push_back(fitted(m));
@@ -50,6 +53,58 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
   // What a person left in the map before it was recognised as moving is no obstacle.
   for (const auto& [p, r] : tracker_.moving_trails())
     memory_.forget_recent_near(p, r + 0.15, now, movers_cfg_.window_s + 1.0);
+  update_parked(pts, T_o_r, now);
+}
+
+void LocalWorldModel::inherit_parked_size() {
+  // A mover that sets off from where a parked object stood is that object: it keeps the size
+  // seen while it stood, from more sides than as it starts (one face, often: smaller than it is,
+  // and smaller than a cart, CrossingConfig::min_radius_m). Its position stays the centre of
+  // what is seen now, so its radius does too: the size only says what it is (its lane).
+  constexpr double kSetOffM = 0.3;
+  std::map<int, double> kept;
+  for (MovingObstacle& m : movers_) {
+    double r = 0;
+    if (const auto it = parked_size_.find(m.id); it != parked_size_.end()) r = it->second;
+    for (const ParkedObject& o : parked_now_)
+      if ((m.position_o - o.position_o).norm() < o.radius + kSetOffM) r = std::max(r, o.radius);
+    if (r > 0) kept[m.id] = r, m.parked_radius = r;
+  }
+  parked_size_ = std::move(kept);
+}
+
+void LocalWorldModel::update_parked(const std::vector<Vec2>& pts_r, const Pose2& T_o_r,
+                                    double now) {
+  if (parked_.config().berth_m <= 0) return;
+  const Vec2 origin(laser_.T_robot_laser.x, laser_.T_robot_laser.y);
+  std::vector<ForegroundBlob> blobs = foreground_blobs(pts_r, origin, parked_.config());
+  for (ForegroundBlob& b : blobs) b.centre = to_odom_frame(T_o_r, b.centre);
+  std::vector<Vec2> movers;
+  for (const MovingObstacle& m : movers_) movers.push_back(m.position_o);
+  parked_.update(
+      blobs, now, [&](const Vec2& p, double r) { return !memory_.points_odom(p, r + 0.1).empty(); },
+      movers);
+  parked_now_ = parked_.confirmed();
+}
+
+double LocalWorldModel::parked_on_route(const Pose2& T_o_r, const std::vector<Vec2>& goals_r,
+                                        double clearance, double check_m) const {
+  if (parked_now_.empty()) return -1;
+  std::vector<Vec2> route{Vec2::Zero()};
+  route.insert(route.end(), goals_r.begin(), goals_r.end());
+  std::vector<std::pair<Vec2, double>> objects;
+  for (const ParkedObject& o : parked_now_)
+    objects.push_back({to_robot_frame(T_o_r, o.position_o), o.radius + clearance});
+  double at = -1;
+  walk_polyline(route, 0.05, check_m, [&](double s, const Vec2& p) {
+    for (const auto& [c, r] : objects)
+      if ((p - c).squaredNorm() < r * r) {
+        at = s;
+        return false;
+      }
+    return true;
+  });
+  return at;
 }
 
 std::vector<Vec2> LocalWorldModel::planner_points(const Pose2& T_o_r, double radius) const {

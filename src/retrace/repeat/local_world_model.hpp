@@ -6,6 +6,7 @@
 #include "retrace/repeat/footprint.hpp"
 #include "retrace/repeat/moving_obstacles.hpp"
 #include "retrace/repeat/obstacle_memory.hpp"
+#include "retrace/repeat/parked_objects.hpp"
 #include "retrace/repeat/standing_movers.hpp"
 #include "retrace/sensors/laser.hpp"
 
@@ -19,7 +20,8 @@ class LocalWorldModel {
  public:
   /// `standing_keep_s`: how long a mover that stopped is remembered as one (StandingMovers).
   LocalWorldModel(const LaserGeometry& laser, const ObstacleMemoryConfig& obstacles,
-                  const MovingObstacleConfig& movers, double standing_keep_s);
+                  const MovingObstacleConfig& movers, double standing_keep_s,
+                  const ParkedConfig& parked = {});
   /// One scan at odometry pose T_o_r (time `now`, s).
   void update(const LaserScan& scan, const Pose2& T_o_r, double now);
 
@@ -33,6 +35,12 @@ class LocalWorldModel {
   const std::vector<MovingObstacle>& fitted_movers() const { return fitted_; }
   const StandingMovers& standing() const { return standing_; }
   const ObstacleMemory& memory() const { return memory_; }
+  /// Compact objects standing in front of the walls, confirmed (odometry frame).
+  const std::vector<ParkedObject>& parked() const { return parked_now_; }
+  /// Distance along the polyline robot -> goals_r (robot frame) within `check_m` to where the
+  /// robot's centre first comes within `clearance` of a parked object's edge; -1 when nowhere.
+  double parked_on_route(const Pose2& T_o_r, const std::vector<Vec2>& goals_r, double clearance,
+                         double check_m) const;
 
   /// What the planner's grid gets besides the scan (robot frame): the remembered static
   /// obstacles within `radius` and where each mover will be over the next second, so that no
@@ -50,12 +58,17 @@ class LocalWorldModel {
 
  private:
   void record_movers(double now);
+  void update_parked(const std::vector<Vec2>& pts_r, const Pose2& T_o_r, double now);
+  void inherit_parked_size();
   MovingObstacle fitted(const MovingObstacle& m) const;
 
   LaserGeometry laser_;
   ObstacleMemory memory_;
   MovingObstacleTracker tracker_;
   StandingMovers standing_;
+  ParkedObjects parked_;
+  std::vector<ParkedObject> parked_now_;
+  std::map<int, double> parked_size_;  ///< movers that set off from a parked object: id -> radius
   MovingObstacleConfig movers_cfg_;
   std::vector<MovingObstacle> movers_, fitted_;
   /// Each mover's recent positions (id -> (time, position)), for fitted().

@@ -6,6 +6,7 @@
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
 
+#include <algorithm>
 #include <deque>
 #include <functional>
 #include <vector>
@@ -63,6 +64,10 @@ struct MovingObstacle {
   /// min_speed_still / min_speed_ahead for a track seen moving while the robot stood still or
   /// straight ahead of it.
   double min_speed = 0.2;
+  /// Its size while it stood parked before it set off (parked_objects.hpp: seen from more
+  /// sides than as it starts), 0 when it was never seen parked.
+  double parked_radius = 0;
+  double size_radius() const { return std::max(radius, parked_radius); }
 };
 
 class MovingObstacleTracker {
