@@ -331,3 +331,72 @@ TEST(RepeatModes, WithoutCrossingLanesTheShuttlingCartHitsTheRobot) {
   const Drive d = drive(w, straight_map(10), 150, cfg);
   EXPECT_LT(d.min_clearance, kInscribed);
 }
+
+namespace {
+
+/// Whether the robot's footprint (0.5 x 0.44 m about its pose) overlaps the box at time t.
+bool touches(const Pose2& robot, const ScriptedBox& box, double t) {
+  const Vec2 c = box.at(t);
+  const double ca = std::cos(robot.yaw), sa = std::sin(robot.yaw);
+  const auto in_box = [&](const Vec2& p) {
+    return std::abs(p.x() - c.x()) <= box.half.x() && std::abs(p.y() - c.y()) <= box.half.y();
+  };
+  for (double u = -0.25; u <= 0.25 + 1e-9; u += 0.02)
+    for (double v = -0.22; v <= 0.22 + 1e-9; v += 0.02)
+      if (in_box({robot.x + ca * u - sa * v, robot.y + sa * u + ca * v})) return true;
+  return false;
+}
+
+/// A 0.6 x 0.5 m cart parked at the wall of a 2.8 m corridor (0.1 m from it) at x = 5, pushed
+/// blind across at 0.6 m/s from `set_off_s`, standing at the far wall after.
+ScriptedWorld parked_cart_world(double set_off_s) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-3, 14, 2.8);
+  const double y0 = -1.4 + 0.1 + 0.25;
+  w.boxes.push_back({{5, y0}, {0.3, 0.25}, [=](double t) {
+                       return Vec2(5, std::min(-y0, y0 + 0.6 * std::max(0.0, t - set_off_s)));
+                     }});
+  return w;
+}
+
+/// Contacts with the parked cart over the set-off times `from`..`to` (s): the robot near it,
+/// level with it and passing it when it starts.
+int parked_cart_contacts(const RepeatConfig& cfg, std::vector<double>* far_side = nullptr) {
+  int contacts = 0;
+  for (double set_off = 12; set_off <= 18 + 1e-9; set_off += 1) {
+    ScriptedWorld w = parked_cart_world(set_off);
+    const Drive d = drive(w, straight_map(10), 120, cfg);
+    bool touched = false;
+    double lateral = -1e9;  // the robot's farthest from the cart's side while level with it
+    for (size_t i = 0; i < d.poses.size(); ++i) {
+      const double t = 0.1 * static_cast<double>(i);
+      touched |= touches(d.poses[i], w.boxes[0], t);
+      if (t < set_off && std::abs(d.poses[i].x - 5) < 0.3)
+        lateral = std::max(lateral, d.poses[i].y);
+    }
+    contacts += touched;
+    if (far_side) far_side->push_back(lateral);
+    EXPECT_NE(d.final_status, RepeatStatus::Lost) << "set off at " << set_off << " s";
+  }
+  return contacts;
+}
+
+}  // namespace
+
+TEST(RepeatModes, PassesACartParkedAtTheWallWideAndLeavesItsLaneWhenItSetsOff) {
+  // However the cart's start falls as the robot comes, passes or is level with it, the robot
+  // is never touched: it passes on the far side (a second and more from the cart's lane) and
+  // leaves the lane at once when it starts.
+  std::vector<double> far_side;
+  EXPECT_EQ(parked_cart_contacts({}, &far_side), 0);
+  for (double y : far_side)
+    if (y > -1e8) EXPECT_GT(y, 0.4) << "passed the parked cart less than 0.4 m off the route";
+}
+
+TEST(RepeatModes, WithoutTheBerthAParkedCartThatSetsOffHitsTheRobot) {
+  // The control case: the robot passes close beside the cart (on the route), and for some
+  // start times no command can leave its lane in time.
+  RepeatConfig cfg;
+  cfg.parked.berth_m = 0;
+  EXPECT_GT(parked_cart_contacts(cfg), 0);
+}

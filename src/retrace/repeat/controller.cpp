@@ -245,6 +245,15 @@ bool RepeatController::decide_pass_wide(const Pose2& T_o_r, double now) {
   return true;
 }
 
+bool RepeatController::beside_parked(const Pose2& T_o_r) const {
+  const double half_length = footprint().length / 2;
+  for (const ParkedObject& o : world_.parked()) {
+    const Vec2 p = to_robot_frame(T_o_r, o.position_o);
+    if (std::abs(p.x()) < o.radius + half_length + 0.5 && std::abs(p.y()) < 2.5) return true;
+  }
+  return false;
+}
+
 bool RepeatController::plan_detour(const Pose2& T_o_r, double now, size_t first) {
   timers_.last_plan = now;
   const Vec2 robot(T_o_r.x, T_o_r.y);
@@ -706,6 +715,19 @@ bool RepeatController::decide_keep_back(const Pose2& T_o_r, double now, bool* st
   return true;
 }
 
+double time_to_travel(double v0, double d, double v_max, double accel) {
+  double t = 0;
+  if (v0 < 0) {  // going the other way: stop first, and come back over the braking distance
+    t = -v0 / accel;
+    d += v0 * v0 / (2 * accel);
+    v0 = 0;
+  }
+  v0 = std::min(v0, v_max);
+  const double accel_m = (v_max * v_max - v0 * v0) / (2 * accel);
+  if (d <= accel_m) return t + (-v0 + std::sqrt(v0 * v0 + 2 * accel * d)) / accel;
+  return t + (v_max - v0) / accel + (d - accel_m) / v_max;
+}
+
 bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   const std::vector<Vec2> route = route_ahead(T_o_r);
   lanes_.update(world_.fitted_movers(), route, now);
@@ -714,9 +736,12 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   // beside it): out of the band the shorter way, at the base's limit; standing is the worst.
   const double robot_r = footprint().circumscribed_radius();
   if (const auto x = lanes_.escape(route, T_o_r.yaw, robot_r, 3.0, now)) {
-    const double v = cfg_.planner.max_v;
-    const bool back = x->backward_m < x->forward_m && rear_free();
-    const double out_s = (back ? x->backward_m : x->forward_m) / v;
+    const double v = cfg_.planner.max_v, a = cfg_.planner.max_accel;
+    // Driving on, the robot is on its way out ahead already; backing, it must stop first.
+    const double ahead_s = time_to_travel(last_v_, x->forward_m, v, a);
+    const double back_s = time_to_travel(-last_v_, x->backward_m, v, a);
+    const bool back = back_s < ahead_s && rear_free();
+    const double out_s = back ? back_s : ahead_s;
     if (out_s < 4.0) {
       escape_v_ = back ? -v : v;
       log().debug(
@@ -773,6 +798,10 @@ void RepeatController::command_detouring(const Pose2& T_o_r, ControlOutput& out)
   const PlanResult p = planner_.select(carrots, false);
   out.v = p.v;
   out.w = p.w;
+  if (cfg_.parked.pass_speed > 0 && out.v > cfg_.parked.pass_speed && beside_parked(T_o_r)) {
+    out.w *= cfg_.parked.pass_speed / out.v;  // the same arc, slower
+    out.v = cfg_.parked.pass_speed;
+  }
   if (p.branch != PlanBranch::Blocked) return;
   if (planner_.can_rotate())  // face the path again
     out.w = (carrots.empty() || carrots.front().y() >= 0 ? 1.0 : -1.0) * cfg_.recovery_turn_rate;

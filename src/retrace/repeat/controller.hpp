@@ -120,6 +120,10 @@ struct RepeatConfig {
   void validate(const ConfigCheck& c) const;
 };
 
+/// Time (s) to drive `d` metres one way from speed `v0` (signed: negative is the other way, so
+/// the robot brakes first) under the speed and acceleration limits.
+double time_to_travel(double v0, double d, double v_max, double accel);
+
 enum class RepeatStatus {
   Localising,
   Following,
@@ -193,6 +197,8 @@ class RepeatController {
   /// Not blocked, but the route passes a parked object within its berth: a detour that keeps
   /// further from it, when there is one; true when it decided this cycle's mode.
   bool decide_pass_wide(const Pose2& T_o_r, double now);
+  /// Level with a parked object (within its lane and the robot's length, across the corridor).
+  bool beside_parked(const Pose2& T_o_r) const;
   void decide(const Facts& f, const Pose2& T_o_r, double now);
   /// Where each moving obstacle will sweep over `horizon_s` (constant velocity); while giving
   /// way, also those passing unseen, each on the line frozen when we decided.

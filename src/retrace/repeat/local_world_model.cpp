@@ -23,7 +23,7 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
     return memory_.known_since(p, now, movers_cfg_.static_age_s);
   });
   movers_ = tracker_.moving();
-  inherit_parked_size();
+  inherit_parked_size(T_o_r);
   record_movers(now);
   fitted_.clear();
   for (const MovingObstacle& m : movers_) fitted_.push_back(fitted(m));
@@ -56,18 +56,26 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
   update_parked(pts, T_o_r, now);
 }
 
-void LocalWorldModel::inherit_parked_size() {
-  // A mover that sets off from where a parked object stood is that object: it keeps the size
-  // seen while it stood, from more sides than as it starts (one face, often: smaller than it is,
-  // and smaller than a cart, CrossingConfig::min_radius_m). Its position stays the centre of
-  // what is seen now, so its radius does too: the size only says what it is (its lane).
-  constexpr double kSetOffM = 0.3;
+void LocalWorldModel::inherit_parked_size(const Pose2& T_o_r) {
+  // A mover that sets off beside the robot from where a parked object stood is that object: it
+  // keeps the size seen while it stood, from more sides than as it starts (one face, often:
+  // smaller than it is, and smaller than a cart, CrossingConfig::min_radius_m), so that its lane
+  // counts at once. Only beside the robot, where a second decides: one that sets off ahead or far
+  // away is judged as it moves, as before (an attentive person who waited at the wall for the
+  // robot is not given a cart's lane). Its position stays the centre of what is seen now, so its
+  // radius does too: the size only says what it is.
+  constexpr double kSetOffM = 0.3, kBesideAlongM = 0.8, kBesideAcrossM = 2.5;
   std::map<int, double> kept;
   for (MovingObstacle& m : movers_) {
     double r = 0;
     if (const auto it = parked_size_.find(m.id); it != parked_size_.end()) r = it->second;
-    for (const ParkedObject& o : parked_now_)
-      if ((m.position_o - o.position_o).norm() < o.radius + kSetOffM) r = std::max(r, o.radius);
+    for (const ParkedObject& o : parked_now_) {
+      const Vec2 p_r = to_robot_frame(T_o_r, o.position_o);
+      const bool beside =
+          std::abs(p_r.x()) < o.radius + kBesideAlongM && std::abs(p_r.y()) < kBesideAcrossM;
+      if (beside && (m.position_o - o.position_o).norm() < o.radius + kSetOffM)
+        r = std::max(r, o.radius);
+    }
     if (r > 0) kept[m.id] = r, m.parked_radius = r;
   }
   parked_size_ = std::move(kept);

@@ -59,7 +59,7 @@ class LocalWorldModel {
  private:
   void record_movers(double now);
   void update_parked(const std::vector<Vec2>& pts_r, const Pose2& T_o_r, double now);
-  void inherit_parked_size();
+  void inherit_parked_size(const Pose2& T_o_r);
   MovingObstacle fitted(const MovingObstacle& m) const;
 
   LaserGeometry laser_;
