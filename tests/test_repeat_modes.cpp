@@ -349,10 +349,10 @@ bool touches(const Pose2& robot, const ScriptedBox& box, double t) {
 
 /// A 0.6 x 0.5 m cart parked at the wall of a 2.8 m corridor (0.1 m from it) at x = 5, pushed
 /// blind across at 0.6 m/s from `set_off_s`, standing at the far wall after.
-ScriptedWorld parked_cart_world(double set_off_s) {
+ScriptedWorld parked_cart_world(double set_off_s, double width) {
   ScriptedWorld w;
-  w.walls = retrace::test::corridor(-3, 14, 2.8);
-  const double y0 = -1.4 + 0.1 + 0.25;
+  w.walls = retrace::test::corridor(-3, 14, width);
+  const double y0 = -width / 2 + 0.1 + 0.25;
   w.boxes.push_back({{5, y0}, {0.3, 0.25}, [=](double t) {
                        return Vec2(5, std::min(-y0, y0 + 0.6 * std::max(0.0, t - set_off_s)));
                      }});
@@ -361,10 +361,11 @@ ScriptedWorld parked_cart_world(double set_off_s) {
 
 /// Contacts with the parked cart over the set-off times `from`..`to` (s): the robot near it,
 /// level with it and passing it when it starts.
-int parked_cart_contacts(const RepeatConfig& cfg, std::vector<double>* far_side = nullptr) {
+int parked_cart_contacts(const RepeatConfig& cfg, std::vector<double>* far_side = nullptr,
+                         double width = 2.8) {
   int contacts = 0;
   for (double set_off = 12; set_off <= 18 + 1e-9; set_off += 1) {
-    ScriptedWorld w = parked_cart_world(set_off);
+    ScriptedWorld w = parked_cart_world(set_off, width);
     const Drive d = drive(w, straight_map(10), 120, cfg);
     bool touched = false;
     double lateral = -1e9;  // the robot's farthest from the cart's side while level with it
@@ -391,6 +392,14 @@ TEST(RepeatModes, PassesACartParkedAtTheWallWideAndLeavesItsLaneWhenItSetsOff) {
   EXPECT_EQ(parked_cart_contacts({}, &far_side), 0);
   for (double y : far_side)
     if (y > -1e8) EXPECT_GT(y, 0.4) << "passed the parked cart less than 0.4 m off the route";
+}
+
+TEST(RepeatModes, DISABLED_ParkedSweep) {
+  RepeatConfig off;
+  off.parked.berth_m = 0;
+  for (double width : {2.6, 2.8, 3.0, 3.2, 3.4})
+    std::printf("width %.1f: berth %d, off %d\n", width, parked_cart_contacts({}, nullptr, width),
+                parked_cart_contacts(off, nullptr, width));
 }
 
 TEST(RepeatModes, WithoutTheBerthAParkedCartThatSetsOffHitsTheRobot) {

@@ -245,15 +245,6 @@ bool RepeatController::decide_pass_wide(const Pose2& T_o_r, double now) {
   return true;
 }
 
-bool RepeatController::beside_parked(const Pose2& T_o_r) const {
-  const double half_length = footprint().length / 2;
-  for (const ParkedObject& o : world_.parked()) {
-    const Vec2 p = to_robot_frame(T_o_r, o.position_o);
-    if (std::abs(p.x()) < o.radius + half_length + 0.5 && std::abs(p.y()) < 2.5) return true;
-  }
-  return false;
-}
-
 bool RepeatController::plan_detour(const Pose2& T_o_r, double now, size_t first) {
   timers_.last_plan = now;
   const Vec2 robot(T_o_r.x, T_o_r.y);
@@ -798,10 +789,6 @@ void RepeatController::command_detouring(const Pose2& T_o_r, ControlOutput& out)
   const PlanResult p = planner_.select(carrots, false);
   out.v = p.v;
   out.w = p.w;
-  if (cfg_.parked.pass_speed > 0 && out.v > cfg_.parked.pass_speed && beside_parked(T_o_r)) {
-    out.w *= cfg_.parked.pass_speed / out.v;  // the same arc, slower
-    out.v = cfg_.parked.pass_speed;
-  }
   if (p.branch != PlanBranch::Blocked) return;
   if (planner_.can_rotate())  // face the path again
     out.w = (carrots.empty() || carrots.front().y() >= 0 ? 1.0 : -1.0) * cfg_.recovery_turn_rate;

@@ -197,8 +197,6 @@ class RepeatController {
   /// Not blocked, but the route passes a parked object within its berth: a detour that keeps
   /// further from it, when there is one; true when it decided this cycle's mode.
   bool decide_pass_wide(const Pose2& T_o_r, double now);
-  /// Level with a parked object (within its lane and the robot's length, across the corridor).
-  bool beside_parked(const Pose2& T_o_r) const;
   void decide(const Facts& f, const Pose2& T_o_r, double now);
   /// Where each moving obstacle will sweep over `horizon_s` (constant velocity); while giving
   /// way, also those passing unseen, each on the line frozen when we decided.

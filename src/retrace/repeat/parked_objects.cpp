@@ -87,7 +87,6 @@ std::vector<ParkedObject> ParkedObjects::confirmed() const {
 void ParkedConfig::validate(const ConfigCheck& c) const {
   c.in_range("berth_m", berth_m, 0, 10);
   c.in_range("berth_weight", berth_weight, 0, 1000);
-  c.in_range("pass_speed", pass_speed, 0, 10);
   c.in_range("min_extent_m", min_extent_m, 0, 100);
   c.in_range("max_extent_m", max_extent_m, min_extent_m, 100);
   c.in_range("min_points", min_points, 1, 100000);

@@ -19,9 +19,6 @@ struct ParkedConfig {
   /// robot's minimum clearance); 0 turns the berth off.
   double berth_m = 1.0;
   double berth_weight = 4.0;  ///< cost factor of a path cell at the object's minimum clearance
-  /// Passing beside one, at most this fast (m/s; 0 = no limit): the slower the robot, the sooner
-  /// it stops and backs out of the lane of a cart that sets off, and the shallower it is in it.
-  double pass_speed = 0.2;
   /// Blobs seen narrower are clutter or a person seen face-on (whose lane, once they walk, is not
   /// a cart's: attentive people stop for the robot)...
   double min_extent_m = 0.47;
@@ -36,8 +33,8 @@ struct ParkedConfig {
 
   template <class V>
   void visit(V& v) {
-    v("berth_m", berth_m), v("berth_weight", berth_weight), v("pass_speed", pass_speed),
-        v("min_extent_m", min_extent_m), v("max_extent_m", max_extent_m);
+    v("berth_m", berth_m), v("berth_weight", berth_weight), v("min_extent_m", min_extent_m),
+        v("max_extent_m", max_extent_m);
     v("min_points", min_points), v("depth_jump_m", depth_jump_m), v("gap_m", gap_m),
         v("confirm_scans", confirm_scans);
     v("same_place_m", same_place_m), v("keep_s", keep_s);
