@@ -724,7 +724,7 @@ bool RepeatController::decide_crossing_hold(const Pose2& T_o_r, double now) {
   lanes_.update(world_.fitted_movers(), route, now);
   escape_v_ = 0;
   // Caught inside a lane as its mover comes (it was never seen moving before the robot came
-  // beside it): out of the band the shorter way, at the base's limit; standing is the worst.
+  // beside it): out of the band the faster way, at the base's limit; standing is the worst.
   const double robot_r = footprint().circumscribed_radius();
   if (const auto x = lanes_.escape(route, T_o_r.yaw, robot_r, 3.0, now)) {
     const double v = cfg_.planner.max_v, a = cfg_.planner.max_accel;

@@ -6,7 +6,8 @@
 //
 //   Localising  no goal yet (start) or every goal lost: turn slowly to find a match
 //   Following   the paper's Algorithm 1: arcs scored against the first goals of the goal list
-//   Detouring   the route ahead is blocked by something new: follow a path around it (detour.hpp)
+//   Detouring   the route ahead is blocked by something new, or passes a parked object (a cart
+//               may set off from it) within its berth: follow a path around it (detour.hpp)
 //   Waiting     stopped: a moving obstacle is about to cross our way (backing away when it comes
 //               at us), before the lane of a mover that crosses the route and may be back before
 //               we are through (crossing_lanes.hpp), or no path to any goal exists yet (watching
