@@ -4,6 +4,9 @@
 # the old one down). The simulated robot runs free (real time) and holds its last command, as
 # many bases do; an independent listener records cmd_vel with wall arrival times. For each path:
 # a zero arrives at most 0.1 s after the signal, nothing non-zero after it, the last is zero.
+# Ctrl-C on roslaunch reaches the node only through roslaunch (it starts nodes in a session of
+# their own), whose monitor loop polls every 0.1 s before it passes SIGINT on: that path is
+# allowed roslaunch's 0.1 s more (measured 0.009-0.110 s in all).
 # Usage: ros_shutdown_paths.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
@@ -39,7 +42,8 @@ if ok:
     first_zero = zeros[0][0]
     later_motion = [c for c in cmds if c[0] >= first_zero and (c[1] or c[2])]
     delay = first_zero - t_signal
-    ok = delay <= 0.1 and not later_motion and not cmds[-1][1] and not cmds[-1][2]
+    bound = 0.2 if name == "roslaunch" else 0.1  # roslaunch's own poll (see the top)
+    ok = delay <= bound and not later_motion and not cmds[-1][1] and not cmds[-1][2]
     print("%-18s first zero %.3f s after the signal, %d zeros after it, %d non-zero, last (%.2f, %.2f)"
           % (name, delay, len(zeros), len(later_motion), cmds[-1][1], cmds[-1][2]))
 else:
