@@ -2,6 +2,8 @@
 // Walking a polyline (a route through goals, a path) at a fixed step.
 #include "retrace/geometry/se3.hpp"
 
+#include <optional>
+#include <utility>
 #include <vector>
 
 namespace retrace {
@@ -22,6 +24,24 @@ void walk_polyline(const std::vector<Vec2>& line, double step, double length, F&
       if (!f(along + s, Vec2(a + e * (s / len)))) return;
     along += len;
   }
+}
+
+/// Distance along `line`, sampled every `step` within `length`, to the first point inside one of
+/// `circles` (centre, radius); nothing when none is met.
+inline std::optional<double> first_inside_along(
+    const std::vector<Vec2>& line, double step, double length,
+    const std::vector<std::pair<Vec2, double>>& circles) {
+  std::optional<double> at;
+  if (circles.empty()) return at;
+  walk_polyline(line, step, length, [&](double s, const Vec2& p) {
+    for (const auto& [c, r] : circles)
+      if ((p - c).squaredNorm() < r * r) {
+        at = s;
+        return false;
+      }
+    return true;
+  });
+  return at;
 }
 
 }  // namespace retrace

@@ -189,9 +189,11 @@ RepeatController::Facts RepeatController::assess(const Pose2& T_o_r) {
     const std::vector<Vec2> ahead_r = goals_.in_robot_frame(T_o_r, 64);
     f.route_blocked = route_ahead_blocked(ahead_r);
     if (cfg_.parked.berth_m > 0)
-      f.parked_near = world_.parked_on_route(T_o_r, ahead_r,
-                                             footprint().touch_clearance() + cfg_.parked.berth_m,
-                                             cfg_.route_check_m) >= 0;
+      f.parked_near =
+          world_
+              .parked_on_route(T_o_r, ahead_r, footprint().touch_clearance() + cfg_.parked.berth_m,
+                               cfg_.route_check_m)
+              .has_value();
   }
   // Against moving obstacles: the motion we would make, and standing still.
   const double v = f.follow.v > 0 ? f.follow.v : cfg_.planner.speed;
@@ -223,23 +225,28 @@ size_t RepeatController::first_goal_past_parked() const {
   return first;
 }
 
+bool RepeatController::detour_replan_due(double now) const {
+  return !detour_ || now - timers_.last_plan >= cfg_.detour.replan_period_s ||
+         mode_ != RepeatStatus::Detouring;
+}
+
 bool RepeatController::decide_pass_wide(const Pose2& T_o_r, double now) {
   using S = RepeatStatus;
-  const bool replan =
-      !detour_ || now - timers_.last_plan >= cfg_.detour.replan_period_s || mode_ != S::Detouring;
-  if (replan) {
+  if (detour_replan_due(now)) {
     const size_t first = first_goal_past_parked();
     if (first >= goals_.goals().size() || !plan_detour(T_o_r, now, first)) return false;
   }
   if (!detour_) return false;
   if (mode_ != S::Detouring) {
     timers_.detour_since = now, ++stats_.detours;
-    std::string objects;
-    for (const ParkedObject& o : world_.parked())
-      objects +=
-          fmt::format(" ({:.2f}, {:.2f}) r {:.2f}", o.position_o.x(), o.position_o.y(), o.radius);
-    log().debug("repeat t={:.1f}s: passing a parked object wide, {:.1f} m; parked:{}", now,
-                detour_->length_m, objects);
+    if (log().should_log(spdlog::level::debug)) {
+      std::string objects;
+      for (const ParkedObject& o : world_.parked())
+        objects +=
+            fmt::format(" ({:.2f}, {:.2f}) r {:.2f}", o.position_o.x(), o.position_o.y(), o.radius);
+      log().debug("repeat t={:.1f}s: passing a parked object wide, {:.1f} m; parked:{}", now,
+                  detour_->length_m, objects);
+    }
   }
   enter(S::Detouring, now, "passing a parked object wide");
   return true;
@@ -355,9 +362,7 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
   // Blocked by a mover that stopped: no detour close beside it (it may set off); the planner
   // takes the robot up to the gap, and decide_keep_back() holds it there.
   if (f.route_blocked && !standing_ahead) {
-    const bool replan = !detour_ || now - timers_.last_plan >= cfg_.detour.replan_period_s ||
-                        !f.arcs_free || mode_ != S::Detouring;
-    if (replan) plan_detour(T_o_r, now);
+    if (detour_replan_due(now) || !f.arcs_free) plan_detour(T_o_r, now);
     if (!detour_) {
       start_no_path(T_o_r, now);
       if (now - timers_.no_path_since > cfg_.blocked_timeout_s)

@@ -189,8 +189,10 @@ class RepeatController {
   bool route_ahead_blocked(const std::vector<Vec2>& goals_r) const;
   /// Soonest time to collision with any of `movers_r` driving (v, w); -1 when none.
   double worst_ttc(double v, double w, const std::vector<MovingObstacle>& movers_r) const;
-  /// `first`: the first goal the detour may end at; `reason` for the log.
+  /// `first`: the first goal the detour may end at.
   bool plan_detour(const Pose2& T_o_r, double now, size_t first = 0);
+  /// No detour yet, not detouring, or the replan period has run out.
+  bool detour_replan_due(double now) const;
   /// The parked objects' berth for the detour planner (their edges, odometry frame).
   Berth parked_berth() const;
   /// The first goal beyond the berth of every parked object the route passes.

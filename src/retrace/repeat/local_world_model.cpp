@@ -64,7 +64,7 @@ void LocalWorldModel::inherit_parked_size(const Pose2& T_o_r) {
   // away is judged as it moves, as before (an attentive person who waited at the wall for the
   // robot is not given a cart's lane). Its position stays the centre of what is seen now, so its
   // radius does too: the size only says what it is.
-  constexpr double kSetOffM = 0.3, kBesideAlongM = 0.8, kBesideAcrossM = 2.5;
+  constexpr double kBesideAlongM = 0.8, kBesideAcrossM = 2.5;
   std::map<int, double> kept;
   for (MovingObstacle& m : movers_) {
     double r = 0;
@@ -73,8 +73,7 @@ void LocalWorldModel::inherit_parked_size(const Pose2& T_o_r) {
       const Vec2 p_r = to_robot_frame(T_o_r, o.position_o);
       const bool beside =
           std::abs(p_r.x()) < o.radius + kBesideAlongM && std::abs(p_r.y()) < kBesideAcrossM;
-      if (beside && (m.position_o - o.position_o).norm() < o.radius + kSetOffM)
-        r = std::max(r, o.radius);
+      if (beside && o.set_off_by(m.position_o)) r = std::max(r, o.radius);
     }
     if (r > 0) kept[m.id] = r, m.parked_radius = r;
   }
@@ -95,24 +94,15 @@ void LocalWorldModel::update_parked(const std::vector<Vec2>& pts_r, const Pose2&
   parked_now_ = parked_.confirmed();
 }
 
-double LocalWorldModel::parked_on_route(const Pose2& T_o_r, const std::vector<Vec2>& goals_r,
-                                        double clearance, double check_m) const {
-  if (parked_now_.empty()) return -1;
+std::optional<double> LocalWorldModel::parked_on_route(const Pose2& T_o_r,
+                                                       const std::vector<Vec2>& goals_r,
+                                                       double clearance, double check_m) const {
   std::vector<Vec2> route{Vec2::Zero()};
   route.insert(route.end(), goals_r.begin(), goals_r.end());
   std::vector<std::pair<Vec2, double>> objects;
   for (const ParkedObject& o : parked_now_)
     objects.push_back({to_robot_frame(T_o_r, o.position_o), o.radius + clearance});
-  double at = -1;
-  walk_polyline(route, 0.05, check_m, [&](double s, const Vec2& p) {
-    for (const auto& [c, r] : objects)
-      if ((p - c).squaredNorm() < r * r) {
-        at = s;
-        return false;
-      }
-    return true;
-  });
-  return at;
+  return first_inside_along(route, 0.05, check_m, objects);
 }
 
 std::vector<Vec2> LocalWorldModel::planner_points(const Pose2& T_o_r, double radius) const {

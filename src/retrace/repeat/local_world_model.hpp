@@ -12,6 +12,7 @@
 
 #include <deque>
 #include <map>
+#include <optional>
 #include <vector>
 
 namespace retrace {
@@ -38,9 +39,9 @@ class LocalWorldModel {
   /// Compact objects standing in front of the walls, confirmed (odometry frame).
   const std::vector<ParkedObject>& parked() const { return parked_now_; }
   /// Distance along the polyline robot -> goals_r (robot frame) within `check_m` to where the
-  /// robot's centre first comes within `clearance` of a parked object's edge; -1 when nowhere.
-  double parked_on_route(const Pose2& T_o_r, const std::vector<Vec2>& goals_r, double clearance,
-                         double check_m) const;
+  /// robot's centre first comes within `clearance` of a parked object's edge.
+  std::optional<double> parked_on_route(const Pose2& T_o_r, const std::vector<Vec2>& goals_r,
+                                        double clearance, double check_m) const;
 
   /// What the planner's grid gets besides the scan (robot frame): the remembered static
   /// obstacles within `radius` and where each mover will be over the next second, so that no

@@ -67,13 +67,11 @@ void ParkedObjects::update(const std::vector<ForegroundBlob>& blobs_o, double no
     same->last_seen_s = now;
     ++same->sightings;
   }
-  constexpr double kSetOffM = 0.3;  // a mover this near beyond its radius is it, setting off
   std::erase_if(objects_, [&](const ParkedObject& o) {
     if (now - o.last_seen_s > cfg_.keep_s) return true;
     if (still_there && !still_there(o.position_o, o.radius)) return true;
-    return std::any_of(movers_o.begin(), movers_o.end(), [&](const Vec2& m) {
-      return (m - o.position_o).norm() < o.radius + kSetOffM;
-    });
+    return std::any_of(movers_o.begin(), movers_o.end(),
+                       [&](const Vec2& m) { return o.set_off_by(m); });
   });
 }
 

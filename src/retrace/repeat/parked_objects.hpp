@@ -60,6 +60,11 @@ struct ParkedObject {
   double radius = 0;
   double last_seen_s = 0;
   int sightings = 0;
+  /// A mover at `mover_o` is this object setting off: within 0.3 m beyond its radius (the
+  /// tracker's association distance).
+  bool set_off_by(const Vec2& mover_o) const {
+    return (mover_o - position_o).norm() < radius + 0.3;
+  }
 };
 
 class ParkedObjects {

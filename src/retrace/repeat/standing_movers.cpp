@@ -37,17 +37,11 @@ std::optional<double> first_contact_on_route(const std::vector<Vec2>& route_o,
   // Only those ahead: one beside or behind the robot (it passed, or left the laser's view
   // there) is not in its way.
   const Vec2 ahead = route_o.size() > 1 ? Vec2(route_o[1] - route_o[0]) : Vec2(Vec2::Zero());
-  std::optional<double> at;
-  walk_polyline(route_o, 0.05, reach_m, [&](double s, const Vec2& p) {
-    for (const auto& o : obstacles_o)
-      if ((o.position_o - route_o[0]).dot(ahead) > 0 &&
-          (p - o.position_o).norm() < o.radius + clearance) {
-        at = s;
-        return false;
-      }
-    return true;
-  });
-  return at;
+  std::vector<std::pair<Vec2, double>> circles;
+  for (const auto& o : obstacles_o)
+    if ((o.position_o - route_o[0]).dot(ahead) > 0)
+      circles.push_back({o.position_o, o.radius + clearance});
+  return first_inside_along(route_o, 0.05, reach_m, circles);
 }
 
 std::optional<double> StandingMovers::first_on_route(const std::vector<Vec2>& route_o,
