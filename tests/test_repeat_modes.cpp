@@ -2,6 +2,7 @@
 // laser ray cast against walls and boxes, a kinematic robot, and one match at the start that
 // gives the goal list. No rendering, no images.
 #include "retrace/repeat/controller.hpp"
+#include "retrace/repeat/footprint.hpp"
 #include "support/scripted_world.hpp"
 
 #include <gtest/gtest.h>
@@ -34,6 +35,10 @@ struct Drive {
   double end_time = 0;
   double min_clearance = 1e9;  ///< robot centre to the nearest box or wall point, over the run
   double min_at = 0;           ///< when
+  /// The robot's footprint (Footprint{}) to the nearest box or wall, over the run; negative
+  /// when they overlap
+  double min_gap = 1e9;
+  double min_gap_at = 0;  ///< when
   bool saw(RepeatStatus s) const { return std::find(modes.begin(), modes.end(), s) != modes.end(); }
 };
 
@@ -48,10 +53,51 @@ double clearance(const ScriptedWorld& w, const Vec2& p, double t) {
   return best;
 }
 
+/// Gap between the robot's footprint rectangle at p and the world at time t (boxes and walls),
+/// from its outline sampled every 2 cm; -1 when a box's corner lies inside the footprint.
+double footprint_gap(const ScriptedWorld& w, const Pose2& p, double t) {
+  const Footprint f;
+  const double c = std::cos(p.yaw), s = std::sin(p.yaw);
+  auto to_world = [&](double x, double y) {
+    return Vec2(p.x + c * x - s * y, p.y + s * x + c * y);
+  };
+  for (const auto& b : w.boxes) {
+    const Vec2 ctr = b.at(t);
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0}) {
+        const Vec2 d = Vec2(ctr.x() + sx * b.half.x(), ctr.y() + sy * b.half.y()) - Vec2(p.x, p.y);
+        if (std::abs(c * d.x() + s * d.y()) < f.half_length() &&
+            std::abs(-s * d.x() + c * d.y()) < f.half_width())
+          return -1;
+      }
+  }
+  double best = 1e9;
+  const auto segs = w.segments(t);
+  const double hl = f.half_length(), hw = f.half_width();
+  const Vec2 corners[4] = {to_world(-hl, -hw), to_world(hl, -hw), to_world(hl, hw),
+                           to_world(-hl, hw)};
+  for (int k = 0; k < 4; ++k) {
+    const Vec2 a = corners[k], e = corners[(k + 1) % 4] - a;
+    const int n = static_cast<int>(std::ceil(e.norm() / 0.02));
+    for (int i = 0; i <= n; ++i) {
+      const Vec2 q = a + e * (static_cast<double>(i) / n);
+      for (const auto& sg : segs) {
+        const Vec2 se = sg.b - sg.a;
+        const double u = std::clamp((q - sg.a).dot(se) / se.squaredNorm(), 0.0, 1.0);
+        best = std::min(best, (sg.a + se * u - q).norm());
+      }
+    }
+  }
+  return best;
+}
+
 /// Drives the controller in the world for at most `seconds` (kinematic robot, exact odometry).
-/// `drop_scan`: steps (by time) on which the laser is missing.
+/// `drop_scan`: steps (by time) on which the laser is missing. `rematch_s` > 0: besides the
+/// match at the start, an exact match to the keyframe ahead every so often while the robot
+/// faces along a straight_map's route (as the cameras would give), else none.
 Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg = {},
-            Pose2 start = {0, 0, 0}, const std::function<bool(double)>& drop_scan = {}) {
+            Pose2 start = {0, 0, 0}, const std::function<bool(double)>& drop_scan = {},
+            double rematch_s = 0) {
   RepeatController c(map, w.laser(), cfg);
   Drive d;
   Pose2 p = start;
@@ -63,6 +109,14 @@ Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg =
       Localization l;
       l.keyframe = map.keyframes().front().id;
       l.T_k_c = p.to_se3();  // the robot at `start` in the first keyframe's frame
+      match = l;
+    } else if (rematch_s > 0 && std::fmod(t + 1e-9, rematch_s) < dt && std::abs(p.yaw) < 0.5) {
+      const auto& kfs = map.keyframes();
+      const size_t i =
+          std::min(kfs.size() - 1, static_cast<size_t>(std::max(0.0, std::ceil(p.x / 0.5))));
+      Localization l;
+      l.keyframe = kfs[i].id;
+      l.T_k_c = Pose2{p.x - 0.5 * static_cast<double>(i), p.y, p.yaw}.to_se3();
       match = l;
     }
     const bool dropped = drop_scan && drop_scan(t);
@@ -79,6 +133,8 @@ Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg =
     d.end_time = t;
     if (clearance(w, {p.x, p.y}, t) < d.min_clearance) d.min_at = t;
     d.min_clearance = std::min(d.min_clearance, clearance(w, {p.x, p.y}, t));
+    if (const double gap = footprint_gap(w, p, t); gap < d.min_gap)
+      d.min_gap = gap, d.min_gap_at = t;
     if (is_final(out.status)) break;
     const double mid = p.yaw + out.w * dt / 2;
     p.x += out.v * dt * std::cos(mid);
@@ -277,6 +333,28 @@ TEST(RepeatModes, WithoutGivingWayTheSameCartPushesTheRobotBack) {
   const Drive d = drive(w, straight_map(10), 40, cfg);
   EXPECT_FALSE(d.saw(RepeatStatus::GivingWay));
   EXPECT_LT(d.min_clearance, kInscribed);
+}
+
+TEST(RepeatModes, GivingWayWaitsForACartItLostSightOfUntilItCanHavePassed) {
+  // A 2.6 m corridor; a cart comes down the middle at 0.12 m/s and, once the robot has pulled
+  // aside (about x = 16), is hidden from the laser 2 m before it (as by a turn of the robot, a
+  // pillar or people). The robot must stand aside until the cart can have passed at the speed
+  // it came with, not for a fixed few seconds, and only then go back to the route.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-3, 28, 2.6);
+  auto cart = [](double t) { return Vec2(24 - 0.12 * t, 0.0); };
+  w.boxes.push_back({{24, 0}, {0.3, 0.25}, cart});
+  w.hidden = [&](size_t, double t) { return cart(t).x() < 17.4; };
+  const Drive d = drive(w, straight_map(19), 300, {}, {0, 0, 0}, {}, 1.0);
+  ASSERT_TRUE(d.saw(RepeatStatus::GivingWay));
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_GT(d.min_gap, 0.0) << "at " << d.min_gap_at << " s";  // no contact
+  // It left its place only once the cart's centre was past its own.
+  for (size_t k = 1; k < d.poses.size(); ++k) {
+    if (d.modes[k - 1] == RepeatStatus::GivingWay && d.modes[k] != RepeatStatus::GivingWay) {
+      EXPECT_LT(cart(static_cast<double>(k) * 0.1).x(), d.poses[k].x) << "at " << k * 0.1 << " s";
+    }
+  }
 }
 
 namespace {

@@ -26,6 +26,9 @@ class ScriptedWorld {
   std::vector<Segment> walls;
   std::vector<ScriptedBox> boxes;
   double noise_m = 0;
+  /// true while the laser does not see box `i` (hidden behind something the world does not
+  /// hold); empty = all seen
+  std::function<bool(size_t i, double t)> hidden;
 
   LaserGeometry laser() const {
     LaserGeometry g;
@@ -33,10 +36,13 @@ class ScriptedWorld {
     return g;
   }
 
-  /// All segments at time t (walls plus the four sides of each box).
-  std::vector<Segment> segments(double t) const {
+  /// All segments at time t (walls plus the four sides of each box); `seen`: only what the
+  /// laser sees.
+  std::vector<Segment> segments(double t, bool seen = false) const {
     std::vector<Segment> s = walls;
-    for (const auto& b : boxes) {
+    for (size_t i = 0; i < boxes.size(); ++i) {
+      if (seen && hidden && hidden(i, t)) continue;
+      const ScriptedBox& b = boxes[i];
       const Vec2 c = b.at(t), h = b.half;
       const Vec2 p[4] = {c + Vec2(-h.x(), -h.y()), c + Vec2(h.x(), -h.y()), c + Vec2(h.x(), h.y()),
                          c + Vec2(-h.x(), h.y())};
@@ -47,7 +53,7 @@ class ScriptedWorld {
 
   LaserScan scan(const Pose2& robot, double t) {
     const LaserGeometry g = laser();
-    const auto segs = segments(t);
+    const auto segs = segments(t, true);
     const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
     const Vec2 o(robot.x + c * g.T_robot_laser.x, robot.y + s * g.T_robot_laser.x);
     LaserScan out;

@@ -301,8 +301,10 @@ void RepeatController::clear_no_path(const Pose2& T_o_r) {
 }
 
 void RepeatController::enter(RepeatStatus m, double now, std::string why) {
-  if (m != RepeatStatus::GivingWay)
+  if (m != RepeatStatus::GivingWay) {
     aside_.reset(), passing_.clear(), frozen_lines_.clear(), frozen_radius_.clear();
+    frozen_speed_.clear();
+  }
   if (m != mode_) {
     log().debug("repeat t={:.1f}s: {} -> {}: {}", now, to_string(mode_), to_string(m), why);
     mode_ = m;
@@ -485,12 +487,14 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
       if ((off - line.second * off.dot(line.second)).norm() < 0.5) {
         frozen_lines_[f.id] = line;
         if (frozen_radius_.count(id)) frozen_radius_[f.id] = frozen_radius_[id];
+        if (frozen_speed_.count(id)) frozen_speed_[f.id] = frozen_speed_[id];
         break;
       }
     }
     if (!frozen_lines_.count(f.id) && f.velocity_o.norm() >= f.min_speed) {
       frozen_lines_[f.id] = {f.position_o, f.velocity_o.normalized()};
       frozen_radius_[f.id] = f.radius;
+      frozen_speed_[f.id] = f.velocity_o.norm();
     }
   }
   for (MovingObstacle smoothed : world_.fitted_movers()) {
@@ -506,18 +510,28 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
     else if (smoothed.velocity_o.norm() >= smoothed.min_speed)
       passing_.emplace_back(smoothed, now);
   }
-  // Gone once its centre is past us by its radius and ours (or unseen for long).
+  // Gone once its centre is past us by its radius and ours, or unseen for longer than it
+  // would take to pass at the speed it came with: the speed last seen lags as it leaves the
+  // laser's view (the robot turned away to reach its place, or it went beside the robot), and
+  // a fixed few seconds let the robot back onto the route in front of a slow cart it could no
+  // longer see. One that stopped out of sight is forgotten within 30 s.
   const double robot_r = give_way_radius();
-  passing_.erase(std::remove_if(passing_.begin(), passing_.end(),
-                                [&](const auto& p) {
-                                  const auto& [m, seen] = p;
-                                  const double speed = m.velocity_o.norm();
-                                  if (now - seen > 8.0 || speed < 1e-3) return true;
-                                  const Vec2 at = m.position_o + m.velocity_o * (now - seen);
-                                  const double along = (robot - at).dot(m.velocity_o) / speed;
-                                  return along < -(m.radius + robot_r);
-                                }),
-                 passing_.end());
+  passing_.erase(
+      std::remove_if(passing_.begin(), passing_.end(),
+                     [&](const auto& p) {
+                       const auto& [m, seen] = p;
+                       const double speed = m.velocity_o.norm();
+                       if (speed < 1e-3) return true;
+                       const double to_pass =
+                           (robot - m.position_o).dot(m.velocity_o) / speed + m.radius + robot_r;
+                       const auto came = frozen_speed_.find(m.id);
+                       const double came_speed = came == frozen_speed_.end() ? speed : came->second;
+                       const double unseen_s =
+                           std::clamp(to_pass / std::max(came_speed, 0.05) + 2.0, 8.0, 30.0);
+                       if (now - seen > unseen_s) return true;
+                       return to_pass < speed * (now - seen);
+                     }),
+      passing_.end());
 }
 
 std::optional<DetourPath> RepeatController::plan_aside(const Vec2& robot,
@@ -634,6 +648,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     passing_.clear();
     frozen_lines_.clear();
     frozen_radius_.clear();
+    frozen_speed_.clear();
     timers_.clear_since = -1;
     return false;
   }
@@ -666,10 +681,12 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   passing_.clear();
   frozen_lines_.clear();
   frozen_radius_.clear();
+  frozen_speed_.clear();
   for (const MovingObstacle& f : world_.fitted_movers()) {
     if (f.velocity_o.norm() >= f.min_speed) {
       frozen_lines_[f.id] = {f.position_o, f.velocity_o.normalized()};
       frozen_radius_[f.id] = f.radius;
+      frozen_speed_[f.id] = f.velocity_o.norm();
     }
   }
   track_passing(robot, now);

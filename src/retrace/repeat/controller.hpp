@@ -289,6 +289,9 @@ class RepeatController {
   /// and its fitted line with them, which would chase the robot across the corridor.
   std::map<int, std::pair<Vec2, Vec2>> frozen_lines_;
   std::map<int, double> frozen_radius_;  ///< and its radius then (id -> m)
+  /// and its speed along the line then (id -> m/s): seen from afar, before the robot turned
+  /// or the mover went beside it, where its visible part lags and its speed looks lower
+  std::map<int, double> frozen_speed_;
   int matches_ = 0;
   std::optional<Pose2> last_odom_;
   double last_time_ = -1, last_v_ = 0, last_w_ = 0;
