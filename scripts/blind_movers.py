@@ -5,7 +5,9 @@ same way; it turns back at the far end), crossing (from wall to wall and back, s
 each wall, as a cart taken from room to room) and shuttle (the same with 1-4 s stands: a lane no
 robot can cross safely, since the cart is back before the robot is through; the verdict asked is
 0 contacts and a stop, `blocked`); each world taught and repeated once in closed loop with
-`retrace bench`; then per kind: arrivals, contacts, how runs ended.
+`retrace bench`; then per kind: arrivals, contacts, how runs ended. Kind office: the built-in
+office with such a cart coming down its second or third corridor at the robot, setting off at a
+random moment.
 
 Usage: scripts/blind_movers.py [--per-kind N] [--first-seed S] [--jobs J] [--out DIR] [--retrace BIN]
 Writes DIR/worlds/*.yaml, DIR/bench/ (bench's results), DIR/summary.md. Seeded: the same
@@ -18,11 +20,41 @@ import random
 import subprocess
 import sys
 
-KINDS = ("head-on", "overtaken", "crossing", "shuttle")
+KINDS = ("head-on", "overtaken", "crossing", "shuttle", "office")
+
+
+def office_world(seed, r):
+    """The built-in office (3 m corridors round an inner room, a 29 m route with two left turns)
+    with a cart pushed blind down the middle of its second or third corridor towards the robot,
+    setting off at a random moment as the robot comes (office-cart is one such world)."""
+    speed = round(r.uniform(0.3, 0.8), 2)
+    cart = [round(r.uniform(0.5, 0.8), 2), round(r.uniform(0.45, 0.6), 2), 1.0]
+    off = round(r.uniform(-0.2, 0.2), 2)
+    pause = 90
+    if r.random() < 0.5:
+        start, a, b = round(r.uniform(25, 55), 1), [11 + off, 8.3], [11 + off, 0.8]
+    else:
+        start, a, b = round(r.uniform(55, 80), 1), [1.5, 8 + off], [10.5, 8 + off]
+    leg = ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5 / speed
+    # It stands at `from` from the repeat's start and sets off at `start` s (start < pause).
+    phase = round(2 * (leg + pause) - start, 2)
+    mover = {"name": "cart", "size": cart, "from": a, "to": b, "speed": speed, "pause_s": pause,
+             "phase_s": phase, "attentive": False}
+    name = f"blind-office-{seed}"
+    text = f"""extends: office
+name: {name}
+description: Generated (office), a blind cart at {speed} m/s setting off at {start} s.
+repeat:
+  movers:
+    - {json.dumps(mover)}
+"""
+    return name, text
 
 
 def world(kind, seed):
     r = random.Random(seed * 1000 + KINDS.index(kind))
+    if kind == "office":
+        return office_world(seed, r)
     width = round(r.uniform(2.4, 3.4), 2)
     length = round(r.uniform(12, 16), 1)
     speed = round(r.uniform(0.3, 0.8), 2)

@@ -514,6 +514,12 @@ void RepeatController::command_following(const Facts& f, ControlOutput& out) {
 }
 
 void RepeatController::command_detouring(const Pose2& T_o_r, ControlOutput& out) {
+  // A cycle whose decision kept the mode but dropped the path (the way is to be clear for a
+  // while first): stand.
+  if (!detour_) {
+    out.v = out.w = 0;
+    return;
+  }
   std::vector<Vec2> carrots = detour_planner_.carrots(*detour_, {T_o_r.x, T_o_r.y});
   for (Vec2& c : carrots) c = to_robot_frame(T_o_r, c);
   const PlanResult p = planner_.select(carrots, false);

@@ -302,6 +302,11 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
 
 void RepeatController::command_giving_way(const Pose2& T_o_r, double now, ControlOutput& out) {
   out.v = out.w = 0;
+  // The mover has passed and the place is given up, but the decision kept the mode (people
+  // crossing: the way is to be clear for `wait_clear_s` first): stand. (Reading the place
+  // after it was dropped read freed memory: found by ASan in
+  // GivingWayWaitsForACartItLostSightOfUntilItCanHavePassed.)
+  if (!aside_) return;
   const Vec2 robot(T_o_r.x, T_o_r.y);
   const auto swept = give_way_paths(now, robot);
   // At the place, or well out of every swept path already: stand there.
