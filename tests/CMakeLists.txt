@@ -18,9 +18,10 @@ target_compile_definitions(retrace_tests PRIVATE
 set(RETRACE_TEST_TMPDIR "${CMAKE_CURRENT_BINARY_DIR}/tmp")
 file(MAKE_DIRECTORY "${RETRACE_TEST_TMPDIR}")
 # (ENVIRONMENT_MODIFICATION: gtest_discover_tests flattens a list-valued ENVIRONMENT.)
-# Whole closed-loop drives (teach and repeat in the simulator) are labelled `slow`: .ci/run
-# leaves them out of its sanitizer phase (see there), every other run has them.
-gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-ClosedLoop.*" PROPERTIES
+# Whole closed-loop drives (teach and repeat in the simulator) and the cross-season feature
+# comparison (AKAZE on 202 real images) are labelled `slow`: .ci/run leaves them out of its
+# sanitizer phase (see there), every other run has them.
+gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-ClosedLoop.*:CrossSeason.*" PROPERTIES
                      ENVIRONMENT "EGL_PLATFORM=surfaceless"
                      ENVIRONMENT_MODIFICATION "TMPDIR=set:${RETRACE_TEST_TMPDIR}")
 if(RETRACE_BUILD_SIM)
@@ -29,6 +30,9 @@ if(RETRACE_BUILD_SIM)
                        ENVIRONMENT "EGL_PLATFORM=surfaceless"
                        ENVIRONMENT_MODIFICATION "TMPDIR=set:${RETRACE_TEST_TMPDIR}")
 endif()
+gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "CrossSeason.*" PROPERTIES
+                     LABELS slow
+                     ENVIRONMENT_MODIFICATION "TMPDIR=set:${RETRACE_TEST_TMPDIR}")
 set(RETRACE_TEST_ENV "EGL_PLATFORM=surfaceless;TMPDIR=${RETRACE_TEST_TMPDIR}")
 
 if(RETRACE_BUILD_SIM)
