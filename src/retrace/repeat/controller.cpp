@@ -301,8 +301,7 @@ void RepeatController::clear_no_path(const Pose2& T_o_r) {
 
 void RepeatController::enter(RepeatStatus m, double now, std::string why) {
   if (m != RepeatStatus::GivingWay) {
-    aside_.reset(), passing_.clear(), frozen_lines_.clear(), frozen_radius_.clear();
-    frozen_speed_.clear();
+    aside_.reset(), passing_.clear(), frozen_.clear();
   }
   if (m != mode_) {
     log().debug("repeat t={:.1f}s: {} -> {}: {}", now, to_string(mode_), to_string(m), why);

@@ -209,6 +209,8 @@ class RepeatController {
   std::vector<SweptPath> live_swept_paths(double horizon_s, const Vec2& robot) const;
   /// Both of the above: what the place aside must stay out of.
   std::vector<SweptPath> give_way_paths(double now, const Vec2& robot) const;
+  /// Keeps f's line, radius and speed as they are now (GivingWay's frozen_).
+  void freeze(const MovingObstacle& f);
   /// Updates passing_ with this cycle's movers and drops those past the robot.
   void track_passing(const Vec2& robot, double now);
   /// GivingWay's transitions; true when it decided this cycle's mode.
@@ -284,14 +286,17 @@ class RepeatController {
   /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
   /// longer sees them (beside and behind the robot) until they are past.
   std::vector<std::pair<MovingObstacle, double>> passing_;
-  /// While giving way, each mover's line of motion as it was when the robot decided (id ->
-  /// point, unit direction): seen from aside, a mover's visible points shift towards the robot
-  /// and its fitted line with them, which would chase the robot across the corridor.
-  std::map<int, std::pair<Vec2, Vec2>> frozen_lines_;
-  std::map<int, double> frozen_radius_;  ///< and its radius then (id -> m)
-  /// and its speed along the line then (id -> m/s): seen from afar, before the robot turned
-  /// or the mover went beside it, where its visible part lags and its speed looks lower
-  std::map<int, double> frozen_speed_;
+  /// While giving way, each mover's line of motion as it was when the robot decided: seen from
+  /// aside, a mover's visible points shift towards the robot and its fitted line with them, which
+  /// would chase the robot across the corridor.
+  struct FrozenTrack {
+    Vec2 p0, dir;   ///< a point of its line and the unit direction
+    double radius;  ///< its radius then
+    /// its speed then: seen from afar, before the robot turned or the mover went beside it,
+    /// where its visible part lags and its speed looks lower
+    double speed;
+  };
+  std::map<int, FrozenTrack> frozen_;  ///< id -> as when the robot decided
   int matches_ = 0;
   std::optional<Pose2> last_odom_;
   double last_time_ = -1, last_v_ = 0, last_w_ = 0;

@@ -35,12 +35,12 @@ std::vector<SweptPath> RepeatController::live_swept_paths(double horizon_s,
   const double robot_r = give_way_radius();
   const double spread = std::tan(cfg_.give_way_heading_deg * M_PI / 180);
   for (MovingObstacle f : world_.fitted_movers()) {
-    const auto line = frozen_lines_.find(f.id);
-    if (line == frozen_lines_.end()) continue;
+    const auto frozen = frozen_.find(f.id);
+    if (frozen == frozen_.end()) continue;
     // Its radius as when we decided: seen near, a box shows two faces and its extent grows to
     // the diagonal, while what it sweeps does not.
-    if (const auto r = frozen_radius_.find(f.id); r != frozen_radius_.end()) f.radius = r->second;
-    const Vec2& dir = line->second.second;
+    f.radius = frozen->second.radius;
+    const Vec2& dir = frozen->second.dir;
     out.push_back(swept_by(f, dir * std::max(0.0, f.velocity_o.dot(dir)), 0, horizon_s, robot,
                            robot_r, spread));
   }
@@ -66,9 +66,9 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
     out.push_back(swept_by(m, v, dt, horizon_s, robot, robot_r, spread));
   };
   for (MovingObstacle f : world_.fitted_movers()) {
-    if (const auto line = frozen_lines_.find(f.id); line != frozen_lines_.end()) {
+    if (const auto frozen = frozen_.find(f.id); frozen != frozen_.end()) {
       // Along the line it was on when we decided, at its current progress and speed.
-      const auto& [p0, dir] = line->second;
+      const Vec2 &p0 = frozen->second.p0, &dir = frozen->second.dir;
       const double speed = std::max(0.0, f.velocity_o.dot(dir));
       f.position_o = p0 + dir * (f.position_o - p0).dot(dir);
       f.velocity_o = dir * speed;
@@ -80,31 +80,29 @@ std::vector<SweptPath> RepeatController::swept_paths(double horizon_s, double no
   return out;
 }
 
+void RepeatController::freeze(const MovingObstacle& f) {
+  frozen_[f.id] = {f.position_o, f.velocity_o.normalized(), f.radius, f.velocity_o.norm()};
+}
+
 void RepeatController::track_passing(const Vec2& robot, double now) {
   for (const MovingObstacle& f : world_.fitted_movers()) {
-    if (frozen_lines_.count(f.id)) continue;
+    if (frozen_.count(f.id)) continue;
     // A new track (the tracker lost and found it again as it came near): on the line of the
     // mover it is close to, else on its own line as first seen.
-    for (const auto& [id, line] : std::map<int, std::pair<Vec2, Vec2>>(frozen_lines_)) {
-      const Vec2 off = f.position_o - line.first;
-      if ((off - line.second * off.dot(line.second)).norm() < 0.5) {
-        frozen_lines_[f.id] = line;
-        if (frozen_radius_.count(id)) frozen_radius_[f.id] = frozen_radius_[id];
-        if (frozen_speed_.count(id)) frozen_speed_[f.id] = frozen_speed_[id];
+    for (const auto& [id, track] : std::map<int, FrozenTrack>(frozen_)) {
+      const Vec2 off = f.position_o - track.p0;
+      if ((off - track.dir * off.dot(track.dir)).norm() < 0.5) {
+        frozen_[f.id] = track;
         break;
       }
     }
-    if (!frozen_lines_.count(f.id) && f.velocity_o.norm() >= f.min_speed) {
-      frozen_lines_[f.id] = {f.position_o, f.velocity_o.normalized()};
-      frozen_radius_[f.id] = f.radius;
-      frozen_speed_[f.id] = f.velocity_o.norm();
-    }
+    if (!frozen_.count(f.id) && f.velocity_o.norm() >= f.min_speed) freeze(f);
   }
   for (MovingObstacle smoothed : world_.fitted_movers()) {
     auto it = std::find_if(passing_.begin(), passing_.end(),
                            [&](const auto& p) { return p.first.id == smoothed.id; });
-    if (const auto line = frozen_lines_.find(smoothed.id); line != frozen_lines_.end()) {
-      const auto& [p0, dir] = line->second;
+    if (const auto frozen = frozen_.find(smoothed.id); frozen != frozen_.end()) {
+      const Vec2 &p0 = frozen->second.p0, &dir = frozen->second.dir;
       smoothed.position_o = p0 + dir * (smoothed.position_o - p0).dot(dir);
       smoothed.velocity_o = dir * std::max(0.0, smoothed.velocity_o.dot(dir));
     }
@@ -127,8 +125,8 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
                        if (speed < 1e-3) return true;
                        const double to_pass =
                            (robot - m.position_o).dot(m.velocity_o) / speed + m.radius + robot_r;
-                       const auto came = frozen_speed_.find(m.id);
-                       const double came_speed = came == frozen_speed_.end() ? speed : came->second;
+                       const auto came = frozen_.find(m.id);
+                       const double came_speed = came == frozen_.end() ? speed : came->second.speed;
                        const double unseen_s =
                            std::clamp(to_pass / std::max(came_speed, 0.05) + 2.0, 8.0, 30.0);
                        if (now - seen > unseen_s) return true;
@@ -249,9 +247,7 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
     }
     aside_.reset();  // it has passed: back to the route
     passing_.clear();
-    frozen_lines_.clear();
-    frozen_radius_.clear();
-    frozen_speed_.clear();
+    frozen_.clear();
     timers_.clear_since = -1;
     return false;
   }
@@ -282,16 +278,9 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   timers_.aside_changed = now;
   detour_.reset();
   passing_.clear();
-  frozen_lines_.clear();
-  frozen_radius_.clear();
-  frozen_speed_.clear();
-  for (const MovingObstacle& f : world_.fitted_movers()) {
-    if (f.velocity_o.norm() >= f.min_speed) {
-      frozen_lines_[f.id] = {f.position_o, f.velocity_o.normalized()};
-      frozen_radius_[f.id] = f.radius;
-      frozen_speed_[f.id] = f.velocity_o.norm();
-    }
-  }
+  frozen_.clear();
+  for (const MovingObstacle& f : world_.fitted_movers())
+    if (f.velocity_o.norm() >= f.min_speed) freeze(f);
   track_passing(robot, now);
   ++stats_.give_ways;
   log().debug("repeat t={:.1f}s: giving way: {:.1f} m aside, the mover {:.1f} s away", now,
