@@ -12,12 +12,6 @@
 namespace retrace {
 namespace {
 
-cv::Mat grief(const std::filesystem::path& dir, int i) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%09d.png", i);
-  return cv::imread((dir / b).string(), cv::IMREAD_GRAYSCALE);
-}
-
 /// The image with its content moved `dx` pixels to the right (the uncovered side replicated).
 cv::Mat shifted(const cv::Mat& img, int dx) {
   cv::Mat out;
@@ -49,7 +43,7 @@ TEST(Bvtr, ComparisonRecoversKnownShiftOnRealImages) {
   const bvtr::BvtrConfig cfg;
   int checked = 0;
   for (int i : {0, 20, 40, 60, 80, 100}) {
-    const cv::Mat full = grief(data_dir, i);
+    const cv::Mat full = test::grief_image(data_dir, i);
     ASSERT_FALSE(full.empty()) << i;
     const cv::Mat teach = bvtr::prepare_image(full, cfg);
     for (int dx : {-20, -5, 0, 7, 25}) {
@@ -72,7 +66,7 @@ TEST(Bvtr, ComparisonRecoversKnownShiftOnRealImages) {
   }
   EXPECT_EQ(checked, 30);
   // The identical image matches perfectly at zero shift.
-  const cv::Mat a = bvtr::prepare_image(grief(data_dir, 50));
+  const cv::Mat a = bvtr::prepare_image(test::grief_image(data_dir, 50));
   const bvtr::ShiftMatch self = bvtr::compare_images(a, a);
   EXPECT_EQ(self.shift_px, 0);
   EXPECT_NEAR(self.correlation, 1.0, 1e-4);
@@ -89,8 +83,8 @@ TEST(Bvtr, ShiftAcrossSeasonsAgainstGroundTruth) {
   const bvtr::BvtrConfig cfg;
   int within = 0, within_flipped = 0, n = 0;
   for (int i = 0; i < static_cast<int>(dx.size()); ++i) {
-    const cv::Mat teach_full = grief(data_dir / "season_00", i);
-    const cv::Mat query_full = grief(data_dir / "season_01", i);
+    const cv::Mat teach_full = test::grief_image(data_dir / "season_00", i);
+    const cv::Mat query_full = test::grief_image(data_dir / "season_01", i);
     ASSERT_FALSE(teach_full.empty() || query_full.empty()) << i;
     const bvtr::ShiftMatch m = bvtr::compare_images(bvtr::prepare_image(query_full, cfg),
                                                     bvtr::prepare_image(teach_full, cfg));

@@ -23,12 +23,6 @@
 namespace retrace {
 namespace {
 
-cv::Mat grief_image(const std::filesystem::path& dir, int i) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%09d.png", i);
-  return cv::imread((dir / b).string(), cv::IMREAD_GRAYSCALE);
-}
-
 /// Keypoint x positions and binary descriptors (one row of bytes each) of one image.
 struct Binary {
   std::vector<float> x;
@@ -90,8 +84,8 @@ Registration register_seasons(const std::filesystem::path& dir, const Extractor&
   while (f >> x >> y) dx.push_back(x);
   Registration r;
   for (int i = 0; i < static_cast<int>(dx.size()); ++i) {
-    const cv::Mat autumn = grief_image(dir / "season_00", i),
-                  snow = grief_image(dir / "season_01", i);
+    const cv::Mat autumn = test::grief_image(dir / "season_00", i),
+                  snow = test::grief_image(dir / "season_01", i);
     if (autumn.empty() || snow.empty()) continue;
     const auto shift = voted_shift(extract(autumn), extract(snow));
     ++r.pairs;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -15,6 +16,13 @@ namespace retrace::test {
 inline std::filesystem::path shared_data() {
   if (const char* env = std::getenv("RETRACE_DATA")) return env;
   return RETRACE_SHARED_DATA;
+}
+
+/// Image `i` of a grief-seasons folder (`000000042.png`), grey; empty when missing.
+inline cv::Mat grief_image(const std::filesystem::path& dir, int i) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%09d.png", i);
+  return cv::imread((dir / b).string(), cv::IMREAD_GRAYSCALE);
 }
 
 #define RETRACE_REQUIRE_DATA(sub)                                                \
