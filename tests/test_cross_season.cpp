@@ -31,9 +31,11 @@ struct Binary {
 
 using Extractor = std::function<Binary(const cv::Mat&)>;
 
-Binary ours(const cv::Mat& img, int levels) {
+Binary ours(const cv::Mat& img, int levels, double describe_scale = 1.0, int max_features = 1000) {
   FrontendConfig cfg;
+  cfg.max_features = max_features;
   cfg.pyramid_levels = levels;
+  cfg.describe_scale = describe_scale;
   const FrameFeatures f = Frontend(cfg).extract(img);
   Binary out;
   out.descriptors = cv::Mat(static_cast<int>(f.size()), sizeof(Descriptor), CV_8U);
@@ -100,6 +102,9 @@ TEST(CrossSeason, FrontendRegistersGriefSeasonsAgainstOrbAndAkaze) {
   const std::vector<std::pair<std::string, Extractor>> methods = {
       {"retrace (4 levels, default)", [](const cv::Mat& m) { return ours(m, 4); }},
       {"retrace (1 level)", [](const cv::Mat& m) { return ours(m, 1); }},
+      {"retrace (describe_scale 0.5)", [](const cv::Mat& m) { return ours(m, 4, 0.5); }},
+      {"retrace (describe_scale 0.5, 2000)",
+       [](const cv::Mat& m) { return ours(m, 4, 0.5, 2000); }},
       {"OpenCV ORB upright (1000)",
        [orb = cv::ORB::create(1000)](const cv::Mat& m) { return opencv(orb, m, true); }},
       {"OpenCV AKAZE upright", [ak = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB_UPRIGHT)](
@@ -108,7 +113,7 @@ TEST(CrossSeason, FrontendRegistersGriefSeasonsAgainstOrbAndAkaze) {
   for (const auto& [name, extract] : methods) {
     const Registration r = register_seasons(data_dir, extract);
     got[name] = r;
-    std::printf("grief-seasons autumn vs snow, %-28s %3d pairs, %5.1f %% wrong (> 35 px)\n",
+    std::printf("grief-seasons autumn vs snow, %-34s %3d pairs, %5.1f %% wrong (> 35 px)\n",
                 name.c_str(), r.pairs, r.error_percent());
   }
   const Registration& def = got["retrace (4 levels, default)"];
@@ -116,6 +121,9 @@ TEST(CrossSeason, FrontendRegistersGriefSeasonsAgainstOrbAndAkaze) {
   RecordProperty("retrace_error_percent", static_cast<int>(std::lround(def.error_percent())));
   // The ground truth's sign (dx = x in season_01 - x in season_00) is ours.
   EXPECT_LT(def.wrong, def.wrong_flipped);
+  // Coarser descriptors register many more pairs across the seasons (43 wrong against 27 when
+  // measured): at least 10 fewer wrong, so that the setting's reason to exist is checked.
+  EXPECT_LE(got["retrace (describe_scale 0.5)"].wrong, def.wrong - 10);
   // Far better than chance across seasons, for our frontend and for both baselines.
   for (const auto& [name, r] : got) EXPECT_LT(r.error_percent(), 50.0) << name;
 }

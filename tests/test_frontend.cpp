@@ -203,6 +203,84 @@ TEST(Frontend, DescriptorsSurviveSmallShiftsButNotOtherImages) {
   EXPECT_GT(random_mean / 100, 100);  // unrelated descriptors differ in about half their bits
 }
 
+// describe_scale < 1: the same corners, described on a coarser image, so that BRIEF compares
+// larger areas. Fine detail that changes (here pixel noise; across seasons leaves and snow)
+// then flips fewer bits, and unrelated patches still differ in about half of them.
+TEST(Frontend, CoarseDescriptorsKeepTheCornersAndSurviveFineDetailChange) {
+  // A scene of overlapping boxes (its corners are the boxes'), seen twice with a different fine
+  // texture over it, as a season changes the surface of what stays in place.
+  cv::Mat scene(480, 640, CV_8UC1, cv::Scalar(128));
+  cv::RNG rng(11);
+  for (int i = 0; i < 120; ++i) {
+    const cv::Point p(rng.uniform(0, 640), rng.uniform(0, 480));
+    cv::rectangle(scene, cv::Rect(p, cv::Size(rng.uniform(15, 80), rng.uniform(15, 80))),
+                  cv::Scalar(rng.uniform(0, 256)), cv::FILLED);
+  }
+  const auto with_detail = [&](uint64_t seed) {
+    cv::Mat detail(scene.size(), CV_16S), wide, out;
+    cv::RNG(seed).fill(detail, cv::RNG::NORMAL, 0, 30);
+    cv::GaussianBlur(detail, detail, cv::Size(5, 5), 1.0);
+    scene.convertTo(wide, CV_16S);
+    cv::Mat(wide + detail).convertTo(out, CV_8U);  // saturating
+    return out;
+  };
+  const cv::Mat img = with_detail(12), noisy = with_detail(13);
+  FrontendConfig fine_cfg;
+  FrontendConfig coarse_cfg = fine_cfg;
+  coarse_cfg.describe_scale = 0.5;
+  const Frontend fine(fine_cfg), coarse(coarse_cfg);
+  const FrameFeatures a_fine = fine.extract(img), a_coarse = coarse.extract(img);
+  const FrameFeatures b_fine = fine.extract(noisy), b_coarse = coarse.extract(noisy);
+  ASSERT_EQ(a_fine.size(), a_coarse.size());
+  for (size_t i = 0; i < a_fine.size(); ++i) {
+    EXPECT_EQ(a_fine.keypoints[i].x, a_coarse.keypoints[i].x);
+    EXPECT_EQ(a_fine.keypoints[i].y, a_coarse.keypoints[i].y);
+    EXPECT_EQ(a_fine.keypoints[i].level, a_coarse.keypoints[i].level);
+  }
+  EXPECT_NE(a_fine.descriptors, a_coarse.descriptors);
+  // Mean bits flipped by the noise, over the corners found in both images at the same place.
+  const auto flipped = [](const FrameFeatures& a, const FrameFeatures& b, int& pairs) {
+    double sum = 0;
+    pairs = 0;
+    for (size_t i = 0; i < a.size(); ++i)
+      for (size_t j = 0; j < b.size(); ++j)
+        if (a.keypoints[i].level == b.keypoints[j].level &&
+            std::abs(a.keypoints[i].x - b.keypoints[j].x) < 0.5f &&
+            std::abs(a.keypoints[i].y - b.keypoints[j].y) < 0.5f) {
+          sum += hamming(a.descriptors[i], b.descriptors[j]);
+          ++pairs;
+        }
+    return pairs ? sum / pairs : 0.0;
+  };
+  int n_fine = 0, n_coarse = 0;
+  const double bits_fine = flipped(a_fine, b_fine, n_fine),
+               bits_coarse = flipped(a_coarse, b_coarse, n_coarse);
+  std::printf(
+      "fine detail changed: %.1f bits flipped at describe_scale 0.5, %.1f at 1 (%d corners)\n",
+      bits_coarse, bits_fine, n_fine);
+  ASSERT_GT(n_fine, 50);
+  ASSERT_EQ(n_fine, n_coarse);  // the same corners
+  EXPECT_LT(bits_coarse, 0.8 * bits_fine) << bits_coarse << " vs " << bits_fine << " bits";
+  const FrameFeatures other = coarse.extract(textured(640, 480, 14));
+  double unrelated = 0;
+  const size_t n = std::min<size_t>({100, a_coarse.size(), other.size()});
+  for (size_t i = 0; i < n; ++i)
+    unrelated += hamming(a_coarse.descriptors[i], other.descriptors[i]);
+  EXPECT_GT(unrelated / static_cast<double>(n), 100);
+  // Out of range, or with ORB (which describes at its own scale), the key is named.
+  for (const char* yaml :
+       {"describe_scale: 0", "describe_scale: 1.5", "{descriptor: orb, describe_scale: 0.5}"}) {
+    FrontendConfig fc;
+    try {
+      load_config(YAML::Load(yaml), fc, "frontend.yaml");
+      const Frontend checked(fc);
+      ADD_FAILURE() << yaml << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("describe_scale"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Frontend, BadInputGetsClearErrors) {
   Frontend fe;
   EXPECT_THROW(fe.extract(cv::Mat()), InputError);

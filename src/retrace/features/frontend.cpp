@@ -289,6 +289,7 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
     }
     return;
   }
+  if (cfg_.describe_scale < 1) return describe_coarse(grey, kps, out);
   // BRIEF's pre-smoothing (sigma = 2, Calonder et al.). A 9-tap triangular kernel of the same
   // variance runs in a third of the time but moved the KITTI PnP figures the wrong way.
   const cv::Mat smooth = detail::brief_smoothing(grey);
@@ -297,6 +298,31 @@ void Frontend::describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
     // FAST corners sit on whole pixels; the rounding only guards against a caller's keypoints.
     const int x = static_cast<int>(std::lround(kps[i].x)),
               y = static_cast<int>(std::lround(kps[i].y));
+    out[i] = brief_at(smooth.ptr<uint8_t>(y) + x, off);
+  }
+}
+
+void Frontend::describe_coarse(const cv::Mat& grey, const std::vector<Keypoint>& kps,
+                               std::vector<Descriptor>& out) const {
+  const double s = cfg_.describe_scale;
+  const cv::Size small(std::max(1, static_cast<int>(std::lround(grey.cols * s))),
+                       std::max(1, static_cast<int>(std::lround(grey.rows * s))));
+  cv::Mat resized, padded;
+  cv::resize(grey, resized, small, 0, 0, cv::INTER_AREA);
+  // Corners kBorder from the full image's edge are nearer than that to the small one's: the
+  // patch reaches into a mirrored margin.
+  cv::copyMakeBorder(resized, padded, kBorder, kBorder, kBorder, kBorder, cv::BORDER_REFLECT);
+  const cv::Mat smooth = detail::brief_smoothing(padded);
+  const std::array<int, 512> off = brief_offsets(smooth.step[0]);
+  const double sx = static_cast<double>(small.width) / grey.cols,
+               sy = static_cast<double>(small.height) / grey.rows;
+  for (size_t i = 0; i < kps.size(); ++i) {
+    const int x = std::clamp(static_cast<int>(std::lround((kps[i].x + 0.5) * sx - 0.5)), 0,
+                             small.width - 1) +
+                  kBorder,
+              y = std::clamp(static_cast<int>(std::lround((kps[i].y + 0.5) * sy - 0.5)), 0,
+                             small.height - 1) +
+                  kBorder;
     out[i] = brief_at(smooth.ptr<uint8_t>(y) + x, off);
   }
 }
@@ -489,6 +515,10 @@ void FrontendConfig::validate(const ConfigCheck& c) const {
     c.fail("descriptor", "must be brief or orb");
   c.in_range("pyramid_levels", pyramid_levels, 1, 16);
   c.in_range("pyramid_scale", pyramid_scale, 1, 4);
+  if (!(describe_scale > 0.05 && describe_scale <= 1))
+    c.fail("describe_scale", "must be in (0.05, 1]");
+  if (describe_scale < 1 && descriptor != DescriptorType::Brief)
+    c.fail("describe_scale", "applies to the brief descriptor only");
   c.in_range("threads", threads, 1, 64);
   if (pyramid_levels > 1 && pyramid_scale <= 1)
     c.fail("pyramid_scale", "must be > 1 when pyramid_levels > 1");

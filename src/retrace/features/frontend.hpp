@@ -38,6 +38,12 @@ struct FrontendConfig {
   DescriptorType descriptor = DescriptorType::Brief;  ///< YAML: brief | orb
   int pyramid_levels = 4;  ///< > 1: detect and describe on a scale pyramid too
   double pyramid_scale = 1.2;
+  /// < 1: BRIEF is computed on the (pyramid level's) image resized by this factor, so that its
+  /// 31 px patch spans 1 / describe_scale times as much of the scene; the corners stay where
+  /// they were detected. Coarser descriptors survive appearance change better (grief-seasons,
+  /// autumn against snow at 1024 px: 0.5 cuts the pairs registered wrong from 43 % to 27 %) and
+  /// are less precise on a scene that did not change (docs/evaluation.md).
+  double describe_scale = 1.0;
   /// > 1: the pyramid levels are detected and described on up to this many threads (OpenCV's
   /// pool, itself capped by cv::setNumThreads), shared out by area. The features are the same as
   /// with 1, the default.
@@ -54,7 +60,8 @@ struct FrontendConfig {
     v("min_fast_threshold", min_fast_threshold), v("grid_cols", grid_cols),
         v("grid_rows", grid_rows);
     v("descriptor", descriptor), v("pyramid_levels", pyramid_levels),
-        v("pyramid_scale", pyramid_scale), v("threads", threads);
+        v("pyramid_scale", pyramid_scale), v("describe_scale", describe_scale),
+        v("threads", threads);
     v("stereo_window", stereo_window), v("max_depth", max_depth);
     v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
   }
@@ -88,6 +95,10 @@ class Frontend {
                                bool& high_sufficed) const;
   void describe(const cv::Mat& grey, std::vector<Keypoint>& kps,
                 std::vector<Descriptor>& out) const;
+  /// BRIEF on `grey` resized by describe_scale, at the corners' places there.
+  void describe_coarse(const cv::Mat& grey, const std::vector<Keypoint>& kps,
+                       std::vector<Descriptor>& out) const;
+
   FrontendConfig cfg_;
 };
 
