@@ -340,6 +340,47 @@ TEST(RunDir, MissingOrBrokenRunDirectoriesGiveErrors) {
   EXPECT_THROW(ok.left(0), InputError);  // image missing
 }
 
+// A map whose descriptors were computed otherwise than the repeat's frontend computes its own
+// matches nothing: refused before the first step, naming both; so is a vocabulary of the other
+// descriptor type, at teach and at repeat.
+TEST(Repeater, RefusesAMapOrVocabularyOfOtherDescriptors) {
+  PinholeCamera K;
+  Map map(K, SE3::Identity());
+  Keyframe k;
+  k.features.points.push_back({0, 0, 2});
+  k.features.pixels.push_back({320, 240});
+  k.features.descriptors.push_back({1, 2, 3, 4});
+  map.add(k);
+  map.add(k);
+  map.descriptors.describe_scale = 0.5;
+  VocabularyParams p;
+  p.branching = 2, p.depth = 1;
+  const Vocabulary voc = Vocabulary::train({{{1, 2, 3, 4}, {5, 6, 7, 8}}}, p);
+  StereoCamera cam;
+  try {
+    Repeater rep(map, voc, cam, LaserGeometry{});
+    ADD_FAILURE() << "a map of describe_scale 0.5 repeated at 1";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("brief at describe_scale 0.5"), std::string::npos) << what;
+    EXPECT_NE(what.find("brief at describe_scale 1"), std::string::npos) << what;
+  }
+  RepeatConfig same;
+  same.frontend.describe_scale = 0.5;
+  EXPECT_NO_THROW(Repeater(map, voc, cam, LaserGeometry{}, same));
+  map.descriptors = {DescriptorType::Orb, 1.0};
+  RepeatConfig orb;
+  orb.frontend.descriptor = DescriptorType::Orb;
+  EXPECT_THROW(Repeater(map, voc, cam, LaserGeometry{}, orb), InputError);  // a BRIEF vocabulary
+  TeachConfig teach;
+  teach.frontend.descriptor = DescriptorType::Orb;
+  EXPECT_THROW(Teacher(voc, cam, SE3::Identity(), teach), InputError);
+  teach.frontend = {};
+  teach.frontend.describe_scale = 0.5;
+  EXPECT_EQ(Teacher(voc, cam, SE3::Identity(), teach).finish().descriptors,
+            (DescriptorSettings{DescriptorType::Brief, 0.5}));
+}
+
 TEST(Repeater, MissingSensorsGiveASafeStop) {
   PinholeCamera K;
   Map map(K, SE3::Identity());

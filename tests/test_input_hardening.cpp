@@ -181,7 +181,8 @@ TEST(InputHardening, FolderGivenAsVocabularyOrMapIsAClearError) {
 namespace {
 
 constexpr size_t kCameraOffset = 8 + 4;  // after magic and version
-constexpr size_t kKeyframeCountOffset = 8 + 4 + 8 + 32 + 96 + 8 + 1 + 8 + 4 + 4;
+constexpr size_t kKeyframeCountOffset = 8 + 4 + 8 + 32 + 96 + 8 + 1 + 8 + 4 + 4;  // version 1
+constexpr size_t kSettingsOffset = 8 + 4 + 8 + 32 + 96 + 8;  // version 2: type u8, scale f64
 
 Map small_map(int keyframes) {
   PinholeCamera K;
@@ -217,6 +218,56 @@ TEST(InputHardening, MapKeyframeCountIsCheckedAgainstTheSmallestRecord) {
   reseal(b);
   write_bytes(dir / "count.rmap", b);
   EXPECT_NE(input_error([&] { Map::load(dir / "count.rmap"); }).find("corrupt keyframe count"),
+            std::string::npos);
+}
+
+// Version 2 records how the descriptors were computed; maps of the default settings are written
+// as version 1 (what earlier builds read), and version 1 files load as BRIEF at full scale;
+// other versions and impossible settings are refused by name.
+TEST(InputHardening, MapDescriptorSettingsRoundTripAndOlderFilesLoad) {
+  const auto dir = scratch("map_descriptors");
+  Map m = small_map(3);
+  m.descriptors.describe_scale = 0.5;
+  m.save(dir / "coarse.rmap");
+  EXPECT_EQ(Map::load(dir / "coarse.rmap").descriptors,
+            (DescriptorSettings{DescriptorType::Brief, 0.5}));
+  const auto v2 = read_bytes(dir / "coarse.rmap");
+  constexpr size_t kSettings = kSettingsOffset;
+  uint32_t version = 0;
+  std::memcpy(&version, v2.data() + 8, 4);
+  EXPECT_EQ(version, 2u);
+  small_map(3).save(dir / "default.rmap");
+  std::memcpy(&version, read_bytes(dir / "default.rmap").data() + 8, 4);
+  EXPECT_EQ(version, 1u);
+  // The coarse map as version 1 would hold it: no settings.
+  auto v1 = v2;
+  v1.erase(v1.begin() + kSettings, v1.begin() + kSettings + 9);
+  const uint32_t one = 1;
+  std::memcpy(v1.data() + 8, &one, 4);
+  reseal(v1);
+  write_bytes(dir / "v1.rmap", v1);
+  const Map old = Map::load(dir / "v1.rmap");
+  EXPECT_EQ(old.descriptors, DescriptorSettings{});
+  EXPECT_EQ(old.size(), 3u);
+  auto bad = v2;
+  const uint32_t three = 3;
+  std::memcpy(bad.data() + 8, &three, 4);
+  reseal(bad);
+  write_bytes(dir / "v3.rmap", bad);
+  EXPECT_NE(input_error([&] { Map::load(dir / "v3.rmap"); }).find("versions 1 to 2"),
+            std::string::npos);
+  bad = v2;
+  bad[kSettings] = 7;
+  reseal(bad);
+  write_bytes(dir / "type.rmap", bad);
+  EXPECT_NE(input_error([&] { Map::load(dir / "type.rmap"); }).find("descriptor type 7"),
+            std::string::npos);
+  bad = v2;
+  const double nan = std::nan("");
+  std::memcpy(bad.data() + kSettings + 1, &nan, 8);
+  reseal(bad);
+  write_bytes(dir / "scale.rmap", bad);
+  EXPECT_NE(input_error([&] { Map::load(dir / "scale.rmap"); }).find("describe_scale"),
             std::string::npos);
 }
 

@@ -55,6 +55,7 @@ int run_info(const std::string& file) {
   std::printf("  size on disk     %.1f KB (%.1f KB/m, %.1f KB/m without thumbnails)\n",
               bytes / 1024, bytes / 1024 / std::max(1e-6, s.route_length_m),
               (bytes - thumb_bytes) / 1024 / std::max(1e-6, s.route_length_m));
+  std::printf("  descriptors      %s\n", map.descriptors.text().c_str());
   std::printf("  camera           %dx%d fx=%.1f fy=%.1f cx=%.1f cy=%.1f\n", map.camera().width,
               map.camera().height, map.camera().fx, map.camera().fy, map.camera().cx,
               map.camera().cy);

@@ -67,6 +67,7 @@ std::vector<Piece> load_pieces(const fs::path& dir) {
 Map join(const std::vector<Piece>& pieces, size_t n, std::vector<size_t>* offsets = nullptr) {
   Map out(pieces.front().map.camera(), pieces.front().map.T_robot_camera());
   out.vocabulary_checksum = pieces.front().map.vocabulary_checksum;
+  out.descriptors = pieces.front().map.descriptors;
   out.clustered = true;
   for (size_t p = 0; p < n; ++p) {
     const Map& m = pieces[p].map;

@@ -66,6 +66,7 @@ struct FrontendConfig {
     v("min_depth", min_depth), v("min_zncc", min_zncc), v("uniqueness", uniqueness);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
+  DescriptorSettings descriptor_settings() const { return {descriptor, describe_scale}; }
 };
 
 /// Evenly distributed subset: at most `per_cell` best-scored items per cell of `cell_px` pixels.

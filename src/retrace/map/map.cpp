@@ -9,7 +9,10 @@ namespace retrace {
 namespace {
 
 constexpr char kMagic[8] = {'R', 'T', 'M', 'A', 'P', '\0', '\0', '\0'};
-constexpr uint32_t kVersion = 1;
+// Version 2 adds the descriptor settings after the vocabulary checksum. A map of the default
+// settings is written as version 1, byte for byte what earlier builds wrote and read.
+constexpr uint32_t kVersion = 2;
+constexpr uint32_t kOldestVersion = 1;
 constexpr size_t kSe3Bytes = 12 * sizeof(double);
 constexpr size_t kEmptyFeatureBytes = 2 * sizeof(uint64_t);  // two array sizes
 // id, T_prev_this, features, thumbnail size, loop flag, merged size, expanded count, odometry,
@@ -213,12 +216,17 @@ void Map::save(const std::filesystem::path& file) const {
 std::vector<uint8_t> Map::serialize() const {
   BinaryWriter w;
   w.put_bytes(kMagic, 8);
-  w.put<uint32_t>(kVersion);
+  const bool v1 = descriptors == DescriptorSettings{};
+  w.put<uint32_t>(v1 ? 1 : kVersion);
   w.put<int32_t>(camera_.width);
   w.put<int32_t>(camera_.height);
   for (double v : {camera_.fx, camera_.fy, camera_.cx, camera_.cy}) w.put<double>(v);
   put_se3(w, T_robot_camera_);
   w.put<uint64_t>(vocabulary_checksum);
+  if (!v1) {
+    w.put<uint8_t>(static_cast<uint8_t>(descriptors.type));
+    w.put<double>(descriptors.describe_scale);
+  }
   w.put<uint8_t>(clustered ? 1 : 0);
   w.put<uint64_t>(raw_keyframes);
   w.put<uint32_t>(next_id_);
@@ -277,9 +285,10 @@ Map Map::deserialize(const std::vector<uint8_t>& bytes, const std::string& name)
   r.get_bytes(magic, 8);
   if (std::memcmp(magic, kMagic, 8) != 0) throw InputError(file.string() + " is not a Retrace map");
   const auto version = r.get<uint32_t>();
-  if (version != kVersion)
+  if (version < kOldestVersion || version > kVersion)
     throw InputError("map " + file.string() + " has version " + std::to_string(version) +
-                     ", this build reads version " + std::to_string(kVersion));
+                     ", this build reads versions " + std::to_string(kOldestVersion) + " to " +
+                     std::to_string(kVersion));
   Map m;
   m.camera_.width = r.get<int32_t>();
   m.camera_.height = r.get<int32_t>();
@@ -294,6 +303,17 @@ Map Map::deserialize(const std::vector<uint8_t>& bytes, const std::string& name)
     throw InputError("map " + file.string() + ": T_robot_camera: " + e.what());
   }
   m.vocabulary_checksum = r.get<uint64_t>();
+  if (version >= 2) {
+    const auto type = r.get<uint8_t>();
+    if (type > static_cast<uint8_t>(DescriptorType::Orb))
+      throw InputError("map " + file.string() + ": unknown descriptor type " +
+                       std::to_string(type));
+    m.descriptors.type = static_cast<DescriptorType>(type);
+    m.descriptors.describe_scale = r.get<double>();
+    if (!(m.descriptors.describe_scale > 0.05 && m.descriptors.describe_scale <= 1))
+      throw InputError("map " + file.string() + ": describe_scale " +
+                       std::to_string(m.descriptors.describe_scale) + " outside (0.05, 1]");
+  }
   m.clustered = r.get<uint8_t>() != 0;
   m.raw_keyframes = r.get<uint64_t>();
   m.next_id_ = r.get<uint32_t>();

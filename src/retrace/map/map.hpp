@@ -49,6 +49,9 @@ class Map {
   const PinholeCamera& camera() const { return camera_; }
   const SE3& T_robot_camera() const { return T_robot_camera_; }
   uint64_t vocabulary_checksum = 0;  ///< vocabulary the map was taught with (0 = unknown)
+  /// How the teach computed the descriptors (files of version 1: BRIEF at scale 1, then the
+  /// only way).
+  DescriptorSettings descriptors;
   bool clustered = false;
   size_t raw_keyframes = 0;  ///< before clustering
 

@@ -118,6 +118,7 @@ MissionMap linearize(const RouteNetwork& net, const MissionPath& path) {
   const Map& first = net.route(path.steps.front().node.route).map;
   MissionMap out{Map(first.camera(), first.T_robot_camera()), {}, {}};
   out.map.vocabulary_checksum = first.vocabulary_checksum;
+  out.map.descriptors = first.descriptors;
   out.map.clustered = first.clustered;
   for (const MissionStep& step : path.steps) {
     Keyframe k = net.keyframe(step.node);

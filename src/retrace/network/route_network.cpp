@@ -60,6 +60,9 @@ uint32_t RouteNetwork::add_route(std::string name, Map map) {
         r.map.vocabulary_checksum != map.vocabulary_checksum)
       throw InputError("route " + name + " was taught with another vocabulary than route " +
                        r.name);
+    if (r.map.descriptors != map.descriptors)
+      throw InputError("route " + name + " has " + map.descriptors.text() + " descriptors, route " +
+                       r.name + " " + r.map.descriptors.text());
   }
   routes_.push_back(Route{std::move(name), std::move(map)});
   return static_cast<uint32_t>(routes_.size() - 1);

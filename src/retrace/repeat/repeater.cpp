@@ -23,6 +23,15 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
       route_(map, voc, cfg_.localizer),
       expander_(map, camera, {cfg_.expansion_spacing_m, cfg_.expansion_min_features}),
       control_(map, laser, cfg_) {
+  if (map.descriptors != cfg_.frontend.descriptor_settings())
+    throw InputError("repeat: the map's descriptors are " + map.descriptors.text() +
+                     " (as taught), this repeat's frontend computes " +
+                     cfg_.frontend.descriptor_settings().text() +
+                     ": set frontend.descriptor and frontend.describe_scale as at teach");
+  if (voc.descriptor_type() != cfg_.frontend.descriptor)
+    throw InputError(
+        std::string("repeat: the vocabulary is of ") + descriptor_name(voc.descriptor_type()) +
+        " descriptors, the frontend computes " + descriptor_name(cfg_.frontend.descriptor));
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
     log().warn("repeat: the map was taught with another vocabulary; place recognition may suffer");
 }
