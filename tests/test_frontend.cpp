@@ -1,6 +1,7 @@
 #include "retrace/config/yaml.hpp"
 #include "retrace/features/frontend.hpp"
 #include "retrace/io/run_dir.hpp"
+#include "retrace/network/mission_runner.hpp"
 #include "retrace/repeat/repeater.hpp"
 #include "retrace/teach/teacher.hpp"
 #include "support/scratch.hpp"
@@ -368,6 +369,11 @@ TEST(Repeater, RefusesAMapOrVocabularyOfOtherDescriptors) {
   RepeatConfig same;
   same.frontend.describe_scale = 0.5;
   EXPECT_NO_THROW(Repeater(map, voc, cam, LaserGeometry{}, same));
+  // A mission on a network of such routes: refused when it is set up, before any locating.
+  RouteNetwork net = RouteNetwork::of(map);
+  const NodeRef end{0, map.keyframes().back().id};
+  EXPECT_THROW(MissionRunner(net, end, voc, cam, LaserGeometry{}, RepeatConfig{}), InputError);
+  EXPECT_NO_THROW(MissionRunner(net, end, voc, cam, LaserGeometry{}, same));
   map.descriptors = {DescriptorType::Orb, 1.0};
   RepeatConfig orb;
   orb.frontend.descriptor = DescriptorType::Orb;

@@ -27,6 +27,7 @@ MissionRunner::MissionRunner(RouteNetwork& net, NodeRef goal, const Vocabulary& 
       mcfg_(mcfg),
       frontend_(cfg_.frontend) {
   if (!net_.contains(goal_)) throw InputError("mission: the goal is not a keyframe of the map");
+  check_descriptors(net_.route(0).map.descriptors, voc_, cfg_.frontend);  // every route's alike
 }
 
 void MissionRunner::start_locating(double now) {

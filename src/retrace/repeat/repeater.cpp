@@ -14,6 +14,19 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
+void check_descriptors(const DescriptorSettings& map, const Vocabulary& voc,
+                       const FrontendConfig& frontend) {
+  if (map != frontend.descriptor_settings())
+    throw InputError("repeat: the map's descriptors are " + map.text() +
+                     " (as taught), this repeat's frontend computes " +
+                     frontend.descriptor_settings().text() +
+                     ": set frontend.descriptor and frontend.describe_scale as at teach");
+  if (voc.descriptor_type() != frontend.descriptor)
+    throw InputError(std::string("repeat: the vocabulary is of ") +
+                     descriptor_name(voc.descriptor_type()) +
+                     " descriptors, the frontend computes " + descriptor_name(frontend.descriptor));
+}
+
 Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
                    const LaserGeometry& laser, RepeatConfig cfg)
     : map_(map),
@@ -23,15 +36,7 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
       route_(map, voc, cfg_.localizer),
       expander_(map, camera, {cfg_.expansion_spacing_m, cfg_.expansion_min_features}),
       control_(map, laser, cfg_) {
-  if (map.descriptors != cfg_.frontend.descriptor_settings())
-    throw InputError("repeat: the map's descriptors are " + map.descriptors.text() +
-                     " (as taught), this repeat's frontend computes " +
-                     cfg_.frontend.descriptor_settings().text() +
-                     ": set frontend.descriptor and frontend.describe_scale as at teach");
-  if (voc.descriptor_type() != cfg_.frontend.descriptor)
-    throw InputError(
-        std::string("repeat: the vocabulary is of ") + descriptor_name(voc.descriptor_type()) +
-        " descriptors, the frontend computes " + descriptor_name(cfg_.frontend.descriptor));
+  check_descriptors(map.descriptors, voc, cfg_.frontend);
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
     log().warn("repeat: the map was taught with another vocabulary; place recognition may suffer");
 }

@@ -45,6 +45,11 @@ struct RepeatStats {
 double view_hidden_by(const std::vector<MovingObstacle>& movers_o, const SE3& T_o_c,
                       const PinholeCamera& K);
 
+/// Throws InputError, naming both, when the map's descriptors (as taught) or the vocabulary's type
+/// are not what `frontend` computes: such a repeat would match nothing.
+void check_descriptors(const DescriptorSettings& map, const Vocabulary& voc,
+                       const FrontendConfig& frontend);
+
 class Repeater {
  public:
   /// The map is expanded in place when `expand_map` is on; the caller may save it afterwards.
