@@ -18,8 +18,9 @@ target_compile_definitions(retrace_tests PRIVATE
 set(RETRACE_TEST_TMPDIR "${CMAKE_CURRENT_BINARY_DIR}/tmp")
 file(MAKE_DIRECTORY "${RETRACE_TEST_TMPDIR}")
 # (ENVIRONMENT_MODIFICATION: gtest_discover_tests flattens a list-valued ENVIRONMENT.)
-# Whole closed-loop drives (teach and repeat in the simulator) and the cross-season feature
-# comparison (AKAZE on 202 real images) are labelled `slow`: .ci/run leaves them out of its
+# Whole closed-loop drives (teach and repeat in the simulator) and the cross-season feature and
+# place-recognition comparisons (AKAZE on 202 real images, 4 vocabularies and frontends on 337)
+# are labelled `slow`: .ci/run leaves them out of its
 # sanitizer phase (see there), every other run has them.
 gtest_discover_tests(retrace_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-ClosedLoop.*:CrossSeason.*" PROPERTIES
                      ENVIRONMENT "EGL_PLATFORM=surfaceless"

@@ -5,10 +5,13 @@
 // estimated shift; a pair is wrong when that is more than 35 px from the ground truth. Our
 // frontend (as configured by default, and on one pyramid level) against OpenCV's ORB and AKAZE,
 // both upright (a ground robot's camera does not roll), on the same pairs.
+#include "retrace/bow/database.hpp"
+#include "retrace/bow/vocabulary.hpp"
 #include "retrace/features/frontend.hpp"
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -126,6 +129,150 @@ TEST(CrossSeason, FrontendRegistersGriefSeasonsAgainstOrbAndAkaze) {
   EXPECT_LE(got["retrace (describe_scale 0.5)"].wrong, def.wrong - 10);
   // Far better than chance across seasons, for our frontend and for both baselines.
   for (const auto& [name, r] : got) EXPECT_LT(r.error_percent(), 50.0) << name;
+}
+
+// ---- Place recognition across seasons and vocabularies ----------------------------------------
+
+/// One image's features and its word vector under the vocabulary being measured.
+struct SeenPlace {
+  FrameFeatures f;
+  BowVector v;
+};
+
+cv::Mat descriptor_rows(const FrameFeatures& f) {
+  cv::Mat m(static_cast<int>(f.size()), sizeof(Descriptor), CV_8U);
+  for (size_t i = 0; i < f.size(); ++i)
+    std::memcpy(m.ptr(static_cast<int>(i)), f.descriptors[i].data(), sizeof(Descriptor));
+  return m;
+}
+
+/// Geometric verification of a candidate for images without depth: RANSAC fundamental-matrix
+/// inliers (3 px) among mutual nearest neighbours within 80 bits.
+int epipolar_inliers(const FrameFeatures& a, const FrameFeatures& b) {
+  std::vector<cv::DMatch> m;
+  cv::BFMatcher(cv::NORM_HAMMING, true).match(descriptor_rows(a), descriptor_rows(b), m);
+  std::vector<cv::Point2f> p, q;
+  for (const auto& d : m)
+    if (d.distance < 80) {
+      p.emplace_back(a.keypoints[d.queryIdx].x, a.keypoints[d.queryIdx].y);
+      q.emplace_back(b.keypoints[d.trainIdx].x, b.keypoints[d.trainIdx].y);
+    }
+  if (p.size() < 8) return 0;
+  std::vector<uchar> inlier;
+  cv::setRNGSeed(1);  // the test's, not the library's
+  cv::findFundamentalMat(p, q, cv::FM_RANSAC, 3.0, 0.99, inlier);
+  return static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
+}
+
+struct Ranked {
+  int queries = 0, top1 = 0, top3 = 0, reranked_top1 = 0, reranked_top3 = 0;
+  std::string text() const {
+    char b[160];
+    std::snprintf(b, sizeof b, "top-1 %5.1f %%, top-3 %5.1f %%; re-ranked %5.1f %%, %5.1f %%",
+                  100.0 * top1 / queries, 100.0 * top3 / queries, 100.0 * reranked_top1 / queries,
+                  100.0 * reranked_top3 / queries);
+    return b;
+  }
+};
+
+/// Each query against the database (entries `allowed`), a hit when `correct`; the 10 best by
+/// BoW score re-ranked by epipolar inliers.
+Ranked rank(const std::vector<SeenPlace>& db, const std::vector<SeenPlace>& queries,
+            const Vocabulary& voc, const std::function<bool(size_t, EntryId)>& correct,
+            const std::function<bool(size_t, EntryId)>& allowed) {
+  BowDatabase d(&voc);
+  for (const auto& p : db) d.add(p.v);
+  Ranked r;
+  for (size_t i = 0; i < queries.size(); ++i) {
+    QueryOptions o;
+    o.max_results = 10;
+    o.accept = [&](EntryId e) { return allowed(i, e); };
+    const auto res = d.query(queries[i].v, o);
+    ++r.queries;
+    for (size_t k = 0; k < res.size() && k < 3; ++k)
+      if (correct(i, res[k].entry)) {
+        r.top1 += k == 0, ++r.top3;
+        break;
+      }
+    std::vector<std::pair<int, EntryId>> by_inliers;
+    for (const auto& c : res)
+      by_inliers.push_back({-epipolar_inliers(queries[i].f, db[c.entry].f), c.entry});
+    std::stable_sort(by_inliers.begin(), by_inliers.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (size_t k = 0; k < by_inliers.size() && k < 3; ++k)
+      if (correct(i, by_inliers[k].second)) {
+        r.reranked_top1 += k == 0, ++r.reranked_top3;
+        break;
+      }
+  }
+  return r;
+}
+
+// SeenPlace recognition on the shared real sets with the shipped vocabulary (simulated images) and
+// one trained on real images (rtabmap-loops, BSD licence), with the default descriptors and
+// with describe_scale 0.5; before and after re-ranking the 10 best BoW candidates by epipolar
+// inliers. grief-seasons: each snow image against the 101 autumn ones, a hit the same place
+// (chance 1 %); rtabmap-loops: the revisits of images 41-84 against the images before the 10 just
+// before (samples_GT.bmp); KITTI: odd frames against even ones, a hit a neighbouring frame.
+TEST(CrossSeason, PlaceRecognitionAcrossSeasonsAndVocabularies) {
+  RETRACE_REQUIRE_DATA("grief-seasons");
+  const auto rtab_dir = test::shared_data() / "rtabmap-loops";
+  const auto kitti_dir = test::shared_data() / "kitti-stereo-seq1";
+  if (!std::filesystem::exists(rtab_dir) || !std::filesystem::exists(kitti_dir))
+    GTEST_SKIP() << "rtabmap-loops or kitti-stereo-seq1 missing";
+  const cv::Mat gt = cv::imread((rtab_dir / "samples_GT.bmp").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_EQ(gt.rows, 84);
+  const auto kitti = test::load_kitti(kitti_dir);
+  for (const double scale : {1.0, 0.5}) {
+    FrontendConfig fc;
+    fc.describe_scale = scale;
+    const Frontend fe(fc);
+    auto place = [&](const cv::Mat& img) { return SeenPlace{fe.extract(img), {}}; };
+    std::vector<SeenPlace> autumn, snow, rtab, even, odd;
+    for (int i = 0; i < 101; ++i) {
+      autumn.push_back(place(test::grief_image(data_dir / "season_00", i)));
+      snow.push_back(place(test::grief_image(data_dir / "season_01", i)));
+    }
+    for (int i = 1; i <= 84; ++i)
+      rtab.push_back(place(
+          cv::imread((rtab_dir / (std::to_string(i) + ".jpg")).string(), cv::IMREAD_GRAYSCALE)));
+    for (int i = 0; i < 51; ++i) (i % 2 ? odd : even).push_back(place(kitti.left(i)));
+    std::vector<std::vector<Descriptor>> training;
+    for (const auto& p : rtab) training.push_back(p.f.descriptors);
+    VocabularyParams vp;
+    vp.depth = 4;  // k = 10, L = 4, as the shipped one
+    const std::vector<std::pair<std::string, Vocabulary>> vocabularies = {
+        {"shipped (simulated)",
+         Vocabulary::load(std::string(RETRACE_SOURCE_DIR) + "/data/vocab/default.rvoc")},
+        {"trained on rtabmap-loops", Vocabulary::train(training, vp)}};
+    for (const auto& [name, voc] : vocabularies) {
+      for (auto* set : {&autumn, &snow, &rtab, &even, &odd})
+        for (auto& p : *set) p.v = voc.transform(p.f.descriptors);
+      const auto any = [](size_t, EntryId) { return true; };
+      const Ranked seasons = rank(
+          autumn, snow, voc, [](size_t q, EntryId e) { return e == q; }, any);
+      const std::vector<SeenPlace> revisits(rtab.begin() + 40, rtab.end());
+      const Ranked loops = rank(
+          rtab, revisits, voc,
+          [&](size_t q, EntryId e) {
+            return gt.at<uint8_t>(static_cast<int>(q) + 40, static_cast<int>(e)) > 0;
+          },
+          [](size_t q, EntryId e) { return e + 11 <= q + 40; });
+      const Ranked driving = rank(
+          even, odd, voc, [](size_t q, EntryId e) { return e == q || e == q + 1; }, any);
+      std::printf("describe_scale %.1f, vocabulary %s (%zu words):\n", scale, name.c_str(),
+                  voc.size());
+      std::printf("  grief-seasons snow vs autumn  %s\n", seasons.text().c_str());
+      std::printf("  rtabmap-loops revisits        %s\n", loops.text().c_str());
+      std::printf("  KITTI odd vs even frames      %s\n", driving.text().c_str());
+      // Revisits under the same light are found with either vocabulary, before and after.
+      EXPECT_GE(loops.top1, 0.9 * loops.queries) << name;
+      EXPECT_GE(loops.reranked_top1, 0.9 * loops.queries) << name;
+      EXPECT_GE(driving.top1, 0.95 * driving.queries) << name;
+      // Across seasons, above chance (1 % top-1, 3 % top-3) and no more than that is asserted.
+      EXPECT_GE(seasons.top3, 4) << name;
+    }
+  }
 }
 
 }  // namespace
