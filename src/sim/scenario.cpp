@@ -248,8 +248,8 @@ void generate_corridor(const YAML::Node& n, Scenario& s, const Ctx& c) {
 void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
   if (!root.IsMap()) c.fail("a scenario must be a YAML map");
   static const std::vector<std::string> known{
-      "name",    "description", "extends", "seed",     "floor", "walls", "boxes",
-      "pillars", "posters",     "lights",  "corridor", "teach", "repeat"};
+      "name",    "description", "extends", "seed",     "floor", "walls",  "boxes",
+      "pillars", "posters",     "lights",  "corridor", "teach", "repeat", "camera"};
   for (const auto& kv : root) {
     const auto key = as<std::string>(kv.first, "key");
     if (std::find(known.begin(), known.end(), key) == known.end())
@@ -298,6 +298,21 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     s.lights.push_back(light);
   }
   if (root["corridor"]) generate_corridor(root["corridor"], s, c);
+  if (const YAML::Node cam = root["camera"]) {
+    if (!cam.IsMap()) c.fail("camera must be a map (model: realistic, ...)");
+    CameraModelConfig& m = s.camera;
+    m.model = get<std::string>(cam, "model", m.model);
+    m.exposure_target = get<double>(cam, "exposure_target", m.exposure_target);
+    m.exposure_lag_s = get<double>(cam, "exposure_lag_s", m.exposure_lag_s);
+    m.reference_exposure_ms = get<double>(cam, "reference_exposure_ms", m.reference_exposure_ms);
+    m.max_exposure_ms = get<double>(cam, "max_exposure_ms", m.max_exposure_ms);
+    m.min_exposure_ms = get<double>(cam, "min_exposure_ms", m.min_exposure_ms);
+    m.max_gain = get<double>(cam, "max_gain", m.max_gain);
+    m.full_well_e = get<double>(cam, "full_well_e", m.full_well_e);
+    m.read_noise_e = get<double>(cam, "read_noise_e", m.read_noise_e);
+    m.vignetting = get<double>(cam, "vignetting", m.vignetting);
+    m.motion_blur = get<bool>(cam, "motion_blur", m.motion_blur);
+  }
   if (const auto t = root["teach"]) {
     if (t["route"]) {
       s.teach_route.clear();
@@ -414,10 +429,15 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
        "repainted", "new_floor", "light_scale", "movers", "expect", "from", "to"},
       {},
       {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
+  static const KeySchema camera{
+      {"model", "exposure_target", "exposure_lag_s", "reference_exposure_ms", "max_exposure_ms",
+       "min_exposure_ms", "max_gain", "full_well_e", "read_noise_e", "vignetting", "motion_blur"},
+      {},
+      {}};
   static const KeySchema scenario{
       {"name", "description", "extends", "seed", "floor", "walls", "boxes", "pillars", "posters",
-       "lights", "corridor", "teach", "repeat"},
-      {{"corridor", &corridor}, {"teach", &teach}, {"repeat", &repeat}},
+       "lights", "corridor", "teach", "repeat", "camera"},
+      {{"corridor", &corridor}, {"teach", &teach}, {"repeat", &repeat}, {"camera", &camera}},
       {{"walls", &wall},
        {"boxes", &box},
        {"pillars", &pillar},
@@ -598,6 +618,11 @@ void validate(const Scenario& s, const Ctx& c) {
       c.fail("'repainted' names wall " + std::to_string(i) + ", but the walls are numbered 0 to " +
              std::to_string(static_cast<int>(s.walls.size()) - 1));
   if (!(s.repeat.odometry_noise >= 0)) c.fail("odometry_noise must be >= 0");
+  try {
+    s.camera.validate("scenario");
+  } catch (const InputError& e) {
+    c.fail(std::string(e.what()).substr(std::string("scenario: ").size()));
+  }
 }
 
 }  // namespace

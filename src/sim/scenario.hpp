@@ -3,6 +3,7 @@
 // Built-in scenarios are YAML texts compiled in; user scenarios are YAML files of the same format
 // (docs/scenarios.md).
 #include "retrace/geometry/se3.hpp"
+#include "sim/camera_model.hpp"
 
 #include <cstdint>
 #include <string>
@@ -109,6 +110,7 @@ struct Scenario {
   std::string start_place, end_place;
   std::vector<TeachRoute> more_routes;
   RepeatChanges repeat;
+  CameraModelConfig camera;  ///< the robot's camera in both phases (`camera:`; ideal by default)
   bool is_network() const { return !more_routes.empty() || !repeat.to.empty(); }
 
   double route_length() const;

@@ -46,7 +46,12 @@ void Simulator::check_drive_bounds(const Scenario& scenario, const SimConfig& cf
 }
 
 Simulator::Simulator(const Scenario& scenario, Phase phase, const SimConfig& cfg, uint64_t seed)
-    : scenario_(scenario), phase_(phase), cfg_(cfg), rng_(seed) {
+    : scenario_(scenario),
+      phase_(phase),
+      cfg_(cfg),
+      camera_model_(scenario.camera,
+                    seed ^ 0xca3e7a5eedULL),  // its own stream: laser noise as before
+      rng_(seed) {
   // Checked here, before any world is built, so that no drive can run without end.
   validate_config(cfg, "simulator config");
   check_drive_bounds(scenario, cfg);
@@ -277,6 +282,8 @@ StereoImages Simulator::render(bool right, bool depth) {
     cv::Mat rc = renderer_->render(model_, data_, cam_right_);
     cv::cvtColor(rc, out.right, cv::COLOR_BGR2GRAY);
   }
+  camera_model_.expose(out.left, right ? &out.right : nullptr, data_->time, applied_w_,
+                       calibration().stereo.left.fx);
   return out;
 }
 

@@ -108,6 +108,7 @@ class Simulator {
   mjModel_* model_ = nullptr;
   mjData_* data_ = nullptr;
   std::unique_ptr<Renderer> renderer_;
+  CameraModel camera_model_;
   int robot_body_ = -1, laser_site_ = -1, cam_left_ = -1, cam_right_ = -1;
   int floor_geom_ = -1, qvel_left_ = -1, qvel_right_ = -1, act_left_ = 0, act_right_ = 1;
   std::vector<int> mover_mocap_;
