@@ -3,6 +3,7 @@
 #include "retrace/common/config.hpp"
 #include "sim/camera_model.hpp"
 #include "sim/scenario.hpp"
+#include "sim/world.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -166,4 +167,21 @@ TEST(SimCamera, ScenarioCameraSettingsAreParsedAndChecked) {
       EXPECT_NE(std::string(e.what()).find("camera"), std::string::npos) << e.what();
     }
   }
+}
+
+// A night: the ambient light and the camera's headlight off at repeat, the ceiling lights on.
+TEST(SimCamera, AmbientScaleDimsTheHeadlightAndAmbientOnlyAtRepeat) {
+  const std::string base =
+      "name: t\nwalls: [{a: [0, -1], b: [5, -1]}]\nlights: [{pos: [1, 0, 2.4], intensity: 0.5}]\n"
+      "teach: {route: [[0, 0], [3, 0]]}\n";
+  const Scenario s = parse_scenario(base + "repeat: {ambient_scale: 0}\n", "t.yaml");
+  EXPECT_EQ(s.repeat.ambient_scale, 0);
+  const auto teach = build_world(s, Phase::Teach, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  const auto night = build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose());
+  EXPECT_NE(teach.xml.find("headlight ambient=\"0.300 0.300 0.300\" diffuse=\"0.400"),
+            std::string::npos);
+  EXPECT_NE(night.xml.find("headlight ambient=\"0.000 0.000 0.000\" diffuse=\"0.000"),
+            std::string::npos);
+  EXPECT_NE(night.xml.find("diffuse=\"0.500 0.500 0.500\""), std::string::npos);  // the ceiling's
+  EXPECT_THROW(parse_scenario(base + "repeat: {ambient_scale: -1}\n", "t.yaml"), InputError);
 }

@@ -360,6 +360,7 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     for (const auto& n : r["repainted"]) rc.repainted.push_back(as<int>(n, "repeat.repainted"));
     rc.new_floor = get<bool>(r, "new_floor", rc.new_floor);
     rc.light_scale = get<double>(r, "light_scale", rc.light_scale);
+    rc.ambient_scale = get<double>(r, "ambient_scale", rc.ambient_scale);
     for (const auto& m : r["movers"])
       rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
     if (r["expect"]) {
@@ -426,7 +427,7 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
       {"name", "size", "from", "to", "speed", "pause_s", "phase_s", "attentive"}, {}, {}};
   static const KeySchema repeat{
       {"start_offset", "odometry_noise", "seed", "obstacles", "moved", "removed", "swapped",
-       "repainted", "new_floor", "light_scale", "movers", "expect", "from", "to"},
+       "repainted", "new_floor", "light_scale", "ambient_scale", "movers", "expect", "from", "to"},
       {},
       {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
   static const KeySchema camera{
@@ -543,6 +544,8 @@ void validate_elements(const Scenario& s, const Ctx& c) {
   if (!(r.odometry_noise >= 0 && r.odometry_noise <= 100))
     c.fail("repeat.odometry_noise must be in [0, 100]");
   if (!(r.light_scale >= 0 && r.light_scale <= 10)) c.fail("repeat.light_scale must be in [0, 10]");
+  if (!(r.ambient_scale >= 0 && r.ambient_scale <= 3))
+    c.fail("repeat.ambient_scale must be in [0, 3]");
   for (const auto& b : r.obstacles) check_box(b, c, "obstacle");
   for (const auto& m : r.moved)
     check_finite(c, "moved '" + m.name + "' center / yaw_deg", {m.center.x(), m.center.y(), m.yaw});

@@ -77,7 +77,8 @@ struct RepeatChanges {
   std::vector<std::string> swapped;  ///< posters whose picture changes
   std::vector<int> repainted;        ///< walls (indices into `walls`) with a new texture
   bool new_floor = false;            ///< the floor covering replaced (a new texture)
-  double light_scale = 1.0;
+  double light_scale = 1.0;          ///< the scenario's lights (the ceiling's)
+  double ambient_scale = 1.0;        ///< the ambient light and the camera's headlight (0: a night)
   std::vector<Mover> movers;
   bool expect_blocked = false;  ///< the changes block the route wholly: a stop is the success
   /// A mission over the route network: start at place `from` (its taught pose, then

@@ -175,6 +175,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   }
   // Lights: OpenGL's fixed pipeline draws at most 8, so spread 8 over the list.
   const double scale = repeat ? rc.light_scale : 1.0;
+  // MuJoCo's ambient light and headlight (the camera's own) light every surface; the scenario's
+  // lights are the ceiling's. ambient_scale 0 leaves only those: a night.
+  const double ambient = repeat ? rc.ambient_scale : 1.0;
   const size_t nl = s.lights.size(), used = std::min<size_t>(nl, 7);
   for (size_t k = 0; k < used; ++k) {
     const Light& l = s.lights[nl <= 7 ? k : k * (nl - 1) / (used - 1)];
@@ -237,8 +240,8 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
       fmt::arg("nhbl", -rg.baseline / 2), fmt::arg("camz", rg.camera_z),
       fmt::arg("fovy", rg.fovy_deg), fmt::arg("lx", rg.laser_x), fmt::arg("lz", rg.laser_z));
 
-  b.world_.xml =
-      fmt::format(R"(<mujoco model="{name}">
+  b.world_.xml = fmt::format(
+      R"(<mujoco model="{name}">
   <compiler angle="radian"/>
   <option timestep="0.005" integrator="implicit" noslip_iterations="4"/>
   <!-- Wheels touch the floor through a sphere: one contact point, so the effective track is the
@@ -247,7 +250,7 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   <visual>
     <global offwidth="{w}" offheight="{h}"/>
     <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.3 0.3 0.3" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+    <headlight ambient="{amb:.3f} {amb:.3f} {amb:.3f}" diffuse="{head:.3f} {head:.3f} {head:.3f}" specular="0 0 0"/>
     <map znear="0.002" zfar="4"/>
   </visual>
   <asset>
@@ -260,9 +263,9 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   </actuator>
 </mujoco>
 )",
-                  fmt::arg("name", s.name), fmt::arg("w", opt.image_width),
-                  fmt::arg("h", opt.image_height), fmt::arg("assets", b.assets_),
-                  fmt::arg("body", b.body_), fmt::arg("movers", movers), fmt::arg("robot", robot));
+      fmt::arg("name", s.name), fmt::arg("w", opt.image_width), fmt::arg("h", opt.image_height),
+      fmt::arg("assets", b.assets_), fmt::arg("body", b.body_), fmt::arg("movers", movers),
+      fmt::arg("robot", robot), fmt::arg("amb", 0.3 * ambient), fmt::arg("head", 0.4 * ambient));
   log().debug("world {}: {} textures, {} MB decoded", s.name, b.texture_count(),
               b.texture_bytes() >> 20);
   return b.world_;
