@@ -341,22 +341,33 @@ TEST(RunDir, MissingOrBrokenRunDirectoriesGiveErrors) {
   EXPECT_THROW(ok.left(0), InputError);  // image missing
 }
 
-// A map whose descriptors were computed otherwise than the repeat's frontend computes its own
-// matches nothing: refused before the first step, naming both; so is a vocabulary of the other
-// descriptor type, at teach and at repeat.
-TEST(Repeater, RefusesAMapOrVocabularyOfOtherDescriptors) {
-  PinholeCamera K;
-  Map map(K, SE3::Identity());
+namespace {
+/// Two keyframes of one feature each, and a vocabulary of two words: the least a Repeater runs on.
+Map two_keyframe_map() {
+  Map map(PinholeCamera{}, SE3::Identity());
   Keyframe k;
   k.features.points.push_back({0, 0, 2});
   k.features.pixels.push_back({320, 240});
   k.features.descriptors.push_back({1, 2, 3, 4});
   map.add(k);
   map.add(k);
-  map.descriptors.describe_scale = 0.5;
+  return map;
+}
+
+Vocabulary two_word_vocabulary() {
   VocabularyParams p;
   p.branching = 2, p.depth = 1;
-  const Vocabulary voc = Vocabulary::train({{{1, 2, 3, 4}, {5, 6, 7, 8}}}, p);
+  return Vocabulary::train({{{1, 2, 3, 4}, {5, 6, 7, 8}}}, p);
+}
+}  // namespace
+
+// A map whose descriptors were computed otherwise than the repeat's frontend computes its own
+// matches nothing: refused before the first step, naming both; so is a vocabulary of the other
+// descriptor type, at teach and at repeat.
+TEST(Repeater, RefusesAMapOrVocabularyOfOtherDescriptors) {
+  Map map = two_keyframe_map();
+  map.descriptors.describe_scale = 0.5;
+  const Vocabulary voc = two_word_vocabulary();
   StereoCamera cam;
   try {
     Repeater rep(map, voc, cam, LaserGeometry{});
@@ -388,17 +399,8 @@ TEST(Repeater, RefusesAMapOrVocabularyOfOtherDescriptors) {
 }
 
 TEST(Repeater, MissingSensorsGiveASafeStop) {
-  PinholeCamera K;
-  Map map(K, SE3::Identity());
-  Keyframe k;
-  k.features.points.push_back({0, 0, 2});
-  k.features.pixels.push_back({320, 240});
-  k.features.descriptors.push_back({1, 2, 3, 4});
-  map.add(k);
-  map.add(k);
-  VocabularyParams p;
-  p.branching = 2, p.depth = 1;
-  const Vocabulary voc = Vocabulary::train({{{1, 2, 3, 4}, {5, 6, 7, 8}}}, p);
+  Map map = two_keyframe_map();
+  const Vocabulary voc = two_word_vocabulary();
   StereoCamera cam;
   Repeater rep(map, voc, cam, LaserGeometry{});
   RepeatInput in;  // no image, no scan
