@@ -34,6 +34,14 @@ struct Binary {
 
 using Extractor = std::function<Binary(const cv::Mat&)>;
 
+/// The descriptors as OpenCV's matchers take them: one row of bytes each.
+cv::Mat descriptor_rows(const FrameFeatures& f) {
+  cv::Mat m(static_cast<int>(f.size()), sizeof(Descriptor), CV_8U);
+  for (size_t i = 0; i < f.size(); ++i)
+    std::memcpy(m.ptr(static_cast<int>(i)), f.descriptors[i].data(), sizeof(Descriptor));
+  return m;
+}
+
 Binary ours(const cv::Mat& img, int levels, double describe_scale = 1.0, int max_features = 1000) {
   FrontendConfig cfg;
   cfg.max_features = max_features;
@@ -41,12 +49,8 @@ Binary ours(const cv::Mat& img, int levels, double describe_scale = 1.0, int max
   cfg.describe_scale = describe_scale;
   const FrameFeatures f = Frontend(cfg).extract(img);
   Binary out;
-  out.descriptors = cv::Mat(static_cast<int>(f.size()), sizeof(Descriptor), CV_8U);
-  for (size_t i = 0; i < f.size(); ++i) {
-    out.x.push_back(f.keypoints[i].x);
-    std::memcpy(out.descriptors.ptr(static_cast<int>(i)), f.descriptors[i].data(),
-                sizeof(Descriptor));
-  }
+  out.descriptors = descriptor_rows(f);
+  for (const Keypoint& k : f.keypoints) out.x.push_back(k.x);
   return out;
 }
 
@@ -138,13 +142,6 @@ struct SeenPlace {
   FrameFeatures f;
   BowVector v;
 };
-
-cv::Mat descriptor_rows(const FrameFeatures& f) {
-  cv::Mat m(static_cast<int>(f.size()), sizeof(Descriptor), CV_8U);
-  for (size_t i = 0; i < f.size(); ++i)
-    std::memcpy(m.ptr(static_cast<int>(i)), f.descriptors[i].data(), sizeof(Descriptor));
-  return m;
-}
 
 /// Geometric verification of a candidate for images without depth: RANSAC fundamental-matrix
 /// inliers (3 px) among mutual nearest neighbours within 80 bits.

@@ -181,8 +181,10 @@ TEST(InputHardening, FolderGivenAsVocabularyOrMapIsAClearError) {
 namespace {
 
 constexpr size_t kCameraOffset = 8 + 4;  // after magic and version
-constexpr size_t kKeyframeCountOffset = 8 + 4 + 8 + 32 + 96 + 8 + 1 + 8 + 4 + 4;  // version 1
-constexpr size_t kSettingsOffset = 8 + 4 + 8 + 32 + 96 + 8;  // version 2: type u8, scale f64
+// After the vocabulary checksum: version 2's descriptor settings (type u8, scale f64), where
+// version 1 has the clustered flag, then the raw keyframe count and the two next ids.
+constexpr size_t kSettingsOffset = 8 + 4 + 8 + 32 + 96 + 8;
+constexpr size_t kKeyframeCountOffset = kSettingsOffset + 1 + 8 + 4 + 4;  // version 1
 
 Map small_map(int keyframes) {
   PinholeCamera K;
@@ -232,7 +234,6 @@ TEST(InputHardening, MapDescriptorSettingsRoundTripAndOlderFilesLoad) {
   EXPECT_EQ(Map::load(dir / "coarse.rmap").descriptors,
             (DescriptorSettings{DescriptorType::Brief, 0.5}));
   const auto v2 = read_bytes(dir / "coarse.rmap");
-  constexpr size_t kSettings = kSettingsOffset;
   uint32_t version = 0;
   std::memcpy(&version, v2.data() + 8, 4);
   EXPECT_EQ(version, 2u);
@@ -241,7 +242,7 @@ TEST(InputHardening, MapDescriptorSettingsRoundTripAndOlderFilesLoad) {
   EXPECT_EQ(version, 1u);
   // The coarse map as version 1 would hold it: no settings.
   auto v1 = v2;
-  v1.erase(v1.begin() + kSettings, v1.begin() + kSettings + 9);
+  v1.erase(v1.begin() + kSettingsOffset, v1.begin() + kSettingsOffset + 9);
   const uint32_t one = 1;
   std::memcpy(v1.data() + 8, &one, 4);
   reseal(v1);
@@ -257,14 +258,14 @@ TEST(InputHardening, MapDescriptorSettingsRoundTripAndOlderFilesLoad) {
   EXPECT_NE(input_error([&] { Map::load(dir / "v3.rmap"); }).find("versions 1 to 2"),
             std::string::npos);
   bad = v2;
-  bad[kSettings] = 7;
+  bad[kSettingsOffset] = 7;
   reseal(bad);
   write_bytes(dir / "type.rmap", bad);
   EXPECT_NE(input_error([&] { Map::load(dir / "type.rmap"); }).find("descriptor type 7"),
             std::string::npos);
   bad = v2;
   const double nan = std::nan("");
-  std::memcpy(bad.data() + kSettings + 1, &nan, 8);
+  std::memcpy(bad.data() + kSettingsOffset + 1, &nan, 8);
   reseal(bad);
   write_bytes(dir / "scale.rmap", bad);
   EXPECT_NE(input_error([&] { Map::load(dir / "scale.rmap"); }).find("describe_scale"),

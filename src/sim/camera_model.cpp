@@ -24,13 +24,8 @@ const cv::Mat& linear_lut() {
 }
 
 cv::Mat to_linear(const cv::Mat& grey) {
-  cv::Mat out(grey.size(), CV_32F);
-  const float* lut = linear_lut().ptr<float>();
-  for (int y = 0; y < grey.rows; ++y) {
-    const uint8_t* s = grey.ptr<uint8_t>(y);
-    float* d = out.ptr<float>(y);
-    for (int x = 0; x < grey.cols; ++x) d[x] = lut[s[x]];
-  }
+  cv::Mat out;
+  cv::LUT(grey, linear_lut(), out);  // a float table gives a float image
   return out;
 }
 
@@ -43,30 +38,30 @@ cv::Mat box_kernel(double length) {
   return k / cv::sum(k)[0];
 }
 
-void check(bool ok, const std::string& context, const std::string& what) {
-  if (!ok) throw InputError(context + ": camera." + what);
-}
-
 }  // namespace
 
-void CameraModelConfig::validate(const std::string& context) const {
-  check(model == "ideal" || model == "realistic", context,
-        "model must be ideal or realistic, not '" + model + "'");
-  check(exposure_target > 0 && exposure_target < 1, context, "exposure_target must be in (0, 1)");
-  check(exposure_lag_s >= 0 && exposure_lag_s <= 60, context, "exposure_lag_s must be in [0, 60]");
-  check(reference_exposure_ms > 0 && reference_exposure_ms <= 1000, context,
-        "reference_exposure_ms must be in (0, 1000]");
-  check(min_exposure_ms > 0 && min_exposure_ms <= max_exposure_ms && max_exposure_ms <= 1000,
-        context, "min_exposure_ms and max_exposure_ms must satisfy 0 < min <= max <= 1000");
-  check(max_gain >= 1 && max_gain <= 1000, context, "max_gain must be in [1, 1000]");
-  check(full_well_e >= 10 && full_well_e <= 1e7, context, "full_well_e must be in [10, 1e7]");
-  check(read_noise_e >= 0 && read_noise_e <= 1000, context, "read_noise_e must be in [0, 1000]");
-  check(vignetting >= 0 && vignetting < 1, context, "vignetting must be in [0, 1)");
+std::optional<std::string> CameraModelConfig::problem() const {
+  const std::pair<bool, std::string> rules[] = {
+      {model == "ideal" || model == "realistic",
+       "model must be ideal or realistic, not '" + model + "'"},
+      {exposure_target > 0 && exposure_target < 1, "exposure_target must be in (0, 1)"},
+      {exposure_lag_s >= 0 && exposure_lag_s <= 60, "exposure_lag_s must be in [0, 60]"},
+      {reference_exposure_ms > 0 && reference_exposure_ms <= 1000,
+       "reference_exposure_ms must be in (0, 1000]"},
+      {min_exposure_ms > 0 && min_exposure_ms <= max_exposure_ms && max_exposure_ms <= 1000,
+       "min_exposure_ms and max_exposure_ms must satisfy 0 < min <= max <= 1000"},
+      {max_gain >= 1 && max_gain <= 1000, "max_gain must be in [1, 1000]"},
+      {full_well_e >= 10 && full_well_e <= 1e7, "full_well_e must be in [10, 1e7]"},
+      {read_noise_e >= 0 && read_noise_e <= 1000, "read_noise_e must be in [0, 1000]"},
+      {vignetting >= 0 && vignetting < 1, "vignetting must be in [0, 1)"}};
+  for (const auto& [ok, what] : rules)
+    if (!ok) return "camera." + what;
+  return std::nullopt;
 }
 
 CameraModel::CameraModel(CameraModelConfig cfg, uint64_t seed)
     : cfg_(std::move(cfg)), rng_(seed), exposure_ms_(cfg_.reference_exposure_ms) {
-  cfg_.validate("camera model");
+  if (const auto p = cfg_.problem()) throw InputError("camera model: " + *p);
 }
 
 void CameraModel::expose(cv::Mat& left, cv::Mat* right, double t_s, double yaw_rate, double fx) {
@@ -86,15 +81,15 @@ void CameraModel::expose(cv::Mat& left, cv::Mat* right, double t_s, double yaw_r
   const double blur_px = cfg_.motion_blur ? std::abs(yaw_rate) * exposure_ms_ * 1e-3 * fx : 0;
   const double dt = last_t_s_ < 0 ? -1 : t_s - last_t_s_;
   last_t_s_ = t_s;
-  cv::Mat lin = to_linear(left);
-  const double mean_out = cv::mean(lin.mul(vignette_))[0] * factor_;
-  develop(left, blur_px);
+  const double mean_out = develop(left, blur_px);
   if (right && !right->empty()) develop(*right, blur_px);
   meter(mean_out, dt);
 }
 
-void CameraModel::develop(cv::Mat& grey, double blur_px) {
+double CameraModel::develop(cv::Mat& grey, double blur_px) {
   cv::Mat lin = to_linear(grey);
+  // What the meter reads: the exposed brightness before blur and noise.
+  const double mean_out = cv::mean(lin.mul(vignette_))[0] * factor_;
   if (blur_px > 1)
     cv::filter2D(lin, lin, CV_32F, box_kernel(blur_px), {-1, -1}, 0, cv::BORDER_REFLECT);
   lin = lin.mul(vignette_) * factor_;
@@ -110,6 +105,7 @@ void CameraModel::develop(cv::Mat& grey, double blur_px) {
   cv::Mat clipped = cv::min(cv::max(lin, 0), 1), encoded;
   cv::pow(clipped, 1 / kGamma, encoded);
   encoded.convertTo(grey, CV_8U, 255);
+  return mean_out;
 }
 
 void CameraModel::meter(double mean_linear, double dt) {

@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <random>
 #include <string>
 
@@ -26,8 +27,8 @@ struct CameraModelConfig {
   double vignetting = 0.35;   ///< brightness lost at the image's corners (0: none)
   bool motion_blur = true;    ///< horizontal smear from turning during the exposure
   bool enabled() const { return model == "realistic"; }
-  /// Throws InputError naming the field (`context` names the scenario).
-  void validate(const std::string& context) const;
+  /// What is wrong with the settings ("camera.max_gain must be ..."), or nothing.
+  std::optional<std::string> problem() const;
 };
 
 /// The state of one camera (a stereo pair shares one: exposure and gain are set together).
@@ -45,7 +46,8 @@ class CameraModel {
   const CameraModelConfig& config() const { return cfg_; }
 
  private:
-  void develop(cv::Mat& grey, double blur_px);
+  /// Exposes one image in place; returns its mean brightness before blur and noise (linear).
+  double develop(cv::Mat& grey, double blur_px);
   void meter(double mean_linear, double dt);
 
   CameraModelConfig cfg_;

@@ -621,11 +621,7 @@ void validate(const Scenario& s, const Ctx& c) {
       c.fail("'repainted' names wall " + std::to_string(i) + ", but the walls are numbered 0 to " +
              std::to_string(static_cast<int>(s.walls.size()) - 1));
   if (!(s.repeat.odometry_noise >= 0)) c.fail("odometry_noise must be >= 0");
-  try {
-    s.camera.validate("scenario");
-  } catch (const InputError& e) {
-    c.fail(std::string(e.what()).substr(std::string("scenario: ").size()));
-  }
+  if (const auto p = s.camera.problem()) c.fail(*p);
 }
 
 }  // namespace

@@ -282,8 +282,9 @@ StereoImages Simulator::render(bool right, bool depth) {
     cv::Mat rc = renderer_->render(model_, data_, cam_right_);
     cv::cvtColor(rc, out.right, cv::COLOR_BGR2GRAY);
   }
-  camera_model_.expose(out.left, right ? &out.right : nullptr, data_->time, applied_w_,
-                       calibration().stereo.left.fx);
+  if (scenario_.camera.enabled())
+    camera_model_.expose(out.left, right ? &out.right : nullptr, data_->time, applied_w_,
+                         calibration().stereo.left.fx);
   return out;
 }
 

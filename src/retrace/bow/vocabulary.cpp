@@ -216,6 +216,13 @@ WordId Vocabulary::word(const Descriptor& d) const {
   return static_cast<WordId>(nodes_[descend(d)].word);
 }
 
+void Vocabulary::check_descriptor_type(DescriptorType computed, const std::string& who) const {
+  if (type_ != computed)
+    throw InputError(who + ": the vocabulary is of " + descriptor_name(type_) +
+                     " descriptors, the frontend computes " + descriptor_name(computed) +
+                     " (frontend.descriptor, or a vocabulary trained with --descriptor)");
+}
+
 BowVector Vocabulary::transform(const std::vector<Descriptor>& descriptors) const {
   BowVector v;
   if (empty()) return v;

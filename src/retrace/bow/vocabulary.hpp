@@ -51,6 +51,9 @@ class Vocabulary {
   int branching() const { return k_; }
   int depth() const { return L_; }
   DescriptorType descriptor_type() const { return type_; }
+  /// Throws InputError when the vocabulary is of other descriptors than `computed` (a frontend's),
+  /// naming both; `who` begins the message ("teach", "repeat").
+  void check_descriptor_type(DescriptorType computed, const std::string& who) const;
   bool empty() const { return words_.empty(); }
   uint64_t checksum() const { return checksum_; }
 

@@ -21,6 +21,11 @@ inline std::optional<DescriptorType> parse_descriptor_type(std::string_view name
   return std::nullopt;
 }
 
+/// The describe_scale values a frontend accepts and a map may hold.
+inline bool valid_describe_scale(double s) {
+  return s > 0.05 && s <= 1;
+}
+
 /// How descriptors are computed, as far as matching depends on it: descriptors made another way
 /// do not match. A map records its teach's; a repeat computes its own the same way.
 struct DescriptorSettings {

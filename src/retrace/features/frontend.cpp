@@ -515,8 +515,7 @@ void FrontendConfig::validate(const ConfigCheck& c) const {
     c.fail("descriptor", "must be brief or orb");
   c.in_range("pyramid_levels", pyramid_levels, 1, 16);
   c.in_range("pyramid_scale", pyramid_scale, 1, 4);
-  if (!(describe_scale > 0.05 && describe_scale <= 1))
-    c.fail("describe_scale", "must be in (0.05, 1]");
+  if (!valid_describe_scale(describe_scale)) c.fail("describe_scale", "must be in (0.05, 1]");
   if (describe_scale < 1 && descriptor != DescriptorType::Brief)
     c.fail("describe_scale", "applies to the brief descriptor only");
   c.in_range("threads", threads, 1, 64);

@@ -310,7 +310,7 @@ Map Map::deserialize(const std::vector<uint8_t>& bytes, const std::string& name)
                        std::to_string(type));
     m.descriptors.type = static_cast<DescriptorType>(type);
     m.descriptors.describe_scale = r.get<double>();
-    if (!(m.descriptors.describe_scale > 0.05 && m.descriptors.describe_scale <= 1))
+    if (!valid_describe_scale(m.descriptors.describe_scale))
       throw InputError("map " + file.string() + ": describe_scale " +
                        std::to_string(m.descriptors.describe_scale) + " outside (0.05, 1]");
   }

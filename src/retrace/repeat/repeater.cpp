@@ -21,10 +21,7 @@ void check_descriptors(const DescriptorSettings& map, const Vocabulary& voc,
                      " (as taught), this repeat's frontend computes " +
                      frontend.descriptor_settings().text() +
                      ": set frontend.descriptor and frontend.describe_scale as at teach");
-  if (voc.descriptor_type() != frontend.descriptor)
-    throw InputError(std::string("repeat: the vocabulary is of ") +
-                     descriptor_name(voc.descriptor_type()) +
-                     " descriptors, the frontend computes " + descriptor_name(frontend.descriptor));
+  voc.check_descriptor_type(frontend.descriptor, "repeat");
 }
 
 Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,

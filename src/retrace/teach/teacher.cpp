@@ -22,12 +22,7 @@ Teacher::Teacher(const Vocabulary& vocabulary, const StereoCamera& camera,
   validate_tree(cfg_, "teach config");  // a config given in code is checked like a loaded one
   map_.vocabulary_checksum = vocabulary.checksum();
   map_.descriptors = cfg_.frontend.descriptor_settings();
-  if (vocabulary.descriptor_type() != cfg_.frontend.descriptor)
-    throw InputError(std::string("teach: the vocabulary is of ") +
-                     descriptor_name(vocabulary.descriptor_type()) +
-                     " descriptors, the frontend computes " +
-                     descriptor_name(cfg_.frontend.descriptor) +
-                     " (frontend.descriptor, or a vocabulary trained with --descriptor)");
+  vocabulary.check_descriptor_type(cfg_.frontend.descriptor, "teach");
 }
 
 bool Teacher::wants_keyframe(const Pose2& odom) const {
