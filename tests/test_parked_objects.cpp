@@ -51,6 +51,33 @@ TEST(ParkedObjects, ARecessedDoorIsNoBlob) {
   for (double x : {0.0, 2.0, 3.5}) EXPECT_TRUE(blobs_seen(w, {x, 0, 0}).empty()) << x;
 }
 
+TEST(ParkedObjects, TheCornersOfACrossingAreNoBlobs) {
+  // A 3 m corridor along y = 0 with a 3 m cross corridor leaving it at x = 8.6 between two
+  // blocks, whose walls are 0.12 m thick and end where they meet, as the simulator builds them
+  // (a notch at each corner), and a laser with 1 cm of range noise. Driving up to the crossing
+  // and turning into it, each block's corner shows two faces at grazing angles, dense at the
+  // corner and sparse beyond: those ends are no shadow edges, the walls go on.
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = {{{-2, -1.5}, {20, -1.5}}, {{-2, 7.5}, {20, 7.5}}};
+  w.boxes = {{{5.05, 1.5}, {2.05, 0.06}, {}},
+             {{7.1, 3.75}, {0.06, 2.25}, {}},
+             {{12.15, 1.5}, {2.05, 0.06}, {}},
+             {{10.1, 3.75}, {0.06, 2.25}, {}}};
+  int seen = 0;
+  for (double x = 6.0; x <= 8.6; x += 0.05) seen += blobs_seen(w, {x, 0, 0}).size();
+  for (double y = 0; y <= 2.5; y += 0.05) seen += blobs_seen(w, {8.6, y, M_PI / 2}).size();
+  EXPECT_EQ(seen, 0);
+  // The control: a cart at the corridor's wall beyond the crossing is still one, from each
+  // place on the approach.
+  w.boxes.push_back({{12, -1.15}, {0.3, 0.25}, {}});
+  for (double x = 8.0; x <= 8.6; x += 0.3) {
+    const auto blobs = blobs_seen(w, {x, 0, 0});
+    ASSERT_EQ(blobs.size(), 1u) << "robot at x = " << x;
+    EXPECT_LT((blobs[0].centre - Vec2(12, -1.15)).norm(), 0.35) << "robot at x = " << x;
+  }
+}
+
 TEST(ParkedObjects, ConfirmedAfterAFewScansForgottenWhenGoneOrSetOff) {
   ParkedObjects parked;
   const ForegroundBlob b{{5, 1.1}, 0.3};

@@ -22,6 +22,27 @@ bool breaks_between(const Vec2& a, const Vec2& b, const Vec2& origin, const Park
   return sine < kAlongBeamSine;
 }
 
+/// Whether the returns beyond the blob's end point `points[end]` (outwards, away from
+/// `inner_limit`, the blob's other end) lie on the continuation of the blob's surface for 0.3 m,
+/// its direction taken from a point of the blob 0.15 m in: a wall that goes on, seen at a grazing
+/// angle, whose returns thin out past a convex corner. Behind a real object the returns beyond
+/// its edge run along what stands behind it, off that line within a few centimetres.
+bool continues_surface(const std::vector<Vec2>& points, size_t end, size_t inner_limit) {
+  const bool up = inner_limit > end;  // the blob lies at higher indices: outwards is down
+  size_t k = end;
+  while (k != inner_limit && (points[k] - points[end]).norm() < 0.15) k = up ? k + 1 : k - 1;
+  const Vec2 d = points[end] - points[k];
+  if (d.norm() < 1e-6) return false;
+  const Vec2 u = d / d.norm();
+  for (size_t step = 1;; ++step) {
+    if (up ? end < step : end + step >= points.size()) return false;  // the scan ends first
+    const Vec2 e = points[up ? end - step : end + step] - points[end];
+    if (e.dot(u) <= 0 || std::abs(u.x() * e.y() - u.y() * e.x()) >= 0.04 + 0.1 * e.norm())
+      return false;
+    if (e.norm() >= 0.3) return true;
+  }
+}
+
 }  // namespace
 
 std::vector<ForegroundBlob> foreground_blobs(const std::vector<Vec2>& points, const Vec2& origin,
@@ -37,6 +58,9 @@ std::vector<ForegroundBlob> foreground_blobs(const std::vector<Vec2>& points, co
     if (first == 0 || i >= points.size()) continue;
     if (range(first - 1) < range(first) + cfg.depth_jump_m) continue;
     if (range(i) < range(last) + cfg.depth_jump_m) continue;
+    // A convex corner of a wall seen with both faces at grazing angles is dense at the corner and
+    // sparse beyond: its ends break by the gap, but the surface goes on.
+    if (continues_surface(points, first, last) || continues_surface(points, last, first)) continue;
     const double extent = (points[last] - points[first]).norm();
     if (static_cast<int>(last - first + 1) < cfg.min_points || extent < cfg.min_extent_m ||
         extent > cfg.max_extent_m)
