@@ -41,9 +41,10 @@ TEST(Junctions, ARouteThatRunsAlongAnotherIsLinkedWithTheTransformThatIsTrue) {
   const Corridor c;
   int n = 0;
   const RouteNetwork net = main_and_branch(c, &n);
-  // The branch runs along the main route from 3 to 10 m: one junction every 2 m of it.
+  // The branch runs along the main route from 3 to 10 m: one junction every 2 m of it, and one
+  // at main's last keyframe.
   ASSERT_GE(n, 2);
-  ASSERT_LE(n, 5);
+  ASSERT_LE(n, 6);
   for (const Junction& j : net.junctions()) {
     EXPECT_EQ(j.a.route, 0u);
     EXPECT_EQ(j.b.route, 1u);
@@ -62,6 +63,24 @@ TEST(Junctions, NoneWhereARouteGoesTheOtherWayOrThroughAnotherPlace) {
   net.add_route("other", elsewhere.route(0, 10));  // a corridor with other walls
   EXPECT_TRUE(find_junctions(net, 1, c.voc).empty());
   EXPECT_TRUE(find_junctions(net, 2, c.voc).empty());
+}
+
+TEST(Junctions, ARouteThatEndsOnAnotherIsLinkedAtItsEndAndTheOthersEndToo) {
+  // `spur` joins main at 2 m and ends on it at 7 m; `on` starts at 8 m, before main's end, and
+  // goes on. Missions leave a place at a route's end only through a junction at that very
+  // keyframe (chains are driven forwards), so the ends are kept whatever the spacing.
+  const Corridor c;
+  RouteNetwork net = RouteNetwork::of(c.route(0, 10), "main");
+  net.add_route("spur", c.route(2, 7));
+  for (const Junction& j : find_junctions(net, 1, c.voc)) net.add_junction(j);
+  net.add_route("on", c.route(8, 12));
+  for (const Junction& j : find_junctions(net, 2, c.voc)) net.add_junction(j);
+  const MissionPlan from_spur = plan_mission(net, net.route_end(1), net.route_end(0));
+  ASSERT_TRUE(from_spur.path) << from_spur.refusal;
+  EXPECT_NEAR(from_spur.path->length_m, 3.0, 0.3);
+  const MissionPlan from_main = plan_mission(net, net.route_end(0), net.route_end(2));
+  ASSERT_TRUE(from_main.path) << from_main.refusal;
+  EXPECT_NEAR(from_main.path->length_m, 2.0, 0.3);
 }
 
 TEST(Mission, ShortestPathCrossesAJunctionAndItsChainComposesToTheTruth) {

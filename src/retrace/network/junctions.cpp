@@ -55,9 +55,18 @@ std::vector<Junction> find_junctions(const RouteNetwork& net, uint32_t route, co
     }
     // Confirmed by a neighbour: the two matches, composed through both chains, agree.
     double since_last = cfg.spacing_m;  // driven along `mine` since the last junction kept
+    const KeyframeId other_first = other.keyframes().front().id,
+                     other_last = other.keyframes().back().id;
     for (size_t i = 0; i < mine.size(); ++i) {
       if (i > 0) since_last += mine.keyframes()[i].T_prev_this.translation().norm();
-      if (!match[i] || since_last < cfg.spacing_m) continue;
+      if (!match[i]) continue;
+      // A route's first and last keyframes are kept whatever the spacing: a route that ends on
+      // another (or starts on it, or meets its end) is left or joined there, and a mission from
+      // a place at a route's end needs the junction at that very keyframe (chains are driven
+      // forwards only).
+      const bool at_an_end = i == 0 || i + 1 == mine.size() || match[i]->keyframe == other_first ||
+                             match[i]->keyframe == other_last;
+      if (since_last < cfg.spacing_m && !at_an_end) continue;
       bool confirmed = false;
       for (size_t j : {i + 1, i - 1}) {
         if (j >= mine.size() || !match[j]) continue;

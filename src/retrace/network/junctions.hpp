@@ -5,7 +5,8 @@
 // when it faces the same way, and when the next keyframe of the new route agrees with it through
 // both routes' own relative transforms: one aliased match (a look-alike corridor) is not enough
 // to link two places. Along a stretch where the routes run together one junction is kept every
-// `spacing_m`.
+// `spacing_m`, and always at either route's first or last keyframe (where missions leave a place
+// at a route's end).
 #include "retrace/bow/vocabulary.hpp"
 #include "retrace/common/config.hpp"
 #include "retrace/network/route_network.hpp"
