@@ -26,7 +26,7 @@ BenchRun run(const std::string& method, uint64_t seed, bool success, const std::
                       {"step_breakdown_ms_median", {{"localize", 0.5 * static_cast<double>(seed)}}},
                       {"contacts", nlohmann::json::array()}};
   for (int k = 0; k < contacts; ++k) j["contacts"].push_back({{"t", k}});
-  return {"office", method, seed, {}, j};
+  return {"office", method, seed, {}, j, {}, ""};
 }
 
 /// The table's cells of the row of `method`, split at '|' and trimmed.

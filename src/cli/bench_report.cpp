@@ -54,7 +54,105 @@ cv::Scalar method_colour(size_t index) {
   return palette[index % std::size(palette)];
 }
 
+/// A mission's numbers from its report (absent ones as -1).
+struct MissionResult {
+  std::string status, from, to, message;
+  double end_error = -1, fix_after = -1, fix_error = -1, driven = 0;
+  size_t contacts = 0;
+  explicit MissionResult(const nlohmann::json& j)
+      : status(j.value("status", std::string("error"))),
+        message(j.value("message", std::string())),
+        end_error(j.value("endpoint_error_m", -1.0)),
+        driven(j.value("repeat_distance_m", 0.0)),
+        contacts(j.contains("contacts") && j["contacts"].is_array() ? j["contacts"].size() : 0) {
+    const auto m = j.value("mission", nlohmann::json());
+    if (!m.is_object()) return;
+    from = m.value("from", std::string()), to = m.value("to", std::string());
+    fix_after = m.value("located_after_s", -1.0), fix_error = m.value("located_error_m", -1.0);
+  }
+  bool arrived_within(double metres) const {
+    return status == "arrived" && end_error <= metres && contacts == 0;
+  }
+  bool wrong_fix() const { return fix_error > 0.5; }
+};
+
+std::string percent(size_t n, size_t of) {
+  return of ? fmt::format("{}/{} ({:.0f} %)", n, of, 100.0 * n / of) : "0/0";
+}
+
 }  // namespace
+
+std::string missions_table(const std::vector<BenchRun>& teach,
+                           const std::vector<BenchRun>& missions) {
+  size_t taught = 0;
+  for (const auto& t : teach) taught += std::filesystem::exists(t.dir / "map.rmap");
+  struct Tally {
+    size_t runs = 0, reachable = 0, arrived = 0, refused = 0, located_10s = 0, lost = 0,
+           contacts = 0, wrong = 0;
+    double refused_moved = 0, lost_moved = 0;
+    std::vector<double> err;
+  };
+  std::map<std::string, Tally> by;
+  std::ostringstream rows;
+  rows
+      << "| network | seed | kind | from | to | status | end error (m) | fix after (s) | fix error "
+         "(m) | driven (m) | contacts |\n"
+      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& r : missions) {
+    const MissionResult m(r.report);
+    Tally& t = by[r.kind];
+    ++t.runs;
+    t.contacts += m.contacts;
+    t.wrong += m.wrong_fix();
+    if (m.status == "refused") {
+      ++t.refused;
+      t.refused_moved = std::max(t.refused_moved, m.driven);
+    } else {
+      ++t.reachable;
+    }
+    t.arrived += m.arrived_within(0.10);
+    if (m.status == "arrived") t.err.push_back(m.end_error);
+    t.located_10s += m.fix_after >= 0 && m.fix_after <= 10;
+    if (m.status == "lost") ++t.lost;
+    if (r.kind == "off-map") t.lost_moved = std::max(t.lost_moved, m.driven);
+    rows << fmt::format(
+        "| {} | {} | {} | {} | {} | {} | {:.3f} | {:.1f} | {:.2f} | {:.2f} | {} |\n", r.scenario,
+        r.seed, r.kind, m.from, m.to, m.status, m.end_error, m.fix_after, m.fix_error, m.driven,
+        m.contacts);
+  }
+  std::string md = fmt::format("{} of {} networks taught.\n\n", taught, teach.size());
+  md += "| missions | runs | result | target |\n| --- | --- | --- | --- |\n";
+  if (by.count("pair")) {
+    const Tally& t = by["pair"];
+    md += fmt::format(
+        "| place to place | {} | {} reachable: arrived within 0.10 m {} (end error median {:.3f} "
+        "m, worst {:.3f} m), {} contacts; {} refused before moving (moved at most {:.3f} m) | "
+        ">= 95 % arrive, 0 contacts; refused ones unmoved |\n",
+        t.runs, t.reachable, percent(t.arrived, t.reachable), stats::median(t.err, 0), worst(t.err),
+        t.contacts, t.refused, t.refused_moved);
+  }
+  if (by.count("along")) {
+    const Tally& t = by["along"];
+    md += fmt::format(
+        "| starts along the routes | {} | localised within 10 s {}, arrived within 0.10 m {} (end "
+        "error median {:.3f} m, worst {:.3f} m), {} contacts | >= 95 % localise and arrive, 0 "
+        "contacts |\n",
+        t.runs, percent(t.located_10s, t.runs), percent(t.arrived, t.runs), stats::median(t.err, 0),
+        worst(t.err), t.contacts);
+  }
+  if (by.count("off-map")) {
+    const Tally& t = by["off-map"];
+    md += fmt::format(
+        "| starts off the routes | {} | ended `lost` {}, drove at most {:.3f} m, {} contacts | all "
+        "`lost`, none driving more than 0.2 m |\n",
+        t.runs, percent(t.lost, t.runs), t.lost_moved, t.contacts);
+  }
+  size_t wrong = 0;
+  for (const auto& [kind, t] : by) wrong += t.wrong;
+  md += fmt::format("| trusted fixes more than 0.5 m from the truth | {} | {} | 0 |\n\n",
+                    missions.size(), wrong);
+  return md + rows.str();
+}
 
 std::string suite_table(const std::vector<BenchRun>& runs,
                         const std::vector<std::string>& scenarios,

@@ -14,6 +14,8 @@ struct BenchRun {
   uint64_t seed;
   std::filesystem::path dir;  ///< the run's folder: report.json, path.csv, log.txt
   nlohmann::json report;
+  std::vector<std::string> extra_args;  ///< given to `retrace sim` after the usual ones
+  std::string kind;                     ///< a mission's kind (sim/mission_cases.hpp), or ""
 };
 
 /// Per scenario and method: success rate, end error median and worst, path RMS, localisations
@@ -21,6 +23,12 @@ struct BenchRun {
 std::string suite_table(const std::vector<BenchRun>& runs,
                         const std::vector<std::string>& scenarios,
                         const std::vector<std::string>& methods);
+
+/// `bench --missions`: per kind of mission (place pairs, starts along the routes, starts off
+/// them) what the route-network acceptance asks, then one row per run. `teach` are the runs that
+/// taught each network (their own mission is not counted), `missions` the rest.
+std::string missions_table(const std::vector<BenchRun>& teach,
+                           const std::vector<BenchRun>& missions);
 
 /// End error of every run (one dot per seed, hollow = failure, a bar at the median) per
 /// scenario and method, on a log axis; the 0.5 m success limit dashed.

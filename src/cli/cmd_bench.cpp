@@ -13,8 +13,10 @@
 #include "retrace/common/output_path.hpp"
 #include "retrace/common/stats.hpp"
 #include "retrace/config/yaml.hpp"
+#include "retrace/network/route_network.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
+#include "sim/mission_cases.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -30,6 +32,7 @@
 #include <csignal>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -51,6 +54,10 @@ struct BenchArgs {
   int width = 0, height = 0;
   bool quick = false;
   bool force = false;
+  /// Missions over route networks instead of repeats: per network world and seed, one teach,
+  /// then place pairs, starts along the routes and starts off them (sim/mission_cases.hpp).
+  bool missions = false;
+  sim::MissionCaseOptions cases;
 };
 
 namespace fs = std::filesystem;
@@ -68,6 +75,10 @@ nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg,
   }
   j["methods"] = a.methods;
   j["first_seed"] = a.first_seed;
+  if (a.missions)
+    j["missions"] = {{"pairs", a.cases.pairs},
+                     {"along_starts", a.cases.along_starts},
+                     {"off_map_starts", a.cases.off_map_starts}};
   j["width"] = sim_cfg.width;
   j["height"] = sim_cfg.height;
   j["vocab"] = a.vocab;
@@ -79,10 +90,10 @@ nlohmann::json bench_settings(const BenchArgs& a, const sim::SimConfig& sim_cfg,
 /// The first setting in which `here` and `there` differ ("--width 640 here, 320 there"), or "".
 std::string settings_mismatch(const nlohmann::json& here, const nlohmann::json& there) {
   static const std::pair<const char*, const char*> keys[] = {
-      {"format", "format"},     {"random", "--random"}, {"scenarios", "--scenarios"},
-      {"methods", "--methods"}, {"seeds", "--seeds"},   {"first_seed", "--first-seed"},
-      {"width", "--width"},     {"height", "--height"}, {"vocab", "--vocab"},
-      {"config", "--config"}};
+      {"format", "format"},       {"random", "--random"}, {"scenarios", "--scenarios"},
+      {"methods", "--methods"},   {"seeds", "--seeds"},   {"first_seed", "--first-seed"},
+      {"width", "--width"},       {"height", "--height"}, {"vocab", "--vocab"},
+      {"missions", "--missions"}, {"config", "--config"}};
   const auto show = [](const nlohmann::json& j, const char* key) -> std::string {
     if (!j.contains(key)) return "none";
     const auto& v = j[key];
@@ -208,6 +219,7 @@ void execute(Run& r, const BenchArgs& a) {
       if (!a.config.empty()) args.insert(args.end(), {"--config", fs::absolute(a.config).string()});
       if (a.width > 0) args.insert(args.end(), {"--width", std::to_string(a.width)});
       if (a.height > 0) args.insert(args.end(), {"--height", std::to_string(a.height)});
+      args.insert(args.end(), r.extra_args.begin(), r.extra_args.end());
       const fs::path log =
           temporary_sibling(r.dir.parent_path() / (r.dir.filename().string() + ".log"));
       run_child(args, log);  // a failed repeat exits 1 and still writes its report
@@ -248,6 +260,21 @@ void run_all(std::vector<Run>& runs, const BenchArgs& a) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::lock_guard<std::mutex> lock(print);
       const auto& j = runs[i].report;
+      if (!runs[i].kind.empty()) {
+        const auto m = j.value("mission", nlohmann::json::object());
+        std::printf(
+            "[%zu/%zu, ETA %.0f min] %s seed %llu %s %s -> %s: %s, end error %.3f m, fix "
+            "error %.2f m, %zu contacts\n",
+            n, runs.size(), el / n * (runs.size() - n) / 60, runs[i].scenario.c_str(),
+            static_cast<unsigned long long>(runs[i].seed), runs[i].kind.c_str(),
+            m.is_object() ? m.value("from", std::string()).c_str() : "",
+            m.is_object() ? m.value("to", std::string()).c_str() : "",
+            j.value("status", std::string("?")).c_str(), j.value("endpoint_error_m", -1.0),
+            m.is_object() ? m.value("located_error_m", -1.0) : -1.0,
+            j.contains("contacts") ? j["contacts"].size() : size_t{0});
+        std::fflush(stdout);
+        continue;
+      }
       std::printf(
           "[%zu/%zu, ETA %.0f min] %s %s seed %llu: %s, %s, end error %.3f m, %zu contacts\n", n,
           runs.size(), el / n * (runs.size() - n) / 60, runs[i].scenario.c_str(),
@@ -302,6 +329,76 @@ std::string random_table(const std::vector<Run>& runs) {
   return head + rows.str();
 }
 
+/// `--missions`: one teach per network world and seed (its folder's map.rmap is the network the
+/// missions run on). Every world is loaded and checked to be a network before the first run.
+std::vector<Run> network_teach_runs(const BenchArgs& a, const sim::SimConfig& sim_cfg,
+                                    std::vector<InputPath>& inputs) {
+  if (a.methods != std::vector<std::string>{"ours"})
+    throw InputError("--missions runs our method only (route networks are ours); drop --methods");
+  std::vector<std::pair<std::string, uint64_t>> worlds;  // (scenario, seed)
+  if (a.random > 0) {
+    for (int k = 0; k < a.random; ++k) {
+      const uint64_t seed = a.first_seed + static_cast<uint64_t>(k);
+      worlds.emplace_back("random-network:" + std::to_string(seed), seed);
+    }
+  } else {
+    for (const auto& name : a.scenarios)
+      for (int k = 0; k < a.seeds; ++k)
+        worlds.emplace_back(name, a.first_seed + static_cast<uint64_t>(k));
+  }
+  std::vector<Run> runs;
+  for (const auto& [name, seed] : worlds) {
+    const sim::Scenario s = sim::load_scenario(name);
+    if (!s.is_network())
+      throw InputError("scenario " + name +
+                       " is one route with no place to go: --missions needs a route network "
+                       "(office-network, a file with teach.routes, or --random N for generated "
+                       "ones)");
+    sim::Simulator::check_drive_bounds(s, sim_cfg);
+    std::error_code ec;
+    if (fs::is_regular_file(name, ec)) inputs.push_back({name, "input scenario file"});
+    std::string stem = fs::path(name).stem().string();
+    std::replace(stem.begin(), stem.end(), ':', '-');
+    runs.push_back({name,
+                    "ours",
+                    seed,
+                    fs::path(stem) / ("seed" + std::to_string(seed)) / "teach",
+                    nullptr,
+                    {},
+                    "teach"});
+  }
+  return runs;
+}
+
+/// The missions on each taught network (sim/mission_cases.hpp), beside its teach folder.
+std::vector<Run> mission_runs(const std::vector<Run>& teach, const BenchArgs& a) {
+  std::vector<Run> out;
+  for (const Run& t : teach) {
+    const fs::path map = fs::absolute(t.dir / "map.rmap");
+    if (!fs::exists(map)) {
+      log().error("{}: no network was taught (see {}); no missions on it", t.scenario,
+                  (t.dir / "log.txt").string());
+      continue;
+    }
+    std::vector<std::string> places;
+    const RouteNetwork net = RouteNetwork::load(map);
+    for (const Place& p : net.places()) places.push_back(p.name);
+    sim::MissionCaseOptions opt = a.cases;
+    opt.seed = t.seed;
+    const auto cases = sim::mission_cases(sim::load_scenario(t.scenario), places, opt);
+    std::map<std::string, int> count;
+    for (const auto& c : cases)
+      out.push_back({t.scenario,
+                     "ours",
+                     t.seed,
+                     t.dir.parent_path() / (c.kind + "-" + std::to_string(count[c.kind]++)),
+                     nullptr,
+                     {"--map", map.string(), "--from", c.from, "--to", c.to},
+                     c.kind});
+  }
+  return out;
+}
+
 int run_bench(BenchArgs a) {
   if (!a.vocab.empty()) Vocabulary::load(a.vocab);  // a bad vocabulary fails now, not per run
   // A bad config fails now, not per run; its sim section sizes the images unless --width says.
@@ -312,13 +409,20 @@ int run_bench(BenchArgs a) {
   if (a.height > 0) sim_cfg.height = a.height;
   std::vector<InputPath> inputs{{a.vocab, "input vocabulary"}, {a.config, "input config"}};
   std::vector<Run> runs;  // folders relative to the bench folder until it is known
-  if (a.random > 0) {
+  if (a.missions) {
+    runs = network_teach_runs(a, sim_cfg, inputs);
+  } else if (a.random > 0) {
     for (int k = 0; k < a.random; ++k) {
       const uint64_t seed = a.first_seed + static_cast<uint64_t>(k);
       const std::string name = "random:" + std::to_string(seed);
       for (const auto& method : a.methods)
-        runs.push_back(
-            {name, method, seed, fs::path("random-" + std::to_string(seed)) / method, nullptr});
+        runs.push_back({name,
+                        method,
+                        seed,
+                        fs::path("random-" + std::to_string(seed)) / method,
+                        nullptr,
+                        {},
+                        ""});
     }
   } else {
     for (const auto& name : a.scenarios) {
@@ -329,9 +433,13 @@ int run_bench(BenchArgs a) {
       for (const auto& method : a.methods)
         for (int k = 0; k < a.seeds; ++k) {
           const uint64_t seed = a.first_seed + static_cast<uint64_t>(k);
-          runs.push_back({name, method, seed,
+          runs.push_back({name,
+                          method,
+                          seed,
                           fs::path(name).stem() / method / ("seed" + std::to_string(seed)),
-                          nullptr});
+                          nullptr,
+                          {},
+                          ""});
         }
     }
   }
@@ -355,6 +463,18 @@ int run_bench(BenchArgs a) {
   run_all(runs, a);
   nlohmann::json all = nlohmann::json::array();
   for (const auto& r : runs) all.push_back(r.report);
+  if (a.missions) {
+    std::vector<Run> cases = mission_runs(runs, a);
+    std::printf("%zu missions on %zu taught networks\n", cases.size(), runs.size());
+    run_all(cases, a);
+    for (const auto& r : cases) all.push_back(r.report);
+    const std::string table = missions_table(runs, cases);
+    write_text_file(dir / "results.json", all.dump(2) + "\n");
+    write_text_file(dir / "results.md", "# Missions\n\n" + table);
+    if (fresh) fresh->commit();
+    std::printf("\n%s", table.c_str());
+    return 0;
+  }
   const std::string table =
       a.random > 0 ? random_table(runs) : suite_table(runs, a.scenarios, a.methods);
   write_text_file(dir / "results.json", all.dump(2) + "\n");
@@ -397,13 +517,32 @@ void register_bench(CLI::App& app) {
       ->check(int_range(16, sim::kMaxImageSide));
   b->add_option("--height", a->height, "Image height (default 480)")
       ->check(int_range(16, sim::kMaxImageSide));
+  b->add_flag("--missions", a->missions,
+              "Missions over route networks (default scenario office-network; --random N: "
+              "generated networks): per world and seed one teach, then place pairs, starts along "
+              "the routes and starts off them");
+  b->add_option("--pairs", a->cases.pairs,
+                "--missions: ordered place pairs per network (default 0: every one)")
+      ->check(int_range(0, 10000));
+  b->add_option("--along-starts", a->cases.along_starts,
+                "--missions: starts at random points along the taught routes per network "
+                "(default 10)")
+      ->check(int_range(0, 10000));
+  b->add_option("--off-map-starts", a->cases.off_map_starts,
+                "--missions: starts where nothing was taught that way, per network (default 4)")
+      ->check(int_range(0, 10000));
   b->add_flag("--quick", a->quick,
               "A subset in minutes: office, office-obstacle, office-detour x ours, single-goal, "
               "bvtr-planner, 1 seed, 320x240, 2 jobs, out/bench-quick (explicit options win)");
-  commands().push_back({b, [a, b] {
-                          if (a->quick) apply_quick(*a, *b);
-                          return run_bench(*a);
-                        }});
+  commands().push_back(
+      {b, [a, b] {
+         if (a->quick) apply_quick(*a, *b);
+         if (a->missions && !b->count("--scenarios")) a->scenarios = {"office-network"};
+         if (!a->missions &&
+             (b->count("--pairs") || b->count("--along-starts") || b->count("--off-map-starts")))
+           throw InputError("--pairs, --along-starts and --off-map-starts need --missions");
+         return run_bench(*a);
+       }});
 }
 
 }  // namespace retrace::cli

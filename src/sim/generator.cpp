@@ -237,6 +237,96 @@ std::string corridor_layout(Dice& d, uint64_t seed) {
   return y;
 }
 
+/// A route network (`random-network:SEED`): an office loop whose inner block is cut in two by a
+/// cross corridor, taught as three routes, counter-clockwise like the loop: `main` along the
+/// bottom, up the right and back along the top; `shortcut` from the bottom up the cross corridor
+/// onto the top; `closing` from 3 m before the end of `main` down the left and along the bottom
+/// again. Each later route starts or ends running 2.5-8 m along an earlier one in the same
+/// direction, where the teach links them by junctions. Half of the worlds are aliased: every poster
+/// one of two pictures and the two blocks alike, so corridors look the same from many places.
+std::string network_layout(Dice& d, uint64_t seed) {
+  const double cw = d.uniform(2.4, 3.4), m = cw / 2;
+  const double W = d.uniform(std::max(14.0, 3 * cw + 5), 20), H = d.uniform(8, 12);
+  const bool aliased = d.chance(0.5);
+  const std::string style = d.pick<std::string>({"office", "concrete", "plain"});
+  std::string y = fmt::format(
+      "name: random-network-{}\ndescription: Generated route network ({:.1f} x {:.1f} m office "
+      "loop with a cross corridor, corridors {:.1f} m{}), taught as three routes\nseed: {}\n"
+      "walls:\n",
+      seed, W, H, cw, aliased ? ", aliased" : "", seed % 100000);
+  auto wall = [&](Vec2 a, Vec2 b) {
+    y += fmt::format("  - {{a: [{:.2f}, {:.2f}], b: [{:.2f}, {:.2f}], style: {}}}\n", a.x(), a.y(),
+                     b.x(), b.y(), style);
+  };
+  auto rect = [&](Vec2 lo, Vec2 hi) {
+    wall(lo, {hi.x(), lo.y()}), wall({hi.x(), lo.y()}, hi), wall(hi, {lo.x(), hi.y()}),
+        wall({lo.x(), hi.y()}, lo);
+  };
+  const double xc = W / 2;  // the cross corridor's centreline
+  rect({0, 0}, {W, H});
+  const Vec2 l0(cw, cw), l1(xc - m, H - cw), r0(xc + m, cw), r1(W - cw, H - cw);
+  rect(l0, l1), rect(r0, r1);
+  // Furniture against the outer walls, away from the corners and the cross corridor's ends.
+  y += "boxes:\n";
+  int nb = 0;
+  const double depth_max = std::min(0.6, cw / 2 - 0.8);
+  for (int k = 0; k < d.integer(3, 7) && depth_max > 0.3; ++k) {
+    const bool bottom = d.chance(0.5);
+    const double len = d.uniform(0.6, 1.4), dep = d.uniform(0.3, depth_max);
+    double along = d.uniform(cw + 1.0, W - cw - 1.0);
+    if (std::abs(along - xc) < m + len / 2 + 0.5) along = xc + (along < xc ? -1 : 1) * (m + len);
+    const Vec2 c(along, bottom ? dep / 2 + 0.07 : H - dep / 2 - 0.07);
+    y += fmt::format(
+        "  - {{name: furniture{}, center: [{:.2f}, {:.2f}], size: [{:.2f}, {:.2f}, {:.2f}], "
+        "style: {}}}\n",
+        nb++, c.x(), c.y(), len, dep, d.uniform(0.7, 1.9), d.pick<std::string>({"wood", "metal"}));
+  }
+  if (nb == 0) y += "  []\n";
+  // Posters every few metres on every wall that faces a corridor.
+  y += "posters:\n";
+  int np = 0;
+  const int pictures[2] = {d.integer(1, 40), d.integer(1, 40)};
+  auto posters_along = [&](Vec2 a, Vec2 b, double facing_deg) {
+    const double len = (b - a).norm();
+    for (double s = d.uniform(1, 2.5); s < len - 1; s += d.uniform(2.0, 4.0)) {
+      const Vec2 c = a + (b - a) * (s / len);
+      y += fmt::format(
+          "  - {{name: poster{}, center: [{:.2f}, {:.2f}], facing_deg: {:.0f}, seed: {}}}\n", np++,
+          c.x(), c.y(), facing_deg, aliased ? pictures[d.integer(0, 1)] : d.integer(1, 40));
+    }
+  };
+  posters_along({0, 0}, {W, 0}, 90), posters_along({W, 0}, {W, H}, 180);
+  posters_along({0, H}, {W, H}, -90), posters_along({0, 0}, {0, H}, 0);
+  for (const auto& [lo, hi] : {std::pair{l0, l1}, std::pair{r0, r1}}) {
+    posters_along(lo, {hi.x(), lo.y()}, -90), posters_along({hi.x(), lo.y()}, hi, 0);
+    posters_along({lo.x(), hi.y()}, hi, 90), posters_along(lo, {lo.x(), hi.y()}, 180);
+  }
+  // The routes on the corridors' centrelines.
+  const double top = H - m, right = W - m;
+  const std::vector<Vec2> main{{m + 1, m}, {right, m}, {right, top}, {m + 1.5, top}};
+  const std::vector<Vec2> shortcut{{m + 2.5, m}, {xc, m}, {xc, top}, {xc - 2.5, top}};
+  const std::vector<Vec2> closing{{m + 4.5, top}, {m, top}, {m, m}, {xc - 1.5, m}};
+  std::vector<Vec2> lights;
+  for (double x = 2; x < W; x += 4) lights.push_back({x, m}), lights.push_back({x, top});
+  for (double yy = 2; yy < H; yy += 4)
+    lights.push_back({m, yy}), lights.push_back({xc, yy}), lights.push_back({right, yy});
+  auto line = [](const std::vector<Vec2>& r) {
+    std::string t = "[";
+    for (size_t i = 0; i < r.size(); ++i)
+      t += fmt::format("{}[{:.2f}, {:.2f}]", i ? ", " : "", r[i].x(), r[i].y());
+    return t + "]";
+  };
+  return y + lights_yaml(lights) +
+         fmt::format(
+             "teach:\n  route: {}\n  speed: 0.3\n  name: main\n  places: {{start: start, end: "
+             "top-end}}\n  routes:\n"
+             "    - {{name: shortcut, route: {}, places: {{start: cross-bottom, end: "
+             "cross-top}}}}\n"
+             "    - {{name: closing, route: {}, places: {{end: loop-end}}}}\n"
+             "repeat:\n  to: top-end\n",
+             line(main), line(shortcut), line(closing));
+}
+
 // ----------------------------------------------------------------------------------------------
 // Repeat-time changes, placed with the world's geometry in hand.
 
@@ -433,6 +523,11 @@ Scenario generate_scenario(uint64_t seed) {
   Scenario s = parse_scenario(yaml, fmt::format("generated world (seed {})", seed));
   add_changes(s, d, allow_blocking);
   return s;
+}
+
+Scenario generate_network_scenario(uint64_t seed) {
+  Dice d(seed ^ 0x6E6574776F726BULL);  // other worlds than generate_scenario's for the same seed
+  return parse_scenario(network_layout(d, seed), fmt::format("generated network (seed {})", seed));
 }
 
 }  // namespace retrace::sim

@@ -15,6 +15,11 @@ namespace retrace::sim {
 /// The generated world for `seed`.
 Scenario generate_scenario(uint64_t seed);
 
+/// A generated route network for `seed` (`random-network:SEED`): an office loop with a cross
+/// corridor taught as three routes linked by junctions, five places, half of them aliased (two
+/// poster pictures only). No repeat-time changes: missions and starts are what it is for.
+Scenario generate_network_scenario(uint64_t seed);
+
 /// Free distance from `p` along direction `dir` (unit) to the nearest wall, box or pillar of the
 /// world (repeat-time obstacles included when `with_obstacles`), capped at `max_range`.
 double free_distance(const Scenario& s, const Vec2& p, const Vec2& dir, double max_range = 20,

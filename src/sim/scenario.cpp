@@ -845,11 +845,15 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& context
 }
 
 Scenario load_scenario(const std::string& name_or_path) {
-  if (name_or_path.rfind("random:", 0) == 0) {
-    const std::string n = name_or_path.substr(7);
+  for (const bool network : {false, true}) {
+    const std::string prefix = network ? "random-network:" : "random:";
+    if (name_or_path.rfind(prefix, 0) != 0) continue;
+    const std::string n = name_or_path.substr(prefix.size());
     if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos || n.size() > 19)
-      throw InputError("scenario '" + name_or_path + "': expected random:SEED with a number");
-    return generate_scenario(std::stoull(n));
+      throw InputError("scenario '" + name_or_path + "': expected " + prefix +
+                       "SEED with a number");
+    const uint64_t seed = std::stoull(n);
+    return network ? generate_network_scenario(seed) : generate_scenario(seed);
   }
   ExtendsChain chain;
   return load_scenario_in(name_or_path, chain, {});
