@@ -36,6 +36,19 @@ awk -F, 'NR > 1 && $18 != "" { n++ } END { exit !(n > 0) }' "$work/rep/frames.cs
   fail "repeat frames.csv has no planner commands"
 "$bin" repeat "$work/run" --map "$work/missing.rmap" --out "$work/rep2" >/dev/null 2>&1
 [ $? -eq 1 ] || fail "repeat with a missing map must exit 1"
+# bench --missions refuses, before any run, a world with no route network, another method, and
+# its options without it; with a teach that fails at once (no display) it says so and ends.
+out=$("$bin" bench --missions --scenarios hallway --out "$work/bm" 2>&1)
+[ $? -eq 1 ] && echo "$out" | grep -q "needs a route network" || fail "missions on hallway: $out"
+out=$("$bin" bench --missions --methods bvtr --out "$work/bm" 2>&1)
+[ $? -eq 1 ] && echo "$out" | grep -q "our method only" || fail "missions with bvtr: $out"
+out=$("$bin" bench --pairs 3 --out "$work/bm" 2>&1)
+[ $? -eq 1 ] && echo "$out" | grep -q "need --missions" || fail "--pairs alone: $out"
+[ ! -e "$work/bm" ] || fail "a refused bench left $work/bm"
+EGL_PLATFORM=x11 DISPLAY= "$bin" -q bench --missions --seeds 1 --width 160 --height 120 \
+  --out "$work/bm" >/dev/null 2>&1 || fail "bench --missions with a failing teach"
+grep -q "0 of 1 networks taught" "$work/bm/results.md" || fail "missions: $(cat "$work/bm/results.md")"
+grep -q '"missions"' "$work/bm/bench.json" || fail "missions bench.json: $(cat "$work/bm/bench.json")"
 # The bench records its settings and resumes: a first bench whose run fails at once (no display
 # for rendering) writes bench.json and the run's log; a report put in the run's folder is then
 # scored without driving the run again.
