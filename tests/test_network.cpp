@@ -4,6 +4,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/network/junctions.hpp"
 #include "retrace/network/mission.hpp"
+#include "retrace/network/mission_runner.hpp"
 #include "retrace/network/network_locator.hpp"
 #include "support/scratch.hpp"
 #include "support/synthetic_corridor.hpp"
@@ -81,6 +82,33 @@ TEST(Junctions, ARouteThatEndsOnAnotherIsLinkedAtItsEndAndTheOthersEndToo) {
   const MissionPlan from_main = plan_mission(net, net.route_end(0), net.route_end(2));
   ASSERT_TRUE(from_main.path) << from_main.refusal;
   EXPECT_NEAR(from_main.path->length_m, 2.0, 0.3);
+}
+
+TEST(Mission, AStartFixIsTrustedOnlyWhereTheLaserSeesItsPathFree) {
+  // The robot at the first keyframe of a 10 m chain along a corridor: the path's first 3 m lie
+  // straight ahead.
+  const Corridor c;
+  const Map chain = c.route(0, 10);
+  // A forward-looking camera on the robot (the corridor's own maps use the camera frame as the
+  // robot's): camera z along robot x, camera x along robot -y, 0.5 m up.
+  SE3 T_rc = SE3::Identity();
+  T_rc.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  T_rc.translation() = Vec3(0.1, 0, 0.5);
+  const LaserGeometry g;
+  LaserScan free_ahead, wall_ahead, nothing_valid;
+  free_ahead.ranges.assign(g.count, 1.5f);  // walls 1.5 m to the sides...
+  for (int i = g.count / 2 - 20; i <= g.count / 2 + 20; ++i)
+    free_ahead.ranges[i] = 0.f;             // ...open ahead
+  wall_ahead.ranges.assign(g.count, 1.0f);  // a wall 1 m all round: the path runs into it
+  nothing_valid.ranges.assign(g.count, std::numeric_limits<float>::quiet_NaN());
+  EXPECT_EQ(start_path_against_laser(chain, SE3::Identity(), T_rc, free_ahead, g), "");
+  const std::string into = start_path_against_laser(chain, SE3::Identity(), T_rc, wall_ahead, g);
+  EXPECT_NE(into.find("behind what the laser sees"), std::string::npos) << into;
+  EXPECT_NE(start_path_against_laser(chain, SE3::Identity(), T_rc, nothing_valid, g), "");
+  // A fix that puts the robot turned 90 deg to the right of the route (the path to its left,
+  // outside where the open beams look): the same scan contradicts it.
+  const SE3 turned = T_rc.inverse() * Pose2{0, 0, -M_PI / 2}.to_se3() * T_rc;
+  EXPECT_NE(start_path_against_laser(chain, turned, T_rc, free_ahead, g), "");
 }
 
 TEST(Mission, ShortestPathCrossesAJunctionAndItsChainComposesToTheTruth) {

@@ -36,6 +36,40 @@ void MissionRunner::start_locating(double now) {
   locate_since_s_ = now;
 }
 
+std::string start_path_against_laser(const Map& chain, const SE3& T_k_c, const SE3& T_robot_camera,
+                                     const LaserScan& scan, const LaserGeometry& laser) {
+  const SE3 T_r_k = T_robot_camera * T_k_c.inverse();  // the matched keyframe's camera
+  const KeyframeId first = chain.keyframes().front().id;
+  int checked = 0, near = 0;
+  for (const Keyframe& k : chain.keyframes()) {
+    const SE3 T_r_g = T_r_k * chain.relative(first, k.id) * T_robot_camera.inverse();
+    const Vec2 g = T_r_g.translation().head<2>();
+    const double dist = g.norm();
+    if (dist > 3.0) break;
+    if (dist < 0.5) {
+      ++near;
+      continue;
+    }
+    // The goal in the laser's frame, and the beam towards it.
+    const Vec2 lp(laser.T_robot_laser.x, laser.T_robot_laser.y);
+    const Vec2 d = Eigen::Rotation2Dd(-laser.T_robot_laser.yaw) * (g - lp);
+    const double bearing = std::atan2(d.y(), d.x());
+    const long beam = std::lround((bearing - laser.angle_min) / laser.angle_increment);
+    if (beam < 0 || beam >= static_cast<long>(scan.ranges.size()) || beam >= laser.count) continue;
+    const float r = scan.ranges[static_cast<size_t>(beam)];
+    if (!std::isfinite(r) || (r != 0 && r < laser.range_min)) continue;  // says nothing
+    ++checked;
+    if (r != 0 && r < d.norm() - 0.3)
+      return fmt::format(
+          "the path's keyframe {} ({:.1f} m ahead, {:.0f} deg) lies {:.1f} m behind what the laser "
+          "sees there",
+          k.id.value, g.x(), bearing * 180 / M_PI, d.norm() - r);
+  }
+  if (checked == 0 && near + 1 < static_cast<int>(chain.size()))
+    return "the laser sees none of the path's first metres";
+  return {};
+}
+
 RepeatOutput MissionRunner::locate(const RepeatInput& in) {
   RepeatOutput out;
   out.status = RepeatStatus::Localising;
@@ -45,6 +79,24 @@ RepeatOutput MissionRunner::locate(const RepeatInput& in) {
   if (!in.left.empty() && in.odom.finite()) {
     const SE3 T_o_c = in.odom.to_se3() * net_.route(0).map.T_robot_camera();
     fix = locator_->localize(frontend_.extract(in.left), T_o_c);
+  }
+  std::optional<MissionPlan> plan;
+  std::unique_ptr<MissionMap> mission;
+  if (fix) {
+    plan = plan_mission(net_, fix->node, goal_, mcfg_.plan);
+    if (plan->path) {
+      // The laser's word on the fix: a look-alike place elsewhere puts the path into walls.
+      mission = std::make_unique<MissionMap>(linearize(net_, *plan->path));
+      const std::string disagree =
+          in.scan ? start_path_against_laser(mission->map, fix->match.T_k_c,
+                                             net_.route(0).map.T_robot_camera(), *in.scan, laser_)
+                  : "no laser scan to check it against";
+      if (!disagree.empty()) {
+        log().debug("mission: fix at {} not trusted: {}", net_.describe(fix->node), disagree);
+        ++laser_refused_;
+        fix.reset();
+      }
+    }
   }
   const double waited = in.time_s - locate_since_s_;
   if (!fix) {
@@ -56,9 +108,12 @@ RepeatOutput MissionRunner::locate(const RepeatInput& in) {
       out.w = 0;
       out.status = RepeatStatus::Lost;
       out.message = fmt::format(
-          "not localised on the route network within {:.0f} s: the robot "
-          "did not drive",
-          mcfg_.locate_timeout_s);
+          "not localised on the route network within {:.0f} s: the robot did not drive{}",
+          mcfg_.locate_timeout_s,
+          laser_refused_ ? fmt::format(" ({} fixes refused: their paths ran into what the "
+                                       "laser sees)",
+                                       laser_refused_)
+                         : "");
       done_ = true;
       log().warn("mission: {}", out.message);
     }
@@ -67,17 +122,16 @@ RepeatOutput MissionRunner::locate(const RepeatInput& in) {
   fix_ = fix;
   fix_s_ = in.time_s - started_s_;
   if (first_fix_s_ < 0) first_fix_s_ = fix_s_;
-  const MissionPlan plan = plan_mission(net_, fix->node, goal_, mcfg_.plan);
-  if (!plan.path) {
-    refusal_ = plan.refusal;
+  if (!plan->path) {
+    refusal_ = plan->refusal;
     out.status = RepeatStatus::Lost;
-    out.message = "refused: " + plan.refusal;
+    out.message = "refused: " + plan->refusal;
     done_ = true;
     log().warn("mission {}", out.message);
     return out;
   }
-  path_ = plan.path;
-  mission_ = std::make_unique<MissionMap>(linearize(net_, *path_));
+  path_ = plan->path;
+  mission_ = std::move(mission);
   repeater_ = std::make_unique<Repeater>(mission_->map, voc_, camera_, laser_, cfg_);
   locator_.reset();
   out.message = "localised at " + net_.describe(fix->node) + "; path " + path_->describe(net_);

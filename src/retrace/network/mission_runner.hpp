@@ -26,6 +26,16 @@ struct MissionRunnerConfig {
   MissionConfig plan;
 };
 
+/// Whether the laser sees the first metres of a path planned from a start fix where the fix
+/// puts them: each of the path's keyframes 0.5-3 m from the robot (robot-base positions, from
+/// the fix and the chain's relative transforms) that lies in the laser's field is checked
+/// along its beam, and a return more than 0.3 m short of it means the path runs into something
+/// (a wall): the fix is wrong (a look-alike place elsewhere) or the way is blocked, and the robot
+/// must not drive on it. Beams without a valid return say nothing. Returns "" when the laser
+/// agrees, else why not; a path whose first metres the laser cannot check at all does not agree.
+std::string start_path_against_laser(const Map& chain, const SE3& T_k_c, const SE3& T_robot_camera,
+                                     const LaserScan& scan, const LaserGeometry& laser);
+
 class MissionRunner {
  public:
   /// The network must outlive the runner; its routes get the frames the repeat expands the
@@ -72,6 +82,7 @@ class MissionRunner {
   RepeatStats done_stats_;  ///< of the paths given up, and the locating frames
   std::vector<std::unique_ptr<MissionMap>> driven_;  ///< paths given up (their expanded frames)
   int relocalized_ = 0;
+  int laser_refused_ = 0;  ///< fixes whose path the laser contradicted (start_path_against_laser)
   bool done_ = false;
   std::string refusal_;
 };
