@@ -74,13 +74,7 @@ double RepeatController::route_progress() const {
 
 std::pair<size_t, size_t> RepeatController::match_bounds() const {
   const size_t back = static_cast<size_t>(std::max(0, cfg_.localizer.window_back));
-  // A detour skips the goals before its target when it starts; the keyframes it passes on the
-  // way stay in the window (a detour of several metres would else match nothing until its end,
-  // and arrive on odometry alone).
-  const size_t progress = mode_ == RepeatStatus::Detouring
-                              ? std::min(goals_.progress(), detour_from_progress_)
-                              : goals_.progress();
-  const size_t lo = progress > back ? progress - back : 0;
+  const size_t lo = goals_.progress() > back ? goals_.progress() - back : 0;
   size_t hi = std::min(map_.size() - 1, lo);
   for (double along = 0; hi + 1 < map_.size() && along < 1.5 * cfg_.goals.horizon_m; ++hi)
     along += map_.keyframes()[hi + 1].T_prev_this.translation().norm();
@@ -285,7 +279,6 @@ bool RepeatController::plan_detour(const Pose2& T_o_r, double now, size_t first)
       "repeat t={:.1f}s: detour to goal {} at ({:.2f}, {:.2f}), {:.1f} m, {} obstacle cells", now,
       goals_.goals()[path->target].index, path->points_o.back().x(), path->points_o.back().y(),
       path->length_m, obstacles.size());
-  if (mode_ != RepeatStatus::Detouring) detour_from_progress_ = goals_.progress();
   goals_.skip_to(path->target);  // the goals before the target are behind the obstacle
   path->target = 0;
   detour_ = std::move(path);

@@ -282,9 +282,6 @@ class RepeatController {
   std::pair<Vec2, size_t> no_path_anchor_{Vec2::Zero(), 0};  ///< where, at which progress
   double recovery_dir_ = 1;
   std::optional<DetourPath> detour_;
-  /// Route progress when the detour under way began: its goals were skipped at once (the robot
-  /// drives to the target), but it passes their keyframes and is localised against them.
-  size_t detour_from_progress_ = 0;
   std::optional<DetourPath> aside_;  ///< GivingWay: the path to the place out of the way
   /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
   /// longer sees them (beside and behind the robot) until they are past.
