@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 
 namespace retrace {
@@ -109,6 +110,32 @@ TEST(Mission, AStartFixIsTrustedOnlyWhereTheLaserSeesItsPathFree) {
   // outside where the open beams look): the same scan contradicts it.
   const SE3 turned = T_rc.inverse() * Pose2{0, 0, -M_PI / 2}.to_se3() * T_rc;
   EXPECT_NE(start_path_against_laser(chain, turned, T_rc, free_ahead, g), "");
+}
+
+TEST(Mission, AJunctionIsNeverCrossedTowardsAKeyframeBehindTheRobot) {
+  // `spur` starts at 5 m; its only junction links it to main's keyframe near 6 m, 1 m ahead of
+  // the spur's start. From the spur onto main is a hop forwards; from main onto the spur would
+  // mean turning back.
+  const Corridor c;
+  RouteNetwork net = RouteNetwork::of(c.route(0, 10), "main");
+  net.add_route("spur", c.route(5, 9));
+  const auto& kfs = net.route(0).map.keyframes();
+  const auto at6 =
+      std::min_element(kfs.begin(), kfs.end(), [&](const Keyframe& x, const Keyframe& y) {
+        return std::abs(z_on(net, {0, x.id}) - 6) < std::abs(z_on(net, {0, y.id}) - 6);
+      });
+  Junction j;
+  j.a = {0, at6->id};
+  j.b = net.route_start(1);
+  j.T_a_b = Corridor::at(z_on(net, j.a)).inverse() * Corridor::at(5.0);
+  j.inliers = 100;
+  ASSERT_LT(j.T_a_b.translation().z(), -0.5);
+  net.add_junction(j);
+  const MissionPlan on = plan_mission(net, net.route_start(1), net.route_end(0));
+  ASSERT_TRUE(on.path) << on.refusal;
+  EXPECT_EQ(on.path->junctions, 1);
+  const MissionPlan back = plan_mission(net, net.route_start(0), net.route_end(1));
+  EXPECT_FALSE(back.path) << back.path->describe(net);
 }
 
 TEST(Mission, ShortestPathCrossesAJunctionAndItsChainComposesToTheTruth) {

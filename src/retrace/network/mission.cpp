@@ -27,10 +27,15 @@ std::map<NodeRef, std::vector<Edge>> edges_of(const RouteNetwork& net, const Mis
                                      false,
                                      kfs[i + 1].T_prev_this});
   }
+  // A hop whose keyframe lies behind the one it leaves (along the camera's view) would have the
+  // robot turn back: taught routes are driven facing forwards, so such a hop is no edge.
+  const auto forwards = [&](const SE3& T_from_to) {
+    return T_from_to.translation().z() >= -cfg.junction_max_back_m;
+  };
   for (const Junction& j : net.junctions()) {
     const double cost = j.T_a_b.translation().norm() + cfg.junction_cost_m;
-    out[j.a].push_back({j.b, cost, true, j.T_a_b});
-    out[j.b].push_back({j.a, cost, true, j.T_a_b.inverse()});
+    if (forwards(j.T_a_b)) out[j.a].push_back({j.b, cost, true, j.T_a_b});
+    if (forwards(j.T_a_b.inverse())) out[j.b].push_back({j.a, cost, true, j.T_a_b.inverse()});
   }
   return out;
 }

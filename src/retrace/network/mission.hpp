@@ -40,9 +40,14 @@ struct MissionConfig {
   /// on its route is taken (each hop is one more place where the robot must match another
   /// route's keyframes).
   double junction_cost_m = 0.5;
+  /// A junction is crossed only towards a keyframe at most this far behind the one it leaves
+  /// (along its view): further back, the robot would have to turn round (the reach radius of a
+  /// goal, so that a hop between keyframes side by side is kept).
+  double junction_max_back_m = 0.3;
 };
 
-/// Dijkstra over chain edges (taught direction) and junction edges (either way).
+/// Dijkstra over chain edges (taught direction) and junction edges (either way, never towards a
+/// keyframe behind the robot).
 MissionPlan plan_mission(const RouteNetwork& net, const NodeRef& from, const NodeRef& to,
                          const MissionConfig& cfg = {});
 

@@ -236,7 +236,9 @@ bool RepeatController::decide_pass_wide(const Pose2& T_o_r, double now) {
     // on the goal, and a detour that ends on it comes in at an angle, off the taught line; it
     // drives the route there with the usual clearance.
     const size_t first = first_goal_past_parked();
-    if (first + 1 >= goals_.goals().size() || !plan_detour(T_o_r, now, first)) return false;
+    if (first >= goals_.goals().size() || goals_.goals()[first].final ||
+        !plan_detour(T_o_r, now, first))
+      return false;
   }
   if (!detour_) return false;
   if (mode_ != S::Detouring) {
