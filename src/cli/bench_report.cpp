@@ -54,33 +54,28 @@ cv::Scalar method_colour(size_t index) {
   return palette[index % std::size(palette)];
 }
 
-/// A mission's numbers from its report (absent ones as -1).
-struct MissionResult {
-  std::string status, from, to, message;
-  double end_error = -1, fix_after = -1, fix_error = -1, driven = 0;
-  size_t contacts = 0;
-  explicit MissionResult(const nlohmann::json& j)
-      : status(j.value("status", std::string("error"))),
-        message(j.value("message", std::string())),
-        end_error(j.value("endpoint_error_m", -1.0)),
-        driven(j.value("repeat_distance_m", 0.0)),
-        contacts(j.contains("contacts") && j["contacts"].is_array() ? j["contacts"].size() : 0) {
-    const auto m = j.value("mission", nlohmann::json());
-    if (!m.is_object()) return;
-    from = m.value("from", std::string()), to = m.value("to", std::string());
-    fix_after = m.value("located_after_s", -1.0), fix_error = m.value("located_error_m", -1.0);
-  }
-  bool arrived_within(double metres) const {
-    return status == "arrived" && end_error <= metres && contacts == 0;
-  }
-  bool wrong_fix() const { return fix_error > 0.5; }
-};
-
 std::string percent(size_t n, size_t of) {
   return of ? fmt::format("{}/{} ({:.0f} %)", n, of, 100.0 * n / of) : "0/0";
 }
 
+std::string end_errors(const std::vector<double>& err) {
+  return fmt::format("end error median {:.3f} m, worst {:.3f} m", stats::median(err, 0),
+                     worst(err));
+}
+
 }  // namespace
+
+MissionResult::MissionResult(const nlohmann::json& j)
+    : status(j.value("status", std::string("error"))),
+      message(j.value("message", std::string())),
+      end_error(j.value("endpoint_error_m", -1.0)),
+      driven(j.value("repeat_distance_m", 0.0)),
+      contacts(j.contains("contacts") && j["contacts"].is_array() ? j["contacts"].size() : 0) {
+  const auto m = j.value("mission", nlohmann::json());
+  if (!m.is_object()) return;
+  from = m.value("from", std::string()), to = m.value("to", std::string());
+  fix_after = m.value("located_after_s", -1.0), fix_error = m.value("located_error_m", -1.0);
+}
 
 std::string missions_table(const std::vector<BenchRun>& teach,
                            const std::vector<BenchRun>& missions) {
@@ -125,20 +120,19 @@ std::string missions_table(const std::vector<BenchRun>& teach,
   if (by.count("pair")) {
     const Tally& t = by["pair"];
     md += fmt::format(
-        "| place to place | {} | {} reachable: arrived within 0.10 m {} (end error median {:.3f} "
-        "m, worst {:.3f} m), {} contacts; {} refused before moving (moved at most {:.3f} m) | "
-        ">= 95 % arrive, 0 contacts; refused ones unmoved |\n",
-        t.runs, t.reachable, percent(t.arrived, t.reachable), stats::median(t.err, 0), worst(t.err),
-        t.contacts, t.refused, t.refused_moved);
+        "| place to place | {} | {} reachable: arrived within 0.10 m {} ({}), {} contacts; {} "
+        "refused before moving (moved at most {:.3f} m) | >= 95 % arrive, 0 contacts; refused "
+        "ones unmoved |\n",
+        t.runs, t.reachable, percent(t.arrived, t.reachable), end_errors(t.err), t.contacts,
+        t.refused, t.refused_moved);
   }
   if (by.count("along")) {
     const Tally& t = by["along"];
     md += fmt::format(
-        "| starts along the routes | {} | localised within 10 s {}, arrived within 0.10 m {} (end "
-        "error median {:.3f} m, worst {:.3f} m), {} contacts | >= 95 % localise and arrive, 0 "
-        "contacts |\n",
-        t.runs, percent(t.located_10s, t.runs), percent(t.arrived, t.runs), stats::median(t.err, 0),
-        worst(t.err), t.contacts);
+        "| starts along the routes | {} | localised within 10 s {}, arrived within 0.10 m {} ({}), "
+        "{} contacts | >= 95 % localise and arrive, 0 contacts |\n",
+        t.runs, percent(t.located_10s, t.runs), percent(t.arrived, t.runs), end_errors(t.err),
+        t.contacts);
   }
   if (by.count("off-map")) {
     const Tally& t = by["off-map"];

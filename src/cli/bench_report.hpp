@@ -24,6 +24,18 @@ std::string suite_table(const std::vector<BenchRun>& runs,
                         const std::vector<std::string>& scenarios,
                         const std::vector<std::string>& methods);
 
+/// A mission's numbers from its report (absent ones as -1): for the table and the progress line.
+struct MissionResult {
+  std::string status, from, to, message;
+  double end_error = -1, fix_after = -1, fix_error = -1, driven = 0;
+  size_t contacts = 0;
+  explicit MissionResult(const nlohmann::json& report);
+  bool arrived_within(double metres) const {
+    return status == "arrived" && end_error <= metres && contacts == 0;
+  }
+  bool wrong_fix() const { return fix_error > 0.5; }
+};
+
 /// `bench --missions`: per kind of mission (place pairs, starts along the routes, starts off
 /// them) what the route-network acceptance asks, then one row per run. `teach` are the runs that
 /// taught each network (their own mission is not counted), `missions` the rest.

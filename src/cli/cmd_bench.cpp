@@ -261,17 +261,13 @@ void run_all(std::vector<Run>& runs, const BenchArgs& a) {
       std::lock_guard<std::mutex> lock(print);
       const auto& j = runs[i].report;
       if (!runs[i].kind.empty()) {
-        const auto m = j.value("mission", nlohmann::json::object());
+        const MissionResult m(j);
         std::printf(
             "[%zu/%zu, ETA %.0f min] %s seed %llu %s %s -> %s: %s, end error %.3f m, fix "
             "error %.2f m, %zu contacts\n",
             n, runs.size(), el / n * (runs.size() - n) / 60, runs[i].scenario.c_str(),
-            static_cast<unsigned long long>(runs[i].seed), runs[i].kind.c_str(),
-            m.is_object() ? m.value("from", std::string()).c_str() : "",
-            m.is_object() ? m.value("to", std::string()).c_str() : "",
-            j.value("status", std::string("?")).c_str(), j.value("endpoint_error_m", -1.0),
-            m.is_object() ? m.value("located_error_m", -1.0) : -1.0,
-            j.contains("contacts") ? j["contacts"].size() : size_t{0});
+            static_cast<unsigned long long>(runs[i].seed), runs[i].kind.c_str(), m.from.c_str(),
+            m.to.c_str(), m.status.c_str(), m.end_error, m.fix_error, m.contacts);
         std::fflush(stdout);
         continue;
       }

@@ -3,6 +3,7 @@
 #include "retrace/common/config.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/generator.hpp"
+#include "sim/metrics.hpp"
 
 #include <fmt/format.h>
 
@@ -27,13 +28,6 @@ std::vector<Line> taught_lines(const Scenario& s) {
     for (size_t i = 0; i + 1 < l.points->size(); ++i)
       l.length += ((*l.points)[i + 1] - (*l.points)[i]).norm();
   return out;
-}
-
-double segment_distance(const Vec2& p, const Vec2& a, const Vec2& b) {
-  const Vec2 ab = b - a;
-  const double t =
-      ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-  return (p - (a + t * ab)).norm();
 }
 
 /// Cells of a `step` grid reachable from `from` through free space at least `clear` from
@@ -95,7 +89,7 @@ bool off_the_routes(const Scenario& s, const Vec2& p, double yaw, double distanc
   for (const Line& l : taught_lines(s))
     for (size_t i = 0; i + 1 < l.points->size(); ++i) {
       const Vec2 a = (*l.points)[i], b = (*l.points)[i + 1];
-      if ((b - a).norm() < 1e-9 || segment_distance(p, a, b) >= distance_m) continue;
+      if ((b - a).norm() < 1e-9 || distance_to_polyline(p, {a, b}) >= distance_m) continue;
       if ((b - a).normalized().dot(heading) > std::cos(120 * M_PI / 180)) return false;
     }
   return true;

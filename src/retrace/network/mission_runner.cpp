@@ -51,10 +51,9 @@ std::string start_path_against_laser(const Map& chain, const SE3& T_k_c, const S
       continue;
     }
     // The goal in the laser's frame, and the beam towards it.
-    const Vec2 lp(laser.T_robot_laser.x, laser.T_robot_laser.y);
-    const Vec2 d = Eigen::Rotation2Dd(-laser.T_robot_laser.yaw) * (g - lp);
+    const Vec2 d = to_robot_frame(laser.T_robot_laser, g);
     const double bearing = std::atan2(d.y(), d.x());
-    const long beam = std::lround((bearing - laser.angle_min) / laser.angle_increment);
+    const long beam = beam_towards(laser, d);
     if (beam < 0 || beam >= static_cast<long>(scan.ranges.size()) || beam >= laser.count) continue;
     const float r = scan.ranges[static_cast<size_t>(beam)];
     if (!std::isfinite(r) || (r != 0 && r < laser.range_min)) continue;  // says nothing

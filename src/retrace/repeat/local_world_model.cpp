@@ -34,8 +34,7 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
         const Pose2 T_r_l = laser_.T_robot_laser;
         const Vec2 p_r = to_robot_frame(T_o_r, p_o);
         const Vec2 p_l = to_robot_frame(T_r_l, p_r);
-        const double a = std::atan2(p_l.y(), p_l.x()) - laser_.angle_min;
-        const long i = std::lround(a / laser_.angle_increment);
+        const long i = beam_towards(laser_, p_l);
         if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
         const double range = scan.ranges[static_cast<size_t>(i)];
         if (!std::isfinite(range)) return false;  // unknown

@@ -27,8 +27,7 @@ void ObstacleMemory::clear_seen_through(const LaserScan& scan, const LaserGeomet
   for (auto it = cells_.begin(); it != cells_.end();) {
     const Vec2 q = to_robot_frame(laser, it->second.p);
     const double r = q.norm();
-    const double a = std::atan2(q.y(), q.x());
-    const int i = static_cast<int>(std::lround((a - g.angle_min) / g.angle_increment));
+    const int i = static_cast<int>(beam_towards(g, q));
     bool cleared = false;
     if (r > g.range_min && r < g.range_max && i >= 1 && i + 1 < n) {
       // All three neighbouring beams must pass beyond the cell: a beam grazing an object's edge

@@ -24,6 +24,12 @@ struct LaserGeometry {
 /// every return as free space.
 void validate_laser_geometry(const LaserGeometry& g, const ConfigCheck& c);
 
+/// The beam whose direction is nearest to the point `p_l` (laser frame): an index that may lie
+/// outside [0, count) when the point is outside the laser's field; callers check the range.
+inline long beam_towards(const LaserGeometry& g, const Vec2& p_l) {
+  return std::lround((std::atan2(p_l.y(), p_l.x()) - g.angle_min) / g.angle_increment);
+}
+
 struct LaserScan {
   double time_s = 0;
   /// Metres; 0 = no return within range_max (free along the beam); non-finite = unknown (an
