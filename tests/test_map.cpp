@@ -167,6 +167,32 @@ TEST(Map, ExperiencesSurviveSaveAndLoadAndABoundedMapKeepsTheMostUsedFrames) {
   EXPECT_EQ(c[8], 1);
 }
 
+// A repeat not to be trusted is forgotten whole: its frames on every keyframe and its entry,
+// and nothing of the experiences before it.
+TEST(Map, ForgettingAnExperienceRemovesItsFramesAndKeepsTheOthers) {
+  Map m = synthetic_map(6, 50, 5);  // one unlabelled expanded frame on keyframe 2
+  const KeyframeId k2 = m.keyframes()[2].id, k4 = m.keyframes()[4].id;
+  const FeatureSet& f = m.keyframes()[0].features;
+  EXPECT_FALSE(m.current_experience());
+  const uint32_t dusk = m.begin_experience("dusk run", "18:00");
+  m.attach_expanded(k2, Pose2{0.2, 0, 0}.to_se3(), f);
+  m.count_use(k2, m.at(k2).expanded.back().id);
+  const uint32_t night = m.begin_experience("night run", "02:00");
+  EXPECT_EQ(m.current_experience(), night);
+  m.attach_expanded(k2, Pose2{0.4, 0, 0}.to_se3(), f);
+  m.attach_expanded(k4, Pose2{0.1, 0, 0}.to_se3(), f);
+  m.attach_expanded(k4, Pose2{0.3, 0, 0}.to_se3(), f);
+  EXPECT_EQ(m.forget_experience(night), 3u);
+  ASSERT_EQ(m.experiences().size(), 1u);
+  EXPECT_EQ(m.experiences()[0].id, dusk);
+  ASSERT_EQ(m.at(k2).expanded.size(), 2u);  // the unlabelled frame and dusk's
+  EXPECT_EQ(m.at(k2).expanded[1].experience, dusk);
+  EXPECT_EQ(m.at(k2).expanded[1].uses, 1u);
+  EXPECT_TRUE(m.at(k4).expanded.empty());
+  EXPECT_EQ(m.forget_experience(night), 0u);  // twice: nothing more
+  EXPECT_EQ(m.stats().expanded_frames, 2u);
+}
+
 TEST(Map, AnExpandedFrameOfAnExperienceTheFileDoesNotListIsRefused) {
   const test::ScratchDir dir("map_experiences_bad");
   Map m = synthetic_map(4, 20, 6);

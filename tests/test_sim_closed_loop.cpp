@@ -1,5 +1,6 @@
 #include "sim/closed_loop.hpp"
 #include "sim/sim_teach_drive.hpp"
+#include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
 
@@ -128,4 +129,31 @@ TEST(ClosedLoop, MissionAcrossAJunctionArrivesAndImpossibleOnesNeverMove) {
   EXPECT_FALSE(relocalized.mission->path.empty());
   EXPECT_LT(relocalized.repeat_distance_m, 0.05);
   std::filesystem::remove_all(dir);
+}
+
+// A repeat that did not arrive teaches the saved map nothing: its frames may carry the error
+// that stopped it. Here the office changed since the teach (frames are attached) and the repeat
+// runs out of time part-way. Kept only when asked for.
+TEST(ClosedLoop, ARepeatThatDidNotArriveAddsNoFramesToTheSavedMap) {
+  const test::ScratchDir dir("unfinished_learning");
+  ClosedLoopOptions opt;
+  opt.sim.width = 320, opt.sim.height = 240;
+  opt.timeout_factor = 0;  // 60 s: about half the route
+  opt.save_expanded = true;
+  opt.out = dir / "dropped";
+  const Scenario s = load_scenario("office-changed");
+  const ClosedLoopReport dropped = run_closed_loop(s, vocabulary(), opt);
+  EXPECT_EQ(dropped.status, "timeout") << dropped.message;
+  ASSERT_GT(dropped.expanded_frames, 0);
+  const Map without = Map::load(opt.out / "map-expanded.rmap");
+  EXPECT_EQ(without.stats().expanded_frames, 0u);
+  EXPECT_TRUE(without.experiences().empty());
+
+  opt.learn_unfinished = true;
+  opt.out = dir / "kept";
+  const ClosedLoopReport kept = run_closed_loop(s, vocabulary(), opt);
+  EXPECT_EQ(kept.status, "timeout");
+  const Map with = Map::load(opt.out / "map-expanded.rmap");
+  EXPECT_EQ(with.stats().expanded_frames, static_cast<size_t>(kept.expanded_frames));
+  ASSERT_EQ(with.experiences().size(), 1u);
 }

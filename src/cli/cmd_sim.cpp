@@ -146,7 +146,7 @@ struct LoopArgs {
   std::string scenario, method = "ours", out, vocab, config, map_in, from, to;
   uint64_t seed = 1;
   int width = 0, height = 0;
-  bool save_expanded = false;
+  bool save_expanded = false, learn_unfinished = false;
   std::string experience_label, experience_when;
   bool force = false;
 };
@@ -193,6 +193,7 @@ int run_loop(const LoopArgs& a) {
   if (out) opt.out = out->temp();
   opt.map_in = a.map_in;
   opt.save_expanded = a.save_expanded;
+  opt.learn_unfinished = a.learn_unfinished;
   opt.experience_label = a.experience_label;
   opt.experience_when = a.experience_when;
   opt.from = a.from;
@@ -252,7 +253,10 @@ void register_sim(CLI::App& app) {
   sim->add_option("--from", loop->from,
                   "Start the mission at this place (default: the scenario's)");
   sim->add_flag("--save-expanded", loop->save_expanded,
-                "Write the expanded map to OUT/map-expanded.rmap");
+                "Write the expanded map to OUT/map-expanded.rmap (only a repeat that arrived "
+                "adds its frames)");
+  sim->add_flag("--learn-unfinished", loop->learn_unfinished,
+                "With --save-expanded: keep the frames of a repeat that did not arrive too");
   sim->add_option("--experience", loop->experience_label,
                   "Label of this repeat's expanded frames in the map (default: scenario and seed)");
   sim->add_option("--when", loop->experience_when,

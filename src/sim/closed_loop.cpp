@@ -303,6 +303,12 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
     write_paths(opt.out / "path.csv", taught.path, path);
     if (opt.save_expanded && method.map()) {
       Map& map = *method.map();
+      if (!r.arrived && !opt.learn_unfinished && map.current_experience())
+        if (const size_t n = map.forget_experience(*map.current_experience()))
+          log().info(
+              "the repeat ended {}: its {} expanded frames are not kept in the saved map "
+              "(--learn-unfinished keeps them)",
+              r.status, n);
       if (opt.repeat.expansion_cap_per_keyframe > 0)
         map.prune_expanded(static_cast<size_t>(opt.repeat.expansion_cap_per_keyframe));
       map.save(opt.out / "map-expanded.rmap");
@@ -468,8 +474,14 @@ ClosedLoopReport run_mission(const Scenario& s, const Vocabulary& voc, ClosedLoo
   };
   repeat_in_sim(ms, opt, taught, method, r, score, longest);
   if (opt.save_expanded && !opt.out.empty()) {
-    log().info("mission: {} expanded frames back into the network",
-               method.runner()->merge_expanded());
+    if (r.arrived || opt.learn_unfinished)
+      log().info("mission: {} expanded frames back into the network",
+                 method.runner()->merge_expanded());
+    else
+      log().info(
+          "mission ended {}: its expanded frames are not kept (--learn-unfinished "
+          "keeps them)",
+          r.status);
     net.save(opt.out / "map-expanded.rmap");
   }
   return r;

@@ -19,6 +19,10 @@ struct ClosedLoopOptions {
   std::filesystem::path out;     ///< report.json, plot.png, map.rmap; empty = write nothing
   std::filesystem::path map_in;  ///< repeat on this map instead of teaching (e.g. an expanded one)
   bool save_expanded = false;    ///< write the expanded map to out/map-expanded.rmap
+  /// Keep in the saved map the frames of a repeat that did not arrive. Off: such a repeat's
+  /// frames are dropped (they may carry the error that stopped it), what it taught the map
+  /// about older frames (their uses) is kept.
+  bool learn_unfinished = false;
   /// The experience this repeat's expanded frames belong to: which run, and when (empty: the
   /// scenario and seed; the scenario's hour when it sets one).
   std::string experience_label, experience_when;

@@ -248,6 +248,20 @@ size_t Map::prune_expanded(size_t cap_per_keyframe) {
   return dropped;
 }
 
+std::optional<uint32_t> Map::current_experience() const {
+  if (!current_experience_) return std::nullopt;
+  return current_experience_->id;
+}
+
+size_t Map::forget_experience(uint32_t id) {
+  size_t dropped = 0;
+  for (Keyframe& k : keyframes_)
+    dropped +=
+        std::erase_if(k.expanded, [&](const ExpandedFrame& e) { return e.experience == id; });
+  std::erase_if(experiences_, [&](const Experience& x) { return x.id == id; });
+  return dropped;
+}
+
 void Map::reindex() {
   index_.clear();
   for (size_t i = 0; i < keyframes_.size(); ++i) index_[keyframes_[i].id.value] = i;

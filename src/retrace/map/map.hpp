@@ -68,6 +68,11 @@ class Map {
   /// experiences left without frames. Returns how many frames were dropped. Expanded-frame
   /// positions change: a Localizer built before must be rebuilt.
   size_t prune_expanded(size_t cap_per_keyframe);
+  /// The experience frames are attached to now (begin_experience), if one was begun.
+  std::optional<uint32_t> current_experience() const;
+  /// Removes experience `id` and every expanded frame of it (a repeat whose frames are not to
+  /// be trusted); returns how many frames went. Positions change as for prune_expanded.
+  size_t forget_experience(uint32_t id);
 
   const PinholeCamera& camera() const { return camera_; }
   const SE3& T_robot_camera() const { return T_robot_camera_; }
