@@ -7,7 +7,8 @@
 #                expansion, one experience)
 #   multi        on the multi-experience map: the teach's map after one learning repeat at every
 #                hour of the study, each repeat starting from the map the one before saved
-#                (--save-expanded), bounded per keyframe and chosen from by experience triage
+#                (--save-expanded: a repeat that did not arrive adds nothing), bounded per
+#                keyframe and chosen from by experience triage
 #   single-goal  the paper's single-goal ablation, fresh map
 #   bvtr         the BVTR baseline (its own teach images)
 # The learning repeats and the runs measured use different seeds. An hour whose world is an
@@ -36,7 +37,7 @@ while [ $# -gt 0 ]; do
     --retrace) retrace="$2"; shift ;;
     --width) width="$2"; shift ;;
     --height) height="$2"; shift ;;
-    -h|--help) sed -n 2,21p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,22p "$0"; exit 0 ;;
     *) echo "day_night.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
   esac
   shift

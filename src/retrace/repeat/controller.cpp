@@ -581,6 +581,8 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
 void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("expansion_spacing_m", expansion_spacing_m, 0, 1000);
   c.in_range("expansion_min_features", expansion_min_features, 0, 100000);
+  c.in_range("expansion_max_correction_m", expansion_max_correction_m, 0, 100);
+  c.in_range("expansion_drift_per_m", expansion_drift_per_m, 0, 1);
   c.in_range("expansion_cap_per_keyframe", expansion_cap_per_keyframe, 0, 100000);
   c.in_range("hidden_view_fraction", hidden_view_fraction, 0, 1);
   c.in_range("recovery_timeout_s", recovery_timeout_s, 0.1, 1e6);

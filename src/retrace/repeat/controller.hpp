@@ -53,6 +53,10 @@ struct RepeatConfig {
   bool expand_map = true;
   double expansion_spacing_m = 0.25;  ///< at most one expanded frame per this much travel
   int expansion_min_features = 20;    ///< an unmatched frame with fewer 3D features is not kept
+  /// Unmatched frames are attached only when the matches before and after them agree to this
+  /// much plus expansion_drift_per_m per metre between them (MapExpanderConfig). 0: always.
+  double expansion_max_correction_m = 0.1;
+  double expansion_drift_per_m = 0.02;
   /// A saved expanded map keeps at most this many expanded frames per keyframe, over all its
   /// experiences: the least used are dropped (Map::prune_expanded). 0: no bound.
   int expansion_cap_per_keyframe = 8;
@@ -98,6 +102,8 @@ struct RepeatConfig {
     v.section("detour", detour), v.section("crossings", crossings), v.section("parked", parked);
     v("expand_map", expand_map), v("expansion_spacing_m", expansion_spacing_m),
         v("expansion_min_features", expansion_min_features);
+    v("expansion_max_correction_m", expansion_max_correction_m),
+        v("expansion_drift_per_m", expansion_drift_per_m);
     v("expansion_cap_per_keyframe", expansion_cap_per_keyframe);
     v("hidden_view_fraction", hidden_view_fraction);
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);

@@ -1,5 +1,7 @@
 #include "retrace/repeat/map_expander.hpp"
 
+#include "retrace/common/log.hpp"
+
 #include <algorithm>
 
 namespace retrace {
@@ -38,6 +40,23 @@ void MapExpander::keep(const FrameFeatures& f0, const Frontend& frontend, const 
 
 int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
                         RouteLocalizer& route) {
+  if (pending_.empty()) return 0;
+  if (cfg_.max_correction_m > 0) {
+    const double driven = (pending_.back().T_o_c.translation() - T_o_c_prev.translation()).norm();
+    const double allowed = cfg_.max_correction_m + cfg_.drift_per_m * driven;
+    if (!now.correction || now.correction->norm() > allowed) {
+      log().debug(
+          "map expansion: {} kept frames dropped: the match after them moved the pose "
+          "{} from the one before (at most {:.2f} m)",
+          pending_.size(),
+          now.correction ? fmt::format("{:.2f} m", now.correction->norm())
+                         : std::string("without prediction"),
+          allowed);
+      dropped_disagreeing_ += static_cast<int>(pending_.size());
+      pending_.clear();
+      return 0;
+    }
+  }
   // Keyframes between the two matched ones, with their odometry-frame poses from the earlier
   // match; each kept frame joins the nearest (paper Sec. III-C.2).
   const size_t a = map_.position(prev.keyframe), b = map_.position(now.keyframe);

@@ -14,6 +14,13 @@ namespace retrace {
 struct MapExpanderConfig {
   double spacing_m = 0.25;  ///< at most one kept frame per this much travel
   int min_features = 20;    ///< a frame with fewer 3D features is not kept
+  /// The kept frames are placed from the match before them through odometry, so that match
+  /// and the one after must agree: the later may move the pose from where odometry carried the
+  /// earlier by at most this much, plus `drift_per_m` per metre driven between them. Otherwise
+  /// one of the two was wrong and the frames would carry its error into the map (and into every
+  /// repeat that matches them): they are dropped. 0 = no check (the paper's expansion).
+  double max_correction_m = 0.1;
+  double drift_per_m = 0.02;
 };
 
 class MapExpander {
@@ -26,12 +33,14 @@ class MapExpander {
             const cv::Mat& right, const cv::Mat& depth, const SE3& T_o_c);
   /// A match `now` after the match `prev` (the camera then at `T_o_c_prev`): attaches the kept
   /// frames to the nearest keyframes between the two and registers them with `route`.
-  /// Returns how many were attached.
+  /// Returns how many were attached; none when the two matches disagree (max_correction_m).
   int attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
              RouteLocalizer& route);
   /// Drops the kept frames (a match that nothing before it places them against).
   void drop() { pending_.clear(); }
   size_t pending() const { return pending_.size(); }
+  /// Kept frames dropped so far because the matches around them disagreed.
+  int dropped_disagreeing() const { return dropped_disagreeing_; }
 
  private:
   struct Pending {
@@ -43,6 +52,7 @@ class MapExpander {
   MapExpanderConfig cfg_;
   std::vector<Pending> pending_;
   std::optional<Vec2> last_pos_;
+  int dropped_disagreeing_ = 0;
 };
 
 }  // namespace retrace
