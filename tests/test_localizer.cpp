@@ -290,8 +290,7 @@ TEST(MapExpander, KeepsUnmatchedFramesWithDepthAndAttachesEachToTheNearestKeyfra
   Localization prev, now;
   prev.keyframe = c.keyframe(2), prev.T_k_c = Corridor::at(0);
   now.keyframe = c.keyframe(4), now.T_k_c = Corridor::at(0);
-  now.correction = Vec3(0.03, 0.01, -0.04);  // the two matches agree through odometry
-  EXPECT_EQ(expander.attach(prev, Corridor::at(2.0), now, route), 1);
+  EXPECT_EQ(expander.attach(prev, Corridor::at(2.0), now, Corridor::at(4.0), route), 1);
   EXPECT_EQ(expander.pending(), 0u);
   const Keyframe& k3 = map.at(c.keyframe(3));
   ASSERT_EQ(k3.expanded.size(), 1u);
@@ -305,17 +304,17 @@ TEST(MapExpander, KeepsUnmatchedFramesWithDepthAndAttachesEachToTheNearestKeyfra
 }
 
 // The frames between two matches are placed from the first through odometry: when the second
-// moves the pose further than odometry allows, one of the two was wrong, and the frames would
-// carry that error into the map. They are dropped, as they are after a match without prediction.
+// is further from where odometry carried the first than odometry allows, one of the two was
+// wrong, and the frames would carry that error into the map. They are dropped. A match made
+// without prediction (localised again after a gap) is checked the same way.
 TEST(MapExpander, DropsTheFramesBetweenTwoMatchesThatDisagree) {
   const Corridor c;
   const Frontend frontend;
   const cv::Mat left(c.K.height, c.K.width, CV_8UC1, cv::Scalar(0));
-  Localization prev, now;
-  prev.keyframe = c.keyframe(2), prev.T_k_c = Corridor::at(0);
-  now.keyframe = c.keyframe(4), now.T_k_c = Corridor::at(0);
-  // Driven 1.1 m from the first match to the kept frame: 0.1 m + 2 % of it may be corrected.
-  auto attached = [&](std::optional<Vec3> correction, double max_correction_m) {
+  // First match at keyframe 2, the camera 2.0 m along; the second at keyframe 4, odometry says
+  // 4.0 m along, and the match says the camera is `off` from keyframe 4. Driven 2 m: 0.1 m + 2 %
+  // of it (0.14 m) may be corrected.
+  auto attached = [&](const Vec3& off, double max_correction_m) {
     Map map = c.map;
     RouteLocalizer route(map, c.voc);
     MapExpanderConfig cfg;
@@ -324,18 +323,21 @@ TEST(MapExpander, DropsTheFramesBetweenTwoMatchesThatDisagree) {
     const FrameFeatures f = c.frame(3.1);
     expander.keep(f, frontend, left, {}, depth_of(f, c.K), Corridor::at(3.1));
     EXPECT_EQ(expander.pending(), 1u);
-    now.correction = correction;
-    const int n = expander.attach(prev, Corridor::at(2.0), now, route);
+    Localization prev, now;
+    prev.keyframe = c.keyframe(2), prev.T_k_c = Corridor::at(0);
+    now.keyframe = c.keyframe(4), now.T_k_c = Corridor::at(0);
+    now.T_k_c.translation() += off;
+    const int n = expander.attach(prev, Corridor::at(2.0), now, Corridor::at(4.0), route);
     EXPECT_EQ(expander.pending(), 0u);
     EXPECT_EQ(map.stats().expanded_frames, static_cast<size_t>(n));
     EXPECT_EQ(expander.dropped_disagreeing(), 1 - n);
     return n;
   };
-  EXPECT_EQ(attached(Vec3(0.0, 0.0, 0.12), 0.1), 1);   // within 0.122 m
-  EXPECT_EQ(attached(Vec3(0.3, 0.0, 0.0), 0.1), 0);    // a 0.3 m jump sideways
-  EXPECT_EQ(attached(Vec3(0.0, 0.0, -0.13), 0.1), 0);  // just past it, behind
-  EXPECT_EQ(attached(std::nullopt, 0.1), 0);           // nothing predicted the second
-  EXPECT_EQ(attached(Vec3(0.3, 0.0, 0.0), 0), 1);      // the check off: the paper's expansion
+  EXPECT_EQ(attached(Vec3(0.0, 0.0, 0.13), 0.1), 1);    // within 0.14 m
+  EXPECT_EQ(attached(Vec3(0.05, 0.02, -0.1), 0.1), 1);  // within it, every way
+  EXPECT_EQ(attached(Vec3(0.3, 0.0, 0.0), 0.1), 0);     // a 0.3 m jump sideways
+  EXPECT_EQ(attached(Vec3(0.0, 0.0, -0.15), 0.1), 0);   // just past it, behind
+  EXPECT_EQ(attached(Vec3(0.3, 0.0, 0.0), 0), 1);       // the check off: the paper's expansion
 }
 
 }  // namespace

@@ -39,19 +39,23 @@ void MapExpander::keep(const FrameFeatures& f0, const Frontend& frontend, const 
 }
 
 int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
-                        RouteLocalizer& route) {
+                        const SE3& T_o_c_now, RouteLocalizer& route) {
   if (pending_.empty()) return 0;
   if (cfg_.max_correction_m > 0) {
-    const double driven = (pending_.back().T_o_c.translation() - T_o_c_prev.translation()).norm();
+    // Where the earlier match and odometry put the camera now, in the later match's keyframe;
+    // measured here rather than taken from the localiser, so that a match made without
+    // prediction (the robot localised again after a gap, which is where expansion matters
+    // most) is checked as well.
+    const SE3 T_k_c_odometry =
+        map_.relative(now.keyframe, prev.keyframe) * prev.T_k_c * T_o_c_prev.inverse() * T_o_c_now;
+    const double moved = (T_k_c_odometry.inverse() * now.T_k_c).translation().norm();
+    const double driven = (T_o_c_now.translation() - T_o_c_prev.translation()).norm();
     const double allowed = cfg_.max_correction_m + cfg_.drift_per_m * driven;
-    if (!now.correction || now.correction->norm() > allowed) {
+    if (moved > allowed) {
       log().debug(
-          "map expansion: {} kept frames dropped: the match after them moved the pose "
-          "{} from the one before (at most {:.2f} m)",
-          pending_.size(),
-          now.correction ? fmt::format("{:.2f} m", now.correction->norm())
-                         : std::string("without prediction"),
-          allowed);
+          "map expansion: {} kept frames dropped: the match after them is {:.2f} m from where "
+          "odometry carried the one before (at most {:.2f} m after {:.1f} m)",
+          pending_.size(), moved, allowed, driven);
       dropped_disagreeing_ += static_cast<int>(pending_.size());
       pending_.clear();
       return 0;

@@ -31,11 +31,12 @@ class MapExpander {
   /// (metres, CV_32F, or millimetres, CV_16U, aligned with `left`). Neither: nothing is kept.
   void keep(const FrameFeatures& f, const Frontend& frontend, const cv::Mat& left,
             const cv::Mat& right, const cv::Mat& depth, const SE3& T_o_c);
-  /// A match `now` after the match `prev` (the camera then at `T_o_c_prev`): attaches the kept
-  /// frames to the nearest keyframes between the two and registers them with `route`.
-  /// Returns how many were attached; none when the two matches disagree (max_correction_m).
+  /// A match `now` (the camera at `T_o_c_now`) after the match `prev` (the camera then at
+  /// `T_o_c_prev`): attaches the kept frames to the nearest keyframes between the two and
+  /// registers them with `route`. Returns how many were attached; none when the two matches
+  /// disagree (max_correction_m).
   int attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
-             RouteLocalizer& route);
+             const SE3& T_o_c_now, RouteLocalizer& route);
   /// Drops the kept frames (a match that nothing before it places them against).
   void drop() { pending_.clear(); }
   size_t pending() const { return pending_.size(); }

@@ -140,7 +140,7 @@ std::optional<Localization> Repeater::localize(const RepeatInput& in, const SE3&
     // The expanded frames that keep matching are the ones a bounded map keeps.
     if (loc->expanded) map_.count_use(loc->keyframe, *loc->expanded);
     if (prev)
-      stats_.expanded_frames += expander_.attach(*prev, T_o_c_prev, *loc, route_);
+      stats_.expanded_frames += expander_.attach(*prev, T_o_c_prev, *loc, T_o_c, route_);
     else
       expander_.drop();
   }
