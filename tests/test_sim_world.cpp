@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 
@@ -298,6 +299,73 @@ TEST(SimWorld, APolishedFloorReflects) {
   EXPECT_GT(cv::norm(ia(floor), ib(floor), cv::NORM_L1) / floor.area(), 2.0);
 }
 
+TEST(SimWorld, AGlassPaneIsSeenThroughAndStopsTheLaser) {
+  // A pane 2 m wide, 1.5 m ahead of the office's start, across the way; the same as an opaque
+  // wall of style plain, and none at all.
+  const Scenario office = load_scenario("office");
+  const Pose2 p = office.start_pose();
+  const Vec2 f(std::cos(p.yaw), std::sin(p.yaw)), l(-f.y(), f.x()), at = Vec2(p.x, p.y) + 1.5 * f;
+  const auto with_pane = [&](const std::string& style) {
+    Scenario s = office;
+    Wall w;
+    w.a = at + l, w.b = at - l, w.height = 2.0, w.thickness = 0.02, w.style = style;
+    s.walls.push_back(w);
+    return s;
+  };
+  const auto view = [&](const Scenario& s) {
+    Simulator sim(s, Phase::Teach, noiseless(small_config()), 1);
+    const cv::Mat grey = sim.render(false).left;
+    const LaserScan scan = sim.laser();
+    const Calibration c = sim.calibration();
+    const int ahead = static_cast<int>(std::lround(-c.laser.angle_min / c.laser.angle_increment));
+    return std::pair{
+        grey(cv::Rect(grey.cols / 4, grey.rows / 4, grey.cols / 2, grey.rows / 2)).clone(),
+        scan.ranges.at(ahead)};
+  };
+  const auto differ = [](const cv::Mat& a, const cv::Mat& b) {
+    return cv::norm(a, b, cv::NORM_L1) / a.total();
+  };
+  const auto [none, none_range] = view(office);
+  const auto [glass, glass_range] = view(with_pane("glass"));
+  const auto [plain, plain_range] = view(with_pane("plain"));
+  const double to_pane = 1.5 - RobotGeometry{}.laser_x;
+  // The laser stops at the pane as at a wall, and sees past where there is none.
+  EXPECT_NEAR(glass_range, to_pane, 0.05);
+  EXPECT_NEAR(plain_range, to_pane, 0.05);
+  EXPECT_TRUE(none_range == 0 || none_range > to_pane + 0.5) << none_range;
+  // The camera sees through it: the view changes (the tint), far less than behind a wall, and
+  // what lies behind stays in view (its structure correlates with the view without the pane).
+  EXPECT_GT(differ(glass, none), 1.0);
+  EXPECT_LT(differ(glass, none), 0.5 * differ(plain, none));
+  cv::Mat score;
+  cv::matchTemplate(glass, none, score, cv::TM_CCOEFF_NORMED);
+  EXPECT_GT(score.at<float>(0, 0), 0.8);
+  cv::matchTemplate(plain, none, score, cv::TM_CCOEFF_NORMED);
+  EXPECT_LT(score.at<float>(0, 0), 0.5);
+}
+
+TEST(SimScenario, TheShippedScenarioFilesLoadAndBuild) {
+  for (const char* file : {"office-glass.yaml", "route-1km.yaml", "vocab-world.yaml"}) {
+    SCOPED_TRACE(file);
+    const Scenario s = load_scenario(std::string(RETRACE_SOURCE_DIR) + "/data/scenarios/" + file);
+    EXPECT_GE(s.teach_route.size(), 2u);
+    EXPECT_FALSE(
+        build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose()).xml.empty());
+  }
+  const Scenario glass =
+      load_scenario(std::string(RETRACE_SOURCE_DIR) + "/data/scenarios/office-glass.yaml");
+  EXPECT_EQ(std::count_if(glass.walls.begin(), glass.walls.end(),
+                          [](const Wall& w) { return w.style == "glass"; }),
+            3);
+  // The corridor generator's bound lies past the 1 km route and is still enforced.
+  try {
+    parse_scenario("corridor: {segments: [{straight: 1500}, {straight: 600}]}\n", "t");
+    ADD_FAILURE() << "a 2.1 km corridor was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("longer than 2000 m"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SimScenario, DaylightAndLightsOffAreCheckedWhenLoaded) {
   const std::string base = "extends: office\n";
   const Scenario ok =
@@ -323,6 +391,7 @@ TEST(SimScenario, DaylightAndLightsOffAreCheckedWhenLoaded) {
   EXPECT_NE(error("daylight: {hour: 3, suun: 1}\n").find("suun"), std::string::npos);
   EXPECT_NE(error("repeat: {lights_off: [99]}\n").find("no light 99"), std::string::npos);
   EXPECT_NE(error("floor_reflectance: 2\n").find("floor_reflectance"), std::string::npos);
+  EXPECT_NE(error("glass_reflectance: -0.1\n").find("glass_reflectance"), std::string::npos);
 }
 
 TEST(SimWorld, AWorldOfMoreGeomsThanAFixedSceneBufferStillRendersAll) {

@@ -466,8 +466,9 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
   check_keys(root, scenario, "", c);
 }
 
-/// Longest corridor the generator builds (it samples the centreline every 0.5 m).
-constexpr double kMaxCorridorLength = 1000;
+/// Longest corridor the generator builds (it samples the centreline every 0.5 m); the 1 km scale
+/// route (data/scenarios/route-1km.yaml, 1,012 m) fits.
+constexpr double kMaxCorridorLength = 2000;
 
 /// The corridor generator's numbers, before it runs (it would build walls from any of them).
 void check_corridor(const YAML::Node& n, const Ctx& c) {

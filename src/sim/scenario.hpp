@@ -17,7 +17,7 @@ struct Wall {
   Vec2 a{0, 0}, b{1, 0};
   double thickness = 0.12;
   double height = 2.6;
-  std::string style = "office";  ///< texture style: office, plain, concrete
+  std::string style = "office";  ///< texture style: office, plain, concrete; or glass (a pane)
   int texture = -1;              ///< texture variant; -1 = unique per wall (from the seed)
 };
 

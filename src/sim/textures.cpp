@@ -177,8 +177,10 @@ cv::Mat make_texture(const std::string& style, uint64_t seed, int width, int hei
     for (int y = 0; y < h; y += tile) cv::line(img, {0, y}, {w, y}, cv::Scalar(190, 190, 190), 2);
     return img;
   }
-  throw InputError("unknown texture style '" + style +
-                   "' (office, plain, concrete, wood, metal, crate, door, floor, ceiling, poster)");
+  throw InputError(
+      "unknown texture style '" + style +
+      "' (office, plain, concrete, wood, metal, crate, door, floor, ceiling, poster; a wall "
+      "may also be glass)");
 }
 
 }  // namespace retrace::sim

@@ -96,6 +96,20 @@ std::string box_geom(const std::string& name, Vec2 c, double z, double yaw, Vec3
       collide ? 1 : 0);
 }
 
+/// A pane of glass: tinted, mostly transparent, with the lights' highlights. It does not mirror
+/// the world: MuJoCo 2.2 draws reflections in one geom a scene, never in a transparent one (the
+/// polished floor is the world's mirror). It collides and the laser sees it, as a framed or
+/// marked pane (real scanners often miss clear glass away from normal incidence; not modelled).
+std::string glass_pane(Builder& b, const std::string& name, const Wall& w) {
+  if (b.assets_.find("<material name=\"glass\"") == std::string::npos)
+    b.assets_ +=
+        "    <material name=\"glass\" rgba=\"0.62 0.72 0.74 0.22\" specular=\"0.8\" "
+        "shininess=\"0.9\"/>\n";
+  const Vec2 d = w.b - w.a;
+  return box_geom(name, (w.a + w.b) / 2, w.height / 2, std::atan2(d.y(), d.x()),
+                  Vec3(d.norm() / 2, w.thickness / 2, w.height / 2), "glass");
+}
+
 }  // namespace
 
 WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
@@ -149,6 +163,10 @@ WorldModel build_world(const Scenario& s, Phase phase, const RobotGeometry& rg,
   for (size_t i = 0; i < s.walls.size(); ++i) {
     const Wall& w = s.walls[i];
     const Vec2 d = w.b - w.a;
+    if (w.style == "glass") {
+      b.body_ += glass_pane(b, fmt::format("wall{}", i), w);
+      continue;
+    }
     const bool repainted = repeat && contains(rc.repainted, static_cast<int>(i));
     const uint64_t seed = (w.texture >= 0 ? s.seed * 1000 + w.texture : s.seed * 1000 + 100 + i) +
                           (repainted ? kRenewedSeed : 0);
