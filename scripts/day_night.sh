@@ -54,6 +54,9 @@ has() { [[ ",$methods," == *",$1,"* ]]; }
 export EGL_PLATFORM=${EGL_PLATFORM:-surfaceless}
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
+# One study at a time in a folder: a second would rewrite the job lists the first is reading.
+exec 9> "$out/.day_night.lock"
+flock -n 9 || { echo "day_night.sh: another day_night.sh is running in $out (choose another --out)" >&2; exit 2; }
 retrace=$(cd "$(dirname "$retrace")" && pwd)/$(basename "$retrace")
 learn_seed=1000  # the learning repeats' seeds: never those of the runs measured (1..seeds)
 
