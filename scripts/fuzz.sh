@@ -5,7 +5,12 @@
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: map vocabulary scenario run_dir)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+case "${1:-}" in
+  -h|--help) sed -n 2,5p "$0"; exit 0 ;;
+esac
 seconds="${1:-60}"
+[[ "$seconds" =~ ^[1-9][0-9]*$ ]] ||
+  { echo "fuzz.sh: SECONDS must be a positive whole number, not '$seconds' (try --help)" >&2; exit 2; }
 shift || true
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=(map vocabulary scenario run_dir)

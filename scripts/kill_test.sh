@@ -9,7 +9,12 @@
 #   record teach repeat import bench bench-resume (default all). KILL_TEST_SEED=N repeats a
 #   run's kill moments. ctest runs it with 3 kills each (cli.kill, label slow).
 set -u
+case "${1:-}" in
+  -h|--help) sed -n 2,10p "$0"; exit 0 ;;
+esac
 kills=${1:-20}
+[[ "$kills" =~ ^[1-9][0-9]*$ ]] ||
+  { echo "kill_test.sh: KILLS must be a positive whole number, not '$kills' (try --help)" >&2; exit 2; }
 bin=${2:-build/retrace}
 shift $(($# < 2 ? $# : 2))
 commands=("$@")
