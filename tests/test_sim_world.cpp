@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <filesystem>
+#include <map>
 
 using namespace retrace;
 using namespace retrace::sim;
@@ -345,15 +347,21 @@ TEST(SimWorld, AGlassPaneIsSeenThroughAndStopsTheLaser) {
 }
 
 TEST(SimScenario, TheShippedScenarioFilesLoadAndBuild) {
-  for (const char* file : {"office-glass.yaml", "route-1km.yaml", "vocab-world.yaml"}) {
-    SCOPED_TRACE(file);
-    const Scenario s = load_scenario(std::string(RETRACE_SOURCE_DIR) + "/data/scenarios/" + file);
+  // Every file there, so that one added later is checked too.
+  std::map<std::string, Scenario> shipped;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(RETRACE_SOURCE_DIR) + "/data/scenarios")) {
+    if (e.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(e.path().string());
+    const Scenario s = load_scenario(e.path().string());
     EXPECT_GE(s.teach_route.size(), 2u);
     EXPECT_FALSE(
         build_world(s, Phase::Repeat, RobotGeometry{}, WorldOptions{}, s.start_pose()).xml.empty());
+    shipped.emplace(e.path().filename().string(), s);
   }
-  const Scenario glass =
-      load_scenario(std::string(RETRACE_SOURCE_DIR) + "/data/scenarios/office-glass.yaml");
+  for (const char* file : {"office-glass.yaml", "route-1km.yaml", "vocab-world.yaml"})
+    EXPECT_EQ(shipped.count(file), 1u) << file;
+  const Scenario& glass = shipped.at("office-glass.yaml");
   EXPECT_EQ(std::count_if(glass.walls.begin(), glass.walls.end(),
                           [](const Wall& w) { return w.style == "glass"; }),
             3);
