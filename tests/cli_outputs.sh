@@ -140,6 +140,20 @@ cp -a run old
 [ ! -e old/right ] || fail "the old run's right/ images were left beside the new left/ ones"
 cmp -s old/frames.csv run/frames.csv && fail "record --force did not replace frames.csv"
 refused 1 "right" -- "$bin" teach old --out "$work/old.rmap"
+# --force replaces only what Retrace wrote: not a folder of someone's files, and a recording
+# only by another recording (a repeat's output or a closed loop's would destroy the drive).
+mkdir -p mine/sub && echo "years of work" > mine/thesis.tex
+refused 1 "$work/mine" "no Retrace command wrote it" -- "$bin" repeat run --map map.rmap \
+  --out "$work/mine" --force
+refused 1 "$work/mine" "no Retrace command wrote it" -- "$bin" sim record tiny.yaml \
+  --out "$work/mine" "${size[@]}" --force
+refused 1 "$work/run" "holds a recording" -- "$bin" repeat old --map map.rmap --out "$work/run" \
+  --force
+refused 1 "$work/run" "holds a recording" -- "$bin" sim tiny.yaml --out "$work/run" "${size[@]}" \
+  --force
+refused 1 "the current folder" -- bash -c 'cd "$0" && "$1" repeat ../run --map ../map.rmap \
+  --out . --force' "$work/rep" "$bin"
+[ -f old/.retrace-output ] || fail "a recorded run does not carry .retrace-output"
 # An empty folder is no data: no --force needed.
 mkdir empty
 "$bin" -q repeat run --map map.rmap --out empty >/dev/null && [ -s empty/frames.csv ] ||

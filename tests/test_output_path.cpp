@@ -10,9 +10,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <fstream>
-#include <regex>
 
 using namespace retrace;
 namespace fs = std::filesystem;
@@ -61,9 +62,12 @@ constexpr const char* kDead = "999999999";  // beyond any pid_max: never a runni
 TEST(OutputPath, TemporarySiblingIsDotNamedWithThePid) {
   const fs::path t = temporary_sibling("/some/dir/run");
   EXPECT_EQ(t.parent_path(), fs::path("/some/dir"));
-  EXPECT_TRUE(std::regex_match(
-      t.filename().string(),
-      std::regex("\\.run\\.retrace-tmp-" + std::to_string(::getpid()) + "-[0-9a-f]{8}")))
+  const std::string name = t.filename().string();
+  const std::string prefix = ".run.retrace-tmp-" + std::to_string(::getpid()) + "-";
+  ASSERT_EQ(name.size(), prefix.size() + 8) << t;
+  EXPECT_EQ(name.substr(0, prefix.size()), prefix) << t;
+  EXPECT_TRUE(std::all_of(name.begin() + static_cast<std::ptrdiff_t>(prefix.size()), name.end(),
+                          [](char c) { return std::isdigit(c) || (c >= 'a' && c <= 'f'); }))
       << t;
   EXPECT_NE(temporary_sibling("/some/dir/run"), t);
 }
@@ -73,6 +77,7 @@ TEST(OutputPath, FolderIsReplacedAsAWholeOnlyOnCommit) {
   fs::create_directories(dir / "out" / "right");
   write_text(dir / "out" / "old.txt", "old");
   write_text(dir / "out" / "right" / "000000.png", "old image");
+  write_text(dir / "out" / kRetraceOutputMarker, "written by retrace\n");
   {
     PendingOutput out(dir / "out", OutputKind::Folder, "output folder", {}, true);
     ASSERT_TRUE(fs::is_directory(out.temp()));
@@ -83,7 +88,8 @@ TEST(OutputPath, FolderIsReplacedAsAWholeOnlyOnCommit) {
     out.commit();
   }
   EXPECT_EQ(entries(dir), std::vector<std::string>{"out"}) << "no temporary, no old copy";
-  EXPECT_EQ(entries(dir / "out"), std::vector<std::string>{"new.txt"}) << "old files gone";
+  EXPECT_EQ(entries(dir / "out"), (std::vector<std::string>{kRetraceOutputMarker, "new.txt"}))
+      << "old files gone, the new folder marked as Retrace's";
 }
 
 TEST(OutputPath, NonEmptyFolderIsRefusedWithoutForceAnEmptyOneIsNot) {
@@ -165,12 +171,13 @@ TEST(OutputPath, ASymbolicLinkToAFolderReplacesItsTarget) {
   const test::ScratchDir dir("output_link");
   fs::create_directories(dir / "real");
   write_text(dir / "real" / "old", "old");
+  write_text(dir / "real" / "report.json", "{}");  // a folder Retrace wrote before the marker
   fs::create_symlink("real", dir / "link");
   PendingOutput out(dir / "link", OutputKind::Folder, "output folder", {}, true);
   write_text(out.temp() / "new", "new");
   out.commit();
   EXPECT_TRUE(fs::is_symlink(dir / "link"));
-  EXPECT_EQ(entries(dir / "real"), std::vector<std::string>{"new"});
+  EXPECT_EQ(entries(dir / "real"), (std::vector<std::string>{kRetraceOutputMarker, "new"}));
 }
 
 TEST(OutputPath, AnOutputThatIsInsideOrHoldsAnInputIsRefused) {
@@ -267,4 +274,104 @@ TEST(OutputPath, AFullDiskIsSaidSoNamingTheFile) {
     EXPECT_TRUE(has(m4, "/dev/full")) << m4;
     EXPECT_TRUE(has(m4, "No space left")) << m4;
   }
+}
+
+namespace {
+
+/// Runs `f` with the current folder set to `dir`, put back after.
+template <class F>
+void in_folder(const fs::path& dir, F&& f) {
+  const fs::path before = fs::current_path();
+  fs::current_path(dir);
+  try {
+    f();
+  } catch (...) {
+    fs::current_path(before);
+    throw;
+  }
+  fs::current_path(before);
+}
+
+/// A forced replacement of `dir` by an output of `kind`: the refusal's message, or empty when
+/// it was replaced.
+std::string forced_replacement(const fs::path& dir, OutputKind kind) {
+  try {
+    PendingOutput out(dir, kind, "output folder", {}, true);
+    write_text(out.temp() / "new", "new");
+    out.commit();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(OutputPath, ForceReplacesOnlyAFolderThatRetraceWrote) {
+  const test::ScratchDir dir("output_force_foreign");
+  // Someone's own files: refused, untouched, one of them named.
+  fs::create_directories(dir / "notes" / "sub");
+  write_text(dir / "notes" / "thesis.tex", "years of work");
+  const std::string msg = forced_replacement(dir / "notes", OutputKind::Folder);
+  EXPECT_TRUE(has(msg, (dir / "notes").string()) && has(msg, "no Retrace command wrote it") &&
+              has(msg, "sub"))
+      << msg;
+  EXPECT_EQ(read_text(dir / "notes" / "thesis.tex"), "years of work");
+  EXPECT_EQ(entries(dir), std::vector<std::string>{"notes"}) << "no temporary left";
+
+  // What a command commits carries the marker, so a second forced run replaces it.
+  ASSERT_EQ(forced_replacement(dir / "run", OutputKind::Folder), "");
+  EXPECT_TRUE(fs::is_regular_file(dir / "run" / kRetraceOutputMarker));
+  write_text(dir / "run" / "stale", "from the first run");
+  EXPECT_EQ(forced_replacement(dir / "run", OutputKind::Folder), "");
+  EXPECT_FALSE(fs::exists(dir / "run" / "stale"));
+
+  // A folder of an earlier version (no marker, a report) is still replaced.
+  fs::create_directories(dir / "old");
+  write_text(dir / "old" / "report.json", "{}");
+  EXPECT_EQ(forced_replacement(dir / "old", OutputKind::Folder), "");
+  EXPECT_EQ(read_text(dir / "old" / "new"), "new");
+}
+
+TEST(OutputPath, ARecordingIsReplacedOnlyByAnotherRecording) {
+  const test::ScratchDir dir("output_force_recording");
+  fs::create_directories(dir / "rec" / "left");
+  write_text(dir / "rec" / "calibration.json", "{}");
+  write_text(dir / "rec" / "frames.csv", "index\n");
+  write_text(dir / "rec" / "left" / "000000.png", "image");
+  const std::string msg = forced_replacement(dir / "rec", OutputKind::Folder);
+  EXPECT_TRUE(has(msg, "holds a recording") && has(msg, "sim record")) << msg;
+  EXPECT_EQ(read_text(dir / "rec" / "left" / "000000.png"), "image");
+  EXPECT_EQ(forced_replacement(dir / "rec", OutputKind::RunDirectory), "");
+  EXPECT_FALSE(fs::exists(dir / "rec" / "left"));
+}
+
+TEST(OutputPath, ForceNeverReplacesHomeTheCurrentFolderItsAncestorsOrAGitRepository) {
+  const test::ScratchDir dir("output_force_protected");
+  for (const char* name : {"home", "here", "repo"}) {
+    fs::create_directories(dir / name / "inner");
+    write_text(dir / name / "report.json", "{}");  // looks like Retrace's: still refused
+  }
+  fs::create_directories(dir / "repo" / ".git");
+  write_text(dir / "here" / "inner" / "report.json", "{}");
+  const char* home_before = std::getenv("HOME");
+  const std::string saved = home_before ? home_before : "";
+  ::setenv("HOME", (dir / "home").c_str(), 1);
+  const std::string home = forced_replacement(dir / "home", OutputKind::Folder);
+  if (home_before)
+    ::setenv("HOME", saved.c_str(), 1);
+  else
+    ::unsetenv("HOME");
+  EXPECT_TRUE(has(home, "your home folder")) << home;
+  std::string here, above;
+  in_folder(dir / "here" / "inner", [&] {
+    here = forced_replacement(".", OutputKind::Folder);
+    above = forced_replacement("..", OutputKind::Folder);
+  });
+  EXPECT_TRUE(has(here, "the current folder")) << here;
+  EXPECT_TRUE(has(above, "holds the current folder")) << above;
+  const std::string repo = forced_replacement(dir / "repo", OutputKind::Folder);
+  EXPECT_TRUE(has(repo, "Git repository")) << repo;
+  for (const char* name : {"home", "here", "repo"})
+    EXPECT_TRUE(fs::is_directory(dir / name / "inner")) << name << " was touched";
 }

@@ -18,7 +18,7 @@ struct ImportArgs {
 
 int run_import(const ImportArgs& a) {
   // Into a temporary run directory, moved into place when complete (never a half-written run).
-  PendingOutput out(a.out, OutputKind::Folder, "output run directory", {{a.bag, "input bag"}},
+  PendingOutput out(a.out, OutputKind::RunDirectory, "output run directory", {{a.bag, "input bag"}},
                     a.force);
   const ros1::BagImportSummary s = ros1::import_bag(a.bag, out.temp(), a.topics);
   if (s.frames == 0)

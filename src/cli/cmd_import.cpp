@@ -55,8 +55,8 @@ struct CommonArgs {
 /// a failed import leaves nothing, and the run that was there before as it was.
 template <class Import>
 ImportReport import_into(const CommonArgs& a, const Import& import) {
-  PendingOutput out(a.out, OutputKind::Folder, "output run directory", {{a.src, "input folder"}},
-                    a.force);
+  PendingOutput out(a.out, OutputKind::RunDirectory, "output run directory",
+                    {{a.src, "input folder"}}, a.force);
   const ImportReport rep = import(out.temp());
   out.commit();
   return rep;

@@ -106,7 +106,7 @@ int run_record(const RecordArgs& a) {
   // Recorded into a temporary run directory, moved into place when complete: a failed or killed
   // recording leaves the run that was there as it was (never a mix of old and new images).
   const std::vector<InputPath> inputs{scenario_input(a.scenario), {a.config, "input config"}};
-  PendingOutput run_out(a.out, OutputKind::Folder, "output run directory", inputs, a.force);
+  PendingOutput run_out(a.out, OutputKind::RunDirectory, "output run directory", inputs, a.force);
   std::optional<PendingOutput> bag_out;
   if (!a.bag.empty()) {
     bag_out.emplace(a.bag, OutputKind::File, "output bag", inputs);

@@ -387,11 +387,12 @@ std::string vocab() {
   return g_src + "/data/vocab/default.rvoc";
 }
 
-/// The pre-existing outputs every case's folder holds: a map file and an output folder. A
-/// refused command must leave both as they were.
+/// The pre-existing outputs every case's folder holds: a map file and an output folder (one that
+/// Retrace wrote, so that --force may replace it). A refused command must leave both as they were.
 void outputs(const fs::path& d) {
   put(d / "old.rmap", "an earlier map\n");
   put(d / "old-out" / "keep.txt", "an earlier output\n");
+  put(d / "old-out" / ".retrace-output", "written by retrace as its output folder\n");
 }
 
 std::vector<std::string> teach(const std::string& run = "run") {

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <climits>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <optional>
@@ -162,6 +163,46 @@ void flush_to_disk(const fs::path& p, bool folder) {
   if (rc != 0) throw InputError("cannot flush " + p.string() + " to disk: " + std::strerror(err));
 }
 
+/// The marker of a committed folder output: one line naming what wrote it.
+void write_marker(const fs::path& file, const std::string& what) {
+  std::FILE* f = std::fopen(file.c_str(), "w");
+  if (!f) throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
+  const std::string line = "written by retrace as its " + what + "\n";
+  const bool ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
+  if (std::fclose(f) != 0 || !ok)
+    throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
+}
+
+bool is_regular(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec);
+}
+
+/// A protected folder's description ("your home folder" ...), empty when `dir` is none.
+std::string protected_folder(const fs::path& dir) {
+  const std::optional<FileId> id = file_id(dir);
+  if (!id) return "";
+  if (const char* home = std::getenv("HOME"); home && *home && file_id(home) == id)
+    return "your home folder";
+  std::error_code ec;
+  const fs::path cwd = fs::current_path(ec);
+  if (!ec && file_id(cwd) == id) return "the current folder";
+  if (!ec && contains(ancestors(cwd), *id)) return "a folder that holds the current folder";
+  if (fs::exists(fs::symlink_status(dir / ".git", ec))) return "a Git repository (it holds .git)";
+  return "";
+}
+
+/// The first of `dir`'s entries by name (empty when it has none), to name one in a message.
+std::string first_entry(const fs::path& dir) {
+  std::error_code ec;
+  std::vector<std::string> names;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
+       it.increment(ec))
+    names.push_back(it->path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names.empty() ? "" : names.front();
+}
+
 std::mutex& names_mutex() {
   static std::mutex m;
   return m;
@@ -222,6 +263,26 @@ void remove_legacy_temporaries(const fs::path& file) {
   for (const auto& p : stale) fs::remove(p, ec);
 }
 
+void check_replaceable(const fs::path& dir, OutputKind kind, const std::string& what,
+                       const std::string& shown) {
+  const std::string refused = what + " " + shown + " exists and --force will not replace it: ";
+  const std::string yourself = "; remove it yourself or write elsewhere";
+  if (const std::string p = protected_folder(dir); !p.empty())
+    throw InputError(refused + "it is " + p + yourself);
+  const bool recording = is_regular(dir / "calibration.json") && is_regular(dir / "frames.csv");
+  if (recording && kind != OutputKind::RunDirectory)
+    throw InputError(refused +
+                     "it holds a recording (calibration.json, frames.csv), which only another "
+                     "recording replaces (sim record, import, bag import)" +
+                     yourself);
+  if (recording || is_regular(dir / kRetraceOutputMarker)) return;
+  for (const char* name : {"report.json", "bench.json", "results.json", "scale.json",
+                           "summary.json", "map.rmap", "log.txt"})
+    if (is_regular(dir / name)) return;  // written by a version before the marker
+  throw InputError(refused + "no Retrace command wrote it (it has no " + kRetraceOutputMarker +
+                   "; it holds " + first_entry(dir) + ")" + yourself);
+}
+
 CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::string& what,
                            const std::vector<InputPath>& inputs) {
   bool was_link = false;
@@ -238,12 +299,12 @@ CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::str
       throw InputError(
           what + " " + shown + " is " + type_name(st.st_mode) +
           (S_ISDIR(st.st_mode) ? ", not a file" : ", not a regular file (refusing to replace it)"));
-    if (kind == OutputKind::Folder && !S_ISDIR(st.st_mode))
+    if (kind != OutputKind::File && !S_ISDIR(st.st_mode))
       throw InputError(
           what + " " + shown + " is " + type_name(st.st_mode) +
           (S_ISREG(st.st_mode) ? ", not a folder" : ", not a folder (refusing to replace it)"));
     std::error_code ec;
-    if (kind == OutputKind::Folder) r.empty_folder = fs::is_empty(r.path, ec) && !ec;
+    if (kind != OutputKind::File) r.empty_folder = fs::is_empty(r.path, ec) && !ec;
   } else if (errno != ENOENT && errno != ENOTDIR) {
     throw InputError("cannot check " + what + " " + shown + ": " + std::strerror(errno));
   }
@@ -277,10 +338,12 @@ PendingOutput::PendingOutput(const fs::path& path, OutputKind kind, std::string 
   const CheckedOutput c = check_output(path, kind, what_, inputs);
   final_ = c.path;
   shown_ = path.string();
-  if (kind == OutputKind::Folder && c.exists && !c.empty_folder && !force)
+  const bool folder = kind != OutputKind::File;
+  if (folder && c.exists && !c.empty_folder && !force)
     throw InputError(what_ + " " + shown_ +
                      " exists and is not empty; pass --force to replace it (the old contents "
                      "are removed only once the new output is complete)");
+  if (folder && c.exists && !c.empty_folder) check_replaceable(final_, kind, what_, shown_);
   try {
     std::vector<fs::path> missing;
     std::error_code ec;
@@ -294,7 +357,7 @@ PendingOutput::PendingOutput(const fs::path& path, OutputKind kind, std::string 
       made_parents_.push_back(*it);
     }
     temp_ = temporary_sibling(final_);
-    if (kind == OutputKind::Folder && !fs::create_directory(temp_, ec))
+    if (folder && !fs::create_directory(temp_, ec))
       throw InputError("cannot create " + what_ + " " + shown_ + " (" + temp_.string() +
                        "): " + ec.message());
   } catch (...) {
@@ -324,7 +387,8 @@ void PendingOutput::commit() {
   const std::string what = what_ + " " + shown_;
   struct stat st;
   if (::lstat(temp_.c_str(), &st) != 0) throw InputError(what + ": nothing was written");
-  const bool folder = kind_ == OutputKind::Folder;
+  const bool folder = kind_ != OutputKind::File;
+  if (folder) write_marker(temp_ / kRetraceOutputMarker, what_);
   flush_to_disk(temp_, folder);
   const fs::path dir = final_.parent_path();
   // What is there now (it may have changed during the work): judged as before the work.
@@ -333,8 +397,11 @@ void PendingOutput::commit() {
     std::error_code ec;
     if (!(folder ? S_ISDIR(st.st_mode) : S_ISREG(st.st_mode)))
       throw InputError(what + " became " + type_name(st.st_mode) + " during the work; left as is");
-    if (folder && !force_ && !fs::is_empty(final_, ec))
-      throw InputError(what + " was filled by someone else during the work; left as is");
+    if (folder && !fs::is_empty(final_, ec)) {
+      if (!force_)
+        throw InputError(what + " was filled by someone else during the work; left as is");
+      check_replaceable(final_, kind_, what_, shown_);  // it may have changed during the work
+    }
   }
   if (!folder) {
     if (::rename(temp_.c_str(), final_.c_str()) != 0)

@@ -15,7 +15,24 @@
 
 namespace retrace {
 
-enum class OutputKind { File, Folder };
+/// What an output is. A run directory is a folder holding a recording (docs/run-directory.md):
+/// only an output that is itself one may replace a recording with --force.
+enum class OutputKind { File, Folder, RunDirectory };
+
+/// The file every folder output carries once committed: it marks a folder that --force may
+/// replace (`kRetraceOutputMarker`, a line naming what wrote it).
+inline constexpr const char* kRetraceOutputMarker = ".retrace-output";
+
+/// Throws InputError unless `force` may replace the existing non-empty folder `dir` (absolute,
+/// links resolved) with an output of `kind`. Never replaced: the file system's root, the home
+/// folder, the current folder or one of its ancestors, a folder holding a Git repository; a
+/// recording (calibration.json and frames.csv), except by another run directory; a folder that
+/// no Retrace command wrote (neither the marker nor one of the files Retrace writes at a
+/// folder's top: report.json, bench.json, results.json, scale.json, summary.json, map.rmap,
+/// log.txt).
+/// `shown` and `what` name it in the message.
+void check_replaceable(const std::filesystem::path& dir, OutputKind kind, const std::string& what,
+                       const std::string& shown);
 
 /// An input that an output must not be, lie inside, or contain ("input run directory" ...).
 struct InputPath {
@@ -55,7 +72,8 @@ CheckedOutput check_output(const std::filesystem::path& path, OutputKind kind,
                            const std::string& what, const std::vector<InputPath>& inputs = {});
 
 /// One output being written: checked on construction (check_output, and an existing non-empty
-/// folder refused unless `force`), written into temp(), moved into place by commit(). Destroyed
+/// folder refused unless `force` and check_replaceable allow it), written into temp(), moved into
+/// place by commit(), a folder with the marker written into it. Destroyed
 /// uncommitted (an exception, an early return), it removes the temporary and the parent folders
 /// it made, leaving what was there before as it was.
 class PendingOutput {
