@@ -340,5 +340,42 @@ TEST(MapExpander, DropsTheFramesBetweenTwoMatchesThatDisagree) {
   EXPECT_EQ(attached(Vec3(0.3, 0.0, 0.0), 0), 1);       // the check off: the paper's expansion
 }
 
+// Odometry reads 5 % short and the later match says so: the camera is 2.1 m past the first
+// match, not 2.0 m, and 0.08 m to the right. A frame kept 1.1 m along odometry's way (truly
+// 1.155 m) gets 55 % of that correction, so it is placed where it was rather than where
+// odometry from the first match alone puts it (0.055 m short, 0.044 m aside).
+TEST(MapExpander, SharesTheLaterMatchsCorrectionAmongTheFramesByTheWayDrivenToEach) {
+  const Corridor c;
+  const Frontend frontend;
+  const cv::Mat left(c.K.height, c.K.width, CV_8UC1, cv::Scalar(0));
+  auto placed = [&](bool share, double max_correction_m) {
+    Map map = c.map;
+    RouteLocalizer route(map, c.voc);
+    MapExpanderConfig cfg;
+    cfg.share_correction = share;
+    cfg.max_correction_m = max_correction_m;
+    MapExpander expander(map, StereoCamera{c.K, 0.12}, cfg);
+    const FrameFeatures f = c.frame(3.155);
+    expander.keep(f, frontend, left, {}, depth_of(f, c.K), Corridor::at(3.1));
+    Localization prev, now;
+    prev.keyframe = c.keyframe(2), prev.T_k_c = Corridor::at(0);
+    now.keyframe = c.keyframe(4), now.T_k_c = Corridor::at(0.1);
+    now.T_k_c.translation().x() += 0.08;
+    EXPECT_EQ(expander.attach(prev, Corridor::at(2.0), now, Corridor::at(4.0), route), 1);
+    const Keyframe& k3 = map.at(c.keyframe(3));
+    EXPECT_EQ(k3.expanded.size(), 1u);
+    return k3.expanded.empty() ? Vec3(1e9, 1e9, 1e9)
+                               : k3.expanded[0].T_keyframe_frame.translation();
+  };
+  const Vec3 shared = placed(true, 0.1);
+  EXPECT_NEAR(shared.z(), 0.155, 1e-6);
+  EXPECT_NEAR(shared.x(), 0.044, 1e-6);
+  // Not shared, or the check off (the paper's expansion): from the first match alone.
+  for (const Vec3& alone : {placed(false, 0.1), placed(true, 0.0)}) {
+    EXPECT_NEAR(alone.z(), 0.1, 1e-6);
+    EXPECT_NEAR(alone.x(), 0.0, 1e-6);
+  }
+}
+
 }  // namespace
 }  // namespace retrace

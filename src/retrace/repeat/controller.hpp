@@ -57,6 +57,9 @@ struct RepeatConfig {
   /// much plus expansion_drift_per_m per metre between them (MapExpanderConfig). 0: always.
   double expansion_max_correction_m = 0.1;
   double expansion_drift_per_m = 0.02;
+  /// The later match's correction shared among the frames between the two matches by the way
+  /// driven to each (MapExpanderConfig::share_correction).
+  bool expansion_share_correction = true;
   /// A saved expanded map keeps at most this many expanded frames per keyframe, over all its
   /// experiences: the least used are dropped (Map::prune_expanded). 0: no bound.
   int expansion_cap_per_keyframe = 8;
@@ -104,6 +107,7 @@ struct RepeatConfig {
         v("expansion_min_features", expansion_min_features);
     v("expansion_max_correction_m", expansion_max_correction_m),
         v("expansion_drift_per_m", expansion_drift_per_m);
+    v("expansion_share_correction", expansion_share_correction);
     v("expansion_cap_per_keyframe", expansion_cap_per_keyframe);
     v("hidden_view_fraction", hidden_view_fraction);
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);

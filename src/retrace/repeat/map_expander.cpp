@@ -61,29 +61,63 @@ int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const L
       return 0;
     }
   }
-  // Keyframes between the two matched ones, with their odometry-frame poses from the earlier
-  // match; each kept frame joins the nearest (paper Sec. III-C.2).
+  // Each kept frame in the earlier match's keyframe (ka): from that match through odometry, plus
+  // its share of the later match's correction.
+  const SE3 T_c0_now_odometry = T_o_c_prev.inverse() * T_o_c_now;
+  const SE3 T_c0_now_seen =
+      prev.T_k_c.inverse() * map_.relative(prev.keyframe, now.keyframe) * now.T_k_c;
+  const SE3 correction = T_c0_now_seen * T_c0_now_odometry.inverse();
+  const bool share = cfg_.share_correction && cfg_.max_correction_m > 0;
+  const std::vector<double> shares = way_shares(T_o_c_prev, T_o_c_now);
+  // Keyframes between the two matched ones; each kept frame joins the nearest (paper Sec.
+  // III-C.2).
   const size_t a = map_.position(prev.keyframe), b = map_.position(now.keyframe);
   const size_t lo = std::min(a, b), hi = std::max(a, b);
-  const SE3 T_o_ka = T_o_c_prev * prev.T_k_c.inverse();
   int attached = 0;
-  for (auto& p : pending_) {
+  for (size_t j = 0; j < pending_.size(); ++j) {
+    Pending& p = pending_[j];
+    const SE3 T_c0_p = T_o_c_prev.inverse() * p.T_o_c;
+    const SE3 T_ka_p = prev.T_k_c * (share ? share_of(correction, shares[j]) * T_c0_p : T_c0_p);
     size_t best = lo;
     double bd = 1e18;
-    SE3 T_o_best = T_o_ka;
+    SE3 T_ka_best = SE3::Identity();
     for (size_t i = lo; i <= hi; ++i) {
-      const KeyframeId k = map_.keyframes()[i].id;
-      const SE3 T_o_k = T_o_ka * map_.relative(prev.keyframe, k);
-      const double d = (T_o_k.translation() - p.T_o_c.translation()).norm();
-      if (d < bd) bd = d, best = i, T_o_best = T_o_k;
+      const SE3 T_ka_k = map_.relative(prev.keyframe, map_.keyframes()[i].id);
+      const double d = (T_ka_k.translation() - T_ka_p.translation()).norm();
+      if (d < bd) bd = d, best = i, T_ka_best = T_ka_k;
     }
     const KeyframeId kf = map_.keyframes()[best].id;
-    const size_t e = map_.attach_expanded(kf, T_o_best.inverse() * p.T_o_c, std::move(p.features));
+    const size_t e = map_.attach_expanded(kf, T_ka_best.inverse() * T_ka_p, std::move(p.features));
     route.add_expanded(kf, e);
     ++attached;
   }
   pending_.clear();
   return attached;
+}
+
+std::vector<double> MapExpander::way_shares(const SE3& T_o_c_prev, const SE3& T_o_c_now) const {
+  // The way driven: from the earlier match through each kept frame to the later one.
+  std::vector<double> along;
+  Vec3 at = T_o_c_prev.translation();
+  double d = 0;
+  for (const auto& p : pending_) {
+    d += (p.T_o_c.translation() - at).norm();
+    at = p.T_o_c.translation();
+    along.push_back(d);
+  }
+  const double total = d + (T_o_c_now.translation() - at).norm();
+  for (double& s : along) s = total > 0 ? s / total : 0;
+  return along;
+}
+
+SE3 MapExpander::share_of(const SE3& correction, double s) {
+  // A share of a small correction: its rotation by s of its angle about the same axis, s of its
+  // translation (the correction is bounded by the check, tenths of a metre and a few degrees).
+  const Eigen::AngleAxisd r(correction.rotation());
+  SE3 out = SE3::Identity();
+  out.linear() = Eigen::AngleAxisd(s * r.angle(), r.axis()).toRotationMatrix();
+  out.translation() = s * correction.translation();
+  return out;
 }
 
 }  // namespace retrace

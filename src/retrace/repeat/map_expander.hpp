@@ -21,6 +21,11 @@ struct MapExpanderConfig {
   /// repeat that matches them): they are dropped. 0 = no check (the paper's expansion).
   double max_correction_m = 0.1;
   double drift_per_m = 0.02;
+  /// With the check on: the later match's correction (what odometry gathered between the two)
+  /// is shared among the kept frames in proportion to the way driven to each, so that a frame
+  /// near the later match is placed by it, not by odometry from the earlier one. Off (or the
+  /// check off): each frame is placed from the earlier match through odometry alone.
+  bool share_correction = true;
 };
 
 class MapExpander {
@@ -32,9 +37,9 @@ class MapExpander {
   void keep(const FrameFeatures& f, const Frontend& frontend, const cv::Mat& left,
             const cv::Mat& right, const cv::Mat& depth, const SE3& T_o_c);
   /// A match `now` (the camera at `T_o_c_now`) after the match `prev` (the camera then at
-  /// `T_o_c_prev`): attaches the kept frames to the nearest keyframes between the two and
-  /// registers them with `route`. Returns how many were attached; none when the two matches
-  /// disagree (max_correction_m).
+  /// `T_o_c_prev`): attaches the kept frames to the nearest keyframes between the two, each
+  /// placed by both matches (share_correction), and registers them with `route`. Returns how many
+  /// were attached; none when the two matches disagree (max_correction_m).
   int attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
              const SE3& T_o_c_now, RouteLocalizer& route);
   /// Drops the kept frames (a match that nothing before it places them against).
@@ -51,6 +56,9 @@ class MapExpander {
   Map& map_;
   StereoCamera camera_;
   MapExpanderConfig cfg_;
+  /// Each kept frame's share of the way from the earlier match (0) to the later one (1).
+  std::vector<double> way_shares(const SE3& T_o_c_prev, const SE3& T_o_c_now) const;
+  static SE3 share_of(const SE3& correction, double s);
   std::vector<Pending> pending_;
   std::optional<Vec2> last_pos_;
   int dropped_disagreeing_ = 0;

@@ -31,9 +31,10 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
       cfg_(std::move(cfg)),
       frontend_(cfg_.frontend),
       route_(map, voc, cfg_.localizer),
-      expander_(map, camera,
-                {cfg_.expansion_spacing_m, cfg_.expansion_min_features,
-                 cfg_.expansion_max_correction_m, cfg_.expansion_drift_per_m}),
+      expander_(
+          map, camera,
+          {cfg_.expansion_spacing_m, cfg_.expansion_min_features, cfg_.expansion_max_correction_m,
+           cfg_.expansion_drift_per_m, cfg_.expansion_share_correction}),
       control_(map, laser, cfg_) {
   check_descriptors(map.descriptors, voc, cfg_.frontend);
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
