@@ -343,12 +343,13 @@ TEST(MapExpander, DropsTheFramesBetweenTwoMatchesThatDisagree) {
 // Odometry reads 5 % short and the later match says so: the camera is 2.1 m past the first
 // match, not 2.0 m, and 0.08 m to the right. A frame kept 1.1 m along odometry's way (truly
 // 1.155 m) gets 55 % of that correction, so it is placed where it was rather than where
-// odometry from the first match alone puts it (0.055 m short, 0.044 m aside).
+// odometry from the first match alone puts it (0.055 m short, 0.044 m aside). A heading that the
+// later match alone gives is not shared: the frame keeps odometry's.
 TEST(MapExpander, SharesTheLaterMatchsCorrectionAmongTheFramesByTheWayDrivenToEach) {
   const Corridor c;
   const Frontend frontend;
   const cv::Mat left(c.K.height, c.K.width, CV_8UC1, cv::Scalar(0));
-  auto placed = [&](bool share, double max_correction_m) {
+  auto placed = [&](bool share, double max_correction_m, double yaw_deg = 0) {
     Map map = c.map;
     RouteLocalizer route(map, c.voc);
     MapExpanderConfig cfg;
@@ -361,19 +362,23 @@ TEST(MapExpander, SharesTheLaterMatchsCorrectionAmongTheFramesByTheWayDrivenToEa
     prev.keyframe = c.keyframe(2), prev.T_k_c = Corridor::at(0);
     now.keyframe = c.keyframe(4), now.T_k_c = Corridor::at(0.1);
     now.T_k_c.translation().x() += 0.08;
+    now.T_k_c.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180, Vec3::UnitY()).toRotationMatrix() *
+                         now.T_k_c.linear();
     EXPECT_EQ(expander.attach(prev, Corridor::at(2.0), now, Corridor::at(4.0), route), 1);
     const Keyframe& k3 = map.at(c.keyframe(3));
     EXPECT_EQ(k3.expanded.size(), 1u);
-    return k3.expanded.empty() ? Vec3(1e9, 1e9, 1e9)
-                               : k3.expanded[0].T_keyframe_frame.translation();
+    return k3.expanded.empty() ? SE3::Identity() : k3.expanded[0].T_keyframe_frame;
   };
-  const Vec3 shared = placed(true, 0.1);
-  EXPECT_NEAR(shared.z(), 0.155, 1e-6);
-  EXPECT_NEAR(shared.x(), 0.044, 1e-6);
+  for (double yaw_deg : {0.0, 5.0}) {
+    const SE3 shared = placed(true, 0.1, yaw_deg);
+    EXPECT_NEAR(shared.translation().z(), 0.155, 1e-6) << yaw_deg;
+    EXPECT_NEAR(shared.translation().x(), 0.044, 1e-6) << yaw_deg;
+    EXPECT_NEAR(rotation_angle(shared), 0.0, 1e-9) << yaw_deg;
+  }
   // Not shared, or the check off (the paper's expansion): from the first match alone.
-  for (const Vec3& alone : {placed(false, 0.1), placed(true, 0.0)}) {
-    EXPECT_NEAR(alone.z(), 0.1, 1e-6);
-    EXPECT_NEAR(alone.x(), 0.0, 1e-6);
+  for (const SE3& alone : {placed(false, 0.1), placed(true, 0.0)}) {
+    EXPECT_NEAR(alone.translation().z(), 0.1, 1e-6);
+    EXPECT_NEAR(alone.translation().x(), 0.0, 1e-6);
   }
 }
 

@@ -61,12 +61,14 @@ int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const L
       return 0;
     }
   }
-  // Each kept frame in the earlier match's keyframe (ka): from that match through odometry, plus
-  // its share of the later match's correction.
-  const SE3 T_c0_now_odometry = T_o_c_prev.inverse() * T_o_c_now;
-  const SE3 T_c0_now_seen =
-      prev.T_k_c.inverse() * map_.relative(prev.keyframe, now.keyframe) * now.T_k_c;
-  const SE3 correction = T_c0_now_seen * T_c0_now_odometry.inverse();
+  // Each kept frame in the earlier match's keyframe (ka): from that match through odometry, its
+  // position moved by its share of the later match's correction, in the earlier match's camera
+  // (c0). Only the position: the check bounds the two matches' disagreement in position, not in
+  // heading, and odometry's heading over a gap is better than one match's.
+  const Vec3 p_c0_now_odometry = (T_o_c_prev.inverse() * T_o_c_now).translation();
+  const Vec3 p_c0_now_seen =
+      (prev.T_k_c.inverse() * map_.relative(prev.keyframe, now.keyframe) * now.T_k_c).translation();
+  const Vec3 correction = p_c0_now_seen - p_c0_now_odometry;
   const bool share = cfg_.share_correction && cfg_.max_correction_m > 0;
   const std::vector<double> shares = way_shares(T_o_c_prev, T_o_c_now);
   // Keyframes between the two matched ones; each kept frame joins the nearest (paper Sec.
@@ -76,8 +78,9 @@ int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const L
   int attached = 0;
   for (size_t j = 0; j < pending_.size(); ++j) {
     Pending& p = pending_[j];
-    const SE3 T_c0_p = T_o_c_prev.inverse() * p.T_o_c;
-    const SE3 T_ka_p = prev.T_k_c * (share ? share_of(correction, shares[j]) * T_c0_p : T_c0_p);
+    SE3 T_c0_p = T_o_c_prev.inverse() * p.T_o_c;
+    if (share) T_c0_p.translation() += shares[j] * correction;
+    const SE3 T_ka_p = prev.T_k_c * T_c0_p;
     size_t best = lo;
     double bd = 1e18;
     SE3 T_ka_best = SE3::Identity();
@@ -108,16 +111,6 @@ std::vector<double> MapExpander::way_shares(const SE3& T_o_c_prev, const SE3& T_
   const double total = d + (T_o_c_now.translation() - at).norm();
   for (double& s : along) s = total > 0 ? s / total : 0;
   return along;
-}
-
-SE3 MapExpander::share_of(const SE3& correction, double s) {
-  // A share of a small correction: its rotation by s of its angle about the same axis, s of its
-  // translation (the correction is bounded by the check, tenths of a metre and a few degrees).
-  const Eigen::AngleAxisd r(correction.rotation());
-  SE3 out = SE3::Identity();
-  out.linear() = Eigen::AngleAxisd(s * r.angle(), r.axis()).toRotationMatrix();
-  out.translation() = s * correction.translation();
-  return out;
 }
 
 }  // namespace retrace

@@ -21,10 +21,11 @@ struct MapExpanderConfig {
   /// repeat that matches them): they are dropped. 0 = no check (the paper's expansion).
   double max_correction_m = 0.1;
   double drift_per_m = 0.02;
-  /// With the check on: the later match's correction (what odometry gathered between the two)
-  /// is shared among the kept frames in proportion to the way driven to each, so that a frame
-  /// near the later match is placed by it, not by odometry from the earlier one. Off (or the
-  /// check off): each frame is placed from the earlier match through odometry alone.
+  /// With the check on: the later match's correction of the position (what odometry gathered
+  /// between the two) is shared among the kept frames in proportion to the way driven to each,
+  /// so that a frame near the later match is placed by it, not by odometry from the earlier
+  /// one; headings stay odometry's. Off (or the check off): each frame is placed from the
+  /// earlier match through odometry alone.
   bool share_correction = true;
 };
 
@@ -58,7 +59,6 @@ class MapExpander {
   MapExpanderConfig cfg_;
   /// Each kept frame's share of the way from the earlier match (0) to the later one (1).
   std::vector<double> way_shares(const SE3& T_o_c_prev, const SE3& T_o_c_now) const;
-  static SE3 share_of(const SE3& correction, double s);
   std::vector<Pending> pending_;
   std::optional<Vec2> last_pos_;
   int dropped_disagreeing_ = 0;
