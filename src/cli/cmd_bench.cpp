@@ -453,6 +453,7 @@ int run_bench(BenchArgs a) {
     dir = c.path;
     if (c.exists && !c.empty_folder) check_resumable(dir, a.out, settings);
     fs::create_directories(dir);
+    mark_as_retrace_output(dir, "output folder");  // as a fresh bench's folder is marked
   }
   if (!fs::exists(dir / "bench.json")) write_text_file(dir / "bench.json", settings.dump(2) + "\n");
   for (auto& r : runs) r.dir = dir / r.dir;

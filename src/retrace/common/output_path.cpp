@@ -263,6 +263,10 @@ void remove_legacy_temporaries(const fs::path& file) {
   for (const auto& p : stale) fs::remove(p, ec);
 }
 
+void mark_as_retrace_output(const fs::path& dir, const std::string& what) {
+  if (!is_regular(dir / kRetraceOutputMarker)) write_marker(dir / kRetraceOutputMarker, what);
+}
+
 void check_replaceable(const fs::path& dir, OutputKind kind, const std::string& what,
                        const std::string& shown) {
   const std::string refused = what + " " + shown + " exists and --force will not replace it: ";

@@ -23,6 +23,10 @@ enum class OutputKind { File, Folder, RunDirectory };
 /// replace (`kRetraceOutputMarker`, a line naming what wrote it).
 inline constexpr const char* kRetraceOutputMarker = ".retrace-output";
 
+/// Writes the marker into `dir`, a folder output written in place rather than through
+/// PendingOutput (a resumed bench folder), unless it is there. Throws InputError.
+void mark_as_retrace_output(const std::filesystem::path& dir, const std::string& what);
+
 /// Throws InputError unless `force` may replace the existing non-empty folder `dir` (absolute,
 /// links resolved) with an output of `kind`. Never replaced: the file system's root, the home
 /// folder, the current folder or one of its ancestors, a folder holding a Git repository; a
