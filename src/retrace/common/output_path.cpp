@@ -1,5 +1,7 @@
 #include "retrace/common/output_path.hpp"
 
+#include "retrace/common/binary_io.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -165,12 +167,8 @@ void flush_to_disk(const fs::path& p, bool folder) {
 
 /// The marker of a committed folder output: one line naming what wrote it.
 void write_marker(const fs::path& file, const std::string& what) {
-  std::FILE* f = std::fopen(file.c_str(), "w");
-  if (!f) throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
   const std::string line = "written by retrace as its " + what + "\n";
-  const bool ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
-  if (std::fclose(f) != 0 || !ok)
-    throw InputError("cannot write " + file.string() + ": " + std::strerror(errno));
+  write_file(file, reinterpret_cast<const uint8_t*>(line.data()), line.size());
 }
 
 bool is_regular(const fs::path& p) {
@@ -195,12 +193,12 @@ std::string protected_folder(const fs::path& dir) {
 /// The first of `dir`'s entries by name (empty when it has none), to name one in a message.
 std::string first_entry(const fs::path& dir) {
   std::error_code ec;
-  std::vector<std::string> names;
+  std::string first;
   for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
        it.increment(ec))
-    names.push_back(it->path().filename().string());
-  std::sort(names.begin(), names.end());
-  return names.empty() ? "" : names.front();
+    if (const std::string name = it->path().filename().string(); first.empty() || name < first)
+      first = name;
+  return first;
 }
 
 std::mutex& names_mutex() {

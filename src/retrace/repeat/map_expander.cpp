@@ -41,14 +41,17 @@ void MapExpander::keep(const FrameFeatures& f0, const Frontend& frontend, const 
 int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const Localization& now,
                         const SE3& T_o_c_now, RouteLocalizer& route) {
   if (pending_.empty()) return 0;
+  // Where the later match puts the camera now against where odometry carried the earlier one,
+  // in the earlier match's camera (c0). Measured here rather than taken from the localiser, so
+  // that a match made without prediction (the robot localised again after a gap, which is where
+  // expansion matters most) is checked as well.
+  const SE3 T_c0_o = T_o_c_prev.inverse();
+  const Vec3 p_c0_now_odometry = (T_c0_o * T_o_c_now).translation();
+  const Vec3 p_c0_now_seen =
+      (prev.T_k_c.inverse() * map_.relative(prev.keyframe, now.keyframe) * now.T_k_c).translation();
+  const Vec3 correction = p_c0_now_seen - p_c0_now_odometry;
   if (cfg_.max_correction_m > 0) {
-    // Where the earlier match and odometry put the camera now, in the later match's keyframe;
-    // measured here rather than taken from the localiser, so that a match made without
-    // prediction (the robot localised again after a gap, which is where expansion matters
-    // most) is checked as well.
-    const SE3 T_k_c_odometry =
-        map_.relative(now.keyframe, prev.keyframe) * prev.T_k_c * T_o_c_prev.inverse() * T_o_c_now;
-    const double moved = (T_k_c_odometry.inverse() * now.T_k_c).translation().norm();
+    const double moved = correction.norm();
     const double driven = (T_o_c_now.translation() - T_o_c_prev.translation()).norm();
     const double allowed = cfg_.max_correction_m + cfg_.drift_per_m * driven;
     if (moved > allowed) {
@@ -62,13 +65,9 @@ int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const L
     }
   }
   // Each kept frame in the earlier match's keyframe (ka): from that match through odometry, its
-  // position moved by its share of the later match's correction, in the earlier match's camera
-  // (c0). Only the position: the check bounds the two matches' disagreement in position, not in
-  // heading, and odometry's heading over a gap is better than one match's.
-  const Vec3 p_c0_now_odometry = (T_o_c_prev.inverse() * T_o_c_now).translation();
-  const Vec3 p_c0_now_seen =
-      (prev.T_k_c.inverse() * map_.relative(prev.keyframe, now.keyframe) * now.T_k_c).translation();
-  const Vec3 correction = p_c0_now_seen - p_c0_now_odometry;
+  // position moved by its share of the correction. Only the position: the check bounds the two
+  // matches' disagreement in position, not in heading, and odometry's heading over a gap is
+  // better than one match's.
   const bool share = cfg_.share_correction && cfg_.max_correction_m > 0;
   const std::vector<double> shares = way_shares(T_o_c_prev, T_o_c_now);
   // Keyframes between the two matched ones; each kept frame joins the nearest (paper Sec.
@@ -78,7 +77,7 @@ int MapExpander::attach(const Localization& prev, const SE3& T_o_c_prev, const L
   int attached = 0;
   for (size_t j = 0; j < pending_.size(); ++j) {
     Pending& p = pending_[j];
-    SE3 T_c0_p = T_o_c_prev.inverse() * p.T_o_c;
+    SE3 T_c0_p = T_c0_o * p.T_o_c;
     if (share) T_c0_p.translation() += shares[j] * correction;
     const SE3 T_ka_p = prev.T_k_c * T_c0_p;
     size_t best = lo;
