@@ -153,6 +153,15 @@ refused 1 "$work/run" "holds a recording" -- "$bin" sim tiny.yaml --out "$work/r
   --force
 refused 1 "the current folder" -- bash -c 'cd "$0" && "$1" repeat ../run --map ../map.rmap \
   --out . --force' "$work/rep" "$bin"
+# A file output replaces only a file of its own type, and never a file of a recording (teach's
+# --out given another run's frames.csv, a plot given one of its images).
+echo "years of work" > mine/notes.txt
+refused 1 "$work/mine/notes.txt" "not a Retrace map" -- "$bin" teach run --out "$work/mine/notes.txt"
+refused 1 "part of the recording $work/old" -- "$bin" teach run --out "$work/old/frames.csv"
+refused 1 "part of the recording $work/old" -- "$bin" map plot map.rmap \
+  --out "$work/old/left/000000.png"
+refused 1 "not a Retrace vocabulary" -- "$bin" vocab train run/left --out "$work/map.rmap"
+refused 1 "not a PNG image" -- "$bin" map plot map.rmap --out "$work/mine/notes.txt"
 [ -f old/.retrace-output ] || fail "a recorded run does not carry .retrace-output"
 # An empty folder is no data: no --force needed.
 mkdir empty

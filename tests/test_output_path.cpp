@@ -55,6 +55,8 @@ bool has(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
 
+const std::string kMapHead("RTMAP\0\0\0", 8);  // how a Retrace map file starts
+
 constexpr const char* kDead = "999999999";  // beyond any pid_max: never a running process
 
 }  // namespace
@@ -116,23 +118,23 @@ TEST(OutputPath, UncommittedOutputLeavesNothingNotEvenItsParentFolders) {
     write_text(out.temp() / "left" / "000000.png", "partial");
   }  // as when the work throws
   EXPECT_TRUE(entries(dir).empty());
-  write_text(dir / "map.rmap", "old map");
+  write_text(dir / "map.rmap", kMapHead + "old map");
   {
-    PendingOutput out(dir / "map.rmap", OutputKind::File, "output map");
+    PendingOutput out(dir / "map.rmap", OutputKind::MapFile, "output map");
     write_text(out.temp(), "half a map");
   }
   EXPECT_EQ(entries(dir), std::vector<std::string>{"map.rmap"});
-  EXPECT_EQ(read_text(dir / "map.rmap"), "old map");
+  EXPECT_EQ(read_text(dir / "map.rmap"), kMapHead + "old map");
 }
 
 TEST(OutputPath, FileIsReplacedOnCommitAndNeedsSomethingWritten) {
   const test::ScratchDir dir("output_file");
-  write_text(dir / "map.rmap", "old");
-  PendingOutput out(dir / "map.rmap", OutputKind::File, "output map");
+  write_text(dir / "map.rmap", kMapHead + "old");
+  PendingOutput out(dir / "map.rmap", OutputKind::MapFile, "output map");
   EXPECT_FALSE(fs::exists(out.temp())) << "a file temporary is not created";
   EXPECT_TRUE(has(input_error([&] { out.commit(); }), "nothing was written"));
   atomic_write(out.temp(), std::string("new"));
-  EXPECT_EQ(read_text(dir / "map.rmap"), "old");
+  EXPECT_EQ(read_text(dir / "map.rmap"), kMapHead + "old");
   out.commit();
   EXPECT_EQ(read_text(dir / "map.rmap"), "new");
   EXPECT_EQ(entries(dir), std::vector<std::string>{"map.rmap"});
@@ -150,15 +152,15 @@ TEST(OutputPath, DevicesFifosAndWrongKindsAreRefusedNamingThePath) {
         input_error([&] { PendingOutput out(dir / name, kind, "output map", {}, true); });
     EXPECT_TRUE(has(msg, (dir / name).string()) && has(msg, expected)) << msg;
   };
-  refused("fifo", OutputKind::File, "FIFO");
+  refused("fifo", OutputKind::MapFile, "FIFO");
   refused("fifo", OutputKind::Folder, "FIFO");
-  refused("null", OutputKind::File, "character device");
-  refused("null", OutputKind::File, "symbolic link to /dev/null");
+  refused("null", OutputKind::MapFile, "character device");
+  refused("null", OutputKind::MapFile, "symbolic link to /dev/null");
   refused("null", OutputKind::Folder, "character device");
-  refused("dangling", OutputKind::File, "does not exist");
+  refused("dangling", OutputKind::MapFile, "does not exist");
   refused("plain", OutputKind::Folder, "not a folder");
-  refused("folder", OutputKind::File, "a folder, not a file");
-  refused("plain/map.rmap", OutputKind::File, "is not a folder");
+  refused("folder", OutputKind::MapFile, "a folder, not a file");
+  refused("plain/map.rmap", OutputKind::MapFile, "is not a folder");
   EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
   EXPECT_TRUE(fs::is_symlink(dir / "null") && fs::is_character_file("/dev/null"));
   EXPECT_EQ(entries(dir),
@@ -200,9 +202,9 @@ TEST(OutputPath, AnOutputThatIsInsideOrHoldsAnInputIsRefused) {
   refused(dir / "runlink", OutputKind::Folder, "is the input run directory");
   refused(dir / "run" / "repeat", OutputKind::Folder, "lies inside the input run directory");
   refused(dir / "runlink" / "left" / "x", OutputKind::Folder, "lies inside the input run");
-  refused(dir / "run" / "map.rmap", OutputKind::File, "lies inside the input run directory");
-  refused(dir / "vocab.rvoc", OutputKind::File, "is the input vocabulary");
-  refused(dir / "hardlink.rvoc", OutputKind::File, "is the input vocabulary");
+  refused(dir / "run" / "map.rmap", OutputKind::MapFile, "lies inside the input run directory");
+  refused(dir / "vocab.rvoc", OutputKind::MapFile, "is the input vocabulary");
+  refused(dir / "hardlink.rvoc", OutputKind::MapFile, "is the input vocabulary");
   refused(dir, OutputKind::Folder, "would be replaced");
   EXPECT_EQ(read_text(dir / "run" / "frames.csv"), "frames");
   // Beside the inputs is fine.
@@ -374,4 +376,76 @@ TEST(OutputPath, ForceNeverReplacesHomeTheCurrentFolderItsAncestorsOrAGitReposit
   EXPECT_TRUE(has(repo, "Git repository")) << repo;
   for (const char* name : {"home", "here", "repo"})
     EXPECT_TRUE(fs::is_directory(dir / name / "inner")) << name << " was touched";
+}
+
+namespace {
+
+/// A file output of `kind` written to `file`: the refusal's message, or empty when written.
+std::string file_replacement(const fs::path& file, OutputKind kind, const std::string& content) {
+  try {
+    PendingOutput out(file, kind, "output file");
+    write_text(out.temp(), content);
+    out.commit();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(OutputPath, AFileIsReplacedOnlyByAFileOfItsOwnTypeAndNeverInsideARecording) {
+  const test::ScratchDir dir("output_file_types");
+  // Someone's files, given as an output by mistake: refused, untouched, the type named.
+  write_text(dir / "thesis.tex", "years of work");
+  const std::string msg = file_replacement(dir / "thesis.tex", OutputKind::MapFile, kMapHead);
+  EXPECT_TRUE(has(msg, (dir / "thesis.tex").string()) && has(msg, "not a Retrace map")) << msg;
+  EXPECT_EQ(read_text(dir / "thesis.tex"), "years of work");
+  for (const auto kind : {OutputKind::VocabularyFile, OutputKind::ImageFile, OutputKind::BagFile})
+    EXPECT_FALSE(file_replacement(dir / "thesis.tex", kind, "new").empty());
+  EXPECT_EQ(read_text(dir / "thesis.tex"), "years of work");
+  EXPECT_EQ(entries(dir), std::vector<std::string>{"thesis.tex"}) << "no temporary left";
+
+  // Each type replaces a file of its own type, and a file that holds nothing.
+  const std::vector<std::pair<OutputKind, std::string>> own{
+      {OutputKind::MapFile, kMapHead},
+      {OutputKind::MapFile, std::string("RTNET\0\0\0", 8)},  // a route network is a map too
+      {OutputKind::VocabularyFile, std::string("RTVOCAB\0", 8)},
+      {OutputKind::ImageFile, "\x89PNG\r\n\x1a\n"},
+      {OutputKind::BagFile, "#ROSBAG V2.0\n"}};
+  for (const auto& [kind, head] : own) {
+    write_text(dir / "out", head + "old");
+    EXPECT_EQ(file_replacement(dir / "out", kind, "new"), "") << head;
+    EXPECT_EQ(read_text(dir / "out"), "new");
+  }
+  write_text(dir / "empty", "");
+  EXPECT_EQ(file_replacement(dir / "empty", OutputKind::MapFile, "new"), "");
+  // A map does not replace a vocabulary, nor the other way round.
+  write_text(dir / "vocab", std::string("RTVOCAB\0", 8));
+  EXPECT_TRUE(has(file_replacement(dir / "vocab", OutputKind::MapFile, "x"), "not a Retrace map"));
+  write_text(dir / "map", kMapHead);
+  EXPECT_TRUE(has(file_replacement(dir / "map", OutputKind::VocabularyFile, "x"), "vocabulary"));
+
+  // A recording's files (its image, its frames) are never replaced one by one, even by a file
+  // of their type; a new file beside them takes nothing away.
+  fs::create_directories(dir / "rec" / "left");
+  write_text(dir / "rec" / "calibration.json", "{}");
+  write_text(dir / "rec" / "frames.csv", "index\n");
+  write_text(dir / "rec" / "left" / "000000.png", "\x89PNG\r\n\x1a\nimage");
+  for (const fs::path& f : {dir / "rec" / "left" / "000000.png", dir / "rec" / "frames.csv"}) {
+    const std::string m = file_replacement(f, OutputKind::ImageFile, "new");
+    EXPECT_TRUE(has(m, "part of the recording " + (dir / "rec").string())) << m;
+  }
+  EXPECT_EQ(read_text(dir / "rec" / "left" / "000000.png"), "\x89PNG\r\n\x1a\nimage");
+  EXPECT_EQ(read_text(dir / "rec" / "frames.csv"), "index\n");
+  EXPECT_EQ(file_replacement(dir / "rec" / "map.rmap", OutputKind::MapFile, "new"), "");
+
+  // Judged again at the commit: a file put there during the work is left as it is.
+  {
+    PendingOutput out(dir / "late.rmap", OutputKind::MapFile, "output map");
+    write_text(out.temp(), "new");
+    write_text(dir / "late.rmap", "someone's file, written meanwhile");
+    EXPECT_TRUE(has(input_error([&] { out.commit(); }), "not a Retrace map"));
+  }
+  EXPECT_EQ(read_text(dir / "late.rmap"), "someone's file, written meanwhile");
 }

@@ -85,7 +85,7 @@ int run_info(const std::string& file) {
 }
 
 int run_plot(const std::string& file, const std::string& out) {
-  PendingOutput png(out, OutputKind::File, "output plot", {{file, "input map"}});
+  PendingOutput png(out, OutputKind::ImageFile, "output plot", {{file, "input map"}});
   const RouteNetwork net = RouteNetwork::load(file);
   plot_network(net, std::filesystem::path(file).filename().string()).save(png.temp());
   png.commit();

@@ -67,7 +67,7 @@ struct ViewArgs {
 int run_view(const ViewArgs& a) {
   sim::Scenario s =
       a.scenario == "random" ? sim::generate_scenario(a.seed) : sim::load_scenario(a.scenario);
-  PendingOutput png(a.out, OutputKind::File, "output image", {scenario_input(a.scenario)});
+  PendingOutput png(a.out, OutputKind::ImageFile, "output image", {scenario_input(a.scenario)});
   s.repeat.start_offset = {a.offset[0], a.offset[1], a.offset[2] * M_PI / 180};
   sim::SimConfig cfg;
   cfg.width = a.width, cfg.height = a.height;
@@ -109,7 +109,7 @@ int run_record(const RecordArgs& a) {
   PendingOutput run_out(a.out, OutputKind::RunDirectory, "output run directory", inputs, a.force);
   std::optional<PendingOutput> bag_out;
   if (!a.bag.empty()) {
-    bag_out.emplace(a.bag, OutputKind::File, "output bag", inputs);
+    bag_out.emplace(a.bag, OutputKind::BagFile, "output bag", inputs);
     const auto& run = run_out.path();
     const auto& bag = bag_out->path();
     if (std::mismatch(run.begin(), run.end(), bag.begin(), bag.end()).first == run.end())

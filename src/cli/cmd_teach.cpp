@@ -80,7 +80,7 @@ int run_teach(const TeachArgs& a) {
     for (const std::string& p : {a.start_place, a.end_place})
       if (!p.empty() && net.place(p)) throw InputError(a.into + " has a place named " + p);
   }
-  PendingOutput out(out_path, OutputKind::File, "output map", inputs);
+  PendingOutput out(out_path, OutputKind::MapFile, "output map", inputs);
   const RunDir run(a.run_dir);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   TeachConfig cfg = load_config_file<TeachConfig>(a.config);

@@ -387,10 +387,13 @@ std::string vocab() {
   return g_src + "/data/vocab/default.rvoc";
 }
 
+/// An earlier map as a map file starts (a file that is not a map is never replaced).
+const std::string kEarlierMap = std::string("RTMAP\0\0\0", 8) + "an earlier map\n";
+
 /// The pre-existing outputs every case's folder holds: a map file and an output folder (one that
 /// Retrace wrote, so that --force may replace it). A refused command must leave both as they were.
 void outputs(const fs::path& d) {
-  put(d / "old.rmap", "an earlier map\n");
+  put(d / "old.rmap", kEarlierMap);
   put(d / "old-out" / "keep.txt", "an earlier output\n");
   put(d / "old-out" / ".retrace-output", "written by retrace as its output folder\n");
 }
@@ -1700,7 +1703,7 @@ int main(int argc, char** argv) {
       if (k.find(".retrace-tmp") != std::string::npos ||
           k.find(".retrace-old") != std::string::npos)
         problems.push_back("temporary left behind: " + k);
-    if (c.code != 0 && get(dir / "old.rmap") != "an earlier map\n")
+    if (c.code != 0 && get(dir / "old.rmap") != kEarlierMap)
       problems.push_back("the earlier map changed");
     if (problems.empty()) {
       ++passed;

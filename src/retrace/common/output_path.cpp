@@ -285,6 +285,51 @@ void check_replaceable(const fs::path& dir, OutputKind kind, const std::string& 
                    "; it holds " + first_entry(dir) + ")" + yourself);
 }
 
+fs::path enclosing_recording(const fs::path& p) {
+  for (fs::path q = p;; q = q.parent_path()) {
+    if (is_regular(q / "calibration.json") && is_regular(q / "frames.csv")) return q;
+    if (!q.has_parent_path() || q.parent_path() == q) return {};
+  }
+}
+
+void check_replaceable_file(const fs::path& file, OutputKind kind, const std::string& what,
+                            const std::string& shown) {
+  const std::string refused = what + " " + shown + " exists and will not be replaced: ";
+  const std::string yourself = "; remove it yourself or write elsewhere";
+  if (const fs::path rec = enclosing_recording(file.parent_path()); !rec.empty())
+    throw InputError(refused + "it is part of the recording " + rec.string() +
+                     ", which only another recording replaces, as a whole" + yourself);
+  std::string head(8, '\0');
+  std::FILE* f = std::fopen(file.c_str(), "rb");
+  if (!f) throw InputError("cannot read " + what + " " + shown + ": " + std::strerror(errno));
+  head.resize(std::fread(head.data(), 1, head.size(), f));
+  std::fclose(f);
+  if (head.empty()) return;  // holds nothing
+  auto starts = [&](std::string_view sig) { return head.compare(0, sig.size(), sig) == 0; };
+  struct Type {
+    const char* name;
+    std::vector<std::string_view> signatures;
+  };
+  const Type type = [&]() -> Type {
+    switch (kind) {
+      case OutputKind::MapFile:
+        return {"a Retrace map",
+                {std::string_view("RTMAP\0\0\0", 8), std::string_view("RTNET\0\0\0", 8)}};
+      case OutputKind::VocabularyFile:
+        return {"a Retrace vocabulary", {std::string_view("RTVOCAB\0", 8)}};
+      case OutputKind::ImageFile:
+        return {"a PNG image", {std::string_view("\x89PNG\r\n\x1a\n", 8)}};
+      case OutputKind::BagFile:
+        return {"a ROS bag", {std::string_view("#ROSBAG ")}};
+      default:
+        return {"a file", {}};
+    }
+  }();
+  if (std::any_of(type.signatures.begin(), type.signatures.end(), starts)) return;
+  throw InputError(refused + "it is not " + type.name + ", so no Retrace command wrote it" +
+                   yourself);
+}
+
 CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::string& what,
                            const std::vector<InputPath>& inputs) {
   bool was_link = false;
@@ -293,20 +338,20 @@ CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::str
   const std::string shown =
       path.string() + (was_link ? " (a symbolic link to " + r.path.string() + ")" : "");
   remove_stale_temporaries(r.path.parent_path());
-  if (kind == OutputKind::File) remove_legacy_temporaries(r.path);
+  if (is_file_output(kind)) remove_legacy_temporaries(r.path);
   struct stat st;
   if (::stat(r.path.c_str(), &st) == 0) {
     r.exists = true;
-    if (kind == OutputKind::File && !S_ISREG(st.st_mode))
+    if (is_file_output(kind) && !S_ISREG(st.st_mode))
       throw InputError(
           what + " " + shown + " is " + type_name(st.st_mode) +
           (S_ISDIR(st.st_mode) ? ", not a file" : ", not a regular file (refusing to replace it)"));
-    if (kind != OutputKind::File && !S_ISDIR(st.st_mode))
+    if (!is_file_output(kind) && !S_ISDIR(st.st_mode))
       throw InputError(
           what + " " + shown + " is " + type_name(st.st_mode) +
           (S_ISREG(st.st_mode) ? ", not a folder" : ", not a folder (refusing to replace it)"));
     std::error_code ec;
-    if (kind != OutputKind::File) r.empty_folder = fs::is_empty(r.path, ec) && !ec;
+    if (!is_file_output(kind)) r.empty_folder = fs::is_empty(r.path, ec) && !ec;
   } else if (errno != ENOENT && errno != ENOTDIR) {
     throw InputError("cannot check " + what + " " + shown + ": " + std::strerror(errno));
   }
@@ -331,6 +376,7 @@ CheckedOutput check_output(const fs::path& path, OutputKind kind, const std::str
       throw InputError("the " + in.what + " " + in.path.string() + " lies inside the " + what +
                        " " + shown + ", which would be replaced; write the output elsewhere");
   }
+  if (r.exists && is_file_output(kind)) check_replaceable_file(r.path, kind, what, shown);
   return r;
 }
 
@@ -340,7 +386,7 @@ PendingOutput::PendingOutput(const fs::path& path, OutputKind kind, std::string 
   const CheckedOutput c = check_output(path, kind, what_, inputs);
   final_ = c.path;
   shown_ = path.string();
-  const bool folder = kind != OutputKind::File;
+  const bool folder = !is_file_output(kind);
   if (folder && c.exists && !c.empty_folder && !force)
     throw InputError(what_ + " " + shown_ +
                      " exists and is not empty; pass --force to replace it (the old contents "
@@ -389,7 +435,7 @@ void PendingOutput::commit() {
   const std::string what = what_ + " " + shown_;
   struct stat st;
   if (::lstat(temp_.c_str(), &st) != 0) throw InputError(what + ": nothing was written");
-  const bool folder = kind_ != OutputKind::File;
+  const bool folder = !is_file_output(kind_);
   if (folder) write_marker(temp_ / kRetraceOutputMarker, what_);
   flush_to_disk(temp_, folder);
   const fs::path dir = final_.parent_path();
@@ -404,6 +450,7 @@ void PendingOutput::commit() {
         throw InputError(what + " was filled by someone else during the work; left as is");
       check_replaceable(final_, kind_, what_, shown_);  // it may have changed during the work
     }
+    if (!folder) check_replaceable_file(final_, kind_, what_, shown_);
   }
   if (!folder) {
     if (::rename(temp_.c_str(), final_.c_str()) != 0)

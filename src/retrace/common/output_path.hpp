@@ -15,9 +15,15 @@
 
 namespace retrace {
 
-/// What an output is. A run directory is a folder holding a recording (docs/run-directory.md):
-/// only an output that is itself one may replace a recording with --force.
-enum class OutputKind { File, Folder, RunDirectory };
+/// What an output is. A file output says what it holds, since an existing file is replaced only
+/// by a file of its own type (check_replaceable_file). A run directory is a folder holding a
+/// recording (docs/run-directory.md): only an output that is itself one may replace a recording
+/// with --force.
+enum class OutputKind { MapFile, VocabularyFile, ImageFile, BagFile, Folder, RunDirectory };
+
+inline bool is_file_output(OutputKind k) {
+  return k != OutputKind::Folder && k != OutputKind::RunDirectory;
+}
 
 /// The file every folder output carries once committed: it marks a folder that --force may
 /// replace (`kRetraceOutputMarker`, a line naming what wrote it).
@@ -37,6 +43,19 @@ void mark_as_retrace_output(const std::filesystem::path& dir, const std::string&
 /// `shown` and `what` name it in the message.
 void check_replaceable(const std::filesystem::path& dir, OutputKind kind, const std::string& what,
                        const std::string& shown);
+
+/// Throws InputError unless the existing regular file `file` (absolute, links resolved) may be
+/// replaced by a file output of `kind`: it is empty, or it is a file of that type by its first
+/// bytes (a map: a Retrace map or route network; a vocabulary: a Retrace vocabulary; an image: a
+/// PNG; a bag: a ROS bag), and no folder holding it is a recording (calibration.json and
+/// frames.csv), whose files are replaced only as a whole, by another recording.
+/// `shown` and `what` name it in the message.
+void check_replaceable_file(const std::filesystem::path& file, OutputKind kind,
+                            const std::string& what, const std::string& shown);
+
+/// The recording (a folder holding calibration.json and frames.csv) that `p` lies in, or is;
+/// empty when none.
+std::filesystem::path enclosing_recording(const std::filesystem::path& p);
 
 /// An input that an output must not be, lie inside, or contain ("input run directory" ...).
 struct InputPath {
@@ -69,9 +88,10 @@ struct CheckedOutput {
 
 /// Throws InputError (naming `what` and the path) unless `path` can be written as a `kind`:
 /// nothing or the right kind exists there (a regular file or a folder, also behind a symbolic
-/// link), its nearest existing ancestor is a writable folder, and it is neither one of `inputs`,
-/// nor inside an input folder, nor (a folder) holding an input. Does not judge a non-empty
-/// folder (see PendingOutput). Removes stale temporaries beside it first; creates nothing.
+/// link; an existing file as check_replaceable_file allows), its nearest existing ancestor is a
+/// writable folder, and it is neither one of `inputs`, nor inside an input folder, nor (a folder)
+/// holding an input. Does not judge a non-empty folder (see PendingOutput). Removes stale
+/// temporaries beside it first; creates nothing.
 CheckedOutput check_output(const std::filesystem::path& path, OutputKind kind,
                            const std::string& what, const std::vector<InputPath>& inputs = {});
 
