@@ -94,16 +94,19 @@ double footprint_gap(const ScriptedWorld& w, const Pose2& p, double t) {
 /// Drives the controller in the world for at most `seconds` (kinematic robot, exact odometry).
 /// `drop_scan`: steps (by time) on which the laser is missing. `rematch_s` > 0: besides the
 /// match at the start, an exact match to the keyframe ahead every so often while the robot
-/// faces along a straight_map's route (as the cameras would give), else none.
+/// faces along a straight_map's route (as the cameras would give), else none. `corrupt`
+/// changes each scan as a faulty laser would (at the pose, at the time).
 Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg = {},
             Pose2 start = {0, 0, 0}, const std::function<bool(double)>& drop_scan = {},
-            double rematch_s = 0) {
+            double rematch_s = 0,
+            const std::function<void(LaserScan&, const Pose2&, double)>& corrupt = {}) {
   RepeatController c(map, w.laser(), cfg);
   Drive d;
   Pose2 p = start;
   const double dt = 0.1;
   for (double t = 0; t < seconds; t += dt) {
-    const LaserScan scan = w.scan(p, t);
+    LaserScan scan = w.scan(p, t);
+    if (corrupt) corrupt(scan, p, t);
     std::optional<Localization> match;
     if (t == 0) {
       Localization l;
@@ -142,6 +145,14 @@ Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg =
     p.yaw = wrap_angle(p.yaw + out.w * dt);
   }
   return d;
+}
+
+/// A match to the first keyframe, the robot on it.
+Localization at_start(const Map& map) {
+  Localization l;
+  l.keyframe = map.keyframes().front().id;
+  l.T_k_c = SE3::Identity();
+  return l;
 }
 
 /// The robot's footprint (0.5 x 0.45 m) touches nothing when its centre keeps this clearance.
@@ -225,6 +236,105 @@ TEST(RepeatModes, ALaserDropoutStopsAndPausesTheTimers) {
   EXPECT_NE(
       std::find(dropped.messages.begin(), dropped.messages.end(), "laser scan missing: stopped"),
       dropped.messages.end());
+}
+
+TEST(RepeatModes, ABoxTheLaserCannotSeeIsNeverDrivenInto) {
+  // A box whose surface returns nothing valid (black, or glass): the beams that would hit it
+  // read NaN. Read as free space, the robot drove into it.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  w.boxes.push_back({{3.0, 0}, {0.3, 0.3}, {}});
+  ScriptedWorld without = w;
+  without.boxes.clear();
+  const auto black_box = [&](LaserScan& s, const Pose2& p, double t) {
+    const LaserScan bare = without.scan(p, t);
+    for (size_t i = 0; i < s.ranges.size(); ++i)
+      if (s.ranges[i] != bare.ranges[i]) s.ranges[i] = NAN;
+  };
+  const Map map = straight_map(8);
+  const Drive d = drive(w, map, 60, {}, {0, 0, 0}, {}, 0, black_box);
+  EXPECT_NE(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_GT(d.min_gap, 0) << "touched at " << d.min_gap_at << " s";
+  std::printf("black box: %s after %.1f s, %.2f m before it\n", d.messages.back().c_str(),
+              d.end_time, 3.0 - 0.3 - 0.25 - d.poses.back().x);
+  for (const auto& p : d.poses) EXPECT_LT(p.x, 3.0 - 0.3 - 0.25);
+}
+
+TEST(RepeatModes, AFewLostBeamsAmidFreeSpaceAndWallsDoNotStopTheRobot) {
+  // Isolated dropouts (every 15th beam, and pairs beside it) are filled from their neighbours.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  const auto dropouts = [](LaserScan& s, const Pose2&, double) {
+    for (size_t i = 0; i + 1 < s.ranges.size(); i += 15) s.ranges[i] = s.ranges[i + 1] = NAN;
+  };
+  const Map map = straight_map(8);
+  const Drive d = drive(w, map, 60, {}, {0, 0, 0}, {}, 0, dropouts);
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_NEAR(d.poses.back().x, 8.0, 0.05);
+  EXPECT_FALSE(d.saw(RepeatStatus::Waiting));
+}
+
+TEST(RepeatModes, AScanThatMeasuredNothingOrTooCloseStops) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  const Map map = straight_map(8);
+  // From 5 to 10 s every beam is NaN; from 15 to 18 s every beam is too close (-inf).
+  const auto faults = [](LaserScan& s, const Pose2&, double t) {
+    if (t > 5 && t < 10) std::fill(s.ranges.begin(), s.ranges.end(), NAN);
+    if (t > 15 && t < 18) std::fill(s.ranges.begin(), s.ranges.end(), -INFINITY);
+  };
+  RepeatController c(map, w.laser(), {});
+  Pose2 p;
+  bool stopped_blind = false, moved_after = false;
+  for (double t = 0; t < 25; t += 0.1) {
+    LaserScan scan = w.scan(p, t);
+    faults(scan, p, t);
+    std::optional<Localization> match;
+    if (t == 0) match = at_start(map);
+    const ControlOutput out = c.step(p, &scan, match, t);
+    if (t > 5.05 && t < 9.95) {
+      EXPECT_EQ(out.v, 0) << t;
+      EXPECT_EQ(out.w, 0) << t;
+      stopped_blind |= out.message.find("measured") != std::string::npos;
+    }
+    if (t > 15.3 && t < 17.95) {
+      EXPECT_LE(out.v, 0) << t;  // something at the laser: never forwards (it may back off)
+    }
+    if (t > 20) moved_after |= out.v > 0.1;
+    p.x += out.v * 0.1 * std::cos(p.yaw);
+    p.y += out.v * 0.1 * std::sin(p.yaw);
+    p.yaw = wrap_angle(p.yaw + out.w * 0.1);
+  }
+  EXPECT_TRUE(stopped_blind);
+  EXPECT_TRUE(moved_after) << "it goes on once the laser measures again";
+}
+
+TEST(RepeatModes, ATimeThatDoesNotAdvanceAllowsNoChangeOfCommand) {
+  // Zero or repeated stamps (a driver that stamps nothing): the rate limits still hold, so the
+  // command stays where it was instead of jumping to full speed.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  const Map map = straight_map(8);
+  RepeatConfig cfg;
+  RepeatController c(map, w.laser(), cfg);
+  const LaserScan scan = w.scan({}, 0);
+  const Localization match = at_start(map);
+  double last_v = 0;
+  for (int k = 0; k < 20; ++k) {
+    const ControlOutput out = c.step({}, &scan, k == 0 ? std::optional(match) : std::nullopt, 5.0);
+    EXPECT_LE(out.v - last_v, cfg.planner.max_accel * cfg.first_step_dt_s + 1e-9) << k;
+    if (k > 0) {
+      EXPECT_EQ(out.v, last_v) << k;
+    }
+    last_v = out.v;
+  }
+  // Time going on again: the command grows, at most at max_accel.
+  for (int k = 1; k <= 10; ++k) {
+    const ControlOutput out = c.step({}, &scan, std::nullopt, 5.0 + 0.1 * k);
+    EXPECT_LE(out.v - last_v, cfg.planner.max_accel * 0.1 + 1e-9) << k;
+    last_v = out.v;
+  }
+  EXPECT_GT(last_v, 0.2);
 }
 
 TEST(RepeatModes, NoMatchEverEndsLost) {

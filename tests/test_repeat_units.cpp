@@ -378,3 +378,65 @@ TEST(Recovery, TurnsTowardsTheGoalWhenItCanElseBacksOffBrieflyAndOnlyIntoFreeRoo
   EXPECT_DOUBLE_EQ(recovery_command(first, true, true, 2.5, -1).w, -0.4);
   EXPECT_DOUBLE_EQ(recovery_command(first, true, false, 0.5, 1).w, 0.4) << "nothing behind";
 }
+
+TEST(Laser, BeamsAreReadAsRep117AndWhatWasNotSeenIsNeverFree) {
+  LaserGeometry g = laser();  // 361 beams over 180 degrees, 0.1 to 10 m, at the base
+  EXPECT_EQ(classify_beam(2.0, g), Beam::Return);
+  EXPECT_EQ(classify_beam(0.1, g), Beam::Return);
+  EXPECT_EQ(classify_beam(0.0, g), Beam::NoReturn);
+  EXPECT_EQ(classify_beam(INFINITY, g), Beam::NoReturn);
+  EXPECT_EQ(classify_beam(10.5, g), Beam::NoReturn);
+  EXPECT_EQ(classify_beam(-INFINITY, g), Beam::TooClose);
+  for (const double r : {double(NAN), 0.05, -1.0}) EXPECT_EQ(classify_beam(r, g), Beam::Unknown);
+
+  const std::vector<Vec2> goals{{3, 0}, {4, 0}, {5, 0}};
+  auto feasible = [&](const LaserScan& s) {
+    LocalPlanner q;
+    return q.plan(s, g, goals, false).feasible;
+  };
+  LaserScan open = scan_with_points(g, {});
+  ASSERT_EQ(feasible(open), PlannerConfig{}.candidates);
+  // Every beam unknown, or too close: no arc is free.
+  LaserScan blind = open, touching = open;
+  std::fill(blind.ranges.begin(), blind.ranges.end(), NAN);
+  std::fill(touching.ranges.begin(), touching.ranges.end(), -INFINITY);
+  EXPECT_EQ(feasible(blind), 0);
+  EXPECT_EQ(feasible(touching), 0);
+  EXPECT_EQ(measured_fraction(blind, g), 0);
+  EXPECT_EQ(measured_fraction(touching, g), 1);
+  // Only the right-hand 10 % measured (a wall 0.35 m away there), the rest unknown: no arc
+  // ahead or to the left is free.
+  LaserScan sliver = open;
+  for (int i = 0; i < g.count; ++i) sliver.ranges[i] = i < 36 ? 0.35f : NAN;
+  LocalPlanner q;
+  q.plan(sliver, g, goals, false);
+  for (const auto& c : q.candidates()) EXPECT_FALSE(c.feasible && c.omega >= 0) << c.omega;
+  // A wide unknown sector straight ahead is a wedge from 0.5 m out: points along every beam of
+  // it, none nearer than 0.5 m, none in the open beams beside it.
+  LaserScan wedge = open;
+  for (int i = 170; i <= 190; ++i) wedge.ranges[i] = NAN;  // 10 degrees
+  const auto pts = unseen_points(wedge, g, 3 * M_PI / 180, 0.5, 3.0, 0.05);
+  EXPECT_GT(pts.size(), 21u * 40);
+  for (const Vec2& pt : pts) {
+    EXPECT_GE(pt.norm(), 0.5 - 1e-9);
+    EXPECT_LE(std::abs(std::atan2(pt.y(), pt.x())), 5.01 * M_PI / 180);
+  }
+  EXPECT_LT(feasible(wedge), PlannerConfig{}.candidates);
+  // A gap of two beams amid free space stays free; amid a wall 2 m away it takes the wall's
+  // range (one point per beam).
+  LaserScan gap = open;
+  gap.ranges[180] = gap.ranges[181] = NAN;
+  EXPECT_TRUE(unseen_points(gap, g, 3 * M_PI / 180, 0.5, 3.0, 0.05).empty());
+  EXPECT_EQ(feasible(gap), PlannerConfig{}.candidates);
+  std::fill(gap.ranges.begin(), gap.ranges.end(), 2.0f);
+  gap.ranges[180] = gap.ranges[181] = NAN;
+  const auto filled = unseen_points(gap, g, 3 * M_PI / 180, 0.5, 3.0, 0.05);
+  ASSERT_EQ(filled.size(), 2u);
+  for (const Vec2& pt : filled) EXPECT_NEAR(pt.norm(), 2.0, 1e-6);
+  // Too close: an obstacle at range_min.
+  LaserScan close = open;
+  close.ranges[180] = -INFINITY;
+  const auto at = unseen_points(close, g, 3 * M_PI / 180, 0.5, 3.0, 0.05);
+  ASSERT_EQ(at.size(), 1u);
+  EXPECT_NEAR(at[0].x(), g.range_min, 1e-9);
+}

@@ -285,7 +285,7 @@ int run_repeat(const RepeatArgs& a) {
                          {a.config, "input config"}},
                         a.force);
   const RunDir run(a.run_dir);
-  check_run_images(run);
+  check_run_for_repeat(run);
   Map map = Map::load(a.map);
   const Vocabulary voc = Vocabulary::load(vocab_path);
   const RepeatConfig cfg = load_config_file<RepeatConfig>(a.config);

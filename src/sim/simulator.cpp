@@ -305,9 +305,11 @@ LaserScan Simulator::laser() {
     const mjtNum dir[3] = {std::cos(a), std::sin(a), 0};
     int geom = -1;
     const mjtNum d = mj_ray(model_, data_, p, dir, nullptr, 1, robot_body_, &geom);
-    float r = 0;
+    float r = 0;  // no return
     if (d >= c.laser.range_min && d <= c.laser.range_max)
       r = static_cast<float>(std::max(c.laser.range_min, d + noise(rng_)));
+    else if (d >= 0 && d < c.laser.range_min)
+      r = -std::numeric_limits<float>::infinity();  // too close to measure, as lasers report it
     scan.ranges[i] = r;
   }
   return scan;

@@ -633,6 +633,13 @@ void frames_cases() {
         put(r / "frames.csv", replace(t, "\n5,0.5", "\n5,0.05"));
       }),
       teach(), 1, {"frames.csv", "line 7", "time_s"});
+  // A repeat needs time to advance too: with time standing still the controller's rate limits
+  // and timers would hold nothing.
+  add("frames/time-duplicate/repeat", run_with([](const fs::path& r) {
+        std::string t = get(r / "frames.csv");
+        put(r / "frames.csv", replace(t, "\n5,0.5", "\n5,0.4"));
+      }),
+      repeat(), 1, {"frames.csv", "line 7", "time_s", "duplicates"});
   // The header's columns swapped against the data: read by name, time becomes odometry and
   // the times run backwards, refused; the same columns consistently reordered are read right.
   add("frames/header-swapped", run_with([](const fs::path& r) {
@@ -755,10 +762,10 @@ void laser_cases() {
       {"laser.csv", "more scans than"});
   add("laser/empty", laser([](const std::string&) { return std::string(); }), repeat(), 1,
       {"laser.csv", "empty"});
-  // nan and inf beams are unknown, 0 no return: accepted.
-  add("laser/nan-inf-zero-ok", laser([row](const std::string& t) {
-        std::string l = "1,0.1,nan,inf,-inf,0";
-        for (int i = 4; i < 361; ++i) l += ",5";
+  // nan and negative beams are unknown, 0 and inf no return, -inf too close: accepted.
+  add("laser/nan-inf-zero-negative-ok", laser([row](const std::string& t) {
+        std::string l = "1,0.1,nan,inf,-inf,0,-2";
+        for (int i = 5; i < 361; ++i) l += ",5";
         return row(t, 3, l);
       }),
       repeat(), 0, {"frames localised"});

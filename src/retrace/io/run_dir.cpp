@@ -520,10 +520,11 @@ void RunDir::read_laser() {
         if (!parse_number(cell, r))
           throw InputError(where + ": bad number '" + cell_text(cell) + "' for range " +
                            std::to_string(s.ranges.size()));
-        // nan/inf are unknown beams (never free space), 0 or less no return.
-        s.ranges.push_back(!std::isfinite(r) ? std::numeric_limits<float>::quiet_NaN()
-                           : r > 0           ? static_cast<float>(std::min(r, 1e30))
-                                             : 0.f);
+        // As LaserScan reads them (laser.hpp): 0 and inf no return, -inf too close; nan and a
+        // negative range are unknown beams, never free space.
+        s.ranges.push_back(std::isnan(r) || r < 0 ? (std::isinf(r) ? -HUGE_VALF : NAN)
+                           : std::isinf(r)        ? 0.f
+                                                  : static_cast<float>(std::min(r, 1e30)));
       }
       ++k;
     }
@@ -662,6 +663,12 @@ void check_run_images(const RunDir& run) {
                      " of " + std::to_string(f.size()) +
                      " frames have no image file (first missing: " + first.string() +
                      "); frames.csv does not describe these images");
+}
+
+void check_run_for_repeat(const RunDir& run, const TeachInputLimits& limits) {
+  check_times(run);
+  check_odometry_jumps(run, limits);
+  check_run_images(run);
 }
 
 void check_run_for_teach(const RunDir& run, const TeachInputLimits& limits) {

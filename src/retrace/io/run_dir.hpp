@@ -109,6 +109,11 @@ struct TeachInputLimits {
 };
 void check_run_for_teach(const RunDir& run, const TeachInputLimits& limits = {});
 
+/// Refuses a run that cannot be repeated correctly (InputError naming the file and frame):
+/// decreasing or duplicate timestamps (the controller's rate limits and timers need time to
+/// advance), odometry jumps as check_run_for_teach refuses them, and check_run_images.
+void check_run_for_repeat(const RunDir& run, const TeachInputLimits& limits = {});
+
 /// Refuses a run in which more than half the frames have no image file (left, and right or
 /// depth when the run has them): a frames.csv that does not describe its images. Only looks the
 /// files up; part of check_run_for_teach, and run by repeat.

@@ -55,10 +55,11 @@ std::string start_path_against_laser(const Map& chain, const SE3& T_k_c, const S
     const double bearing = std::atan2(d.y(), d.x());
     const long beam = beam_towards(laser, d);
     if (beam < 0 || beam >= static_cast<long>(scan.ranges.size()) || beam >= laser.count) continue;
-    const float r = scan.ranges[static_cast<size_t>(beam)];
-    if (!std::isfinite(r) || (r != 0 && r < laser.range_min)) continue;  // says nothing
+    const Beam b = classify_beam(scan.ranges[static_cast<size_t>(beam)], laser);
+    if (b == Beam::Unknown) continue;  // says nothing
+    const double r = b == Beam::TooClose ? laser.range_min : scan.ranges[static_cast<size_t>(beam)];
     ++checked;
-    if (r != 0 && r < d.norm() - 0.3)
+    if (b != Beam::NoReturn && r < d.norm() - 0.3)
       return fmt::format(
           "the path's keyframe {} ({:.1f} m ahead, {:.0f} deg) lies {:.1f} m behind what the laser "
           "sees there",

@@ -39,8 +39,9 @@ bool room_to_turn(const LaserScan& scan, const LaserGeometry& laser, double radi
   const Pose2& L = laser.T_robot_laser;
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
     const double r = scan.ranges[i];
-    if (!std::isfinite(r)) return false;
-    if (r <= 0) continue;  // no return: free along the beam
+    const Beam b = classify_beam(r, laser);
+    if (b == Beam::Unknown || b == Beam::TooClose) return false;
+    if (b == Beam::NoReturn) continue;  // free along the beam
     const double a = L.yaw + laser.angle_min + static_cast<double>(i) * laser.angle_increment;
     if (std::hypot(L.x + r * std::cos(a), L.y + r * std::sin(a)) < radius) return false;
   }

@@ -55,7 +55,8 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       cfg_(checked(std::move(cfg))),
       goals_(cfg_.goals),
       planner_(cfg_.planner),
-      world_(laser_, cfg_.obstacles, cfg_.movers, cfg_.standing_mover_s, cfg_.parked),
+      world_(laser_, cfg_.obstacles, cfg_.movers, cfg_.standing_mover_s, cfg_.parked,
+             {cfg_.planner.unknown_gap_deg * M_PI / 180, cfg_.planner.unknown_range_m}),
       detour_planner_(cfg_.detour, cfg_.planner.footprint()),
       lanes_(cfg_.crossings) {}
 
@@ -93,12 +94,19 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   out.goals = goals_.goals().size();
   out.message = reason_;
   if (is_final(mode_)) return out;
-  // Missing sensors or a broken pose: safe stop, never a crash. The dropout does not count
-  // against the mode's timers: they resume where they were.
-  if (!T_o_r.finite() || !scan) {
+  // Missing sensors, a scan that measured (almost) nothing or a broken pose: safe stop, never a
+  // crash. The dropout does not count against the mode's timers: they resume where they were.
+  const double measured = scan ? measured_fraction(*scan, laser_) : 0;
+  if (!T_o_r.finite() || !scan || measured < cfg_.min_scan_measured_fraction) {
     timers_.shift(dt);
     last_v_ = last_w_ = 0;
-    out.message = !scan ? "laser scan missing: stopped" : "non-finite odometry: stopped";
+    out.message =
+        !T_o_r.finite() ? "non-finite odometry: stopped"
+        : !scan         ? "laser scan missing: stopped"
+                        : fmt::format(
+                              "laser scan of {} beams, {:.0f} % of them measured "
+                                      "(min_scan_measured_fraction {:.0f} %): stopped",
+                              scan->ranges.size(), 100 * measured, 100 * cfg_.min_scan_measured_fraction);
     return out;
   }
   if (last_odom_) stats_.driven_m += std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y);
@@ -565,11 +573,10 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
   if (!std::isfinite(out.v) || !std::isfinite(out.w)) out.v = out.w = 0;
   out.v = std::clamp(out.v, -p.max_v, p.max_v);
   out.w = std::clamp(out.w, -p.max_w, p.max_w);
-  if (dt > 0) {
-    out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
-    out.w =
-        last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
-  }
+  // A time that does not advance (a repeated or zero stamp) allows no change at all.
+  out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
+  out.w =
+      last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
   const double la = cfg_.safety_lookahead_s;
   if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * la), 0, out.w * la})) out.v = 0;
   if (out.v < 0 && !rear_free()) out.v = 0;
@@ -607,6 +614,7 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("arrival_overshoot_m", arrival_overshoot_m, 0, 100);
   c.in_range("safety_lookahead_s", safety_lookahead_s, 0, 100);
   c.in_range("first_step_dt_s", first_step_dt_s, 0.001, 10);
+  c.in_range("min_scan_measured_fraction", min_scan_measured_fraction, 0, 1);
 }
 
 }  // namespace retrace

@@ -97,6 +97,9 @@ struct RepeatConfig {
   double arrival_overshoot_m = 0.15;  ///< final goal behind the robot and this close: arrived
   double safety_lookahead_s = 0.3;    ///< forward commands must keep this much time free
   double first_step_dt_s = 0.1;       ///< time step assumed before the second input
+  /// A scan in which fewer beams than this measured anything (laser.hpp, measured_fraction), or
+  /// of another beam count than the laser's, is no scan: the robot stops.
+  double min_scan_measured_fraction = 0.1;
 
   template <class V>
   void visit(V& v) {
@@ -124,6 +127,7 @@ struct RepeatConfig {
     v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
         v("first_step_dt_s", first_step_dt_s);
+    v("min_scan_measured_fraction", min_scan_measured_fraction);
   }
   RecoveryLimits recovery() const {
     return {.turn_rate = recovery_turn_rate,

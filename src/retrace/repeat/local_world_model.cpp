@@ -9,8 +9,9 @@ namespace retrace {
 
 LocalWorldModel::LocalWorldModel(const LaserGeometry& laser, const ObstacleMemoryConfig& obstacles,
                                  const MovingObstacleConfig& movers, double standing_keep_s,
-                                 const ParkedConfig& parked)
+                                 const ParkedConfig& parked, UnseenSpace unseen)
     : laser_(laser),
+      unseen_(unseen),
       memory_(obstacles),
       tracker_(movers),
       standing_(standing_keep_s),
@@ -37,8 +38,14 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
         const long i = beam_towards(laser_, p_l);
         if (i < 0 || i >= static_cast<long>(scan.ranges.size())) return false;
         const double range = scan.ranges[static_cast<size_t>(i)];
-        if (!std::isfinite(range)) return false;  // unknown
-        return range == 0 || range > p_l.norm() + r + 0.2;
+        switch (classify_beam(range, laser_)) {
+          case Beam::NoReturn:
+            return true;
+          case Beam::Return:
+            return range > p_l.norm() + r + 0.2;
+          default:
+            return false;  // unknown, or something right at the laser
+        }
       },
       [&](const Vec2& p_o) {
         // Well inside the laser's field: at its edge a track is lost as its mover passes by.
@@ -48,7 +55,16 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
         const double last = laser_.angle_min + laser_.angle_increment * (laser_.count - 1);
         return a > laser_.angle_min + kEdgeRad && a < last - kEdgeRad;
       });
-  memory_.add_scan(scan, laser_, T_o_r, now, pts, on_moving);
+  // What the laser could not see (an object that returns nothing: black, glass) is remembered
+  // as an obstacle until a beam passes through it, out to 2 m: a robot turning beside it must not
+  // sweep into it once it is out of the laser's field.
+  std::vector<Vec2> kept = pts;
+  std::vector<bool> skip = on_moving;
+  for (const Vec2& p :
+       unseen_points(scan, laser_, unseen_.gap_rad, unseen_.range_m, 2.0, memory_.config().cell_m))
+    kept.push_back(p);
+  skip.resize(kept.size(), false);
+  memory_.add_scan(scan, laser_, T_o_r, now, kept, skip);
   // What a person left in the map before it was recognised as moving is no obstacle.
   for (const auto& [p, r] : tracker_.moving_trails())
     memory_.forget_recent_near(p, r + 0.15, now, movers_cfg_.window_s + 1.0);

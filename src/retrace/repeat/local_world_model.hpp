@@ -17,12 +17,20 @@
 
 namespace retrace {
 
+/// How a scan's unseen wedges are read (PlannerConfig::unknown_gap_deg, unknown_range_m;
+/// laser.hpp, unseen_points).
+struct UnseenSpace {
+  double gap_rad = 3 * M_PI / 180, range_m = 0.5;
+};
+
 class LocalWorldModel {
  public:
   /// `standing_keep_s`: how long a mover that stopped is remembered as one (StandingMovers).
+  /// `unseen`: what the laser could not see, remembered as an obstacle until a beam passes
+  /// through it.
   LocalWorldModel(const LaserGeometry& laser, const ObstacleMemoryConfig& obstacles,
                   const MovingObstacleConfig& movers, double standing_keep_s,
-                  const ParkedConfig& parked = {});
+                  const ParkedConfig& parked = {}, UnseenSpace unseen = {});
   /// One scan at odometry pose T_o_r (time `now`, s).
   void update(const LaserScan& scan, const Pose2& T_o_r, double now);
 
@@ -64,6 +72,7 @@ class LocalWorldModel {
   MovingObstacle fitted(const MovingObstacle& m) const;
 
   LaserGeometry laser_;
+  UnseenSpace unseen_;
   ObstacleMemory memory_;
   MovingObstacleTracker tracker_;
   StandingMovers standing_;

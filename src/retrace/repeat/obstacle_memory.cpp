@@ -17,12 +17,18 @@ void ObstacleMemory::clear_seen_through(const LaserScan& scan, const LaserGeomet
   const SE3 T_o_l = T_o_r.to_se3() * g.T_robot_laser.to_se3();
   const Pose2 laser = Pose2::from_se3(T_o_l);
   const int n = static_cast<int>(scan.ranges.size());
-  // Free length of beam i: its range, or the maximum range when it returned nothing (0). A
-  // non-finite beam is unknown: it clears nothing.
+  // Free length of beam i: its range, or the maximum range when it returned nothing. An unknown
+  // or too-close beam clears nothing.
   auto free_length = [&](int i) {
     const float r = scan.ranges[i];
-    if (!std::isfinite(r)) return 0.0;
-    return r <= 0 ? g.range_max : static_cast<double>(r);
+    switch (classify_beam(r, g)) {
+      case Beam::Return:
+        return static_cast<double>(r);
+      case Beam::NoReturn:
+        return g.range_max;
+      default:
+        return 0.0;
+    }
   };
   for (auto it = cells_.begin(); it != cells_.end();) {
     const Vec2 q = to_robot_frame(laser, it->second.p);

@@ -31,6 +31,7 @@ struct ObstacleMemoryConfig {
 class ObstacleMemory {
  public:
   explicit ObstacleMemory(ObstacleMemoryConfig cfg = {}) : cfg_(cfg) {}
+  const ObstacleMemoryConfig& config() const { return cfg_; }
   /// One scan at robot pose T_o_r: clears the cells its beams pass through, then stores its end
   /// points (robot frame), except those flagged in `skip` (e.g. points on moving objects).
   void add_scan(const LaserScan& scan, const LaserGeometry& geom, const Pose2& T_o_r, double time_s,

@@ -9,8 +9,13 @@
 
 namespace retrace {
 
-OccupancyGrid::OccupancyGrid(double extent, double resolution)
-    : extent_(extent), res_(resolution), n_(static_cast<int>(std::ceil(2 * extent / resolution))) {
+OccupancyGrid::OccupancyGrid(double extent, double resolution, double unknown_gap_rad,
+                             double unknown_range)
+    : extent_(extent),
+      res_(resolution),
+      unknown_gap_rad_(unknown_gap_rad),
+      unknown_range_(unknown_range),
+      n_(static_cast<int>(std::ceil(2 * extent / resolution))) {
   raw_.assign(static_cast<size_t>(n_) * n_, 0);
   dist_.assign(raw_.size(), 1e3f);
 }
@@ -27,7 +32,7 @@ std::vector<Vec2> scan_points(const LaserScan& scan, const LaserGeometry& g) {
   const SE3 T_r_l = g.T_robot_laser.to_se3();
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
     const double range = scan.ranges[i];
-    if (!std::isfinite(range) || range < g.range_min || range > g.range_max) continue;
+    if (classify_beam(range, g) != Beam::Return) continue;
     const double a = g.angle_min + static_cast<double>(i) * g.angle_increment;
     out.push_back((T_r_l * Vec3(range * std::cos(a), range * std::sin(a), 0)).head<2>());
   }
@@ -45,6 +50,13 @@ void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g,
     points_.push_back(p);
   };
   for (const Vec2& p : scan_points(scan, g)) add(p);
+  // What the laser could not see is not free (too-close and unknown beams): a wedge filled out
+  // to the grid's corners, one point per cell (the footprint check goes through the points).
+  const double corner = std::sqrt(2.0) * extent_ + std::hypot(g.T_robot_laser.x, g.T_robot_laser.y);
+  for (const Vec2& p : unseen_points(scan, g, unknown_gap_rad_, unknown_range_, corner, res_)) {
+    const int c = index(p);
+    if (c >= 0 && !raw_[c]) add(p);
+  }
   for (const Vec2& p : extra) add(p);
   for (size_t i = 0; i < raw_.size(); ++i) dist_[i] = raw_[i] ? 0.0f : 1.0f;
   distance_transform(dist_, n_, static_cast<float>(res_));
@@ -97,7 +109,10 @@ std::vector<Pose2> arc(const Pose2& start, double v, double w, double t) {
 }  // namespace
 
 LocalPlanner::LocalPlanner(PlannerConfig cfg)
-    : cfg_(cfg), grid_(cfg.grid_extent, cfg.grid_resolution), critics_(make_critics(cfg)) {
+    : cfg_(cfg),
+      grid_(cfg.grid_extent, cfg.grid_resolution, cfg.unknown_gap_deg * M_PI / 180,
+            cfg.unknown_range_m),
+      critics_(make_critics(cfg)) {
   if (cfg_.candidates < 1) throw InputError("planner: need at least one candidate");
   // Pre-cache K arcs: orientation angles evenly over [-60, 60] deg reached within the horizon.
   const double amax = cfg_.max_angle_deg * M_PI / 180;
@@ -278,6 +293,8 @@ void PlannerConfig::validate(const ConfigCheck& c) const {
   c.in_range("max_angular_accel", max_angular_accel, 0.01, 1000);
   c.in_range("arrival_tolerance", arrival_tolerance, 0.001, 10);
   c.in_range("clearance_saturation", clearance_saturation, 0.01, 100);
+  c.in_range("unknown_gap_deg", unknown_gap_deg, 0, 360);
+  c.in_range("unknown_range_m", unknown_range_m, 0, 100);
 }
 
 }  // namespace retrace

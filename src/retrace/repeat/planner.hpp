@@ -32,6 +32,10 @@ struct PlannerConfig {
   double max_accel = 0.5, max_angular_accel = 2.0;  ///< command limits per second
   double arrival_tolerance = 0.015;                 ///< final goal: arrived when closer than this
   double clearance_saturation = 0.8;  ///< the clearance critic: no better beyond this (m)
+  /// What the laser could not see (laser.hpp, unseen_points): a run of unknown beams wider than
+  /// this is blocked at unknown_range_m (narrower runs take their neighbours' ranges).
+  double unknown_gap_deg = 3;
+  double unknown_range_m = 0.5;
   CriticWeights critics;
 
   template <class V>
@@ -45,6 +49,7 @@ struct PlannerConfig {
     v("near_goal_distance", near_goal_distance), v("max_v", max_v), v("max_w", max_w);
     v("max_accel", max_accel), v("max_angular_accel", max_angular_accel);
     v("arrival_tolerance", arrival_tolerance), v("clearance_saturation", clearance_saturation);
+    v("unknown_gap_deg", unknown_gap_deg), v("unknown_range_m", unknown_range_m);
     v.section("critics", critics);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
@@ -54,9 +59,12 @@ struct PlannerConfig {
 /// Robot-centric occupancy grid (x forward, y left) from one scan, with a distance transform so
 /// that a rectangular footprint can be checked quickly: surely free beyond the circumscribed
 /// radius, surely blocked inside the inscribed one, checked against the scan points in between.
+/// Its obstacles: the scan's returns, what the scan could not see (unseen_points, with
+/// `unknown_gap_rad` and `unknown_range`) and the extra points given.
 class OccupancyGrid {
  public:
-  OccupancyGrid(double extent, double resolution);
+  OccupancyGrid(double extent, double resolution, double unknown_gap_rad = 3 * M_PI / 180,
+                double unknown_range = 0.5);
   void build(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& extra = {});
   /// Distance (m) from `p` to the nearest obstacle cell (large when none).
   double clearance(const Vec2& p) const;
@@ -67,7 +75,7 @@ class OccupancyGrid {
 
  private:
   int index(const Vec2& p) const;
-  double extent_, res_;
+  double extent_, res_, unknown_gap_rad_, unknown_range_;
   int n_;
   std::vector<uint8_t> raw_;
   std::vector<float> dist_;

@@ -1,6 +1,62 @@
 #include "retrace/sensors/laser.hpp"
 
+#include <algorithm>
+#include <limits>
+
 namespace retrace {
+
+double measured_fraction(const LaserScan& scan, const LaserGeometry& g) {
+  if (scan.ranges.empty() || scan.ranges.size() != static_cast<size_t>(g.count)) return 0;
+  const auto measured = std::count_if(scan.ranges.begin(), scan.ranges.end(), [&](float r) {
+    return classify_beam(r, g) != Beam::Unknown;
+  });
+  return static_cast<double>(measured) / static_cast<double>(scan.ranges.size());
+}
+
+std::vector<Vec2> unseen_points(const LaserScan& scan, const LaserGeometry& g, double max_gap_rad,
+                                double unknown_range, double fill_to, double step) {
+  std::vector<Vec2> out;
+  const SE3 T_r_l = g.T_robot_laser.to_se3();
+  const size_t n = scan.ranges.size();
+  auto kind = [&](size_t i) { return classify_beam(scan.ranges[i], g); };
+  auto put = [&](size_t i, double r) {
+    const double a = g.angle_min + static_cast<double>(i) * g.angle_increment;
+    out.push_back((T_r_l * Vec3(r * std::cos(a), r * std::sin(a), 0)).head<2>());
+  };
+  const double too_close = std::max(g.range_min, 0.01);
+  // How near beam i puts an obstacle: its return, range_min when too close, none (infinity).
+  auto nearest = [&](size_t i) {
+    switch (kind(i)) {
+      case Beam::Return:
+        return static_cast<double>(scan.ranges[i]);
+      case Beam::TooClose:
+        return too_close;
+      default:
+        return std::numeric_limits<double>::infinity();
+    }
+  };
+  for (size_t i = 0; i < n;) {
+    if (kind(i) == Beam::TooClose) put(i, too_close);
+    if (kind(i) != Beam::Unknown) {
+      ++i;
+      continue;
+    }
+    size_t end = i;  // one past the run of unknown beams
+    while (end < n && kind(end) == Beam::Unknown) ++end;
+    double near = std::numeric_limits<double>::infinity();
+    if (i > 0) near = nearest(i - 1);
+    if (end < n) near = std::min(near, nearest(end));
+    const bool wide = static_cast<double>(end - i) * g.angle_increment > max_gap_rad;
+    if (wide) near = std::min(near, unknown_range);
+    if (std::isfinite(near))
+      for (size_t k = i; k < end; ++k) {
+        put(k, near);
+        for (double r = near + step; wide && step > 0 && r <= fill_to; r += step) put(k, r);
+      }
+    i = end;
+  }
+  return out;
+}
 
 void validate_laser_geometry(const LaserGeometry& g, const ConfigCheck& c) {
   c.in_range("count", g.count, 1, 100000);

@@ -32,9 +32,35 @@ inline long beam_towards(const LaserGeometry& g, const Vec2& p_l) {
 
 struct LaserScan {
   double time_s = 0;
-  /// Metres; 0 = no return within range_max (free along the beam); non-finite = unknown (an
-  /// invalid measurement: neither an obstacle nor free space).
+  /// Metres, one per beam, read by classify_beam (the conventions of ROS's REP 117): a range in
+  /// [range_min, range_max] is a return; 0, +inf or a range beyond range_max is no return within
+  /// range_max (free along the beam); -inf is an object too close to measure (an obstacle at
+  /// range_min); NaN, a negative range or one in (0, range_min) is unknown (an invalid
+  /// measurement: neither an obstacle nor free space).
   std::vector<float> ranges;
 };
+
+/// What one beam says (LaserScan::ranges).
+enum class Beam { Return, NoReturn, TooClose, Unknown };
+
+inline Beam classify_beam(double r, const LaserGeometry& g) {
+  if (std::isnan(r)) return Beam::Unknown;
+  if (std::isinf(r)) return r > 0 ? Beam::NoReturn : Beam::TooClose;
+  if (r == 0 || r > g.range_max) return Beam::NoReturn;
+  return r >= g.range_min && r > 0 ? Beam::Return : Beam::Unknown;
+}
+
+/// The fraction of a scan's beams that measured something (a return, no return, too close); 0
+/// for a scan of another beam count than the geometry's.
+double measured_fraction(const LaserScan& scan, const LaserGeometry& g);
+
+/// Points (robot frame) standing for what a scan could not see, so that a planner never reads it
+/// as free space: an obstacle at range_min along each too-close beam; along a run of unknown
+/// beams no wider than `max_gap_rad`, an obstacle as near as the nearer of its two neighbours'
+/// returns (none when both returned nothing: a dropout amid free space); along a wider run, from
+/// `unknown_range` (or its neighbours' returns, when nearer) out to `fill_to`, every `step`: the
+/// whole wedge it could not see, so that the robot may turn but never drive into it.
+std::vector<Vec2> unseen_points(const LaserScan& scan, const LaserGeometry& g, double max_gap_rad,
+                                double unknown_range, double fill_to, double step);
 
 }  // namespace retrace
