@@ -3,6 +3,7 @@
 #include "retrace/common/binary_io.hpp"
 #include "retrace/common/input_file.hpp"
 #include "retrace/common/output_path.hpp"
+#include "retrace/map/map_file.hpp"
 #include "support/scratch.hpp"
 
 #include <gtest/gtest.h>
@@ -448,4 +449,33 @@ TEST(OutputPath, AFileIsReplacedOnlyByAFileOfItsOwnTypeAndNeverInsideARecording)
     EXPECT_TRUE(has(input_error([&] { out.commit(); }), "not a Retrace map"));
   }
   EXPECT_EQ(read_text(dir / "late.rmap"), "someone's file, written meanwhile");
+}
+
+TEST(MapFile, ASaveNobodyConfirmsKeepsWhatWasThereAndFindsTheDriveAFreeName) {
+  const test::ScratchDir dir("map_file");
+  // What a map may replace: nothing, an empty file, a map; not someone's file, not a recording's.
+  EXPECT_EQ(why_not_replaceable_by_a_map(dir / "route.rmap"), "");
+  write_text(dir / "empty.rmap", "");
+  EXPECT_EQ(why_not_replaceable_by_a_map(dir / "empty.rmap"), "");
+  write_text(dir / "route.rmap", kMapHead + "the first teach");
+  EXPECT_EQ(why_not_replaceable_by_a_map(dir / "route.rmap"), "");
+  write_text(dir / "params.yaml", "speed: 0.3\n");
+  EXPECT_TRUE(has(why_not_replaceable_by_a_map(dir / "params.yaml"), "not a Retrace map"));
+  fs::create_directories(dir / "rec");
+  write_text(dir / "rec" / "calibration.json", "{}");
+  write_text(dir / "rec" / "frames.csv", "index\n");
+  write_text(dir / "rec" / "map.rmap", kMapHead);
+  EXPECT_TRUE(has(why_not_replaceable_by_a_map(dir / "rec" / "map.rmap"), "recording"));
+  // Free names: the first number not taken, beside the recording rather than in it.
+  write_text(dir / "params-1.yaml", "taken");
+  EXPECT_EQ(free_map_name(dir / "params.yaml"), dir / "params-2.yaml");
+  EXPECT_EQ(free_map_name(dir / "rec" / "map.rmap"), dir / "map-1.rmap");
+  // The previous map kept, numbered, and still there after the path is replaced.
+  EXPECT_EQ(keep_previous_map(dir / "route.rmap"), fs::path(dir / "route.rmap.~1~"));
+  atomic_write(dir / "route.rmap", kMapHead + "the second teach");
+  EXPECT_EQ(keep_previous_map(dir / "route.rmap"), fs::path(dir / "route.rmap.~2~"));
+  atomic_write(dir / "route.rmap", kMapHead + "the third teach");
+  EXPECT_EQ(read_text(dir / "route.rmap.~1~"), kMapHead + "the first teach");
+  EXPECT_EQ(read_text(dir / "route.rmap.~2~"), kMapHead + "the second teach");
+  EXPECT_EQ(read_text(dir / "route.rmap"), kMapHead + "the third teach");
 }

@@ -163,15 +163,28 @@ std::string scan_geometry_problem(const sensor_msgs::LaserScan& msg) {
   return {};
 }
 
+namespace {
+enum class Beam { Return, NoReturn, TooClose, Invalid };
+
+/// One range as REP 117 defines it; a zero or negative range is no distance (with range_min 0
+/// a zero must not pass as a return at the laser, nor as "no return").
+Beam classify(float r, float range_min, float range_max) {
+  if (std::isnan(r)) return Beam::Invalid;
+  if (std::isinf(r)) return r > 0 ? Beam::NoReturn : Beam::TooClose;
+  if (r <= 0 || r < range_min) return Beam::Invalid;
+  return r > range_max ? Beam::NoReturn : Beam::Return;
+}
+}  // namespace
+
 std::string scan_problem(const sensor_msgs::LaserScan& msg, double min_valid_fraction) {
   if (auto why = scan_geometry_problem(msg); !why.empty()) return why;
   size_t valid = 0;
-  for (float r : msg.ranges) valid += std::isfinite(r) && r >= msg.range_min;
+  for (float r : msg.ranges) valid += classify(r, msg.range_min, msg.range_max) != Beam::Invalid;
   const size_t n = msg.ranges.size();
   if (static_cast<double>(valid) < min_valid_fraction * static_cast<double>(n))
     return fmt::format(
-        "only {} of {} beams valid (finite, at least range_min {}); at least {:.0f} % needed "
-        "(scan_min_valid_fraction)",
+        "only {} of {} beams valid (returns, no returns and -inf; not NaN, zero or below "
+        "range_min {}); at least {:.0f} % needed (scan_min_valid_fraction)",
         valid, n, msg.range_min, 100 * min_valid_fraction);
   return {};
 }
@@ -179,6 +192,24 @@ std::string scan_problem(const sensor_msgs::LaserScan& msg, double min_valid_fra
 std::optional<LaserGeometry> to_laser_geometry(const sensor_msgs::LaserScan& msg) {
   if (!scan_geometry_problem(msg).empty()) return std::nullopt;
   return geometry_of(msg);
+}
+
+std::string scan_geometry_change(const LaserGeometry& start, const LaserGeometry& now) {
+  constexpr double kRad = 1e-6, kMetre = 1e-4;
+  if (start.count != now.count)
+    return fmt::format("its beam count changed ({} -> {}) during the repeat", start.count,
+                       now.count);
+  const struct {
+    const char* name;
+    double was, is, tolerance;
+  } fields[] = {{"angle_min", start.angle_min, now.angle_min, kRad},
+                {"angle_increment", start.angle_increment, now.angle_increment, kRad},
+                {"range_min", start.range_min, now.range_min, kMetre},
+                {"range_max", start.range_max, now.range_max, kMetre}};
+  for (const auto& f : fields)
+    if (!(std::abs(f.is - f.was) <= f.tolerance))
+      return fmt::format("its {} changed ({} -> {}) during the repeat", f.name, f.was, f.is);
+  return {};
 }
 
 double scan_duration(const sensor_msgs::LaserScan& msg) {
@@ -190,21 +221,33 @@ double scan_duration(const sensor_msgs::LaserScan& msg) {
   return d <= 1.0 ? d : 0;  // a scan takes well under a second; anything else is not a duration
 }
 
-LaserScan to_scan(const sensor_msgs::LaserScan& msg) {
+LaserScan to_scan(const sensor_msgs::LaserScan& msg, bool mirrored) {
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   LaserScan s;
   // Drivers stamp a scan at its first beam: it is complete, and as new as it gets, at its end.
   s.time_s = msg.header.stamp.toSec() + scan_duration(msg);
   s.ranges.resize(msg.ranges.size());
   for (size_t i = 0; i < msg.ranges.size(); ++i) {
     const float r = msg.ranges[i];
-    // A finite range beyond range_max is "no return" (0, free along the beam). NaN, inf and
-    // ranges below range_min are unknown (NaN): never free space.
-    if (std::isfinite(r) && r >= msg.range_min)
-      s.ranges[i] = r <= msg.range_max ? r : 0.0f;
-    else
-      s.ranges[i] = std::numeric_limits<float>::quiet_NaN();
+    switch (classify(r, msg.range_min, msg.range_max)) {
+      case Beam::Return:
+        s.ranges[i] = r;
+        break;
+      case Beam::NoReturn:
+        s.ranges[i] = 0.0f;  // free along the beam, up to range_max
+        break;
+      case Beam::TooClose:
+        s.ranges[i] = -kInf;  // an obstacle nearer than range_min
+        break;
+      case Beam::Invalid:
+        s.ranges[i] = kNaN;  // neither an obstacle nor free space
+        break;
+    }
   }
-  if (msg.angle_increment < 0) std::reverse(s.ranges.begin(), s.ranges.end());  // see geometry_of
+  // A clockwise scan is read counter-clockwise (geometry_of); an upside-down laser's mirror
+  // image reverses the order once more.
+  if ((msg.angle_increment < 0) != mirrored) std::reverse(s.ranges.begin(), s.ranges.end());
   return s;
 }
 
@@ -218,14 +261,39 @@ sensor_msgs::LaserScan from_scan(const LaserScan& scan, const LaserGeometry& g,
   msg.range_min = static_cast<float>(g.range_min);
   msg.range_max = static_cast<float>(g.range_max);
   msg.ranges.resize(scan.ranges.size());
-  // "No return" as a finite range beyond range_max: retrace_node reads non-finite beams as
-  // unknown, never as free space.
-  const float no_return = msg.range_max + 1.0f;
-  for (size_t i = 0; i < scan.ranges.size(); ++i)
-    msg.ranges[i] = !std::isfinite(scan.ranges[i]) ? std::numeric_limits<float>::quiet_NaN()
-                    : scan.ranges[i] > 0           ? scan.ranges[i]
-                                                   : no_return;
+  for (size_t i = 0; i < scan.ranges.size(); ++i) {
+    const float r = scan.ranges[i];
+    // REP 117: no return is +inf; too close (-inf) and invalid (NaN) go out as they are.
+    msg.ranges[i] = r == 0                   ? std::numeric_limits<float>::infinity()
+                    : r > 0 || std::isinf(r) ? r
+                                             : std::numeric_limits<float>::quiet_NaN();
+  }
   return msg;
+}
+
+std::string planar_laser(const SE3& T_base_laser, const std::string& frame, PlanarLaser& out,
+                         double max_tilt_rad) {
+  const Mat3& R = T_base_laser.linear();
+  const double up = std::clamp(R(2, 2), -1.0, 1.0);  // the laser's z axis, on the base's z
+  const double tilt = std::acos(std::abs(up));
+  if (!(tilt <= max_tilt_rad))
+    return fmt::format(
+        "the laser frame '{}' is tilted {:.1f} degrees from the base's plane (TF, more than "
+        "{:.0f} degrees): its scans cannot be read as planar",
+        frame, tilt * 180 / M_PI, max_tilt_rad * 180 / M_PI);
+  out.upside_down = up < 0;
+  // The laser's x axis in the base: the beam at angle 0, upright or not.
+  out.pose = {T_base_laser.translation().x(), T_base_laser.translation().y(),
+              std::atan2(R(1, 0), R(0, 0))};
+  return {};
+}
+
+LaserGeometry mirrored(const LaserGeometry& g) {
+  // Upside down, the laser's y axis points to the base's -y: its beam at a lies at -a. Reversed,
+  // those angles run counter-clockwise from -(the last beam's angle).
+  LaserGeometry m = g;
+  m.angle_min = -(g.angle_min + g.angle_increment * (g.count - 1));
+  return m;
 }
 
 SE3 to_se3(const geometry_msgs::Transform& t) {

@@ -3,6 +3,7 @@
 
 #include "params.hpp"
 #include "retrace/common/log.hpp"
+#include "retrace/map/map_file.hpp"
 #include "retrace/network/junctions.hpp"
 #include "retrace/network/mission.hpp"
 #include "retrace/network/mission_runner.hpp"
@@ -12,7 +13,10 @@
 #include <fmt/format.h>
 
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
+#include <functional>
+#include <optional>
 
 namespace retrace::ros1 {
 
@@ -88,6 +92,7 @@ void NodeSettings::validate(const ConfigCheck& c) const {
   c.in_range("watchdog_rate_hz", watchdog_rate_hz, 1, 10000);
   c.in_range("sync_slop_s", sync_slop_s, 0, 10);
   c.in_range("sensor_wait_s", sensor_wait_s, 0, 10);
+  c.in_range("max_stamp_lag_s", max_stamp_lag_s, 0.1, 60);
   c.in_range("max_linear", max_linear, 0.01, 10);
   c.in_range("max_angular", max_angular, 0.01, 20);
 }
@@ -162,6 +167,22 @@ bool Engine::teaching() const {
   return impl_->teacher != nullptr;
 }
 
+namespace {
+
+/// Where a drive goes when it cannot go where asked: $ROS_HOME, ~/.ros, else the temp folder.
+std::filesystem::path rescue_folder() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const char* var : {"ROS_HOME", "HOME"})
+    if (const char* v = std::getenv(var); v && *v) {
+      const fs::path dir = std::string(var) == "HOME" ? fs::path(v) / ".ros" : fs::path(v);
+      if (fs::is_directory(dir, ec) || fs::create_directories(dir, ec)) return dir;
+    }
+  return fs::temp_directory_path(ec);
+}
+
+}  // namespace
+
 std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
                                  const TeachSave& save) {
   const int raw = impl_->teacher->stats().keyframes_raw;
@@ -169,41 +190,89 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
   impl_->teacher.reset();
   if (map.empty()) throw InputError("teach produced no keyframe: nothing saved");
   geometry = geometry_of(map, camera_chain(map));
+  // From here on the drive exists only in memory: it is saved somewhere, and what was at `path`
+  // is kept, whatever `path` holds. Each departure from the plain save is said.
+  std::vector<std::string> notes;
+  std::filesystem::path target = path;
+  if (const std::string why = why_not_replaceable_by_a_map(target); !why.empty()) {
+    target = free_map_name(target);
+    notes.push_back(why + "; the drive is saved as " + target.string());
+  }
   std::string added;
+  std::function<void(const std::filesystem::path&)> write = [&](const std::filesystem::path& f) {
+    map.save(f);  // to a temporary file, then renamed
+  };
+  std::optional<RouteNetwork> net;
   if (save.into || !save.start_place.empty() || !save.end_place.empty()) {
-    RouteNetwork net =
-        save.into && std::filesystem::exists(path) ? RouteNetwork::load(path) : RouteNetwork();
+    net.emplace();
+    if (save.into && std::filesystem::exists(target)) {
+      try {
+        net = RouteNetwork::load(target);
+      } catch (const std::exception& e) {  // a damaged map: left as it is, the drive beside it
+        net.emplace();
+        const std::filesystem::path was = target;
+        target = free_map_name(target);
+        notes.push_back(fmt::format("cannot add the route to {}: {}; saved as a new map {}",
+                                    was.string(), e.what(), target.string()));
+      }
+    }
     // A name taken already (parameters outlive a node on the master) must not lose the drive:
     // the route is saved under a free name, the place left out, and both said.
     std::string name = save.route_name.empty() ? "route" : save.route_name;
-    auto taken = [&](const std::string& n) { return net.find_route(n).has_value(); };
+    auto taken = [&](const std::string& n) { return net->find_route(n).has_value(); };
     if (save.route_name.empty() || taken(name)) {
       const std::string base = name;
-      for (size_t k = net.routes().size(); taken(name = base + "-" + std::to_string(k));) ++k;
+      for (size_t k = net->routes().size(); taken(name = base + "-" + std::to_string(k));) ++k;
       if (!save.route_name.empty())
         log().warn("the map has a route named {} already: this one is {}", base, name);
     }
     std::vector<Junction> junctions;
-    const uint32_t r = add_taught_route(net, name, map, *impl_->voc, &junctions);
-    for (const auto& [place, at] : {std::pair{save.start_place, net.route_start(r)},
-                                    std::pair{save.end_place, net.route_end(r)}}) {
+    const uint32_t r = add_taught_route(*net, name, map, *impl_->voc, &junctions);
+    for (const auto& [place, at] : {std::pair{save.start_place, net->route_start(r)},
+                                    std::pair{save.end_place, net->route_end(r)}}) {
       if (place.empty()) continue;
-      if (const Place* p = net.place(place))
-        log().warn("place {} names {} already: not given to route {}", place, net.describe(p->at),
+      if (const Place* p = net->place(place))
+        log().warn("place {} names {} already: not given to route {}", place, net->describe(p->at),
                    name);
       else
-        net.add_place(place, at);
+        net->add_place(place, at);
     }
-    net.save(path);  // to a temporary file, then renamed
     added = fmt::format("; route {} of {}, {} junctions to the routes before it", name,
-                        net.routes().size(), junctions.size());
+                        net->routes().size(), junctions.size());
     if (r > 0 && junctions.empty())
       log().warn("route {} meets no taught route: no mission can reach it or leave it", name);
-  } else {
-    map.save(path);  // to a temporary file, then renamed
+    write = [&](const std::filesystem::path& f) { net->save(f); };
   }
-  return fmt::format("map {}: {} keyframes ({} raw), {} loop edges{}", path, map.size(), raw,
-                     geometry.loops.size(), added);
+  // A map replaced by a new teach (not one the route was added to) is kept beside it.
+  if (!save.into && std::filesystem::exists(target)) {
+    try {
+      notes.push_back("the previous map is kept as " + keep_previous_map(target).string());
+    } catch (const std::exception& e) {
+      target = free_map_name(target);
+      notes.push_back(fmt::format("{}; the drive is saved as {}", e.what(), target.string()));
+    }
+  }
+  try {
+    write(target);
+  } catch (const std::exception& e) {  // a full disk, a folder that cannot be written
+    const std::filesystem::path rescue =
+        rescue_folder() /
+        fmt::format("retrace-unsaved-{}.rmap", static_cast<long>(std::time(nullptr)));
+    try {
+      write(rescue);
+    } catch (const std::exception& e2) {
+      throw InputError(fmt::format("cannot save the drive as {} ({}) nor as {} ({}): it is lost",
+                                   target.string(), e.what(), rescue.string(), e2.what()));
+    }
+    notes.push_back(fmt::format("cannot save {}: {}; the drive is saved as {}", target.string(),
+                                e.what(), rescue.string()));
+    target = rescue;
+  }
+  for (const std::string& n : notes) log().warn("{}", n);
+  std::string said;
+  for (const std::string& n : notes) said += "; " + n;
+  return fmt::format("map {}: {} keyframes ({} raw), {} loop edges{}{}", target.string(),
+                     map.size(), raw, geometry.loops.size(), added, said);
 }
 
 std::string Engine::repeat_start(const std::string& map_path, const StereoCamera& camera,

@@ -53,7 +53,9 @@ struct NodeSettings {
   double watchdog_rate_hz = 50;
   double sync_slop_s = 0.02;    ///< stereo pair (and camera info) approximate-time tolerance
   double sensor_wait_s = 0.05;  ///< wait this long for odometry and scan at an image's stamp
-  double max_linear = 1.0;      ///< hard limits on published commands (m/s, rad/s)
+  /// An image or scan stamped further behind the newest odometry gets no pose: it is skipped.
+  double max_stamp_lag_s = 1.0;
+  double max_linear = 1.0;  ///< hard limits on published commands (m/s, rad/s)
   double max_angular = 2.0;
   bool publish_tf = true;  ///< odom_frame -> map_frame (planar) on every match
 
@@ -73,6 +75,7 @@ struct NodeSettings {
     v("scan_min_valid_fraction", scan_min_valid_fraction);
     v("watchdog_rate_hz", watchdog_rate_hz);
     v("sync_slop_s", sync_slop_s), v("sensor_wait_s", sensor_wait_s);
+    v("max_stamp_lag_s", max_stamp_lag_s);
     v("max_linear", max_linear), v("max_angular", max_angular), v("publish_tf", publish_tf);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the parameter

@@ -46,9 +46,8 @@ double steady_s() {
   return ros::SteadyTime::now().toSec();
 }
 
-Pose2 interpolate(const Pose2& a, const Pose2& b, double f) {
-  const double dyaw = std::remainder(b.yaw - a.yaw, 2 * M_PI);
-  return {a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw};
+bool in_repeat(Mode m) {
+  return m == Mode::Repeating || m == Mode::Paused;
 }
 
 }  // namespace
@@ -74,6 +73,7 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
       odom_live_("odometry", cfg_.odom_timeout_s, cfg_.timeout_periods),
       image_live_("camera images", cfg_.image_timeout_s, cfg_.timeout_periods),
       clock_(cfg_.clock_timeout_s) {
+  motion_limits_ = MotionLimits::for_commands(cfg_.max_linear, cfg_.max_angular);
   sim_time_ = ros::Time::isSimTime();
   proc_nh_.setCallbackQueue(&processing);
   proc_pnh_.setCallbackQueue(&processing);
@@ -115,71 +115,109 @@ double RetraceNode::live_now() const {
   return sim_time_ ? ros::Time::now().toSec() : steady_s();
 }
 
-std::string RetraceNode::future_stamp(const char* sensor, const ros::Time& stamp) const {
-  const ros::Time now = ros::Time::now();
-  if (now.isZero() || stamp.isZero()) return {};
-  const double ahead = (stamp - now).toSec();
-  if (ahead <= cfg_.future_stamp_tolerance_s) return {};
-  return fmt::format(
-      "{} stamped {:.2f} s in the future (more than future_stamp_tolerance_s {:.2f} s "
-      "ahead of the ROS clock): clocks out of sync",
-      sensor, ahead, cfg_.future_stamp_tolerance_s);
+std::string RetraceNode::stamp_fault(const char* sensor, const ros::Time& stamp) const {
+  return stamp_problem(sensor, stamp.toSec(), ros::Time::now().toSec(),
+                       cfg_.future_stamp_tolerance_s);
+}
+
+void RetraceNode::guard(const char* name, const std::function<void()>& body) {
+  guarded(name, body, [this](const std::string& what) { fatal(what); });
 }
 
 void RetraceNode::on_odom(const nav_msgs::Odometry::ConstPtr& msg) {
-  const Pose2 p = to_pose2(msg->pose.pose);
-  const std::string future = future_stamp("odometry", msg->header.stamp);
+  guard("odometry callback", [&] { take_odom(*msg); });
+}
+
+void RetraceNode::take_odom(const nav_msgs::Odometry& msg) {
+  const Pose2 p = to_pose2(msg.pose.pose);
+  const double t = msg.header.stamp.toSec();
+  const std::string bad = stamp_fault("odometry", msg.header.stamp);
   {
     std::lock_guard lock(mutex_);
-    odom_fault_ = future;
-    if (!future.empty()) return;  // neither stored nor counted as alive
-    if (!odom_.empty() && msg->header.stamp < odom_.back().first)
-      odom_.clear();  // time jumped back
-    odom_.emplace_back(msg->header.stamp, p);
-    while (odom_.size() > 400) odom_.pop_front();
+    odom_fault_ = bad;
+    if (!bad.empty()) return;  // neither stored nor counted as alive
+    check_odom_jump_locked(t, p);
+    odom_.add(t, p);  // a stamp going back starts the history afresh
     // A non-finite pose is kept (the repeater stops on it) but does not count as alive.
-    if (p.finite()) odom_live_.arrived(live_now());
+    if (p.finite()) {
+      odom_live_.arrived(live_now());
+      odom_ref_ = std::make_pair(t, p);
+    }
   }
   sensors_cv_.notify_all();
 }
 
+void RetraceNode::check_odom_jump_locked(double stamp_s, const Pose2& pose) {
+  if (!in_repeat(mode_) || !odom_jump_.empty() || !odom_ref_) return;
+  const std::string jump =
+      odom_jump(odom_ref_->first, odom_ref_->second, stamp_s, pose, motion_limits_);
+  if (jump.empty()) return;
+  // The goals are positions in the odometry frame: after a reset they point elsewhere.
+  odom_jump_ = jump +
+               ": the goals (kept in odometry) no longer hold; call repeat/stop and "
+               "repeat/start";
+  ROS_ERROR("%s: the robot is held", odom_jump_.c_str());
+}
+
 void RetraceNode::on_scan(const sensor_msgs::LaserScan::ConstPtr& msg) {
-  std::string why = future_stamp("laser scan", msg->header.stamp);
-  if (why.empty()) why = scan_problem(*msg, cfg_.scan_min_valid_fraction);
-  if (!why.empty()) why = "scan refused: " + why;
-  const auto geometry = to_laser_geometry(*msg);
+  guard("scan callback", [&] { take_scan(*msg); });
+}
+
+std::string RetraceNode::repeat_scan_change_locked(const sensor_msgs::LaserScan& msg,
+                                                   const LaserGeometry& g) const {
+  if (msg.header.frame_id != repeat_laser_frame_)
+    return fmt::format("its frame changed from '{}' to '{}' during the repeat", repeat_laser_frame_,
+                       msg.header.frame_id);
+  return repeat_scan_geometry_ ? scan_geometry_change(*repeat_scan_geometry_, g) : "";
+}
+
+void RetraceNode::take_scan(const sensor_msgs::LaserScan& msg) {
+  std::string why = stamp_fault("laser scan", msg.header.stamp);
+  if (why.empty()) why = scan_problem(msg, cfg_.scan_min_valid_fraction);
+  const auto geometry = to_laser_geometry(msg);
   {
     std::lock_guard lock(mutex_);
-    const bool repeating = mode_ == Mode::Repeating || mode_ == Mode::Paused;
-    if (why.empty() && repeating && msg->header.frame_id != repeat_laser_frame_)
-      why = fmt::format("scan refused: its frame changed from '{}' to '{}' during the repeat",
-                        repeat_laser_frame_, msg->header.frame_id);
-    if (why.empty() && repeating && scan_geometry_ && scan_geometry_->count != geometry->count)
-      why = fmt::format("scan refused: its beam count changed ({} -> {}) during the repeat",
-                        scan_geometry_->count, geometry->count);
+    // The repeater keeps the laser of the repeat's start: any other would be misread.
+    if (why.empty() && in_repeat(mode_)) why = repeat_scan_change_locked(msg, *geometry);
+    if (!why.empty()) why = "scan refused: " + why;
     if (why != scan_fault_ && !why.empty()) ROS_ERROR_THROTTLE(2, "%s", why.c_str());
     scan_fault_ = why;
     if (!why.empty()) return;  // a refused scan is no scan: the robot holds until a good one
+    auto scan = std::make_shared<LaserScan>(to_scan(msg, laser_mirrored_));
+    // A scan from long before the newest odometry shows where obstacles were, not are.
+    scan_unusable_ = odom_.empty() ? ""
+                                   : odom_.no_pose(scan->time_s, cfg_.max_stamp_lag_s,
+                                                   std::numeric_limits<double>::infinity());
+    if (!scan_unusable_.empty()) {
+      ++scans_skipped_;
+      ROS_WARN_THROTTLE(2, "laser scan skipped: %s", scan_unusable_.c_str());
+      return;  // not alive: stale after its timeout
+    }
     scan_geometry_ = geometry;
-    laser_frame_from_msg_ = msg->header.frame_id;
-    scan_ = std::make_shared<const LaserScan>(to_scan(*msg));
+    laser_frame_from_msg_ = msg.header.frame_id;
+    scan_ = std::move(scan);
     scan_live_.arrived(live_now());
   }
   sensors_cv_.notify_all();
 }
 
 void RetraceNode::on_right_info(const Info::ConstPtr& msg) {
-  const auto b = stereo_baseline(*msg);
-  std::lock_guard lock(mutex_);
-  if (b) baseline_ = b;
+  guard("right camera info callback", [&] {
+    const auto b = stereo_baseline(*msg);
+    std::lock_guard lock(mutex_);
+    if (b) baseline_ = b;
+  });
 }
 
 RetraceNode::Fault RetraceNode::fault_locked() const {
   constexpr int kError = diagnostic_msgs::DiagnosticStatus::ERROR;
   if (!fatal_.empty()) return {fatal_, kError, "fatal"};
   if (sim_time_)
-    if (auto why = clock_.fault(steady_s(), processing_since_); !why.empty())
-      return {why + ": stopped", kError, "clock"};
+    if (auto why = clock_.fault(steady_s(), processing_since_); !why.empty()) {
+      const bool back = clock_.went_backwards();  // latched, and logged when it happened
+      return {why + ": stopped", kError, back ? "clock back" : "clock", back};
+    }
+  if (!odom_jump_.empty()) return {odom_jump_ + ": stopped", kError, "odom jump", true};
   for (const auto& [fault, key] : {std::pair<const std::string*, const char*>{&scan_fault_, "scan"},
                                    {&odom_fault_, "odom"},
                                    {&camera_fault_, "camera"}})
@@ -187,9 +225,12 @@ RetraceNode::Fault RetraceNode::fault_locked() const {
   const double now = live_now();
   for (const SensorLiveness* s : {&scan_live_, &odom_live_}) {
     if (!s->stale(now)) continue;
-    return {s->seen() ? fmt::format("{} stale (nothing for {:.2f} s > {:.2f} s): stopped",
-                                    s->name(), s->age(now), s->timeout_s())
-                      : s->name() + " never received: stopped",
+    const std::string skipped = s == &scan_live_ && !scan_unusable_.empty()
+                                    ? "; the newest skipped: " + scan_unusable_
+                                    : "";
+    return {s->seen() ? fmt::format("{} stale (nothing for {:.2f} s > {:.2f} s{}): stopped",
+                                    s->name(), s->age(now), s->timeout_s(), skipped)
+                      : s->name() + " never received" + skipped + ": stopped",
             kError, "stale " + s->name()};
   }
   if (image_live_.stale(now)) {
@@ -205,16 +246,21 @@ RetraceNode::Fault RetraceNode::fault_locked() const {
 }
 
 void RetraceNode::on_watchdog(const ros::WallTimerEvent&) {
+  guard("watchdog", [this] { watchdog(); });
+}
+
+void RetraceNode::watchdog() {
   if (shutting_down_) return;
   Fault f;
   {
     std::lock_guard lock(mutex_);
-    if (sim_time_) clock_.observe(steady_s(), ros::Time::now().toSec());
+    if (sim_time_ && clock_.observe(steady_s(), ros::Time::now().toSec()))
+      ROS_ERROR("%s", clock_.fault(steady_s()).c_str());
     if (mode_ != Mode::Repeating) return;
     f = fault_locked();
     if (f.why.empty() && !watchdog_reason_.empty())
       ROS_INFO("sensors healthy again (was: %s): resuming", watchdog_reason_.c_str());
-    if (!f.why.empty() && f.key != watchdog_key_) {
+    if (!f.why.empty() && f.key != watchdog_key_ && !f.logged) {
       if (f.level == diagnostic_msgs::DiagnosticStatus::ERROR)
         ROS_ERROR("%s", f.why.c_str());
       else
@@ -237,14 +283,23 @@ void RetraceNode::shutdown(const std::string& why) {
   gate_.shutdown();
 }
 
+void RetraceNode::emergency_stop() noexcept {
+  run_for_at_most([this] { cmd_pub_.publish(geometry_msgs::Twist()); }, 0.2);
+}
+
 void RetraceNode::fatal(const std::string& what) {
+  std::string why;
+  bool first = false;
   {
     std::lock_guard lock(mutex_);
-    fatal_ = "internal error: " + what;
-    if (mode_ == Mode::Repeating || mode_ == Mode::Paused) mode_ = Mode::Finished;
+    first = fatal_.empty();
+    if (first) fatal_ = "internal error: " + what;
+    why = fatal_;
+    if (in_repeat(mode_)) mode_ = Mode::Finished;
   }
-  ROS_ERROR("%s: the robot is held (restart the node)", fatal_.c_str());
-  gate_.hold(fatal_);
+  // A callback failing at 50 Hz says so once; every failure holds the robot again.
+  if (first) ROS_ERROR("%s: the robot is held (restart the node)", why.c_str());
+  gate_.hold(why);
 }
 
 // ---------------------------------------------------------------- processing path
@@ -280,41 +335,39 @@ std::string RetraceNode::calibration(StereoCamera& stereo, SE3& T_robot_camera) 
   return {};
 }
 
-std::string RetraceNode::laser_geometry(LaserGeometry& g) {
+std::string RetraceNode::laser_geometry(RepeatLaser& laser) {
   std::string frame;
   {
     std::lock_guard lock(mutex_);
     if (!scan_geometry_) return "no laser scan received yet";
-    g = *scan_geometry_;
+    laser.received = *scan_geometry_;
+    laser.frame = laser_frame_from_msg_;
     frame = cfg_.laser_frame.empty() ? laser_frame_from_msg_ : cfg_.laser_frame;
   }
   const auto T = lookup(cfg_.base_frame, frame);
   if (!T) return "no TF from " + cfg_.base_frame + " to the laser frame '" + frame + "'";
-  g.T_robot_laser = Pose2::from_se3(*T);
+  // Only the yaw of a tilted laser would be kept: one upside down would be read mirrored.
+  PlanarLaser mount;
+  if (auto why = planar_laser(*T, frame, mount); !why.empty()) return why;
+  laser.mirrored = mount.upside_down;
+  laser.planar = mount.upside_down ? mirrored(laser.received) : laser.received;
+  laser.planar.T_robot_laser = mount.pose;
   return {};
 }
 
-std::optional<Pose2> RetraceNode::odom_at(const ros::Time& stamp, bool need_scan) {
+std::optional<Pose2> RetraceNode::odom_at(const ros::Time& stamp, bool need_scan,
+                                          std::string& why) {
+  const double t = stamp.toSec();
   std::unique_lock lock(mutex_);
   // In simulation (and on robots with a slow laser driver) the scan and odometry of an image's
   // instant may arrive just after it: wait a little for them.
   sensors_cv_.wait_for(lock, std::chrono::duration<double>(cfg_.sensor_wait_s), [&] {
-    const bool odom_ok = !odom_.empty() && odom_.back().first >= stamp;
-    const bool scan_ok = !need_scan || (scan_ && scan_->time_s >= stamp.toSec() - 1e-6);
+    const bool odom_ok = !odom_.empty() && odom_.newest_s() >= t;
+    const bool scan_ok = !need_scan || (scan_ && scan_->time_s >= t - 1e-6);
     return odom_ok && scan_ok;
   });
-  if (odom_.empty()) return std::nullopt;
-  if (stamp >= odom_.back().first) {
-    if ((stamp - odom_.back().first).toSec() > cfg_.odom_timeout_s) return std::nullopt;
-    return odom_.back().second;
-  }
-  if (stamp <= odom_.front().first) return odom_.front().second;
-  const auto after =
-      std::find_if(odom_.begin(), odom_.end(), [&](const auto& o) { return o.first >= stamp; });
-  const auto before = std::prev(after);
-  const double span = (after->first - before->first).toSec();
-  const double f = span > 0 ? (stamp - before->first).toSec() / span : 1.0;
-  return interpolate(before->second, after->second, f);
+  why = odom_.no_pose(t, cfg_.max_stamp_lag_s, cfg_.odom_timeout_s);
+  return odom_.at(t, cfg_.max_stamp_lag_s, cfg_.odom_timeout_s);
 }
 
 void RetraceNode::on_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
@@ -332,17 +385,13 @@ void RetraceNode::on_frame(const Image::ConstPtr& left, const Image::ConstPtr& s
       n.processing_since_ = -1;
     }
   } busy(*this);
-  try {
-    process_frame(left, second, info);
-  } catch (const std::exception& e) {
-    fatal(std::string("frame processing failed: ") + e.what());
-  }
+  guard("frame processing", [&] { process_frame(left, second, info); });
 }
 
 void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
                                 const Info::ConstPtr& info) {
   const ros::Time stamp = left->header.stamp;
-  const std::string future = future_stamp("camera image", stamp);
+  const std::string future = stamp_fault("camera image", stamp);
   const std::string info_problem = camera_info_problem(*info);
   if (info_problem.empty()) {
     camera_ = to_pinhole(*info);
@@ -381,12 +430,21 @@ void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstP
   }
   const bool usable =
       !grey.empty() && (!need_other || !other.empty()) && info_problem.empty() && future.empty();
-  if (!usable && mode != Mode::Idle && mode != Mode::Finished)
-    ROS_WARN_THROTTLE(2, "camera image unusable: %s", why.c_str());
+  // Teaching and repeating, a frame needs the robot's pose at its stamp; without one it is
+  // skipped (an old pose would place it where the robot was seconds ago).
+  const bool driving = mode == Mode::Teaching || mode == Mode::Repeating;
+  std::string no_pose;
+  const auto odom = driving ? odom_at(stamp, mode == Mode::Repeating, no_pose) : std::nullopt;
+  std::string unusable = usable ? "" : why;
+  if (driving && !odom)
+    unusable += (unusable.empty() ? "" : "; ") + ("no odometry at its stamp: " + no_pose);
+  if (!unusable.empty() && mode != Mode::Idle && mode != Mode::Finished)
+    ROS_WARN_THROTTLE(2, "camera image unusable: %s", unusable.c_str());
   {
     std::lock_guard lock(mutex_);
-    image_unusable_ = usable ? "" : why;
-    if (usable) image_live_.arrived(live_now());
+    image_unusable_ = unusable;
+    if (unusable.empty()) image_live_.arrived(live_now());
+    if (driving && !odom) ++frames_without_odom_;
   }
   // Idle and paused, images are checked too: a repeat starts (or resumes) on a live camera only.
   if (mode == Mode::Idle || mode == Mode::Finished) {
@@ -401,7 +459,6 @@ void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstP
   // The repeater gets no image from an unusable pair: it follows its goals on odometry, and the
   // watchdog stops it when no usable image came for image_timeout_s.
   if (!usable) grey.release(), other.release();
-  const auto odom = odom_at(stamp, mode == Mode::Repeating);
   if (mode == Mode::Teaching) {
     EngineFrame f;
     f.left = grey;
@@ -413,8 +470,18 @@ void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstP
     publish_status(stamp, nullptr, odom ? "" : "no odometry at the image's stamp", true);
     return;
   }
-  repeat_frame(grey, cfg_.use_depth ? cv::Mat() : other, odom.value_or(Pose2{NAN, NAN, NAN}),
-               stamp);
+  if (!odom) {  // not given to the repeater: the robot stands until frames have a pose again
+    std::string stop;
+    {
+      std::lock_guard lock(mutex_);
+      stop = fault_locked().why;  // a sensor fault says it first (stale odometry, say)
+    }
+    if (stop.empty()) stop = "frame skipped: " + unusable;
+    gate_.command(0, 0, stop);
+    publish_status(stamp, nullptr, stop, true);
+    return;
+  }
+  repeat_frame(grey, cfg_.use_depth ? cv::Mat() : other, *odom, stamp);
 }
 
 void RetraceNode::teach_frame(EngineFrame frame) {
@@ -541,6 +608,11 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     }
     if (mode_ == Mode::Teaching) return reply(res, false, "teaching: call teach/stop first");
     if (mode_ == Mode::Repeating) return reply(res, false, "already repeating");
+    // A new repeat builds its goals from what the sensors say now: a clock that went back or
+    // odometry that jumped before it is past (resuming a paused repeat does not forget them).
+    clock_.clear_backwards();
+    odom_jump_.clear();
+    odom_ref_.reset();  // the next message starts the jump check (a new run may restart time)
     // Nothing starts on a sensor or clock fault: the watchdog would stop it at once anyway.
     clock_.restart(steady_s());
     if (const Fault f = fault_locked(); !f.why.empty())
@@ -548,7 +620,7 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
   }
   StereoCamera stereo;
   SE3 T_r_c;
-  LaserGeometry laser;
+  RepeatLaser laser;
   if (auto why = calibration(stereo, T_r_c); !why.empty())
     return reply(res, false, "cannot repeat: " + why);
   if (auto why = laser_geometry(laser); !why.empty())
@@ -560,7 +632,8 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     // ROS 1 has no message generation for a service or action of our own.
     std::string goal;
     pnh_.param<std::string>("goal", goal, cfg_.goal);
-    message = engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, laser, geometry, goal);
+    message =
+        engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, laser.planar, geometry, goal);
   } catch (const std::exception& e) {
     return reply(res, false, std::string("cannot repeat: ") + e.what());
   }
@@ -572,7 +645,9 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     watchdog_reason_.clear();
     watchdog_key_.clear();
     clock_.restart(steady_s());  // the map took its time to load
-    repeat_laser_frame_ = laser_frame_from_msg_;
+    repeat_laser_frame_ = laser.frame;
+    repeat_scan_geometry_ = laser.received;
+    use_mirrored_scans_locked(laser.mirrored);
     mode_ = Mode::Repeating;
   }
   if (gate_.held().rfind("watchdog: ", 0) == 0) gate_.release();
@@ -601,6 +676,16 @@ bool RetraceNode::repeat_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Re
   return reply(res, true, "repeat stopped");
 }
 
+void RetraceNode::use_mirrored_scans_locked(bool mirrored) {
+  // The scan kept now was read for the old mount: mirrored once more, it is read for the new.
+  if (scan_ && mirrored != laser_mirrored_) {
+    auto scan = std::make_shared<LaserScan>(*scan_);
+    std::reverse(scan->ranges.begin(), scan->ranges.end());
+    scan_ = std::move(scan);
+  }
+  laser_mirrored_ = mirrored;
+}
+
 // ---------------------------------------------------------------- outputs
 
 void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out,
@@ -618,8 +703,10 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
     double age, rate, timeout;
   };
   std::vector<Sensor> sensors;
+  std::pair<int, int> skipped;
   {
     std::lock_guard lock(mutex_);
+    skipped = {frames_without_odom_, scans_skipped_};
     mode = mode_;
     watchdog = watchdog_reason_;
     fault = fault_locked();
@@ -668,6 +755,8 @@ void RetraceNode::publish_status(const ros::Time& stamp, const EngineOutput* out
     kv((n + "_rate_hz").c_str(), fmt::format("{:.1f}", x.rate));
     kv((n + "_timeout_s").c_str(), fmt::format("{:.2f}", x.timeout));
   }
+  kv("frames_without_odom", std::to_string(skipped.first));
+  kv("scans_skipped", std::to_string(skipped.second));
   kv("clock", sim_time_ ? "sim" : "wall");
   // The stamp of the frame this status answers (tools that drive the node frame by frame wait
   // for it); watchdog statuses carry none.

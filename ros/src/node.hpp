@@ -41,29 +41,45 @@ class RetraceNode {
   /// Shutdown, before the publishers go away: image processing stops first, then zero is
   /// published several times; no command leaves the node after the first zero.
   void shutdown(const std::string& why);
+  /// A last zero on cmd_vel from a dying process (std::terminate), past the gate whose lock the
+  /// failing thread may hold; waits at most 0.2 s for it. Best effort.
+  void emergency_stop() noexcept;
 
  private:
   using Image = sensor_msgs::Image;
   using Info = sensor_msgs::CameraInfo;
   using SyncPolicy = message_filters::sync_policies::ApproximateTime<Image, Image, Info>;
 
-  // Main queue: odometry, scans, watchdog.
+  // Main queue: odometry, scans, watchdog. An exception never leaves them (guard).
   void on_odom(const nav_msgs::Odometry::ConstPtr& msg);
   void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
   void on_right_info(const Info::ConstPtr& msg);
   void on_watchdog(const ros::WallTimerEvent&);
+  void take_odom(const nav_msgs::Odometry& msg);
+  void take_scan(const sensor_msgs::LaserScan& msg);
+  void watchdog();
+  /// Runs a callback's body; an exception in it holds the robot for good (fatal).
+  void guard(const char* name, const std::function<void()>& body);
+  /// During a repeat, odometry that jumped (or went back in time) is latched in odom_jump_: the
+  /// goals are kept in the odometry frame. Called with mutex_ held.
+  void check_odom_jump_locked(double stamp_s, const Pose2& pose);
+  /// Why a scan's frame or geometry is not the repeat's (empty: it is). With mutex_ held.
+  std::string repeat_scan_change_locked(const sensor_msgs::LaserScan& msg,
+                                        const LaserGeometry& g) const;
   /// Why the robot must not move now (a sensor fault or the clock); empty when it may. Called
   /// with mutex_ held.
   struct Fault {
     std::string why;
-    int level = 0;    ///< diagnostic level: WARN for degraded images, ERROR for the rest
-    std::string key;  ///< which fault (the text has changing numbers): logged once per key
+    int level = 0;        ///< diagnostic level: WARN for degraded images, ERROR for the rest
+    std::string key;      ///< which fault (the text has changing numbers): logged once per key
+    bool logged = false;  ///< logged where it was found (a latched fault): not again
   };
   Fault fault_locked() const;
   double live_now() const;  ///< the liveness clock: steady, or the ROS clock under sim time
-  /// A stamp this far ahead of the ROS clock is a fault (empty when it is not).
-  std::string future_stamp(const char* sensor, const ros::Time& stamp) const;
-  void fatal(const std::string& what);  ///< an internal error: hold the robot for good
+  /// A zero stamp, or one too far ahead of the ROS clock: a fault (empty when it is not).
+  std::string stamp_fault(const char* sensor, const ros::Time& stamp) const;
+  /// An internal error: hold the robot for good (logged once).
+  void fatal(const std::string& what);
 
   // Processing queue: frames and services.
   void on_frame(const Image::ConstPtr& left, const Image::ConstPtr& second,
@@ -80,10 +96,20 @@ class RetraceNode {
   bool repeat_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   /// Camera intrinsics, baseline and T_robot_camera, when all are known; else the reason.
   std::string calibration(StereoCamera& stereo, SE3& T_robot_camera);
-  std::string laser_geometry(LaserGeometry& g);
+  /// The laser for a repeat: as the repeater reads it and as its scans arrive.
+  struct RepeatLaser {
+    LaserGeometry planar;    ///< in the base's plane (mirrored when the laser is upside down)
+    LaserGeometry received;  ///< the scans' own geometry, which must not change in the repeat
+    std::string frame;       ///< the scans' frame_id
+    bool mirrored = false;   ///< upside down: scans are read mirrored
+  };
+  std::string laser_geometry(RepeatLaser& laser);
+  /// Scans are read mirrored from now on, or not; with mutex_ held.
+  void use_mirrored_scans_locked(bool mirrored);
   std::optional<SE3> lookup(const std::string& target, const std::string& source);
-  /// Odometry at `stamp`, waiting up to sensor_wait_s for it (and for a scan when `need_scan`).
-  std::optional<Pose2> odom_at(const ros::Time& stamp, bool need_scan);
+  /// Odometry at `stamp`, waiting up to sensor_wait_s for it (and for a scan when `need_scan`);
+  /// nothing, with the reason in `why`, when the odometry kept does not cover the stamp.
+  std::optional<Pose2> odom_at(const ros::Time& stamp, bool need_scan, std::string& why);
 
   // Outputs.
   void publish_status(const ros::Time& stamp, const EngineOutput* out, const std::string& why,
@@ -110,7 +136,11 @@ class RetraceNode {
   // Shared between the two threads (guarded by mutex_).
   mutable std::mutex mutex_;
   std::condition_variable sensors_cv_;
-  std::deque<std::pair<ros::Time, Pose2>> odom_;  ///< by stamp
+  OdomHistory odom_;
+  std::optional<std::pair<double, Pose2>> odom_ref_;  ///< the newest finite odometry (stamp, pose)
+  MotionLimits motion_limits_;                        ///< faster odometry has jumped
+  std::string odom_jump_;  ///< latched in a repeat until repeat/stop and repeat/start
+  int frames_without_odom_ = 0, scans_skipped_ = 0;
   // Arrivals of usable messages (liveness never reads header stamps).
   SensorLiveness scan_live_, odom_live_, image_live_;
   ClockMonitor clock_;
@@ -119,11 +149,14 @@ class RetraceNode {
   // Faults a message itself showed; each holds until a good message of that sensor arrives.
   std::string scan_fault_, odom_fault_, camera_fault_;
   std::string image_unusable_;  ///< why the newest image could not be used (empty: it could)
+  std::string scan_unusable_;   ///< why the newest valid scan was skipped (empty: it was not)
   std::string fatal_;           ///< an internal error: held for good
   std::shared_ptr<const LaserScan> scan_;
   std::optional<LaserGeometry> scan_geometry_;
   std::string laser_frame_from_msg_;
-  std::string repeat_laser_frame_;  ///< the scan frame when the repeat started
+  std::string repeat_laser_frame_;                     ///< the scan frame when the repeat started
+  std::optional<LaserGeometry> repeat_scan_geometry_;  ///< the scans' geometry then
+  bool laser_mirrored_ = false;  ///< the repeat's laser is upside down: scans read mirrored
   std::optional<double> baseline_;
   Mode mode_ = Mode::Idle;
   std::string watchdog_reason_;  ///< set while the watchdog holds the robot

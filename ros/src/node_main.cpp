@@ -9,19 +9,60 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <mutex>
 
 namespace {
 
-// Every way the node can be told to go: SIGINT (Ctrl-C, roslaunch), SIGTERM, and the master's
-// shutdown request (rosnode kill, a new node of the same name). All of them only set a flag; the
-// main thread stops the robot before anything goes away.
+// Every way the node can be told to go: SIGINT (Ctrl-C, roslaunch), SIGTERM, SIGHUP (the
+// terminal or SSH session closed), SIGQUIT, and the master's shutdown request (rosnode kill, a
+// new node of the same name). All of them only set a flag; the main thread stops the robot before
+// anything goes away. Left to their default action, they would end the process with the last
+// non-zero command standing on the base.
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_signal{0};
 void on_signal(int sig) {
   g_signal = sig;
   g_stop = true;
+}
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
+    case SIGQUIT:
+      return "SIGQUIT";
+  }
+  return "a signal";
+}
+
+// An exception that escapes a thread (or one thrown where none may be) ends the process through
+// std::terminate: the node, while it exists, gets one last zero out first, best effort.
+std::atomic<retrace::ros1::RetraceNode*> g_node{nullptr};
+[[noreturn]] void on_terminate() {
+  const char* what = "no exception";
+  std::string text;
+  if (const std::exception_ptr e = std::current_exception()) {
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::exception& x) {
+      text = x.what();
+      what = text.c_str();
+    } catch (...) {
+      what = "an exception of unknown type";
+    }
+  }
+  // stderr, not rosconsole: its locks may be held by the failing thread.
+  std::fprintf(stderr, "retrace_node: terminate (%s): sending a zero cmd_vel\n", what);
+  if (auto* node = g_node.load()) node->emergency_stop();
+  std::abort();
 }
 std::mutex g_shutdown_mutex;
 std::string g_shutdown_reason;
@@ -69,9 +110,9 @@ class RosconsoleSink : public spdlog::sinks::base_sink<std::mutex> {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::set_terminate(on_terminate);
   ros::init(argc, argv, "retrace_node", ros::init_options::NoSigintHandler);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  for (int sig : kStopSignals) std::signal(sig, on_signal);
   // rosconsole filters by its own levels; the library hands it everything from debug up.
   auto logger = std::make_shared<spdlog::logger>("retrace", std::make_shared<RosconsoleSink>());
   logger->set_level(spdlog::level::debug);
@@ -103,6 +144,7 @@ int main(int argc, char** argv) {
   std::string why = "shutting down";
   {
     retrace::ros1::RetraceNode node(nh, pnh, processing, *engine);
+    g_node = &node;
     // Images and services on their own thread; odometry, scans and the watchdog on two others,
     // so that a slow frame never holds back a safety stop.
     ros::AsyncSpinner image_spinner(1, &processing);
@@ -117,7 +159,7 @@ int main(int argc, char** argv) {
       why = std::string("failed: ") + e.what();
       status = 1;
     }
-    if (g_signal) why = g_signal == SIGINT ? "SIGINT" : "SIGTERM";
+    if (g_signal) why = signal_name(g_signal);
     {
       std::lock_guard lock(g_shutdown_mutex);
       if (!g_shutdown_reason.empty()) why = g_shutdown_reason;
@@ -126,6 +168,7 @@ int main(int argc, char** argv) {
     ros::WallDuration(0.2).sleep();  // let the zero commands go out on the wire
     safety_spinner.stop();
     image_spinner.stop();
+    g_node = nullptr;
   }
   ros::shutdown();
   return status;

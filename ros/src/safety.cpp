@@ -1,10 +1,14 @@
 #include "safety.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <limits>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -55,11 +59,30 @@ void SensorLiveness::reset() {
   intervals_.clear();
 }
 
-void ClockMonitor::observe(double wall_s, double ros_s) {
+std::string stamp_problem(const char* sensor, double stamp_s, double now_s, double tolerance_s) {
+  if (stamp_s == 0) return fmt::format("{} stamped zero (its driver sets no header stamp)", sensor);
+  if (now_s == 0) return {};
+  const double ahead = stamp_s - now_s;
+  if (ahead <= tolerance_s) return {};
+  return fmt::format(
+      "{} stamped {:.2f} s in the future (more than future_stamp_tolerance_s {:.2f} s "
+      "ahead of the ROS clock): clocks out of sync",
+      sensor, ahead, tolerance_s);
+}
+
+bool ClockMonitor::observe(double wall_s, double ros_s) {
+  // Zero is no time at all (nothing on /clock), its own fault; going back is from a real time.
+  const bool back = started_ && ros_s > 0 && ros_s < last_ros_;
+  if (back)
+    backwards_ = fmt::format(
+        "the ROS clock went back {:.2f} s ({:.2f} -> {:.2f} s: a bag looped or a simulation "
+        "restarted; call repeat/stop and repeat/start)",
+        last_ros_ - ros_s, last_ros_, ros_s);
   zero_ = ros_s == 0;
   if (!started_ || ros_s != last_ros_) restart(wall_s);
   started_ = true;
   last_ros_ = ros_s;
+  return back;
 }
 
 void ClockMonitor::busy(double start_s, double end_s) {
@@ -73,6 +96,7 @@ void ClockMonitor::restart(double wall_s) {
 
 std::string ClockMonitor::fault(double wall_s, double processing_since_s) const {
   if (!started_) return {};
+  if (!backwards_.empty()) return backwards_;
   if (zero_) return "the ROS clock is zero: /use_sim_time is true but nothing publishes /clock";
   double still = wall_s - last_change_wall_ - busy_s_;
   if (processing_since_s >= 0) still -= wall_s - std::max(processing_since_s, last_change_wall_);
@@ -83,6 +107,99 @@ std::string ClockMonitor::fault(double wall_s, double processing_since_s) const 
     return buf;
   }
   return {};
+}
+
+void OdomHistory::add(double stamp_s, const Pose2& pose) {
+  if (!poses_.empty() && stamp_s < poses_.back().first) poses_.clear();
+  poses_.emplace_back(stamp_s, pose);
+  while (poses_.size() > capacity_) poses_.pop_front();
+}
+
+std::string OdomHistory::no_pose(double stamp_s, double max_lag_s, double max_ahead_s) const {
+  if (poses_.empty()) return "no odometry received";
+  if (stamp_s - newest_s() > max_ahead_s)
+    return fmt::format("stamped {:.3f} s after the newest odometry (more than {:.2f} s)",
+                       stamp_s - newest_s(), max_ahead_s);
+  if (newest_s() - stamp_s > max_lag_s)
+    return fmt::format(
+        "stamped {:.3f} s behind the newest odometry (more than max_stamp_lag_s {:.2f} s)",
+        newest_s() - stamp_s, max_lag_s);
+  if (stamp_s < oldest_s())
+    return fmt::format("stamped {:.3f} s before the oldest odometry kept", oldest_s() - stamp_s);
+  return {};
+}
+
+std::optional<Pose2> OdomHistory::at(double stamp_s, double max_lag_s, double max_ahead_s) const {
+  if (!no_pose(stamp_s, max_lag_s, max_ahead_s).empty()) return std::nullopt;
+  if (stamp_s >= newest_s()) return poses_.back().second;
+  const auto after = std::lower_bound(poses_.begin(), poses_.end(), stamp_s,
+                                      [](const auto& p, double t) { return p.first < t; });
+  if (after == poses_.begin()) return after->second;  // exactly the oldest stamp
+  const auto before = std::prev(after);
+  const double span = after->first - before->first;
+  const double f = span > 0 ? (stamp_s - before->first) / span : 1.0;
+  const Pose2 &a = before->second, &b = after->second;
+  const double dyaw = std::remainder(b.yaw - a.yaw, 2 * M_PI);
+  return Pose2{a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw};
+}
+
+MotionLimits MotionLimits::for_commands(double max_linear, double max_angular) {
+  MotionLimits m;
+  m.max_speed = std::max(3.0, 5 * max_linear);
+  m.max_yaw_rate = std::max(6.0, 5 * max_angular);
+  return m;
+}
+
+std::string odom_jump(double a_s, const Pose2& a, double b_s, const Pose2& b,
+                      const MotionLimits& lim) {
+  if (b_s < a_s)
+    return fmt::format("odometry stamps went back {:.3f} s ({:.3f} -> {:.3f} s)", a_s - b_s, a_s,
+                       b_s);
+  if (!a.finite() || !b.finite()) return {};
+  const double dt = b_s - a_s;
+  const double moved = std::hypot(b.x - a.x, b.y - a.y);
+  const double turned = std::abs(std::remainder(b.yaw - a.yaw, 2 * M_PI));
+  if (moved > lim.floor_m + lim.max_speed * dt)
+    return fmt::format("odometry jumped {:.2f} m in {:.3f} s (faster than {:.1f} m/s)", moved, dt,
+                       lim.max_speed);
+  if (turned > lim.floor_rad + lim.max_yaw_rate * dt)
+    return fmt::format("odometry turned {:.2f} rad in {:.3f} s (faster than {:.1f} rad/s)", turned,
+                       dt, lim.max_yaw_rate);
+  return {};
+}
+
+bool guarded(const char* name, const std::function<void()>& body,
+             const std::function<void(const std::string&)>& on_error) noexcept {
+  try {
+    try {
+      body();
+      return true;
+    } catch (const std::exception& e) {
+      on_error(std::string(name) + ": " + e.what());
+    } catch (...) {
+      on_error(std::string(name) + ": an exception of unknown type");
+    }
+  } catch (...) {  // on_error's own, or no memory for the text: the body has failed either way
+  }
+  return false;
+}
+
+bool run_for_at_most(std::function<void()> f, double timeout_s) noexcept {
+  try {
+    auto done = std::make_shared<std::promise<void>>();
+    std::future<void> finished = done->get_future();
+    // Detached: when `f` blocks, the caller goes on (and the process ends) without it.
+    std::thread([f = std::move(f), done] {
+      try {
+        f();
+      } catch (...) {
+      }
+      done->set_value();
+    }).detach();
+    return finished.wait_for(std::chrono::duration<double>(timeout_s)) == std::future_status::ready;
+  } catch (...) {
+    return false;
+  }
 }
 
 CommandGate::CommandGate(Publish publish, double max_linear, double max_angular)

@@ -2,13 +2,20 @@
 // The node's safety layer, free of ROS types so that it is tested without a master:
 // - SensorLiveness: when a sensor's messages *arrived*, on the node's own clock (never their
 //   header stamps, which a driver may set to anything), with the rate measured from arrivals;
-// - ClockMonitor: under simulated time, a ROS clock that is zero or stands still is a fault;
+// - stamp_problem: a zero stamp, or one far ahead of the ROS clock, refuses a message;
+// - ClockMonitor: under simulated time, a ROS clock that is zero, stands still or goes back is a
+//   fault;
+// - OdomHistory and odom_jump: the pose at an image's stamp, and odometry that jumped;
 // - CommandGate: the one way to cmd_vel. A hold (a sensor fault) makes every command zero until
 //   it is lifted; shutdown publishes zero several times and nothing ever leaves the gate after.
+// - guarded and run_for_at_most: exceptions never leave a callback; a best-effort last command.
 // Valid C++17 (the ROS units include it).
+#include "retrace/geometry/se3.hpp"
+
 #include <deque>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <string>
 
 namespace retrace::ros1 {
@@ -40,13 +47,25 @@ class SensorLiveness {
   std::deque<double> intervals_;
 };
 
+/// Why a message of `sensor` stamped `stamp_s` is refused when the ROS clock reads `now_s`: a
+/// zero stamp (its driver sets none, so nothing can be placed in time), or one more than
+/// `tolerance_s` ahead of the clock. Empty when it is sane. `now_s` 0: the clock is unknown (sim
+/// time without /clock, a fault of its own), so only the zero stamp is refused.
+std::string stamp_problem(const char* sensor, double stamp_s, double now_s, double tolerance_s);
+
 /// The ROS clock under simulated time, watched on the steady clock. The time the node spends
 /// inside its own frames does not count: a lock-step simulation holds its clock while it waits
 /// for the node's answer, and that is no fault.
 class ClockMonitor {
  public:
   explicit ClockMonitor(double timeout_s) : timeout_s_(timeout_s) {}
-  void observe(double wall_s, double ros_s);
+  /// Returns true when the clock has just gone back (a bag looped, a simulation restarted): a
+  /// fault from then on until clear_backwards(), as the odometry-frame goals of a repeat belong
+  /// to the old timeline.
+  bool observe(double wall_s, double ros_s);
+  /// Forgets a clock that went back (a new repeat starts from what the sensors say now).
+  void clear_backwards() { backwards_.clear(); }
+  bool went_backwards() const { return !backwards_.empty(); }
   /// The node was inside a frame from `start_s` to `end_s` (steady seconds).
   void busy(double start_s, double end_s);
   /// Counts the clock's standing still from now (a repeat starts: before it, a simulation that
@@ -61,7 +80,55 @@ class ClockMonitor {
   bool started_ = false;
   double last_ros_ = 0, last_change_wall_ = 0, busy_s_ = 0;
   bool zero_ = true;
+  std::string backwards_;  ///< why the clock is not trusted since it went back; empty: it is
 };
+
+/// Odometry poses by stamp (seconds), for the pose at an image's or a scan's instant.
+class OdomHistory {
+ public:
+  explicit OdomHistory(size_t capacity = 400) : capacity_(capacity) {}
+  /// Stores a pose; a stamp before the newest one starts afresh (the old poses are another
+  /// timeline's).
+  void add(double stamp_s, const Pose2& pose);
+  bool empty() const { return poses_.empty(); }
+  double oldest_s() const { return poses_.front().first; }
+  double newest_s() const { return poses_.back().first; }
+  /// Why there is no pose at `stamp_s` (empty when there is one): no odometry yet, a stamp before
+  /// the oldest pose kept, more than `max_lag_s` behind the newest or more than `max_ahead_s`
+  /// after it. The oldest pose is never handed out for an older stamp: it is seconds off.
+  std::string no_pose(double stamp_s, double max_lag_s, double max_ahead_s) const;
+  /// The pose at `stamp_s`, interpolated; nothing when no_pose() says why.
+  std::optional<Pose2> at(double stamp_s, double max_lag_s, double max_ahead_s) const;
+
+ private:
+  size_t capacity_;
+  std::deque<std::pair<double, Pose2>> poses_;
+};
+
+/// The fastest a robot can plausibly move: faster odometry has jumped (a reset, a relocalised
+/// pose, a driver bug). Small steps within the floors are jitter, never a jump.
+struct MotionLimits {
+  double max_speed = 3, max_yaw_rate = 6;  ///< m/s, rad/s
+  double floor_m = 0.05, floor_rad = 0.1;
+  /// Five times the node's command limits, never below 3 m/s and 6 rad/s.
+  static MotionLimits for_commands(double max_linear, double max_angular);
+};
+
+/// Why odometry going from `a` (stamped `a_s`) to `b` (stamped `b_s`) is no motion of the robot:
+/// its stamp went back, or it moved or turned further than `lim` allow in the time between. Empty
+/// when plausible, or when either pose is not finite (the repeater stops on those by itself).
+std::string odom_jump(double a_s, const Pose2& a, double b_s, const Pose2& b,
+                      const MotionLimits& lim);
+
+/// Runs `body`; an exception never leaves it: `on_error` gets "NAME: WHAT" instead (and its own
+/// exceptions are swallowed). Returns false when `body` threw.
+bool guarded(const char* name, const std::function<void()>& body,
+             const std::function<void(const std::string&)>& on_error) noexcept;
+
+/// Runs `f` on a thread of its own and waits at most `timeout_s` for it; returns whether it
+/// finished. For the last command of a dying process: a lock held by the failing thread may
+/// block `f` for good, and the process must end anyway.
+bool run_for_at_most(std::function<void()> f, double timeout_s) noexcept;
 
 /// Everything that reaches cmd_vel passes here (thread-safe).
 class CommandGate {

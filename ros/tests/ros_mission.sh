@@ -4,7 +4,8 @@
 # `_teach_into:=true`, the branch into the room (place `room` at its end), which must be linked
 # to `main` by a junction. Then missions on that map (`_goal:=...`, the robot skipping its own
 # teach): from the lobby to the room, across the junction; and from the room back to the
-# lobby, which no taught way leads to: refused before the robot moves.
+# lobby, which no taught way leads to: refused before the robot moves. The first teach finds an
+# earlier map at map_path: it is kept as map_path.~1~.
 # Usage: ros_mission.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"
@@ -19,11 +20,17 @@ world lobby-to-room '[[0, 0], [5.5, 0], [5.5, 4.2]]'
 world room-to-lobby '[[5.5, 3.6], [5.5, 4.2]]'
 
 start_master
+# An earlier map at map_path: a new teach replaces it, and keeps it as map_path.~1~.
+printf 'RTMAP\0\0\0an earlier teach' >"$map"
+cp "$map" "$out/earlier.rmap"
 start_robot "$out/main.log" "$out/main.yaml" --seed $seed "${size[@]}" --out "$out/main"
 start_node "$out/main-node.log" _map_path:="$map" _route_name:=main _start_place:=lobby
 wait $sim || fail "teach and repeat of main failed: $(tail -3 "$out/main.log")"
 kill -INT $node
 wait $node || true
+cmp -s "$out/earlier.rmap" "$map.~1~" || fail "the earlier map was not kept as $map.~1~"
+grep -q "the previous map is kept as $map.~1~" "$out/main-node.log" ||
+  fail "the node did not say where the earlier map is"
 
 start_robot "$out/branch.log" "$out/branch.yaml" --seed $seed "${size[@]}" --out "$out/branch"
 start_node "$out/branch-node.log" _map_path:="$map" _teach_into:=true _route_name:=into-room \

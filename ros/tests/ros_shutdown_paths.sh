@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Every way retrace_node can be stopped mid-repeat leaves the robot commanded to zero: SIGINT,
-# SIGTERM, Ctrl-C on roslaunch, `rosnode kill`, and a new node of the same name (the master shuts
-# the old one down). The simulated robot runs free (real time) and holds its last command, as
-# many bases do; an independent listener records cmd_vel with wall arrival times. For each path:
+# SIGTERM, SIGHUP (the terminal or SSH session closing), Ctrl-C on roslaunch, `rosnode kill`, and
+# a new node of the same name (the master shuts the old one down). The simulated robot runs free
+# (real time) and holds its last command, as many bases do; an independent listener records
+# cmd_vel with wall arrival times. For each path:
 # a zero arrives at most 0.1 s after the signal, nothing non-zero after it, the last is zero.
 # Ctrl-C on roslaunch reaches the node only through roslaunch (it starts nodes in a session of
 # their own), whose monitor loop polls every 0.1 s before it passes SIGINT on: that path is
@@ -82,6 +83,7 @@ run_case() {
   case $name in
     sigint) kill -INT $target ;;
     sigterm) kill -TERM $target ;;
+    sighup) kill -HUP $target ;;
     roslaunch) kill -INT $target ;;
     # The master's request, as `rosnode kill` sends it, and a new node under the same name (its
     # helper prints when it acts, after Python's start-up).
@@ -106,5 +108,5 @@ run_case() {
   wait $robot $listener 2>/dev/null || true
 }
 
-for c in sigint sigterm rosnode-kill same-name roslaunch; do run_case $c; done
+for c in sigint sigterm sighup rosnode-kill same-name roslaunch; do run_case $c; done
 echo "PASS"

@@ -80,28 +80,39 @@ TEST(RosConvert, CameraInfoRoundTripAndBaseline) {
   EXPECT_FALSE(to_pinhole(bad));
 }
 
-TEST(RosConvert, ScanBeamsBeyondRangeAreNoReturnAndNonFiniteOnesUnknown) {
+TEST(RosConvert, ScanBeamsFollowRep117AndTheLibrarysMeaning) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   LaserGeometry g;
-  g.count = 5;
+  g.count = 10;
   g.range_min = 0.1, g.range_max = 10;
   LaserScan s;
-  s.ranges = {0.f, 2.5f, 9.f, 0.f, 3.f};
+  s.ranges = {0.f, 2.5f, 9.f, 0.f, 3.f, -kInf, std::nanf(""), 1.f, 1.f, 1.f};
   sensor_msgs::LaserScan msg = from_scan(s, g, {});
-  // No return goes out as a finite range beyond range_max (non-finite beams are unknown here).
-  EXPECT_TRUE(std::isfinite(msg.ranges[0]));
-  EXPECT_GT(msg.ranges[0], msg.range_max);
-  msg.ranges[2] = 12.f;  // beyond range_max: no return
-  msg.ranges[3] = std::nanf("");
-  msg.ranges[4] = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(msg.ranges[0], kInf);  // no return goes out as REP 117's +inf
+  EXPECT_EQ(msg.ranges[5], -kInf);
+  EXPECT_TRUE(std::isnan(msg.ranges[6]));
+  const LaserScan same = to_scan(msg);
+  for (size_t i = 0; i < s.ranges.size(); ++i)
+    EXPECT_TRUE(same.ranges[i] == s.ranges[i] || (std::isnan(same.ranges[i]) && i == 6)) << i;
+  // Each kind of beam: return, no return (+inf, beyond range_max), too close (-inf), invalid.
+  msg.ranges = {kInf, 2.5f, 12.f, std::nanf(""), -kInf, 0.05f, 0.f, -1.f, 10.f, 0.1f};
   const LaserScan back = to_scan(msg);
-  EXPECT_EQ(back.ranges[0], 0.f);
-  EXPECT_EQ(back.ranges[1], 2.5f);
-  EXPECT_EQ(back.ranges[2], 0.f);
+  EXPECT_EQ(back.ranges[0], 0.f);           // +inf: no return within range_max, free along the beam
+  EXPECT_EQ(back.ranges[1], 2.5f);          // a return
+  EXPECT_EQ(back.ranges[2], 0.f);           // beyond range_max: no return
   EXPECT_TRUE(std::isnan(back.ranges[3]));  // NaN: unknown, never free
-  EXPECT_TRUE(std::isnan(back.ranges[4]));  // inf too
+  EXPECT_EQ(back.ranges[4], -kInf);         // too close to measure: the library's obstacle
+  EXPECT_TRUE(std::isnan(back.ranges[5]));  // below range_min: invalid
+  EXPECT_TRUE(std::isnan(back.ranges[6]));  // zero is no distance
+  EXPECT_TRUE(std::isnan(back.ranges[7]));
+  EXPECT_EQ(back.ranges[8], 10.f);  // range_max and range_min themselves are returns
+  EXPECT_EQ(back.ranges[9], 0.1f);
+  // With range_min 0, a 0.0 beam is still invalid: neither an obstacle at the laser nor free.
+  msg.range_min = 0;
+  EXPECT_TRUE(std::isnan(to_scan(msg).ranges[6]));
   const auto geometry = to_laser_geometry(msg);
   ASSERT_TRUE(geometry);
-  EXPECT_EQ(geometry->count, 5);
+  EXPECT_EQ(geometry->count, 10);
   EXPECT_NEAR(geometry->angle_increment, g.angle_increment, 1e-7);
   msg.ranges.clear();
   EXPECT_FALSE(to_laser_geometry(msg));
@@ -137,6 +148,121 @@ TEST(RosConvert, ScansWithSenselessLimitsOrTooFewValidBeamsAreRefused) {
       broken([](auto& m) { std::fill(m.ranges.begin() + 10, m.ranges.end(), std::nanf("")); }), "");
   // Geometry alone (a scan of only no-returns is still a scan).
   EXPECT_EQ(scan_geometry_problem(good), "");
+  // Measurements are valid: returns, no returns (+inf, beyond range_max), too close (-inf).
+  auto all = [&](float r) {
+    return broken([r](auto& m) { std::fill(m.ranges.begin(), m.ranges.end(), r); });
+  };
+  EXPECT_EQ(all(std::numeric_limits<float>::infinity()), "");
+  EXPECT_EQ(all(-std::numeric_limits<float>::infinity()), "");
+  EXPECT_EQ(all(good.range_max + 5), "");
+  // Zeros and ranges below range_min are not, whatever range_min is.
+  EXPECT_NE(all(good.range_min / 2).find("0 of 100 beams valid"), std::string::npos);
+  const std::string zeros =
+      broken([](auto& m) { m.range_min = 0, std::fill(m.ranges.begin(), m.ranges.end(), 0.f); });
+  EXPECT_NE(zeros.find("0 of 100 beams valid"), std::string::npos) << zeros;
+}
+
+TEST(RosConvert, AScanWhoseGeometryChangedDuringTheRepeatIsNamed) {
+  const LaserGeometry start;
+  EXPECT_EQ(scan_geometry_change(start, start), "");
+  auto changed = [&](auto change) {
+    LaserGeometry g = start;
+    change(g);
+    return scan_geometry_change(start, g);
+  };
+  // Within float noise: the same laser.
+  EXPECT_EQ(changed([](auto& g) { g.angle_min += 5e-7, g.range_max -= 5e-5; }), "");
+  // A lowered range_max would turn returns into free space; a moved angle rotates obstacles.
+  EXPECT_NE(changed([](auto& g) { g.range_max = 5; }).find("range_max"), std::string::npos);
+  EXPECT_NE(changed([](auto& g) { g.range_min += 0.01; }).find("range_min"), std::string::npos);
+  EXPECT_NE(changed([](auto& g) { g.angle_min += 1e-3; }).find("angle_min"), std::string::npos);
+  EXPECT_NE(changed([](auto& g) { g.angle_increment *= 1.001; }).find("angle_increment"),
+            std::string::npos);
+  EXPECT_NE(changed([](auto& g) { g.count += 1; }).find("beam count"), std::string::npos);
+  EXPECT_NE(changed([](auto& g) { g.range_max = NAN; }), "");
+}
+
+namespace {
+SE3 laser_mount(double roll, double pitch, double yaw) {
+  SE3 T = SE3::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch, Vec3::UnitY()) *
+                Eigen::AngleAxisd(roll, Vec3::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Vec3(0.2, -0.1, 0.3);
+  return T;
+}
+
+/// Where the planar reading (the library's: T_robot_laser, then beams counter-clockwise from
+/// angle_min) puts each beam of `msg` in the base, and where the 3D mount really puts it.
+std::vector<std::pair<Vec2, Vec2>> read_and_true(const sensor_msgs::LaserScan& msg, const SE3& T,
+                                                 const PlanarLaser& mount) {
+  const auto received = to_laser_geometry(msg);
+  LaserGeometry g = mount.upside_down ? mirrored(*received) : *received;
+  g.T_robot_laser = mount.pose;
+  const LaserScan s = to_scan(msg, mount.upside_down);
+  std::vector<std::pair<Vec2, Vec2>> out;
+  for (size_t i = 0; i < msg.ranges.size(); ++i) {
+    const double a = msg.angle_min + msg.angle_increment * static_cast<double>(i);
+    const double r = msg.ranges[i];
+    const Vec3 truth = T * Vec3(r * std::cos(a), r * std::sin(a), 0);
+    // The same beam in the converted scan: ranges are distinct.
+    const auto j = std::find(s.ranges.begin(), s.ranges.end(), msg.ranges[i]) - s.ranges.begin();
+    const double b = g.angle_min + g.angle_increment * static_cast<double>(j);
+    const Vec3 read = g.T_robot_laser.to_se3() * Vec3(r * std::cos(b), r * std::sin(b), 0);
+    out.emplace_back(read.head<2>(), truth.head<2>());
+  }
+  return out;
+}
+}  // namespace
+
+TEST(RosConvert, AnUpsideDownLaserIsReadMirroredWhereItsBeamsReallyPoint) {
+  LaserGeometry g;
+  g.count = 9;
+  g.angle_min = -1.2, g.angle_increment = 0.25;
+  LaserScan s;
+  for (int i = 0; i < g.count; ++i) s.ranges.push_back(1.0f + 0.37f * static_cast<float>(i));
+  const sensor_msgs::LaserScan ccw = from_scan(s, g, {});
+  sensor_msgs::LaserScan cw = ccw;  // the same laser reporting clockwise
+  cw.angle_min = static_cast<float>(g.angle_min + g.angle_increment * (g.count - 1));
+  cw.angle_increment = -ccw.angle_increment;
+  std::reverse(cw.ranges.begin(), cw.ranges.end());
+  const sensor_msgs::LaserScan* scans[] = {&ccw, &cw};
+  const std::pair<double, double> mounts[] = {{0, 0}, {M_PI, 0}, {0, M_PI}, {M_PI, 0.05}};
+  for (const auto& [roll, pitch] : mounts)
+    for (double yaw : {0.0, 0.4, -2.0, 3.0})
+      for (const sensor_msgs::LaserScan* msg : scans) {
+        const SE3 T = laser_mount(roll, pitch, yaw);
+        PlanarLaser mount;
+        ASSERT_EQ(planar_laser(T, "laser", mount), "");
+        EXPECT_EQ(mount.upside_down, std::abs(roll) + std::abs(pitch) > 1);
+        // Exact for a level mount; a 3 degree tilt shortens beams by its cosine.
+        const double tolerance = pitch == 0.05 ? 0.02 : 1e-5;
+        for (const auto& [read, truth] : read_and_true(*msg, T, mount))
+          EXPECT_LT((read - truth).norm(), tolerance)
+              << "roll " << roll << " pitch " << pitch << " yaw " << yaw;
+      }
+  // Reading the yaw alone (as before) puts an upside-down laser's obstacles on the wrong side.
+  const SE3 T = laser_mount(M_PI, 0, 0.4);
+  PlanarLaser yaw_only{Pose2::from_se3(T), false};
+  double worst = 0;
+  for (const auto& [read, truth] : read_and_true(ccw, T, yaw_only))
+    worst = std::max(worst, (read - truth).norm());
+  EXPECT_GT(worst, 1.0);
+}
+
+TEST(RosConvert, ATiltedLaserIsRefusedNamingItsFrame) {
+  PlanarLaser mount;
+  EXPECT_EQ(planar_laser(laser_mount(5 * M_PI / 180, 0, 0.3), "laser", mount), "");
+  EXPECT_FALSE(mount.upside_down);
+  EXPECT_NEAR(mount.pose.yaw, 0.3, 1e-9);
+  EXPECT_EQ(planar_laser(laser_mount(M_PI - 0.1, 0, 0), "laser", mount), "");
+  EXPECT_TRUE(mount.upside_down);
+  const std::pair<double, double> tilted[] = {{20 * M_PI / 180, 0}, {0, -M_PI / 2}, {2.5, 0}};
+  for (const auto& [roll, pitch] : tilted) {
+    const std::string why = planar_laser(laser_mount(roll, pitch, 0), "front_laser", mount);
+    EXPECT_NE(why.find("'front_laser'"), std::string::npos) << why;
+    EXPECT_NE(why.find("tilted"), std::string::npos) << why;
+  }
 }
 
 TEST(RosConvert, AClockwiseScanIsReadCounterClockwise) {

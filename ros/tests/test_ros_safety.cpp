@@ -1,10 +1,15 @@
-// The node's safety layer without a master: liveness by arrival, the clock monitor, the gate.
+// The node's safety layer without a master: liveness by arrival, stamps, the clock monitor, the
+// odometry history and its jumps, the gate and the guards of callbacks.
 #include "safety.hpp"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <future>
+#include <memory>
+#include <stdexcept>
 #include <thread>
 #include <vector>
 
@@ -79,6 +84,93 @@ TEST(ClockMonitor, ZeroOrStandingClockIsAFaultNotCountingTheNodesOwnFrames) {
   EXPECT_NE(c.fault(20.65), "");
 }
 
+TEST(ClockMonitor, AClockGoingBackIsAFaultUntilClearedByANewRepeat) {
+  ClockMonitor c(0.5);
+  for (int k = 0; k <= 10; ++k) EXPECT_FALSE(c.observe(0.1 * k, 100 + 0.1 * k));
+  EXPECT_EQ(c.fault(1.0), "");
+  // A bag looped (or a simulation restarted): 101 -> 20.
+  EXPECT_TRUE(c.observe(1.1, 20.0));
+  const std::string why = c.fault(1.1);
+  EXPECT_NE(why.find("went back 81.00 s"), std::string::npos) << why;
+  EXPECT_TRUE(c.went_backwards());
+  // The new timeline advancing, a resumed repeat (restart): still a fault.
+  for (int k = 12; k <= 20; ++k) EXPECT_FALSE(c.observe(0.1 * k, 20 + 0.1 * k));
+  c.restart(2.0);
+  EXPECT_EQ(c.fault(2.0), why);
+  // repeat/stop and repeat/start: forgotten.
+  c.clear_backwards();
+  EXPECT_EQ(c.fault(2.0), "");
+  // Nothing on /clock any more reads zero: that fault, not a jump back.
+  EXPECT_FALSE(c.observe(2.1, 0.0));
+  EXPECT_FALSE(c.went_backwards());
+  EXPECT_NE(c.fault(2.1).find("nothing publishes /clock"), std::string::npos);
+}
+
+TEST(StampProblem, ZeroAndFutureStampsAreRefused) {
+  EXPECT_EQ(stamp_problem("odometry", 100.0, 100.2, 0.5), "");
+  EXPECT_EQ(stamp_problem("odometry", 100.4, 100.0, 0.5), "");  // within the tolerance
+  EXPECT_NE(stamp_problem("odometry", 101.0, 100.0, 0.5).find("in the future"), std::string::npos);
+  // A zero stamp places a message nowhere in time, whatever the clock reads (even zero).
+  for (double now : {100.0, 0.0}) {
+    const std::string why = stamp_problem("camera image", 0.0, now, 0.5);
+    EXPECT_NE(why.find("camera image stamped zero"), std::string::npos) << why;
+  }
+  EXPECT_EQ(stamp_problem("laser scan", 5.0, 0.0, 0.5), "");  // no clock yet: its own fault
+}
+
+TEST(OdomHistory, PosesAreInterpolatedAndNeverTakenFromOutsideTheHistory) {
+  OdomHistory h(5);
+  EXPECT_FALSE(h.at(10.0, 1.0, 0.3));
+  EXPECT_EQ(h.no_pose(10.0, 1.0, 0.3), "no odometry received");
+  for (int k = 0; k < 5; ++k) h.add(10.0 + 0.1 * k, Pose2{0.1 * k, 0, 0.2 * k});
+  const auto mid = h.at(10.15, 1.0, 0.3);
+  ASSERT_TRUE(mid);
+  EXPECT_NEAR(mid->x, 0.15, 1e-9);
+  EXPECT_NEAR(mid->yaw, 0.3, 1e-9);
+  EXPECT_NEAR(h.at(10.0, 1.0, 0.3)->x, 0.0, 1e-12);  // the oldest stamp itself
+  EXPECT_NEAR(h.at(10.6, 1.0, 0.3)->x, 0.4, 1e-12);  // a little after the newest: the newest
+  // Older than the oldest pose kept: no pose (the oldest is the robot seconds earlier).
+  EXPECT_FALSE(h.at(9.95, 1.0, 0.3));
+  EXPECT_NE(h.no_pose(9.95, 1.0, 0.3).find("before the oldest"), std::string::npos);
+  // Too far after the newest, or too far behind it.
+  EXPECT_FALSE(h.at(10.8, 1.0, 0.3));
+  EXPECT_NE(h.no_pose(10.8, 1.0, 0.3).find("after the newest"), std::string::npos);
+  EXPECT_FALSE(h.at(10.05, 0.2, 0.3));
+  EXPECT_NE(h.no_pose(10.05, 0.2, 0.3).find("behind the newest"), std::string::npos);
+  // Capacity: the first pose is gone.
+  h.add(10.5, Pose2{0.5, 0, 0});
+  EXPECT_EQ(h.oldest_s(), 10.1);
+  EXPECT_FALSE(h.at(10.05, 1.0, 0.3));
+  // A stamp going back starts afresh.
+  h.add(3.0, Pose2{7, 0, 0});
+  EXPECT_EQ(h.oldest_s(), 3.0);
+  EXPECT_NEAR(h.at(3.0, 1.0, 0.3)->x, 7.0, 1e-12);
+}
+
+TEST(OdomJump, ResetsJumpsAndStampsGoingBackAreCaughtJitterIsNot) {
+  const MotionLimits lim = MotionLimits::for_commands(1.0, 2.0);  // 5 m/s, 10 rad/s
+  EXPECT_DOUBLE_EQ(lim.max_speed, 5.0);
+  EXPECT_DOUBLE_EQ(lim.max_yaw_rate, 10.0);
+  EXPECT_DOUBLE_EQ(MotionLimits::for_commands(0.3, 0.5).max_speed, 3.0);  // the floor
+  const Pose2 a{4.0, 2.0, 1.0};
+  // Driving at 1 m/s and 1 rad/s at 50 Hz; a duplicate stamp with a millimetre of jitter.
+  EXPECT_EQ(odom_jump(10.0, a, 10.02, Pose2{4.02, 2.0, 1.02}, lim), "");
+  EXPECT_EQ(odom_jump(10.0, a, 10.0, Pose2{4.001, 2.0, 1.001}, lim), "");
+  // Odometry reset to the origin: a jump.
+  EXPECT_NE(odom_jump(10.0, a, 10.02, Pose2{0, 0, 0}, lim).find("jumped"), std::string::npos);
+  // Turned half a turn in 20 ms.
+  EXPECT_NE(odom_jump(10.0, a, 10.02, Pose2{4.0, 2.0, 1.0 + M_PI}, lim).find("turned"),
+            std::string::npos);
+  // Across +-pi is a small turn.
+  EXPECT_EQ(odom_jump(10.0, Pose2{0, 0, 3.13}, 10.02, Pose2{0, 0, -3.13}, lim), "");
+  // Its stamp went back.
+  EXPECT_NE(odom_jump(10.0, a, 9.5, a, lim).find("went back"), std::string::npos);
+  // After two seconds of silence, a metre is plausible.
+  EXPECT_EQ(odom_jump(10.0, a, 12.0, Pose2{5.0, 2.0, 1.0}, lim), "");
+  // Non-finite poses are the repeater's to stop on.
+  EXPECT_EQ(odom_jump(10.0, a, 10.02, Pose2{NAN, 0, 0}, lim), "");
+}
+
 namespace {
 struct Wire {
   std::vector<std::pair<double, double>> sent;
@@ -143,4 +235,45 @@ TEST(CommandGate, NothingLeavesAfterTheFirstZeroOfShutdown) {
   for (size_t i = first_zero; i < sent.size(); ++i) EXPECT_EQ(sent[i], std::make_pair(0.0, 0.0));
   EXPECT_FALSE(gate.command(0.3, 0));
   EXPECT_EQ(gate.published(), static_cast<int>(sent.size()));
+}
+
+TEST(Guarded, AnExceptionInACallbackHoldsTheRobotAndNeverLeavesIt) {
+  Wire wire;
+  std::vector<std::string> errors;
+  auto hold = [&](const std::string& what) {
+    errors.push_back(what);
+    wire.gate.hold(what);
+  };
+  EXPECT_TRUE(guarded(
+      "odometry callback", [&] { wire.gate.command(0.3, 0); }, hold));
+  EXPECT_FALSE(guarded(
+      "odometry callback", [] { throw std::runtime_error("bad pose"); }, hold));
+  EXPECT_FALSE(guarded(
+      "watchdog", [] { throw 42; }, hold));
+  ASSERT_EQ(errors.size(), 2u);
+  EXPECT_EQ(errors[0], "odometry callback: bad pose");
+  EXPECT_NE(errors[1].find("watchdog: "), std::string::npos);
+  EXPECT_EQ(wire.sent.back(), std::make_pair(0.0, 0.0));  // zero went out
+  EXPECT_FALSE(wire.gate.command(0.3, 0));                // and holds
+  // A failing error handler does not escape either.
+  EXPECT_FALSE(guarded(
+      "scan callback", [] { throw std::runtime_error("x"); },
+      [](const std::string&) { throw std::logic_error("handler"); }));
+}
+
+TEST(RunForAtMost, ALastCommandThatBlocksDoesNotHoldTheProcess) {
+  std::atomic<bool> ran{false};
+  EXPECT_TRUE(run_for_at_most([&] { ran = true; }, 1.0));
+  EXPECT_TRUE(ran);
+  // A publisher whose lock the failing thread holds: given up after the timeout.
+  auto release = std::make_shared<std::promise<void>>();
+  std::shared_future<void> released = release->get_future().share();
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(run_for_at_most([released] { released.wait(); }, 0.05));
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(waited, 0.05);
+  EXPECT_LT(waited, 1.0);
+  release->set_value();  // lets the detached thread end
+  EXPECT_TRUE(run_for_at_most([] { throw std::runtime_error("publish failed"); }, 1.0));
 }
