@@ -295,17 +295,22 @@ void in_folder(const fs::path& dir, F&& f) {
   fs::current_path(before);
 }
 
-/// A forced replacement of `dir` by an output of `kind`: the refusal's message, or empty when
-/// it was replaced.
-std::string forced_replacement(const fs::path& dir, OutputKind kind) {
+/// An output of `kind` written to `path` (a folder: the file `new` in it, forced; a file:
+/// `content`): the refusal's message, or empty when it was written.
+std::string replacement(const fs::path& path, OutputKind kind, const std::string& content = "new") {
   try {
-    PendingOutput out(dir, kind, "output folder", {}, true);
-    write_text(out.temp() / "new", "new");
+    const bool file = is_file_output(kind);
+    PendingOutput out(path, kind, "output", {}, !file);
+    write_text(file ? out.temp() : out.temp() / "new", content);
     out.commit();
   } catch (const InputError& e) {
     return e.what();
   }
   return "";
+}
+
+std::string forced_replacement(const fs::path& dir, OutputKind kind) {
+  return replacement(dir, kind);
 }
 
 }  // namespace
@@ -379,31 +384,15 @@ TEST(OutputPath, ForceNeverReplacesHomeTheCurrentFolderItsAncestorsOrAGitReposit
     EXPECT_TRUE(fs::is_directory(dir / name / "inner")) << name << " was touched";
 }
 
-namespace {
-
-/// A file output of `kind` written to `file`: the refusal's message, or empty when written.
-std::string file_replacement(const fs::path& file, OutputKind kind, const std::string& content) {
-  try {
-    PendingOutput out(file, kind, "output file");
-    write_text(out.temp(), content);
-    out.commit();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-}  // namespace
-
 TEST(OutputPath, AFileIsReplacedOnlyByAFileOfItsOwnTypeAndNeverInsideARecording) {
   const test::ScratchDir dir("output_file_types");
   // Someone's files, given as an output by mistake: refused, untouched, the type named.
   write_text(dir / "thesis.tex", "years of work");
-  const std::string msg = file_replacement(dir / "thesis.tex", OutputKind::MapFile, kMapHead);
+  const std::string msg = replacement(dir / "thesis.tex", OutputKind::MapFile, kMapHead);
   EXPECT_TRUE(has(msg, (dir / "thesis.tex").string()) && has(msg, "not a Retrace map")) << msg;
   EXPECT_EQ(read_text(dir / "thesis.tex"), "years of work");
   for (const auto kind : {OutputKind::VocabularyFile, OutputKind::ImageFile, OutputKind::BagFile})
-    EXPECT_FALSE(file_replacement(dir / "thesis.tex", kind, "new").empty());
+    EXPECT_FALSE(replacement(dir / "thesis.tex", kind, "new").empty());
   EXPECT_EQ(read_text(dir / "thesis.tex"), "years of work");
   EXPECT_EQ(entries(dir), std::vector<std::string>{"thesis.tex"}) << "no temporary left";
 
@@ -416,16 +405,16 @@ TEST(OutputPath, AFileIsReplacedOnlyByAFileOfItsOwnTypeAndNeverInsideARecording)
       {OutputKind::BagFile, "#ROSBAG V2.0\n"}};
   for (const auto& [kind, head] : own) {
     write_text(dir / "out", head + "old");
-    EXPECT_EQ(file_replacement(dir / "out", kind, "new"), "") << head;
+    EXPECT_EQ(replacement(dir / "out", kind, "new"), "") << head;
     EXPECT_EQ(read_text(dir / "out"), "new");
   }
   write_text(dir / "empty", "");
-  EXPECT_EQ(file_replacement(dir / "empty", OutputKind::MapFile, "new"), "");
+  EXPECT_EQ(replacement(dir / "empty", OutputKind::MapFile, "new"), "");
   // A map does not replace a vocabulary, nor the other way round.
   write_text(dir / "vocab", std::string("RTVOCAB\0", 8));
-  EXPECT_TRUE(has(file_replacement(dir / "vocab", OutputKind::MapFile, "x"), "not a Retrace map"));
+  EXPECT_TRUE(has(replacement(dir / "vocab", OutputKind::MapFile, "x"), "not a Retrace map"));
   write_text(dir / "map", kMapHead);
-  EXPECT_TRUE(has(file_replacement(dir / "map", OutputKind::VocabularyFile, "x"), "vocabulary"));
+  EXPECT_TRUE(has(replacement(dir / "map", OutputKind::VocabularyFile, "x"), "vocabulary"));
 
   // A recording's files (its image, its frames) are never replaced one by one, even by a file
   // of their type; a new file beside them takes nothing away.
@@ -434,12 +423,12 @@ TEST(OutputPath, AFileIsReplacedOnlyByAFileOfItsOwnTypeAndNeverInsideARecording)
   write_text(dir / "rec" / "frames.csv", "index\n");
   write_text(dir / "rec" / "left" / "000000.png", "\x89PNG\r\n\x1a\nimage");
   for (const fs::path& f : {dir / "rec" / "left" / "000000.png", dir / "rec" / "frames.csv"}) {
-    const std::string m = file_replacement(f, OutputKind::ImageFile, "new");
+    const std::string m = replacement(f, OutputKind::ImageFile, "new");
     EXPECT_TRUE(has(m, "part of the recording " + (dir / "rec").string())) << m;
   }
   EXPECT_EQ(read_text(dir / "rec" / "left" / "000000.png"), "\x89PNG\r\n\x1a\nimage");
   EXPECT_EQ(read_text(dir / "rec" / "frames.csv"), "index\n");
-  EXPECT_EQ(file_replacement(dir / "rec" / "map.rmap", OutputKind::MapFile, "new"), "");
+  EXPECT_EQ(replacement(dir / "rec" / "map.rmap", OutputKind::MapFile, "new"), "");
 
   // Judged again at the commit: a file put there during the work is left as it is.
   {
