@@ -467,4 +467,12 @@ TEST(MapFile, ASaveNobodyConfirmsKeepsWhatWasThereAndFindsTheDriveAFreeName) {
   EXPECT_EQ(read_text(dir / "route.rmap.~1~"), kMapHead + "the first teach");
   EXPECT_EQ(read_text(dir / "route.rmap.~2~"), kMapHead + "the second teach");
   EXPECT_EQ(read_text(dir / "route.rmap"), kMapHead + "the third teach");
+  // map_path a symbolic link to a dated map: the map kept is the file, not a second link to it.
+  write_text(dir / "2024-05-01.rmap", kMapHead + "May");
+  fs::create_symlink("2024-05-01.rmap", dir / "current.rmap");
+  const fs::path kept = keep_previous_map(dir / "current.rmap");
+  atomic_write(dir / "current.rmap", kMapHead + "June");  // follows the link, as Map::save does
+  EXPECT_FALSE(fs::is_symlink(kept));
+  EXPECT_EQ(read_text(kept), kMapHead + "May");
+  EXPECT_EQ(read_text(dir / "2024-05-01.rmap"), kMapHead + "June");
 }

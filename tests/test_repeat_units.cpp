@@ -396,12 +396,18 @@ TEST(Laser, BeamsAreReadAsRep117AndWhatWasNotSeenIsNeverFree) {
   };
   LaserScan open = scan_with_points(g, {});
   ASSERT_EQ(feasible(open), PlannerConfig{}.candidates);
-  // Every beam unknown, or too close: no arc is free.
+  // Every beam unknown: no arc is free. Every beam too close, a laser at the robot's front (as
+  // the simulated one, 0.22 m ahead of the base): no arc is free; the same laser at the base
+  // centre, where range_min lies within the robot's own body, reads its body, not an obstacle.
   LaserScan blind = open, touching = open;
   std::fill(blind.ranges.begin(), blind.ranges.end(), NAN);
   std::fill(touching.ranges.begin(), touching.ranges.end(), -INFINITY);
   EXPECT_EQ(feasible(blind), 0);
-  EXPECT_EQ(feasible(touching), 0);
+  LaserGeometry front = g;
+  front.T_robot_laser = {0.22, 0, 0};
+  LocalPlanner at_front;
+  EXPECT_EQ(at_front.plan(touching, front, goals, false).feasible, 0);
+  EXPECT_EQ(feasible(touching), PlannerConfig{}.candidates);
   EXPECT_EQ(measured_fraction(blind, g), 0);
   EXPECT_EQ(measured_fraction(touching, g), 1);
   // Only the right-hand 10 % measured (a wall 0.35 m away there), the rest unknown: no arc
@@ -433,6 +439,16 @@ TEST(Laser, BeamsAreReadAsRep117AndWhatWasNotSeenIsNeverFree) {
   const auto filled = unseen_points(gap, g, 3 * M_PI / 180, 0.5, 3.0, 0.05);
   ASSERT_EQ(filled.size(), 2u);
   for (const Vec2& pt : filled) EXPECT_NEAR(pt.norm(), 2.0, 1e-6);
+  // A laser all round (720 beams from 0): a 6 degree unknown run across the seam, straight
+  // ahead, is one wide run, not two narrow ones amid free space.
+  LaserGeometry round = g;
+  round.angle_min = 0, round.count = 720, round.angle_increment = M_PI / 360;
+  LaserScan seam;
+  seam.ranges.assign(720, 0.f);
+  for (int i = -6; i < 6; ++i) seam.ranges[(i + 720) % 720] = NAN;
+  const auto ahead = unseen_points(seam, round, 3 * M_PI / 180, 0.5, 3.0, 0.05);
+  ASSERT_FALSE(ahead.empty());
+  for (const Vec2& pt : ahead) EXPECT_LE(std::abs(std::atan2(pt.y(), pt.x())), 3.01 * M_PI / 180);
   // Too close: an obstacle at range_min.
   LaserScan close = open;
   close.ranges[180] = -INFINITY;

@@ -169,16 +169,70 @@ bool Engine::teaching() const {
 
 namespace {
 
-/// Where a drive goes when it cannot go where asked: $ROS_HOME, ~/.ros, else the temp folder.
-std::filesystem::path rescue_folder() {
+/// Where a drive goes when it cannot go where asked, in order: $ROS_HOME, ~/.ros, the temp folder.
+std::vector<std::filesystem::path> rescue_folders() {
   namespace fs = std::filesystem;
+  std::vector<fs::path> out;
+  if (const char* v = std::getenv("ROS_HOME"); v && *v) out.emplace_back(v);
+  if (const char* v = std::getenv("HOME"); v && *v) out.push_back(fs::path(v) / ".ros");
   std::error_code ec;
-  for (const char* var : {"ROS_HOME", "HOME"})
-    if (const char* v = std::getenv(var); v && *v) {
-      const fs::path dir = std::string(var) == "HOME" ? fs::path(v) / ".ros" : fs::path(v);
-      if (fs::is_directory(dir, ec) || fs::create_directories(dir, ec)) return dir;
+  if (const fs::path t = fs::temp_directory_path(ec); !ec) out.push_back(t);
+  return out;
+}
+
+/// Writes with `write` into the first rescue folder that takes it, under a name no file has;
+/// returns that name, or throws naming every folder tried.
+std::filesystem::path rescue(const std::function<void(const std::filesystem::path&)>& write) {
+  namespace fs = std::filesystem;
+  char stamp[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::localtime(&now));
+  std::string tried;
+  for (const fs::path& dir : rescue_folders()) {
+    try {
+      fs::create_directories(dir);
+      const fs::path file = free_map_name(dir / fmt::format("retrace-unsaved-{}.rmap", stamp));
+      write(file);
+      return file;
+    } catch (const std::exception& e) {
+      tried += fmt::format("; {}: {}", dir.string(), e.what());
     }
-  return fs::temp_directory_path(ec);
+  }
+  throw InputError("no folder took it" + tried);
+}
+
+/// Adds the drive to the route network in `file` (a new one unless teach_into), with its
+/// places; what the reply says of it. Throws when the file cannot be read or the route cannot
+/// join it.
+std::string add_to_network(std::optional<RouteNetwork>& net, const std::filesystem::path& file,
+                           const TeachSave& save, const Map& map, const Vocabulary& voc) {
+  net.emplace();
+  if (save.into && std::filesystem::exists(file)) net = RouteNetwork::load(file);
+  // A name taken already (parameters outlive a node on the master) must not lose the drive:
+  // the route is saved under a free name, the place left out, and both said.
+  std::string name = save.route_name.empty() ? "route" : save.route_name;
+  auto taken = [&](const std::string& n) { return net->find_route(n).has_value(); };
+  if (save.route_name.empty() || taken(name)) {
+    const std::string base = name;
+    for (size_t k = net->routes().size(); taken(name = base + "-" + std::to_string(k));) ++k;
+    if (!save.route_name.empty())
+      log().warn("the map has a route named {} already: this one is {}", base, name);
+  }
+  std::vector<Junction> junctions;
+  const uint32_t r = add_taught_route(*net, name, map, voc, &junctions);
+  for (const auto& [place, at] : {std::pair{save.start_place, net->route_start(r)},
+                                  std::pair{save.end_place, net->route_end(r)}}) {
+    if (place.empty()) continue;
+    if (const Place* p = net->place(place))
+      log().warn("place {} names {} already: not given to route {}", place, net->describe(p->at),
+                 name);
+    else
+      net->add_place(place, at);
+  }
+  if (r > 0 && junctions.empty())
+    log().warn("route {} meets no taught route: no mission can reach it or leave it", name);
+  return fmt::format("; route {} of {}, {} junctions to the routes before it", name,
+                     net->routes().size(), junctions.size());
 }
 
 }  // namespace
@@ -204,44 +258,17 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
   };
   std::optional<RouteNetwork> net;
   if (save.into || !save.start_place.empty() || !save.end_place.empty()) {
-    net.emplace();
-    if (save.into && std::filesystem::exists(target)) {
-      try {
-        net = RouteNetwork::load(target);
-      } catch (const std::exception& e) {  // a damaged map: left as it is, the drive beside it
-        net.emplace();
-        const std::filesystem::path was = target;
-        target = free_map_name(target);
-        notes.push_back(fmt::format("cannot add the route to {}: {}; saved as a new map {}",
-                                    was.string(), e.what(), target.string()));
-      }
+    try {
+      added = add_to_network(net, target, save, map, *impl_->voc);
+      write = [&](const std::filesystem::path& f) { net->save(f); };
+    } catch (const std::exception& e) {
+      // A damaged map, or one the route cannot join (another camera, another vocabulary): left
+      // as it is, the drive saved alone beside it.
+      const std::filesystem::path was = target;
+      target = free_map_name(target);
+      notes.push_back(fmt::format("cannot add the route to {}: {}; the drive is saved alone as {}",
+                                  was.string(), e.what(), target.string()));
     }
-    // A name taken already (parameters outlive a node on the master) must not lose the drive:
-    // the route is saved under a free name, the place left out, and both said.
-    std::string name = save.route_name.empty() ? "route" : save.route_name;
-    auto taken = [&](const std::string& n) { return net->find_route(n).has_value(); };
-    if (save.route_name.empty() || taken(name)) {
-      const std::string base = name;
-      for (size_t k = net->routes().size(); taken(name = base + "-" + std::to_string(k));) ++k;
-      if (!save.route_name.empty())
-        log().warn("the map has a route named {} already: this one is {}", base, name);
-    }
-    std::vector<Junction> junctions;
-    const uint32_t r = add_taught_route(*net, name, map, *impl_->voc, &junctions);
-    for (const auto& [place, at] : {std::pair{save.start_place, net->route_start(r)},
-                                    std::pair{save.end_place, net->route_end(r)}}) {
-      if (place.empty()) continue;
-      if (const Place* p = net->place(place))
-        log().warn("place {} names {} already: not given to route {}", place, net->describe(p->at),
-                   name);
-      else
-        net->add_place(place, at);
-    }
-    added = fmt::format("; route {} of {}, {} junctions to the routes before it", name,
-                        net->routes().size(), junctions.size());
-    if (r > 0 && junctions.empty())
-      log().warn("route {} meets no taught route: no mission can reach it or leave it", name);
-    write = [&](const std::filesystem::path& f) { net->save(f); };
   }
   // A map replaced by a new teach (not one the route was added to) is kept beside it.
   if (!save.into && std::filesystem::exists(target)) {
@@ -255,18 +282,17 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
   try {
     write(target);
   } catch (const std::exception& e) {  // a full disk, a folder that cannot be written
-    const std::filesystem::path rescue =
-        rescue_folder() /
-        fmt::format("retrace-unsaved-{}.rmap", static_cast<long>(std::time(nullptr)));
+    std::filesystem::path saved;
     try {
-      write(rescue);
+      saved = rescue(write);
     } catch (const std::exception& e2) {
-      throw InputError(fmt::format("cannot save the drive as {} ({}) nor as {} ({}): it is lost",
-                                   target.string(), e.what(), rescue.string(), e2.what()));
+      throw InputError(
+          fmt::format("cannot save the drive as {} ({}), nor elsewhere ({}): it is lost",
+                      target.string(), e.what(), e2.what()));
     }
     notes.push_back(fmt::format("cannot save {}: {}; the drive is saved as {}", target.string(),
-                                e.what(), rescue.string()));
-    target = rescue;
+                                e.what(), saved.string()));
+    target = saved;
   }
   for (const std::string& n : notes) log().warn("{}", n);
   std::string said;

@@ -270,10 +270,10 @@ void RetraceNode::watchdog() {
     watchdog_key_ = f.key;
   }
   if (f.why.empty()) {
-    if (gate_.held().rfind("watchdog: ", 0) == 0) gate_.release();
+    gate_.release_if(CommandGate::kWatchdog);
     return;
   }
-  gate_.hold("watchdog: " + f.why);
+  gate_.hold(CommandGate::kWatchdog + f.why);
   publish_status(ros::Time::now(), nullptr, f.why, false);
 }
 
@@ -580,7 +580,12 @@ bool RetraceNode::teach_stop(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
   std::string message;
   MapGeometry geometry;
   try {
-    if (pending_teach_frame_) engine_.teach_add(*pending_teach_frame_, true);
+    // The drive's last frame: one that cannot be added loses that frame, not the drive.
+    try {
+      if (pending_teach_frame_) engine_.teach_add(*pending_teach_frame_, true);
+    } catch (const std::exception& e) {
+      ROS_WARN("the drive's last frame was not added (%s): saving the drive without it", e.what());
+    }
     pending_teach_frame_.reset();
     TeachSave save;  // read now, as the goal is at repeat/start
     pnh_.param<bool>("teach_into", save.into, cfg_.teach_into);
@@ -650,7 +655,7 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     use_mirrored_scans_locked(laser.mirrored);
     mode_ = Mode::Repeating;
   }
-  if (gate_.held().rfind("watchdog: ", 0) == 0) gate_.release();
+  gate_.release_if(CommandGate::kWatchdog);
   return reply(res, true, message);
 }
 

@@ -112,7 +112,12 @@ class RosconsoleSink : public spdlog::sinks::base_sink<std::mutex> {
 int main(int argc, char** argv) {
   std::set_terminate(on_terminate);
   ros::init(argc, argv, "retrace_node", ros::init_options::NoSigintHandler);
-  for (int sig : kStopSignals) std::signal(sig, on_signal);
+  for (int sig : kStopSignals) {
+    // Started under nohup, the hang-up is ignored on purpose: an SSH session dropping must not
+    // end a node the operator detached from it.
+    if (sig == SIGHUP && std::signal(SIGHUP, SIG_IGN) == SIG_IGN) continue;
+    std::signal(sig, on_signal);
+  }
   // rosconsole filters by its own levels; the library hands it everything from debug up.
   auto logger = std::make_shared<spdlog::logger>("retrace", std::make_shared<RosconsoleSink>());
   logger->set_level(spdlog::level::debug);

@@ -152,11 +152,11 @@ MotionLimits MotionLimits::for_commands(double max_linear, double max_angular) {
 
 std::string odom_jump(double a_s, const Pose2& a, double b_s, const Pose2& b,
                       const MotionLimits& lim) {
-  if (b_s < a_s)
+  if (b_s < a_s - lim.stamp_jitter_s)
     return fmt::format("odometry stamps went back {:.3f} s ({:.3f} -> {:.3f} s)", a_s - b_s, a_s,
                        b_s);
   if (!a.finite() || !b.finite()) return {};
-  const double dt = b_s - a_s;
+  const double dt = std::max(0.0, b_s - a_s);
   const double moved = std::hypot(b.x - a.x, b.y - a.y);
   const double turned = std::abs(std::remainder(b.yaw - a.yaw, 2 * M_PI));
   if (moved > lim.floor_m + lim.max_speed * dt)
@@ -224,7 +224,8 @@ bool CommandGate::command(double v, double w, const std::string& why_zero) {
 bool CommandGate::hold(const std::string& reason) {
   std::lock_guard lock(mutex_);
   const bool fresh = hold_.empty();
-  hold_ = reason.empty() ? "stopped" : reason;
+  // Another reason never gives way to the watchdog's, which the watchdog lifts by itself.
+  if (fresh || hold_.rfind(kWatchdog, 0) == 0) hold_ = reason.empty() ? "stopped" : reason;
   if (!shut_) publish_locked(0, 0);
   return fresh;
 }
@@ -234,6 +235,13 @@ std::string CommandGate::release() {
   std::string was;
   was.swap(hold_);
   return was;
+}
+
+bool CommandGate::release_if(const std::string& prefix) {
+  std::lock_guard lock(mutex_);
+  if (hold_.empty() || hold_.rfind(prefix, 0) != 0) return false;
+  hold_.clear();
+  return true;
 }
 
 std::string CommandGate::held() const {

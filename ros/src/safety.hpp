@@ -110,6 +110,9 @@ class OdomHistory {
 struct MotionLimits {
   double max_speed = 3, max_yaw_rate = 6;  ///< m/s, rad/s
   double floor_m = 0.05, floor_rad = 0.1;
+  /// Stamps a little out of order (two driver threads) are jitter, not a reset: within this the
+  /// message is judged as if no time had passed.
+  double stamp_jitter_s = 0.05;
   /// Five times the node's command limits, never below 3 m/s and 6 rad/s.
   static MotionLimits for_commands(double max_linear, double max_angular);
 };
@@ -144,6 +147,12 @@ class CommandGate {
   bool hold(const std::string& reason);
   /// Lifts the hold; returns the reason it had (empty when none).
   std::string release();
+  /// Lifts the hold only when its reason starts with `prefix`, in one step: a hold of another
+  /// reason put on meanwhile (a fatal error) stays. Returns whether it lifted one.
+  bool release_if(const std::string& prefix);
+  /// The watchdog's holds start with this: they are lifted by release_if when the sensors are
+  /// back, and give way to any other hold (hold() replaces their reason, never the other way).
+  static constexpr const char* kWatchdog = "watchdog: ";
   std::string held() const;
   /// Publishes zero `times` times, `interval_s` apart; no command leaves the gate after the
   /// first of them. Idempotent.

@@ -72,6 +72,14 @@ run_case() {
       sim:=true >"$dir/node.log" 2>&1 &
     target=$!
     set +m
+  elif [ "$name" = sighup ]; then
+    # The hang-up as a closing terminal sends it: to a node that does not ignore it (the node
+    # leaves an inherited SIG_IGN alone, as under nohup, and this test may run under nohup).
+    /usr/bin/python3 -c 'import os, signal, sys
+signal.signal(signal.SIGHUP, signal.SIG_DFL)
+os.execv(sys.argv[1], sys.argv[1:])' "$build/retrace_node" _map_path:="$out/map.rmap" \
+      >"$dir/node.log" 2>&1 &
+    target=$!
   else
     "$build/retrace_node" _map_path:="$out/map.rmap" >"$dir/node.log" 2>&1 &
     target=$!

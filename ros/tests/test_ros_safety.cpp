@@ -165,6 +165,9 @@ TEST(OdomJump, ResetsJumpsAndStampsGoingBackAreCaughtJitterIsNot) {
   EXPECT_EQ(odom_jump(10.0, Pose2{0, 0, 3.13}, 10.02, Pose2{0, 0, -3.13}, lim), "");
   // Its stamp went back.
   EXPECT_NE(odom_jump(10.0, a, 9.5, a, lim).find("went back"), std::string::npos);
+  // ... but not by a few milliseconds (two driver threads), unless it also moved too far.
+  EXPECT_EQ(odom_jump(10.0, a, 9.99, Pose2{4.01, 2.0, 1.0}, lim), "");
+  EXPECT_NE(odom_jump(10.0, a, 9.99, Pose2{5.0, 2.0, 1.0}, lim).find("jumped"), std::string::npos);
   // After two seconds of silence, a metre is plausible.
   EXPECT_EQ(odom_jump(10.0, a, 12.0, Pose2{5.0, 2.0, 1.0}, lim), "");
   // Non-finite poses are the repeater's to stop on.
@@ -190,6 +193,25 @@ TEST(CommandGate, HoldsMakeEveryCommandZeroUntilReleased) {
   const std::vector<std::pair<double, double>> expected = {
       {0.3, 0.1}, {0, 0}, {0, 0}, {0, 0}, {1.0, -2.0}};
   EXPECT_EQ(wire.sent, expected);
+}
+
+TEST(CommandGate, AWatchdogReleaseNeverLiftsAHoldOfAnotherReason) {
+  // The watchdog lifts its own hold when the sensors are back; a fatal error's hold, put on
+  // between its check and its release, must stay.
+  Wire wire;
+  wire.gate.hold("watchdog: laser scan stale");
+  wire.gate.hold("frame processing failed: out of memory");
+  EXPECT_FALSE(wire.gate.release_if("watchdog: "));
+  EXPECT_FALSE(wire.gate.command(0.3, 0.1));
+  EXPECT_EQ(wire.gate.held(), "frame processing failed: out of memory");
+  // Nor does a watchdog hold that comes after it replace it.
+  wire.gate.hold("watchdog: odometry stale");
+  EXPECT_FALSE(wire.gate.release_if("watchdog: "));
+  EXPECT_EQ(wire.gate.held(), "frame processing failed: out of memory");
+  wire.gate.release();
+  wire.gate.hold("watchdog: odometry stale");
+  EXPECT_TRUE(wire.gate.release_if("watchdog: "));
+  EXPECT_TRUE(wire.gate.command(0.3, 0.1));
 }
 
 TEST(CommandGate, NonFiniteCommandsAndReasonsToStopGiveZero) {

@@ -762,7 +762,7 @@ void laser_cases() {
       {"laser.csv", "more scans than"});
   add("laser/empty", laser([](const std::string&) { return std::string(); }), repeat(), 1,
       {"laser.csv", "empty"});
-  // nan and negative beams are unknown, 0 and inf no return, -inf too close: accepted.
+  // nan, inf and negative beams are unknown, 0 no return: accepted.
   add("laser/nan-inf-zero-negative-ok", laser([row](const std::string& t) {
         std::string l = "1,0.1,nan,inf,-inf,0,-2";
         for (int i = 5; i < 361; ++i) l += ",5";

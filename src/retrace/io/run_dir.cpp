@@ -520,11 +520,10 @@ void RunDir::read_laser() {
         if (!parse_number(cell, r))
           throw InputError(where + ": bad number '" + cell_text(cell) + "' for range " +
                            std::to_string(s.ranges.size()));
-        // As LaserScan reads them (laser.hpp): 0 and inf no return, -inf too close; nan and a
-        // negative range are unknown beams, never free space.
-        s.ranges.push_back(std::isnan(r) || r < 0 ? (std::isinf(r) ? -HUGE_VALF : NAN)
-                           : std::isinf(r)        ? 0.f
-                                                  : static_cast<float>(std::min(r, 1e30)));
+        // nan, inf and negative ranges are unknown beams (never free space), 0 no return. inf
+        // stays unknown, as this format has always said, though ROS reads +inf as no return.
+        s.ranges.push_back(!std::isfinite(r) || r < 0 ? NAN
+                                                      : static_cast<float>(std::min(r, 1e30)));
       }
       ++k;
     }

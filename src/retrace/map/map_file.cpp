@@ -33,14 +33,17 @@ fs::path free_map_name(const fs::path& path) {
 
 fs::path keep_previous_map(const fs::path& path) {
   std::error_code ec;
+  // The file itself, not a symbolic link to it: the new map replaces what the link points to.
+  const fs::path file = fs::canonical(path, ec);
+  if (ec) throw InputError("cannot keep the previous map " + path.string() + ": " + ec.message());
   for (int n = 1;; ++n) {
     fs::path kept = path;
     kept += ".~" + std::to_string(n) + "~";
     if (fs::exists(fs::symlink_status(kept, ec))) continue;
-    fs::create_hard_link(path, kept, ec);
+    fs::create_hard_link(file, kept, ec);
     if (ec) {
       ec.clear();
-      fs::copy_file(path, kept, ec);
+      fs::copy_file(file, kept, ec);
     }
     if (ec) {
       std::error_code ignored;

@@ -56,7 +56,8 @@ RepeatController::RepeatController(const Map& map, const LaserGeometry& laser, R
       goals_(cfg_.goals),
       planner_(cfg_.planner),
       world_(laser_, cfg_.obstacles, cfg_.movers, cfg_.standing_mover_s, cfg_.parked,
-             {cfg_.planner.unknown_gap_deg * M_PI / 180, cfg_.planner.unknown_range_m}),
+             {cfg_.planner.unknown_gap_deg * M_PI / 180, cfg_.planner.unknown_range_m,
+              cfg_.planner.footprint()}),
       detour_planner_(cfg_.detour, cfg_.planner.footprint()),
       lanes_(cfg_.crossings) {}
 
@@ -573,10 +574,15 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
   if (!std::isfinite(out.v) || !std::isfinite(out.w)) out.v = out.w = 0;
   out.v = std::clamp(out.v, -p.max_v, p.max_v);
   out.w = std::clamp(out.w, -p.max_w, p.max_w);
-  // A time that does not advance (a repeated or zero stamp) allows no change at all.
-  out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
-  out.w =
-      last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
+  if (dt > 0) {
+    out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
+    out.w =
+        last_w_ + std::clamp(out.w - last_w_, -p.max_angular_accel * dt, p.max_angular_accel * dt);
+  } else {
+    // A time that does not advance (a repeated or zero stamp): braking, never speeding up.
+    out.v = std::clamp(out.v, std::min(0.0, last_v_), std::max(0.0, last_v_));
+    out.w = std::clamp(out.w, std::min(0.0, last_w_), std::max(0.0, last_w_));
+  }
   const double la = cfg_.safety_lookahead_s;
   if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * la), 0, out.w * la})) out.v = 0;
   if (out.v < 0 && !rear_free()) out.v = 0;

@@ -12,6 +12,10 @@ struct Footprint {
 
   double half_length() const { return length / 2; }
   double half_width() const { return width / 2; }
+  /// Whether `p` (robot frame) lies within the footprint and its margin: the robot's own body.
+  bool contains(double x, double y) const {
+    return std::abs(x) <= half_length() + margin && std::abs(y) <= half_width() + margin;
+  }
   /// Centre to the farthest corner, no margin: the radius a turning robot sweeps.
   double circumscribed_radius() const { return std::hypot(half_length(), half_width()); }
   /// Centre-to-obstacle distance below which the footprint with its margin touches it, whatever

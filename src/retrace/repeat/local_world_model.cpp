@@ -55,14 +55,15 @@ void LocalWorldModel::update(const LaserScan& scan, const Pose2& T_o_r, double n
         const double last = laser_.angle_min + laser_.angle_increment * (laser_.count - 1);
         return a > laser_.angle_min + kEdgeRad && a < last - kEdgeRad;
       });
-  // What the laser could not see (an object that returns nothing: black, glass) is remembered
-  // as an obstacle until a beam passes through it, out to 2 m: a robot turning beside it must not
-  // sweep into it once it is out of the laser's field.
+  // What the laser could not see ahead (an object that returns nothing: black, glass) is
+  // remembered as an obstacle until a beam passes through it, out to 2 m: a robot turning beside
+  // it must not sweep into it once it is out of the laser's field. Only ahead of the robot and
+  // off its body: a sector the body hides behind it must leave no trail.
   std::vector<Vec2> kept = pts;
   std::vector<bool> skip = on_moving;
   for (const Vec2& p :
        unseen_points(scan, laser_, unseen_.gap_rad, unseen_.range_m, 2.0, memory_.config().cell_m))
-    kept.push_back(p);
+    if (p.x() > 0 && !unseen_.body.contains(p.x(), p.y())) kept.push_back(p);
   skip.resize(kept.size(), false);
   memory_.add_scan(scan, laser_, T_o_r, now, kept, skip);
   // What a person left in the map before it was recognised as moving is no obstacle.

@@ -21,6 +21,7 @@ namespace retrace {
 /// laser.hpp, unseen_points).
 struct UnseenSpace {
   double gap_rad = 3 * M_PI / 180, range_m = 0.5;
+  Footprint body;  ///< unseen points on the robot's own body are none
 };
 
 class LocalWorldModel {

@@ -10,11 +10,12 @@
 namespace retrace {
 
 OccupancyGrid::OccupancyGrid(double extent, double resolution, double unknown_gap_rad,
-                             double unknown_range)
+                             double unknown_range, Footprint body)
     : extent_(extent),
       res_(resolution),
       unknown_gap_rad_(unknown_gap_rad),
       unknown_range_(unknown_range),
+      body_(body),
       n_(static_cast<int>(std::ceil(2 * extent / resolution))) {
   raw_.assign(static_cast<size_t>(n_) * n_, 0);
   dist_.assign(raw_.size(), 1e3f);
@@ -55,7 +56,7 @@ void OccupancyGrid::build(const LaserScan& scan, const LaserGeometry& g,
   const double corner = std::sqrt(2.0) * extent_ + std::hypot(g.T_robot_laser.x, g.T_robot_laser.y);
   for (const Vec2& p : unseen_points(scan, g, unknown_gap_rad_, unknown_range_, corner, res_)) {
     const int c = index(p);
-    if (c >= 0 && !raw_[c]) add(p);
+    if (c >= 0 && !raw_[c] && !body_.contains(p.x(), p.y())) add(p);
   }
   for (const Vec2& p : extra) add(p);
   for (size_t i = 0; i < raw_.size(); ++i) dist_[i] = raw_[i] ? 0.0f : 1.0f;
@@ -111,7 +112,7 @@ std::vector<Pose2> arc(const Pose2& start, double v, double w, double t) {
 LocalPlanner::LocalPlanner(PlannerConfig cfg)
     : cfg_(cfg),
       grid_(cfg.grid_extent, cfg.grid_resolution, cfg.unknown_gap_deg * M_PI / 180,
-            cfg.unknown_range_m),
+            cfg.unknown_range_m, cfg.footprint()),
       critics_(make_critics(cfg)) {
   if (cfg_.candidates < 1) throw InputError("planner: need at least one candidate");
   // Pre-cache K arcs: orientation angles evenly over [-60, 60] deg reached within the horizon.

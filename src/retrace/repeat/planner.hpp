@@ -63,8 +63,10 @@ struct PlannerConfig {
 /// `unknown_gap_rad` and `unknown_range`) and the extra points given.
 class OccupancyGrid {
  public:
+  /// Unseen points inside `body` (the robot's own footprint: a sector its body hides from the
+  /// laser) are left out; those beyond it along the same beams stay.
   OccupancyGrid(double extent, double resolution, double unknown_gap_rad = 3 * M_PI / 180,
-                double unknown_range = 0.5);
+                double unknown_range = 0.5, Footprint body = {});
   void build(const LaserScan& scan, const LaserGeometry& geom, const std::vector<Vec2>& extra = {});
   /// Distance (m) from `p` to the nearest obstacle cell (large when none).
   double clearance(const Vec2& p) const;
@@ -76,6 +78,7 @@ class OccupancyGrid {
  private:
   int index(const Vec2& p) const;
   double extent_, res_, unknown_gap_rad_, unknown_range_;
+  Footprint body_;
   int n_;
   std::vector<uint8_t> raw_;
   std::vector<float> dist_;

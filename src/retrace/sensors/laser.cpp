@@ -35,25 +35,34 @@ std::vector<Vec2> unseen_points(const LaserScan& scan, const LaserGeometry& g, d
         return std::numeric_limits<double>::infinity();
     }
   };
-  for (size_t i = 0; i < n;) {
+  // A scan all round is a circle: a run of unknown beams across its seam is one run. Walked from
+  // a beam that measured something, so that no run is cut in two.
+  const bool circle = static_cast<double>(n) * g.angle_increment >= 2 * M_PI - 1e-6;
+  size_t first = 0;
+  if (circle)
+    while (first < n && kind(first) == Beam::Unknown) ++first;
+  if (first == n) first = 0;  // nothing measured: one run, all round
+  const auto beam = [&](size_t k) { return (first + k) % n; };  // the k-th beam walked
+  for (size_t k = 0; k < n;) {
+    const size_t i = beam(k);
     if (kind(i) == Beam::TooClose) put(i, too_close);
     if (kind(i) != Beam::Unknown) {
-      ++i;
+      ++k;
       continue;
     }
-    size_t end = i;  // one past the run of unknown beams
-    while (end < n && kind(end) == Beam::Unknown) ++end;
+    size_t end = k;  // one past the run of unknown beams, in walking order
+    while (end < n && kind(beam(end)) == Beam::Unknown) ++end;
     double near = std::numeric_limits<double>::infinity();
-    if (i > 0) near = nearest(i - 1);
-    if (end < n) near = std::min(near, nearest(end));
-    const bool wide = static_cast<double>(end - i) * g.angle_increment > max_gap_rad;
+    if (k > 0 || (circle && end < n)) near = nearest(beam(k + n - 1));
+    if (end < n || (circle && k > 0)) near = std::min(near, nearest(beam(end)));
+    const bool wide = static_cast<double>(end - k) * g.angle_increment > max_gap_rad;
     if (wide) near = std::min(near, unknown_range);
     if (std::isfinite(near))
-      for (size_t k = i; k < end; ++k) {
-        put(k, near);
-        for (double r = near + step; wide && step > 0 && r <= fill_to; r += step) put(k, r);
+      for (size_t j = k; j < end; ++j) {
+        put(beam(j), near);
+        for (double r = near + step; wide && step > 0 && r <= fill_to; r += step) put(beam(j), r);
       }
-    i = end;
+    k = end;
   }
   return out;
 }
