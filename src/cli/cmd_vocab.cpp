@@ -30,7 +30,8 @@ int run_train(const VocabArgs& a) {
   std::vector<std::filesystem::path> in(a.inputs.begin(), a.inputs.end());
   std::vector<InputPath> inputs;
   for (const auto& p : in) inputs.push_back({p, "input image or folder"});
-  PendingOutput out(a.out, OutputKind::VocabularyFile, "output vocabulary", inputs);  // before the training
+  PendingOutput out(a.out, OutputKind::VocabularyFile, "output vocabulary",
+                    inputs);  // before the training
   auto files = list_images(in);
   std::vector<std::filesystem::path> used;
   for (size_t i = 0; i < files.size(); i += std::max(1, a.every)) used.push_back(files[i]);
