@@ -164,22 +164,22 @@ std::string scan_geometry_problem(const sensor_msgs::LaserScan& msg) {
 }
 
 namespace {
-enum class Beam { Return, NoReturn, TooClose, Invalid };
-
-/// One range as REP 117 defines it; a zero or negative range is no distance (with range_min 0
-/// a zero must not pass as a return at the laser, nor as "no return").
-Beam classify(float r, float range_min, float range_max) {
-  if (std::isnan(r)) return Beam::Invalid;
-  if (std::isinf(r)) return r > 0 ? Beam::NoReturn : Beam::TooClose;
-  if (r <= 0 || r < range_min) return Beam::Invalid;
-  return r > range_max ? Beam::NoReturn : Beam::Return;
+/// One range of a message as the library reads it (classify_beam, REP 117), but for zero: REP
+/// 117 has no "0 = no return" (that is laser.csv's and the library's), so a zero or negative
+/// range is no distance, also with range_min 0 (neither a return at the laser nor free).
+Beam classify(float r, const sensor_msgs::LaserScan& msg) {
+  if (r == 0) return Beam::Unknown;
+  LaserGeometry g;
+  g.range_min = msg.range_min;
+  g.range_max = msg.range_max;
+  return classify_beam(r, g);
 }
 }  // namespace
 
 std::string scan_problem(const sensor_msgs::LaserScan& msg, double min_valid_fraction) {
   if (auto why = scan_geometry_problem(msg); !why.empty()) return why;
   size_t valid = 0;
-  for (float r : msg.ranges) valid += classify(r, msg.range_min, msg.range_max) != Beam::Invalid;
+  for (float r : msg.ranges) valid += classify(r, msg) != Beam::Unknown;
   const size_t n = msg.ranges.size();
   if (static_cast<double>(valid) < min_valid_fraction * static_cast<double>(n))
     return fmt::format(
@@ -230,7 +230,7 @@ LaserScan to_scan(const sensor_msgs::LaserScan& msg, bool mirrored) {
   s.ranges.resize(msg.ranges.size());
   for (size_t i = 0; i < msg.ranges.size(); ++i) {
     const float r = msg.ranges[i];
-    switch (classify(r, msg.range_min, msg.range_max)) {
+    switch (classify(r, msg)) {
       case Beam::Return:
         s.ranges[i] = r;
         break;
@@ -240,7 +240,7 @@ LaserScan to_scan(const sensor_msgs::LaserScan& msg, bool mirrored) {
       case Beam::TooClose:
         s.ranges[i] = -kInf;  // an obstacle nearer than range_min
         break;
-      case Beam::Invalid:
+      case Beam::Unknown:
         s.ranges[i] = kNaN;  // neither an obstacle nor free space
         break;
     }

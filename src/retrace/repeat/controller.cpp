@@ -101,13 +101,15 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   if (!T_o_r.finite() || !scan || measured < cfg_.min_scan_measured_fraction) {
     timers_.shift(dt);
     last_v_ = last_w_ = 0;
-    out.message =
-        !T_o_r.finite() ? "non-finite odometry: stopped"
-        : !scan         ? "laser scan missing: stopped"
-                        : fmt::format(
-                              "laser scan of {} beams, {:.0f} % of them measured "
-                                      "(min_scan_measured_fraction {:.0f} %): stopped",
-                              scan->ranges.size(), 100 * measured, 100 * cfg_.min_scan_measured_fraction);
+    if (!T_o_r.finite())
+      out.message = "non-finite odometry: stopped";
+    else if (!scan)
+      out.message = "laser scan missing: stopped";
+    else
+      out.message = fmt::format(
+          "laser scan of {} beams, {:.0f} % of them measured (min_scan_measured_fraction "
+          "{:.0f} %): stopped",
+          scan->ranges.size(), 100 * measured, 100 * cfg_.min_scan_measured_fraction);
     return out;
   }
   if (last_odom_) stats_.driven_m += std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y);
