@@ -7,7 +7,11 @@ robot can cross safely, since the cart is back before the robot is through; the 
 0 contacts and a stop, `blocked`); each world taught and repeated once in closed loop with
 `retrace bench`; then per kind: arrivals, contacts, how runs ended. Kind office: the built-in
 office with such a cart coming down its second or third corridor at the robot, setting off at a
-random moment.
+random moment. Kind diagonal: a cart crossing the corridor at a slant (25-60 deg to it, from
+one wall to the other ahead of the robot and back, standing 8-20 s at each), as from door to
+door. Kind narrow: head-on in a 1.9-2.3 m corridor, little room aside. Kind behind: a cart
+faster than the robot (0.45-0.7 m/s) coming from behind it down the middle, which a forward
+180 deg laser never sees (the repeat starts 1.5 m along the route).
 
 Usage: scripts/blind_movers.py [--per-kind N] [--first-seed S] [--jobs J] [--out DIR] [--retrace BIN]
 Writes DIR/worlds/*.yaml, DIR/bench/ (bench's results), DIR/summary.md. Seeded: the same
@@ -15,12 +19,13 @@ arguments give the same worlds.
 """
 import argparse
 import json
+import math
 import pathlib
 import random
 import subprocess
 import sys
 
-KINDS = ("head-on", "overtaken", "crossing", "shuttle", "office")
+KINDS = ("head-on", "overtaken", "crossing", "shuttle", "office", "diagonal", "narrow", "behind")
 
 
 def office_world(seed, r):
@@ -60,8 +65,25 @@ def world(kind, seed):
     speed = round(r.uniform(0.3, 0.8), 2)
     cart = [round(r.uniform(0.5, 0.8), 2), round(r.uniform(0.45, 0.6), 2), 1.0]
     off = round(r.uniform(-0.15, 0.15), 2)  # about the middle, as a cart pushed down a corridor
-    if kind == "head-on":
+    if kind == "narrow":  # head-on where the room aside is tight
+        width = round(r.uniform(1.9, 2.3), 2)
+        cart[0] = round(r.uniform(0.5, 0.65), 2)
+    if kind in ("head-on", "narrow"):
         mover = {"from": [length - 1.0, off], "to": [0.3, off], "pause_s": 60}
+    elif kind == "behind":  # faster than the robot, from behind it, the same way
+        speed = round(r.uniform(0.45, 0.7), 2)
+        # It stands behind the robot's start (the repeat starts 1.5 m along the route) and
+        # sets off `start` s into the repeat.
+        start, a, b = r.uniform(2, 10), [-0.3, off], [length - 0.5, off]
+        leg = (b[0] - a[0]) / speed
+        mover = {"from": a, "to": b, "pause_s": 90, "phase_s": round(2 * (leg + 90) - start, 2)}
+    elif kind == "diagonal":  # across the corridor at 25-60 deg to it, as from door to door
+        half = width / 2 - cart[1] / 2 - 0.1
+        x = round(r.uniform(4, length - 6), 1)
+        run = round(2 * half / math.tan(math.radians(r.uniform(25, 60))), 1)
+        mover = {"from": [x, -half] if r.random() < 0.5 else [x, half],
+                 "pause_s": round(r.uniform(8, 20), 1), "phase_s": round(r.uniform(0, 6), 1)}
+        mover["to"] = [x + run, -mover["from"][1]]
     elif kind == "overtaken":
         speed = round(r.uniform(0.12, 0.25), 2)  # slower than the robot: it catches up
         mover = {"from": [2.5, off], "to": [length - 0.8, off], "pause_s": 3}
@@ -89,7 +111,7 @@ corridor:
 teach:
   speed: 0.3
 repeat:
-  start_offset: [0.0, {round(r.uniform(-0.1, 0.1), 2)}, {round(r.uniform(-3, 3), 1)}]
+  start_offset: [{1.5 if kind == "behind" else 0.0}, {round(r.uniform(-0.1, 0.1), 2)}, {round(r.uniform(-3, 3), 1)}]
   movers:
     - {json.dumps(mover)}
 """
@@ -103,7 +125,9 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="out/blind-movers")
     ap.add_argument("--retrace", default="build/retrace")
-    ap.add_argument("--kinds", default=",".join(KINDS))
+    # behind only when asked: with the simulator's forward 180 deg laser no robot sees it come
+    # (`--config` with `sim: {laser_fov_deg: 360}` gives it a laser all round).
+    ap.add_argument("--kinds", default=",".join(k for k in KINDS if k != "behind"))
     ap.add_argument("--config", help="YAML given to every run (retrace bench --config)")
     a = ap.parse_args()
     out = pathlib.Path(a.out)

@@ -510,12 +510,14 @@ TEST(RepeatModes, WaitsBeforeTheLaneOfABlindCartThatShuttlesAcrossAndCrossesInIt
 
 TEST(RepeatModes, WithoutCrossingLanesTheShuttlingCartHitsTheRobot) {
   // The control case of the test above: the robot passes the standing cart, which starts again
-  // beside it.
+  // beside it. Giving way late (backing out of its way from a standstill) alone gets the robot
+  // out of this cart's way as well; it is off here, so that the case isolates the lanes.
   ScriptedWorld w;
   w.walls = retrace::test::corridor(-3, 14, 2.6);
   w.boxes.push_back({{5, -0.9}, {0.35, 0.3}, shuttle(5, 0.9, 0.6, 12)});
   RepeatConfig cfg;
   cfg.crossings.enabled = false;
+  cfg.give_way_when_late = false;
   const Drive d = drive(w, straight_map(10), 150, cfg);
   EXPECT_LT(d.min_clearance, kInscribed);
 }
@@ -564,4 +566,32 @@ TEST(RepeatModes, WithoutTheBerthTheParkedCartIsPassedOnTheRoute) {
   ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
   EXPECT_FALSE(d.saw(RepeatStatus::Detouring));
   EXPECT_LT(passed_at(d), 0.1);
+}
+
+TEST(RepeatModes, GivingWayLateBacksOutOfTheWayOfACartComingAcrossAtASlant) {
+  // A 2.6 m corridor; a 0.6 x 0.5 m cart stands at the right wall ahead and sets off across the
+  // corridor at a slant (35 deg to the route), back towards the left wall behind the robot, at
+  // 0.7 m/s: seen moving 2-3 s before it reaches the robot, too late to turn round to the
+  // place out of its way behind the robot. Standing there, the cart hits; giving way late, the
+  // robot backs into the place (on ground it came over) and the cart passes in front of it.
+  const double slant = 35 * M_PI / 180, speed = 0.7, start_s = 20;
+  const Vec2 from(8.3, -0.95), dir(-std::cos(slant), std::sin(slant));
+  auto cart = [=](double t) {
+    const double s = std::clamp(t - start_s, 0.0, 1.9 / std::sin(slant) / speed);
+    return Vec2(from + dir * speed * s);
+  };
+  auto run = [&](bool when_late) {
+    ScriptedWorld w;
+    w.walls = retrace::test::corridor(-3, 16, 2.6);
+    w.boxes.push_back({from, {0.3, 0.25}, cart});
+    RepeatConfig cfg;
+    cfg.give_way_when_late = when_late;
+    return drive(w, straight_map(12), 120, cfg);
+  };
+  const Drive late = run(true);
+  EXPECT_TRUE(late.saw(RepeatStatus::GivingWay));
+  EXPECT_GT(late.min_gap, 0.0) << "at " << late.min_gap_at << " s";  // no contact
+  ASSERT_EQ(late.final_status, RepeatStatus::Arrived) << late.messages.back();
+  const Drive stand = run(false);  // the control: the rule before
+  EXPECT_LT(stand.min_gap, 0.0) << "closest " << stand.min_gap << " m at " << stand.min_gap_at;
 }

@@ -344,7 +344,7 @@ void RepeatController::decide(const Facts& f, const Pose2& T_o_r, double now) {
 
   // Moving obstacles first: out of the way of one that comes at us; never drive into one; stop,
   // wait while it crosses, go when clear.
-  if (cfg_.give_way && decide_give_way(T_o_r, now)) return;
+  if (cfg_.give_way && decide_give_way(f, T_o_r, now)) return;
   if (decide_crossing_hold(T_o_r, now)) return;
   bool standing_ahead = false;
   if (decide_keep_back(T_o_r, now, &standing_ahead)) return;

@@ -88,6 +88,11 @@ struct RepeatConfig {
   /// better than none, docs/evaluation.md)
   double give_way_heading_deg = 0;
   double give_way_max_path_m = 2.5;  ///< the place aside is at most this far to drive
+  /// A standing robot pulls aside even when the place cannot be reached before the mover
+  /// arrives, if it can drive there straight (forwards, or backwards into a place behind): out
+  /// of part of its swept path beats standing in the middle of it, where a blind cart hits for
+  /// sure. Not when backing away alone escapes it.
+  bool give_way_when_late = true;
   /// A mover that stopped on the route ahead may set off again towards the robot: wait this far
   /// before it (along the route, to where the robot would first come too close), backing away
   /// when nearer, instead of detouring close beside it; 0 = off (it is an obstacle as any).
@@ -123,6 +128,7 @@ struct RepeatConfig {
         v("people_margin_m", people_margin_m);
     v("give_way", give_way), v("give_way_ttc_s", give_way_ttc_s),
         v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
+    v("give_way_when_late", give_way_when_late);
     v("standing_mover_gap_m", standing_mover_gap_m), v("standing_mover_s", standing_mover_s);
     v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
@@ -232,7 +238,7 @@ class RepeatController {
   /// Updates passing_ with this cycle's movers and drops those past the robot.
   void track_passing(const Vec2& robot, double now);
   /// GivingWay's transitions; true when it decided this cycle's mode.
-  bool decide_give_way(const Pose2& T_o_r, double now);
+  bool decide_give_way(const Facts& f, const Pose2& T_o_r, double now);
   /// A place aside out of `away_from`, within the route's bound (DetourPlanner::pull_aside).
   std::optional<DetourPath> plan_aside(const Vec2& robot, const std::vector<SweptPath>& away_from,
                                        double now);
@@ -301,6 +307,7 @@ class RepeatController {
   double recovery_dir_ = 1;
   std::optional<DetourPath> detour_;
   std::optional<DetourPath> aside_;  ///< GivingWay: the path to the place out of the way
+  bool aside_late_ = false;          ///< the place was chosen with no time to turn towards it
   /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
   /// longer sees them (beside and behind the robot) until they are past.
   std::vector<std::pair<MovingObstacle, double>> passing_;

@@ -209,7 +209,7 @@ bool RepeatController::move_further_aside(const Vec2& robot, const std::vector<S
   return live_hits;
 }
 
-bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
+bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, double now) {
   using S = RepeatStatus;
   const Vec2 robot(T_o_r.x, T_o_r.y);
   if (mode_ == S::GivingWay) track_passing(robot, now);
@@ -267,14 +267,29 @@ bool RepeatController::decide_give_way(const Pose2& T_o_r, double now) {
   auto path = plan_aside(robot, swept, now);
   log().trace("repeat t={:.1f}s: a mover comes at us in {:.1f} s; place aside: {}", now, soonest,
               path ? fmt::format("{:.1f} m", path->length_m) : std::string("none"));
-  // No room aside, or not in time (turning towards the place, driving there, a second for the
-  // ramps): standing and backing away (Waiting) is all that is left.
+  // No room aside: standing and backing away (Waiting) is all that is left.
   if (!path) return false;
+  // Not in time (turning towards the place, driving there, a second for the ramps): part of
+  // the way out of its path still beats standing in the middle of it, where a mover that does
+  // not yield meets us for sure (`blind-diagonal-206`: a cart seen 3.3 s away, a place 0.6 m
+  // aside, and the robot stood until it was hit). Only for a robot that stands (one on its way
+  // brakes first, and its own way on may take it out: `-204`), only straight there, forwards
+  // or backwards (turning in place in its path is standing there), and not when backing away
+  // escapes it or the robot is already backing out of a crossing lane (`-205`).
   const Vec2 first = to_robot_frame(T_o_r, path->points_o.back());
-  const double need = std::abs(std::atan2(first.y(), first.x())) / cfg_.planner.max_w +
-                      path->length_m / cfg_.planner.max_v + 1.0;
-  if (need > soonest) return false;
+  const double bearing = std::atan2(first.y(), first.x());
+  const double need =
+      std::abs(bearing) / cfg_.planner.max_w + path->length_m / cfg_.planner.max_v + 1.0;
+  if (need > soonest) {
+    const bool straight =
+        std::abs(bearing) < 1.0 || (std::abs(bearing) > M_PI - 1.0 && rear_free());
+    const bool backing_escapes = f.ttc_back < 0 && rear_free();
+    const bool standing = std::abs(last_v_) < 0.05;
+    if (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0)
+      return false;
+  }
   aside_ = std::move(path);
+  aside_late_ = need > soonest;
   timers_.aside_changed = now;
   detour_.reset();
   passing_.clear();
@@ -320,6 +335,14 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
     const double angle = std::atan2(t.y(), t.x());
     // Out of the way fast: the limits of the base, not the repeat's cruising speed.
     const double max_w = cfg_.planner.max_w;
+    // No time to turn round to a place behind: back into it, on ground the robot came over
+    // (the rear was seen on the way in; limit() keeps the command off what the memory holds).
+    const double behind = std::remainder(angle - M_PI, 2 * M_PI);
+    if (aside_late_ && std::abs(behind) < 1.0 && rear_free()) {
+      out.v = -cfg_.planner.max_v * std::cos(behind);
+      out.w = std::clamp(2.0 * behind, -max_w, max_w);
+      return;
+    }
     if (std::abs(angle) > 1.0) {
       if (planner_.can_rotate()) out.w = angle > 0 ? max_w : -max_w;
       return;
