@@ -72,11 +72,12 @@ def world(kind, seed):
         mover = {"from": [length - 1.0, off], "to": [0.3, off], "pause_s": 60}
     elif kind == "behind":  # faster than the robot, from behind it, the same way
         speed = round(r.uniform(0.45, 0.7), 2)
-        # It stands behind the robot's start (the repeat starts 1.5 m along the route) and
-        # sets off `start` s into the repeat.
-        start, a, b = r.uniform(2, 10), [-0.3, off], [length - 0.5, off]
+        # It stands behind the robot's start (the repeat starts 1.5 m along the route), sets off
+        # `start` s into the repeat, passes the robot, stands 3 s at the far end and comes back
+        # at it (it would block the route's end if it stayed). Its cycle: out, 3 s, back, 3 s.
+        start, a, b = r.uniform(0.5, 3), [-0.3, off], [length - 0.5, off]
         leg = (b[0] - a[0]) / speed
-        mover = {"from": a, "to": b, "pause_s": 90, "phase_s": round(2 * (leg + 90) - start, 2)}
+        mover = {"from": a, "to": b, "pause_s": 3, "phase_s": round(2 * leg + 6 - start, 2)}
     elif kind == "diagonal":  # across the corridor at 25-60 deg to it, as from door to door
         half = width / 2 - cart[1] / 2 - 0.1
         x = round(r.uniform(4, length - 6), 1)
