@@ -281,9 +281,9 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
   const double need =
       std::abs(bearing) / cfg_.planner.max_w + path->length_m / cfg_.planner.max_v + 1.0;
   if (need > soonest) {
-    const bool straight =
-        std::abs(bearing) < 1.0 || (std::abs(bearing) > M_PI - 1.0 && rear_free());
-    const bool backing_escapes = f.ttc_back < 0 && rear_free();
+    const bool rear = rear_free();
+    const bool straight = std::abs(bearing) < 1.0 || (std::abs(bearing) > M_PI - 1.0 && rear);
+    const bool backing_escapes = f.ttc_back < 0 && rear;
     const bool standing = std::abs(last_v_) < 0.05;
     if (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0)
       return false;
@@ -338,17 +338,14 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
     // No time to turn round to a place behind: back into it, on ground the robot came over
     // (the rear was seen on the way in; limit() keeps the command off what the memory holds).
     const double behind = std::remainder(angle - M_PI, 2 * M_PI);
-    if (aside_late_ && std::abs(behind) < 1.0 && rear_free()) {
-      out.v = -cfg_.planner.max_v * std::cos(behind);
-      out.w = std::clamp(2.0 * behind, -max_w, max_w);
-      return;
-    }
-    if (std::abs(angle) > 1.0) {
+    const bool back = aside_late_ && std::abs(behind) < 1.0 && rear_free();
+    if (!back && std::abs(angle) > 1.0) {
       if (planner_.can_rotate()) out.w = angle > 0 ? max_w : -max_w;
       return;
     }
-    out.v = cfg_.planner.max_v * std::cos(angle);
-    out.w = std::clamp(2.0 * angle, -max_w, max_w);
+    const double err = back ? behind : angle;  // of the rear, or of the front, to the target
+    out.v = (back ? -1.0 : 1.0) * cfg_.planner.max_v * std::cos(err);
+    out.w = std::clamp(2.0 * err, -max_w, max_w);
     return;
   }
   // Aside: face along the route (towards the next goal from the last one passed), so that the
