@@ -278,3 +278,57 @@ TEST(MovingObstacles, ACartCrossingBroadsideInFrontOfAStandingRobotIsAMoverAllTh
   EXPECT_GT(moving_share(false), 0.6);
   EXPECT_LT(moving_share(true), 0.2);
 }
+
+TEST(MovingObstacles, AWideCartComingHeadOnIsAMover) {
+  // A 1.2 m wide cart (a bed or a pallet truck) pushed at 0.5 m/s at the robot down a 3.2 m
+  // corridor, the robot standing or driving at 0.3 m/s: its face is wider than max_size_m, and
+  // it is a mover by the large clusters' test within 1.5 s of being seen, at its own velocity.
+  // The control: with no large clusters tracked it is never a mover (it was structure).
+  for (const double v : {0.0, 0.3}) {
+    ScriptedWorld w;
+    w.noise_m = 0.01;
+    w.walls = retrace::test::corridor(-2, 14, 3.2);
+    w.boxes.push_back({{8, 0.1}, {0.35, 0.6}, [](double t) { return Vec2(8 - 0.5 * t, 0.1); }});
+    const TrackerRun r = run(w, v, 6);
+    int first = -1;
+    for (size_t k = 0; k < r.seen.size() && first < 0; ++k)
+      if (!r.seen[k].empty()) first = static_cast<int>(k);
+    ASSERT_GE(first, 0) << "robot at " << v << " m/s: the wide cart never judged moving";
+    EXPECT_LE(first, 15) << "robot at " << v << " m/s: judged moving after " << first * 0.1 << " s";
+    size_t moving = 0;
+    for (size_t k = first; k < r.seen.size(); ++k) moving += !r.seen[k].empty();
+    EXPECT_GT(moving, (r.seen.size() - first) * 9 / 10) << "robot at " << v << " m/s";
+    const MovingObstacle& m = r.seen.back().at(0);
+    EXPECT_NEAR(m.velocity_o.x(), -0.5, 0.1);
+    EXPECT_NEAR(m.velocity_o.y(), 0.0, 0.1);
+    EXPECT_GT(m.radius, 0.45) << "its size is its face's";
+    MovingObstacleConfig small_only;
+    small_only.max_large_size_m = 0;
+    const TrackerRun c = run(w, v, 6, 0, small_only);
+    for (size_t k = 0; k < c.seen.size(); ++k)
+      ASSERT_TRUE(c.seen[k].empty()) << "control judged moving at t = " << k * 0.1 << " s";
+  }
+}
+
+TEST(MovingObstacles, WideStaticThingsAreNotMoversDrivenPastOrTurnedBefore) {
+  // Benches, a table across half the corridor, a 1.5 m stub of wall and a cabinet seen from
+  // a robot driving past at 0.3 m/s, then turning in place: their visible parts grow, shrink
+  // and split with the viewpoint and the noise, which moves their centres, never their faces.
+  // (Not here: a face shrinking behind a nearer object beyond the memory's radius, whose small
+  // remnant's centre moves as fast as a walker: that is judged by the small clusters' test.)
+  ScriptedWorld w;
+  w.noise_m = 0.015;
+  w.walls = retrace::test::corridor(-2, 16, 3.4);
+  w.walls.push_back({{9, 1.7}, {9, 0.2}});           // a stub of wall, 1.5 m, across the left half
+  w.boxes.push_back({{3, -1.4}, {0.6, 0.2}, {}});    // a bench along the right wall
+  w.boxes.push_back({{5.5, 0.9}, {0.35, 0.7}, {}});  // a table, 1.4 m across
+  w.boxes.push_back({{12, -1.0}, {0.4, 0.55}, {}});  // a cabinet at a corner of the way
+  const TrackerRun driving = run(w, 0.3, 25);
+  for (size_t k = 0; k < driving.seen.size(); ++k)
+    ASSERT_TRUE(driving.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
+                                         << driving.seen[k][0].position_o.transpose() << ")";
+  const TrackerRun turning = run(w, 0.0, 16, 0.4);
+  for (size_t k = 0; k < turning.seen.size(); ++k)
+    ASSERT_TRUE(turning.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
+                                         << turning.seen[k][0].position_o.transpose() << ")";
+}

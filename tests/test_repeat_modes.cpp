@@ -595,3 +595,32 @@ TEST(RepeatModes, GivingWayLateBacksOutOfTheWayOfACartComingAcrossAtASlant) {
   const Drive stand = run(false);  // the control: the rule before
   EXPECT_LT(stand.min_gap, 0.0) << "closest " << stand.min_gap << " m at " << stand.min_gap_at;
 }
+
+TEST(RepeatModes, AWideCartComingHeadOnIsGivenWay) {
+  // A 1.2 m wide cart (a bed, a pallet truck) pushed blind at 0.6 m/s at the robot down a
+  // 3.2 m corridor: its face is wider than the small movers' max_size_m. Tracked as a large
+  // mover, it is given way (0.5 m of room on either side of it) and the robot arrives without
+  // contact. The control: taken for structure (no large movers), the robot plans round it,
+  // finds no way as it comes and waits in front of it, and is hit.
+  const double speed = 0.6, start_s = 12;
+  auto cart = [=](double t) {
+    return Vec2(11.5 - speed * std::clamp(t - start_s, 0.0, 14.0 / speed), 0.05);
+  };
+  auto run = [&](double max_large_size_m) {
+    ScriptedWorld w;
+    w.walls = retrace::test::corridor(-4, 16, 3.2);
+    w.boxes.push_back({cart(0), {0.35, 0.6}, cart});
+    RepeatConfig cfg;
+    cfg.movers.max_large_size_m = max_large_size_m;
+    return drive(w, straight_map(12), 150, cfg);
+  };
+  const Drive tracked = run(MovingObstacleConfig{}.max_large_size_m);
+  EXPECT_TRUE(tracked.saw(RepeatStatus::GivingWay));
+  EXPECT_GT(tracked.min_gap, 0.05) << "at " << tracked.min_gap_at << " s";
+  ASSERT_EQ(tracked.final_status, RepeatStatus::Arrived) << tracked.messages.back();
+  // The control: as before large movers. The cart's face across the footprint, no corner of
+  // it inside, measures about 0 (footprint_gap samples the footprint's outline).
+  const Drive structure = run(0);
+  EXPECT_LT(structure.min_gap, 0.01)
+      << "closest " << structure.min_gap << " m at " << structure.min_gap_at;
+}

@@ -12,6 +12,7 @@ struct Cluster {
   size_t first, last;  ///< point index range, inclusive
   Vec2 centre_o;
   double radius;
+  double extent;  ///< from its first point to its last
 };
 
 /// A point whose surface the beam meets at a grazing angle (or that has no neighbour to tell):
@@ -47,18 +48,57 @@ std::vector<Cluster> clusters_of(const std::vector<Vec2>& pts_r, const Pose2& T_
     if (i < pts_r.size() && (pts_r[i] - pts_r[i - 1]).norm() < cfg.cluster_gap_m) continue;
     const double extent = (pts_r[i - 1] - pts_r[start]).norm();
     const auto facing = std::count(bad.begin() + start, bad.begin() + i, false);
-    if (facing >= cfg.min_points && extent <= cfg.max_size_m) {
+    if (facing >= cfg.min_points && extent <= std::max(cfg.max_size_m, cfg.max_large_size_m)) {
       Vec2 c = Vec2::Zero();
       for (size_t k = start; k < i; ++k) c += pts_r[k];
       c /= static_cast<double>(i - start);
-      out.push_back({start, i - 1, to_odom_frame(T_o_r, c), std::max(0.1, extent / 2)});
+      out.push_back({start, i - 1, to_odom_frame(T_o_r, c), std::max(0.1, extent / 2), extent});
     }
     start = i;
   }
   return out;
 }
 
+/// Distance from `p` to the polyline through `face` (points in beam order; a step longer than
+/// `gap` is not a segment), its end segments extended as lines: a wall whose visible part grows
+/// along itself keeps its new points on it.
+double distance_to_face(const Vec2& p, const std::vector<Vec2>& face, double gap) {
+  double best = (p - face.front()).norm();
+  for (size_t i = 0; i + 1 < face.size(); ++i) {
+    const Vec2 d = face[i + 1] - face[i];
+    const double len2 = d.squaredNorm();
+    if (len2 < 1e-12 || len2 > gap * gap) continue;
+    double s = (p - face[i]).dot(d) / len2;
+    if (i > 0) s = std::max(s, 0.0);
+    if (i + 2 < face.size()) s = std::min(s, 1.0);
+    best = std::min(best, (p - face[i] - s * d).norm());
+  }
+  return best;
+}
+
+double median_distance(const std::vector<Vec2>& from, const std::vector<Vec2>& face, double gap) {
+  std::vector<double> d;
+  for (const Vec2& p : from) d.push_back(distance_to_face(p, face, gap));
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
 }  // namespace
+
+bool MovingObstacleTracker::face_moved(Track& t, std::vector<Vec2> face, double time_s) const {
+  t.faces.push_back({time_s, std::move(face)});
+  while (t.faces.size() > 2 && time_s - t.faces[1].first >= 0.5 * cfg_.window_s)
+    t.faces.pop_front();
+  const auto& [then, old] = t.faces.front();
+  const double span = time_s - then;
+  if (span < 0.4 * cfg_.window_s) return false;
+  // Both ways: a face that merged with a piece of wall beside it (or split from one) keeps
+  // its points on the other face in one of them.
+  const std::vector<Vec2>& now = t.faces.back().second;
+  const double gap = 2 * cfg_.cluster_gap_m;
+  return std::min(median_distance(now, old, gap), median_distance(old, now, gap)) >
+         0.5 * cfg_.min_speed * span;
+}
 
 double MovingObstacleTracker::speed_over(const Track& t, double window) const {
   // The newest position at least `window` old (or the oldest kept).
@@ -79,6 +119,7 @@ bool MovingObstacleTracker::just_set_off(const Track& t) const {
 }
 
 double MovingObstacleTracker::min_speed(const Track& t) const {
+  if (t.large) return cfg_.min_speed;
   return t.seen_moving_at >= 0 ? std::min(cfg_.min_speed, t.seen_moving_at) : cfg_.min_speed;
 }
 
@@ -107,6 +148,7 @@ bool MovingObstacleTracker::is_moving(const Track& t) const {
   // cells known for long, and without the robot's own motion a static object's centroid does
   // not wander at all.
   const double speed = speed_over_window(t);
+  if (t.large) return t.face_moved && speed > cfg_.min_speed;  // no lowered thresholds
   const bool structure = t.on_structure && !t.moving && !(still_ && speed > cfg_.min_speed);
   return !structure && (speed > min_speed(t) || just_set_off(t));
 }
@@ -139,11 +181,18 @@ std::vector<bool> MovingObstacleTracker::update(
   std::vector<bool> used(tracks_.size(), false);
   std::vector<Track> born;
   for (const Cluster& c : clusters) {
-    // Nearest free track by its predicted position.
+    // Nearest free track of its size class by its predicted position: a small object's cluster
+    // that merges with a piece of wall for a scan must not move its track's centre.
+    const bool large = c.extent > cfg_.max_size_m;
+    const auto face_of = [&] {
+      std::vector<Vec2> face;
+      for (size_t i = c.first; i <= c.last; ++i) face.push_back(to_odom_frame(T_o_r, points_r[i]));
+      return face;
+    };
     int best = -1;
     double bd = cfg_.associate_m;
     for (size_t k = 0; k < tracks_.size(); ++k) {
-      if (used[k]) continue;
+      if (used[k] || tracks_[k].large != large) continue;
       const Track& t = tracks_[k];
       const Vec2 pred = t.position_o + t.velocity_o * (time_s - t.last_s);
       const double d = (pred - c.centre_o).norm();
@@ -156,6 +205,8 @@ std::vector<bool> MovingObstacleTracker::update(
       t.radius = c.radius;
       t.last_s = time_s;
       t.history.push_back({time_s, c.centre_o});
+      t.large = large;
+      if (large) t.faces.push_back({time_s, face_of()});
       born.push_back(std::move(t));
       continue;
     }
@@ -181,6 +232,7 @@ std::vector<bool> MovingObstacleTracker::update(
       t.on_structure = known >= cfg_.min_static_share * static_cast<double>(c.last - c.first + 1);
       if (was && !t.on_structure) t.left_structure_s = time_s;
     }
+    if (t.large) t.face_moved = face_moved(t, face_of(), time_s);
     // Kept for the track's life: once the robot drives again or the track is beside it,
     // ego-motion hides slow motion.
     if (!t.on_structure) {
@@ -240,6 +292,7 @@ void MovingObstacleConfig::validate(const ConfigCheck& c) const {
   c.in_range("static_age_s", static_age_s, 0, 1e6);
   c.in_range("smoothing", smoothing, 0.001, 1);
   c.in_range("forget_s", forget_s, 0.01, 1e6);
+  c.in_range("max_large_size_m", max_large_size_m, 0, 100);
 }
 
 }  // namespace retrace

@@ -15,10 +15,17 @@ namespace retrace {
 
 struct MovingObstacleConfig {
   double cluster_gap_m = 0.15;  ///< neighbouring scan points closer than this form one object
-  double max_size_m = 0.9;      ///< larger clusters are structure (walls), never tracked
-  int min_points = 4;           ///< an object shows at least this many points facing the laser
-  double associate_m = 0.45;    ///< a track continues to the nearest cluster within this
-  double min_speed = 0.2;       ///< m/s; slower tracks count as static...
+  double max_size_m = 0.9;      ///< larger clusters are judged by the stricter test below
+  /// Clusters up to this size (a wide cart or a bed seen head-on, people walking abreast; a
+  /// 0.8 m cart seen at a slant is 1 m across) are tracked, and judged moving only when their
+  /// face itself moved: over half the window, its points' median distance to the face seen then
+  /// must exceed half of what min_speed would cover. A wall's piece changes at its ends as the
+  /// robot drives or as noise splits it anew, which moves its centre, but not its points off
+  /// the line they lay on. Larger clusters are structure.
+  double max_large_size_m = 1.6;
+  int min_points = 4;         ///< an object shows at least this many points facing the laser
+  double associate_m = 0.45;  ///< a track continues to the nearest cluster within this
+  double min_speed = 0.2;     ///< m/s; slower tracks count as static...
   /// ...unless seen moving faster than this while the robot stood still (m/s): without the
   /// robot's own motion a static object's centroid does not wander, and a cart pushed slowly
   /// at a waiting robot is a mover all the same.
@@ -51,6 +58,7 @@ struct MovingObstacleConfig {
     v("window_s", window_s), v("min_static_share", min_static_share),
         v("static_age_s", static_age_s);
     v("smoothing", smoothing), v("forget_s", forget_s);
+    v("max_large_size_m", max_large_size_m);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the key
 };
@@ -90,6 +98,12 @@ class MovingObstacleTracker {
     double radius = 0.2, last_s = 0;
     int updates = 0;
     bool on_structure = false;
+    /// Its clusters are larger than max_size_m: the stricter test applies. A track only ever
+    /// takes clusters of its own size class.
+    bool large = false;
+    /// Whether, at the last update, its face lay off where it was half a window before.
+    bool face_moved = false;
+    std::deque<std::pair<double, std::vector<Vec2>>> faces;  ///< (time, points, odometry frame)
     double left_structure_s = -1;  ///< when it last stopped lying on structure
     /// Judged moving at its last update. A slow mover's face lands within a cell of where it
     /// stood moments ago, which the memory may hold as structure: once moving, only its speed
@@ -101,6 +115,9 @@ class MovingObstacleTracker {
     std::deque<std::pair<double, Vec2>> history;  ///< (time, centre) over the last window
   };
   bool is_moving(const Track& t) const;
+  /// Keeps `face` (a large cluster's points) in the track's faces; whether it lies off the face
+  /// seen at least half a window before.
+  bool face_moved(Track& t, std::vector<Vec2> face, double time_s) const;
   /// Speed from the displacement over the last `window` seconds; -1 while not yet seen so long.
   double speed_over(const Track& t, double window) const;
   double speed_over_window(const Track& t) const { return speed_over(t, cfg_.window_s); }
