@@ -285,8 +285,15 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
     const bool straight = std::abs(bearing) < 1.0 || (std::abs(bearing) > M_PI - 1.0 && rear);
     const bool backing_escapes = f.ttc_back < 0 && rear;
     const bool standing = std::abs(last_v_) < 0.05;
-    if (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0)
+    if (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0) {
+      log().trace(
+          "repeat t={:.1f}s: the place aside is not reached in time ({:.1f} s, bearing {:.0f} "
+          "deg){}{}{}{}",
+          now, need, bearing * 180 / M_PI, standing ? "" : ", driving",
+          straight ? "" : ", not straight", backing_escapes ? ", backing away escapes" : "",
+          escape_v_ != 0 ? ", backing out of a crossing lane" : "");
       return false;
+    }
   }
   aside_ = std::move(path);
   aside_late_ = need > soonest;
