@@ -12,7 +12,8 @@ one wall to the other ahead of the robot and back, standing 8-20 s at each), as 
 door. Kind narrow: head-on in a 1.9-2.3 m corridor, little room aside. Kind behind: a cart
 faster than the robot (0.45-0.7 m/s) coming from behind it down the middle, which a forward
 180 deg laser never sees (the repeat starts 1.5 m along the route). Kind wide: head-on in a
-2.8-3.4 m corridor with a cart 0.9-1.2 m wide (a bed or a pallet truck), wider than a person.
+2.8-3.4 m corridor with a cart 0.9-1.2 m wide (a bed or a pallet truck), wider than a person;
+wide-slow the same at 0.1-0.2 m/s, slower than the tracker's usual threshold.
 
 Usage: scripts/blind_movers.py [--per-kind N] [--first-seed S] [--jobs J] [--out DIR] [--retrace BIN]
 Writes DIR/worlds/*.yaml, DIR/bench/ (bench's results), DIR/summary.md. Seeded: the same
@@ -27,7 +28,7 @@ import subprocess
 import sys
 
 KINDS = ("head-on", "overtaken", "crossing", "shuttle", "office", "diagonal", "narrow", "behind",
-         "wide")
+         "wide", "wide-slow")
 
 
 def office_world(seed, r):
@@ -70,10 +71,12 @@ def world(kind, seed):
     if kind == "narrow":  # head-on where the room aside is tight
         width = round(r.uniform(1.9, 2.3), 2)
         cart[0] = round(r.uniform(0.5, 0.65), 2)
-    if kind == "wide":  # a bed or a pallet truck: a face wider than a person's
+    if kind in ("wide", "wide-slow"):  # a bed or a pallet truck: a face wider than a person's
         width = round(r.uniform(2.8, 3.4), 2)
         cart[1] = round(r.uniform(0.9, 1.2), 2)
-    if kind in ("head-on", "narrow", "wide"):
+        if kind == "wide-slow":
+            speed = round(r.uniform(0.1, 0.2), 2)
+    if kind in ("head-on", "narrow", "wide", "wide-slow"):
         mover = {"from": [length - 1.0, off], "to": [0.3, off], "pause_s": 60}
     elif kind == "behind":  # faster than the robot, from behind it, the same way
         speed = round(r.uniform(0.45, 0.7), 2)

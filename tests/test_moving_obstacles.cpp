@@ -264,8 +264,11 @@ TEST(MovingObstacles, ACartCrossingBroadsideInFrontOfAStandingRobotIsAMoverAllTh
                          return Vec2(1.3, std::min(1.1, -1.1 + 0.38 * std::max(0.0, t - 1)));
                        }});
     // The control: a robot creeping forwards (3 cm/s, beyond the standstill's 2 cm per
-    // window) keeps the structure test, and the same cart is structure to it.
-    const TrackerRun r = run(w, robot_moves ? 0.03 : 0.0, 7.0);
+    // window) keeps the structure test, and the same cart is structure to it. (Seen with two
+    // faces, over 0.9 m across, the large movers' test would see it move: not here.)
+    MovingObstacleConfig small_only;
+    small_only.max_large_size_m = 0;
+    const TrackerRun r = run(w, robot_moves ? 0.03 : 0.0, 7.0, 0, small_only);
     int moving = 0, steps = 0;
     for (size_t k = 0; k < r.seen.size(); ++k) {
       const double t = 0.1 * static_cast<double>(k);
@@ -331,4 +334,35 @@ TEST(MovingObstacles, WideStaticThingsAreNotMoversDrivenPastOrTurnedBefore) {
   for (size_t k = 0; k < turning.seen.size(); ++k)
     ASSERT_TRUE(turning.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
                                          << turning.seen[k][0].position_o.transpose() << ")";
+  // Standing, the lowered threshold (min_speed_still) applies to large faces too: noise
+  // must not reach it.
+  w.noise_m = 0.02;
+  const TrackerRun standing = run(w, 0.0, 30);
+  for (size_t k = 0; k < standing.seen.size(); ++k)
+    ASSERT_TRUE(standing.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
+                                          << standing.seen[k][0].position_o.transpose() << ")";
+}
+
+TEST(MovingObstacles, ASlowWideCartComingAtAStandingRobotIsAMover) {
+  // The same 1.2 m cart at 0.12 m/s, below min_speed, at a robot that stands: a mover by the
+  // standstill's threshold within 2 s, and from then on. Control: no large movers, never.
+  ScriptedWorld w;
+  w.noise_m = 0.01;
+  w.walls = retrace::test::corridor(-2, 14, 3.2);
+  w.boxes.push_back({{4, 0.1}, {0.35, 0.6}, [](double t) { return Vec2(4 - 0.12 * t, 0.1); }});
+  const TrackerRun r = run(w, 0.0, 12);
+  int first = -1;
+  for (size_t k = 0; k < r.seen.size() && first < 0; ++k)
+    if (!r.seen[k].empty()) first = static_cast<int>(k);
+  ASSERT_GE(first, 0) << "the slow wide cart never judged moving";
+  EXPECT_LE(first, 20) << "judged moving after " << first * 0.1 << " s";
+  size_t moving = 0;
+  for (size_t k = first; k < r.seen.size(); ++k) moving += !r.seen[k].empty();
+  EXPECT_GT(moving, (r.seen.size() - first) * 9 / 10);
+  EXPECT_NEAR(r.seen.back().at(0).velocity_o.x(), -0.12, 0.05);
+  MovingObstacleConfig small_only;
+  small_only.max_large_size_m = 0;
+  const TrackerRun c = run(w, 0.0, 12, 0, small_only);
+  for (size_t k = 0; k < c.seen.size(); ++k)
+    ASSERT_TRUE(c.seen[k].empty()) << "control judged moving at t = " << k * 0.1 << " s";
 }

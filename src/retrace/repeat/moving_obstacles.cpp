@@ -85,19 +85,17 @@ double median_distance(const std::vector<Vec2>& from, const std::vector<Vec2>& f
 
 }  // namespace
 
-bool MovingObstacleTracker::face_moved(Track& t, std::vector<Vec2> face, double time_s) const {
+double MovingObstacleTracker::face_speed(Track& t, std::vector<Vec2> face, double time_s) const {
   t.faces.push_back({time_s, std::move(face)});
-  while (t.faces.size() > 2 && time_s - t.faces[1].first >= 0.5 * cfg_.window_s)
-    t.faces.pop_front();
+  while (t.faces.size() > 2 && time_s - t.faces[1].first >= cfg_.window_s) t.faces.pop_front();
   const auto& [then, old] = t.faces.front();
   const double span = time_s - then;
-  if (span < 0.4 * cfg_.window_s) return false;
+  if (span < 0.4 * cfg_.window_s) return -1;
   // Both ways: a face that merged with a piece of wall beside it (or split from one) keeps
   // its points on the other face in one of them.
   const std::vector<Vec2>& now = t.faces.back().second;
   const double gap = 2 * cfg_.cluster_gap_m;
-  return std::min(median_distance(now, old, gap), median_distance(old, now, gap)) >
-         0.5 * cfg_.min_speed * span;
+  return std::min(median_distance(now, old, gap), median_distance(old, now, gap)) / span;
 }
 
 double MovingObstacleTracker::speed_over(const Track& t, double window) const {
@@ -119,7 +117,7 @@ bool MovingObstacleTracker::just_set_off(const Track& t) const {
 }
 
 double MovingObstacleTracker::min_speed(const Track& t) const {
-  if (t.large) return cfg_.min_speed;
+  if (t.large) return t.large_min_speed;
   return t.seen_moving_at >= 0 ? std::min(cfg_.min_speed, t.seen_moving_at) : cfg_.min_speed;
 }
 
@@ -148,7 +146,7 @@ bool MovingObstacleTracker::is_moving(const Track& t) const {
   // cells known for long, and without the robot's own motion a static object's centroid does
   // not wander at all.
   const double speed = speed_over_window(t);
-  if (t.large) return t.face_moved && speed > cfg_.min_speed;  // no lowered thresholds
+  if (t.large) return t.face_speed > 0.5 * min_speed(t) && speed > min_speed(t);
   const bool structure = t.on_structure && !t.moving && !(still_ && speed > cfg_.min_speed);
   return !structure && (speed > min_speed(t) || just_set_off(t));
 }
@@ -232,7 +230,13 @@ std::vector<bool> MovingObstacleTracker::update(
       t.on_structure = known >= cfg_.min_static_share * static_cast<double>(c.last - c.first + 1);
       if (was && !t.on_structure) t.left_structure_s = time_s;
     }
-    if (t.large) t.face_moved = face_moved(t, face_of(), time_s);
+    if (t.large) {
+      // Its face does not blur with the robot's motion: the lowered thresholds apply while
+      // they apply, never kept.
+      t.face_speed = face_speed(t, face_of(), time_s);
+      const double low = low_threshold(t, T_o_r, still_);
+      t.large_min_speed = low >= 0 ? std::min(cfg_.min_speed, low) : cfg_.min_speed;
+    }
     // Kept for the track's life: once the robot drives again or the track is beside it,
     // ego-motion hides slow motion.
     if (!t.on_structure) {

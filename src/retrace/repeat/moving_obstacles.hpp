@@ -18,10 +18,12 @@ struct MovingObstacleConfig {
   double max_size_m = 0.9;      ///< larger clusters are judged by the stricter test below
   /// Clusters up to this size (a wide cart or a bed seen head-on, people walking abreast; a
   /// 0.8 m cart seen at a slant is 1 m across) are tracked, and judged moving only when their
-  /// face itself moved: over half the window, its points' median distance to the face seen then
-  /// must exceed half of what min_speed would cover. A wall's piece changes at its ends as the
-  /// robot drives or as noise splits it anew, which moves its centre, but not its points off
-  /// the line they lay on. Larger clusters are structure.
+  /// face itself moved: over the window, its points' median distance to the face seen then
+  /// (taken both ways) must grow at more than half the speed threshold, and its centre move
+  /// faster than it. A wall's piece changes at its ends as the robot drives or as noise splits
+  /// it anew, which moves its centre, but not its points off the line they lay on. The
+  /// threshold is min_speed, or min_speed_still / min_speed_ahead when they apply now. Larger
+  /// clusters are structure; at most max_size_m (0): no large clusters.
   double max_large_size_m = 1.6;
   int min_points = 4;         ///< an object shows at least this many points facing the laser
   double associate_m = 0.45;  ///< a track continues to the nearest cluster within this
@@ -101,8 +103,9 @@ class MovingObstacleTracker {
     /// Its clusters are larger than max_size_m: the stricter test applies. A track only ever
     /// takes clusters of its own size class.
     bool large = false;
-    /// Whether, at the last update, its face lay off where it was half a window before.
-    bool face_moved = false;
+    /// How fast its face moved off the face seen a window before (m/s; -1: not yet known),
+    /// and the speed threshold that applies to it now.
+    double face_speed = -1, large_min_speed = 0;
     std::deque<std::pair<double, std::vector<Vec2>>> faces;  ///< (time, points, odometry frame)
     double left_structure_s = -1;  ///< when it last stopped lying on structure
     /// Judged moving at its last update. A slow mover's face lands within a cell of where it
@@ -115,9 +118,9 @@ class MovingObstacleTracker {
     std::deque<std::pair<double, Vec2>> history;  ///< (time, centre) over the last window
   };
   bool is_moving(const Track& t) const;
-  /// Keeps `face` (a large cluster's points) in the track's faces; whether it lies off the face
-  /// seen at least half a window before.
-  bool face_moved(Track& t, std::vector<Vec2> face, double time_s) const;
+  /// Keeps `face` (a large cluster's points) in the track's faces; how fast it moved off the
+  /// oldest one kept (m/s), or -1 before it has been seen for 0.4 of the window.
+  double face_speed(Track& t, std::vector<Vec2> face, double time_s) const;
   /// Speed from the displacement over the last `window` seconds; -1 while not yet seen so long.
   double speed_over(const Track& t, double window) const;
   double speed_over_window(const Track& t) const { return speed_over(t, cfg_.window_s); }
