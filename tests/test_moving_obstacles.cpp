@@ -40,6 +40,22 @@ TrackerRun run(ScriptedWorld& w, double v, double seconds, double w_turn = 0,
   return out;
 }
 
+/// Whether no step of the run saw a mover; names the first that did, and where.
+::testing::AssertionResult no_movers(const TrackerRun& r) {
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    if (!r.seen[k].empty())
+      return ::testing::AssertionFailure() << "judged moving at t = " << k * 0.1 << " s, at ("
+                                           << r.seen[k][0].position_o.transpose() << ")";
+  return ::testing::AssertionSuccess();
+}
+
+/// The first step that saw a mover, or -1.
+int first_moving(const TrackerRun& r) {
+  for (size_t k = 0; k < r.seen.size(); ++k)
+    if (!r.seen[k].empty()) return static_cast<int>(k);
+  return -1;
+}
+
 }  // namespace
 
 TEST(MovingObstacles, PersonCrossingACorridorIsTrackedWithItsVelocity) {
@@ -69,9 +85,7 @@ TEST(MovingObstacles, StaticWorldSeenFromADrivingRobotHasNoMovers) {
   w.boxes.push_back({{8, 1.2}, {0.1, 0.1}, {}});
   w.boxes.push_back({{10, 0}, {0.2, 0.6}, {}});
   const TrackerRun r = run(w, 0.3, 25);
-  for (size_t k = 0; k < r.seen.size(); ++k)
-    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1
-                                   << " s, at (" << r.seen[k][0].position_o.transpose() << ")";
+  EXPECT_TRUE(no_movers(r));
 }
 
 TEST(MovingObstacles, RotatingInFrontOfABarrierSeesNoMovers) {
@@ -81,8 +95,7 @@ TEST(MovingObstacles, RotatingInFrontOfABarrierSeesNoMovers) {
   w.walls.push_back({{0.9, -1.5}, {0.9, 1.5}});  // wall to wall, 0.9 m ahead
   w.boxes.push_back({{-1.0, 1.2}, {0.2, 0.2}, {}});
   const TrackerRun r = run(w, 0.0, 20, 0.4);
-  for (size_t k = 0; k < r.seen.size(); ++k)
-    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s";
+  EXPECT_TRUE(no_movers(r));
 }
 
 TEST(MovingObstacles, TimeToConflictOfACrossingAndAnOncomingObstacle) {
@@ -173,8 +186,7 @@ TEST(MovingObstacles, TheSlowCartSeenFromADrivingRobotIsNotAMover) {
   w.walls = retrace::test::corridor(-2, 30, 2.6);
   w.boxes.push_back({{8, 0}, {0.3, 0.25}, [](double t) { return Vec2(8 + 0.12 * t, 0.0); }});
   const TrackerRun r = run(w, 0.3, 12);
-  for (size_t k = 0; k < r.seen.size(); ++k)
-    ASSERT_TRUE(r.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s";
+  EXPECT_TRUE(no_movers(r));
 }
 
 TEST(MovingObstacles, AStandingRobotSeesNoMoversInANoisyStaticWorld) {
@@ -186,8 +198,7 @@ TEST(MovingObstacles, AStandingRobotSeesNoMoversInANoisyStaticWorld) {
   w.boxes.push_back({{4, 0.3}, {0.3, 0.25}, {}});
   w.boxes.push_back({{6, 0.9}, {0.1, 0.1}, {}});
   const TrackerRun r = run(w, 0.0, 30);
-  for (size_t k = 0; k < r.seen.size(); ++k)
-    ASSERT_TRUE(r.seen[k].empty()) << "a static object judged moving at t = " << k * 0.1 << " s";
+  EXPECT_TRUE(no_movers(r));
 }
 
 TEST(MovingObstacles, ASlowCartPushedAheadOnTheWayIsAMover) {
@@ -211,8 +222,7 @@ TEST(MovingObstacles, ASlowCartPushedAheadOnTheWayIsAMover) {
   MovingObstacleConfig closed;
   closed.ahead_cone_deg = 0;
   const TrackerRun c = run(w, 0.3, 8, 0, closed);
-  for (size_t k = 0; k < c.seen.size(); ++k)
-    ASSERT_TRUE(c.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s";
+  EXPECT_TRUE(no_movers(c));
 }
 
 TEST(MovingObstacles, ASlowCartBesideTheWayIsNotAMover) {
@@ -222,8 +232,7 @@ TEST(MovingObstacles, ASlowCartBesideTheWayIsNotAMover) {
   w.walls = retrace::test::corridor(-2, 30, 3.0);
   w.boxes.push_back({{3, 1.2}, {0.3, 0.25}, [](double t) { return Vec2(3 + 0.12 * t, 1.2); }});
   const TrackerRun r = run(w, 0.3, 8);
-  for (size_t k = 0; k < r.seen.size(); ++k)
-    ASSERT_TRUE(r.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s";
+  EXPECT_TRUE(no_movers(r));
 }
 
 TEST(MovingObstacles, ACartThatSetsOffBesideTheRobotIsAMoverWithinAFifthOfASecond) {
@@ -293,9 +302,7 @@ TEST(MovingObstacles, AWideCartComingHeadOnIsAMover) {
     w.walls = retrace::test::corridor(-2, 14, 3.2);
     w.boxes.push_back({{8, 0.1}, {0.35, 0.6}, [](double t) { return Vec2(8 - 0.5 * t, 0.1); }});
     const TrackerRun r = run(w, v, 6);
-    int first = -1;
-    for (size_t k = 0; k < r.seen.size() && first < 0; ++k)
-      if (!r.seen[k].empty()) first = static_cast<int>(k);
+    const int first = first_moving(r);
     ASSERT_GE(first, 0) << "robot at " << v << " m/s: the wide cart never judged moving";
     EXPECT_LE(first, 15) << "robot at " << v << " m/s: judged moving after " << first * 0.1 << " s";
     size_t moving = 0;
@@ -308,8 +315,7 @@ TEST(MovingObstacles, AWideCartComingHeadOnIsAMover) {
     MovingObstacleConfig small_only;
     small_only.max_large_size_m = 0;
     const TrackerRun c = run(w, v, 6, 0, small_only);
-    for (size_t k = 0; k < c.seen.size(); ++k)
-      ASSERT_TRUE(c.seen[k].empty()) << "control judged moving at t = " << k * 0.1 << " s";
+    EXPECT_TRUE(no_movers(c)) << "control";
   }
 }
 
@@ -327,20 +333,14 @@ TEST(MovingObstacles, WideStaticThingsAreNotMoversDrivenPastOrTurnedBefore) {
   w.boxes.push_back({{5.5, 0.9}, {0.35, 0.7}, {}});  // a table, 1.4 m across
   w.boxes.push_back({{12, -1.0}, {0.4, 0.55}, {}});  // a cabinet at a corner of the way
   const TrackerRun driving = run(w, 0.3, 25);
-  for (size_t k = 0; k < driving.seen.size(); ++k)
-    ASSERT_TRUE(driving.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
-                                         << driving.seen[k][0].position_o.transpose() << ")";
+  EXPECT_TRUE(no_movers(driving));
   const TrackerRun turning = run(w, 0.0, 16, 0.4);
-  for (size_t k = 0; k < turning.seen.size(); ++k)
-    ASSERT_TRUE(turning.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
-                                         << turning.seen[k][0].position_o.transpose() << ")";
+  EXPECT_TRUE(no_movers(turning));
   // Standing, the lowered threshold (min_speed_still) applies to large faces too: noise
   // must not reach it.
   w.noise_m = 0.02;
   const TrackerRun standing = run(w, 0.0, 30);
-  for (size_t k = 0; k < standing.seen.size(); ++k)
-    ASSERT_TRUE(standing.seen[k].empty()) << "judged moving at t = " << k * 0.1 << " s, at ("
-                                          << standing.seen[k][0].position_o.transpose() << ")";
+  EXPECT_TRUE(no_movers(standing));
 }
 
 TEST(MovingObstacles, ASlowWideCartComingAtAStandingRobotIsAMover) {
@@ -351,9 +351,7 @@ TEST(MovingObstacles, ASlowWideCartComingAtAStandingRobotIsAMover) {
   w.walls = retrace::test::corridor(-2, 14, 3.2);
   w.boxes.push_back({{4, 0.1}, {0.35, 0.6}, [](double t) { return Vec2(4 - 0.12 * t, 0.1); }});
   const TrackerRun r = run(w, 0.0, 12);
-  int first = -1;
-  for (size_t k = 0; k < r.seen.size() && first < 0; ++k)
-    if (!r.seen[k].empty()) first = static_cast<int>(k);
+  const int first = first_moving(r);
   ASSERT_GE(first, 0) << "the slow wide cart never judged moving";
   EXPECT_LE(first, 20) << "judged moving after " << first * 0.1 << " s";
   size_t moving = 0;
@@ -363,6 +361,5 @@ TEST(MovingObstacles, ASlowWideCartComingAtAStandingRobotIsAMover) {
   MovingObstacleConfig small_only;
   small_only.max_large_size_m = 0;
   const TrackerRun c = run(w, 0.0, 12, 0, small_only);
-  for (size_t k = 0; k < c.seen.size(); ++k)
-    ASSERT_TRUE(c.seen[k].empty()) << "control judged moving at t = " << k * 0.1 << " s";
+  EXPECT_TRUE(no_movers(c)) << "control";
 }
