@@ -1,7 +1,8 @@
 #pragma once
-// Moving obstacles (people) from successive laser scans: the scan is split into clusters of
-// neighbouring points, small clusters are tracked in the odometry frame by nearest-neighbour
-// association, and their velocity is estimated; a track that keeps moving is a moving obstacle.
+// Moving obstacles (people, carts, beds) from successive laser scans: the scan is split into
+// clusters of neighbouring points, clusters up to 1.6 m are tracked in the odometry frame by
+// nearest-neighbour association (small and large ones apart, each judged by its own test), and
+// their velocity is estimated; a track that keeps moving is a moving obstacle.
 // The repeater stops by time to collision against them and never stores them as static obstacles.
 #include "retrace/common/config.hpp"
 #include "retrace/geometry/se3.hpp"
