@@ -56,6 +56,20 @@ int first_moving(const TrackerRun& r) {
   return -1;
 }
 
+/// Steps from `from` on that saw a mover.
+size_t steps_moving(const TrackerRun& r, size_t from) {
+  size_t n = 0;
+  for (size_t k = from; k < r.seen.size(); ++k) n += !r.seen[k].empty();
+  return n;
+}
+
+/// The controls of the large movers' tests: only clusters up to max_size_m are tracked.
+MovingObstacleConfig small_movers_only() {
+  MovingObstacleConfig cfg;
+  cfg.max_large_size_m = 0;
+  return cfg;
+}
+
 }  // namespace
 
 TEST(MovingObstacles, PersonCrossingACorridorIsTrackedWithItsVelocity) {
@@ -275,9 +289,7 @@ TEST(MovingObstacles, ACartCrossingBroadsideInFrontOfAStandingRobotIsAMoverAllTh
     // The control: a robot creeping forwards (3 cm/s, beyond the standstill's 2 cm per
     // window) keeps the structure test, and the same cart is structure to it. (Seen with two
     // faces, over 0.9 m across, the large movers' test would see it move: not here.)
-    MovingObstacleConfig small_only;
-    small_only.max_large_size_m = 0;
-    const TrackerRun r = run(w, robot_moves ? 0.03 : 0.0, 7.0, 0, small_only);
+    const TrackerRun r = run(w, robot_moves ? 0.03 : 0.0, 7.0, 0, small_movers_only());
     int moving = 0, steps = 0;
     for (size_t k = 0; k < r.seen.size(); ++k) {
       const double t = 0.1 * static_cast<double>(k);
@@ -305,16 +317,13 @@ TEST(MovingObstacles, AWideCartComingHeadOnIsAMover) {
     const int first = first_moving(r);
     ASSERT_GE(first, 0) << "robot at " << v << " m/s: the wide cart never judged moving";
     EXPECT_LE(first, 15) << "robot at " << v << " m/s: judged moving after " << first * 0.1 << " s";
-    size_t moving = 0;
-    for (size_t k = first; k < r.seen.size(); ++k) moving += !r.seen[k].empty();
-    EXPECT_GT(moving, (r.seen.size() - first) * 9 / 10) << "robot at " << v << " m/s";
+    EXPECT_GT(steps_moving(r, first), (r.seen.size() - first) * 9 / 10)
+        << "robot at " << v << " m/s";
     const MovingObstacle& m = r.seen.back().at(0);
     EXPECT_NEAR(m.velocity_o.x(), -0.5, 0.1);
     EXPECT_NEAR(m.velocity_o.y(), 0.0, 0.1);
     EXPECT_GT(m.radius, 0.45) << "its size is its face's";
-    MovingObstacleConfig small_only;
-    small_only.max_large_size_m = 0;
-    const TrackerRun c = run(w, v, 6, 0, small_only);
+    const TrackerRun c = run(w, v, 6, 0, small_movers_only());
     EXPECT_TRUE(no_movers(c)) << "control";
   }
 }
@@ -354,12 +363,8 @@ TEST(MovingObstacles, ASlowWideCartComingAtAStandingRobotIsAMover) {
   const int first = first_moving(r);
   ASSERT_GE(first, 0) << "the slow wide cart never judged moving";
   EXPECT_LE(first, 20) << "judged moving after " << first * 0.1 << " s";
-  size_t moving = 0;
-  for (size_t k = first; k < r.seen.size(); ++k) moving += !r.seen[k].empty();
-  EXPECT_GT(moving, (r.seen.size() - first) * 9 / 10);
+  EXPECT_GT(steps_moving(r, first), (r.seen.size() - first) * 9 / 10);
   EXPECT_NEAR(r.seen.back().at(0).velocity_o.x(), -0.12, 0.05);
-  MovingObstacleConfig small_only;
-  small_only.max_large_size_m = 0;
-  const TrackerRun c = run(w, 0.0, 12, 0, small_only);
+  const TrackerRun c = run(w, 0.0, 12, 0, small_movers_only());
   EXPECT_TRUE(no_movers(c)) << "control";
 }

@@ -11,6 +11,10 @@ namespace retrace {
 
 namespace {
 
+/// Within this of straight ahead (or of straight behind, backing) the robot drives to its place
+/// aside at once; further round, it turns in place first.
+constexpr double kStraightRad = 1.0;
+
 /// The band a mover at `m` moving at `v` sweeps, `dt` after it was seen: over `horizon_s` when
 /// it goes away from the robot; when it comes towards it, however slowly, the whole way to it
 /// and a metre past (not more: a heading error grows with the distance it is carried over).
@@ -282,7 +286,8 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
       std::abs(bearing) / cfg_.planner.max_w + path->length_m / cfg_.planner.max_v + 1.0;
   if (need > soonest) {
     const bool rear = rear_free();
-    const bool straight = std::abs(bearing) < 1.0 || (std::abs(bearing) > M_PI - 1.0 && rear);
+    const bool straight =
+        std::abs(bearing) < kStraightRad || (std::abs(bearing) > M_PI - kStraightRad && rear);
     const bool backing_escapes = f.ttc_back < 0 && rear;
     const bool standing = std::abs(last_v_) < 0.05;
     if (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0) {
@@ -345,8 +350,8 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
     // No time to turn round to a place behind: back into it, on ground the robot came over
     // (the rear was seen on the way in; limit() keeps the command off what the memory holds).
     const double behind = std::remainder(angle - M_PI, 2 * M_PI);
-    const bool back = aside_late_ && std::abs(behind) < 1.0 && rear_free();
-    if (!back && std::abs(angle) > 1.0) {
+    const bool back = aside_late_ && std::abs(behind) < kStraightRad && rear_free();
+    if (!back && std::abs(angle) > kStraightRad) {
       if (planner_.can_rotate()) out.w = angle > 0 ? max_w : -max_w;
       return;
     }

@@ -236,10 +236,9 @@ std::vector<bool> MovingObstacleTracker::update(
       t.face_speed = face_speed(t, face_of(), time_s);
       const double low = low_threshold(t, T_o_r, still_);
       t.large_min_speed = low >= 0 ? std::min(cfg_.min_speed, low) : cfg_.min_speed;
-    }
-    // Kept for the track's life: once the robot drives again or the track is beside it,
-    // ego-motion hides slow motion.
-    if (!t.on_structure) {
+    } else if (!t.on_structure) {
+      // Kept for the track's life: once the robot drives again or the track is beside it,
+      // ego-motion hides slow motion.
       const double low = low_threshold(t, T_o_r, still_);
       const double speed = speed_over_window(t);
       if (low >= 0 && speed > low && (t.seen_moving_at < 0 || low < t.seen_moving_at))
