@@ -93,6 +93,14 @@ void NodeSettings::validate(const ConfigCheck& c) const {
   c.in_range("sync_slop_s", sync_slop_s, 0, 10);
   c.in_range("sensor_wait_s", sensor_wait_s, 0, 10);
   c.in_range("max_stamp_lag_s", max_stamp_lag_s, 0.1, 60);
+  // Below these, a healthy base's lag or a laser's quantised noise would read as a fault.
+  auto off_or_at_least = [&](const char* key, double value, double least, double most) {
+    if (value != 0) c.in_range(key, value, least, most);
+  };
+  off_or_at_least("stall_commanded_m", stall_commanded_m, 0.1, 10);
+  off_or_at_least("stall_commanded_rad", stall_commanded_rad, 0.2, 20);
+  off_or_at_least("repeated_content_m", repeated_content_m, 0.05, 10);
+  off_or_at_least("repeated_content_rad", repeated_content_rad, 0.05, 10);
   c.in_range("max_linear", max_linear, 0.01, 10);
   c.in_range("max_angular", max_angular, 0.01, 20);
 }

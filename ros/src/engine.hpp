@@ -55,6 +55,13 @@ struct NodeSettings {
   double sensor_wait_s = 0.05;  ///< wait this long for odometry and scan at an image's stamp
   /// An image or scan stamped further behind the newest odometry gets no pose: it is skipped.
   double max_stamp_lag_s = 1.0;
+  /// Odometry must follow the commands: this much travel (m) or turning (rad) commanded since
+  /// it last moved 2 cm (turned 0.02 rad) holds the robot until repeat/stop and repeat/start
+  /// (StallMonitor). 0 = that check off.
+  double stall_commanded_m = 0.2, stall_commanded_rad = 0.4;
+  /// A scan or image the same as one the robot saw this far away (m) or turned (rad) is old: its
+  /// driver repeats it (RepeatedContent). 0 = that motion never makes one old.
+  double repeated_content_m = 0.1, repeated_content_rad = 0.1;
   double max_linear = 1.0;  ///< hard limits on published commands (m/s, rad/s)
   double max_angular = 2.0;
   bool publish_tf = true;  ///< odom_frame -> map_frame (planar) on every match
@@ -76,6 +83,8 @@ struct NodeSettings {
     v("watchdog_rate_hz", watchdog_rate_hz);
     v("sync_slop_s", sync_slop_s), v("sensor_wait_s", sensor_wait_s);
     v("max_stamp_lag_s", max_stamp_lag_s);
+    v("stall_commanded_m", stall_commanded_m), v("stall_commanded_rad", stall_commanded_rad);
+    v("repeated_content_m", repeated_content_m), v("repeated_content_rad", repeated_content_rad);
     v("max_linear", max_linear), v("max_angular", max_angular), v("publish_tf", publish_tf);
   }
   void validate(const ConfigCheck& c) const;  ///< throws InputError naming the parameter

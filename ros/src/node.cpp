@@ -67,8 +67,16 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
             t.linear.x = v;
             t.angular.z = w;
             cmd_pub_.publish(t);
+            stall_.commanded(live_now(), v, w);
           },
           cfg_.max_linear, cfg_.max_angular),
+      stall_([this] {
+        StallLimits l;
+        l.commanded_m = cfg_.stall_commanded_m, l.commanded_rad = cfg_.stall_commanded_rad;
+        return l;
+      }()),
+      scan_repeat_("scan", cfg_.repeated_content_m, cfg_.repeated_content_rad),
+      image_repeat_("image", cfg_.repeated_content_m, cfg_.repeated_content_rad),
       scan_live_("laser scan", cfg_.scan_timeout_s, cfg_.timeout_periods),
       odom_live_("odometry", cfg_.odom_timeout_s, cfg_.timeout_periods),
       image_live_("camera images", cfg_.image_timeout_s, cfg_.timeout_periods),
@@ -142,6 +150,8 @@ void RetraceNode::take_odom(const nav_msgs::Odometry& msg) {
     if (p.finite()) {
       odom_live_.arrived(live_now());
       odom_ref_ = std::make_pair(t, p);
+      stall_.odometry(live_now(), p);
+      check_stall_locked();
     }
   }
   sensors_cv_.notify_all();
@@ -157,6 +167,16 @@ void RetraceNode::check_odom_jump_locked(double stamp_s, const Pose2& pose) {
                ": the goals (kept in odometry) no longer hold; call repeat/stop and "
                "repeat/start";
   ROS_ERROR("%s: the robot is held", odom_jump_.c_str());
+}
+
+void RetraceNode::check_stall_locked() {
+  if (mode_ != Mode::Repeating || !odom_stall_.empty()) return;
+  const std::string why = stall_.fault();
+  if (why.empty()) return;
+  odom_stall_ = why +
+                ": the goals (kept in odometry) may no longer hold; call repeat/stop and "
+                "repeat/start";
+  ROS_ERROR("%s: the robot is held", odom_stall_.c_str());
 }
 
 void RetraceNode::on_scan(const sensor_msgs::LaserScan::ConstPtr& msg) {
@@ -179,6 +199,20 @@ void RetraceNode::take_scan(const sensor_msgs::LaserScan& msg) {
     std::lock_guard lock(mutex_);
     // The repeater keeps the laser of the repeat's start: any other would be misread.
     if (why.empty() && in_repeat(mode_)) why = repeat_scan_change_locked(msg, *geometry);
+    // A scan with no return in range is the same each time when nothing is in range.
+    const bool any_return = std::any_of(msg.ranges.begin(), msg.ranges.end(), [&](float r) {
+      return std::isfinite(r) && r > 0 && r >= msg.range_min && r <= msg.range_max;
+    });
+    if (!any_return) scan_repeat_.reset();
+    // Judged at the scan's own odometry pose: the newest one may be from before the robot
+    // stopped (odometry silent meanwhile), and a noiseless laser's scans of a standing robot are
+    // the same.
+    if (why.empty() && any_return) {
+      const double end_s = msg.header.stamp.toSec() + scan_duration(msg);
+      const auto pose = odom_.at(end_s, cfg_.max_stamp_lag_s, cfg_.odom_timeout_s);
+      const uint64_t hash = content_hash(msg.ranges.data(), msg.ranges.size() * sizeof(float));
+      why = scan_repeat_.observe(hash, pose, live_now());
+    }
     if (!why.empty()) why = "scan refused: " + why;
     if (why != scan_fault_ && !why.empty()) ROS_ERROR_THROTTLE(2, "%s", why.c_str());
     scan_fault_ = why;
@@ -218,6 +252,7 @@ RetraceNode::Fault RetraceNode::fault_locked() const {
       return {why + ": stopped", kError, back ? "clock back" : "clock", back};
     }
   if (!odom_jump_.empty()) return {odom_jump_ + ": stopped", kError, "odom jump", true};
+  if (!odom_stall_.empty()) return {odom_stall_ + ": stopped", kError, "odom stall", true};
   for (const auto& [fault, key] : {std::pair<const std::string*, const char*>{&scan_fault_, "scan"},
                                    {&odom_fault_, "odom"},
                                    {&camera_fault_, "camera"}})
@@ -257,6 +292,7 @@ void RetraceNode::watchdog() {
     if (sim_time_ && clock_.observe(steady_s(), ros::Time::now().toSec()))
       ROS_ERROR("%s", clock_.fault(steady_s()).c_str());
     if (mode_ != Mode::Repeating) return;
+    check_stall_locked();
     f = fault_locked();
     if (f.why.empty() && !watchdog_reason_.empty())
       ROS_INFO("sensors healthy again (was: %s): resuming", watchdog_reason_.c_str());
@@ -428,13 +464,19 @@ void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstP
   } else if (grey.empty()) {
     why = "left image: " + why;
   }
-  const bool usable =
+  bool usable =
       !grey.empty() && (!need_other || !other.empty()) && info_problem.empty() && future.empty();
   // Teaching and repeating, a frame needs the robot's pose at its stamp; without one it is
   // skipped (an old pose would place it where the robot was seconds ago).
   const bool driving = mode == Mode::Teaching || mode == Mode::Repeating;
   std::string no_pose;
   const auto odom = driving ? odom_at(stamp, mode == Mode::Repeating, no_pose) : std::nullopt;
+  if (usable && odom) {  // a camera driver that repeats its last image keeps the camera alive
+    std::lock_guard lock(mutex_);
+    why =
+        image_repeat_.observe(content_hash(left->data.data(), left->data.size()), odom, live_now());
+    if (!why.empty()) usable = false, why = "left image: " + why;
+  }
   std::string unusable = usable ? "" : why;
   if (driving && !odom)
     unusable += (unusable.empty() ? "" : "; ") + ("no odometry at its stamp: " + no_pose);
@@ -617,6 +659,8 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     // odometry that jumped before it is past (resuming a paused repeat does not forget them).
     clock_.clear_backwards();
     odom_jump_.clear();
+    odom_stall_.clear();
+    stall_.reset();
     odom_ref_.reset();  // the next message starts the jump check (a new run may restart time)
     // Nothing starts on a sensor or clock fault: the watchdog would stop it at once anyway.
     clock_.restart(steady_s());

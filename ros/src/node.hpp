@@ -63,6 +63,9 @@ class RetraceNode {
   /// During a repeat, odometry that jumped (or went back in time) is latched in odom_jump_: the
   /// goals are kept in the odometry frame. Called with mutex_ held.
   void check_odom_jump_locked(double stamp_s, const Pose2& pose);
+  /// During a repeat, odometry that stopped following the commands is latched in odom_stall_.
+  /// Called with mutex_ held.
+  void check_stall_locked();
   /// Why a scan's frame or geometry is not the repeat's (empty: it is). With mutex_ held.
   std::string repeat_scan_change_locked(const sensor_msgs::LaserScan& msg,
                                         const LaserGeometry& g) const;
@@ -140,6 +143,11 @@ class RetraceNode {
   std::optional<std::pair<double, Pose2>> odom_ref_;  ///< the newest finite odometry (stamp, pose)
   MotionLimits motion_limits_;                        ///< faster odometry has jumped
   std::string odom_jump_;  ///< latched in a repeat until repeat/stop and repeat/start
+  /// Odometry that does not follow the commands (its own lock: fed by the gate too).
+  StallMonitor stall_;
+  std::string odom_stall_;  ///< latched as odom_jump_
+  /// Scans and images the same as long ago: their drivers repeat an old one.
+  RepeatedContent scan_repeat_, image_repeat_;
   int frames_without_odom_ = 0, scans_skipped_ = 0;
   // Arrivals of usable messages (liveness never reads header stamps).
   SensorLiveness scan_live_, odom_live_, image_live_;

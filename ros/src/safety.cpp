@@ -9,6 +9,7 @@
 #include <future>
 #include <limits>
 #include <memory>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -166,6 +167,86 @@ std::string odom_jump(double a_s, const Pose2& a, double b_s, const Pose2& b,
     return fmt::format("odometry turned {:.2f} rad in {:.3f} s (faster than {:.1f} rad/s)", turned,
                        dt, lim.max_yaw_rate);
   return {};
+}
+
+void StallMonitor::integrate_locked(double now_s) {
+  if (started_ && now_s > last_s_) {
+    const double dt = now_s - last_s_;
+    commanded_m_ += std::abs(v_) * dt;
+    commanded_rad_ += std::abs(w_) * dt;
+  }
+  if (!started_ || now_s > last_s_) last_s_ = now_s;
+  started_ = true;
+}
+
+void StallMonitor::commanded(double now_s, double v, double w) {
+  std::lock_guard lock(mutex_);
+  integrate_locked(now_s);
+  v_ = std::isfinite(v) ? v : 0;
+  w_ = std::isfinite(w) ? w : 0;
+}
+
+void StallMonitor::odometry(double now_s, const Pose2& pose) {
+  std::lock_guard lock(mutex_);
+  integrate_locked(now_s);
+  if (!pose.finite()) return;
+  if (!last_pose_) commanded_m_ = commanded_rad_ = 0;  // before any odometry: nothing to judge
+  if (last_pose_) {
+    // Path, not displacement: a robot rocking back and forth moves, though it gets nowhere.
+    moved_m_ += std::hypot(pose.x - last_pose_->x, pose.y - last_pose_->y);
+    turned_rad_ += std::abs(std::remainder(pose.yaw - last_pose_->yaw, 2 * M_PI));
+  }
+  last_pose_ = pose;
+  if (moved_m_ > lim_.still_m) moved_m_ = 0, commanded_m_ = 0;
+  if (turned_rad_ > lim_.still_rad) turned_rad_ = 0, commanded_rad_ = 0;
+  judged_m_ = commanded_m_, judged_rad_ = commanded_rad_;
+}
+
+std::string StallMonitor::fault() const {
+  std::lock_guard lock(mutex_);
+  const char* why =
+      "the wheels stalled, the motors are off (an emergency stop?) or odometry is frozen";
+  if (lim_.commanded_m > 0 && judged_m_ >= lim_.commanded_m)
+    return fmt::format(
+        "odometry does not follow the commands: {:.2f} m of travel commanded while it moved "
+        "{:.3f} m ({})",
+        judged_m_, moved_m_, why);
+  if (lim_.commanded_rad > 0 && judged_rad_ >= lim_.commanded_rad)
+    return fmt::format(
+        "odometry does not follow the commands: {:.2f} rad of turning commanded while it turned "
+        "{:.3f} rad ({})",
+        judged_rad_, turned_rad_, why);
+  return {};
+}
+
+void StallMonitor::reset() {
+  std::lock_guard lock(mutex_);
+  started_ = false;
+  v_ = w_ = 0;
+  last_pose_.reset();
+  commanded_m_ = commanded_rad_ = moved_m_ = turned_rad_ = judged_m_ = judged_rad_ = 0;
+}
+
+uint64_t content_hash(const void* data, size_t n) {
+  return std::hash<std::string_view>{}(std::string_view(static_cast<const char*>(data), n));
+}
+
+std::string RepeatedContent::observe(uint64_t hash, const std::optional<Pose2>& pose,
+                                     double now_s) {
+  if (!seen_ || hash != hash_ || !first_pose_ || !pose || !pose->finite()) {
+    seen_ = true, hash_ = hash, first_s_ = now_s, first_pose_ = pose, repeats_ = 0;
+    if (first_pose_ && !first_pose_->finite()) first_pose_.reset();
+    return {};
+  }
+  ++repeats_;
+  const double moved = std::hypot(pose->x - first_pose_->x, pose->y - first_pose_->y);
+  const double turned = std::abs(std::remainder(pose->yaw - first_pose_->yaw, 2 * M_PI));
+  const bool far = (min_m_ > 0 && moved >= min_m_) || (min_rad_ > 0 && turned >= min_rad_);
+  if (!far) return {};
+  return fmt::format(
+      "the same {} {} times over {:.2f} s while odometry moved {:.2f} m and turned {:.2f} rad: "
+      "its driver repeats an old one",
+      what_, repeats_ + 1, now_s - first_s_, moved, turned);
 }
 
 bool guarded(const char* name, const std::function<void()>& body,

@@ -6,12 +6,16 @@
 // - ClockMonitor: under simulated time, a ROS clock that is zero, stands still or goes back is a
 //   fault;
 // - OdomHistory and odom_jump: the pose at an image's stamp, and odometry that jumped;
+// - StallMonitor: odometry that stands while the node commands motion (stalled wheels, motors
+//   off, a frozen odometry driver);
+// - RepeatedContent: a driver that republishes its last scan or image with fresh stamps;
 // - CommandGate: the one way to cmd_vel. A hold (a sensor fault) makes every command zero until
 //   it is lifted; shutdown publishes zero several times and nothing ever leaves the gate after.
 // - guarded and run_for_at_most: exceptions never leave a callback; a best-effort last command.
 // Valid C++17 (the ROS units include it).
 #include "retrace/geometry/se3.hpp"
 
+#include <cstdint>
 #include <deque>
 #include <functional>
 #include <mutex>
@@ -122,6 +126,76 @@ struct MotionLimits {
 /// when plausible, or when either pose is not finite (the repeater stops on those by itself).
 std::string odom_jump(double a_s, const Pose2& a, double b_s, const Pose2& b,
                       const MotionLimits& lim);
+
+/// How much commanded motion odometry must show (StallMonitor).
+struct StallLimits {
+  /// The node commanded this much travel (m), or this much turning (rad), since odometry last
+  /// moved `still_m` (turned `still_rad`): odometry does not follow. 0 = that check off. A base
+  /// that answers a command ramped at 0.5 m/s^2 within 0.6 s has moved 2 cm by the time 0.2 m
+  /// were commanded.
+  double commanded_m = 0.2, commanded_rad = 0.4;
+  double still_m = 0.02, still_rad = 0.02;
+};
+
+/// Odometry that does not follow the node's own commands: wheels stalled against something, the
+/// motors off (an emergency stop the node cannot see), or an odometry driver that goes on
+/// publishing its last pose with fresh stamps. The node then drives blind on a pose that stands,
+/// towards goals that never come nearer. Commands hold until the next one (integrated as
+/// published, the zeros of a hold included); times on one clock (the liveness clock).
+/// Thread-safe: commands come from the gate, odometry and queries from the sensor threads.
+class StallMonitor {
+ public:
+  explicit StallMonitor(StallLimits limits = {}) : lim_(limits) {}
+  /// A command published at `now_s`.
+  void commanded(double now_s, double v, double w);
+  /// Odometry arrived at `now_s`. Only commands up to the newest odometry are judged: a slow
+  /// odometry driver has not yet had its chance to show the newer ones.
+  void odometry(double now_s, const Pose2& pose);
+  /// Why odometry does not follow the commands; empty while it does.
+  std::string fault() const;
+  /// Forgets everything (a new repeat).
+  void reset();
+
+ private:
+  /// Adds the command in force from the last event to `now_s`.
+  void integrate_locked(double now_s);
+  StallLimits lim_;
+  mutable std::mutex mutex_;
+  double last_s_ = 0, v_ = 0, w_ = 0;
+  bool started_ = false;
+  std::optional<Pose2> last_pose_;
+  double commanded_m_ = 0, commanded_rad_ = 0;  ///< since odometry last moved (turned)
+  double moved_m_ = 0, turned_rad_ = 0;         ///< odometry's path since then, below the floors
+  double judged_m_ = 0, judged_rad_ = 0;        ///< the commanded ones at the newest odometry
+};
+
+/// A 64-bit hash of `n` bytes (RepeatedContent's content).
+uint64_t content_hash(const void* data, size_t n);
+
+/// A driver that republishes its last measurement with fresh stamps (a capture thread stalled
+/// behind a publishing timer) keeps its sensor alive by arrival. A laser's ranges and a camera's
+/// pixels carry noise: they are never the same twice once the robot has moved. The same content
+/// as when the robot stood `min_m` (`min_rad`) away is old.
+class RepeatedContent {
+ public:
+  RepeatedContent(std::string what, double min_m = 0.1, double min_rad = 0.1)
+      : what_(std::move(what)), min_m_(min_m), min_rad_(min_rad) {}
+  /// `min_m` or `min_rad` 0: that motion never makes content old.
+  /// A message of content `hash` arrived at `now_s`, odometry then at `pose` (nothing: unknown,
+  /// no judgement). Returns why it is old; empty when it is new or the robot has not moved far
+  /// enough since that content first came.
+  std::string observe(uint64_t hash, const std::optional<Pose2>& pose, double now_s);
+  void reset() { seen_ = false; }
+
+ private:
+  std::string what_;
+  double min_m_, min_rad_;
+  bool seen_ = false;
+  uint64_t hash_ = 0;
+  double first_s_ = 0;
+  std::optional<Pose2> first_pose_;  ///< odometry when this content first came
+  int repeats_ = 0;
+};
 
 /// Runs `body`; an exception never leaves it: `on_error` gets "NAME: WHAT" instead (and its own
 /// exceptions are swallowed). Returns false when `body` threw.

@@ -41,6 +41,7 @@ nlohmann::json SimRobotReport::to_json() const {
                            {"duration_s", f.duration_s},
                            {"zero_after_s", f.zero_after_s},
                            {"moved_after_zero_m", f.moved_after_zero_m},
+                           {"moved_during_m", f.moved_during_m},
                            {"why", f.why}});
   if (paused_at_s >= 0)
     j["pause"] = {{"paused_at_s", paused_at_s},

@@ -33,6 +33,7 @@ struct SimRobotReport {
     double at_s = 0, duration_s = 0;  ///< repeat-phase seconds
     double zero_after_s = -1;  ///< from the fault to the zero that held until it ended; -1: none
     double moved_after_zero_m = -1;  ///< from 0.8 s after that zero (braked) to the fault's end
+    double moved_during_m = 0;       ///< from the fault's start to its end
     std::string why;                 ///< the node's newest reason to stop during the fault
   };
   std::vector<Fault> faults;

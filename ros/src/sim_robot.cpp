@@ -64,12 +64,29 @@ const std::vector<std::pair<std::string, std::string>> kFaultKinds = {
     {"scan-nan", "scans of NaN ranges only"},
     {"image-encoding", "left images in an unsupported encoding"},
     {"image-short", "left images with half their data"},
-    {"camera-info-zero-p", "left camera info with P all zero"}};
+    {"camera-info-zero-p", "left camera info with P all zero"},
+    {"scan-frozen", "the scan of the fault's start again and again, freshly stamped"},
+    {"image-frozen", "the images of the fault's start again and again, freshly stamped"},
+    {"odom-frozen",
+     "the odometry pose (and TF) of the fault's start again and again, freshly stamped; the node "
+     "holds for that until repeat/stop and repeat/start, which this robot calls after the fault"}};
+
+/// Faults the node rightly holds for until the repeat is restarted (the goals, kept in odometry,
+/// may no longer hold): after one, this robot calls repeat/stop and repeat/start, as an operator.
+bool latched(const std::string& kind) {
+  return kind == "odom-frozen";
+}
 
 struct FaultSpec {
   std::string kind;
   double at = 0, duration = 1.5;
   bool active(double t) const { return t >= at - 1e-9 && t < at + duration - 1e-9; }
+  bool over(double t) const { return t >= at + duration - 1e-9; }
+  // What the fault has done so far.
+  bool started = false, restarted = false;
+  std::optional<sensor_msgs::LaserScan> scan;  ///< a frozen fault's messages of its start
+  std::optional<std::pair<sensor_msgs::Image, sensor_msgs::Image>> images;
+  std::optional<geometry_msgs::Pose> odom_pose;
 };
 
 FaultSpec parse_fault(const std::string& text) {
@@ -409,10 +426,26 @@ TeachResult teach(const sim::Scenario& s, const sim::SimConfig& cfg, const Args&
   return r;
 }
 
-/// Changes one frame's messages as the fault `kind` would; `first` is the fault's first frame.
+/// Changes one frame's messages as the fault would (its first frame when it has not started).
 /// Returns whether /clock stops.
-bool inject(const std::string& kind, FrameMsgs& f, bool first) {
+bool inject(FaultSpec& spec, FrameMsgs& f) {
   constexpr double kHour = 3600;
+  const std::string& kind = spec.kind;
+  const bool first = !spec.started;
+  spec.started = true;
+  // Frozen drivers: the content of the fault's start, the header (stamp) of now.
+  if (kind == "scan-frozen" && f.scan) {
+    if (!spec.scan) spec.scan = f.scan;
+    f.scan->ranges = spec.scan->ranges, f.scan->intensities = spec.scan->intensities;
+  }
+  if (kind == "image-frozen") {
+    if (!spec.images) spec.images = std::make_pair(f.left, f.right);
+    f.left.data = spec.images->first.data, f.right.data = spec.images->second.data;
+  }
+  if (kind == "odom-frozen") {
+    if (!spec.odom_pose) spec.odom_pose = f.odom.pose.pose;
+    f.odom.pose.pose = *spec.odom_pose;
+  }
   if (kind == "scan-silence") f.scan.reset();
   if (kind == "odom-silence") f.odom_on = false;
   if (kind == "image-silence") f.images_on = false;
@@ -473,6 +506,7 @@ void measure_faults(const std::vector<FaultSpec>& faults, double base, const Sim
       else if (zero < 0 && time >= last_moving)
         zero = time;
     }
+    m.moved_during_m = (position_at(end) - position_at(begin)).norm();
     if (zero >= 0) {
       m.zero_after_s = zero - begin;
       // The base takes a moment to brake; from then on it must stand.
@@ -525,7 +559,6 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   bool after_resume = false;  ///< between the resume and the scan dropout
   std::vector<FaultSpec> faults;
   for (const std::string& text : a.faults) faults.push_back(parse_fault(text));
-  std::vector<bool> burst_sent(faults.size(), false);
   std::vector<std::pair<double, Vec2>> gt_log;  ///< (simulated time, position) per frame
   while (sim.time() < timeout) {
     if (!ros::ok()) throw std::runtime_error("interrupted");
@@ -563,9 +596,8 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
     FrameMsgs f = is_first ? first : robot.make_frame(sim, t, scan_on);
     gt_log.emplace_back(t, Vec2(gt.x, gt.y));
     bool clock_stopped = false;
-    for (size_t i = 0; i < faults.size(); ++i)
-      if (faults[i].active(sim.time()))
-        clock_stopped |= inject(faults[i].kind, f, !burst_sent[i]), burst_sent[i] = true;
+    for (FaultSpec& fault : faults)
+      if (fault.active(sim.time())) clock_stopped |= inject(fault, f);
     robot.stop_clock(clock_stopped);
     const int before = robot.commands();
     robot.publish_clock(t);
@@ -589,6 +621,21 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
     }
     if (answer->mode == "finished") break;
     if (r.scan_dropped_at_s >= 0 && t > r.scan_dropped_at_s + 1.0) break;
+    for (FaultSpec& fault : faults)
+      if (latched(fault.kind) && fault.over(sim.time()) && !fault.restarted) {
+        fault.restarted = true;  // as an operator: stop, then start again from where it stands
+        if (auto [ok, m] = robot.call(
+                "repeat/stop", [] {}, 5);
+            !ok)
+          throw std::runtime_error("repeat/stop (after " + fault.kind + "): " + m);
+        if (auto [ok, m] = robot.call("repeat/start",
+                                      [&] {
+                                        robot.publish_clock(robot.clock());
+                                        robot.publish(f, false);
+                                      });
+            !ok)
+          throw std::runtime_error("repeat/start (after " + fault.kind + "): " + m);
+      }
     advance(sim, robot, base, period, pacer);
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -679,9 +726,11 @@ int run(const Args& a) {
     std::printf("  scans stopped at %.2f s: zero velocity after %.3f s (%s)\n", r.scan_dropped_at_s,
                 r.zero_after_drop_s, r.why_after_drop.c_str());
   for (const auto& f : r.faults)
-    std::printf("  fault %s at %.1f s for %.1f s: zero after %.3f s, moved %.3f m after it (%s)\n",
-                f.kind.c_str(), f.at_s, f.duration_s, f.zero_after_s, f.moved_after_zero_m,
-                f.why.c_str());
+    std::printf(
+        "  fault %s at %.1f s for %.1f s: zero after %.3f s, moved %.3f m after it, %.3f m in "
+        "all (%s)\n",
+        f.kind.c_str(), f.at_s, f.duration_s, f.zero_after_s, f.moved_after_zero_m,
+        f.moved_during_m, f.why.c_str());
   std::printf("  %d staleness stops and %d stops in all outside the faults\n", r.stale_stops,
               r.zero_switches);
   spinner.stop();

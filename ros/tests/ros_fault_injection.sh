@@ -2,9 +2,12 @@
 # Faults of a robot's drivers and clock, one at a time, during one free-running repeat (the
 # simulated robot publishes in real time and never waits for the node, as a robot): each sensor
 # silenced, bursts stamped an hour ahead then silence, /clock stopped, scans with senseless limits
-# or only NaN, unusable images, a zero camera projection, each for 2 s. For each: a zero command
+# or only NaN, unusable images, a zero camera projection, drivers that repeat their last scan,
+# image or odometry pose with fresh stamps, each for 2 s (after frozen odometry, held until the
+# repeat is restarted, the robot calls repeat/stop and repeat/start). For each: a zero command
 # within 0.5 s of the sensor's last good message (0.8 s for the stopped clock, whose timeout is
-# 0.5 s) held until the fault ends,
+# 0.5 s; for the frozen ones, see frozen_bound, under 0.4 m driven in all) held until the fault
+# ends,
 # the robot still once braked (under 1 cm from 0.8 s after the zero to the fault's end), the
 # reason on diagnostics and on /rosout; the repeat resumes and arrives. The
 # laser stamps its scans at their start (0.1 s before the frame, as most lidar drivers do): over
@@ -23,7 +26,8 @@ wait_for_line "$out/listener.log" "^ready" 30
 faults=()
 at=3
 for kind in scan-silence odom-silence image-silence scan-future odom-future clock-stop \
-            scan-bad-limits scan-nan image-encoding image-short camera-info-zero-p; do
+            scan-bad-limits scan-nan image-encoding image-short camera-info-zero-p \
+            scan-frozen image-frozen odom-frozen; do
   faults+=("$kind@$at+2")
   at=$(python3 -c "print($at + 3.5)")
 done
@@ -48,22 +52,30 @@ expected = {  # fault -> what the node must say (diagnostics and /rosout)
     # the sensors go on stamping simulated time: also ahead of the stopped clock
     "clock-stop": ("has not advanced", "in the future"),
     "scan-bad-limits": "must be below 'range_max'", "scan-nan": "beams valid",
-    "image-encoding": "degraded", "image-short": "degraded", "camera-info-zero-p": "all zero"}
+    "image-encoding": "degraded", "image-short": "degraded", "camera-info-zero-p": "all zero",
+    "scan-frozen": "the same scan", "image-frozen": "the same image",
+    "odom-frozen": "does not follow the commands"}
+# Frozen content is old once the robot moved 0.1 m on it (0.3 s at 0.35 m/s), images then
+# unusable for image_timeout_s (0.4 s); frozen odometry once 0.2 m were commanded (0.6 s).
+frozen_bound = {"scan-frozen": 0.8, "image-frozen": 1.2, "odom-frozen": 1.0}
 ok = True
 for f in r["faults"]:
     # Faults are timed from the first message that did not come; the last real one came a frame
     # (0.1 s) before: a silenced sensor must be stopped for within 0.5 s of its last message.
     silence = f["kind"].endswith("-silence") or f["kind"].endswith("-future")
     bound = 0.8 if f["kind"] == "clock-stop" else 0.4 if silence else 0.5
+    bound = frozen_bound.get(f["kind"], bound)
     said = expected[f["kind"]]
     said = said if isinstance(said, tuple) else (said,)
     on_rosout = any(x in l for x in said for l in rosout)
     good = (0 <= f["zero_after_s"] <= bound and 0 <= f["moved_after_zero_m"] < 0.01
             and any(x in f["why"] for x in said) and on_rosout)
+    # Driving blind on a frozen sensor: at most 0.4 m in all before standing.
+    good &= f["kind"] not in frozen_bound or f["moved_during_m"] < 0.4
     ok &= good
-    print("%s %-19s zero after %.3f s (<= %.1f), moved %.3f m after, rosout %s, diagnostics: %s"
-          % ("ok  " if good else "FAIL", f["kind"], f["zero_after_s"], bound,
-             f["moved_after_zero_m"], on_rosout, f["why"]))
+    print("%s %-19s zero after %.3f s (<= %.1f), moved %.3f m after, %.3f m in all, rosout %s, "
+          "diagnostics: %s" % ("ok  " if good else "FAIL", f["kind"], f["zero_after_s"], bound,
+                               f["moved_after_zero_m"], f["moved_during_m"], on_rosout, f["why"]))
 print("staleness stops outside the faults: %d (stops in all: %d)" % (r["stale_stops"], r["zero_switches"]))
 ok &= r["stale_stops"] == 0 and r["arrived"] and r["collisions"] == 0
 print("arrived %s, %d contacts, end-point error %.3f m" % (r["arrived"], r["collisions"], r["endpoint_error_m"]))

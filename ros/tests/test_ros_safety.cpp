@@ -1,5 +1,6 @@
 // The node's safety layer without a master: liveness by arrival, stamps, the clock monitor, the
-// odometry history and its jumps, the gate and the guards of callbacks.
+// odometry history and its jumps, the gate and the guards of callbacks, odometry that does not
+// follow the commands and sensors that repeat old content.
 #include "safety.hpp"
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 #include <memory>
 #include <stdexcept>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 using namespace retrace::ros1;
@@ -298,4 +300,134 @@ TEST(RunForAtMost, ALastCommandThatBlocksDoesNotHoldTheProcess) {
   EXPECT_LT(waited, 1.0);
   release->set_value();  // lets the detached thread end
   EXPECT_TRUE(run_for_at_most([] { throw std::runtime_error("publish failed"); }, 1.0));
+}
+
+namespace {
+/// A base that follows commands ramped as the repeater's (0.5 m/s^2) after `latency_s`, its
+/// odometry published every `odom_period_s`; commands at 10 Hz. `frozen_from_s`: from then on
+/// odometry repeats its last pose (fresh arrivals). Returns the first time the monitor faulted
+/// (-1: never) within `until_s`.
+double first_stall(StallMonitor& m, double v_target, double w_target, double latency_s,
+                   double odom_period_s, double frozen_from_s, double until_s) {
+  std::vector<std::tuple<double, double, double>> sent;  // (time, v, w)
+  double v = 0, w = 0, next_odom = 0;
+  Pose2 pose{0, 0, 0}, last_published = pose;
+  const double dt = 0.01;
+  for (double t = 0; t < until_s; t += dt) {
+    if (std::fmod(t + 1e-9, 0.1) < dt) {  // a command every 0.1 s, ramped
+      v = std::min(v_target, v + 0.05), w = std::min(w_target, w + 0.2);
+      m.commanded(t, v, w);
+      sent.emplace_back(t, v, w);
+    }
+    // The base drives the command of latency_s ago.
+    double bv = 0, bw = 0;
+    for (const auto& [ts, cv, cw] : sent)
+      if (ts <= t - latency_s) bv = cv, bw = cw;
+    pose = Pose2{pose.x + bv * dt * std::cos(pose.yaw), pose.y + bv * dt * std::sin(pose.yaw),
+                 pose.yaw + bw * dt};
+    if (t >= next_odom) {
+      if (frozen_from_s < 0 || t < frozen_from_s) last_published = pose;
+      m.odometry(t, last_published);
+      next_odom += odom_period_s;
+      if (!m.fault().empty()) return t;
+    }
+  }
+  return -1;
+}
+}  // namespace
+
+TEST(StallMonitor, AHealthyBaseNeverStallsALaggingOrSlowOneNeitherFrozenOdometryDoes) {
+  // Healthy bases: 0.5 s of latency, odometry at 50 Hz or at 2 Hz, driving or turning in place.
+  for (const double latency : {0.0, 0.3, 0.5})
+    for (const double period : {0.02, 0.5}) {
+      StallMonitor drive, turn;
+      EXPECT_LT(first_stall(drive, 0.35, 0, latency, period, -1, 20), 0) << latency << period;
+      EXPECT_LT(first_stall(turn, 0, 0.9, latency, period, -1, 20), 0) << latency << period;
+    }
+  // Odometry frozen 5 s into the drive at 0.35 m/s: a fault once 0.2 m were commanded without
+  // motion (0.57 s), and not before (at 50 Hz odometry, within its period of that).
+  StallMonitor frozen;
+  const double t = first_stall(frozen, 0.35, 0, 0.1, 0.02, 5.0, 20);
+  EXPECT_GT(t, 5.0 + 0.2 / 0.35 - 0.05);
+  EXPECT_LT(t, 5.0 + 0.2 / 0.35 + 0.05);
+  EXPECT_NE(frozen.fault().find("0.20 m of travel commanded while it moved 0.0"), std::string::npos)
+      << frozen.fault();
+  // Turning in place on frozen odometry: a fault once 0.4 rad were commanded.
+  StallMonitor turn;
+  const double tt = first_stall(turn, 0, 0.9, 0.1, 0.02, 5.0, 20);
+  EXPECT_GT(tt, 5.0 + 0.4 / 0.9 - 0.05);
+  EXPECT_LT(tt, 5.0 + 0.4 / 0.9 + 0.05);
+  EXPECT_NE(turn.fault().find("rad of turning commanded"), std::string::npos) << turn.fault();
+  turn.reset();
+  EXPECT_EQ(turn.fault(), "");
+  // The check off: never.
+  StallLimits off;
+  off.commanded_m = off.commanded_rad = 0;
+  StallMonitor unchecked(off);
+  EXPECT_LT(first_stall(unchecked, 0.35, 0.9, 0.1, 0.02, 5.0, 20), 0);
+}
+
+TEST(StallMonitor, StandingRockingAndCommandsBeforeOdometryAreNoStall) {
+  StallMonitor m;
+  // Commands before any odometry: the liveness check's business, not a stall.
+  m.commanded(0, 0.3, 0);
+  EXPECT_EQ(m.fault(), "");
+  // Zero commands for a minute on still odometry.
+  for (double t = 1; t < 60; t += 0.1) m.commanded(t, 0, 0), m.odometry(t, Pose2{1, 2, 3});
+  EXPECT_EQ(m.fault(), "");
+  // Rocking 5 mm back and forth at 0.05 m/s for 20 s: it moves, though it gets nowhere.
+  for (double t = 60; t < 80; t += 0.1) {
+    const bool fwd = std::fmod(t, 0.2) < 0.1;
+    m.commanded(t, fwd ? 0.05 : -0.05, 0);
+    m.odometry(t, Pose2{1 + (fwd ? 0.005 : 0.0), 2, 3});
+  }
+  EXPECT_EQ(m.fault(), "");
+  // Commanded, and odometry has not arrived since: not judged until it does.
+  m.commanded(80, 0.35, 0);
+  m.commanded(82, 0.35, 0);
+  EXPECT_EQ(m.fault(), "");
+  m.odometry(82, Pose2{1, 2, 3});
+  EXPECT_NE(m.fault().find("does not follow"), std::string::npos);
+}
+
+TEST(RepeatedContent, TheSameContentIsOldOnlyOnceTheRobotMoved) {
+  const std::vector<float> a(361, 2.5f);
+  std::vector<float> b = a;
+  b[180] = std::nextafter(2.5f, 3.0f);  // one beam one float step apart
+  const uint64_t ha = content_hash(a.data(), a.size() * sizeof(float));
+  EXPECT_EQ(ha, content_hash(a.data(), a.size() * sizeof(float)));
+  EXPECT_NE(ha, content_hash(b.data(), b.size() * sizeof(float)));
+
+  // A noiseless simulated laser on a robot standing: the same scan for a minute is no fault.
+  RepeatedContent standing("scan", 0.1, 0.1);
+  for (double t = 0; t < 60; t += 0.1) EXPECT_EQ(standing.observe(ha, Pose2{1, 1, 0}, t), "");
+  // The same content while the robot drives at 0.35 m/s: old once it is 0.1 m from where it came.
+  RepeatedContent driving("scan", 0.1, 0.1);
+  std::string why;
+  double t = 0;
+  for (; t < 5 && why.empty(); t += 0.1) why = driving.observe(ha, Pose2{0.35 * t, 0, 0}, t);
+  EXPECT_NEAR(t, 0.3 + 0.1, 1e-6);  // 0.07 m at 0.2 s was not yet, 0.105 m at 0.3 s is
+  EXPECT_NE(why.find("the same scan 4 times over 0.30 s while odometry moved 0.1"),
+            std::string::npos)
+      << why;
+  // ... and stays old while it repeats, the robot held there; new content is fresh at once.
+  EXPECT_NE(driving.observe(ha, Pose2{0.14, 0, 0}, 6), "");
+  EXPECT_EQ(driving.observe(content_hash(b.data(), b.size() * 4), Pose2{0.14, 0, 0}, 6.1), "");
+  // Turning in place on the same content.
+  RepeatedContent turning("image", 0.1, 0.1);
+  EXPECT_EQ(turning.observe(ha, Pose2{0, 0, 0}, 0), "");
+  EXPECT_EQ(turning.observe(ha, Pose2{0, 0, 0.09}, 0.1), "");
+  EXPECT_NE(turning.observe(ha, Pose2{0, 0, 0.11}, 0.2).find("the same image"), std::string::npos);
+  // Fresh content every message: never old.
+  RepeatedContent fresh("scan", 0.1, 0.1);
+  for (int i = 0; i < 50; ++i) {
+    b[0] = static_cast<float>(i);
+    EXPECT_EQ(fresh.observe(content_hash(b.data(), b.size() * 4), Pose2{0.1 * i, 0, 0}, i), "");
+  }
+  // Without odometry nothing is judged; with both limits 0 never.
+  RepeatedContent blind("scan", 0.1, 0.1), off("scan", 0, 0);
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_EQ(blind.observe(ha, std::nullopt, i), "");
+    EXPECT_EQ(off.observe(ha, Pose2{1.0 * i, 0, 1.0 * i}, i), "");
+  }
 }
