@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <deque>
 #include <set>
 
 using namespace retrace;
@@ -95,17 +96,28 @@ double footprint_gap(const ScriptedWorld& w, const Pose2& p, double t) {
 /// `drop_scan`: steps (by time) on which the laser is missing. `rematch_s` > 0: besides the
 /// match at the start, an exact match to the keyframe ahead every so often while the robot
 /// faces along a straight_map's route (as the cameras would give), else none. `corrupt`
-/// changes each scan as a faulty laser would (at the pose, at the time).
+/// changes each scan as a faulty laser would (at the pose, at the time). `late`: each scan
+/// comes that many steps after it was taken, given with the pose then when `tell_scan_pose`.
+struct LateScans {
+  int steps = 0;
+  bool tell_scan_pose = true;
+};
 Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg = {},
             Pose2 start = {0, 0, 0}, const std::function<bool(double)>& drop_scan = {},
             double rematch_s = 0,
-            const std::function<void(LaserScan&, const Pose2&, double)>& corrupt = {}) {
+            const std::function<void(LaserScan&, const Pose2&, double)>& corrupt = {},
+            LateScans late = {}) {
   RepeatController c(map, w.laser(), cfg);
   Drive d;
   Pose2 p = start;
   const double dt = 0.1;
+  std::deque<std::pair<LaserScan, Pose2>> taken;  // the late laser's scans on their way
   for (double t = 0; t < seconds; t += dt) {
-    LaserScan scan = w.scan(p, t);
+    taken.emplace_back(w.scan(p, t), p);
+    if (static_cast<int>(taken.size()) > late.steps + 1) taken.pop_front();
+    LaserScan scan = taken.front().first;
+    const std::optional<Pose2> scan_pose =
+        late.steps > 0 && late.tell_scan_pose ? std::optional(taken.front().second) : std::nullopt;
     if (corrupt) corrupt(scan, p, t);
     std::optional<Localization> match;
     if (t == 0) {
@@ -123,7 +135,7 @@ Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg =
       match = l;
     }
     const bool dropped = drop_scan && drop_scan(t);
-    const ControlOutput out = c.step(p, dropped ? nullptr : &scan, match, t);
+    const ControlOutput out = c.step(p, dropped ? nullptr : &scan, match, t, scan_pose);
     EXPECT_TRUE(std::isfinite(out.v) && std::isfinite(out.w));
     if (dropped) {
       EXPECT_EQ(out.v, 0);
@@ -623,4 +635,41 @@ TEST(RepeatModes, AWideCartComingHeadOnIsGivenWay) {
   const Drive structure = run(0);
   EXPECT_LT(structure.min_gap, 0.01)
       << "closest " << structure.min_gap << " m at " << structure.min_gap_at;
+}
+
+TEST(RepeatModes, ALateLasersScansArePlacedWhereTheyWereTaken) {
+  // The wide box to detour around, then a wall across the corridor, seen by a laser whose scans
+  // come 0.5 s late. Placed where they were taken, the drive is as with a laser on time. Placed
+  // at the pose now (the control), the walls and the box move with the robot: movers to wait
+  // for, and the wall across further away than it is.
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(-2, 12, 3.0);
+  w.boxes.push_back({{4.5, -0.5}, {0.5, 1.0}, {}});
+  w.walls.push_back({{8.5, -1.5}, {8.5, 1.5}});
+  const Map map = straight_map(10);
+  const Drive on_time = drive(w, map, 150);
+  const Drive late = drive(w, map, 150, {}, {0, 0, 0}, {}, 0, {}, {.steps = 5});
+  const Drive misplaced =
+      drive(w, map, 150, {}, {0, 0, 0}, {}, 0, {}, {.steps = 5, .tell_scan_pose = false});
+  auto furthest = [](const Drive& d) {
+    double x = -1e9;
+    for (const Pose2& p : d.poses) x = std::max(x, p.x);
+    return x;
+  };
+  std::printf(
+      "on time: %s at %.1f s, up to x %.3f m; late: %s at %.1f s, x %.3f m; misplaced: %s at "
+      "%.1f s, x %.3f m, waited %d\n",
+      to_string(on_time.final_status), on_time.end_time, furthest(on_time),
+      to_string(late.final_status), late.end_time, furthest(late),
+      to_string(misplaced.final_status), misplaced.end_time, furthest(misplaced),
+      misplaced.saw(RepeatStatus::Waiting));
+  ASSERT_EQ(on_time.final_status, RepeatStatus::Blocked) << on_time.messages.back();
+  ASSERT_EQ(late.final_status, RepeatStatus::Blocked) << late.messages.back();
+  EXPECT_GT(late.min_clearance, kInscribed);
+  EXPECT_EQ(late.saw(RepeatStatus::Waiting), on_time.saw(RepeatStatus::Waiting));
+  EXPECT_NEAR(late.end_time, on_time.end_time, 3);
+  EXPECT_NEAR(furthest(late), furthest(on_time), 0.03);
+  // The control: the static world taken for movers costs it tens of seconds of waiting.
+  EXPECT_TRUE(misplaced.saw(RepeatStatus::Waiting));
+  EXPECT_GT(misplaced.end_time, on_time.end_time + 20);
 }

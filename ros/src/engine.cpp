@@ -351,6 +351,7 @@ EngineOutput Engine::repeat_step(const EngineFrame& f) {
   in.depth = f.depth;  // RGB-D robots expand their maps too
   in.odom = f.odom;
   in.scan = f.scan;
+  in.scan_odom = f.scan_odom;
   in.time_s = f.time_s;
   MissionRunner* run = impl_->runner.get();
   const RepeatOutput r = run ? run->step(in) : impl_->repeater->step(in);

@@ -95,6 +95,7 @@ struct EngineFrame {
   Pose2 odom;                  ///< T_o_r; non-finite = unknown
   double time_s = 0;
   const LaserScan* scan = nullptr;  ///< repeat: null = no fresh scan (safe stop)
+  std::optional<Pose2> scan_odom;   ///< repeat: T_o_r when the scan was taken (unset: `odom`)
 };
 
 /// One repeat step, in message-ready form.

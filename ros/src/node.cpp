@@ -551,18 +551,22 @@ void RetraceNode::teach_frame(EngineFrame frame) {
 void RetraceNode::repeat_frame(const cv::Mat& left, const cv::Mat& right, const Pose2& odom,
                                const ros::Time& stamp) {
   std::shared_ptr<const LaserScan> scan;
+  std::optional<Pose2> scan_odom;
   std::string held;
   {
     std::lock_guard lock(mutex_);
     held = fault_locked().why;
     // A stale or refused scan is not given to the repeater: without a scan it stops safely.
     if (scan_fault_.empty() && !scan_live_.stale(live_now())) scan = scan_;
+    // The scan is placed where the robot was when it was taken (a late laser's is not of now).
+    if (scan) scan_odom = odom_.at(scan->time_s, cfg_.max_stamp_lag_s, cfg_.odom_timeout_s);
   }
   EngineFrame in;
   in.left = left;
   in.right = right;
   in.odom = odom;
   in.scan = scan.get();
+  in.scan_odom = scan_odom;
   in.time_s = stamp.toSec();
   const EngineOutput out = engine_.repeat_step(in);
   if (shutting_down_) return;

@@ -28,6 +28,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -49,6 +50,7 @@ struct Args {
   bool free_run = false;            ///< never wait for the node (as a real robot); needs a rate
   std::vector<std::string> faults;  ///< KIND@AT[+FOR] (repeat-phase seconds), see kFaultKinds
   double scan_stamp_lag = 0;        ///< stamp scans this much before the frame (a scan's start)
+  double scan_latency = 0;          ///< repeat: each scan arrives this much after it was taken
   bool skip_teach = false;          ///< repeat on the node's existing map (its map_path)
 };
 
@@ -559,6 +561,9 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   bool after_resume = false;  ///< between the resume and the scan dropout
   std::vector<FaultSpec> faults;
   for (const std::string& text : a.faults) faults.push_back(parse_fault(text));
+  const auto latency_frames = static_cast<size_t>(std::lround(a.scan_latency / period));
+  std::optional<std::deque<std::optional<sensor_msgs::LaserScan>>> late_scans;
+  if (latency_frames > 0) late_scans.emplace();
   std::vector<std::pair<double, Vec2>> gt_log;  ///< (simulated time, position) per frame
   while (sim.time() < timeout) {
     if (!ros::ok()) throw std::runtime_error("interrupted");
@@ -594,6 +599,14 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
       after_resume = false;
     }
     FrameMsgs f = is_first ? first : robot.make_frame(sim, t, scan_on);
+    if (late_scans) {  // published with the frame `latency` later, stamped when taken
+      late_scans->push_back(f.scan);
+      f.scan.reset();
+      if (late_scans->size() > latency_frames) {
+        f.scan = late_scans->front();
+        late_scans->pop_front();
+      }
+    }
     gt_log.emplace_back(t, Vec2(gt.x, gt.y));
     bool clock_stopped = false;
     for (FaultSpec& fault : faults)
@@ -773,6 +786,10 @@ int main(int argc, char** argv) {
                  "KIND@AT[+FOR]: inject a fault AT seconds into the repeat for FOR seconds "
                  "(default 1.5); repeatable. Kinds:" +
                      kinds);
+  app.add_option("--scan-latency", a.scan_latency,
+                 "In the repeat, publish each scan this many seconds after it was taken (whole "
+                 "frames), stamped when taken: a laser whose messages arrive late")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--scan-stamp-lag", a.scan_stamp_lag,
                  "Stamp scans this many seconds before their frame, with that scan_time (a "
                  "lidar that stamps scans at their start)")

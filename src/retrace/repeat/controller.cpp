@@ -87,7 +87,8 @@ std::pair<size_t, size_t> RepeatController::match_bounds() const {
 // One cycle: perceive, assess, decide, command.
 
 ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
-                                     const std::optional<Localization>& match, double time_s) {
+                                     const std::optional<Localization>& match, double time_s,
+                                     const std::optional<Pose2>& T_o_r_scan) {
   const double dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
   last_time_ = time_s;
   ControlOutput out;
@@ -118,7 +119,7 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
     ++matches_;
     goals_.rebuild(map_, T_o_r.to_se3(), match->keyframe, match->T_k_c);
   }
-  perceive(*scan, T_o_r, time_s);
+  perceive(*scan, T_o_r, T_o_r_scan && T_o_r_scan->finite() ? *T_o_r_scan : T_o_r, time_s);
   const Facts facts = assess(T_o_r);
   decide(facts, T_o_r, time_s);
   switch (mode_) {
@@ -152,11 +153,21 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
 // ---------------------------------------------------------------------------------------------
 // Perception: moving obstacles, the rolling obstacle map, the planner's grid.
 
-void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, double now) {
-  world_.update(scan, T_o_r, now);
+void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, const Pose2& T_o_r_scan,
+                                double now) {
+  // A scan is placed where it was taken. A late scan placed at the pose now would shift every
+  // obstacle by the way driven since and turn it by the turn since: a static one would seem to
+  // move with the robot, and the room ahead would look longer than it is.
+  world_.update(scan, T_o_r_scan, now);
+  const bool same =
+      T_o_r_scan.x == T_o_r.x && T_o_r_scan.y == T_o_r.y && T_o_r_scan.yaw == T_o_r.yaw;
+  LaserGeometry laser_now = laser_;  // the laser where it was then, seen from the robot now
+  if (!same)
+    laser_now.T_robot_laser = Pose2::from_se3(T_o_r.to_se3().inverse() * T_o_r_scan.to_se3() *
+                                              laser_.T_robot_laser.to_se3());
   // The planner sees the scan, the remembered static obstacles and where each moving obstacle
   // will be over the next second.
-  planner_.prepare(scan, laser_, world_.planner_points(T_o_r, cfg_.planner.grid_extent * 1.5));
+  planner_.prepare(scan, laser_now, world_.planner_points(T_o_r, cfg_.planner.grid_extent * 1.5));
 }
 
 bool RepeatController::route_ahead_blocked(const std::vector<Vec2>& goals_r) const {

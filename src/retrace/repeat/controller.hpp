@@ -180,8 +180,10 @@ class RepeatController {
  public:
   RepeatController(const Map& map, const LaserGeometry& laser, RepeatConfig cfg);
   /// One cycle. `scan` null or a non-finite odometry: safe stop, the timers paused.
+  /// `T_o_r_scan`: the pose when the scan was taken, when that is not the frame's instant.
   ControlOutput step(const Pose2& T_o_r, const LaserScan* scan,
-                     const std::optional<Localization>& match, double time_s);
+                     const std::optional<Localization>& match, double time_s,
+                     const std::optional<Pose2>& T_o_r_scan = std::nullopt);
   /// Chain positions a match may come from: around the route progress, never a later pass of
   /// the same place.
   std::pair<size_t, size_t> match_bounds() const;
@@ -208,7 +210,8 @@ class RepeatController {
     double ttc_back = -1;   ///< ...back away
     PlanResult follow;      ///< Algorithm 1 against the goal list
   };
-  void perceive(const LaserScan& scan, const Pose2& T_o_r, double now);
+  /// `T_o_r_scan`: where the robot was when the scan was taken (T_o_r: where it is now).
+  void perceive(const LaserScan& scan, const Pose2& T_o_r, const Pose2& T_o_r_scan, double now);
   Facts assess(const Pose2& T_o_r);
   bool route_ahead_blocked(const std::vector<Vec2>& goals_r) const;
   /// Soonest time to collision with any of `movers_r` driving (v, w); -1 when none.

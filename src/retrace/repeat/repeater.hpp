@@ -19,6 +19,9 @@ struct RepeatInput {
   Pose2 odom;     ///< T_o_r
   const LaserScan* scan = nullptr;  ///< null = laser missing: safe stop
   double time_s = 0;
+  /// T_o_r when the scan was taken, when that is not the frame's instant (a laser whose scans
+  /// come late); unset: the frame's (the simulator, recordings).
+  std::optional<Pose2> scan_odom;
 };
 
 struct StepTimings {
