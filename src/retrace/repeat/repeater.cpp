@@ -86,7 +86,8 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
     out.localization = localize(in, T_o_c, out.timings);
   }
   const auto tp = std::chrono::steady_clock::now();
-  const ControlOutput c = control_.step(in.odom, in.scan, out.localization, in.time_s, in.scan_odom);
+  const ControlOutput c =
+      control_.step(in.odom, in.scan, out.localization, in.time_s, in.scan_odom);
   out.timings.plan_ms = ms_since(tp);
   out.v = c.v, out.w = c.w, out.status = c.status, out.goals = c.goals, out.message = c.message;
   out.timings.total_ms = ms_since(t0);
