@@ -96,28 +96,43 @@ double footprint_gap(const ScriptedWorld& w, const Pose2& p, double t) {
 /// `drop_scan`: steps (by time) on which the laser is missing. `rematch_s` > 0: besides the
 /// match at the start, an exact match to the keyframe ahead every so often while the robot
 /// faces along a straight_map's route (as the cameras would give), else none. `corrupt`
-/// changes each scan as a faulty laser would (at the pose, at the time). `late`: each scan
-/// comes that many steps after it was taken, given with the pose then when `tell_scan_pose`.
-struct LateScans {
-  int steps = 0;
+/// changes each scan as a faulty laser would (at the pose, at the time).
+struct DriveExtras {
+  /// Each scan comes this many steps after it was taken, given with the pose then when
+  /// `tell_scan_pose`.
+  int late_steps = 0;
   bool tell_scan_pose = true;
+  /// Poses the robot came over before the drive, one per step (fed with their scans, no match):
+  /// what it knows of the ground behind it.
+  std::vector<Pose2> came_over;
 };
+DriveExtras late_scans(int steps, bool tell_scan_pose) {
+  DriveExtras e;
+  e.late_steps = steps, e.tell_scan_pose = tell_scan_pose;
+  return e;
+}
 Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg = {},
             Pose2 start = {0, 0, 0}, const std::function<bool(double)>& drop_scan = {},
             double rematch_s = 0,
             const std::function<void(LaserScan&, const Pose2&, double)>& corrupt = {},
-            LateScans late = {}) {
+            const DriveExtras& extras = {}) {
   RepeatController c(map, w.laser(), cfg);
   Drive d;
   Pose2 p = start;
   const double dt = 0.1;
+  const double t0 = dt * static_cast<double>(extras.came_over.size());
+  for (size_t k = 0; k < extras.came_over.size(); ++k) {
+    const LaserScan scan = w.scan(extras.came_over[k], 0);
+    c.step(extras.came_over[k], &scan, std::nullopt, dt * static_cast<double>(k));
+  }
   std::deque<std::pair<LaserScan, Pose2>> taken;  // the late laser's scans on their way
   for (double t = 0; t < seconds; t += dt) {
     taken.emplace_back(w.scan(p, t), p);
-    if (static_cast<int>(taken.size()) > late.steps + 1) taken.pop_front();
+    if (static_cast<int>(taken.size()) > extras.late_steps + 1) taken.pop_front();
     LaserScan scan = taken.front().first;
-    const std::optional<Pose2> scan_pose =
-        late.steps > 0 && late.tell_scan_pose ? std::optional(taken.front().second) : std::nullopt;
+    const std::optional<Pose2> scan_pose = extras.late_steps > 0 && extras.tell_scan_pose
+                                               ? std::optional(taken.front().second)
+                                               : std::nullopt;
     if (corrupt) corrupt(scan, p, t);
     std::optional<Localization> match;
     if (t == 0) {
@@ -135,7 +150,7 @@ Drive drive(ScriptedWorld& w, const Map& map, double seconds, RepeatConfig cfg =
       match = l;
     }
     const bool dropped = drop_scan && drop_scan(t);
-    const ControlOutput out = c.step(p, dropped ? nullptr : &scan, match, t, scan_pose);
+    const ControlOutput out = c.step(p, dropped ? nullptr : &scan, match, t0 + t, scan_pose);
     EXPECT_TRUE(std::isfinite(out.v) && std::isfinite(out.w));
     if (dropped) {
       EXPECT_EQ(out.v, 0);
@@ -378,6 +393,19 @@ TEST(RepeatModes, TooCloseToAWallRecoversByTurning) {
   EXPECT_TRUE(d.saw(RepeatStatus::Recovering));
   EXPECT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
   EXPECT_GT(d.min_clearance, kInscribed);
+  // Turning only on known ground: having driven up to the wall, the same.
+  RepeatConfig known;
+  known.known_ground_only = true;
+  DriveExtras came;
+  for (int k = 0; k <= 10; ++k) came.came_over.push_back({0, -0.5 + 0.05 * k, M_PI / 2});
+  const Drive driven = drive(w, map, 60, known, {0, 0.0, M_PI / 2}, {}, 0, {}, came);
+  EXPECT_TRUE(driven.saw(RepeatStatus::Recovering));
+  EXPECT_EQ(driven.final_status, RepeatStatus::Arrived) << driven.messages.back();
+  // Started there, it knows nothing behind it and may not move off towards the wall: it never
+  // turns its rear corners over ground it does not know, and ends blocked.
+  const Drive standing = drive(w, map, 60, known, {0, 0.0, M_PI / 2});
+  EXPECT_EQ(standing.final_status, RepeatStatus::Blocked) << standing.messages.back();
+  for (const Pose2& p : standing.poses) EXPECT_NEAR(p.yaw, M_PI / 2, 1e-9);
 }
 
 TEST(RepeatModes, MatchesAreBoundedByRouteProgress) {
@@ -648,9 +676,8 @@ TEST(RepeatModes, ALateLasersScansArePlacedWhereTheyWereTaken) {
   w.walls.push_back({{8.5, -1.5}, {8.5, 1.5}});
   const Map map = straight_map(10);
   const Drive on_time = drive(w, map, 150);
-  const Drive late = drive(w, map, 150, {}, {0, 0, 0}, {}, 0, {}, {.steps = 5});
-  const Drive misplaced =
-      drive(w, map, 150, {}, {0, 0, 0}, {}, 0, {}, {.steps = 5, .tell_scan_pose = false});
+  const Drive late = drive(w, map, 150, {}, {0, 0, 0}, {}, 0, {}, late_scans(5, true));
+  const Drive misplaced = drive(w, map, 150, {}, {0, 0, 0}, {}, 0, {}, late_scans(5, false));
   auto furthest = [](const Drive& d) {
     double x = -1e9;
     for (const Pose2& p : d.poses) x = std::max(x, p.x);
@@ -672,4 +699,36 @@ TEST(RepeatModes, ALateLasersScansArePlacedWhereTheyWereTaken) {
   // The control: the static world taken for movers costs it tens of seconds of waiting.
   EXPECT_TRUE(misplaced.saw(RepeatStatus::Waiting));
   EXPECT_GT(misplaced.end_time, on_time.end_time + 20);
+}
+
+TEST(RepeatModes, LookingForAFirstMatchNeverTurnsIntoWhatTheLaserCannotSee) {
+  // The robot starts with its back 3 cm from a wall (docked), which its forward laser cannot
+  // see, and finds no match: turning only on known ground, it must not turn its rear corners
+  // into the wall. (By default it does: the worst gap is 0.)
+  for (const double gap : {0.03, 0.06}) {
+    ScriptedWorld w;
+    w.walls = retrace::test::corridor(-2, 12, 3.0);
+    w.walls.push_back({{-0.25 - gap, -1.5}, {-0.25 - gap, 1.5}});
+    const Map map = straight_map(8);
+    RepeatConfig cfg;
+    cfg.known_ground_only = true;
+    RepeatController c(map, w.laser(), cfg);
+    Pose2 p{0, 0, 0};
+    double worst = 1e9, turned = 0;
+    for (double t = 0; t < 20; t += 0.1) {
+      const LaserScan scan = w.scan(p, t);
+      const ControlOutput out = c.step(p, &scan, std::nullopt, t);
+      const double mid = p.yaw + out.w * 0.1 / 2;
+      p.x += out.v * 0.1 * std::cos(mid);
+      p.y += out.v * 0.1 * std::sin(mid);
+      p.yaw = wrap_angle(p.yaw + out.w * 0.1);
+      turned += std::abs(out.w) * 0.1;
+      worst = std::min(worst, footprint_gap(w, p, t));
+    }
+    // It moves off first, then looks around as before; never nearer the wall than it started
+    // (before, its rear corners swept into the wall).
+    EXPECT_GE(worst, gap - 0.005) << gap;
+    EXPECT_GT(turned, M_PI) << gap;
+    EXPECT_LT(p.x, 0.3) << gap;  // moved off by little more than the sweep behind it
+  }
 }

@@ -115,6 +115,7 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   }
   if (last_odom_) stats_.driven_m += std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y);
   last_odom_ = T_o_r;
+  if (cfg_.known_ground_only) known_.add(T_o_r, footprint(), time_s);
   if (match) {
     ++matches_;
     goals_.rebuild(map_, T_o_r.to_se3(), match->keyframe, match->T_k_c);
@@ -159,6 +160,7 @@ void RepeatController::perceive(const LaserScan& scan, const Pose2& T_o_r, const
   // obstacle by the way driven since and turn it by the turn since: a static one would seem to
   // move with the robot, and the room ahead would look longer than it is.
   world_.update(scan, T_o_r_scan, now);
+  if (cfg_.known_ground_only) known_.add_scan(scan, laser_, T_o_r_scan, now);
   const bool same =
       T_o_r_scan.x == T_o_r.x && T_o_r_scan.y == T_o_r.y && T_o_r_scan.yaw == T_o_r.yaw;
   LaserGeometry laser_now = laser_;  // the laser where it was then, seen from the robot now
@@ -578,7 +580,10 @@ void RepeatController::command_recovering(double now, ControlOutput& out) {
 }
 
 bool RepeatController::rear_free() const {
-  return world_.rear_free(last_odom_.value_or(Pose2{}), footprint());
+  const Pose2 pose = last_odom_.value_or(Pose2{});
+  // Nothing remembered there, and the ground known: the robot came over it, or the laser saw it.
+  return world_.rear_free(pose, footprint()) &&
+         (!cfg_.known_ground_only || known_.behind_known(pose, footprint(), 0.1, last_time_));
 }
 
 ControlOutput RepeatController::limit(ControlOutput out, double dt) {
@@ -587,6 +592,16 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
   if (!std::isfinite(out.v) || !std::isfinite(out.w)) out.v = out.w = 0;
   out.v = std::clamp(out.v, -p.max_v, p.max_v);
   out.w = std::clamp(out.w, -p.max_w, p.max_w);
+  // A turn whose centre lies within the body sweeps the rear corners over ground the forward
+  // laser cannot see now: only over known ground. Else the robot moves off forwards first, where
+  // the front is free (checked below): a robot docked with its back to a wall.
+  const bool on_the_spot =
+      out.w != 0 && std::abs(out.v) < footprint().half_width() * std::abs(out.w);
+  if (cfg_.known_ground_only && on_the_spot && last_odom_ &&
+      !known_.turn_sweep_known(*last_odom_, footprint(), last_time_)) {
+    out.v = cfg_.move_off_speed, out.w = 0;
+    out.message = "moving off before turning: the ground behind the robot is not known";
+  }
   if (dt > 0) {
     out.v = last_v_ + std::clamp(out.v - last_v_, -p.max_accel * dt, p.max_accel * dt);
     out.w =
@@ -615,6 +630,7 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("recovery_turn_rate", recovery_turn_rate, 0.01, 20);
   c.in_range("recovery_backoff_s", recovery_backoff_s, 0, 1000);
   c.in_range("recovery_backoff_speed", recovery_backoff_speed, 0, 10);
+  c.in_range("move_off_speed", move_off_speed, 0, 10);
   c.in_range("lost_timeout_s", lost_timeout_s, 0.1, 1e6);
   c.in_range("blocked_timeout_s", blocked_timeout_s, 0.1, 1e6);
   c.in_range("route_check_m", route_check_m, 0, 1000);

@@ -28,6 +28,7 @@
 #include "retrace/repeat/crossing_lanes.hpp"
 #include "retrace/repeat/detour.hpp"
 #include "retrace/repeat/goal_list.hpp"
+#include "retrace/repeat/known_ground.hpp"
 #include "retrace/repeat/local_world_model.hpp"
 #include "retrace/repeat/localizer.hpp"
 #include "retrace/repeat/planner.hpp"
@@ -72,18 +73,23 @@ struct RepeatConfig {
   double recovery_turn_rate = 0.4;
   double recovery_backoff_s = 2.0;       ///< too close to rotate: back off at most this long...
   double recovery_backoff_speed = 0.05;  ///< ...this slowly
-  double lost_timeout_s = 60;            ///< no goals at all for this long: Lost
-  double blocked_timeout_s = 20;         ///< no path to any goal for this long: Blocked
-  double route_check_m = 3.0;            ///< how far along the goals the way ahead is checked
-  double stop_ttc_s = 2.0;               ///< stop when a moving obstacle would meet us sooner
-  double backoff_ttc_s = 1.5;            ///< standing, and one comes at us sooner: back away
-  double backoff_speed = 0.15;           ///< m/s, backing away from a moving obstacle
-  double wait_clear_s = 1.0;             ///< the way must stay clear this long before going on
-  double max_wait_s = 90;                ///< waiting for moving obstacles longer than this: Blocked
-  double people_margin_m = 0.25;         ///< clearance kept from moving obstacles
-  bool give_way = true;                  ///< pull aside out of the way of what comes at us...
-  double give_way_ttc_s = 8.0;           ///< ...when standing still would meet it sooner
-  double give_way_margin_m = 0.05;       ///< beside its swept path (beyond both radii)...
+  /// Turning on the spot and backing only over ground known free (KnownGround: driven over or
+  /// seen by the laser); else the robot moves off forwards at move_off_speed (m/s) first. Off by
+  /// default: it changes how every repeat starts (docs/architecture.md).
+  bool known_ground_only = false;
+  double move_off_speed = 0.05;
+  double lost_timeout_s = 60;       ///< no goals at all for this long: Lost
+  double blocked_timeout_s = 20;    ///< no path to any goal for this long: Blocked
+  double route_check_m = 3.0;       ///< how far along the goals the way ahead is checked
+  double stop_ttc_s = 2.0;          ///< stop when a moving obstacle would meet us sooner
+  double backoff_ttc_s = 1.5;       ///< standing, and one comes at us sooner: back away
+  double backoff_speed = 0.15;      ///< m/s, backing away from a moving obstacle
+  double wait_clear_s = 1.0;        ///< the way must stay clear this long before going on
+  double max_wait_s = 90;           ///< waiting for moving obstacles longer than this: Blocked
+  double people_margin_m = 0.25;    ///< clearance kept from moving obstacles
+  bool give_way = true;             ///< pull aside out of the way of what comes at us...
+  double give_way_ttc_s = 8.0;      ///< ...when standing still would meet it sooner
+  double give_way_margin_m = 0.05;  ///< beside its swept path (beyond both radii)...
   /// ...widening by this heading error as it comes (0 = off: on fresh worlds 6 deg did no
   /// better than none, docs/evaluation.md)
   double give_way_heading_deg = 0;
@@ -121,6 +127,7 @@ struct RepeatConfig {
     v("recovery_timeout_s", recovery_timeout_s), v("recovery_turn_rate", recovery_turn_rate);
     v("recovery_backoff_s", recovery_backoff_s),
         v("recovery_backoff_speed", recovery_backoff_speed);
+    v("known_ground_only", known_ground_only), v("move_off_speed", move_off_speed);
     v("lost_timeout_s", lost_timeout_s), v("blocked_timeout_s", blocked_timeout_s);
     v("route_check_m", route_check_m), v("stop_ttc_s", stop_ttc_s),
         v("backoff_ttc_s", backoff_ttc_s), v("backoff_speed", backoff_speed);
@@ -282,6 +289,7 @@ class RepeatController {
   LocalWorldModel world_;  ///< movers, where they stopped, the remembered static obstacles
   DetourPlanner detour_planner_;
   CrossingLanes lanes_;
+  KnownGround known_;  ///< driven over or seen free: where turning on the spot may sweep
   ControlStats stats_;
 
   /// The modes' timers: when something began (seconds of repeat time; negative: not running).
