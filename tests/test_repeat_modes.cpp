@@ -386,26 +386,27 @@ TEST(RepeatModes, NoMatchEverEndsLost) {
 TEST(RepeatModes, TooCloseToAWallRecoversByTurning) {
   ScriptedWorld w;
   w.walls = retrace::test::corridor(-2, 12, 3.0);
-  // Facing the left wall, its front 0.2 m from it; the route straight on along x.
+  // Facing the left wall, its front 0.2 m from it, having driven up to it; the route straight
+  // on along x.
   w.walls.push_back({{-2, 0.45}, {12, 0.45}});
   const Map map = straight_map(6);
-  const Drive d = drive(w, map, 60, {}, {0, 0.0, M_PI / 2});
+  DriveExtras came;
+  for (int k = 0; k <= 10; ++k) came.came_over.push_back({0, -0.5 + 0.05 * k, M_PI / 2});
+  const Drive d = drive(w, map, 60, {}, {0, 0.0, M_PI / 2}, {}, 0, {}, came);
   EXPECT_TRUE(d.saw(RepeatStatus::Recovering));
   EXPECT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
   EXPECT_GT(d.min_clearance, kInscribed);
-  // Turning only on known ground: having driven up to the wall, the same.
-  RepeatConfig known;
-  known.known_ground_only = true;
-  DriveExtras came;
-  for (int k = 0; k <= 10; ++k) came.came_over.push_back({0, -0.5 + 0.05 * k, M_PI / 2});
-  const Drive driven = drive(w, map, 60, known, {0, 0.0, M_PI / 2}, {}, 0, {}, came);
-  EXPECT_TRUE(driven.saw(RepeatStatus::Recovering));
-  EXPECT_EQ(driven.final_status, RepeatStatus::Arrived) << driven.messages.back();
   // Started there, it knows nothing behind it and may not move off towards the wall: it never
-  // turns its rear corners over ground it does not know, and ends blocked.
-  const Drive standing = drive(w, map, 60, known, {0, 0.0, M_PI / 2});
+  // turns its rear corners over ground it does not know (beyond its first 0.05 rad), and ends
+  // blocked. Turning blind (known_ground_only off) it recovers as before.
+  const Drive standing = drive(w, map, 60, {}, {0, 0.0, M_PI / 2});
   EXPECT_EQ(standing.final_status, RepeatStatus::Blocked) << standing.messages.back();
-  for (const Pose2& p : standing.poses) EXPECT_NEAR(p.yaw, M_PI / 2, 1e-9);
+  for (const Pose2& p : standing.poses)
+    EXPECT_NEAR(p.yaw, M_PI / 2, RepeatConfig{}.blind_turn_rad + 1e-9);
+  RepeatConfig blind;
+  blind.known_ground_only = false;
+  const Drive turned_blind = drive(w, map, 60, blind, {0, 0.0, M_PI / 2});
+  EXPECT_EQ(turned_blind.final_status, RepeatStatus::Arrived) << turned_blind.messages.back();
 }
 
 TEST(RepeatModes, MatchesAreBoundedByRouteProgress) {
@@ -703,15 +704,15 @@ TEST(RepeatModes, ALateLasersScansArePlacedWhereTheyWereTaken) {
 
 TEST(RepeatModes, LookingForAFirstMatchNeverTurnsIntoWhatTheLaserCannotSee) {
   // The robot starts with its back 3 cm from a wall (docked), which its forward laser cannot
-  // see, and finds no match: turning only on known ground, it must not turn its rear corners
-  // into the wall. (By default it does: the worst gap is 0.)
-  for (const double gap : {0.03, 0.06}) {
+  // see, and finds no match: it must not turn its rear corners into the wall. The control turns
+  // over ground not known (known_ground_only off): its rear corners reach the wall.
+  for (const auto& [gap, known] : {std::pair{0.03, true}, {0.06, true}, {0.03, false}}) {
     ScriptedWorld w;
     w.walls = retrace::test::corridor(-2, 12, 3.0);
     w.walls.push_back({{-0.25 - gap, -1.5}, {-0.25 - gap, 1.5}});
     const Map map = straight_map(8);
     RepeatConfig cfg;
-    cfg.known_ground_only = true;
+    cfg.known_ground_only = known;
     RepeatController c(map, w.laser(), cfg);
     Pose2 p{0, 0, 0};
     double worst = 1e9, turned = 0;
@@ -727,6 +728,10 @@ TEST(RepeatModes, LookingForAFirstMatchNeverTurnsIntoWhatTheLaserCannotSee) {
     }
     // It moves off first, then looks around as before; never nearer the wall than it started
     // (before, its rear corners swept into the wall).
+    if (!known) {
+      EXPECT_LT(worst, 0.005);
+      continue;
+    }
     EXPECT_GE(worst, gap - 0.005) << gap;
     EXPECT_GT(turned, M_PI) << gap;
     EXPECT_LT(p.x, 0.3) << gap;  // moved off by little more than the sweep behind it

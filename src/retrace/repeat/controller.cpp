@@ -113,9 +113,14 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
           scan->ranges.size(), 100 * measured, 100 * cfg_.min_scan_measured_fraction);
     return out;
   }
+  if (cfg_.known_ground_only) {
+    const double turned = last_odom_ ? std::abs(wrap_angle(T_o_r.yaw - last_odom_->yaw)) : 0;
+    known_.add(T_o_r, footprint(), time_s);
+    sweep_known_ = known_.turn_sweep_known(T_o_r, footprint(), time_s);
+    blind_turn_rad_ = sweep_known_ ? 0 : blind_turn_rad_ + turned;
+  }
   if (last_odom_) stats_.driven_m += std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y);
   last_odom_ = T_o_r;
-  if (cfg_.known_ground_only) known_.add(T_o_r, footprint(), time_s);
   if (match) {
     ++matches_;
     goals_.rebuild(map_, T_o_r.to_se3(), match->keyframe, match->T_k_c);
@@ -597,8 +602,11 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
   // the front is free (checked below): a robot docked with its back to a wall.
   const bool on_the_spot =
       out.w != 0 && std::abs(out.v) < footprint().half_width() * std::abs(out.w);
-  if (cfg_.known_ground_only && on_the_spot && last_odom_ &&
-      !known_.turn_sweep_known(*last_odom_, footprint(), last_time_)) {
+  const double next_turn =
+      std::min(std::abs(out.w), std::abs(last_w_) + p.max_angular_accel * dt) * dt;
+  const bool move_off = cfg_.known_ground_only && on_the_spot && !sweep_known_ &&
+                        blind_turn_rad_ + next_turn > cfg_.blind_turn_rad;
+  if (move_off) {
     out.v = cfg_.move_off_speed, out.w = 0;
     out.message = "moving off before turning: the ground behind the robot is not known";
   }
@@ -612,7 +620,12 @@ ControlOutput RepeatController::limit(ControlOutput out, double dt) {
     out.w = std::clamp(out.w, std::min(0.0, last_w_), std::max(0.0, last_w_));
   }
   const double la = cfg_.safety_lookahead_s;
-  if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * la), 0, out.w * la})) out.v = 0;
+  if (out.v > 0 && planner_.pose_blocked({std::max(0.05, out.v * la), 0, out.w * la})) {
+    out.v = 0;
+    if (move_off)
+      out.message =
+          "standing: the ground behind the robot is not known and the way ahead is not free";
+  }
   if (out.v < 0 && !rear_free()) out.v = 0;
   last_v_ = out.v;
   last_w_ = out.w;
@@ -631,6 +644,7 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("recovery_backoff_s", recovery_backoff_s, 0, 1000);
   c.in_range("recovery_backoff_speed", recovery_backoff_speed, 0, 10);
   c.in_range("move_off_speed", move_off_speed, 0, 10);
+  c.in_range("blind_turn_rad", blind_turn_rad, 0, 2 * M_PI);
   c.in_range("lost_timeout_s", lost_timeout_s, 0.1, 1e6);
   c.in_range("blocked_timeout_s", blocked_timeout_s, 0.1, 1e6);
   c.in_range("route_check_m", route_check_m, 0, 1000);

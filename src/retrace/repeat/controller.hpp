@@ -74,10 +74,11 @@ struct RepeatConfig {
   double recovery_backoff_s = 2.0;       ///< too close to rotate: back off at most this long...
   double recovery_backoff_speed = 0.05;  ///< ...this slowly
   /// Turning on the spot and backing only over ground known free (KnownGround: driven over or
-  /// seen by the laser); else the robot moves off forwards at move_off_speed (m/s) first. Off by
-  /// default: it changes how every repeat starts (docs/architecture.md).
-  bool known_ground_only = false;
+  /// seen by the laser); else the robot moves off forwards at move_off_speed (m/s) first. A turn
+  /// over ground not known may go blind_turn_rad (its rear corners 0.225 m/rad backwards) before.
+  bool known_ground_only = true;
   double move_off_speed = 0.05;
+  double blind_turn_rad = 0.05;
   double lost_timeout_s = 60;       ///< no goals at all for this long: Lost
   double blocked_timeout_s = 20;    ///< no path to any goal for this long: Blocked
   double route_check_m = 3.0;       ///< how far along the goals the way ahead is checked
@@ -128,6 +129,7 @@ struct RepeatConfig {
     v("recovery_backoff_s", recovery_backoff_s),
         v("recovery_backoff_speed", recovery_backoff_speed);
     v("known_ground_only", known_ground_only), v("move_off_speed", move_off_speed);
+    v("blind_turn_rad", blind_turn_rad);
     v("lost_timeout_s", lost_timeout_s), v("blocked_timeout_s", blocked_timeout_s);
     v("route_check_m", route_check_m), v("stop_ttc_s", stop_ttc_s),
         v("backoff_ttc_s", backoff_ttc_s), v("backoff_speed", backoff_speed);
@@ -289,7 +291,9 @@ class RepeatController {
   LocalWorldModel world_;  ///< movers, where they stopped, the remembered static obstacles
   DetourPlanner detour_planner_;
   CrossingLanes lanes_;
-  KnownGround known_;  ///< driven over or seen free: where turning on the spot may sweep
+  KnownGround known_;          ///< driven over or seen free: where turning on the spot may sweep
+  bool sweep_known_ = true;    ///< this cycle, a turn on the spot would sweep known ground only
+  double blind_turn_rad_ = 0;  ///< turned since it did
   ControlStats stats_;
 
   /// The modes' timers: when something began (seconds of repeat time; negative: not running).
