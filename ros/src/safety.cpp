@@ -17,7 +17,15 @@ namespace retrace::ros1 {
 
 namespace {
 constexpr size_t kIntervals = 20;  ///< arrival intervals the period is the median of
+
+/// How far apart two poses are: the distance and the turn (the shorter way round).
+struct Motion {
+  double moved, turned;
+};
+Motion motion_between(const Pose2& a, const Pose2& b) {
+  return {std::hypot(b.x - a.x, b.y - a.y), std::abs(std::remainder(b.yaw - a.yaw, 2 * M_PI))};
 }
+}  // namespace
 
 SensorLiveness::SensorLiveness(std::string name, double floor_s, double periods)
     : name_(std::move(name)), floor_s_(floor_s), periods_(periods) {}
@@ -158,8 +166,7 @@ std::string odom_jump(double a_s, const Pose2& a, double b_s, const Pose2& b,
                        b_s);
   if (!a.finite() || !b.finite()) return {};
   const double dt = std::max(0.0, b_s - a_s);
-  const double moved = std::hypot(b.x - a.x, b.y - a.y);
-  const double turned = std::abs(std::remainder(b.yaw - a.yaw, 2 * M_PI));
+  const auto [moved, turned] = motion_between(a, b);
   if (moved > lim.floor_m + lim.max_speed * dt)
     return fmt::format("odometry jumped {:.2f} m in {:.3f} s (faster than {:.1f} m/s)", moved, dt,
                        lim.max_speed);
@@ -193,8 +200,8 @@ void StallMonitor::odometry(double now_s, const Pose2& pose) {
   if (!last_pose_) commanded_m_ = commanded_rad_ = 0;  // before any odometry: nothing to judge
   if (last_pose_) {
     // Path, not displacement: a robot rocking back and forth moves, though it gets nowhere.
-    moved_m_ += std::hypot(pose.x - last_pose_->x, pose.y - last_pose_->y);
-    turned_rad_ += std::abs(std::remainder(pose.yaw - last_pose_->yaw, 2 * M_PI));
+    const Motion m = motion_between(*last_pose_, pose);
+    moved_m_ += m.moved, turned_rad_ += m.turned;
   }
   last_pose_ = pose;
   if (moved_m_ > lim_.still_m) moved_m_ = 0, commanded_m_ = 0;
@@ -239,8 +246,7 @@ std::string RepeatedContent::observe(uint64_t hash, const std::optional<Pose2>& 
     return {};
   }
   ++repeats_;
-  const double moved = std::hypot(pose->x - first_pose_->x, pose->y - first_pose_->y);
-  const double turned = std::abs(std::remainder(pose->yaw - first_pose_->yaw, 2 * M_PI));
+  const auto [moved, turned] = motion_between(*first_pose_, *pose);
   const bool far = (min_m_ > 0 && moved >= min_m_) || (min_rad_ > 0 && turned >= min_rad_);
   if (!far) return {};
   return fmt::format(

@@ -1,14 +1,14 @@
 #include "retrace/repeat/known_ground.hpp"
 
+#include "retrace/repeat/grid_cells.hpp"
+
 #include <algorithm>
 #include <cmath>
 
 namespace retrace {
 
 int64_t KnownGround::key(double x, double y) const {
-  const auto ix = static_cast<int64_t>(std::floor(x / cell_m_));
-  const auto iy = static_cast<int64_t>(std::floor(y / cell_m_));
-  return (ix << 32) ^ (iy & 0xffffffff);
+  return cell_key(cell_index(x, cell_m_), cell_index(y, cell_m_));
 }
 
 void KnownGround::mark(double x_o, double y_o, double time_s) {
@@ -22,19 +22,10 @@ void KnownGround::add_scan(const LaserScan& scan, const LaserGeometry& g, const 
   const Vec3 o = T_o_l.translation();
   const double step = cell_m_ / 2;
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
-    const double r = scan.ranges[i];
-    double free = 0;
-    switch (classify_beam(r, g)) {
-      case Beam::Return:
-        free = r - cell_m_;  // the cell of the return is not free
-        break;
-      case Beam::NoReturn:
-        free = g.range_max;
-        break;
-      default:
-        continue;  // unknown, or something right at the laser: nothing is known along it
-    }
-    free = std::min(free, reach_m);
+    // Unknown, or something right at the laser: nothing is known along it. The cell of a return
+    // is not free.
+    const double free = std::min(beam_free_length(scan.ranges[i], g, cell_m_), reach_m);
+    if (free <= 0) continue;
     const double a = g.angle_min + g.angle_increment * static_cast<double>(i);
     const Vec3 d = T_o_l.linear() * Vec3(std::cos(a), std::sin(a), 0);
     for (double t = 0; t <= free; t += step) mark(o.x() + t * d.x(), o.y() + t * d.y(), time_s);
@@ -48,23 +39,22 @@ void KnownGround::add(const Pose2& T_o_r, const Footprint& footprint, double tim
   // not known free.
   const double hl = footprint.half_length(), hw = footprint.half_width();
   const double reach = std::hypot(hl, hw);
-  const auto lo_x = static_cast<int64_t>(std::floor((T_o_r.x - reach) / cell_m_));
-  const auto hi_x = static_cast<int64_t>(std::floor((T_o_r.x + reach) / cell_m_));
-  const auto lo_y = static_cast<int64_t>(std::floor((T_o_r.y - reach) / cell_m_));
-  const auto hi_y = static_cast<int64_t>(std::floor((T_o_r.y + reach) / cell_m_));
+  const int64_t lo_x = cell_index(T_o_r.x - reach, cell_m_);
+  const int64_t hi_x = cell_index(T_o_r.x + reach, cell_m_);
+  const int64_t lo_y = cell_index(T_o_r.y - reach, cell_m_);
+  const int64_t hi_y = cell_index(T_o_r.y + reach, cell_m_);
   for (int64_t ix = lo_x; ix <= hi_x; ++ix)
     for (int64_t iy = lo_y; iy <= hi_y; ++iy) {
       const double cx = (static_cast<double>(ix) + 0.5) * cell_m_ - T_o_r.x;
       const double cy = (static_cast<double>(iy) + 0.5) * cell_m_ - T_o_r.y;
       const double xr = c * cx + s * cy, yr = -s * cx + c * cy;
-      if (std::abs(xr) <= hl && std::abs(yr) <= hw) cells_[(ix << 32) ^ (iy & 0xffffffff)] = time_s;
+      if (std::abs(xr) <= hl && std::abs(yr) <= hw) cells_[cell_key(ix, iy)] = time_s;
     }
   if (time_s - last_prune_s_ < 5) return;
   last_prune_s_ = time_s;
   for (auto it = cells_.begin(); it != cells_.end();) {
-    const double x = (static_cast<double>(it->first >> 32) + 0.5) * cell_m_;
-    const double y =
-        (static_cast<double>(static_cast<int32_t>(it->first & 0xffffffff)) + 0.5) * cell_m_;
+    const double x = (static_cast<double>(cell_key_x(it->first)) + 0.5) * cell_m_;
+    const double y = (static_cast<double>(cell_key_y(it->first)) + 0.5) * cell_m_;
     const bool old = time_s - it->second > keep_s_;
     it = old || std::hypot(x - T_o_r.x, y - T_o_r.y) > radius_m_ ? cells_.erase(it) : std::next(it);
   }

@@ -32,7 +32,6 @@ class KnownGround {
   /// Whether the strip `depth_m` deep behind the footprint at T_o_r is known.
   bool behind_known(const Pose2& T_o_r, const Footprint& footprint, double depth_m,
                     double time_s) const;
-  void clear() { cells_.clear(); }
 
  private:
   int64_t key(double x, double y) const;

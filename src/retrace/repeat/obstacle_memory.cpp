@@ -1,14 +1,14 @@
 #include "retrace/repeat/obstacle_memory.hpp"
 
+#include "retrace/repeat/grid_cells.hpp"
+
 #include <algorithm>
 #include <cmath>
 
 namespace retrace {
 
 int64_t ObstacleMemory::key(const Vec2& p) const {
-  const auto ix = static_cast<int64_t>(std::floor(p.x() / cfg_.cell_m));
-  const auto iy = static_cast<int64_t>(std::floor(p.y() / cfg_.cell_m));
-  return (ix << 32) ^ (iy & 0xffffffff);
+  return cell_key(cell_index(p.x(), cfg_.cell_m), cell_index(p.y(), cfg_.cell_m));
 }
 
 void ObstacleMemory::clear_seen_through(const LaserScan& scan, const LaserGeometry& g,
@@ -19,17 +19,7 @@ void ObstacleMemory::clear_seen_through(const LaserScan& scan, const LaserGeomet
   const int n = static_cast<int>(scan.ranges.size());
   // Free length of beam i: its range, or the maximum range when it returned nothing. An unknown
   // or too-close beam clears nothing.
-  auto free_length = [&](int i) {
-    const float r = scan.ranges[i];
-    switch (classify_beam(r, g)) {
-      case Beam::Return:
-        return static_cast<double>(r);
-      case Beam::NoReturn:
-        return g.range_max;
-      default:
-        return 0.0;
-    }
-  };
+  auto free_length = [&](int i) { return beam_free_length(scan.ranges[i], g); };
   for (auto it = cells_.begin(); it != cells_.end();) {
     const Vec2 q = to_robot_frame(laser, it->second.p);
     const double r = q.norm();
@@ -73,11 +63,10 @@ bool ObstacleMemory::free_behind(const Pose2& T_o_r, const Footprint& fp) const 
 }
 
 bool ObstacleMemory::known_since(const Vec2& p, double time_s, double age_s) const {
-  const auto ix = static_cast<int64_t>(std::floor(p.x() / cfg_.cell_m));
-  const auto iy = static_cast<int64_t>(std::floor(p.y() / cfg_.cell_m));
+  const int64_t ix = cell_index(p.x(), cfg_.cell_m), iy = cell_index(p.y(), cfg_.cell_m);
   for (int64_t dx = -1; dx <= 1; ++dx)
     for (int64_t dy = -1; dy <= 1; ++dy) {
-      const auto it = cells_.find(((ix + dx) << 32) ^ ((iy + dy) & 0xffffffff));
+      const auto it = cells_.find(cell_key(ix + dx, iy + dy));
       if (it != cells_.end() && time_s - it->second.first_s > age_s) return true;
     }
   return false;

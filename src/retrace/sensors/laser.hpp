@@ -50,6 +50,19 @@ inline Beam classify_beam(double r, const LaserGeometry& g) {
   return r >= g.range_min && r > 0 ? Beam::Return : Beam::Unknown;
 }
 
+/// How far along a beam of range `r` is free: to `return_margin` short of a return, range_max
+/// when it returned nothing, 0 when it is unknown or too close to measure.
+inline double beam_free_length(double r, const LaserGeometry& g, double return_margin = 0) {
+  switch (classify_beam(r, g)) {
+    case Beam::Return:
+      return r - return_margin;
+    case Beam::NoReturn:
+      return g.range_max;
+    default:
+      return 0;
+  }
+}
+
 /// The fraction of a scan's beams that measured something (a return, no return, too close); 0
 /// for a scan of another beam count than the geometry's.
 double measured_fraction(const LaserScan& scan, const LaserGeometry& g);
