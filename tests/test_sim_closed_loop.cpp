@@ -157,3 +157,39 @@ TEST(ClosedLoop, ARepeatThatDidNotArriveAddsNoFramesToTheSavedMap) {
   EXPECT_EQ(with.stats().expanded_frames, static_cast<size_t>(kept.expanded_frames));
   ASSERT_EQ(with.experiences().size(), 1u);
 }
+
+// A camera covered mid-repeat (a lens cap, mud) shows nothing: the robot stands within half a
+// second and drives on once it sees again. Without the check (the control) it takes the blank
+// images for an unfamiliar view and drives through on odometry alone.
+TEST(ClosedLoop, ACoveredCameraStopsTheRobotUntilItSeesAgain) {
+  Scenario s = load_scenario("hallway");
+  ClosedLoopOptions opt;
+  opt.sim.width = 320, opt.sim.height = 240;
+  opt.seed = 5;
+  const ClosedLoopReport clear = run_closed_loop(s, vocabulary(), opt);
+  ASSERT_TRUE(clear.arrived) << clear.status;
+
+  s.repeat.camera_covered_from_s = 6.0;
+  s.repeat.camera_covered_for_s = 8.0;
+  const ClosedLoopReport covered = run_closed_loop(s, vocabulary(), opt);
+  EXPECT_TRUE(covered.arrived) << covered.status << ": " << covered.message;
+  EXPECT_EQ(covered.collisions, 0);
+  EXPECT_LT(covered.endpoint_error_m, 0.15);
+  EXPECT_GE(covered.blank_frames, 75);  // 8 s at 10 Hz, less a frame at either end
+  // It stood for the 7.5 s the cover lasted past the half second allowed.
+  EXPECT_GT(covered.duration_s, clear.duration_s + 6.5);
+
+  ClosedLoopOptions unchecked = opt;
+  unchecked.repeat.blank_image_timeout_s = 0;
+  const ClosedLoopReport drove = run_closed_loop(s, vocabulary(), unchecked);
+  EXPECT_LT(drove.duration_s, clear.duration_s + 3.0);  // drove on through the blank stretch
+
+  // Covered for good: it never drives more than the way to the cover and half a second more.
+  s.repeat.camera_covered_for_s.reset();
+  opt.timeout_factor = 1.0;
+  const ClosedLoopReport blind = run_closed_loop(s, vocabulary(), opt);
+  EXPECT_FALSE(blind.arrived);
+  EXPECT_EQ(blind.collisions, 0);
+  EXPECT_LT(blind.repeat_distance_m, 0.3 * (6.0 + 0.5) + 0.1);
+  EXPECT_NE(blind.message.find("camera shows nothing"), std::string::npos) << blind.message;
+}

@@ -69,6 +69,7 @@ const std::vector<std::pair<std::string, std::string>> kFaultKinds = {
     {"camera-info-zero-p", "left camera info with P all zero"},
     {"scan-frozen", "the scan of the fault's start again and again, freshly stamped"},
     {"image-frozen", "the images of the fault's start again and again, freshly stamped"},
+    {"image-covered", "images of a covered lens: black but for noise (the driver is fine)"},
     {"odom-frozen",
      "the odometry pose (and TF) of the fault's start again and again, freshly stamped; the node "
      "holds for that until repeat/stop and repeat/start, which this robot calls after the fault"}};
@@ -89,6 +90,7 @@ struct FaultSpec {
   std::optional<sensor_msgs::LaserScan> scan;  ///< a frozen fault's messages of its start
   std::optional<std::pair<sensor_msgs::Image, sensor_msgs::Image>> images;
   std::optional<geometry_msgs::Pose> odom_pose;
+  uint32_t noise = 1;  ///< a covered lens's pixel noise (a linear congruential sequence)
 };
 
 FaultSpec parse_fault(const std::string& text) {
@@ -444,6 +446,10 @@ bool inject(FaultSpec& spec, FrameMsgs& f) {
     if (!spec.images) spec.images = std::make_pair(f.left, f.right);
     f.left.data = spec.images->first.data, f.right.data = spec.images->second.data;
   }
+  if (kind == "image-covered")  // dark level 2-5 of 255, varying from pixel to pixel and frame
+    for (sensor_msgs::Image* m : {&f.left, &f.right})
+      for (uint8_t& px : m->data)
+        px = static_cast<uint8_t>(2 + ((spec.noise = spec.noise * 1103515245u + 12345u) >> 16) % 4);
   if (kind == "odom-frozen") {
     if (!spec.odom_pose) spec.odom_pose = f.odom.pose.pose;
     f.odom.pose.pose = *spec.odom_pose;

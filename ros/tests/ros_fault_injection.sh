@@ -3,7 +3,8 @@
 # simulated robot publishes in real time and never waits for the node, as a robot): each sensor
 # silenced, bursts stamped an hour ahead then silence, /clock stopped, scans with senseless limits
 # or only NaN, unusable images, a zero camera projection, drivers that repeat their last scan,
-# image or odometry pose with fresh stamps, each for 2 s (after frozen odometry, held until the
+# image or odometry pose with fresh stamps, a covered lens (black images from a healthy driver),
+# each for 2 s (after frozen odometry, held until the
 # repeat is restarted, the robot calls repeat/stop and repeat/start). For each: a zero command
 # within 0.5 s of the sensor's last good message (0.8 s for the stopped clock, whose timeout is
 # 0.5 s; for the frozen ones, see frozen_bound, under 0.4 m driven in all) held until the fault
@@ -27,7 +28,7 @@ faults=()
 at=3
 for kind in scan-silence odom-silence image-silence scan-future odom-future clock-stop \
             scan-bad-limits scan-nan image-encoding image-short camera-info-zero-p \
-            scan-frozen image-frozen odom-frozen; do
+            scan-frozen image-frozen odom-frozen image-covered; do
   faults+=("$kind@$at+2")
   at=$(python3 -c "print($at + 3.5)")
 done
@@ -54,10 +55,11 @@ expected = {  # fault -> what the node must say (diagnostics and /rosout)
     "scan-bad-limits": "must be below 'range_max'", "scan-nan": "beams valid",
     "image-encoding": "degraded", "image-short": "degraded", "camera-info-zero-p": "all zero",
     "scan-frozen": "the same scan", "image-frozen": "the same image",
-    "odom-frozen": "does not follow the commands"}
+    "odom-frozen": "does not follow the commands", "image-covered": "camera shows nothing"}
 # Frozen content is old once the robot moved 0.1 m on it (0.3 s at 0.35 m/s), images then
-# unusable for image_timeout_s (0.4 s); frozen odometry once 0.2 m were commanded (0.6 s).
-frozen_bound = {"scan-frozen": 0.8, "image-frozen": 1.2, "odom-frozen": 1.0}
+# unusable for image_timeout_s (0.4 s); frozen odometry once 0.2 m were commanded (0.6 s); a
+# covered camera once its images showed nothing for blank_image_timeout_s (0.5 s).
+frozen_bound = {"scan-frozen": 0.8, "image-frozen": 1.2, "odom-frozen": 1.0, "image-covered": 0.8}
 ok = True
 for f in r["faults"]:
     # Faults are timed from the first message that did not come; the last real one came a frame

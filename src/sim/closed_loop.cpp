@@ -288,6 +288,8 @@ void repeat_in_sim(const Scenario& s, const ClosedLoopOptions& opt, const TeachO
   r.frames = st.frames;
   r.expanded_frames = st.expanded_frames;
   r.hidden_frames = st.hidden_frames;
+  r.blank_frames = st.blank_frames;
+  r.longest_unmatched_m = st.longest_unmatched_m;
   r.step_ms_median = stats::median(step_ms, 0);
   r.frontend_ms_median = stats::median(fe_ms, 0);
   r.localize_ms_median = stats::median(loc_ms, 0);
@@ -529,6 +531,8 @@ nlohmann::json ClosedLoopReport::to_json() const {
           {"keyframes_clustered", keyframes_clustered},
           {"expanded_frames", expanded_frames},
           {"hidden_frames", hidden_frames},
+          {"blank_frames", blank_frames},
+          {"longest_unmatched_m", longest_unmatched_m},
           {"teach_odometry_drift_percent", teach_odometry_drift_percent},
           {"repeat_odometry_drift_percent", repeat_odometry_drift_percent},
           {"mission", mission ? nlohmann::json{{"from", mission->from},

@@ -52,6 +52,8 @@ struct ClosedLoopReport {
   double repeat_distance_m = 0;  ///< driven during the repeat (odometry-free ground truth)
   int collisions = 0, localizations = 0, frames = 0, expanded_frames = 0;
   int hidden_frames = 0;  ///< frames not localised because movers hid the view
+  int blank_frames = 0;   ///< frames whose image showed nothing (a covered or blinded camera)
+  double longest_unmatched_m = 0;  ///< the longest odometry distance between two matches
   int keyframes_raw = 0, keyframes_clustered = 0;
   double step_ms_median = 0, frontend_ms_median = 0, localize_ms_median = 0, plan_ms_median = 0;
   double step_ms_p99 = 0, frontend_ms_p99 = 0, localize_ms_p99 = 0, plan_ms_p99 = 0;

@@ -373,6 +373,12 @@ void parse_into(const YAML::Node& root, Scenario& s, const Ctx& c) {
     rc.ambient_scale = get<double>(r, "ambient_scale", rc.ambient_scale);
     if (r["hour"]) rc.hour = as<double>(r["hour"], "repeat.hour");
     for (const auto& n : r["lights_off"]) rc.lights_off.push_back(as<int>(n, "repeat.lights_off"));
+    if (r["camera_covered_for_s"])
+      rc.camera_covered_for_s =
+          as<double>(r["camera_covered_for_s"], "repeat.camera_covered_for_s");
+    if (r["camera_covered_from_s"])
+      rc.camera_covered_from_s =
+          as<double>(r["camera_covered_from_s"], "repeat.camera_covered_from_s");
     for (const auto& m : r["movers"])
       rc.movers.push_back(parse_mover(m, c, static_cast<int>(rc.movers.size())));
     if (r["expect"]) {
@@ -440,7 +446,7 @@ void check_scenario_keys(const YAML::Node& root, const Ctx& c) {
   static const KeySchema repeat{
       {"start_offset", "odometry_noise", "seed", "obstacles", "moved", "removed", "swapped",
        "repainted", "new_floor", "light_scale", "ambient_scale", "hour", "lights_off", "movers",
-       "expect", "from", "to"},
+       "camera_covered_from_s", "camera_covered_for_s", "expect", "from", "to"},
       {},
       {{"obstacles", &obstacle}, {"moved", &moved}, {"movers", &mover}}};
   static const KeySchema camera{
@@ -565,6 +571,13 @@ void validate_elements(const Scenario& s, const Ctx& c) {
   if (!(r.light_scale >= 0 && r.light_scale <= 10)) c.fail("repeat.light_scale must be in [0, 10]");
   if (!(r.ambient_scale >= 0 && r.ambient_scale <= 3))
     c.fail("repeat.ambient_scale must be in [0, 3]");
+  if (r.camera_covered_from_s &&
+      !(*r.camera_covered_from_s >= 0 && *r.camera_covered_from_s <= 1e6))
+    c.fail("repeat.camera_covered_from_s must be in [0, 1e6]");
+  if (r.camera_covered_for_s && !(*r.camera_covered_for_s >= 0 && *r.camera_covered_for_s <= 1e6))
+    c.fail("repeat.camera_covered_for_s must be in [0, 1e6]");
+  if (r.camera_covered_for_s && !r.camera_covered_from_s)
+    c.fail("repeat.camera_covered_for_s needs repeat.camera_covered_from_s");
   for (const auto& [key, hour] : {std::pair{"daylight.hour", s.hour}, {"repeat.hour", r.hour}})
     if (hour && !(*hour >= 0 && *hour <= 24)) c.fail(std::string(key) + " must be in [0, 24]");
   if (!(s.daylight.sun >= 0 && s.daylight.sun <= 5)) c.fail("daylight.sun must be in [0, 5]");

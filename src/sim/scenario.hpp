@@ -85,6 +85,10 @@ struct RepeatChanges {
   std::optional<double> hour;
   std::vector<int> lights_off;  ///< ceiling lights (indices into `lights`) switched off
   std::vector<Mover> movers;
+  /// The camera covered (a lens cap, mud, a bag over it) from this many seconds into the repeat,
+  /// for camera_covered_for_s (unset: to the end): every image is black but for the sensor's
+  /// noise. Unset: never.
+  std::optional<double> camera_covered_from_s, camera_covered_for_s;
   bool expect_blocked = false;  ///< the changes block the route wholly: a stop is the success
   /// A mission over the route network: start at place `from` (its taught pose, then
   /// start_offset; empty: the first route's start) and go to place `to`.

@@ -289,7 +289,24 @@ StereoImages Simulator::render(bool right, bool depth) {
   if (scenario_.camera.enabled())
     camera_model_.expose(out.left, right ? &out.right : nullptr, data_->time, applied_w_,
                          calibration().stereo.left.fx);
+  const auto& from = scenario_.repeat.camera_covered_from_s;
+  const auto& lasting = scenario_.repeat.camera_covered_for_s;
+  const bool covered = phase_ == Phase::Repeat && from && data_->time >= *from &&
+                       (!lasting || data_->time < *from + *lasting);
+  if (covered) {
+    cover(out.left);
+    if (right) cover(out.right);
+    out.left_colour.setTo(cv::Scalar::all(0));
+  }
   return out;
+}
+
+void Simulator::cover(cv::Mat& grey) {
+  // A covered lens: the dark level and the read noise of a few grey levels, nothing else.
+  cv::Mat noise(grey.size(), CV_32F);
+  cv::RNG rng(rng_());  // seeded from the simulator's own: the same run gives the same images
+  rng.fill(noise, cv::RNG::NORMAL, 4.0, 2.0);
+  noise.convertTo(grey, CV_8U);
 }
 
 LaserScan Simulator::laser() {

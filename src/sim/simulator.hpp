@@ -78,6 +78,7 @@ class Simulator {
   void set_command(double v, double omega);
   /// Advances physics by `seconds` (whole physics steps).
   void step(double seconds);
+  /// The cameras' images now; black but for noise once the scenario's camera is covered.
   StereoImages render(bool right, bool depth = false);
   /// Throws InputError when driving `scenario`'s teach route would exceed `cfg`'s bounds.
   static void check_drive_bounds(const Scenario& scenario, const SimConfig& cfg);
@@ -99,6 +100,7 @@ class Simulator {
   void integrate_odometry(double dt);
   void update_contacts();
   void update_movers();
+  void cover(cv::Mat& grey);  ///< a covered lens's image in place of the rendered one
 
   Scenario scenario_;
   Phase phase_;

@@ -11,6 +11,8 @@ void add_stats(RepeatStats& to, const RepeatStats& s) {
   to.frames += s.frames, to.localizations += s.localizations;
   to.expanded_frames += s.expanded_frames, to.detours += s.detours, to.waits += s.waits;
   to.hidden_frames += s.hidden_frames, to.driven_m += s.driven_m;
+  to.blank_frames += s.blank_frames;
+  to.longest_unmatched_m = std::max(to.longest_unmatched_m, s.longest_unmatched_m);
 }
 
 }  // namespace

@@ -89,6 +89,16 @@ std::pair<size_t, size_t> RepeatController::match_bounds() const {
 ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
                                      const std::optional<Localization>& match, double time_s,
                                      const std::optional<Pose2>& T_o_r_scan) {
+  // Missing sensors, a scan that measured (almost) nothing or a broken pose: safe stop, never a
+  // crash.
+  const double measured = scan ? measured_fraction(*scan, laser_) : 0;
+  if (!T_o_r.finite()) return stand(time_s, "non-finite odometry: stopped");
+  if (!scan) return stand(time_s, "laser scan missing: stopped");
+  if (measured < cfg_.min_scan_measured_fraction)
+    return stand(time_s, fmt::format("laser scan of {} beams, {:.0f} % of them measured "
+                                     "(min_scan_measured_fraction {:.0f} %): stopped",
+                                     scan->ranges.size(), 100 * measured,
+                                     100 * cfg_.min_scan_measured_fraction));
   const double dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
   last_time_ = time_s;
   ControlOutput out;
@@ -96,32 +106,20 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   out.goals = goals_.goals().size();
   out.message = reason_;
   if (is_final(mode_)) return out;
-  // Missing sensors, a scan that measured (almost) nothing or a broken pose: safe stop, never a
-  // crash. The dropout does not count against the mode's timers: they resume where they were.
-  const double measured = scan ? measured_fraction(*scan, laser_) : 0;
-  if (!T_o_r.finite() || !scan || measured < cfg_.min_scan_measured_fraction) {
-    timers_.shift(dt);
-    last_v_ = last_w_ = 0;
-    if (!T_o_r.finite())
-      out.message = "non-finite odometry: stopped";
-    else if (!scan)
-      out.message = "laser scan missing: stopped";
-    else
-      out.message = fmt::format(
-          "laser scan of {} beams, {:.0f} % of them measured (min_scan_measured_fraction "
-          "{:.0f} %): stopped",
-          scan->ranges.size(), 100 * measured, 100 * cfg_.min_scan_measured_fraction);
-    return out;
-  }
   if (cfg_.known_ground_only) {
     const double turned = last_odom_ ? std::abs(wrap_angle(T_o_r.yaw - last_odom_->yaw)) : 0;
     known_.add(T_o_r, footprint(), time_s);
     sweep_known_ = known_.turn_sweep_known(T_o_r, footprint(), time_s);
     blind_turn_rad_ = sweep_known_ ? 0 : blind_turn_rad_ + turned;
   }
-  if (last_odom_) stats_.driven_m += std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y);
+  const double stepped =
+      last_odom_ ? std::hypot(T_o_r.x - last_odom_->x, T_o_r.y - last_odom_->y) : 0;
+  stats_.driven_m += stepped;
+  if (matches_ > 0) stats_.unmatched_m += stepped;
+  stats_.longest_unmatched_m = std::max(stats_.longest_unmatched_m, stats_.unmatched_m);
   last_odom_ = T_o_r;
   if (match) {
+    stats_.unmatched_m = 0;
     ++matches_;
     goals_.rebuild(map_, T_o_r.to_se3(), match->keyframe, match->T_k_c);
   }
@@ -154,6 +152,21 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   out.message = reason_;
   out.goals = goals_.goals().size();
   return limit(out, dt);
+}
+
+ControlOutput RepeatController::stand(double time_s, std::string why) {
+  const double dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
+  last_time_ = time_s;
+  ControlOutput out;
+  out.status = mode_;
+  out.goals = goals_.goals().size();
+  out.message = reason_;
+  if (is_final(mode_)) return out;
+  // A dropout does not count against the mode's timers: they resume where they were.
+  timers_.shift(dt);
+  last_v_ = last_w_ = 0;
+  out.message = std::move(why);
+  return out;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -664,6 +677,8 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("safety_lookahead_s", safety_lookahead_s, 0, 100);
   c.in_range("first_step_dt_s", first_step_dt_s, 0.001, 10);
   c.in_range("min_scan_measured_fraction", min_scan_measured_fraction, 0, 1);
+  c.in_range("blank_image_structure", blank_image_structure, 0, 255);
+  c.in_range("blank_image_timeout_s", blank_image_timeout_s, 0, 1e6);
 }
 
 }  // namespace retrace

@@ -112,6 +112,13 @@ struct RepeatConfig {
   /// A scan in which fewer beams than this measured anything (laser.hpp, measured_fraction), or
   /// of another beam count than the laser's, is no scan: the robot stops.
   double min_scan_measured_fraction = 0.1;
+  /// A camera image whose structure (camera_checks.hpp, image_structure: grey levels) is below
+  /// this shows nothing: a covered lens, darkness, a camera blinded. It is not localised nor kept,
+  /// and when the images have shown nothing for blank_image_timeout_s the robot stands until
+  /// they show something again (0: never). An unfamiliar view is driven through on odometry; a
+  /// camera that sees nothing is a sensor fault.
+  double blank_image_structure = 2.0;
+  double blank_image_timeout_s = 0.5;
 
   template <class V>
   void visit(V& v) {
@@ -138,6 +145,8 @@ struct RepeatConfig {
     v("give_way", give_way), v("give_way_ttc_s", give_way_ttc_s),
         v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
     v("give_way_when_late", give_way_when_late);
+    v("blank_image_structure", blank_image_structure),
+        v("blank_image_timeout_s", blank_image_timeout_s);
     v("standing_mover_gap_m", standing_mover_gap_m), v("standing_mover_s", standing_mover_s);
     v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
@@ -183,6 +192,8 @@ struct ControlOutput {
 struct ControlStats {
   int detours = 0, waits = 0, give_ways = 0;
   double driven_m = 0;  ///< odometry distance while repeating
+  /// Odometry distance since the last match (0 before the first), and the longest such stretch.
+  double unmatched_m = 0, longest_unmatched_m = 0;
 };
 
 class RepeatController {
@@ -196,6 +207,9 @@ class RepeatController {
   /// Chain positions a match may come from: around the route progress, never a later pass of
   /// the same place.
   std::pair<size_t, size_t> match_bounds() const;
+  /// One cycle in which a sensor says nothing usable: stand, saying `why`; the mode and its timers
+  /// stay where they were (the time spent does not count against them).
+  ControlOutput stand(double time_s, std::string why);
   RepeatStatus status() const { return mode_; }
   const ControlStats& stats() const { return stats_; }
   const GoalList& goal_list() const { return goals_; }

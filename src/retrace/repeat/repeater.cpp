@@ -1,6 +1,7 @@
 #include "retrace/repeat/repeater.hpp"
 
 #include "retrace/common/log.hpp"
+#include "retrace/sensors/camera_checks.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -74,6 +75,7 @@ RepeatStats Repeater::stats() const {
   s.detours = control_.stats().detours;
   s.waits = control_.stats().waits;
   s.driven_m = control_.stats().driven_m;
+  s.longest_unmatched_m = control_.stats().longest_unmatched_m;
   return s;
 }
 
@@ -81,13 +83,24 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
   const auto t0 = std::chrono::steady_clock::now();
   ++stats_.frames;
   RepeatOutput out;
-  if (!is_final(control_.status()) && in.odom.finite() && in.scan) {
+  const std::string blank = blank_camera(in);
+  if (blank.empty() && !is_final(control_.status()) && in.odom.finite() && in.scan) {
     const SE3 T_o_c = in.odom.to_se3() * map_.T_robot_camera();
     out.localization = localize(in, T_o_c, out.timings);
   }
   const auto tp = std::chrono::steady_clock::now();
+  const bool stand = !blank.empty() && cfg_.blank_image_timeout_s > 0 &&
+                     in.time_s - blank_since_ >= cfg_.blank_image_timeout_s;
+  if (stand != standing_blind_) {  // said once when it starts and once when it ends
+    if (stand)
+      log().warn("repeat t={:.1f}s: {}", in.time_s, blank);
+    else
+      log().info("repeat t={:.1f}s: the camera shows the scene again: going on", in.time_s);
+    standing_blind_ = stand;
+  }
   const ControlOutput c =
-      control_.step(in.odom, in.scan, out.localization, in.time_s, in.scan_odom);
+      stand ? control_.stand(in.time_s, blank)
+            : control_.step(in.odom, in.scan, out.localization, in.time_s, in.scan_odom);
   out.timings.plan_ms = ms_since(tp);
   out.v = c.v, out.w = c.w, out.status = c.status, out.goals = c.goals, out.message = c.message;
   out.timings.total_ms = ms_since(t0);
@@ -96,6 +109,21 @@ RepeatOutput Repeater::step(const RepeatInput& in) {
     last_logged_ = out.message;
   }
   return out;
+}
+
+std::string Repeater::blank_camera(const RepeatInput& in) {
+  if (in.left.empty()) return {};  // no image this cycle: the caller's watchdog judges that
+  const double structure = image_structure(in.left);
+  if (structure >= cfg_.blank_image_structure) {
+    blank_since_ = -1;
+    return {};
+  }
+  ++stats_.blank_frames;
+  if (blank_since_ < 0) blank_since_ = in.time_s;
+  return fmt::format(
+      "the camera shows nothing (image structure {:.1f} < blank_image_structure {:.1f}: covered, "
+      "dark or blinded) for {:.1f} s: stopped",
+      structure, cfg_.blank_image_structure, in.time_s - blank_since_);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -39,8 +39,10 @@ struct RepeatOutput {
 
 struct RepeatStats {
   int frames = 0, localizations = 0, expanded_frames = 0, detours = 0, waits = 0;
-  int hidden_frames = 0;  ///< not localised: movers hid the view (hidden_view_fraction)
-  double driven_m = 0;    ///< odometry distance while repeating
+  int hidden_frames = 0;           ///< not localised: movers hid the view (hidden_view_fraction)
+  int blank_frames = 0;            ///< images that showed nothing (blank_image_structure)
+  double driven_m = 0;             ///< odometry distance while repeating
+  double longest_unmatched_m = 0;  ///< the longest odometry distance driven between two matches
 };
 
 /// Fraction of the image's width that the movers (circles in the odometry frame's ground plane,
@@ -67,6 +69,9 @@ class Repeater {
   double route_progress() const { return control_.route_progress(); }
 
  private:
+  /// Why the frame's image shows nothing (empty: it shows something, or there is none); counts
+  /// the blank frames and keeps blank_since_.
+  std::string blank_camera(const RepeatInput& in);
   std::optional<Localization> localize(const RepeatInput& in, const SE3& T_o_c,
                                        StepTimings& timings);
 
@@ -79,6 +84,8 @@ class Repeater {
   RepeatController control_;
   RepeatStats stats_;
   std::string last_logged_;
+  double blank_since_ = -1;      ///< since when every image has shown nothing (-1: the last showed)
+  bool standing_blind_ = false;  ///< standing for a camera that shows nothing
 };
 
 }  // namespace retrace

@@ -1,0 +1,17 @@
+#pragma once
+// Whether a camera image shows anything at all. A covered lens, a camera in the dark or one
+// blinded by the sun gives images in which no place can be recognised: the repeat must not take
+// them for an unfamiliar view (driven through on odometry, paper Sec. III-C) but for a camera
+// that sees nothing.
+#include <opencv2/core.hpp>
+
+namespace retrace {
+
+/// The standard deviation, in grey levels, of the image averaged down to a 40x30 thumbnail: the
+/// scene's structure once the pixel noise is averaged away (each thumbnail cell averages 64 pixels
+/// of a 320x240 image, 256 of a 640x480 one). A covered or unlit camera gives well under 1 even at
+/// a high gain; the dimmest simulated night and the real recordings give several times the floor
+/// used by the repeat (docs/architecture.md, "A camera that sees nothing"). An empty image: 0.
+double image_structure(const cv::Mat& grey);
+
+}  // namespace retrace
