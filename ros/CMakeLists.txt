@@ -128,16 +128,19 @@ if(RETRACE_BUILD_SIM)
       add_test(NAME ros_late_laser
                COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_late_laser.sh
                        ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/late-laser)
+      add_test(NAME ros_camera_mount
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_camera_mount.sh
+                       ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test-out/camera-mount)
       # One ROS graph at a time: serial, with the ros label (ctest -L ros).
       set_tests_properties(ros_hallway_closed_loop ros_pause_and_scan_dropout ros_node_parameters
                            ros_hallway_free_run ros_shutdown_paths ros_fault_injection ros_mission
-                           ros_late_laser PROPERTIES
+                           ros_late_laser ros_camera_mount PROPERTIES
                            LABELS ros ENVIRONMENT "EGL_PLATFORM=surfaceless" TIMEOUT 400 RUN_SERIAL TRUE)
       # Whole simulated drives through a ROS graph are also `slow`: left out of .ci/run's
       # sanitizer phase (see there). The parameter checks are not.
       set_property(TEST ros_hallway_closed_loop ros_pause_and_scan_dropout ros_hallway_free_run
                    ros_shutdown_paths ros_fault_injection ros_mission ros_late_laser
-                   APPEND PROPERTY LABELS slow)
+                   ros_camera_mount APPEND PROPERTY LABELS slow)
     else()
       message(STATUS "rosmaster not found: the ROS closed-loop tests are not added")
     endif()

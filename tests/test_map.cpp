@@ -207,3 +207,30 @@ TEST(Map, AnExpandedFrameOfAnExperienceTheFileDoesNotListIsRefused) {
     EXPECT_NE(std::string(e.what()).find("unknown experience 7"), std::string::npos) << e.what();
   }
 }
+
+// A repeat reads the robot's pose through the camera's taught mount: a mount that moved (a
+// camera remounted, a wrong TF) is named with both, within the tolerance it is not.
+TEST(Map, ACameraMountedElsewhereThanTaughtIsNamedWithinTheToleranceNot) {
+  SE3 taught = SE3::Identity();
+  taught.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // camera z forward = robot x
+  taught.translation() = Vec3(0.2, 0.0, 0.4);
+  const Map map(PinholeCamera{}, taught);
+  EXPECT_EQ(camera_mount_difference(map, taught), "");
+  SE3 nudged = taught;  // recalibrated: 1 cm and 1 degree
+  nudged.translation().x() += 0.01;
+  nudged.linear() = nudged.linear() * Eigen::AngleAxisd(M_PI / 180, Vec3::UnitY()).matrix();
+  EXPECT_EQ(camera_mount_difference(map, nudged), "");
+  SE3 turned = taught;  // turned 5 degrees about the robot's vertical
+  turned.linear() = Eigen::AngleAxisd(5 * M_PI / 180, Vec3::UnitZ()).matrix() * taught.linear();
+  const std::string t = camera_mount_difference(map, turned);
+  EXPECT_NE(t.find("5.0 deg"), std::string::npos) << t;
+  SE3 moved = taught;  // 10 cm further back
+  moved.translation().x() -= 0.1;
+  const std::string m = camera_mount_difference(map, moved);
+  EXPECT_NE(m.find("0.100 m"), std::string::npos) << m;
+  EXPECT_NE(m.find("(0.200, 0.000, 0.400)"), std::string::npos) << m;
+  EXPECT_EQ(camera_mount_difference(map, moved, 0.2, 2.0), "");  // a wider tolerance
+  SE3 broken = taught;
+  broken.translation().y() = NAN;
+  EXPECT_NE(camera_mount_difference(map, broken), "");
+}

@@ -310,14 +310,21 @@ std::string Engine::teach_finish(const std::string& path, MapGeometry& geometry,
 }
 
 std::string Engine::repeat_start(const std::string& map_path, const StereoCamera& camera,
-                                 const LaserGeometry& laser, MapGeometry& geometry,
-                                 const std::string& goal) {
+                                 const SE3& T_robot_camera, const LaserGeometry& laser,
+                                 MapGeometry& geometry, const std::string& goal) {
   RouteNetwork net = RouteNetwork::load(map_path);
   const auto& mc = net.route(0).map.camera();
   if (mc.width != camera.left.width || mc.height != camera.left.height)
     throw InputError(fmt::format("map {} was taught with {}x{} images, the camera gives {}x{}",
                                  map_path, mc.width, mc.height, camera.left.width,
                                  camera.left.height));
+  // Every route of a network has the same mount (RouteNetwork checks it).
+  const RepeatConfig& rc = impl_->cfg.repeat;
+  if (const std::string d = camera_mount_difference(net.route(0).map, T_robot_camera,
+                                                    rc.mount_tolerance_m, rc.mount_tolerance_deg);
+      !d.empty())
+    throw InputError(
+        fmt::format("map {}: {} (repeat.mount_tolerance_m, mount_tolerance_deg)", map_path, d));
   impl_->runner.reset();
   impl_->repeater.reset();
   impl_->map.reset();

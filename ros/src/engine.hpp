@@ -152,10 +152,11 @@ class Engine {
   /// Loads the map and starts a repeat; throws InputError (bad map, camera mismatch, an unknown
   /// goal). `goal` names a place of a route network: a mission (the robot is localised on the
   /// whole network standing still, then drives the shortest path there); empty: the route to its
-  /// end (a map of one route).
+  /// end (a map of one route). `T_robot_camera` is the camera's mount now (TF): one further
+  /// from the map's than the repeat's mount tolerance is refused.
   std::string repeat_start(const std::string& map_path, const StereoCamera& camera,
-                           const LaserGeometry& laser, MapGeometry& geometry,
-                           const std::string& goal = {});
+                           const SE3& T_robot_camera, const LaserGeometry& laser,
+                           MapGeometry& geometry, const std::string& goal = {});
   EngineOutput repeat_step(const EngineFrame& frame);
   void repeat_stop();
   bool repeating() const;

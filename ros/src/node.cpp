@@ -685,8 +685,8 @@ bool RetraceNode::repeat_start(std_srvs::Trigger::Request&, std_srvs::Trigger::R
     // ROS 1 has no message generation for a service or action of our own.
     std::string goal;
     pnh_.param<std::string>("goal", goal, cfg_.goal);
-    message =
-        engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, laser.planar, geometry, goal);
+    message = engine_.repeat_start(engine_.resolve(cfg_.map_path), stereo, T_r_c, laser.planar,
+                                   geometry, goal);
   } catch (const std::exception& e) {
     return reply(res, false, std::string("cannot repeat: ") + e.what());
   }

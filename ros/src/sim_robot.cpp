@@ -51,6 +51,7 @@ struct Args {
   std::vector<std::string> faults;  ///< KIND@AT[+FOR] (repeat-phase seconds), see kFaultKinds
   double scan_stamp_lag = 0;        ///< stamp scans this much before the frame (a scan's start)
   double scan_latency = 0;          ///< repeat: each scan arrives this much after it was taken
+  double camera_tf_yaw_deg = 0;     ///< repeat: the cameras' TF turned this much (a wrong URDF)
   bool skip_teach = false;          ///< repeat on the node's existing map (its map_path)
 };
 
@@ -178,7 +179,9 @@ class SimRobot {
   }
   void stop_clock(bool stopped) { clock_stopped_ = stopped; }
 
-  void publish_static_tf(const Calibration& calib) {
+  /// The mounts of the cameras and the laser; `camera_yaw_error_rad` turns the cameras' about the
+  /// base's vertical (a wrong URDF: the images are still those of the true mount).
+  void publish_static_tf(const Calibration& calib, double camera_yaw_error_rad = 0) {
     auto tf = [&](const std::string& child, const SE3& T) {
       geometry_msgs::TransformStamped t;
       t.header.stamp = ros::Time(clock_);
@@ -189,8 +192,11 @@ class SimRobot {
     };
     SE3 T_c_right = SE3::Identity();
     T_c_right.translation() = Vec3(calib.stereo.baseline, 0, 0);
-    static_tf_.sendTransform({tf("camera_left_optical", calib.T_robot_camera),
-                              tf("camera_right_optical", calib.T_robot_camera * T_c_right),
+    SE3 wrong = SE3::Identity();
+    wrong.linear() = Eigen::AngleAxisd(camera_yaw_error_rad, Vec3::UnitZ()).matrix();
+    const SE3 T_r_c = wrong * calib.T_robot_camera;
+    static_tf_.sendTransform({tf("camera_left_optical", T_r_c),
+                              tf("camera_right_optical", T_r_c * T_c_right),
                               tf("laser", calib.laser.T_robot_laser.to_se3())});
   }
 
@@ -540,7 +546,8 @@ SimRobotReport repeat(const sim::Scenario& s, const sim::SimConfig& cfg, const A
   sim::Simulator sim(s, sim::Phase::Repeat, cfg, a.seed * 7919 + 17);
   const double base = std::ceil(taught.end_clock) + 10, period = 1.0 / cfg.camera_rate_hz;
   robot.publish_clock(base);
-  if (a.skip_teach) robot.publish_static_tf(sim.calibration());  // the teach drive gave it
+  if (a.skip_teach || a.camera_tf_yaw_deg != 0)  // else the teach drive gave it
+    robot.publish_static_tf(sim.calibration(), a.camera_tf_yaw_deg * M_PI / 180);
   const FrameMsgs first = robot.make_frame(sim, base, true);
   robot.publish(first, true);
   auto [ok, msg] = robot.call("repeat/start", [&] {
@@ -792,6 +799,9 @@ int main(int argc, char** argv) {
                  "KIND@AT[+FOR]: inject a fault AT seconds into the repeat for FOR seconds "
                  "(default 1.5); repeatable. Kinds:" +
                      kinds);
+  app.add_option("--camera-tf-yaw-deg", a.camera_tf_yaw_deg,
+                 "Repeat: publish the cameras' TF turned this many degrees about the base's "
+                 "vertical, as a wrong URDF would (the images stay those of the true mount)");
   app.add_option("--scan-latency", a.scan_latency,
                  "In the repeat, publish each scan this many seconds after it was taken (whole "
                  "frames), stamped when taken: a laser whose messages arrive late")

@@ -295,6 +295,11 @@ int run_repeat(const RepeatArgs& a) {
                      " camera is " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
                      ", the map's " + std::to_string(map.camera().width) + "x" +
                      std::to_string(map.camera().height));
+  if (const std::string d = camera_mount_difference(map, run.calibration().T_robot_camera,
+                                                    cfg.mount_tolerance_m, cfg.mount_tolerance_deg);
+      !d.empty())
+    throw InputError("repeat: " + (fs::path(a.run_dir) / "calibration.json").string() + ": " + d +
+                     " (repeat.mount_tolerance_m, mount_tolerance_deg)");
   log().info("repeat config:\n{}", to_yaml_string(cfg));
   ProgressBar bar("repeat");
   const bool laser = run.has_laser();

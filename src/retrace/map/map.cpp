@@ -2,7 +2,10 @@
 
 #include "retrace/common/binary_io.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace retrace {
@@ -452,6 +455,23 @@ Map Map::deserialize(const std::vector<uint8_t>& bytes, const std::string& name)
         throw InputError("map " + file.string() + ": expanded frame " + std::to_string(e.id.value) +
                          " of unknown experience " + std::to_string(e.experience));
   return m;
+}
+
+std::string camera_mount_difference(const Map& map, const SE3& T_robot_camera_now,
+                                    double tolerance_m, double tolerance_deg) {
+  if (!is_finite(T_robot_camera_now)) return "the camera's mount on the robot is not finite";
+  const SE3& taught = map.T_robot_camera();
+  const double moved_m = (T_robot_camera_now.translation() - taught.translation()).norm();
+  const double turned_deg = rotation_angle(taught.inverse() * T_robot_camera_now) * 180 / M_PI;
+  if (moved_m <= tolerance_m && turned_deg <= tolerance_deg) return {};
+  const Vec3& a = taught.translation();
+  const Vec3& b = T_robot_camera_now.translation();
+  return fmt::format(
+      "the camera is mounted {:.3f} m and {:.1f} deg from where the map was taught with it "
+      "(robot frame: taught at ({:.3f}, {:.3f}, {:.3f}) m, now at ({:.3f}, {:.3f}, {:.3f}) m; at "
+      "most {:.3f} m and {:.1f} deg): every pose would be off by that. Fix the camera's TF (or "
+      "its mount), or teach the route again",
+      moved_m, turned_deg, a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), tolerance_m, tolerance_deg);
 }
 
 }  // namespace retrace

@@ -119,6 +119,10 @@ struct RepeatConfig {
   /// camera that sees nothing is a sensor fault.
   double blank_image_structure = 2.0;
   double blank_image_timeout_s = 0.5;
+  /// A repeat is refused when the camera's mount on the robot (TF, a recording's calibration)
+  /// is further than this from the map's (map.hpp, camera_mount_difference).
+  double mount_tolerance_m = 0.03;
+  double mount_tolerance_deg = 2.0;
 
   template <class V>
   void visit(V& v) {
@@ -147,6 +151,7 @@ struct RepeatConfig {
     v("give_way_when_late", give_way_when_late);
     v("blank_image_structure", blank_image_structure),
         v("blank_image_timeout_s", blank_image_timeout_s);
+    v("mount_tolerance_m", mount_tolerance_m), v("mount_tolerance_deg", mount_tolerance_deg);
     v("standing_mover_gap_m", standing_mover_gap_m), v("standing_mover_s", standing_mover_s);
     v("give_way_heading_deg", give_way_heading_deg);
     v("arrival_overshoot_m", arrival_overshoot_m), v("safety_lookahead_s", safety_lookahead_s),
