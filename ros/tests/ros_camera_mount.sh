@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# A camera's TF that differs from the one the map was taught with (a wrong URDF, a camera
-# remounted): the repeat reads the robot's pose through the taught mount, so every match would
-# be off by the difference and the robot would steer off its route by it. repeat/start is
-# refused, naming both mounts, and cmd_vel stays zero. (Map.ACameraMountedElsewhere... checks
-# that a mount within the tolerance is accepted.)
+# A camera's TF that differs from the one the map was taught with: the camera was remounted, or
+# the URDF is wrong. The repeat reads the robot's pose through the taught mount; were the camera
+# moved, every match would be off by the difference and the robot would steer off its route by
+# it. Which of the two is wrong cannot be told, so repeat/start is refused, naming both mounts,
+# and cmd_vel stays zero. (Map.ACameraMountedElsewhere... checks that a mount within the
+# tolerance is accepted.)
 # Usage: ros_camera_mount.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh" "$1" "$2"

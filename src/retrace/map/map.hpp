@@ -114,8 +114,9 @@ class Map {
 /// How far the camera's mount on the robot now (`T_robot_camera_now`) is from the one the map
 /// was taught with, as "0.12 m and 4.0 deg from ..." when beyond `tolerance_m` or
 /// `tolerance_deg`; empty when within both. A repeat computes the robot's pose from the camera's
-/// through the taught mount: a camera remounted, or a TF that says so, turns every match into a
-/// pose off by the difference, and the robot steers off its route by it.
+/// through the taught mount. When the mount now differs, either the camera moved (each match
+/// would then give a pose off by the difference, and the robot would steer off its route by it)
+/// or the mount now is wrong; which one cannot be told from the images, so a repeat refuses.
 std::string camera_mount_difference(const Map& map, const SE3& T_robot_camera_now,
                                     double tolerance_m = 0.03, double tolerance_deg = 2.0);
 
