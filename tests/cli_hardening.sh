@@ -92,6 +92,17 @@ expect 1 "'planner.max_accel' must be in .0.01, 100., not -1" \
 printf 'detour:\n  carrot_m: 0\n' > carrot.yaml
 expect 1 "'detour.carrot_m' must be in" \
   "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/rep" --config carrot.yaml
+# A recording whose camera sits 10 cm from where the map was taught with it: refused, both named.
+cp -r "$work/tiny" "$work/tiny-moved"
+python3 - "$work/tiny-moved/calibration.json" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+c["T_robot_camera"][3] -= 0.1
+json.dump(c, open(sys.argv[1], "w"))
+PY
+expect 1 "the camera is mounted 0.100 m and 0.0 deg from where the map was taught" \
+  "$bin" repeat "$work/tiny-moved" --map "$work/tiny.rmap" --out "$work/rep"
+[ -e "$work/rep" ] && fail "a repeat refused for the camera's mount left an output folder"
 echo x > "$work/plain_out"
 expect 1 "output folder" "$bin" repeat "$work/tiny" --map "$work/tiny.rmap" --out "$work/plain_out"
 printf 'repeat:\n  planner:\n    max_accel: -1\n' > loop_accel.yaml
