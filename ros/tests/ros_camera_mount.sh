@@ -11,9 +11,7 @@ source "$(dirname "$0")/ros_env.sh" "$1" "$2"
 start_master
 teach_map 4 "$out/map.rmap"
 
-/usr/bin/python3 "$here/cmd_listener.py" "$out/listener.log" >"$out/listener.out" 2>&1 &
-pids+=($!)
-wait_for_line "$out/listener.log" "^ready" 30
+start_listener "$out/listener.log"
 start_robot "$out/sim_robot.log" hallway --seed 4 "${size[@]}" --skip-teach \
   --camera-tf-yaw-deg 6 --out "$out/ros"
 start_node "$out/node.log" _map_path:="$out/map.rmap"

@@ -68,6 +68,14 @@ start_node() {
   pids+=($node)
 }
 
+# start_listener LOG: records cmd_vel and /rosout with wall arrival times into LOG (cmd_listener.py)
+# and waits until it listens.
+start_listener() {
+  /usr/bin/python3 "$here/cmd_listener.py" "$1" >"${1%.log}.out" 2>&1 &
+  pids+=($!)
+  wait_for_line "$1" "^ready" 30
+}
+
 # teach_map SEED MAP: teaches the hallway (320x240, lock step) into MAP; the repeat after it
 # ends a second after its scans are dropped.
 teach_map() {

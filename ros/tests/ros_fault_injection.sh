@@ -21,9 +21,7 @@ start_master
 
 teach_map 6 "$out/map.rmap"
 
-/usr/bin/python3 "$here/cmd_listener.py" "$out/listener.log" >"$out/listener.out" 2>&1 &
-pids+=($!)
-wait_for_line "$out/listener.log" "^ready" 30
+start_listener "$out/listener.log"
 faults=()
 at=3
 for kind in scan-silence odom-silence image-silence scan-future odom-future clock-stop \

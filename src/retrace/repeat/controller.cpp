@@ -99,12 +99,8 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
                                      "(min_scan_measured_fraction {:.0f} %): stopped",
                                      scan->ranges.size(), 100 * measured,
                                      100 * cfg_.min_scan_measured_fraction));
-  const double dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
-  last_time_ = time_s;
-  ControlOutput out;
-  out.status = mode_;
-  out.goals = goals_.goals().size();
-  out.message = reason_;
+  double dt = 0;
+  ControlOutput out = open_cycle(time_s, dt);
   if (is_final(mode_)) return out;
   if (cfg_.known_ground_only) {
     const double turned = last_odom_ ? std::abs(wrap_angle(T_o_r.yaw - last_odom_->yaw)) : 0;
@@ -154,13 +150,19 @@ ControlOutput RepeatController::step(const Pose2& T_o_r, const LaserScan* scan,
   return limit(out, dt);
 }
 
-ControlOutput RepeatController::stand(double time_s, std::string why) {
-  const double dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
+ControlOutput RepeatController::open_cycle(double time_s, double& dt) {
+  dt = last_time_ < 0 ? cfg_.first_step_dt_s : std::max(0.0, time_s - last_time_);
   last_time_ = time_s;
   ControlOutput out;
   out.status = mode_;
   out.goals = goals_.goals().size();
   out.message = reason_;
+  return out;
+}
+
+ControlOutput RepeatController::stand(double time_s, std::string why) {
+  double dt = 0;
+  ControlOutput out = open_cycle(time_s, dt);
   if (is_final(mode_)) return out;
   // A dropout does not count against the mode's timers: they resume where they were.
   timers_.shift(dt);

@@ -301,6 +301,9 @@ class RepeatController {
     return footprint().circumscribed_radius() + cfg_.give_way_margin_m;
   }
   ControlOutput limit(ControlOutput out, double dt);
+  /// A cycle's start: its time step (`dt`, from the last cycle's time) and the output saying the
+  /// mode as it is.
+  ControlOutput open_cycle(double time_s, double& dt);
 
   const Map& map_;
   LaserGeometry laser_;
