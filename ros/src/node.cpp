@@ -77,6 +77,7 @@ RetraceNode::RetraceNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, ros::Callbac
       }()),
       scan_repeat_("scan", cfg_.repeated_content_m, cfg_.repeated_content_rad),
       image_repeat_("image", cfg_.repeated_content_m, cfg_.repeated_content_rad),
+      second_repeat_("image", cfg_.repeated_content_m, cfg_.repeated_content_rad),
       scan_live_("laser scan", cfg_.scan_timeout_s, cfg_.timeout_periods),
       odom_live_("odometry", cfg_.odom_timeout_s, cfg_.timeout_periods),
       image_live_("camera images", cfg_.image_timeout_s, cfg_.timeout_periods),
@@ -476,6 +477,26 @@ void RetraceNode::process_frame(const Image::ConstPtr& left, const Image::ConstP
     why =
         image_repeat_.observe(content_hash(left->data.data(), left->data.size()), odom, live_now());
     if (!why.empty()) usable = false, why = "left image: " + why;
+  }
+  // The second image's driver may freeze on its own. Its old content would give the teach's
+  // keyframes, and the repeat's expanded frames, 3D points of another place: a teach skips the
+  // frame; a repeat, which localises on the left image alone, goes on without it.
+  if (usable && odom && !other.empty()) {
+    std::string old;
+    {
+      std::lock_guard lock(mutex_);
+      old = second_repeat_.observe(content_hash(second->data.data(), second->data.size()), odom,
+                                   live_now());
+    }
+    if (!old.empty()) {
+      const std::string which = cfg_.use_depth ? "depth image: " : "right image: ";
+      if (mode == Mode::Teaching) {
+        usable = false, why = which + old;
+      } else {
+        ROS_WARN_THROTTLE(2, "%s%s: the frame is not kept for the map", which.c_str(), old.c_str());
+        other.release();
+      }
+    }
   }
   std::string unusable = usable ? "" : why;
   if (driving && !odom)

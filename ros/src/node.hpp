@@ -148,6 +148,7 @@ class RetraceNode {
   std::string odom_stall_;  ///< latched as odom_jump_
   /// Scans and images the same as long ago: their drivers repeat an old one.
   RepeatedContent scan_repeat_, image_repeat_;
+  RepeatedContent second_repeat_;  ///< the right (or depth) image's
   int frames_without_odom_ = 0, scans_skipped_ = 0;
   // Arrivals of usable messages (liveness never reads header stamps).
   SensorLiveness scan_live_, odom_live_, image_live_;

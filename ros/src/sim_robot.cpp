@@ -71,6 +71,8 @@ const std::vector<std::pair<std::string, std::string>> kFaultKinds = {
     {"scan-frozen", "the scan of the fault's start again and again, freshly stamped"},
     {"image-frozen", "the images of the fault's start again and again, freshly stamped"},
     {"image-covered", "images of a covered lens: black but for noise (the driver is fine)"},
+    {"right-frozen",
+     "the right image of the fault's start again and again, freshly stamped (the left is fine)"},
     {"odom-frozen",
      "the odometry pose (and TF) of the fault's start again and again, freshly stamped; the node "
      "holds for that until repeat/stop and repeat/start, which this robot calls after the fault"}};
@@ -448,9 +450,10 @@ bool inject(FaultSpec& spec, FrameMsgs& f) {
     if (!spec.scan) spec.scan = f.scan;
     f.scan->ranges = spec.scan->ranges, f.scan->intensities = spec.scan->intensities;
   }
-  if (kind == "image-frozen") {
+  if (kind == "image-frozen" || kind == "right-frozen") {
     if (!spec.images) spec.images = std::make_pair(f.left, f.right);
-    f.left.data = spec.images->first.data, f.right.data = spec.images->second.data;
+    if (kind == "image-frozen") f.left.data = spec.images->first.data;
+    f.right.data = spec.images->second.data;
   }
   if (kind == "image-covered")  // dark level 2-5 of 255, varying from pixel to pixel and frame
     for (sensor_msgs::Image* m : {&f.left, &f.right})
