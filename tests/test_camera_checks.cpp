@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <algorithm>
+#include <limits>
 
 using namespace retrace;
 
@@ -73,4 +74,45 @@ TEST(CameraChecks, RealImagesShowSomethingEvenAtAFifthOfTheirLight) {
               files.size(), lowest, where.c_str(), lowest_dim);
   EXPECT_GT(lowest, 5 * kFloor) << where;
   EXPECT_GT(lowest_dim, kFloor);
+}
+
+// What the laser sees within the camera's view: a wall close in front fills it, one beside the
+// robot or far ahead does not, and an open room (no returns) is not near.
+TEST(CameraChecks, ASurfaceCloseInFrontIsNearInTheCamerasViewOneBesideIsNot) {
+  const LaserGeometry laser;  // 361 beams over 180 degrees, 0.22 m ahead of the base
+  SE3 T_r_c = SE3::Identity();
+  T_r_c.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // camera z forward = robot x
+  T_r_c.translation() = Vec3(0.2, 0.06, 0.6);
+  PinholeCamera K;
+  K.width = 320, K.height = 240, K.fx = K.fy = 230, K.cx = 160, K.cy = 120;
+  // A wall across the way x metres ahead of the base: each beam's range to it.
+  auto wall_ahead = [&](double x) {
+    LaserScan s;
+    for (int i = 0; i < laser.count; ++i) {
+      const double a = laser.angle_min + i * laser.angle_increment;
+      const double along = x - laser.T_robot_laser.x;
+      s.ranges.push_back(std::cos(a) > 1e-3 ? static_cast<float>(along / std::cos(a))
+                                            : std::numeric_limits<float>::infinity());
+    }
+    return s;
+  };
+  EXPECT_EQ(near_fraction_in_view(wall_ahead(1.0), laser, T_r_c, K, 1.5), 1.0);
+  EXPECT_EQ(near_fraction_in_view(wall_ahead(4.0), laser, T_r_c, K, 1.5), 0.0);
+  LaserScan open;
+  open.ranges.assign(static_cast<size_t>(laser.count), std::numeric_limits<float>::infinity());
+  EXPECT_EQ(near_fraction_in_view(open, laser, T_r_c, K, 1.5), 0.0);
+  // A wall 0.3 m to the left, along the robot: it fills the left third of the view, not the view.
+  LaserScan side;
+  for (int i = 0; i < laser.count; ++i) {
+    const double a = laser.angle_min + i * laser.angle_increment;
+    side.ranges.push_back(std::sin(a) > 1e-3 ? static_cast<float>(0.3 / std::sin(a))
+                                             : std::numeric_limits<float>::infinity());
+  }
+  const double beside = near_fraction_in_view(side, laser, T_r_c, K, 1.5);
+  EXPECT_GT(beside, 0.2);
+  EXPECT_LT(beside, 0.45);
+  // A scan of another beam count says nothing.
+  LaserScan short_scan;
+  short_scan.ranges.assign(10, 0.5f);
+  EXPECT_EQ(near_fraction_in_view(short_scan, laser, T_r_c, K, 1.5), 0.0);
 }

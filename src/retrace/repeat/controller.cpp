@@ -681,6 +681,7 @@ void RepeatConfig::validate(const ConfigCheck& c) const {
   c.in_range("min_scan_measured_fraction", min_scan_measured_fraction, 0, 1);
   c.in_range("blank_image_structure", blank_image_structure, 0, 255);
   c.in_range("blank_image_timeout_s", blank_image_timeout_s, 0, 1e6);
+  c.in_range("blank_near_m", blank_near_m, 0, 100);
   c.in_range("mount_tolerance_m", mount_tolerance_m, 0, 100);
   c.in_range("mount_tolerance_deg", mount_tolerance_deg, 0, 180);
 }

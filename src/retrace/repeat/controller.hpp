@@ -116,9 +116,12 @@ struct RepeatConfig {
   /// this shows nothing: a covered lens, darkness, a camera blinded. It is not localised nor kept,
   /// and when the images have shown nothing for blank_image_timeout_s the robot stands until
   /// they show something again (0: never). An unfamiliar view is driven through on odometry; a
-  /// camera that sees nothing is a sensor fault.
+  /// camera that sees nothing is a sensor fault. A plain view is not blank when half the laser's
+  /// beams within the camera's view return nearer than blank_near_m to it: a surface close in
+  /// front (a plain wall, a cart by the lens) fills the image and is plain close up.
   double blank_image_structure = 2.0;
   double blank_image_timeout_s = 0.5;
+  double blank_near_m = 1.5;
   /// A repeat is refused when the camera's mount on the robot (TF, a recording's calibration)
   /// is further than this from the map's (map.hpp, camera_mount_difference).
   double mount_tolerance_m = 0.03;
@@ -150,7 +153,7 @@ struct RepeatConfig {
         v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
     v("give_way_when_late", give_way_when_late);
     v("blank_image_structure", blank_image_structure),
-        v("blank_image_timeout_s", blank_image_timeout_s);
+        v("blank_image_timeout_s", blank_image_timeout_s), v("blank_near_m", blank_near_m);
     v("mount_tolerance_m", mount_tolerance_m), v("mount_tolerance_deg", mount_tolerance_deg);
     v("standing_mover_gap_m", standing_mover_gap_m), v("standing_mover_s", standing_mover_s);
     v("give_way_heading_deg", give_way_heading_deg);
