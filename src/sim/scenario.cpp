@@ -571,11 +571,9 @@ void validate_elements(const Scenario& s, const Ctx& c) {
   if (!(r.light_scale >= 0 && r.light_scale <= 10)) c.fail("repeat.light_scale must be in [0, 10]");
   if (!(r.ambient_scale >= 0 && r.ambient_scale <= 3))
     c.fail("repeat.ambient_scale must be in [0, 3]");
-  if (r.camera_covered_from_s &&
-      !(*r.camera_covered_from_s >= 0 && *r.camera_covered_from_s <= 1e6))
-    c.fail("repeat.camera_covered_from_s must be in [0, 1e6]");
-  if (r.camera_covered_for_s && !(*r.camera_covered_for_s >= 0 && *r.camera_covered_for_s <= 1e6))
-    c.fail("repeat.camera_covered_for_s must be in [0, 1e6]");
+  for (const auto& [key, t] : {std::pair{"repeat.camera_covered_from_s", r.camera_covered_from_s},
+                               {"repeat.camera_covered_for_s", r.camera_covered_for_s}})
+    if (t && !(*t >= 0 && *t <= 1e6)) c.fail(std::string(key) + " must be in [0, 1e6]");
   if (r.camera_covered_for_s && !r.camera_covered_from_s)
     c.fail("repeat.camera_covered_for_s needs repeat.camera_covered_from_s");
   for (const auto& [key, hour] : {std::pair{"daylight.hour", s.hour}, {"repeat.hour", r.hour}})

@@ -219,6 +219,7 @@ class RepeatController {
   /// stay where they were (the time spent does not count against them).
   ControlOutput stand(double time_s, std::string why);
   RepeatStatus status() const { return mode_; }
+  const LaserGeometry& laser() const { return laser_; }
   const ControlStats& stats() const { return stats_; }
   const GoalList& goal_list() const { return goals_; }
   const LocalPlanner& planner() const { return planner_; }

@@ -36,8 +36,7 @@ Repeater::Repeater(Map& map, const Vocabulary& voc, const StereoCamera& camera,
           map, camera,
           {cfg_.expansion_spacing_m, cfg_.expansion_min_features, cfg_.expansion_max_correction_m,
            cfg_.expansion_drift_per_m, cfg_.expansion_share_correction}),
-      control_(map, laser, cfg_),
-      laser_(laser) {
+      control_(map, laser, cfg_) {
   check_descriptors(map.descriptors, voc, cfg_.frontend);
   if (map.vocabulary_checksum != 0 && map.vocabulary_checksum != voc.checksum())
     log().warn("repeat: the map was taught with another vocabulary; place recognition may suffer");
@@ -121,8 +120,8 @@ std::string Repeater::blank_camera(const RepeatInput& in) {
   }
   // A surface close in front fills the view, and a plain one (a wall, a cart passing by the lens)
   // is plain close up: what the laser sees near explains it.
-  if (in.scan && near_fraction_in_view(*in.scan, laser_, map_.T_robot_camera(), map_.camera(),
-                                       cfg_.blank_near_m) >= 0.5) {
+  if (in.scan && near_fraction_in_view(*in.scan, control_.laser(), map_.T_robot_camera(),
+                                       map_.camera(), cfg_.blank_near_m) >= 0.5) {
     blank_since_ = -1;
     return {};
   }

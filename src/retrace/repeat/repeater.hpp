@@ -86,7 +86,6 @@ class Repeater {
   std::string last_logged_;
   double blank_since_ = -1;      ///< since when every image has shown nothing (-1: the last showed)
   bool standing_blind_ = false;  ///< standing for a camera that shows nothing
-  LaserGeometry laser_;
 };
 
 }  // namespace retrace

@@ -21,8 +21,7 @@ double near_fraction_in_view(const LaserScan& scan, const LaserGeometry& laser,
   if (static_cast<int>(scan.ranges.size()) != laser.count || camera.fx <= 0) return 0;
   const SE3 T_c_r = T_robot_camera.inverse();
   const SE3 T_r_l = laser.T_robot_laser.to_se3();
-  const double half_width = 0.5 * camera.width / camera.fx;  // tan of half the horizontal view
-  const double height = T_robot_camera.translation().z();    // beams taken at the camera's height
+  const double height = T_robot_camera.translation().z();  // beams taken at the camera's height
   int in_view = 0, near = 0;
   for (int i = 0; i < laser.count; ++i) {
     const double r = scan.ranges[static_cast<size_t>(i)];
@@ -35,7 +34,8 @@ double near_fraction_in_view(const LaserScan& scan, const LaserGeometry& laser,
     Vec3 p_r = T_r_l * Vec3(d * std::cos(a), d * std::sin(a), 0);
     p_r.z() = height;
     const Vec3 p_c = T_c_r * p_r;
-    if (p_c.z() <= 0 || std::abs(p_c.x()) > half_width * p_c.z()) continue;
+    const auto px = camera.project(p_c);  // within the image's columns: in the view
+    if (!px || px->x() < 0 || px->x() > camera.width) continue;
     ++in_view;
     if (b != Beam::NoReturn && p_c.norm() < near_m) ++near;
   }
