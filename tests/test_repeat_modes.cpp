@@ -637,6 +637,42 @@ TEST(RepeatModes, GivingWayLateBacksOutOfTheWayOfACartComingAcrossAtASlant) {
   EXPECT_LT(stand.min_gap, 0.0) << "closest " << stand.min_gap << " m at " << stand.min_gap_at;
 }
 
+TEST(RepeatModes, ACartMetOnADetourToAGoalRoundACornerIsGivenWay) {
+  // The route runs along x to (6, 0) and turns left up a side corridor. A box at the corner
+  // blocks it, so the detour's target is the first goal up the side corridor, and the goals
+  // along the first corridor count as passed. On the detour a cart comes down the first
+  // corridor, blind, through the gap the robot is heading for; a cabinet on the left wall
+  // leaves room aside only before it. The place aside is to be found beside the stretch the
+  // robot is on, not only beside the goals left (up the side corridor, more than the route's
+  // bound away): with the goals left alone no place was found until the robot had reached the
+  // cabinet, and the cart hit it there (`blind-office-306`).
+  Map map(PinholeCamera{}, SE3::Identity());
+  for (int i = 0; i <= 11; ++i) {  // a keyframe a metre
+    Keyframe k;
+    if (i > 0 && i <= 6) k.T_prev_this = Pose2{1, 0, 0}.to_se3();
+    if (i == 7) k.T_prev_this = Pose2{0, 1, M_PI / 2}.to_se3();
+    if (i > 7) k.T_prev_this = Pose2{1, 0, 0}.to_se3();
+    map.add(k);
+  }
+  ScriptedWorld w;
+  w.walls = {{{-3, -2}, {16, -2}}, {{-3, 2}, {4.6, 2}},  {{7.4, 2}, {16, 2}},
+             {{4.6, 2}, {4.6, 9}}, {{7.4, 2}, {7.4, 9}}, {{4.6, 9}, {7.4, 9}}};
+  w.boxes.push_back({{4.25, -1.05}, {1.7, 0.95}, {}});
+  w.boxes.push_back({{4.45, 1.6}, {0.55, 0.4}, {}});  // a cabinet: no room aside beyond x = 3.9
+  const double start_s = 3, speed = 0.6;
+  auto cart = [=](double t) {
+    return Vec2(14 - speed * std::clamp(t - start_s, 0.0, 20 / speed), 0.6);
+  };
+  w.boxes.push_back({cart(0), {0.3, 0.25}, cart});
+  const Drive d = drive(w, map, 150);
+  EXPECT_TRUE(d.saw(RepeatStatus::Detouring));
+  EXPECT_TRUE(d.saw(RepeatStatus::GivingWay));
+  EXPECT_GT(d.min_gap, 0.0) << "at " << d.min_gap_at << " s";  // no contact
+  ASSERT_EQ(d.final_status, RepeatStatus::Arrived) << d.messages.back();
+  EXPECT_NEAR(d.poses.back().x, 6.0, 0.05);
+  EXPECT_NEAR(d.poses.back().y, 5.0, 0.05);
+}
+
 TEST(RepeatModes, AWideCartComingHeadOnIsGivenWay) {
   // A 1.2 m wide cart (a bed, a pallet truck) pushed blind at 0.6 m/s at the robot down a
   // 3.2 m corridor: its face is wider than the small movers' max_size_m. Tracked as a large

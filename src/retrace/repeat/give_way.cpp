@@ -142,8 +142,11 @@ void RepeatController::track_passing(const Vec2& robot, double now) {
 std::optional<DetourPath> RepeatController::plan_aside(const Vec2& robot,
                                                        const std::vector<SweptPath>& away_from,
                                                        double now) {
-  std::vector<Vec2> route_o;
-  if (goals_.last_passed()) route_o.push_back(*goals_.last_passed());
+  // The route's bound runs from the goals passed last, not the last alone: on a detour (passing
+  // a parked object wide) the goals up to its target count as passed, and the robot is still
+  // among them (`blind-office-306`: with the bound a corridor ahead, no place aside was found
+  // beside a route with room on both sides, and a cart hit the robot where it stood).
+  std::vector<Vec2> route_o(goals_.passed().begin(), goals_.passed().end());
   for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
   if (route_o.empty()) route_o.push_back(robot);
   // Goals passed while a mover covered them leave the robot behind the first point: the

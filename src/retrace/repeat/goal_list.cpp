@@ -48,15 +48,16 @@ bool GoalList::out_of_scope(size_t i, const Pose2& T_o_r) const {
     tangent = goals_[i + 1].position_o - g.position_o;
   else if (i > 0)
     tangent = g.position_o - goals_[i - 1].position_o;
-  else if (last_passed_)
-    tangent = g.position_o - *last_passed_;
+  else if (!passed_.empty())
+    tangent = g.position_o - passed_.back();
   if (tangent.norm() < 1e-6) return true;  // no route direction known: the paper's rule alone
   return (robot - g.position_o).dot(tangent.normalized()) > -cfg_.reach_radius;
 }
 
 void GoalList::pass_front() {
   progress_ = std::max(progress_, goals_.front().index + 1);
-  last_passed_ = goals_.front().position_o;
+  passed_.push_back(goals_.front().position_o);
+  if (passed_.size() > kPassedKept) passed_.pop_front();
   goals_.pop_front();
 }
 

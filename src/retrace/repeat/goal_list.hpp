@@ -68,7 +68,14 @@ class GoalList {
   /// Chain position up to which the route counts as driven (0 before the first goal is passed).
   size_t progress() const { return progress_; }
   /// The last goal passed, odometry frame (the route's start of the remaining goals).
-  const std::optional<Vec2>& last_passed() const { return last_passed_; }
+  std::optional<Vec2> last_passed() const {
+    return passed_.empty() ? std::nullopt : std::optional<Vec2>(passed_.back());
+  }
+  /// The last goals passed, oldest first (at most kPassedKept): the route just behind the
+  /// robot. A detour drops every goal before its target at once, so the robot on its way may
+  /// be metres from the last one passed and beside goals dropped before it.
+  const std::deque<Vec2>& passed() const { return passed_; }
+  static constexpr size_t kPassedKept = 16;
 
  private:
   bool reached(const Goal& g, const Pose2& T_o_r) const;
@@ -78,7 +85,7 @@ class GoalList {
   GoalConfig cfg_;
   std::deque<Goal> goals_;
   size_t progress_ = 0;
-  std::optional<Vec2> last_passed_;
+  std::deque<Vec2> passed_;
 };
 
 }  // namespace retrace
