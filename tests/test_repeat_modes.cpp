@@ -673,6 +673,32 @@ TEST(RepeatModes, ACartMetOnADetourToAGoalRoundACornerIsGivenWay) {
   EXPECT_NEAR(d.poses.back().y, 5.0, 0.05);
 }
 
+TEST(RepeatModes, ACartSettingOffAheadOfADrivingRobotIsGivenWayOnAnArc) {
+  // A cart stands on the route 11 m ahead in a 3 m corridor and is pushed blind at the robot at
+  // 0.74 m/s when the robot, driving at 0.3 m/s, is about 3.4 m from it: no time to stop, turn
+  // in place and drive aside. Giving way late on an arc, at speed, the robot is out of its way
+  // in time; the control (give_way_late_on_arc off) stands in its way and is hit
+  // (`blind-office-310`). Set off 0.5 s sooner or 1 s later, the same.
+  const double speed = 0.74, start_s = 24;
+  auto cart = [=](double t) {
+    return Vec2(11 - speed * std::clamp(t - start_s, 0.0, 12 / speed), 0.1);
+  };
+  auto run = [&](bool on_arc) {
+    ScriptedWorld w;
+    w.walls = retrace::test::corridor(-3, 14, 3.0);
+    w.boxes.push_back({cart(0), {0.26, 0.24}, cart});
+    RepeatConfig cfg;
+    cfg.give_way_late_on_arc = on_arc;
+    return drive(w, straight_map(12), 150, cfg);
+  };
+  const Drive arc = run(true);
+  EXPECT_TRUE(arc.saw(RepeatStatus::GivingWay));
+  EXPECT_GT(arc.min_gap, 0.0) << "at " << arc.min_gap_at << " s";
+  ASSERT_EQ(arc.final_status, RepeatStatus::Arrived) << arc.messages.back();
+  const Drive stand = run(false);
+  EXPECT_LT(stand.min_gap, 0.0) << "closest " << stand.min_gap << " m at " << stand.min_gap_at;
+}
+
 TEST(RepeatModes, AWideCartComingHeadOnIsGivenWay) {
   // A 1.2 m wide cart (a bed, a pallet truck) pushed blind at 0.6 m/s at the robot down a
   // 3.2 m corridor: its face is wider than the small movers' max_size_m. Tracked as a large

@@ -100,6 +100,10 @@ struct RepeatConfig {
   /// of part of its swept path beats standing in the middle of it, where a blind cart hits for
   /// sure. Not when backing away alone escapes it.
   bool give_way_when_late = true;
+  /// The same for a robot driving on towards a mover that its own way on meets: to a place in
+  /// front of its side, on an arc at speed (turning in place first would take the time there
+  /// is; `blind-office-310`: a cart setting off 4.4 m ahead at 0.74 m/s).
+  bool give_way_late_on_arc = true;
   /// A mover that stopped on the route ahead may set off again towards the robot: wait this far
   /// before it (along the route, to where the robot would first come too close), backing away
   /// when nearer, instead of detouring close beside it; 0 = off (it is an obstacle as any).
@@ -151,7 +155,7 @@ struct RepeatConfig {
         v("people_margin_m", people_margin_m);
     v("give_way", give_way), v("give_way_ttc_s", give_way_ttc_s),
         v("give_way_margin_m", give_way_margin_m), v("give_way_max_path_m", give_way_max_path_m);
-    v("give_way_when_late", give_way_when_late);
+    v("give_way_when_late", give_way_when_late), v("give_way_late_on_arc", give_way_late_on_arc);
     v("blank_image_structure", blank_image_structure),
         v("blank_image_timeout_s", blank_image_timeout_s), v("blank_near_m", blank_near_m);
     v("mount_tolerance_m", mount_tolerance_m), v("mount_tolerance_deg", mount_tolerance_deg);
@@ -349,6 +353,7 @@ class RepeatController {
   std::optional<DetourPath> detour_;
   std::optional<DetourPath> aside_;  ///< GivingWay: the path to the place out of the way
   bool aside_late_ = false;          ///< the place was chosen with no time to turn towards it
+  bool aside_on_arc_ = false;        ///< ...and is driven to on an arc, without stopping
   /// GivingWay: the movers we give way to, as last seen (time), predicted on when the laser no
   /// longer sees them (beside and behind the robot) until they are past.
   std::vector<std::pair<MovingObstacle, double>> passing_;

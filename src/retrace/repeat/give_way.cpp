@@ -287,13 +287,20 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
   const double bearing = std::atan2(first.y(), first.x());
   const double need =
       std::abs(bearing) / cfg_.planner.max_w + path->length_m / cfg_.planner.max_v + 1.0;
+  bool on_arc = false;
   if (need > soonest) {
     const bool rear = rear_free();
     const bool straight =
         std::abs(bearing) < kStraightRad || (std::abs(bearing) > M_PI - kStraightRad && rear);
     const bool backing_escapes = f.ttc_back < 0 && rear;
     const bool standing = std::abs(last_v_) < 0.05;
-    if (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0) {
+    // Driving on, towards it: no braking to turn, an arc to the place, when its own way on
+    // meets the mover (else going on may take it out: `-204`) and the place is to the front of
+    // the side. Backing at a few tenths of its speed does not escape a mover that comes on.
+    on_arc = cfg_.give_way_when_late && cfg_.give_way_late_on_arc && last_v_ > 0.05 &&
+             f.ttc_go >= 0 && std::abs(bearing) < M_PI / 2 + 0.2 && escape_v_ == 0;
+    if (!on_arc &&
+        (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0)) {
       log().trace(
           "repeat t={:.1f}s: the place aside is not reached in time ({:.1f} s, bearing {:.0f} "
           "deg){}{}{}{}",
@@ -305,6 +312,7 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
   }
   aside_ = std::move(path);
   aside_late_ = need > soonest;
+  aside_on_arc_ = on_arc;
   timers_.aside_changed = now;
   detour_.reset();
   passing_.clear();
@@ -313,8 +321,8 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
     if (f.velocity_o.norm() >= f.min_speed) freeze(f);
   track_passing(robot, now);
   ++stats_.give_ways;
-  log().debug("repeat t={:.1f}s: giving way: {:.1f} m aside, the mover {:.1f} s away", now,
-              aside_->length_m, soonest);
+  log().debug("repeat t={:.1f}s: giving way: {:.1f} m aside, the mover {:.1f} s away{}", now,
+              aside_->length_m, soonest, on_arc ? ", on an arc" : "");
   enter(S::GivingWay, now, "a moving obstacle comes at us: pulling aside");
   return true;
 }
@@ -354,6 +362,12 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
     // (the rear was seen on the way in; limit() keeps the command off what the memory holds).
     const double behind = std::remainder(angle - M_PI, 2 * M_PI);
     const bool back = aside_late_ && std::abs(behind) < kStraightRad && rear_free();
+    if (aside_on_arc_ && std::abs(angle) < M_PI / 2 + 0.3) {
+      // On an arc at speed: out of its way in about half the time of stopping to turn.
+      out.v = cfg_.planner.max_v * std::max(std::cos(angle), 0.75);
+      out.w = std::clamp(2.0 * angle, -max_w, max_w);
+      return;
+    }
     if (!back && std::abs(angle) > kStraightRad) {
       if (planner_.can_rotate()) out.w = angle > 0 ? max_w : -max_w;
       return;
