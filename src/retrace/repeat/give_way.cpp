@@ -15,6 +15,10 @@ namespace {
 /// aside at once; further round, it turns in place first.
 constexpr double kStraightRad = 1.0;
 
+/// Late and driving on, a place within this of straight ahead is driven to on an arc (a little
+/// past square to the side: an arc still gets there sooner than stopping to turn in place).
+constexpr double kArcRad = M_PI / 2 + 0.2;
+
 /// The band a mover at `m` moving at `v` sweeps, `dt` after it was seen: over `horizon_s` when
 /// it goes away from the robot; when it comes towards it, however slowly, the whole way to it
 /// and a metre past (not more: a heading error grows with the distance it is carried over).
@@ -298,7 +302,7 @@ bool RepeatController::decide_give_way(const Facts& f, const Pose2& T_o_r, doubl
     // meets the mover (else going on may take it out: `-204`) and the place is to the front of
     // the side. Backing at a few tenths of its speed does not escape a mover that comes on.
     on_arc = cfg_.give_way_when_late && cfg_.give_way_late_on_arc && last_v_ > 0.05 &&
-             f.ttc_go >= 0 && std::abs(bearing) < M_PI / 2 + 0.2 && escape_v_ == 0;
+             f.ttc_go >= 0 && std::abs(bearing) < kArcRad && escape_v_ == 0;
     if (!on_arc &&
         (!cfg_.give_way_when_late || !standing || !straight || backing_escapes || escape_v_ != 0)) {
       log().trace(
@@ -362,7 +366,7 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
     // (the rear was seen on the way in; limit() keeps the command off what the memory holds).
     const double behind = std::remainder(angle - M_PI, 2 * M_PI);
     const bool back = aside_late_ && std::abs(behind) < kStraightRad && rear_free();
-    if (aside_on_arc_ && std::abs(angle) < M_PI / 2 + 0.3) {
+    if (aside_on_arc_ && std::abs(angle) < kArcRad) {
       // On an arc at speed: out of its way in about half the time of stopping to turn.
       out.v = cfg_.planner.max_v * std::max(std::cos(angle), 0.75);
       out.w = std::clamp(2.0 * angle, -max_w, max_w);
