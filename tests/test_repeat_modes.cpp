@@ -673,23 +673,38 @@ TEST(RepeatModes, ACartMetOnADetourToAGoalRoundACornerIsGivenWay) {
   EXPECT_NEAR(d.poses.back().y, 5.0, 0.05);
 }
 
+namespace {
+/// A cart standing on the route at (x0, y), `half` its half extents, pushed blind along the
+/// corridor at the robot at `speed` from `start_s` for `travel` metres.
+struct HeadOnCart {
+  double x0, y;
+  Vec2 half;
+  double speed, start_s, travel;
+  Vec2 at(double t) const {
+    return Vec2(x0 - speed * std::clamp(t - start_s, 0.0, travel / speed), y);
+  }
+};
+/// The drive along straight_map(12) in a corridor from x0 to x1, `width` wide, with the cart.
+Drive drive_at_cart(const HeadOnCart& cart, double x0, double x1, double width,
+                    const RepeatConfig& cfg) {
+  ScriptedWorld w;
+  w.walls = retrace::test::corridor(x0, x1, width);
+  w.boxes.push_back({cart.at(0), cart.half, [cart](double t) { return cart.at(t); }});
+  return drive(w, straight_map(12), 150, cfg);
+}
+}  // namespace
+
 TEST(RepeatModes, ACartSettingOffAheadOfADrivingRobotIsGivenWayOnAnArc) {
   // A cart stands on the route 11 m ahead in a 3 m corridor and is pushed blind at the robot at
   // 0.74 m/s when the robot, driving at 0.3 m/s, is about 3.4 m from it: no time to stop, turn
   // in place and drive aside. Giving way late on an arc, at speed, the robot is out of its way
   // in time; the control (give_way_late_on_arc off) stands in its way and is hit
   // (`blind-office-310`). Set off 0.5 s sooner or 1 s later, the same.
-  const double speed = 0.74, start_s = 24;
-  auto cart = [=](double t) {
-    return Vec2(11 - speed * std::clamp(t - start_s, 0.0, 12 / speed), 0.1);
-  };
+  const HeadOnCart cart{11, 0.1, {0.26, 0.24}, 0.74, 24, 12};
   auto run = [&](bool on_arc) {
-    ScriptedWorld w;
-    w.walls = retrace::test::corridor(-3, 14, 3.0);
-    w.boxes.push_back({cart(0), {0.26, 0.24}, cart});
     RepeatConfig cfg;
     cfg.give_way_late_on_arc = on_arc;
-    return drive(w, straight_map(12), 150, cfg);
+    return drive_at_cart(cart, -3, 14, 3.0, cfg);
   };
   const Drive arc = run(true);
   EXPECT_TRUE(arc.saw(RepeatStatus::GivingWay));
@@ -705,17 +720,11 @@ TEST(RepeatModes, AWideCartComingHeadOnIsGivenWay) {
   // mover, it is given way (0.5 m of room on either side of it) and the robot arrives without
   // contact. The control: taken for structure (no large movers), the robot plans round it,
   // finds no way as it comes and waits in front of it, and is hit.
-  const double speed = 0.6, start_s = 12;
-  auto cart = [=](double t) {
-    return Vec2(11.5 - speed * std::clamp(t - start_s, 0.0, 14.0 / speed), 0.05);
-  };
+  const HeadOnCart cart{11.5, 0.05, {0.35, 0.6}, 0.6, 12, 14};
   auto run = [&](double max_large_size_m) {
-    ScriptedWorld w;
-    w.walls = retrace::test::corridor(-4, 16, 3.2);
-    w.boxes.push_back({cart(0), {0.35, 0.6}, cart});
     RepeatConfig cfg;
     cfg.movers.max_large_size_m = max_large_size_m;
-    return drive(w, straight_map(12), 150, cfg);
+    return drive_at_cart(cart, -4, 16, 3.2, cfg);
   };
   const Drive tracked = run(MovingObstacleConfig{}.max_large_size_m);
   EXPECT_TRUE(tracked.saw(RepeatStatus::GivingWay));
