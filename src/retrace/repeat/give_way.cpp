@@ -153,8 +153,9 @@ std::optional<DetourPath> RepeatController::plan_aside(const Vec2& robot,
   std::vector<Vec2> route_o(goals_.passed().begin(), goals_.passed().end());
   for (const auto& g : goals_.goals()) route_o.push_back(g.position_o);
   if (route_o.empty()) route_o.push_back(robot);
-  // Goals passed while a mover covered them leave the robot behind the first point: the
-  // route's bound is then carried back along its first segment to beside the robot.
+  // With no goal behind it yet (none passed, or all those kept passed ahead of it while a mover
+  // covered them) the robot is behind the first point: the route's bound is then carried back
+  // along its first segment to beside the robot.
   if (route_o.size() > 1 && (route_o[1] - route_o[0]).norm() > 1e-3) {
     const Vec2 dir = (route_o[1] - route_o[0]).normalized();
     const double along = (robot - route_o[0]).dot(dir);
@@ -385,7 +386,7 @@ void RepeatController::command_giving_way(const Pose2& T_o_r, double now, Contro
   // cameras see the route again when it has passed.
   const auto& goals = goals_.goals();
   if (goals.empty() || !planner_.can_rotate()) return;
-  const Vec2 from = goals_.last_passed() ? *goals_.last_passed() : robot;
+  const Vec2 from = goals_.last_passed().value_or(robot);
   Vec2 dir = goals.front().position_o - from;
   if (dir.norm() < 0.05 && goals.size() > 1) dir = goals[1].position_o - goals.front().position_o;
   if (dir.norm() < 0.05) return;
